@@ -1,0 +1,66 @@
+//! Typed errors of the core: bad parameters, bad roads and solver failures.
+
+use thiserror::Error;
+
+/// A vehicle or road parameter that cannot be used.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ParamError {
+    /// The name is not a parameter of the model.
+    #[error("unknown vehicle parameter `{name}`: expected one of m_b, m_c1, m_c2, j_bx, j_by, j_c1, j_c2, k_tf, k_tr, c_tf, c_tr, k_lf, k_lr, c_lf, c_lr, a1, a2, b, c")]
+    UnknownParameter {
+        /// The name that was given.
+        name: String,
+    },
+    /// The value lies outside the physical range of the parameter.
+    #[error("vehicle parameter `{name}` = {value} {unit}: expected {expected}")]
+    OutOfRange {
+        /// Parameter symbol.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// SI unit of the parameter.
+        unit: &'static str,
+        /// What would have been accepted.
+        expected: &'static str,
+    },
+    /// A road or run setting outside its physical range.
+    #[error("`{name}` = {value}: expected {expected}")]
+    Setting {
+        /// Name of the setting, e.g. `wavelength_m`.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// What would have been accepted.
+        expected: &'static str,
+    },
+}
+
+/// Why a simulation could not be completed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SolveError {
+    /// Contact switched so often that the solver would not advance (chattering).
+    #[error("contact chattering at t = {t_s} s: more than {max_events} contact events; the contact model has no unique solution here")]
+    TooManyEvents {
+        /// Time of the last event [s].
+        t_s: f64,
+        /// The event limit that was hit.
+        max_events: usize,
+    },
+    /// The state became NaN or infinite.
+    #[error("the state became non-finite at t = {t_s} s: check the vehicle parameters and the road")]
+    NonFinite {
+        /// Time at which it was detected [s].
+        t_s: f64,
+    },
+    /// The linear algebra used to prepare the integrator failed.
+    #[error("could not prepare the propagator of contact state {state:04b}: {reason}")]
+    Setup {
+        /// Contact state as bits, wheel 1 in the lowest bit.
+        state: u8,
+        /// What failed.
+        reason: &'static str,
+    },
+    /// Invalid settings or run description.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+}

@@ -1,0 +1,40 @@
+//! Pure, deterministic solver of the 7-DOF spatial truck model with loss of wheel-road contact.
+//!
+//! The physics is MODEL.md: three rigid masses (body, front axle, rear axle) on linear
+//! suspensions and tyres that can push but not pull. [`Solver`] integrates one run exactly
+//! between contact switches (per-contact-state matrix exponentials, road input interpolated
+//! to high order within a step), stops at the road's kinks and locates every contact switch
+//! as a root of `Rbar_j(t) = 0`.
+//!
+//! **Invariant:** this crate does no I/O, printing, threading, clock or environment access;
+//! the same inputs give the same bits.
+#![deny(missing_docs)]
+#![deny(clippy::print_stdout, clippy::print_stderr)]
+#![warn(unused_crate_dependencies)]
+
+pub mod baseline;
+pub mod error;
+pub mod linalg;
+pub mod metrics;
+pub mod model;
+pub mod modes;
+pub mod published;
+pub mod road;
+pub mod series;
+pub mod solver;
+pub mod statics;
+mod taylor;
+pub mod vehicle;
+
+pub use error::{ParamError, SolveError};
+pub use metrics::{BodyMetrics, Column, ColumnKind, ContactEvent, EnergyAudit, RunResult, SolverStats, Value, WheelMetrics};
+pub use model::ContactState;
+pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine};
+pub use series::TimeSeries;
+pub use solver::{Method, RunInput, Settings, Solver};
+pub use vehicle::Vehicle;
+
+#[cfg(test)]
+use rand as _;
+#[cfg(test)]
+use rand_chacha as _;

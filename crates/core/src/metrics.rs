@@ -1,0 +1,271 @@
+//! What one run reports (MODEL.md section 8), and its flat column layout for tables.
+//!
+//! Per wheel: total time of loss of contact `T_LC` measured between located contact switches,
+//! lift-off count, longest flight, first lift-off time, peak reaction force and dynamic load
+//! coefficient, suspension stroke extremes. Body: peak and RMS vertical acceleration, peak
+//! pitch and roll. Solver statistics.
+
+/// Results for one wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WheelMetrics {
+    /// Total time with `Rbar_j < 0` over `[0, t_max]` [s].
+    pub t_lc_s: f64,
+    /// Number of separate lift-offs.
+    pub lift_offs: u32,
+    /// Longest single flight [s] (0 when the wheel never lifts).
+    pub longest_flight_s: f64,
+    /// Time of the first lift-off [s], `None` if the wheel never lifts.
+    pub first_lift_off_s: Option<f64>,
+    /// Peak road reaction force `max R_Dj` [N].
+    pub r_max_n: f64,
+    /// Dynamic load coefficient `max R_Dj / R_Dj,static` [-].
+    pub dynamic_load_coefficient: f64,
+    /// Largest suspension stroke `z_{j+4} - z_j` [m] (compression positive).
+    pub stroke_max_m: f64,
+    /// Smallest suspension stroke `z_{j+4} - z_j` [m].
+    pub stroke_min_m: f64,
+}
+
+/// Results for the body.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyMetrics {
+    /// Peak absolute vertical acceleration of the body centre of mass [m/s^2].
+    pub accel_peak_m_per_s2: f64,
+    /// RMS vertical acceleration of the body centre of mass over `[0, t_max]` [m/s^2].
+    pub accel_rms_m_per_s2: f64,
+    /// Peak absolute pitch angle, measured from the natural position [rad].
+    pub pitch_peak_rad: f64,
+    /// Peak absolute roll angle [rad].
+    pub roll_peak_rad: f64,
+}
+
+/// Work counters of the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SolverStats {
+    /// Integration steps taken (full and partial).
+    pub steps: u64,
+    /// Right-hand-side evaluations (`x' = A x + B u + g`, including Taylor terms).
+    pub rhs_evals: u64,
+    /// Evaluations of a road profile under one wheel.
+    pub road_evals: u64,
+    /// Contact switches (lift-offs plus touch-downs).
+    pub events: u64,
+    /// Propagators (matrix exponentials) computed for this run.
+    pub propagators_built: u64,
+}
+
+/// Energy bookkeeping of one run [J], filled when the energy audit is switched on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyAudit {
+    /// Work done by the road on the tyres, `∫ Σ R_Dj z_Dj' dt`.
+    pub road_work_j: f64,
+    /// Energy dissipated in the suspension dampers.
+    pub suspension_dissipation_j: f64,
+    /// Energy dissipated in the tyre dampers (while in contact).
+    pub tyre_dissipation_j: f64,
+    /// Change of kinetic energy.
+    pub kinetic_change_j: f64,
+    /// Change of potential energy (gravity, suspension springs, tyre springs in contact).
+    pub potential_change_j: f64,
+    /// Tyre spring energy released at lift-offs minus that taken up at touch-downs.
+    pub switch_release_j: f64,
+}
+
+impl EnergyAudit {
+    /// `road work - (dissipation + change of mechanical energy + switch release)`; zero up to
+    /// solver accuracy.
+    pub fn residual_j(&self) -> f64 {
+        self.road_work_j
+            - (self.suspension_dissipation_j
+                + self.tyre_dissipation_j
+                + self.kinetic_change_j
+                + self.potential_change_j
+                + self.switch_release_j)
+    }
+}
+
+/// Everything one simulation reports.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunResult {
+    /// Per wheel, index 0..4 = wheels 1..4.
+    pub wheels: [WheelMetrics; 4],
+    /// Body motion.
+    pub body: BodyMetrics,
+    /// Solver work.
+    pub stats: SolverStats,
+    /// Energy audit, when requested.
+    pub energy: Option<EnergyAudit>,
+    /// Contact events in time order.
+    pub events: Vec<ContactEvent>,
+}
+
+/// A located contact switch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactEvent {
+    /// Time of the switch [s].
+    pub t_s: f64,
+    /// Wheel index 0..4.
+    pub wheel: usize,
+    /// `true` for a lift-off, `false` for a touch-down.
+    pub lift_off: bool,
+}
+
+/// Type of a result column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColumnKind {
+    /// 64-bit float.
+    F64,
+    /// 32-bit unsigned count.
+    U32,
+    /// 64-bit unsigned count.
+    U64,
+}
+
+/// A column of the flat result table.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Column {
+    /// Name with unit suffix, e.g. `t_lc_1_s`.
+    pub name: String,
+    /// Unit, `""` for dimensionless or counts.
+    pub unit: &'static str,
+    /// Value type.
+    pub kind: ColumnKind,
+    /// One-line meaning.
+    pub doc: String,
+}
+
+/// A value of a result column; `None` means null (e.g. no lift-off).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// Float, possibly null.
+    F64(Option<f64>),
+    /// Count.
+    U32(u32),
+    /// Count.
+    U64(u64),
+}
+
+type WheelField = (&'static str, &'static str, &'static str, ColumnKind, fn(&WheelMetrics) -> Value);
+
+const WHEEL_FIELDS: [WheelField; 8] = [
+    ("t_lc", "s", "total time of loss of contact", ColumnKind::F64, |w| Value::F64(Some(w.t_lc_s))),
+    ("lift_offs", "", "number of separate lift-offs", ColumnKind::U32, |w| Value::U32(w.lift_offs)),
+    ("longest_flight", "s", "longest single flight", ColumnKind::F64, |w| Value::F64(Some(w.longest_flight_s))),
+    ("first_lift_off", "s", "time of the first lift-off (null if none)", ColumnKind::F64, |w| Value::F64(w.first_lift_off_s)),
+    ("r_max", "n", "peak road reaction force", ColumnKind::F64, |w| Value::F64(Some(w.r_max_n))),
+    ("dlc", "", "dynamic load coefficient, peak over static reaction", ColumnKind::F64, |w| Value::F64(Some(w.dynamic_load_coefficient))),
+    ("stroke_max", "m", "largest suspension stroke (compression positive)", ColumnKind::F64, |w| Value::F64(Some(w.stroke_max_m))),
+    ("stroke_min", "m", "smallest suspension stroke", ColumnKind::F64, |w| Value::F64(Some(w.stroke_min_m))),
+];
+
+type BodyField = (&'static str, &'static str, &'static str, fn(&BodyMetrics) -> f64);
+
+const BODY_FIELDS: [BodyField; 4] = [
+    ("body_accel_peak_m_per_s2", "m/s^2", "peak absolute vertical acceleration of the body centre of mass", |b| b.accel_peak_m_per_s2),
+    ("body_accel_rms_m_per_s2", "m/s^2", "RMS vertical acceleration of the body centre of mass", |b| b.accel_rms_m_per_s2),
+    ("body_pitch_peak_rad", "rad", "peak absolute body pitch from the natural position", |b| b.pitch_peak_rad),
+    ("body_roll_peak_rad", "rad", "peak absolute body roll", |b| b.roll_peak_rad),
+];
+
+type StatField = (&'static str, &'static str, fn(&SolverStats) -> u64);
+
+const STAT_FIELDS: [StatField; 4] = [
+    ("solver_steps", "integration steps", |s| s.steps),
+    ("solver_rhs_evals", "right-hand-side evaluations", |s| s.rhs_evals),
+    ("solver_road_evals", "road profile evaluations", |s| s.road_evals),
+    ("solver_events", "located contact switches", |s| s.events),
+];
+
+fn unit_name(suffix: &'static str) -> &'static str {
+    match suffix {
+        "n" => "N",
+        other => other,
+    }
+}
+
+impl RunResult {
+    /// The flat columns of a run result, in table order: per-wheel fields grouped by
+    /// quantity (`t_lc_1_s .. t_lc_4_s`, `lift_offs_1 .. lift_offs_4`, ...), body, solver.
+    pub fn columns() -> Vec<Column> {
+        let mut out = Vec::new();
+        for (stem, suffix, doc, kind, _) in WHEEL_FIELDS {
+            for (j, wheel) in crate::model::WHEEL_NAMES.iter().enumerate() {
+                let name = if suffix.is_empty() {
+                    format!("{stem}_{}", j + 1)
+                } else {
+                    format!("{stem}_{}_{suffix}", j + 1)
+                };
+                out.push(Column {
+                    name,
+                    unit: unit_name(suffix),
+                    kind,
+                    doc: format!("{doc}, wheel {} ({wheel})", j + 1),
+                });
+            }
+        }
+        for (name, unit, doc, _) in BODY_FIELDS {
+            out.push(Column {
+                name: name.to_owned(),
+                unit,
+                kind: ColumnKind::F64,
+                doc: doc.to_owned(),
+            });
+        }
+        for (name, doc, _) in STAT_FIELDS {
+            out.push(Column {
+                name: name.to_owned(),
+                unit: "",
+                kind: ColumnKind::U64,
+                doc: doc.to_owned(),
+            });
+        }
+        out
+    }
+
+    /// Values in the order of [`RunResult::columns`].
+    pub fn values(&self) -> Vec<Value> {
+        let mut out = Vec::new();
+        for (_, _, _, _, get) in WHEEL_FIELDS {
+            for w in &self.wheels {
+                out.push(get(w));
+            }
+        }
+        for (_, _, _, get) in BODY_FIELDS {
+            out.push(Value::F64(Some(get(&self.body))));
+        }
+        for (_, _, get) in STAT_FIELDS {
+            out.push(Value::U64(get(&self.stats)));
+        }
+        out
+    }
+
+    /// Whether every float the run reports is finite.
+    pub fn is_finite(&self) -> bool {
+        self.values().iter().all(|v| match v {
+            Value::F64(Some(x)) => x.is_finite(),
+            _ => true,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_and_values_line_up_and_carry_units() {
+        let cols = RunResult::columns();
+        let vals = RunResult::default().values();
+        assert_eq!(cols.len(), vals.len());
+        assert_eq!(cols[0].name, "t_lc_1_s");
+        assert_eq!(cols[4].name, "lift_offs_1");
+        assert!(cols.iter().any(|c| c.name == "r_max_4_n" && c.unit == "N"));
+        for (c, v) in cols.iter().zip(&vals) {
+            let ok = matches!(
+                (c.kind, v),
+                (ColumnKind::F64, Value::F64(_)) | (ColumnKind::U32, Value::U32(_)) | (ColumnKind::U64, Value::U64(_))
+            );
+            assert!(ok, "{}", c.name);
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! Road profiles behind one abstraction (MODEL.md section 7).
+//!
+//! A [`Profile`] gives the height `z_D(x)` [m] and slope `dz_D/dx` [-] of one track at a
+//! distance `x` [m] along it, and declares the distances where the profile has a kink (its
+//! slope or height jumps), so that the integrator can stop exactly there. A [`Road`] holds
+//! the left track (wheels 1, 3) and the right track (wheels 2, 4). `x` is the distance
+//! travelled by the front axle; the rear axle meets the same track `d_a = a1 + a2` later.
+//!
+//! Between two declared kinks a profile must be smooth (analytic in practice): the integrator
+//! approximates the road input within a step by a polynomial.
+
+use std::fmt::Debug;
+
+use crate::error::ParamError;
+
+/// Which one-sided limit to take at a kink.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// The limit from smaller `x` (the end of the piece before the kink).
+    Before,
+    /// The limit from larger `x` (the start of the piece after the kink).
+    After,
+}
+
+/// One track of a road: height and slope as functions of distance.
+pub trait Profile: Debug + Send + Sync {
+    /// Height `z_D` [m] and slope `dz_D/dx` [m/m] at distance `x_m`. At a kink, `side` says
+    /// which one-sided limit to return; elsewhere it is ignored.
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64);
+
+    /// Appends the distances [m] in `(from_m, to_m]` at which the profile has a kink.
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>);
+}
+
+/// `x < x0`, or `x == x0` approached from before: the profile has not started.
+#[inline]
+fn before(x_m: f64, x0_m: f64, side: Side) -> bool {
+    x_m < x0_m || (x_m == x0_m && side == Side::Before)
+}
+
+fn push_in(out: &mut Vec<f64>, x: f64, from_m: f64, to_m: f64) {
+    if x > from_m && x <= to_m {
+        out.push(x);
+    }
+}
+
+/// A level track: `z_D = 0` everywhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flat;
+
+impl Profile for Flat {
+    fn eval(&self, _x_m: f64, _side: Side) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+    fn kinks(&self, _from_m: f64, _to_m: f64, _out: &mut Vec<f64>) {}
+}
+
+/// Sine wave with many cycles: `z_D = q sin(2 pi (x - x0) / L)` for `x >= x0`, 0 before.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sine {
+    /// Amplitude `q` [m]; zero is a flat track, negative starts with a dip.
+    pub amplitude_m: f64,
+    /// Wavelength `L` [m], positive.
+    pub wavelength_m: f64,
+    /// Start distance `x0` [m].
+    pub start_m: f64,
+}
+
+impl Sine {
+    /// A validated sine profile.
+    pub fn new(amplitude_m: f64, wavelength_m: f64, start_m: f64) -> Result<Self, ParamError> {
+        check_profile(amplitude_m, wavelength_m, start_m)?;
+        Ok(Self {
+            amplitude_m,
+            wavelength_m,
+            start_m,
+        })
+    }
+}
+
+fn check_profile(amplitude_m: f64, length_m: f64, start_m: f64) -> Result<(), ParamError> {
+    if !amplitude_m.is_finite() {
+        return Err(ParamError::Setting {
+            name: "amplitude_m",
+            value: amplitude_m,
+            expected: "a finite height in metres",
+        });
+    }
+    if !(length_m.is_finite() && length_m > 0.0) {
+        return Err(ParamError::Setting {
+            name: "wavelength_m",
+            value: length_m,
+            expected: "a finite length greater than zero",
+        });
+    }
+    if !start_m.is_finite() {
+        return Err(ParamError::Setting {
+            name: "start_m",
+            value: start_m,
+            expected: "a finite distance in metres",
+        });
+    }
+    Ok(())
+}
+
+impl Profile for Sine {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        if before(x_m, self.start_m, side) {
+            return (0.0, 0.0);
+        }
+        let k = std::f64::consts::TAU / self.wavelength_m;
+        let (s, c) = (k * (x_m - self.start_m)).sin_cos();
+        (self.amplitude_m * s, self.amplitude_m * k * c)
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        if self.amplitude_m != 0.0 {
+            push_in(out, self.start_m, from_m, to_m);
+        }
+    }
+}
+
+/// Single parabolic pulse of height `q` and length `L` starting at `x0`:
+/// `z_D = -(4 q / L^2) (x - x0) (x - x0 - L)` on `[x0, x0 + L]`, 0 elsewhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParabolicPulse {
+    /// Height `q` [m]; negative is a dip.
+    pub height_m: f64,
+    /// Length `L` [m], positive.
+    pub length_m: f64,
+    /// Start distance `x0` [m].
+    pub start_m: f64,
+}
+
+impl ParabolicPulse {
+    /// A validated parabolic pulse.
+    pub fn new(height_m: f64, length_m: f64, start_m: f64) -> Result<Self, ParamError> {
+        check_profile(height_m, length_m, start_m)?;
+        Ok(Self {
+            height_m,
+            length_m,
+            start_m,
+        })
+    }
+}
+
+impl Profile for ParabolicPulse {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        let end = self.start_m + self.length_m;
+        if before(x_m, self.start_m, side) || x_m > end || (x_m == end && side == Side::After) {
+            return (0.0, 0.0);
+        }
+        let u = x_m - self.start_m;
+        let a = 4.0 * self.height_m / (self.length_m * self.length_m);
+        (-a * u * (u - self.length_m), -a * (2.0 * u - self.length_m))
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        if self.height_m != 0.0 {
+            push_in(out, self.start_m, from_m, to_m);
+            push_in(out, self.start_m + self.length_m, from_m, to_m);
+        }
+    }
+}
+
+/// The two tracks of a road.
+#[derive(Debug)]
+pub struct Road {
+    /// Left track, under wheels 1 and 3.
+    pub left: Box<dyn Profile>,
+    /// Right track, under wheels 2 and 4.
+    pub right: Box<dyn Profile>,
+}
+
+impl Road {
+    /// A road with the same profile on both tracks.
+    pub fn both<P: Profile + Clone + 'static>(p: P) -> Self {
+        Self {
+            left: Box::new(p.clone()),
+            right: Box::new(p),
+        }
+    }
+
+    /// A road with its own profile per track.
+    pub fn new(left: Box<dyn Profile>, right: Box<dyn Profile>) -> Self {
+        Self { left, right }
+    }
+
+    /// The same road with its tracks swapped (the mirror image).
+    pub fn mirrored(self) -> Self {
+        Self {
+            left: self.right,
+            right: self.left,
+        }
+    }
+
+    /// Track under wheel `j` (0-based): left for wheels 1 and 3.
+    pub fn track(&self, j: usize) -> &dyn Profile {
+        if j % 2 == 0 { &*self.left } else { &*self.right }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sine_starts_at_zero_with_a_slope_jump() {
+        let s = Sine::new(0.065, 7.0, 10.0).unwrap();
+        assert_eq!(s.eval(10.0, Side::Before), (0.0, 0.0));
+        let (z, dz) = s.eval(10.0, Side::After);
+        assert_eq!(z, 0.0);
+        assert!((dz - 0.065 * std::f64::consts::TAU / 7.0).abs() < 1e-15);
+        let (z, _) = s.eval(10.0 + 7.0 / 4.0, Side::After);
+        assert!((z - 0.065).abs() < 1e-15);
+        let mut k = vec![];
+        s.kinks(0.0, 100.0, &mut k);
+        assert_eq!(k, vec![10.0]);
+    }
+
+    #[test]
+    fn pulse_peaks_at_its_middle_and_declares_both_ends() {
+        let p = ParabolicPulse::new(0.05, 0.6, 1.0).unwrap();
+        let (z, dz) = p.eval(1.3, Side::After);
+        assert!((z - 0.05).abs() < 1e-15 && dz.abs() < 1e-15);
+        let (_, before_end) = p.eval(1.6, Side::Before);
+        assert!((before_end + 4.0 * 0.05 / 0.6).abs() < 1e-12);
+        assert_eq!(p.eval(1.6, Side::After), (0.0, 0.0));
+        let mut k = vec![];
+        p.kinks(0.0, 100.0, &mut k);
+        assert_eq!(k, vec![1.0, 1.6]);
+        assert!(ParabolicPulse::new(0.05, 0.0, 1.0).is_err());
+    }
+}

@@ -1,0 +1,1057 @@
+//! The event-driven exponential integrator and the run loop.
+//!
+//! Between contact switches the model is `x' = A(s) x + B(s) u(t) + g` (see [`crate::model`]).
+//! Within a step of length `h` the road input `u` is replaced by its interpolating
+//! polynomial through `m` Gauss-Lobatto nodes; the step is then exact for that input:
+//!
+//! `x(t + h) = Φ x(t) + Σ_i W_i u(t + θ_i h) + g_h`,
+//!
+//! with `Φ = exp(A h)` and `W_i`, `g_h` read off one matrix exponential of the augmented
+//! matrix `[[A, B, 0..], [0, 0, I, ..], .., [0 ..]] h` per contact state (computed lazily,
+//! cached per [`Solver`]). There is no stability limit on `h`; it is set by accuracy alone
+//! (the interpolation error is `O(h^m)` in the road input).
+//!
+//! The integrator stops exactly at every kink of the road (start and end of a profile, for
+//! every wheel with its axle delay) and at `t_max`. After each step it checks every wheel: a
+//! sign change of `Rbar_j` (or a dip that a cubic Hermite model of `Rbar_j` predicts between
+//! the ends) is located on the Taylor expansion of the step ([`crate::taylor`]) to rounding,
+//! the step is cut there, the contact state flips, and integration restarts from the switch.
+//! `T_LC` is the sum of the located flight intervals.
+
+use std::collections::HashMap;
+
+use faer::Mat;
+
+use crate::error::SolveError;
+use crate::linalg;
+use crate::metrics::{ContactEvent, EnergyAudit, RunResult, SolverStats};
+use crate::model::{self, ContactState, LinearSystem, NQ, NU, NX, WheelParams, axle_inputs};
+use crate::road::{Road, Side};
+use crate::series::TimeSeries;
+use crate::statics;
+use crate::taylor::{MAX_NODES, Poly, Taylor};
+use crate::vehicle::Vehicle;
+
+/// Default step of the exponential integrator [s].
+pub const DEFAULT_STEP_S: f64 = 0.004;
+/// Default number of road interpolation nodes per step.
+pub const DEFAULT_NODES: usize = 5;
+
+/// Integration method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Exact-propagation exponential integrator with located events (the default).
+    Exponential {
+        /// Step length `h` [s], at most 10 ms.
+        step_s: f64,
+        /// Road interpolation nodes per step, 2 to 8 (error `O(h^nodes)`).
+        nodes: usize,
+    },
+    /// Baseline in the spirit of the source: classical RK4 at a fixed step, contact states
+    /// frozen during a step and updated after it, no stops at road kinks, switch times
+    /// interpolated linearly between steps.
+    FixedStepRk4 {
+        /// Step [s].
+        dt_s: f64,
+    },
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// The integration method.
+    pub method: Method,
+    /// Upper limit on contact events in one run (guards against chattering).
+    pub max_events: usize,
+    /// Compute the energy audit (slower; for checks).
+    pub energy_audit: bool,
+    /// Record a time series sampled at this step [s] (exponential method only).
+    pub series_dt_s: Option<f64>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            method: Method::Exponential {
+                step_s: DEFAULT_STEP_S,
+                nodes: DEFAULT_NODES,
+            },
+            max_events: 100_000,
+            energy_audit: false,
+            series_dt_s: None,
+        }
+    }
+}
+
+impl Settings {
+    /// Exponential integrator with step `step_s` and `nodes` interpolation nodes.
+    pub fn exponential(step_s: f64, nodes: usize) -> Self {
+        Self {
+            method: Method::Exponential { step_s, nodes },
+            ..Self::default()
+        }
+    }
+
+    /// Fixed-step RK4 baseline.
+    pub fn fixed_step(dt_s: f64) -> Self {
+        Self {
+            method: Method::FixedStepRk4 { dt_s },
+            ..Self::default()
+        }
+    }
+
+    fn validate(&self) -> Result<(), SolveError> {
+        use crate::error::ParamError::Setting;
+        match self.method {
+            Method::Exponential { step_s, nodes } => {
+                if !(step_s.is_finite() && step_s > 0.0 && step_s <= 0.01) {
+                    return Err(Setting {
+                        name: "step_s",
+                        value: step_s,
+                        expected: "a step in (0, 0.01] s",
+                    }
+                    .into());
+                }
+                if !(2..=MAX_NODES).contains(&nodes) {
+                    return Err(Setting {
+                        name: "nodes",
+                        value: nodes as f64,
+                        expected: "2 to 8 interpolation nodes",
+                    }
+                    .into());
+                }
+            }
+            Method::FixedStepRk4 { dt_s } => {
+                if !(dt_s.is_finite() && dt_s > 0.0 && dt_s <= 0.01) {
+                    return Err(Setting {
+                        name: "dt_s",
+                        value: dt_s,
+                        expected: "a step in (0, 0.01] s",
+                    }
+                    .into());
+                }
+            }
+        }
+        if let Some(dt) = self.series_dt_s
+            && !(dt.is_finite() && dt > 0.0)
+        {
+            return Err(Setting {
+                name: "sample_dt_s",
+                value: dt,
+                expected: "a positive sampling step in seconds",
+            }
+            .into());
+        }
+        Ok(())
+    }
+}
+
+/// What to simulate: a road driven at constant speed for `t_max`.
+#[derive(Debug, Clone, Copy)]
+pub struct RunInput<'a> {
+    /// The road, both tracks.
+    pub road: &'a Road,
+    /// Vehicle speed `V` [m/s], positive.
+    pub speed_m_s: f64,
+    /// End of the simulation `t_max` [s], positive.
+    pub t_max_s: f64,
+}
+
+/// Precomputed discrete propagator of one contact state for the step `h`.
+struct Propagator {
+    sys: LinearSystem,
+    phi: [[f64; NX]; NX],
+    /// `W_i` per node, 14 x 4.
+    w: [[[f64; NU]; NX]; MAX_NODES],
+    gh: [f64; NX],
+}
+
+/// A time at which the integrator must stop, with the exact kink distance per wheel.
+#[derive(Debug, Clone, Copy)]
+struct Stop {
+    t_s: f64,
+    /// Wheels with a kink here, bit j.
+    mask: u8,
+    /// Exact kink distance per wheel (valid where `mask` is set).
+    x_m: [f64; 4],
+}
+
+/// The solver for one vehicle: holds the per-contact-state propagators. Create one per
+/// thread and reuse it for many runs; results do not depend on what it computed before.
+pub struct Solver {
+    vehicle: Vehicle,
+    wp: WheelParams,
+    settings: Settings,
+    x0: [f64; NX],
+    r_static: [f64; 4],
+    /// Gauss-Lobatto nodes in `[0, 1]`.
+    theta: [f64; MAX_NODES],
+    /// `vinv[k][i]`: θ^k coefficient of the Lagrange polynomial of node i.
+    vinv: [[f64; MAX_NODES]; MAX_NODES],
+    props: [Option<Box<Propagator>>; 16],
+    systems: HashMap<u8, LinearSystem>,
+}
+
+/// Gauss-Lobatto nodes on `[0, 1]` for `m` points.
+fn lobatto_nodes(m: usize) -> Vec<f64> {
+    // Interior nodes are the roots of P'_{m-1}; found by Newton from Chebyshev guesses.
+    let n = m - 1;
+    let mut out = vec![-1.0];
+    for k in 1..n {
+        let mut x = -(std::f64::consts::PI * k as f64 / n as f64).cos();
+        for _ in 0..100 {
+            // Legendre P_n and derivatives by recurrence.
+            let (mut p0, mut p1) = (1.0, x);
+            for l in 2..=n {
+                let p2 = ((2 * l - 1) as f64 * x * p1 - (l - 1) as f64 * p0) / l as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            let d2p = (2.0 * x * dp - (n * (n + 1)) as f64 * p1) / (1.0 - x * x);
+            let dx = dp / d2p;
+            x -= dx;
+            if dx.abs() < 1e-16 {
+                break;
+            }
+        }
+        out.push(x);
+    }
+    out.push(1.0);
+    out.iter().map(|x| 0.5 * (x + 1.0)).collect()
+}
+
+impl Solver {
+    /// Prepares a solver for `vehicle` (validated) with `settings`.
+    pub fn new(vehicle: &Vehicle, settings: Settings) -> Result<Self, SolveError> {
+        vehicle.validate()?;
+        settings.validate()?;
+        let nodes = match settings.method {
+            Method::Exponential { nodes, .. } => nodes,
+            Method::FixedStepRk4 { .. } => 2,
+        };
+        let th = lobatto_nodes(nodes);
+        let mut theta = [0.0; MAX_NODES];
+        theta[..nodes].copy_from_slice(&th);
+        let vand = Mat::from_fn(nodes, nodes, |i, k| th[i].powi(k as i32));
+        let mut vinv = [[0.0; MAX_NODES]; MAX_NODES];
+        for i in 0..nodes {
+            let e: Vec<f64> = (0..nodes).map(|r| if r == i { 1.0 } else { 0.0 }).collect();
+            let col = linalg::solve(&vand, &e);
+            for k in 0..nodes {
+                vinv[k][i] = col[k];
+            }
+        }
+        Ok(Self {
+            vehicle: *vehicle,
+            wp: WheelParams::of(vehicle),
+            settings,
+            x0: statics::initial_state(vehicle),
+            r_static: statics::static_wheel_loads(vehicle),
+            theta,
+            vinv,
+            props: Default::default(),
+            systems: HashMap::new(),
+        })
+    }
+
+    /// The vehicle this solver was prepared for.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Static reactions `R_Dj,static` [N].
+    pub fn static_wheel_loads_n(&self) -> [f64; 4] {
+        self.r_static
+    }
+
+    /// Simulates one run.
+    pub fn simulate(&mut self, run: &RunInput<'_>) -> Result<RunResult, SolveError> {
+        self.simulate_with_series(run).map(|(r, _)| r)
+    }
+
+    /// Simulates one run and returns its time series when `series_dt_s` is set.
+    pub fn simulate_with_series(&mut self, run: &RunInput<'_>) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+        use crate::error::ParamError::Setting;
+        if !(run.speed_m_s.is_finite() && run.speed_m_s > 0.0) {
+            return Err(Setting {
+                name: "speed_m_s",
+                value: run.speed_m_s,
+                expected: "a finite speed greater than zero",
+            }
+            .into());
+        }
+        if !(run.t_max_s.is_finite() && run.t_max_s > 0.0) {
+            return Err(Setting {
+                name: "t_max_s",
+                value: run.t_max_s,
+                expected: "a finite duration greater than zero",
+            }
+            .into());
+        }
+        match self.settings.method {
+            Method::Exponential { step_s, nodes } => self.run_exponential(run, step_s, nodes),
+            Method::FixedStepRk4 { dt_s } => crate::baseline::run(self, run, dt_s).map(|r| (r, None)),
+        }
+    }
+
+    pub(crate) fn wheel_params(&self) -> &WheelParams {
+        &self.wp
+    }
+
+    pub(crate) fn initial_state(&self) -> [f64; NX] {
+        self.x0
+    }
+
+    pub(crate) fn system(&mut self, s: ContactState) -> &LinearSystem {
+        let v = self.vehicle;
+        self.systems.entry(s.0).or_insert_with(|| LinearSystem::new(&v, s))
+    }
+
+    fn propagator(&mut self, s: ContactState, h: f64, nodes: usize, stats: &mut SolverStats) -> &Propagator {
+        if self.props[s.0 as usize].is_none() {
+            stats.propagators_built += 1;
+            let sys = LinearSystem::new(&self.vehicle, s);
+            let n = NX + NU * nodes + 1;
+            let gcol = NX + NU * nodes;
+            let z = Mat::from_fn(n, n, |i, j| {
+                let v = if i < NX {
+                    if j < NX {
+                        sys.a[i][j]
+                    } else if j < NX + NU {
+                        sys.b[i][j - NX]
+                    } else if j == gcol {
+                        sys.g[i]
+                    } else {
+                        0.0
+                    }
+                } else if i < gcol && j == i + NU && j < gcol {
+                    1.0
+                } else {
+                    0.0
+                };
+                v * h
+            });
+            let e = linalg::expm(&z);
+            let mut phi = [[0.0; NX]; NX];
+            let mut gh = [0.0; NX];
+            for i in 0..NX {
+                for j in 0..NX {
+                    phi[i][j] = e[(i, j)];
+                }
+                gh[i] = e[(i, gcol)];
+            }
+            // W_i = Σ_k G_k k! vinv[k][i] / h^k, G_k = e[0..14, 14 + 4k ..].
+            let mut w = [[[0.0; NU]; NX]; MAX_NODES];
+            for (i, wi) in w.iter_mut().enumerate().take(nodes) {
+                for (r, row) in wi.iter_mut().enumerate() {
+                    for (c, cell) in row.iter_mut().enumerate() {
+                        let mut acc = 0.0;
+                        let mut fact = 1.0;
+                        for k in 0..nodes {
+                            if k > 0 {
+                                fact *= k as f64 / h;
+                            }
+                            acc += e[(r, NX + NU * k + c)] * (fact * self.vinv[k][i]);
+                        }
+                        *cell = acc;
+                    }
+                }
+            }
+            self.props[s.0 as usize] = Some(Box::new(Propagator { sys, phi, w, gh }));
+        }
+        self.props[s.0 as usize].as_deref().expect("just built")
+    }
+
+    /// Kink stops of the road in `(0, t_max)`, grouped by exact time.
+    fn stops(&self, run: &RunInput<'_>) -> Vec<Stop> {
+        let v = run.speed_m_s;
+        let da = self.vehicle.wheelbase_m();
+        let off = [0.0, 0.0, da, da];
+        let mut raw: Vec<(f64, usize, f64)> = Vec::new();
+        let mut buf = Vec::new();
+        for j in 0..4 {
+            buf.clear();
+            run.road.track(j).kinks(f64::NEG_INFINITY, v * run.t_max_s - off[j], &mut buf);
+            for &x in &buf {
+                let t = (x + off[j]) / v;
+                if t > 0.0 && t < run.t_max_s {
+                    raw.push((t, j, x));
+                }
+            }
+        }
+        raw.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut stops: Vec<Stop> = Vec::new();
+        for (t, j, x) in raw {
+            match stops.last_mut() {
+                Some(s) if s.t_s == t => {
+                    s.mask |= 1 << j;
+                    s.x_m[j] = x;
+                }
+                _ => {
+                    let mut xs = [0.0; 4];
+                    xs[j] = x;
+                    stops.push(Stop {
+                        t_s: t,
+                        mask: 1 << j,
+                        x_m: xs,
+                    });
+                }
+            }
+        }
+        stops
+    }
+
+    fn run_exponential(&mut self, run: &RunInput<'_>, h: f64, nodes: usize) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+        let mut stats = SolverStats::default();
+        let stops = self.stops(run);
+        let mut ev = Evaluator::new(self, run);
+        let t_max = run.t_max_s;
+        let mut t = 0.0;
+        let mut x = self.x0;
+        let mut s = ContactState::ALL;
+        let mut rec = Recorder::new(self.settings.energy_audit);
+        if let Some(e) = rec.energy.as_mut() {
+            let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);
+            let (ke, pe) = mechanical_energy(&self.vehicle, &x, s, &z_road, &self.wp);
+            e.kinetic_change_j = -ke;
+            e.potential_change_j = -pe;
+        }
+        let mut series = self.settings.series_dt_s.map(|dt| TimeSeries::new(dt, t_max));
+        let mut next_stop = 0usize;
+        // Wheel inputs at the start of the step: v_j [N] and their channels.
+        let mut v_start = ev.wheel_inputs(t, None, Side::After, &mut stats);
+        let mut fresh = 0b1111u8; // wheels whose Rbar may have a transient (start or kink)
+        let mut just_switched = 0u8;
+        let mut pt = self.point(s, &x, &v_start, &[0.0; 4]);
+        rec.point(t, &pt, s, &self.vehicle);
+        if let Some(ts) = series.as_mut() {
+            ts.push(t, &pt, s, &self.vehicle, &self.wp);
+        }
+        let theta = self.theta;
+        let vinv = self.vinv;
+        let max_events = self.settings.max_events;
+        while t < t_max {
+            let (t_stop, stop) = match stops.get(next_stop) {
+                Some(st) => (st.t_s, Some(*st)),
+                None => (t_max, None),
+            };
+            let remaining = t_stop - t;
+            let full = remaining > h;
+            let tau = if full { h } else { remaining };
+            // Road inputs at the nodes.
+            let mut vn = [[0.0f64; 4]; MAX_NODES];
+            vn[0] = v_start;
+            for i in 1..nodes {
+                let ti = if i == nodes - 1 { t + tau } else { t + theta[i] * tau };
+                let (exact, side) = if i == nodes - 1 && !full {
+                    (stop.map(|st| (st.mask, st.x_m)), Side::Before)
+                } else {
+                    (None, Side::After)
+                };
+                vn[i] = ev.wheel_inputs(ti, exact, side, &mut stats);
+            }
+            let un: [[f64; NU]; MAX_NODES] = std::array::from_fn(|i| if i < nodes { axle_inputs(&vn[i]) } else { [0.0; NU] });
+            // θ-basis coefficients of the channels and of the wheel inputs.
+            let mut alpha = [[0.0; NU]; MAX_NODES];
+            let mut vpoly = [[0.0; MAX_NODES]; 4];
+            for k in 0..nodes {
+                for i in 0..nodes {
+                    let wk = vinv[k][i];
+                    for c in 0..NU {
+                        alpha[k][c] += wk * un[i][c];
+                    }
+                }
+                vpoly[0][k] = alpha[k][0] + alpha[k][1];
+                vpoly[1][k] = alpha[k][0] - alpha[k][1];
+                vpoly[2][k] = alpha[k][2] + alpha[k][3];
+                vpoly[3][k] = alpha[k][2] - alpha[k][3];
+            }
+            let mut taylor: Option<Taylor> = None;
+            let x_end = if full && tau == h {
+                let p = self.propagator(s, h, nodes, &mut stats);
+                propagate(p, &x, &un, nodes)
+            } else {
+                let sys = self.system(s).clone();
+                let tay = build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?;
+                let xe = tay.eval(1.0);
+                taylor = Some(tay);
+                xe
+            };
+            stats.steps += 1;
+            let v_end = vn[nodes - 1];
+            let vdot_start = poly_rate(&vpoly, nodes, 0.0, tau);
+            let vdot_end = poly_rate(&vpoly, nodes, 1.0, tau);
+            let pt_end = self.point(s, &x_end, &v_end, &vdot_end);
+            stats.rhs_evals += 1;
+            if !pt_end.x.iter().all(|v| v.is_finite()) {
+                return Err(SolveError::NonFinite { t_s: t + tau });
+            }
+            // Start-point rates with this step's input polynomial.
+            let rbar_dot_start = self.rbar_rate(&pt.dx, &vdot_start);
+            // Decide per wheel whether the step needs the dense check.
+            let mut check = 0u8;
+            for j in 0..4 {
+                let sign = if s.touches(j) { 1.0 } else { -1.0 };
+                let g1 = sign * pt_end.rbar[j];
+                let violated = if s.touches(j) { pt_end.rbar[j] < 0.0 } else { pt_end.rbar[j] >= 0.0 };
+                let suspicious = (fresh | just_switched) & (1 << j) != 0
+                    || hermite_dips(sign * pt.rbar[j], sign * rbar_dot_start[j] * tau, g1, sign * pt_end.rbar_dot[j] * tau);
+                if violated || suspicious {
+                    check |= 1 << j;
+                }
+            }
+            let mut event: Option<(f64, u8)> = None;
+            if check != 0 {
+                if taylor.is_none() {
+                    let sys = self.system(s).clone();
+                    taylor = Some(build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?);
+                }
+                let tay = taylor.as_ref().expect("built");
+                let mut first = f64::INFINITY;
+                let mut roots = [f64::INFINITY; 4];
+                for j in 0..4 {
+                    if check & (1 << j) == 0 {
+                        continue;
+                    }
+                    let mut p = self.rbar_poly(tay, j, &vpoly[j][..nodes]);
+                    if !s.touches(j) {
+                        // Airborne: violation is Rbar >= 0, i.e. -Rbar <= 0. Shift by the
+                        // smallest amount so that `first_negative` catches Rbar = 0 exactly.
+                        for c in p.c.iter_mut().take(p.len) {
+                            *c = -*c;
+                        }
+                        p.c[0] -= f64::MIN_POSITIVE;
+                    }
+                    let start_bad = just_switched & (1 << j) == 0 && p.eval(0.0) < 0.0;
+                    let root = if start_bad { Some(0.0) } else { p.first_negative(0.0, 16) };
+                    if let Some(r) = root {
+                        roots[j] = r;
+                        first = first.min(r);
+                    }
+                }
+                if first.is_finite() {
+                    let mut mask = 0u8;
+                    for j in 0..4 {
+                        if roots[j] <= first + 1e-12 {
+                            mask |= 1 << j;
+                        }
+                    }
+                    event = Some((first, mask));
+                }
+            }
+            if let Some((theta_e, mask)) = event {
+                let tay = taylor.as_ref().expect("built");
+                let x_e = tay.eval(theta_e);
+                let t_e = t + theta_e * tau;
+                let v_e = ev.wheel_inputs(t_e, None, Side::After, &mut stats);
+                let vdot_e = poly_rate(&vpoly, nodes, theta_e, tau);
+                let pt_e = self.point(s, &x_e, &v_e, &vdot_e);
+                rec.interval(t, &pt, t_e, &pt_e, s, &self.vehicle, &self.wp);
+                self.track_peaks(&mut rec, tay, s, &pt, &pt_e, theta_e, &vpoly, nodes);
+                if rec.energy.is_some() {
+                    rec.energy_segment(tay, theta_e, &vpoly, nodes, &self.vehicle, &self.wp, s, &ev, t);
+                }
+                if let Some(ts) = series.as_mut() {
+                    ts.fill(t, tau, t_e, tay, s, &self.vehicle, &self.wp, &vpoly, nodes);
+                }
+                let mut s_new = s;
+                for j in 0..4 {
+                    if mask & (1 << j) != 0 {
+                        s_new = s_new.flipped(j);
+                        let delta = ev.road_at(t_e, j, None, Side::After).0 - model::tyre_points(&self.vehicle, &x_e[..NQ])[j];
+                        rec.event(t_e, j, s.touches(j), delta, &self.wp);
+                        stats.events += 1;
+                    }
+                }
+                if stats.events as usize > max_events {
+                    return Err(SolveError::TooManyEvents { t_s: t_e, max_events });
+                }
+                s = s_new;
+                t = t_e;
+                x = x_e;
+                v_start = v_e;
+                pt = self.point(s, &x, &v_start, &vdot_e);
+                rec.point(t, &pt, s, &self.vehicle);
+                just_switched = mask;
+                fresh = 0;
+                continue;
+            }
+            // Accept the step.
+            let t_new = if full { t + tau } else { t_stop };
+            rec.interval(t, &pt, t_new, &pt_end, s, &self.vehicle, &self.wp);
+            rec.point(t_new, &pt_end, s, &self.vehicle);
+            if let Some(tay) = taylor.as_ref() {
+                self.track_peaks(&mut rec, tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
+            } else if peak_possible(&rec, s, &pt, &pt_end, &rbar_dot_start, tau) {
+                let sys = self.system(s).clone();
+                let tay = build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?;
+                self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
+                taylor = Some(tay);
+            }
+            if rec.energy.is_some() || series.is_some() {
+                if taylor.is_none() {
+                    let sys = self.system(s).clone();
+                    taylor = Some(build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?);
+                }
+                let tay = taylor.as_ref().expect("built");
+                if rec.energy.is_some() {
+                    rec.energy_segment(tay, 1.0, &vpoly, nodes, &self.vehicle, &self.wp, s, &ev, t);
+                }
+                if let Some(ts) = series.as_mut() {
+                    ts.fill(t, tau, t_new, tay, s, &self.vehicle, &self.wp, &vpoly, nodes);
+                }
+            }
+            t = t_new;
+            x = pt_end.x;
+            pt = pt_end;
+            just_switched = 0;
+            fresh = 0;
+            v_start = v_end;
+            if !full {
+                if let Some(st) = stop {
+                    next_stop += 1;
+                    // Past the kink: right-hand limits of the road, immediate switches.
+                    v_start = ev.wheel_inputs(t, Some((st.mask, st.x_m)), Side::After, &mut stats);
+                    pt = self.point(s, &x, &v_start, &[0.0; 4]);
+                    let mut s_new = s;
+                    for j in 0..4 {
+                        let violated = if s.touches(j) { pt.rbar[j] < 0.0 } else { pt.rbar[j] >= 0.0 };
+                        if violated {
+                            s_new = s_new.flipped(j);
+                            let delta = ev.road_at(t, j, None, Side::After).0 - model::tyre_points(&self.vehicle, &x[..NQ])[j];
+                            rec.event(t, j, s.touches(j), delta, &self.wp);
+                            stats.events += 1;
+                            just_switched |= 1 << j;
+                        }
+                    }
+                    s = s_new;
+                    pt = self.point(s, &x, &v_start, &[0.0; 4]);
+                    rec.point(t, &pt, s, &self.vehicle);
+                    fresh = st.mask | 0b1111;
+                } else {
+                    break;
+                }
+            }
+        }
+        let mut result = rec.finish(t_max, &self.r_static);
+        if let Some(e) = result.energy.as_mut() {
+            let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(t_max, j, None, Side::Before).0);
+            let (ke, pe) = mechanical_energy(&self.vehicle, &x, s, &z_road, &self.wp);
+            e.kinetic_change_j += ke;
+            e.potential_change_j += pe;
+        }
+        result.stats = stats;
+        if !result.is_finite() {
+            return Err(SolveError::NonFinite { t_s: t_max });
+        }
+        Ok((result, series))
+    }
+
+    /// State, derivative and tyre quantities at a point.
+    pub(crate) fn point(&mut self, s: ContactState, x: &[f64; NX], v: &[f64; 4], vdot: &[f64; 4]) -> Point {
+        let u = axle_inputs(v);
+        let dx = self.system(s).derivative(x, &u);
+        let rbar = self.rbar(x, v);
+        let rbar_dot = self.rbar_rate(&dx, vdot);
+        Point {
+            x: *x,
+            dx,
+            rbar,
+            rbar_dot,
+        }
+    }
+
+    /// `Rbar_j = v_j - (k_L z_j' + c_L z_j'')`.
+    pub(crate) fn rbar(&self, x: &[f64; NX], v: &[f64; 4]) -> [f64; 4] {
+        let b = self.vehicle.b;
+        let zt = [x[3] + b * x[4], x[3] - b * x[4], x[5] + b * x[6], x[5] - b * x[6]];
+        let vt = [x[10] + b * x[11], x[10] - b * x[11], x[12] + b * x[13], x[12] - b * x[13]];
+        std::array::from_fn(|j| v[j] - (self.wp.k_l[j] * zt[j] + self.wp.c_l[j] * vt[j]))
+    }
+
+    fn rbar_rate(&self, dx: &[f64; NX], vdot: &[f64; 4]) -> [f64; 4] {
+        self.rbar(dx, vdot)
+    }
+
+    /// θ-polynomial of `Rbar_j` over a step.
+    fn rbar_poly(&self, tay: &Taylor, j: usize, vpoly: &[f64]) -> Poly {
+        let b = self.vehicle.b;
+        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let (iz, ipsi) = if j < 2 { (3, 4) } else { (5, 6) };
+        let (k, c) = (self.wp.k_l[j], self.wp.c_l[j]);
+        let w = [(iz, k), (ipsi, k * sgn * b), (NQ + iz, c), (NQ + ipsi, c * sgn * b)];
+        tay.scalar(&w, vpoly)
+    }
+
+    /// Refines the peak reaction force inside a step from its Taylor expansion.
+    #[allow(clippy::too_many_arguments)]
+    fn track_peaks(&self, rec: &mut Recorder, tay: &Taylor, s: ContactState, p0: &Point, p1: &Point, theta_end: f64, vpoly: &[[f64; MAX_NODES]; 4], nodes: usize) {
+        for j in 0..4 {
+            if !s.touches(j) {
+                continue;
+            }
+            if p0.rbar_dot[j] > 0.0 && p1.rbar_dot[j] < 0.0 {
+                let p = self.rbar_poly(tay, j, &vpoly[j][..nodes]);
+                // Guess from the linear zero of the rate.
+                let g = theta_end * p0.rbar_dot[j] / (p0.rbar_dot[j] - p1.rbar_dot[j]);
+                if let Some(m) = p.stationary_max(g) {
+                    rec.r_peak(j, m);
+                }
+            }
+        }
+    }
+}
+
+/// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
+fn peak_possible(rec: &Recorder, s: ContactState, p0: &Point, p1: &Point, d0: &[f64; 4], tau: f64) -> bool {
+    (0..4).any(|j| {
+        s.touches(j) && d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
+            let est = p0.rbar[j].max(p1.rbar[j]) + 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
+            est > rec.wheels[j].r_max_n
+        }
+    })
+}
+
+/// Whether a cubic with values `g0, g1 >= 0` and scaled slopes `d0, d1` (`dg/dθ`) comes
+/// within a quarter of its end values of zero inside `(0, 1)`.
+fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64) -> bool {
+    if g0 < 0.0 || g1 < 0.0 {
+        return true;
+    }
+    let margin = 0.25 * g0.max(g1);
+    // p(θ) = h00 g0 + h10 d0 + h01 g1 + h11 d1; p'(θ) = aθ² + bθ + c.
+    let a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1;
+    let b = -6.0 * g0 - 4.0 * d0 + 6.0 * g1 - 2.0 * d1;
+    let c = d0;
+    let p = |t: f64| {
+        let t2 = t * t;
+        let t3 = t2 * t;
+        (2.0 * t3 - 3.0 * t2 + 1.0) * g0 + (t3 - 2.0 * t2 + t) * d0 + (-2.0 * t3 + 3.0 * t2) * g1 + (t3 - t2) * d1
+    };
+    let mut roots = [f64::NAN; 2];
+    if a.abs() < 1e-300 {
+        if b != 0.0 {
+            roots[0] = -c / b;
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            roots = [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)];
+        }
+    }
+    roots.iter().any(|&r| r > 0.0 && r < 1.0 && p(r) < margin)
+}
+
+fn build_taylor(sys: &LinearSystem, x: &[f64; NX], alpha: &[[f64; NU]; MAX_NODES], nodes: usize, tau: f64, stats: &mut SolverStats) -> Result<Taylor, SolveError> {
+    let t = Taylor::build(sys, x, alpha, nodes, tau).ok_or(SolveError::Setup {
+        state: 0,
+        reason: "the Taylor series of a step did not converge; use a smaller step_s",
+    })?;
+    stats.rhs_evals += t.len as u64;
+    Ok(t)
+}
+
+/// `d v_j / dt` at `θ` from the θ-polynomials of the wheel inputs.
+fn poly_rate(vpoly: &[[f64; MAX_NODES]; 4], nodes: usize, theta: f64, tau: f64) -> [f64; 4] {
+    std::array::from_fn(|j| {
+        let mut d = 0.0;
+        for k in (1..nodes).rev() {
+            d = d * theta + k as f64 * vpoly[j][k];
+        }
+        d / tau
+    })
+}
+
+/// One full step with the precomputed propagator.
+#[inline]
+fn propagate(p: &Propagator, x: &[f64; NX], un: &[[f64; NU]; MAX_NODES], nodes: usize) -> [f64; NX] {
+    let mut out = [0.0; NX];
+    for r in 0..NX {
+        let row = &p.phi[r];
+        let mut acc = 0.0;
+        for j in 0..NX {
+            acc += row[j] * x[j];
+        }
+        let mut inp = 0.0;
+        for i in 0..nodes {
+            let w = &p.w[i][r];
+            let u = &un[i];
+            inp += (w[0] * u[0] + w[1] * u[1]) + (w[2] * u[2] + w[3] * u[3]);
+        }
+        out[r] = acc + inp + p.gh[r];
+    }
+    out
+}
+
+/// State and derived quantities at one instant.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Point {
+    pub x: [f64; NX],
+    pub dx: [f64; NX],
+    pub rbar: [f64; 4],
+    pub rbar_dot: [f64; 4],
+}
+
+/// Evaluates the road under the four wheels.
+pub(crate) struct Evaluator<'a> {
+    road: &'a Road,
+    speed: f64,
+    off: [f64; 4],
+    k_l: [f64; 4],
+    c_l: [f64; 4],
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(solver: &Solver, run: &RunInput<'a>) -> Self {
+        let da = solver.vehicle.wheelbase_m();
+        Self {
+            road: run.road,
+            speed: run.speed_m_s,
+            off: [0.0, 0.0, da, da],
+            k_l: solver.wp.k_l,
+            c_l: solver.wp.c_l,
+        }
+    }
+
+    /// Road height [m] and vertical velocity [m/s] under wheel `j` at time `t`.
+    pub fn road_at(&self, t: f64, j: usize, exact: Option<(u8, [f64; 4])>, side: Side) -> (f64, f64) {
+        let x = match exact {
+            Some((mask, xs)) if mask & (1 << j) != 0 => xs[j],
+            _ => self.speed * t - self.off[j],
+        };
+        let (z, dz) = self.road.track(j).eval(x, side);
+        (z, self.speed * dz)
+    }
+
+    /// Wheel input forces `v_j = k_L z_D + c_L z_D'` [N].
+    pub fn wheel_inputs(&self, t: f64, exact: Option<(u8, [f64; 4])>, side: Side, stats: &mut SolverStats) -> [f64; 4] {
+        stats.road_evals += 4;
+        std::array::from_fn(|j| {
+            let (z, zd) = self.road_at(t, j, exact, side);
+            self.k_l[j] * z + self.c_l[j] * zd
+        })
+    }
+}
+
+/// Accumulates the metrics of a run from points, intervals and events.
+pub(crate) struct Recorder {
+    pub wheels: [crate::metrics::WheelMetrics; 4],
+    flight_start: [Option<f64>; 4],
+    accel_sq_integral: f64,
+    pub body: crate::metrics::BodyMetrics,
+    pub energy: Option<EnergyAudit>,
+    events: Vec<ContactEvent>,
+}
+
+impl Recorder {
+    pub fn new(audit: bool) -> Self {
+        let mut wheels = [crate::metrics::WheelMetrics::default(); 4];
+        for w in &mut wheels {
+            w.stroke_max_m = f64::NEG_INFINITY;
+            w.stroke_min_m = f64::INFINITY;
+        }
+        Self {
+            wheels,
+            flight_start: [None; 4],
+            accel_sq_integral: 0.0,
+            body: Default::default(),
+            energy: audit.then(EnergyAudit::default),
+            events: Vec::new(),
+        }
+    }
+
+    pub fn r_peak(&mut self, j: usize, r: f64) {
+        if r > self.wheels[j].r_max_n {
+            self.wheels[j].r_max_n = r;
+        }
+    }
+
+    pub fn point(&mut self, _t: f64, p: &Point, s: ContactState, v: &Vehicle) {
+        for j in 0..4 {
+            if s.touches(j) {
+                self.r_peak(j, p.rbar[j].max(0.0));
+            }
+        }
+        let st = model::strokes(v, &p.x[..NQ]);
+        for j in 0..4 {
+            let w = &mut self.wheels[j];
+            w.stroke_max_m = w.stroke_max_m.max(st[j]);
+            w.stroke_min_m = w.stroke_min_m.min(st[j]);
+        }
+        let b = &mut self.body;
+        b.accel_peak_m_per_s2 = b.accel_peak_m_per_s2.max(p.dx[NQ].abs());
+        b.pitch_peak_rad = b.pitch_peak_rad.max(p.x[1].abs());
+        b.roll_peak_rad = b.roll_peak_rad.max(p.x[2].abs());
+    }
+
+    /// Contributions of the interval `[t0, t1]` with end points `p0`, `p1`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn interval(&mut self, t0: f64, p0: &Point, t1: f64, p1: &Point, _s: ContactState, v: &Vehicle, _wp: &WheelParams) {
+        let dt = t1 - t0;
+        let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
+        self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
+        // Interior extrema of slow quantities from cubic Hermite models.
+        let st0 = model::strokes(v, &p0.x[..NQ]);
+        let st1 = model::strokes(v, &p1.x[..NQ]);
+        let sr0 = model::strokes(v, &p0.x[NQ..]);
+        let sr1 = model::strokes(v, &p1.x[NQ..]);
+        for j in 0..4 {
+            let (lo, hi) = hermite_extrema(st0[j], sr0[j] * dt, st1[j], sr1[j] * dt);
+            let w = &mut self.wheels[j];
+            w.stroke_max_m = w.stroke_max_m.max(hi);
+            w.stroke_min_m = w.stroke_min_m.min(lo);
+        }
+        for (k, slot) in [(1usize, 0usize), (2, 1)] {
+            let (lo, hi) = hermite_extrema(p0.x[k], p0.x[NQ + k] * dt, p1.x[k], p1.x[NQ + k] * dt);
+            let peak = lo.abs().max(hi.abs());
+            if slot == 0 {
+                self.body.pitch_peak_rad = self.body.pitch_peak_rad.max(peak);
+            } else {
+                self.body.roll_peak_rad = self.body.roll_peak_rad.max(peak);
+            }
+        }
+    }
+
+    /// A contact switch of wheel `j` at `t`; `delta_m` is the tyre deflection `z_D - z_j'`.
+    pub fn event(&mut self, t: f64, j: usize, lift_off: bool, delta_m: f64, wp: &WheelParams) {
+        self.events.push(ContactEvent { t_s: t, wheel: j, lift_off });
+        let w = &mut self.wheels[j];
+        if lift_off {
+            w.lift_offs += 1;
+            if w.first_lift_off_s.is_none() {
+                w.first_lift_off_s = Some(t);
+            }
+            self.flight_start[j] = Some(t);
+        } else if let Some(t0) = self.flight_start[j].take() {
+            let d = t - t0;
+            w.t_lc_s += d;
+            w.longest_flight_s = w.longest_flight_s.max(d);
+        }
+        if let Some(e) = self.energy.as_mut() {
+            // Tyre spring energy: released when the wheel leaves, taken up when it lands.
+            let pe = 0.5 * wp.k_l[j] * delta_m * delta_m;
+            e.switch_release_j += if lift_off { pe } else { -pe };
+        }
+    }
+
+    pub fn finish(mut self, t_max: f64, r_static: &[f64; 4]) -> RunResult {
+        self.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
+        for j in 0..4 {
+            if let Some(t0) = self.flight_start[j].take() {
+                let d = t_max - t0;
+                let w = &mut self.wheels[j];
+                w.t_lc_s += d;
+                w.longest_flight_s = w.longest_flight_s.max(d);
+            }
+            let w = &mut self.wheels[j];
+            w.dynamic_load_coefficient = w.r_max_n / r_static[j];
+        }
+        self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
+        RunResult {
+            wheels: self.wheels,
+            body: self.body,
+            stats: SolverStats::default(),
+            energy: self.energy,
+            events: self.events,
+        }
+    }
+
+    /// Integrates the power terms over `[t, t + θ_end τ]` with 8-point Gauss-Legendre on the
+    /// dense output.
+    #[allow(clippy::too_many_arguments)]
+    pub fn energy_segment(&mut self, tay: &Taylor, theta_end: f64, vpoly: &[[f64; MAX_NODES]; 4], nodes: usize, v: &Vehicle, wp: &WheelParams, s: ContactState, ev: &Evaluator<'_>, t0: f64) {
+        let _ = v;
+        const GL_X: [f64; 4] = [0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363];
+        const GL_W: [f64; 4] = [0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763];
+        let len = theta_end * tay.tau;
+        let e = self.energy.as_mut().expect("audit on");
+        for (xi, wi) in GL_X.iter().zip(GL_W) {
+            for sgn in [-1.0, 1.0] {
+                let theta = theta_end * 0.5 * (1.0 + sgn * xi);
+                let x = tay.eval(theta);
+                let t = t0 + theta * tay.tau;
+                let weight = 0.5 * len * wi;
+                // Suspension damper dissipation.
+                let vr = model::strokes(v, &x[NQ..]);
+                for j in 0..4 {
+                    e.suspension_dissipation_j += weight * wp.c_t[j] * vr[j] * vr[j];
+                }
+                // Tyres: with the interpolated input v_j, R = v_j - k z' - c z'_dot.
+                let zt = model::tyre_points(v, &x[..NQ]);
+                let vt = model::tyre_points(v, &x[NQ..]);
+                for j in 0..4 {
+                    if !s.touches(j) {
+                        continue;
+                    }
+                    let mut vj = 0.0;
+                    for k in (0..nodes).rev() {
+                        vj = vj * theta + vpoly[j][k];
+                    }
+                    let r = vj - (wp.k_l[j] * zt[j] + wp.c_l[j] * vt[j]);
+                    let (_, zd_road) = ev.road_at(t, j, None, Side::After);
+                    e.road_work_j += weight * r * zd_road;
+                    let rel = zd_road - vt[j];
+                    e.tyre_dissipation_j += weight * wp.c_l[j] * rel * rel;
+                }
+            }
+        }
+    }
+}
+
+/// Kinetic and potential energy [J]; tyre springs count only for wheels in contact.
+fn mechanical_energy(v: &Vehicle, x: &[f64; NX], s: ContactState, z_road: &[f64; 4], wp: &WheelParams) -> (f64, f64) {
+    let m = [v.m_b, v.j_by, v.j_bx, v.m_c1, v.j_c1, v.m_c2, v.j_c2];
+    let ke: f64 = (0..NQ).map(|i| 0.5 * m[i] * x[NQ + i] * x[NQ + i]).sum();
+    let g = model::G_M_PER_S2;
+    let mut pe = g * (v.m_b * x[0] + v.m_c1 * x[3] + v.m_c2 * x[5]);
+    let st = model::strokes(v, &x[..NQ]);
+    for j in 0..4 {
+        pe += 0.5 * wp.k_t[j] * st[j] * st[j];
+    }
+    let zt = model::tyre_points(v, &x[..NQ]);
+    for j in 0..4 {
+        if s.touches(j) {
+            let d = z_road[j] - zt[j];
+            pe += 0.5 * wp.k_l[j] * d * d;
+        }
+    }
+    (ke, pe)
+}
+
+/// Minimum and maximum of the cubic Hermite interpolant with values `y0, y1` and scaled
+/// slopes `d0, d1` (`dy/dθ`) on `[0, 1]`, ends included.
+fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
+    let a = 6.0 * y0 + 3.0 * d0 - 6.0 * y1 + 3.0 * d1;
+    let b = -6.0 * y0 - 4.0 * d0 + 6.0 * y1 - 2.0 * d1;
+    let c = d0;
+    let p = |t: f64| {
+        let t2 = t * t;
+        let t3 = t2 * t;
+        (2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + t) * d0 + (-2.0 * t3 + 3.0 * t2) * y1 + (t3 - t2) * d1
+    };
+    let disc = b * b - 4.0 * a * c;
+    let roots = if a.abs() < 1e-300 {
+        [if b != 0.0 { -c / b } else { f64::NAN }, f64::NAN]
+    } else if disc >= 0.0 {
+        let sq = disc.sqrt();
+        [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)]
+    } else {
+        [f64::NAN; 2]
+    };
+    for r in roots {
+        if r > 0.0 && r < 1.0 {
+            let y = p(r);
+            lo = lo.min(y);
+            hi = hi.max(y);
+        }
+    }
+    (lo, hi)
+}

@@ -8,7 +8,11 @@ use crate::model::{self, ContactState, NQ, NX, axle_inputs};
 use crate::road::Side;
 use crate::solver::{Evaluator, Recorder, RunInput, Solver};
 
-pub(crate) fn run(solver: &mut Solver, run: &RunInput<'_>, dt: f64) -> Result<RunResult, SolveError> {
+pub(crate) fn run(
+    solver: &mut Solver,
+    run: &RunInput<'_>,
+    dt: f64,
+) -> Result<RunResult, SolveError> {
     let mut stats = SolverStats::default();
     let ev = Evaluator::new(solver, run);
     let vehicle = *solver.vehicle();
@@ -31,12 +35,16 @@ pub(crate) fn run(solver: &mut Solver, run: &RunInput<'_>, dt: f64) -> Result<Ru
             stats.rhs_evals += 1;
             sys.derivative(xx, &axle_inputs(&v))
         };
-        let add = |a: &[f64; NX], k: &[f64; NX], c: f64| -> [f64; NX] { std::array::from_fn(|i| a[i] + c * k[i]) };
+        let add = |a: &[f64; NX], k: &[f64; NX], c: f64| -> [f64; NX] {
+            std::array::from_fn(|i| a[i] + c * k[i])
+        };
         let k1 = f(t, &x, &mut stats);
         let k2 = f(t + 0.5 * tau, &add(&x, &k1, 0.5 * tau), &mut stats);
         let k3 = f(t + 0.5 * tau, &add(&x, &k2, 0.5 * tau), &mut stats);
         let k4 = f(t1, &add(&x, &k3, tau), &mut stats);
-        let x1: [f64; NX] = std::array::from_fn(|i| x[i] + tau / 6.0 * ((k1[i] + 2.0 * k2[i]) + (2.0 * k3[i] + k4[i])));
+        let x1: [f64; NX] = std::array::from_fn(|i| {
+            x[i] + tau / 6.0 * ((k1[i] + 2.0 * k2[i]) + (2.0 * k3[i] + k4[i]))
+        });
         stats.steps += 1;
         if !x1.iter().all(|v| v.is_finite()) {
             return Err(SolveError::NonFinite { t_s: t1 });
@@ -46,13 +54,22 @@ pub(crate) fn run(solver: &mut Solver, run: &RunInput<'_>, dt: f64) -> Result<Ru
         rec.interval(t, &pt, t1, &p1, s, &vehicle, &wp);
         let mut s_new = s;
         for j in 0..4 {
-            let violated = if s.touches(j) { p1.rbar[j] < 0.0 } else { p1.rbar[j] >= 0.0 };
+            let violated = if s.touches(j) {
+                p1.rbar[j] < 0.0
+            } else {
+                p1.rbar[j] >= 0.0
+            };
             if violated {
                 let (g0, g1) = (pt.rbar[j], p1.rbar[j]);
-                let frac = if g0 != g1 { (g0 / (g0 - g1)).clamp(0.0, 1.0) } else { 1.0 };
+                let frac = if g0 != g1 {
+                    (g0 / (g0 - g1)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
                 let t_e = t + frac * tau;
-                let delta = ev.road_at(t_e, j, None, Side::After).0 - model::tyre_points(&vehicle, &x1[..NQ])[j];
-                rec.event(t_e, j, s.touches(j), delta, &wp);
+                let delta = ev.road_at(t_e, j, None, Side::After).0
+                    - model::tyre_points(&vehicle, &x1[..NQ])[j];
+                rec.event(t_e, j, s.touches(j), delta, frac.min(1.0 - frac) * tau, &wp);
                 stats.events += 1;
                 s_new = s_new.flipped(j);
             }

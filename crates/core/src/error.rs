@@ -6,7 +6,9 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ParamError {
     /// The name is not a parameter of the model.
-    #[error("unknown vehicle parameter `{name}`: expected one of m_b, m_c1, m_c2, j_bx, j_by, j_c1, j_c2, k_tf, k_tr, c_tf, c_tr, k_lf, k_lr, c_lf, c_lr, a1, a2, b, c")]
+    #[error(
+        "unknown vehicle parameter `{name}`: expected one of m_b, m_c1, m_c2, j_bx, j_by, j_c1, j_c2, k_tf, k_tr, c_tf, c_tr, k_lf, k_lr, c_lf, c_lr, a1, a2, b, c"
+    )]
     UnknownParameter {
         /// The name that was given.
         name: String,
@@ -39,7 +41,9 @@ pub enum ParamError {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolveError {
     /// Contact switched so often that the solver would not advance (chattering).
-    #[error("contact chattering at t = {t_s} s: more than {max_events} contact events; the contact model has no unique solution here")]
+    #[error(
+        "contact chattering at t = {t_s} s: more than {max_events} contact events; the contact model has no unique solution here"
+    )]
     TooManyEvents {
         /// Time of the last event [s].
         t_s: f64,
@@ -47,7 +51,9 @@ pub enum SolveError {
         max_events: usize,
     },
     /// The state became NaN or infinite.
-    #[error("the state became non-finite at t = {t_s} s: check the vehicle parameters and the road")]
+    #[error(
+        "the state became non-finite at t = {t_s} s: check the vehicle parameters and the road"
+    )]
     NonFinite {
         /// Time at which it was detected [s].
         t_s: f64,

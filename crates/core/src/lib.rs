@@ -11,6 +11,8 @@
 #![deny(missing_docs)]
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 #![warn(unused_crate_dependencies)]
+// Index loops mirror the matrix equations they implement and fix the summation order.
+#![allow(clippy::needless_range_loop)]
 
 pub mod baseline;
 pub mod error;
@@ -27,7 +29,10 @@ mod taylor;
 pub mod vehicle;
 
 pub use error::{ParamError, SolveError};
-pub use metrics::{BodyMetrics, Column, ColumnKind, ContactEvent, EnergyAudit, RunResult, SolverStats, Value, WheelMetrics};
+pub use metrics::{
+    BodyMetrics, Column, ColumnKind, ContactEvent, EnergyAudit, RunResult, SolverStats, Value,
+    WheelMetrics,
+};
 pub use model::ContactState;
 pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine};
 pub use series::TimeSeries;

@@ -45,7 +45,9 @@ pub fn expm(a: &Mat<f64>) -> Mat<f64> {
     let a6 = &a4 * &a2;
     let ident = Mat::<f64>::identity(n, n);
     let comb = |c6: f64, c4: f64, c2: f64, c0: f64| {
-        Mat::from_fn(n, n, |i, j| c6 * a6[(i, j)] + c4 * a4[(i, j)] + c2 * a2[(i, j)] + c0 * ident[(i, j)])
+        Mat::from_fn(n, n, |i, j| {
+            c6 * a6[(i, j)] + c4 * a4[(i, j)] + c2 * a2[(i, j)] + c0 * ident[(i, j)]
+        })
     };
     let u_inner = &a6 * &comb(B[13], B[11], B[9], 0.0) + comb(B[7], B[5], B[3], B[1]);
     let u = &a1 * &u_inner;

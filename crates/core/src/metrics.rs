@@ -108,6 +108,9 @@ pub struct ContactEvent {
     pub wheel: usize,
     /// `true` for a lift-off, `false` for a touch-down.
     pub lift_off: bool,
+    /// Bound on the location error of the root [s]: `|Rbar_j| / |dRbar_j/dt|` at `t_s` on the
+    /// step's dense output (0 for a switch at a road kink, where `Rbar_j` jumps).
+    pub uncertainty_s: f64,
 }
 
 /// Type of a result column.
@@ -145,34 +148,117 @@ pub enum Value {
     U64(u64),
 }
 
-type WheelField = (&'static str, &'static str, &'static str, ColumnKind, fn(&WheelMetrics) -> Value);
+type WheelField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    ColumnKind,
+    fn(&WheelMetrics) -> Value,
+);
 
 const WHEEL_FIELDS: [WheelField; 8] = [
-    ("t_lc", "s", "total time of loss of contact", ColumnKind::F64, |w| Value::F64(Some(w.t_lc_s))),
-    ("lift_offs", "", "number of separate lift-offs", ColumnKind::U32, |w| Value::U32(w.lift_offs)),
-    ("longest_flight", "s", "longest single flight", ColumnKind::F64, |w| Value::F64(Some(w.longest_flight_s))),
-    ("first_lift_off", "s", "time of the first lift-off (null if none)", ColumnKind::F64, |w| Value::F64(w.first_lift_off_s)),
-    ("r_max", "n", "peak road reaction force", ColumnKind::F64, |w| Value::F64(Some(w.r_max_n))),
-    ("dlc", "", "dynamic load coefficient, peak over static reaction", ColumnKind::F64, |w| Value::F64(Some(w.dynamic_load_coefficient))),
-    ("stroke_max", "m", "largest suspension stroke (compression positive)", ColumnKind::F64, |w| Value::F64(Some(w.stroke_max_m))),
-    ("stroke_min", "m", "smallest suspension stroke", ColumnKind::F64, |w| Value::F64(Some(w.stroke_min_m))),
+    (
+        "t_lc",
+        "s",
+        "total time of loss of contact",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.t_lc_s)),
+    ),
+    (
+        "lift_offs",
+        "",
+        "number of separate lift-offs",
+        ColumnKind::U32,
+        |w| Value::U32(w.lift_offs),
+    ),
+    (
+        "longest_flight",
+        "s",
+        "longest single flight",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.longest_flight_s)),
+    ),
+    (
+        "first_lift_off",
+        "s",
+        "time of the first lift-off (null if none)",
+        ColumnKind::F64,
+        |w| Value::F64(w.first_lift_off_s),
+    ),
+    (
+        "r_max",
+        "n",
+        "peak road reaction force",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.r_max_n)),
+    ),
+    (
+        "dlc",
+        "",
+        "dynamic load coefficient, peak over static reaction",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.dynamic_load_coefficient)),
+    ),
+    (
+        "stroke_max",
+        "m",
+        "largest suspension stroke (compression positive)",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.stroke_max_m)),
+    ),
+    (
+        "stroke_min",
+        "m",
+        "smallest suspension stroke",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.stroke_min_m)),
+    ),
 ];
 
-type BodyField = (&'static str, &'static str, &'static str, fn(&BodyMetrics) -> f64);
+type BodyField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&BodyMetrics) -> f64,
+);
 
 const BODY_FIELDS: [BodyField; 4] = [
-    ("body_accel_peak_m_per_s2", "m/s^2", "peak absolute vertical acceleration of the body centre of mass", |b| b.accel_peak_m_per_s2),
-    ("body_accel_rms_m_per_s2", "m/s^2", "RMS vertical acceleration of the body centre of mass", |b| b.accel_rms_m_per_s2),
-    ("body_pitch_peak_rad", "rad", "peak absolute body pitch from the natural position", |b| b.pitch_peak_rad),
-    ("body_roll_peak_rad", "rad", "peak absolute body roll", |b| b.roll_peak_rad),
+    (
+        "body_accel_peak_m_per_s2",
+        "m/s^2",
+        "peak absolute vertical acceleration of the body centre of mass",
+        |b| b.accel_peak_m_per_s2,
+    ),
+    (
+        "body_accel_rms_m_per_s2",
+        "m/s^2",
+        "RMS vertical acceleration of the body centre of mass",
+        |b| b.accel_rms_m_per_s2,
+    ),
+    (
+        "body_pitch_peak_rad",
+        "rad",
+        "peak absolute body pitch from the natural position",
+        |b| b.pitch_peak_rad,
+    ),
+    (
+        "body_roll_peak_rad",
+        "rad",
+        "peak absolute body roll",
+        |b| b.roll_peak_rad,
+    ),
 ];
 
 type StatField = (&'static str, &'static str, fn(&SolverStats) -> u64);
 
 const STAT_FIELDS: [StatField; 4] = [
     ("solver_steps", "integration steps", |s| s.steps),
-    ("solver_rhs_evals", "right-hand-side evaluations", |s| s.rhs_evals),
-    ("solver_road_evals", "road profile evaluations", |s| s.road_evals),
+    ("solver_rhs_evals", "right-hand-side evaluations", |s| {
+        s.rhs_evals
+    }),
+    ("solver_road_evals", "road profile evaluations", |s| {
+        s.road_evals
+    }),
     ("solver_events", "located contact switches", |s| s.events),
 ];
 
@@ -263,7 +349,9 @@ mod tests {
         for (c, v) in cols.iter().zip(&vals) {
             let ok = matches!(
                 (c.kind, v),
-                (ColumnKind::F64, Value::F64(_)) | (ColumnKind::U32, Value::U32(_)) | (ColumnKind::U64, Value::U64(_))
+                (ColumnKind::F64, Value::F64(_))
+                    | (ColumnKind::U32, Value::U32(_))
+                    | (ColumnKind::U64, Value::U64(_))
             );
             assert!(ok, "{}", c.name);
         }

@@ -134,7 +134,13 @@ pub fn strokes(v: &Vehicle, q: &[f64]) -> [f64; 4] {
 
 /// Tyre test quantities `Rbar_j` [N] for road heights `z_d` [m] and road vertical velocities
 /// `zd_d` [m/s] under the wheels.
-pub fn tyre_test_forces(v: &Vehicle, q: &[f64], qd: &[f64], z_d: &[f64; 4], zd_d: &[f64; 4]) -> [f64; 4] {
+pub fn tyre_test_forces(
+    v: &Vehicle,
+    q: &[f64],
+    qd: &[f64],
+    z_d: &[f64; 4],
+    zd_d: &[f64; 4],
+) -> [f64; 4] {
     let p = WheelParams::of(v);
     let (zt, vt) = (tyre_points(v, q), tyre_points(v, qd));
     std::array::from_fn(|j| p.k_l[j] * (z_d[j] - zt[j]) + p.c_l[j] * (zd_d[j] - vt[j]))
@@ -177,12 +183,27 @@ pub struct MatrixForm {
 }
 
 /// Builds `K(s)` (pass stiffnesses) or `C(s)` (pass dampings) from the per-axle values.
-fn structural_matrix(v: &Vehicle, s: ContactState, kTf: f64, kTr: f64, kLf: f64, kLr: f64) -> [[f64; NQ]; NQ] {
+fn structural_matrix(
+    v: &Vehicle,
+    s: ContactState,
+    kTf: f64,
+    kTr: f64,
+    kLf: f64,
+    kLr: f64,
+) -> [[f64; NQ]; NQ] {
     let (a1, a2, b, c) = (v.a1, v.a2, v.b, v.c);
     let (s1, s2, s3, s4) = (s.s(0), s.s(1), s.s(2), s.s(3));
     let c2 = c * c;
     [
-        [2.0 * (kTf + kTr), 2.0 * (a1 * kTf - a2 * kTr), 0.0, -2.0 * kTf, 0.0, -2.0 * kTr, 0.0],
+        [
+            2.0 * (kTf + kTr),
+            2.0 * (a1 * kTf - a2 * kTr),
+            0.0,
+            -2.0 * kTf,
+            0.0,
+            -2.0 * kTr,
+            0.0,
+        ],
         [
             2.0 * (a1 * kTf - a2 * kTr),
             2.0 * (a1 * a1 * kTf + a2 * a2 * kTr),
@@ -192,11 +213,51 @@ fn structural_matrix(v: &Vehicle, s: ContactState, kTf: f64, kTr: f64, kLf: f64,
             2.0 * a2 * kTr,
             0.0,
         ],
-        [0.0, 0.0, 2.0 * c2 * (kTf + kTr), 0.0, -2.0 * c2 * kTf, 0.0, -2.0 * c2 * kTr],
-        [-2.0 * kTf, -2.0 * a1 * kTf, 0.0, 2.0 * kTf + (s1 + s2) * kLf, b * (s1 - s2) * kLf, 0.0, 0.0],
-        [0.0, 0.0, -2.0 * c2 * kTf, b * (s1 - s2) * kLf, 2.0 * c2 * kTf + b * b * (s1 + s2) * kLf, 0.0, 0.0],
-        [-2.0 * kTr, 2.0 * a2 * kTr, 0.0, 0.0, 0.0, 2.0 * kTr + (s3 + s4) * kLr, b * (s3 - s4) * kLr],
-        [0.0, 0.0, -2.0 * c2 * kTr, 0.0, 0.0, b * (s3 - s4) * kLr, 2.0 * c2 * kTr + b * b * (s3 + s4) * kLr],
+        [
+            0.0,
+            0.0,
+            2.0 * c2 * (kTf + kTr),
+            0.0,
+            -2.0 * c2 * kTf,
+            0.0,
+            -2.0 * c2 * kTr,
+        ],
+        [
+            -2.0 * kTf,
+            -2.0 * a1 * kTf,
+            0.0,
+            2.0 * kTf + (s1 + s2) * kLf,
+            b * (s1 - s2) * kLf,
+            0.0,
+            0.0,
+        ],
+        [
+            0.0,
+            0.0,
+            -2.0 * c2 * kTf,
+            b * (s1 - s2) * kLf,
+            2.0 * c2 * kTf + b * b * (s1 + s2) * kLf,
+            0.0,
+            0.0,
+        ],
+        [
+            -2.0 * kTr,
+            2.0 * a2 * kTr,
+            0.0,
+            0.0,
+            0.0,
+            2.0 * kTr + (s3 + s4) * kLr,
+            b * (s3 - s4) * kLr,
+        ],
+        [
+            0.0,
+            0.0,
+            -2.0 * c2 * kTr,
+            0.0,
+            0.0,
+            b * (s3 - s4) * kLr,
+            2.0 * c2 * kTr + b * b * (s3 + s4) * kLr,
+        ],
     ]
 }
 
@@ -214,7 +275,8 @@ impl MatrixForm {
     /// wheels.
     pub fn excitation(v: &Vehicle, s: ContactState, z_d: &[f64; 4], zd_d: &[f64; 4]) -> [f64; NQ] {
         let p = WheelParams::of(v);
-        let f: [f64; 4] = std::array::from_fn(|j| s.s(j) * (p.k_l[j] * z_d[j] + p.c_l[j] * zd_d[j]));
+        let f: [f64; 4] =
+            std::array::from_fn(|j| s.s(j) * (p.k_l[j] * z_d[j] + p.c_l[j] * zd_d[j]));
         let g = G_M_PER_S2;
         [
             -v.m_b * g,
@@ -261,6 +323,11 @@ pub struct LinearSystem {
     pub b: [[f64; NU]; NX],
     /// Constant gravity term `g` (14) [m/s^2, rad/s^2].
     pub g: [f64; NX],
+    /// Acceleration rows of `A` transposed and padded to 8: `a_low_t[j][i] = A[7 + i][j]`,
+    /// so that the hot loops run across rows in SIMD lanes with the same summation order.
+    pub(crate) a_low_t: [[f64; 8]; NX],
+    /// Acceleration rows of `B` transposed and padded: `b_low_t[c][i] = B[7 + i][c]`.
+    pub(crate) b_low_t: [[f64; 8]; NU],
 }
 
 impl LinearSystem {
@@ -290,21 +357,53 @@ impl LinearSystem {
         g[NQ] = -G_M_PER_S2;
         g[NQ + 3] = -G_M_PER_S2;
         g[NQ + 5] = -G_M_PER_S2;
-        Self { a, b, g }
+        let mut a_low_t = [[0.0; 8]; NX];
+        let mut b_low_t = [[0.0; 8]; NU];
+        for i in 0..NQ {
+            for j in 0..NX {
+                a_low_t[j][i] = a[NQ + i][j];
+            }
+            for c in 0..NU {
+                b_low_t[c][i] = b[NQ + i][c];
+            }
+        }
+        Self {
+            a,
+            b,
+            g,
+            a_low_t,
+            b_low_t,
+        }
+    }
+
+    /// `A_low x + B_low u` for the acceleration rows (padded to 8), summed over `j` in order.
+    #[inline(always)]
+    pub(crate) fn accel_rows(&self, x: &[f64; NX], u: Option<&[f64; NU]>) -> [f64; 8] {
+        let mut acc = [0.0; 8];
+        for j in 0..NX {
+            let xj = x[j];
+            let col = &self.a_low_t[j];
+            for i in 0..8 {
+                acc[i] += col[i] * xj;
+            }
+        }
+        if let Some(u) = u {
+            let bt = &self.b_low_t;
+            for i in 0..8 {
+                acc[i] += (bt[0][i] * u[0] + bt[1][i] * u[1]) + (bt[2][i] * u[2] + bt[3][i] * u[3]);
+            }
+        }
+        acc
     }
 
     /// `x' = A x + B u + g`.
+    #[inline]
     pub fn derivative(&self, x: &[f64; NX], u: &[f64; NU]) -> [f64; NX] {
         let mut dx = [0.0; NX];
         dx[..NQ].copy_from_slice(&x[NQ..]);
-        for i in NQ..NX {
-            let row = &self.a[i];
-            let mut acc = 0.0;
-            for j in 0..NX {
-                acc += row[j] * x[j];
-            }
-            let bu = (self.b[i][0] * u[0] + self.b[i][1] * u[1]) + (self.b[i][2] * u[2] + self.b[i][3] * u[3]);
-            dx[i] = acc + bu + self.g[i];
+        let acc = self.accel_rows(x, Some(u));
+        for i in 0..NQ {
+            dx[NQ + i] = acc[i] + self.g[NQ + i];
         }
         dx
     }
@@ -344,8 +443,18 @@ mod tests {
                 let dx = sys.derivative(&x, &axle_inputs(&vin));
                 for i in 0..NQ {
                     let scale = want.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-                    assert!(close(got[i], want[i], scale), "state {bits:04b} row {i}: {} vs {}", got[i], want[i]);
-                    assert!(close(dx[NQ + i], want[i], scale), "state {bits:04b} row {i}: {} vs {}", dx[NQ + i], want[i]);
+                    assert!(
+                        close(got[i], want[i], scale),
+                        "state {bits:04b} row {i}: {} vs {}",
+                        got[i],
+                        want[i]
+                    );
+                    assert!(
+                        close(dx[NQ + i], want[i], scale),
+                        "state {bits:04b} row {i}: {} vs {}",
+                        dx[NQ + i],
+                        want[i]
+                    );
                     assert_eq!(dx[i], qd[i]);
                 }
             }

@@ -48,7 +48,10 @@ pub fn modes(v: &Vehicle) -> Modes {
         .map(|k| {
             let w2 = s.column_vector()[k].max(0.0);
             let mut shape: [f64; NQ] = std::array::from_fn(|i| u[(i, k)] * inv_sqrt_m[i]);
-            let big = shape.iter().copied().fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
+            let big = shape
+                .iter()
+                .copied()
+                .fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
             for x in &mut shape {
                 *x /= big;
             }
@@ -62,7 +65,9 @@ pub fn modes(v: &Vehicle) -> Modes {
 
     let sys = LinearSystem::new(v, ContactState::ALL);
     let a = Mat::from_fn(NX, NX, |i, j| sys.a[i][j]);
-    let eig = a.eigenvalues().expect("eigenvalues of a 14x14 matrix converge");
+    let eig = a
+        .eigenvalues()
+        .expect("eigenvalues of a 14x14 matrix converge");
     let mut damped: Vec<DampedMode> = eig
         .iter()
         .filter(|l| l.im >= 0.0)
@@ -76,8 +81,12 @@ pub fn modes(v: &Vehicle) -> Modes {
         })
         .collect();
     damped.sort_by(|a, b| {
-        let ma = a.decay_rate_per_s.hypot(a.frequency_hz * std::f64::consts::TAU);
-        let mb = b.decay_rate_per_s.hypot(b.frequency_hz * std::f64::consts::TAU);
+        let ma = a
+            .decay_rate_per_s
+            .hypot(a.frequency_hz * std::f64::consts::TAU);
+        let mb = b
+            .decay_rate_per_s
+            .hypot(b.frequency_hz * std::f64::consts::TAU);
         ma.total_cmp(&mb)
     });
     Modes { undamped, damped }
@@ -92,10 +101,18 @@ mod tests {
         let m = modes(&Vehicle::gaz66());
         assert_eq!(m.undamped.len(), 7);
         // Body bounce and pitch near 1-2 Hz, axle hop near 6-10 Hz.
-        assert!(m.undamped[0].frequency_hz > 0.8 && m.undamped[0].frequency_hz < 2.5, "{:?}", m.undamped[0]);
+        assert!(
+            m.undamped[0].frequency_hz > 0.8 && m.undamped[0].frequency_hz < 2.5,
+            "{:?}",
+            m.undamped[0]
+        );
         assert!(m.undamped[6].frequency_hz > 5.0 && m.undamped[6].frequency_hz < 20.0);
         // The fastest decay is the tyre-damped axle roll, about 634 1/s (issue text).
-        let fastest = m.damped.iter().map(|d| d.decay_rate_per_s).fold(0.0, f64::max);
+        let fastest = m
+            .damped
+            .iter()
+            .map(|d| d.decay_rate_per_s)
+            .fold(0.0, f64::max);
         assert!(fastest > 500.0 && fastest < 800.0, "{fastest}");
         // Every mode decays.
         assert!(m.damped.iter().all(|d| d.decay_rate_per_s > 0.0));

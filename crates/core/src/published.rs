@@ -17,5 +17,9 @@ pub const SINE_TOLERANCE_S: f64 = 0.006;
 
 /// Published `T_LC` [s] of wheel `j` (0-based) at the table's speed index `i`.
 pub fn sine_t_lc_s(i: usize, j: usize) -> f64 {
-    if j < 2 { SINE_T_LC_FRONT_S[i] } else { SINE_T_LC_REAR_S[i] }
+    if j < 2 {
+        SINE_T_LC_FRONT_S[i]
+    } else {
+        SINE_T_LC_REAR_S[i]
+    }
 }

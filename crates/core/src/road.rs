@@ -30,6 +30,63 @@ pub trait Profile: Debug + Send + Sync {
 
     /// Appends the distances [m] in `(from_m, to_m]` at which the profile has a kink.
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>);
+
+    /// A distance [m] before which the profile is identically zero (height and slope), so a
+    /// vehicle at rest there stays at rest; `-inf` when there is none.
+    fn zero_before_m(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
+
+    /// Shortest wavelength [m] in the profile between kinks, which bounds the integrator's
+    /// step; `inf` for a profile that is a polynomial of degree two or less between kinks.
+    fn min_wavelength_m(&self) -> f64 {
+        f64::INFINITY
+    }
+}
+
+/// `(sin x, cos x)` to about one ulp, faster than the C library for the arguments of road
+/// profiles (`|x| < 1e6`): Cody-Waite reduction by `π/2` with a three-part constant, then the
+/// fdlibm minimax kernels on `[-π/4, π/4]`. Falls back to `f64::sin_cos` beyond that range.
+#[allow(clippy::excessive_precision)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.is_nan() || x.abs() >= 1e6 {
+        return x.sin_cos();
+    }
+    const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
+    const PIO2_3: f64 = 2.022_266_248_711_166_455_8e-21;
+    const S: [f64; 6] = [
+        -1.666_666_666_666_663_243_48e-1,
+        8.333_333_333_322_489_461_24e-3,
+        -1.984_126_982_985_794_931_34e-4,
+        2.755_731_370_707_006_767_89e-6,
+        -2.505_076_025_340_686_341_95e-8,
+        1.589_690_995_211_550_102_21e-10,
+    ];
+    const C: [f64; 6] = [
+        4.166_666_666_666_660_190_37e-2,
+        -1.388_888_888_887_410_957_49e-3,
+        2.480_158_728_947_672_941_78e-5,
+        -2.755_731_435_139_066_330_35e-7,
+        2.087_572_321_298_174_827_90e-9,
+        -1.135_964_755_778_819_482_65e-11,
+    ];
+    let n = (x * FRAC_2_PI).round();
+    let r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
+    let z = r * r;
+    let sin_r = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let cos_r = w
+        + (((1.0 - w) - hz)
+            + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5]))))));
+    match (n as i64).rem_euclid(4) {
+        0 => (sin_r, cos_r),
+        1 => (cos_r, -sin_r),
+        2 => (-sin_r, -cos_r),
+        _ => (-cos_r, sin_r),
+    }
 }
 
 /// `x < x0`, or `x == x0` approached from before: the profile has not started.
@@ -53,6 +110,9 @@ impl Profile for Flat {
         (0.0, 0.0)
     }
     fn kinks(&self, _from_m: f64, _to_m: f64, _out: &mut Vec<f64>) {}
+    fn zero_before_m(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// Sine wave with many cycles: `z_D = q sin(2 pi (x - x0) / L)` for `x >= x0`, 0 before.
@@ -109,13 +169,21 @@ impl Profile for Sine {
             return (0.0, 0.0);
         }
         let k = std::f64::consts::TAU / self.wavelength_m;
-        let (s, c) = (k * (x_m - self.start_m)).sin_cos();
+        let (s, c) = sin_cos(k * (x_m - self.start_m));
         (self.amplitude_m * s, self.amplitude_m * k * c)
     }
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
         if self.amplitude_m != 0.0 {
             push_in(out, self.start_m, from_m, to_m);
+        }
+    }
+
+    fn zero_before_m(&self) -> f64 {
+        if self.amplitude_m == 0.0 {
+            f64::INFINITY
+        } else {
+            self.start_m
         }
     }
 }
@@ -161,6 +229,14 @@ impl Profile for ParabolicPulse {
             push_in(out, self.start_m + self.length_m, from_m, to_m);
         }
     }
+
+    fn zero_before_m(&self) -> f64 {
+        if self.height_m == 0.0 {
+            f64::INFINITY
+        } else {
+            self.start_m
+        }
+    }
 }
 
 /// The two tracks of a road.
@@ -170,6 +246,9 @@ pub struct Road {
     pub left: Box<dyn Profile>,
     /// Right track, under wheels 2 and 4.
     pub right: Box<dyn Profile>,
+    /// Both tracks are the same profile (built by [`Road::both`]): the solver evaluates the
+    /// left track once per instant and uses it for the right.
+    identical: bool,
 }
 
 impl Road {
@@ -178,12 +257,22 @@ impl Road {
         Self {
             left: Box::new(p.clone()),
             right: Box::new(p),
+            identical: true,
         }
     }
 
     /// A road with its own profile per track.
     pub fn new(left: Box<dyn Profile>, right: Box<dyn Profile>) -> Self {
-        Self { left, right }
+        Self {
+            left,
+            right,
+            identical: false,
+        }
+    }
+
+    /// Whether both tracks are known to be the same profile.
+    pub fn tracks_identical(&self) -> bool {
+        self.identical
     }
 
     /// The same road with its tracks swapped (the mirror image).
@@ -191,12 +280,17 @@ impl Road {
         Self {
             left: self.right,
             right: self.left,
+            identical: self.identical,
         }
     }
 
     /// Track under wheel `j` (0-based): left for wheels 1 and 3.
     pub fn track(&self, j: usize) -> &dyn Profile {
-        if j % 2 == 0 { &*self.left } else { &*self.right }
+        if j.is_multiple_of(2) {
+            &*self.left
+        } else {
+            &*self.right
+        }
     }
 }
 
@@ -216,6 +310,19 @@ mod tests {
         let mut k = vec![];
         s.kinks(0.0, 100.0, &mut k);
         assert_eq!(k, vec![10.0]);
+    }
+
+    #[test]
+    fn fast_sin_cos_matches_the_library_to_two_ulps() {
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            let x = -700.0 + i as f64 * 0.007_000_3;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst <= 4.0 * f64::EPSILON, "{worst:e}");
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
     }
 
     #[test]

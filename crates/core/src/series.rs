@@ -48,7 +48,15 @@ impl TimeSeries {
         self.t_s.is_empty()
     }
 
-    fn record(&mut self, t: f64, x: &[f64; NX], dx: &[f64; NX], rbar: [f64; 4], s: ContactState, v: &Vehicle) {
+    fn record(
+        &mut self,
+        t: f64,
+        x: &[f64; NX],
+        dx: &[f64; NX],
+        rbar: [f64; 4],
+        s: ContactState,
+        v: &Vehicle,
+    ) {
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         let mut qdd = [0.0; NQ];
@@ -66,14 +74,32 @@ impl TimeSeries {
         self.next_k += 1;
     }
 
-    pub(crate) fn push(&mut self, t: f64, p: &crate::solver::Point, s: ContactState, v: &Vehicle, _wp: &WheelParams) {
+    pub(crate) fn push(
+        &mut self,
+        t: f64,
+        p: &crate::solver::Point,
+        s: ContactState,
+        v: &Vehicle,
+        _wp: &WheelParams,
+    ) {
         self.record(t, &p.x, &p.dx, p.rbar, s, v);
     }
 
     /// Samples due in `(t0, t1]` from the dense output of a step that starts at `t0` and has
     /// length `tau`.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn fill(&mut self, t0: f64, tau: f64, t1: f64, tay: &Taylor, s: ContactState, v: &Vehicle, wp: &WheelParams, vpoly: &[[f64; MAX_NODES]; 4], nodes: usize) {
+    pub(crate) fn fill(
+        &mut self,
+        t0: f64,
+        tau: f64,
+        t1: f64,
+        tay: &Taylor,
+        s: ContactState,
+        v: &Vehicle,
+        wp: &WheelParams,
+        vpoly: &[[f64; MAX_NODES]; 4],
+        nodes: usize,
+    ) {
         loop {
             let t = self.next_k as f64 * self.dt_s;
             if t > t1 || t > self.t_max_s * (1.0 + 1e-12) {

@@ -18,8 +18,6 @@
 //! the step is cut there, the contact state flips, and integration restarts from the switch.
 //! `T_LC` is the sum of the located flight intervals.
 
-use std::collections::HashMap;
-
 use faer::Mat;
 
 use crate::error::SolveError;
@@ -56,11 +54,26 @@ pub enum Method {
     },
 }
 
+/// How the tyre meets the road.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactModel {
+    /// The tyre can push but not pull: `R_Dj = max(0, Rbar_j)` (MODEL.md, the default).
+    Unilateral,
+    /// The classic always-in-contact linear model: `R_Dj = Rbar_j`, the tyre may pull.
+    /// `T_LC` still reports the time during which `Rbar_j < 0`.
+    Always,
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
     /// The integration method.
     pub method: Method,
+    /// Contact model.
+    pub contact: ContactModel,
+    /// Minimum steps per shortest road wavelength (exponential method): the step is halved
+    /// from `step_s` until `step <= λ_min / (V · points_per_wavelength)`.
+    pub points_per_wavelength: f64,
     /// Upper limit on contact events in one run (guards against chattering).
     pub max_events: usize,
     /// Compute the energy audit (slower; for checks).
@@ -76,6 +89,8 @@ impl Default for Settings {
                 step_s: DEFAULT_STEP_S,
                 nodes: DEFAULT_NODES,
             },
+            contact: ContactModel::Unilateral,
+            points_per_wavelength: 32.0,
             max_events: 100_000,
             energy_audit: false,
             series_dt_s: None,
@@ -159,10 +174,10 @@ pub struct RunInput<'a> {
 
 /// Precomputed discrete propagator of one contact state for the step `h`.
 struct Propagator {
-    sys: LinearSystem,
-    phi: [[f64; NX]; NX],
+    /// `Φ` transposed: `phi_t[j][r] = Φ[r][j]`.
+    phi_t: [[f64; NX]; NX],
     /// `W_i` per node, 14 x 4.
-    w: [[[f64; NU]; NX]; MAX_NODES],
+    w_t: [[[f64; NX]; NU]; MAX_NODES],
     gh: [f64; NX],
 }
 
@@ -188,8 +203,12 @@ pub struct Solver {
     theta: [f64; MAX_NODES],
     /// `vinv[k][i]`: θ^k coefficient of the Lagrange polynomial of node i.
     vinv: [[f64; MAX_NODES]; MAX_NODES],
-    props: [Option<Box<Propagator>>; 16],
-    systems: HashMap<u8, LinearSystem>,
+    /// Propagators per step length (bits of `h`) and contact state, built on first use.
+    props: Vec<(u64, [Option<Box<Propagator>>; 16])>,
+    /// `A(s)`, `B(s)`, `g` of all 16 contact states.
+    systems: Box<[LinearSystem; 16]>,
+    /// Whether the AVX2 build of the integrator may be used.
+    allow_simd: bool,
 }
 
 /// Gauss-Lobatto nodes on `[0, 1]` for `m` points.
@@ -250,8 +269,11 @@ impl Solver {
             r_static: statics::static_wheel_loads(vehicle),
             theta,
             vinv,
-            props: Default::default(),
-            systems: HashMap::new(),
+            props: Vec::new(),
+            allow_simd: true,
+            systems: Box::new(std::array::from_fn(|bits| {
+                LinearSystem::new(vehicle, ContactState(bits as u8))
+            })),
         })
     }
 
@@ -276,7 +298,10 @@ impl Solver {
     }
 
     /// Simulates one run and returns its time series when `series_dt_s` is set.
-    pub fn simulate_with_series(&mut self, run: &RunInput<'_>) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    pub fn simulate_with_series(
+        &mut self,
+        run: &RunInput<'_>,
+    ) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
         use crate::error::ParamError::Setting;
         if !(run.speed_m_s.is_finite() && run.speed_m_s > 0.0) {
             return Err(Setting {
@@ -296,7 +321,9 @@ impl Solver {
         }
         match self.settings.method {
             Method::Exponential { step_s, nodes } => self.run_exponential(run, step_s, nodes),
-            Method::FixedStepRk4 { dt_s } => crate::baseline::run(self, run, dt_s).map(|r| (r, None)),
+            Method::FixedStepRk4 { dt_s } => {
+                crate::baseline::run(self, run, dt_s).map(|r| (r, None))
+            }
         }
     }
 
@@ -308,15 +335,27 @@ impl Solver {
         self.x0
     }
 
-    pub(crate) fn system(&mut self, s: ContactState) -> &LinearSystem {
-        let v = self.vehicle;
-        self.systems.entry(s.0).or_insert_with(|| LinearSystem::new(&v, s))
+    pub(crate) fn system(&self, s: ContactState) -> &LinearSystem {
+        &self.systems[s.0 as usize]
     }
 
-    fn propagator(&mut self, s: ContactState, h: f64, nodes: usize, stats: &mut SolverStats) -> &Propagator {
-        if self.props[s.0 as usize].is_none() {
+    fn propagator(
+        &mut self,
+        s: ContactState,
+        h: f64,
+        nodes: usize,
+        stats: &mut SolverStats,
+    ) -> &Propagator {
+        let level = match self.props.iter().position(|(hb, _)| *hb == h.to_bits()) {
+            Some(i) => i,
+            None => {
+                self.props.push((h.to_bits(), Default::default()));
+                self.props.len() - 1
+            }
+        };
+        if self.props[level].1[s.0 as usize].is_none() {
             stats.propagators_built += 1;
-            let sys = LinearSystem::new(&self.vehicle, s);
+            let sys = self.systems[s.0 as usize].clone();
             let n = NX + NU * nodes + 1;
             let gcol = NX + NU * nodes;
             let z = Mat::from_fn(n, n, |i, j| {
@@ -338,11 +377,11 @@ impl Solver {
                 v * h
             });
             let e = linalg::expm(&z);
-            let mut phi = [[0.0; NX]; NX];
+            let mut phi_t = [[0.0; NX]; NX];
             let mut gh = [0.0; NX];
             for i in 0..NX {
                 for j in 0..NX {
-                    phi[i][j] = e[(i, j)];
+                    phi_t[j][i] = e[(i, j)];
                 }
                 gh[i] = e[(i, gcol)];
             }
@@ -363,9 +402,19 @@ impl Solver {
                     }
                 }
             }
-            self.props[s.0 as usize] = Some(Box::new(Propagator { sys, phi, w, gh }));
+            let mut w_t = [[[0.0; NX]; NU]; MAX_NODES];
+            for i in 0..nodes {
+                for r in 0..NX {
+                    for c in 0..NU {
+                        w_t[i][c][r] = w[i][r][c];
+                    }
+                }
+            }
+            self.props[level].1[s.0 as usize] = Some(Box::new(Propagator { phi_t, w_t, gh }));
         }
-        self.props[s.0 as usize].as_deref().expect("just built")
+        self.props[level].1[s.0 as usize]
+            .as_deref()
+            .expect("just built")
     }
 
     /// Kink stops of the road in `(0, t_max)`, grouped by exact time.
@@ -377,7 +426,9 @@ impl Solver {
         let mut buf = Vec::new();
         for j in 0..4 {
             buf.clear();
-            run.road.track(j).kinks(f64::NEG_INFINITY, v * run.t_max_s - off[j], &mut buf);
+            run.road
+                .track(j)
+                .kinks(f64::NEG_INFINITY, v * run.t_max_s - off[j], &mut buf);
             for &x in &buf {
                 let t = (x + off[j]) / v;
                 if t > 0.0 && t < run.t_max_s {
@@ -407,14 +458,76 @@ impl Solver {
         stops
     }
 
-    fn run_exponential(&mut self, run: &RunInput<'_>, h: f64, nodes: usize) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    /// Runs the exponential integrator, on the AVX2 build of the loop where the CPU has it.
+    ///
+    /// Both builds perform the same IEEE operations in the same order (Rust never contracts
+    /// `a * b + c` into a fused multiply-add), so they give the same bits; only the width of
+    /// the SIMD lanes differs. `tests/physics.rs` checks this.
+    fn run_exponential(
+        &mut self,
+        run: &RunInput<'_>,
+        h: f64,
+        nodes: usize,
+    ) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.allow_simd && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.run_exponential_avx2(run, h, nodes) };
+        }
+        self.run_exponential_impl(run, h, nodes)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_exponential_avx2(
+        &mut self,
+        run: &RunInput<'_>,
+        h: f64,
+        nodes: usize,
+    ) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+        self.run_exponential_impl(run, h, nodes)
+    }
+
+    /// Uses only the portable (baseline SSE2) build of the integrator. For checking that the
+    /// SIMD build gives the same bits.
+    #[doc(hidden)]
+    pub fn force_portable(&mut self) {
+        self.allow_simd = false;
+    }
+
+    #[inline(always)]
+    fn run_exponential_impl(
+        &mut self,
+        run: &RunInput<'_>,
+        h: f64,
+        nodes: usize,
+    ) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
         let mut stats = SolverStats::default();
+        // The road input is interpolated within a step: keep at least `points_per_wavelength`
+        // steps per shortest wavelength, halving `h` (so that few step lengths, and so few
+        // propagators, occur across a sweep).
+        let lambda = run
+            .road
+            .left
+            .min_wavelength_m()
+            .min(run.road.right.min_wavelength_m());
+        let mut h = h;
+        if lambda.is_finite() {
+            let need = lambda / (run.speed_m_s * self.settings.points_per_wavelength);
+            while h > need && h > 1e-6 {
+                h *= 0.5;
+            }
+        }
+        let always = self.settings.contact == ContactModel::Always;
         let stops = self.stops(run);
-        let mut ev = Evaluator::new(self, run);
+        let ev = Evaluator::new(self, run);
         let t_max = run.t_max_s;
         let mut t = 0.0;
         let mut x = self.x0;
+        // `s`: contact state of the dynamics; `c`: sign state of `Rbar_j` (equal to `s` in the
+        // unilateral model; in the always-in-contact model `s` stays all-in-contact).
         let mut s = ContactState::ALL;
+        let mut c = ContactState::ALL;
         let mut rec = Recorder::new(self.settings.energy_audit);
         if let Some(e) = rec.energy.as_mut() {
             let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);
@@ -422,7 +535,10 @@ impl Solver {
             e.kinetic_change_j = -ke;
             e.potential_change_j = -pe;
         }
-        let mut series = self.settings.series_dt_s.map(|dt| TimeSeries::new(dt, t_max));
+        let mut series = self
+            .settings
+            .series_dt_s
+            .map(|dt| TimeSeries::new(dt, t_max));
         let mut next_stop = 0usize;
         // Wheel inputs at the start of the step: v_j [N] and their channels.
         let mut v_start = ev.wheel_inputs(t, None, Side::After, &mut stats);
@@ -433,10 +549,56 @@ impl Solver {
         if let Some(ts) = series.as_mut() {
             ts.push(t, &pt, s, &self.vehicle, &self.wp);
         }
+        // A vehicle at rest on a road that is still flat under every wheel stays at rest
+        // (MODEL.md 10): jump to where the first profile starts.
+        if series.is_none() {
+            let da = self.vehicle.wheelbase_m();
+            let quiet = (0..4)
+                .map(|j| {
+                    (run.road.track(j).zero_before_m() + if j < 2 { 0.0 } else { da })
+                        / run.speed_m_s
+                })
+                .fold(f64::INFINITY, f64::min);
+            if quiet > 0.0 {
+                t = quiet.min(t_max);
+            }
+        }
         let theta = self.theta;
         let vinv = self.vinv;
+        let mut tay = Taylor::boxed();
         let max_events = self.settings.max_events;
         while t < t_max {
+            if let Some(st) = stops.get(next_stop).copied()
+                && st.t_s <= t
+            {
+                next_stop += 1;
+                // Past the kink: right-hand limits of the road, immediate switches.
+                v_start = ev.wheel_inputs(t, Some((st.mask, st.x_m)), Side::After, &mut stats);
+                pt = self.point(s, &x, &v_start, &[0.0; 4]);
+                let mut c_new = c;
+                for j in 0..4 {
+                    let violated = if c.touches(j) {
+                        pt.rbar[j] < 0.0
+                    } else {
+                        pt.rbar[j] >= 0.0
+                    };
+                    if violated {
+                        c_new = c_new.flipped(j);
+                        let delta = ev.road_at(t, j, None, Side::After).0
+                            - model::tyre_points(&self.vehicle, &x[..NQ])[j];
+                        let delta = if always { 0.0 } else { delta };
+                        rec.event(t, j, c.touches(j), delta, 0.0, &self.wp);
+                        stats.events += 1;
+                        just_switched |= 1 << j;
+                    }
+                }
+                c = c_new;
+                s = if always { ContactState::ALL } else { c };
+                pt = self.point(s, &x, &v_start, &[0.0; 4]);
+                rec.point(t, &pt, s, &self.vehicle);
+                fresh = st.mask | 0b1111;
+                continue;
+            }
             let (t_stop, stop) = match stops.get(next_stop) {
                 Some(st) => (st.t_s, Some(*st)),
                 None => (t_max, None),
@@ -448,7 +610,11 @@ impl Solver {
             let mut vn = [[0.0f64; 4]; MAX_NODES];
             vn[0] = v_start;
             for i in 1..nodes {
-                let ti = if i == nodes - 1 { t + tau } else { t + theta[i] * tau };
+                let ti = if i == nodes - 1 {
+                    t + tau
+                } else {
+                    t + theta[i] * tau
+                };
                 let (exact, side) = if i == nodes - 1 && !full {
                     (stop.map(|st| (st.mask, st.x_m)), Side::Before)
                 } else {
@@ -456,7 +622,13 @@ impl Solver {
                 };
                 vn[i] = ev.wheel_inputs(ti, exact, side, &mut stats);
             }
-            let un: [[f64; NU]; MAX_NODES] = std::array::from_fn(|i| if i < nodes { axle_inputs(&vn[i]) } else { [0.0; NU] });
+            let un: [[f64; NU]; MAX_NODES] = std::array::from_fn(|i| {
+                if i < nodes {
+                    axle_inputs(&vn[i])
+                } else {
+                    [0.0; NU]
+                }
+            });
             // θ-basis coefficients of the channels and of the wheel inputs.
             let mut alpha = [[0.0; NU]; MAX_NODES];
             let mut vpoly = [[0.0; MAX_NODES]; 4];
@@ -472,16 +644,15 @@ impl Solver {
                 vpoly[2][k] = alpha[k][2] + alpha[k][3];
                 vpoly[3][k] = alpha[k][2] - alpha[k][3];
             }
-            let mut taylor: Option<Taylor> = None;
+            let mut have_taylor = false;
             let x_end = if full && tau == h {
                 let p = self.propagator(s, h, nodes, &mut stats);
                 propagate(p, &x, &un, nodes)
             } else {
-                let sys = self.system(s).clone();
-                let tay = build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?;
-                let xe = tay.eval(1.0);
-                taylor = Some(tay);
-                xe
+                let sys = &self.systems[s.0 as usize];
+                build_taylor(sys, &x, &alpha, nodes, tau, &mut tay, &mut stats)?;
+                have_taylor = true;
+                tay.eval(1.0)
             };
             stats.steps += 1;
             let v_end = vn[nodes - 1];
@@ -497,30 +668,47 @@ impl Solver {
             // Decide per wheel whether the step needs the dense check.
             let mut check = 0u8;
             for j in 0..4 {
-                let sign = if s.touches(j) { 1.0 } else { -1.0 };
+                let sign = if c.touches(j) { 1.0 } else { -1.0 };
                 let g1 = sign * pt_end.rbar[j];
-                let violated = if s.touches(j) { pt_end.rbar[j] < 0.0 } else { pt_end.rbar[j] >= 0.0 };
-                let suspicious = (fresh | just_switched) & (1 << j) != 0
-                    || hermite_dips(sign * pt.rbar[j], sign * rbar_dot_start[j] * tau, g1, sign * pt_end.rbar_dot[j] * tau);
+                let violated = if c.touches(j) {
+                    pt_end.rbar[j] < 0.0
+                } else {
+                    pt_end.rbar[j] >= 0.0
+                };
+                let switched = just_switched & (1 << j) != 0;
+                let d0 = sign * rbar_dot_start[j] * tau;
+                // Right after a switch `g0` is zero by construction: what matters there is
+                // that `g` leaves zero in the consistent direction and does not come back.
+                let suspicious = fresh & (1 << j) != 0
+                    || (switched && d0 <= 0.0)
+                    || hermite_dips(
+                        (sign * pt.rbar[j]).max(0.0),
+                        d0,
+                        g1,
+                        sign * pt_end.rbar_dot[j] * tau,
+                        if switched { 0.0 } else { 0.25 },
+                    );
                 if violated || suspicious {
                     check |= 1 << j;
                 }
             }
-            let mut event: Option<(f64, u8)> = None;
+            let mut event: Option<(f64, u8, [f64; 4])> = None;
             if check != 0 {
-                if taylor.is_none() {
-                    let sys = self.system(s).clone();
-                    taylor = Some(build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?);
+                if !have_taylor {
+                    let sys = &self.systems[s.0 as usize];
+                    build_taylor(sys, &x, &alpha, nodes, tau, &mut tay, &mut stats)?;
+                    have_taylor = true;
                 }
-                let tay = taylor.as_ref().expect("built");
+                let tay = &*tay;
                 let mut first = f64::INFINITY;
                 let mut roots = [f64::INFINITY; 4];
+                let mut residual = [0.0; 4];
                 for j in 0..4 {
                     if check & (1 << j) == 0 {
                         continue;
                     }
                     let mut p = self.rbar_poly(tay, j, &vpoly[j][..nodes]);
-                    if !s.touches(j) {
+                    if !c.touches(j) {
                         // Airborne: violation is Rbar >= 0, i.e. -Rbar <= 0. Shift by the
                         // smallest amount so that `first_negative` catches Rbar = 0 exactly.
                         for c in p.c.iter_mut().take(p.len) {
@@ -529,10 +717,21 @@ impl Solver {
                         p.c[0] -= f64::MIN_POSITIVE;
                     }
                     let start_bad = just_switched & (1 << j) == 0 && p.eval(0.0) < 0.0;
-                    let root = if start_bad { Some(0.0) } else { p.first_negative(0.0, 16) };
+                    let root = if start_bad {
+                        Some(0.0)
+                    } else {
+                        p.first_negative(0.0, 8)
+                    };
                     if let Some(r) = root {
                         roots[j] = r;
                         first = first.min(r);
+                        // Time uncertainty of the located root: |Rbar| / |dRbar/dt| there.
+                        let (val, der) = p.eval2(r);
+                        residual[j] = if der != 0.0 {
+                            (val / der).abs() * tau
+                        } else {
+                            0.0
+                        };
                     }
                 }
                 if first.is_finite() {
@@ -540,13 +739,14 @@ impl Solver {
                     for j in 0..4 {
                         if roots[j] <= first + 1e-12 {
                             mask |= 1 << j;
+                            residual[j] += (roots[j] - first) * tau;
                         }
                     }
-                    event = Some((first, mask));
+                    event = Some((first, mask, residual));
                 }
             }
-            if let Some((theta_e, mask)) = event {
-                let tay = taylor.as_ref().expect("built");
+            if let Some((theta_e, mask, residual)) = event {
+                let tay = &*tay;
                 let x_e = tay.eval(theta_e);
                 let t_e = t + theta_e * tau;
                 let v_e = ev.wheel_inputs(t_e, None, Side::After, &mut stats);
@@ -555,24 +755,40 @@ impl Solver {
                 rec.interval(t, &pt, t_e, &pt_e, s, &self.vehicle, &self.wp);
                 self.track_peaks(&mut rec, tay, s, &pt, &pt_e, theta_e, &vpoly, nodes);
                 if rec.energy.is_some() {
-                    rec.energy_segment(tay, theta_e, &vpoly, nodes, &self.vehicle, &self.wp, s, &ev, t);
+                    rec.energy_segment(
+                        tay,
+                        theta_e,
+                        &vpoly,
+                        nodes,
+                        &self.vehicle,
+                        &self.wp,
+                        s,
+                        &ev,
+                        t,
+                    );
                 }
                 if let Some(ts) = series.as_mut() {
                     ts.fill(t, tau, t_e, tay, s, &self.vehicle, &self.wp, &vpoly, nodes);
                 }
-                let mut s_new = s;
+                let mut c_new = c;
                 for j in 0..4 {
                     if mask & (1 << j) != 0 {
-                        s_new = s_new.flipped(j);
-                        let delta = ev.road_at(t_e, j, None, Side::After).0 - model::tyre_points(&self.vehicle, &x_e[..NQ])[j];
-                        rec.event(t_e, j, s.touches(j), delta, &self.wp);
+                        c_new = c_new.flipped(j);
+                        let delta = ev.road_at(t_e, j, None, Side::After).0
+                            - model::tyre_points(&self.vehicle, &x_e[..NQ])[j];
+                        let delta = if always { 0.0 } else { delta };
+                        rec.event(t_e, j, c.touches(j), delta, residual[j], &self.wp);
                         stats.events += 1;
                     }
                 }
                 if stats.events as usize > max_events {
-                    return Err(SolveError::TooManyEvents { t_s: t_e, max_events });
+                    return Err(SolveError::TooManyEvents {
+                        t_s: t_e,
+                        max_events,
+                    });
                 }
-                s = s_new;
+                c = c_new;
+                s = if always { ContactState::ALL } else { c };
                 t = t_e;
                 x = x_e;
                 v_start = v_e;
@@ -586,25 +802,35 @@ impl Solver {
             let t_new = if full { t + tau } else { t_stop };
             rec.interval(t, &pt, t_new, &pt_end, s, &self.vehicle, &self.wp);
             rec.point(t_new, &pt_end, s, &self.vehicle);
-            if let Some(tay) = taylor.as_ref() {
-                self.track_peaks(&mut rec, tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
-            } else if peak_possible(&rec, s, &pt, &pt_end, &rbar_dot_start, tau) {
-                let sys = self.system(s).clone();
-                let tay = build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?;
+            if have_taylor {
                 self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
-                taylor = Some(tay);
+            } else if peak_possible(&rec, s, &pt, &pt_end, &rbar_dot_start, tau) {
+                let sys = &self.systems[s.0 as usize];
+                build_taylor(sys, &x, &alpha, nodes, tau, &mut tay, &mut stats)?;
+                have_taylor = true;
+                self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
             }
             if rec.energy.is_some() || series.is_some() {
-                if taylor.is_none() {
-                    let sys = self.system(s).clone();
-                    taylor = Some(build_taylor(&sys, &x, &alpha, nodes, tau, &mut stats)?);
+                if !have_taylor {
+                    let sys = &self.systems[s.0 as usize];
+                    build_taylor(sys, &x, &alpha, nodes, tau, &mut tay, &mut stats)?;
                 }
-                let tay = taylor.as_ref().expect("built");
+                let tay = &*tay;
                 if rec.energy.is_some() {
                     rec.energy_segment(tay, 1.0, &vpoly, nodes, &self.vehicle, &self.wp, s, &ev, t);
                 }
                 if let Some(ts) = series.as_mut() {
-                    ts.fill(t, tau, t_new, tay, s, &self.vehicle, &self.wp, &vpoly, nodes);
+                    ts.fill(
+                        t,
+                        tau,
+                        t_new,
+                        tay,
+                        s,
+                        &self.vehicle,
+                        &self.wp,
+                        &vpoly,
+                        nodes,
+                    );
                 }
             }
             t = t_new;
@@ -613,35 +839,14 @@ impl Solver {
             just_switched = 0;
             fresh = 0;
             v_start = v_end;
-            if !full {
-                if let Some(st) = stop {
-                    next_stop += 1;
-                    // Past the kink: right-hand limits of the road, immediate switches.
-                    v_start = ev.wheel_inputs(t, Some((st.mask, st.x_m)), Side::After, &mut stats);
-                    pt = self.point(s, &x, &v_start, &[0.0; 4]);
-                    let mut s_new = s;
-                    for j in 0..4 {
-                        let violated = if s.touches(j) { pt.rbar[j] < 0.0 } else { pt.rbar[j] >= 0.0 };
-                        if violated {
-                            s_new = s_new.flipped(j);
-                            let delta = ev.road_at(t, j, None, Side::After).0 - model::tyre_points(&self.vehicle, &x[..NQ])[j];
-                            rec.event(t, j, s.touches(j), delta, &self.wp);
-                            stats.events += 1;
-                            just_switched |= 1 << j;
-                        }
-                    }
-                    s = s_new;
-                    pt = self.point(s, &x, &v_start, &[0.0; 4]);
-                    rec.point(t, &pt, s, &self.vehicle);
-                    fresh = st.mask | 0b1111;
-                } else {
-                    break;
-                }
+            if !full && stop.is_none() {
+                break;
             }
         }
         let mut result = rec.finish(t_max, &self.r_static);
         if let Some(e) = result.energy.as_mut() {
-            let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(t_max, j, None, Side::Before).0);
+            let z_road: [f64; 4] =
+                std::array::from_fn(|j| ev.road_at(t_max, j, None, Side::Before).0);
             let (ke, pe) = mechanical_energy(&self.vehicle, &x, s, &z_road, &self.wp);
             e.kinetic_change_j += ke;
             e.potential_change_j += pe;
@@ -654,7 +859,13 @@ impl Solver {
     }
 
     /// State, derivative and tyre quantities at a point.
-    pub(crate) fn point(&mut self, s: ContactState, x: &[f64; NX], v: &[f64; 4], vdot: &[f64; 4]) -> Point {
+    pub(crate) fn point(
+        &self,
+        s: ContactState,
+        x: &[f64; NX],
+        v: &[f64; 4],
+        vdot: &[f64; 4],
+    ) -> Point {
         let u = axle_inputs(v);
         let dx = self.system(s).derivative(x, &u);
         let rbar = self.rbar(x, v);
@@ -670,8 +881,18 @@ impl Solver {
     /// `Rbar_j = v_j - (k_L z_j' + c_L z_j'')`.
     pub(crate) fn rbar(&self, x: &[f64; NX], v: &[f64; 4]) -> [f64; 4] {
         let b = self.vehicle.b;
-        let zt = [x[3] + b * x[4], x[3] - b * x[4], x[5] + b * x[6], x[5] - b * x[6]];
-        let vt = [x[10] + b * x[11], x[10] - b * x[11], x[12] + b * x[13], x[12] - b * x[13]];
+        let zt = [
+            x[3] + b * x[4],
+            x[3] - b * x[4],
+            x[5] + b * x[6],
+            x[5] - b * x[6],
+        ];
+        let vt = [
+            x[10] + b * x[11],
+            x[10] - b * x[11],
+            x[12] + b * x[13],
+            x[12] - b * x[13],
+        ];
         std::array::from_fn(|j| v[j] - (self.wp.k_l[j] * zt[j] + self.wp.c_l[j] * vt[j]))
     }
 
@@ -682,16 +903,31 @@ impl Solver {
     /// θ-polynomial of `Rbar_j` over a step.
     fn rbar_poly(&self, tay: &Taylor, j: usize, vpoly: &[f64]) -> Poly {
         let b = self.vehicle.b;
-        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let sgn = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
         let (iz, ipsi) = if j < 2 { (3, 4) } else { (5, 6) };
         let (k, c) = (self.wp.k_l[j], self.wp.c_l[j]);
-        let w = [(iz, k), (ipsi, k * sgn * b), (NQ + iz, c), (NQ + ipsi, c * sgn * b)];
+        let w = [
+            (iz, k),
+            (ipsi, k * sgn * b),
+            (NQ + iz, c),
+            (NQ + ipsi, c * sgn * b),
+        ];
         tay.scalar(&w, vpoly)
     }
 
     /// Refines the peak reaction force inside a step from its Taylor expansion.
     #[allow(clippy::too_many_arguments)]
-    fn track_peaks(&self, rec: &mut Recorder, tay: &Taylor, s: ContactState, p0: &Point, p1: &Point, theta_end: f64, vpoly: &[[f64; MAX_NODES]; 4], nodes: usize) {
+    fn track_peaks(
+        &self,
+        rec: &mut Recorder,
+        tay: &Taylor,
+        s: ContactState,
+        p0: &Point,
+        p1: &Point,
+        theta_end: f64,
+        vpoly: &[[f64; MAX_NODES]; 4],
+        nodes: usize,
+    ) {
         for j in 0..4 {
             if !s.touches(j) {
                 continue;
@@ -709,7 +945,14 @@ impl Solver {
 }
 
 /// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
-fn peak_possible(rec: &Recorder, s: ContactState, p0: &Point, p1: &Point, d0: &[f64; 4], tau: f64) -> bool {
+fn peak_possible(
+    rec: &Recorder,
+    s: ContactState,
+    p0: &Point,
+    p1: &Point,
+    d0: &[f64; 4],
+    tau: f64,
+) -> bool {
     (0..4).any(|j| {
         s.touches(j) && d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
             let est = p0.rbar[j].max(p1.rbar[j]) + 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
@@ -719,12 +962,12 @@ fn peak_possible(rec: &Recorder, s: ContactState, p0: &Point, p1: &Point, d0: &[
 }
 
 /// Whether a cubic with values `g0, g1 >= 0` and scaled slopes `d0, d1` (`dg/dθ`) comes
-/// within a quarter of its end values of zero inside `(0, 1)`.
-fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64) -> bool {
+/// within `margin_fraction` of its larger end value of zero inside `(0, 1)`.
+fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64, margin_fraction: f64) -> bool {
     if g0 < 0.0 || g1 < 0.0 {
         return true;
     }
-    let margin = 0.25 * g0.max(g1);
+    let margin = margin_fraction * g0.max(g1);
     // p(θ) = h00 g0 + h10 d0 + h01 g1 + h11 d1; p'(θ) = aθ² + bθ + c.
     let a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1;
     let b = -6.0 * g0 - 4.0 * d0 + 6.0 * g1 - 2.0 * d1;
@@ -732,7 +975,10 @@ fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64) -> bool {
     let p = |t: f64| {
         let t2 = t * t;
         let t3 = t2 * t;
-        (2.0 * t3 - 3.0 * t2 + 1.0) * g0 + (t3 - 2.0 * t2 + t) * d0 + (-2.0 * t3 + 3.0 * t2) * g1 + (t3 - t2) * d1
+        (2.0 * t3 - 3.0 * t2 + 1.0) * g0
+            + (t3 - 2.0 * t2 + t) * d0
+            + (-2.0 * t3 + 3.0 * t2) * g1
+            + (t3 - t2) * d1
     };
     let mut roots = [f64::NAN; 2];
     if a.abs() < 1e-300 {
@@ -749,45 +995,75 @@ fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64) -> bool {
     roots.iter().any(|&r| r > 0.0 && r < 1.0 && p(r) < margin)
 }
 
-fn build_taylor(sys: &LinearSystem, x: &[f64; NX], alpha: &[[f64; NU]; MAX_NODES], nodes: usize, tau: f64, stats: &mut SolverStats) -> Result<Taylor, SolveError> {
-    let t = Taylor::build(sys, x, alpha, nodes, tau).ok_or(SolveError::Setup {
-        state: 0,
-        reason: "the Taylor series of a step did not converge; use a smaller step_s",
-    })?;
-    stats.rhs_evals += t.len as u64;
-    Ok(t)
+fn build_taylor(
+    sys: &LinearSystem,
+    x: &[f64; NX],
+    alpha: &[[f64; NU]; MAX_NODES],
+    nodes: usize,
+    tau: f64,
+    out: &mut Taylor,
+    stats: &mut SolverStats,
+) -> Result<(), SolveError> {
+    if !out.build(sys, x, alpha, nodes, tau) {
+        return Err(SolveError::Setup {
+            state: 0,
+            reason: "the Taylor series of a step did not converge; use a smaller step_s",
+        });
+    }
+    stats.rhs_evals += out.len as u64;
+    Ok(())
 }
 
-/// `d v_j / dt` at `θ` from the θ-polynomials of the wheel inputs.
+/// `d v_j / dt` at `θ` from the θ-polynomials of the wheel inputs (θ = 0 and 1 directly).
 fn poly_rate(vpoly: &[[f64; MAX_NODES]; 4], nodes: usize, theta: f64, tau: f64) -> [f64; 4] {
     std::array::from_fn(|j| {
-        let mut d = 0.0;
-        for k in (1..nodes).rev() {
-            d = d * theta + k as f64 * vpoly[j][k];
-        }
+        let p = &vpoly[j];
+        let d = if theta == 0.0 {
+            p[1]
+        } else if theta == 1.0 {
+            let mut d = 0.0;
+            for (k, pk) in p.iter().enumerate().take(nodes).skip(1) {
+                d += k as f64 * pk;
+            }
+            d
+        } else {
+            let mut d = 0.0;
+            for k in (1..nodes).rev() {
+                d = d * theta + k as f64 * p[k];
+            }
+            d
+        };
         d / tau
     })
 }
 
 /// One full step with the precomputed propagator.
-#[inline]
-fn propagate(p: &Propagator, x: &[f64; NX], un: &[[f64; NU]; MAX_NODES], nodes: usize) -> [f64; NX] {
-    let mut out = [0.0; NX];
-    for r in 0..NX {
-        let row = &p.phi[r];
-        let mut acc = 0.0;
-        for j in 0..NX {
-            acc += row[j] * x[j];
+#[inline(always)]
+fn propagate(
+    p: &Propagator,
+    x: &[f64; NX],
+    un: &[[f64; NU]; MAX_NODES],
+    nodes: usize,
+) -> [f64; NX] {
+    // Column-wise so that rows run in SIMD lanes; per row the sums keep the order
+    // Σ_j Φ_rj x_j, then Σ_i ((W u)_0 + (W u)_1) + ((W u)_2 + (W u)_3).
+    let mut acc = [0.0; NX];
+    for j in 0..NX {
+        let xj = x[j];
+        let col = &p.phi_t[j];
+        for r in 0..NX {
+            acc[r] += col[r] * xj;
         }
-        let mut inp = 0.0;
-        for i in 0..nodes {
-            let w = &p.w[i][r];
-            let u = &un[i];
-            inp += (w[0] * u[0] + w[1] * u[1]) + (w[2] * u[2] + w[3] * u[3]);
-        }
-        out[r] = acc + inp + p.gh[r];
     }
-    out
+    let mut inp = [0.0; NX];
+    for i in 0..nodes {
+        let w = &p.w_t[i];
+        let u = &un[i];
+        for r in 0..NX {
+            inp[r] += (w[0][r] * u[0] + w[1][r] * u[1]) + (w[2][r] * u[2] + w[3][r] * u[3]);
+        }
+    }
+    std::array::from_fn(|r| acc[r] + inp[r] + p.gh[r])
 }
 
 /// State and derived quantities at one instant.
@@ -806,6 +1082,7 @@ pub(crate) struct Evaluator<'a> {
     off: [f64; 4],
     k_l: [f64; 4],
     c_l: [f64; 4],
+    identical: bool,
 }
 
 impl<'a> Evaluator<'a> {
@@ -817,11 +1094,18 @@ impl<'a> Evaluator<'a> {
             off: [0.0, 0.0, da, da],
             k_l: solver.wp.k_l,
             c_l: solver.wp.c_l,
+            identical: run.road.tracks_identical(),
         }
     }
 
     /// Road height [m] and vertical velocity [m/s] under wheel `j` at time `t`.
-    pub fn road_at(&self, t: f64, j: usize, exact: Option<(u8, [f64; 4])>, side: Side) -> (f64, f64) {
+    pub fn road_at(
+        &self,
+        t: f64,
+        j: usize,
+        exact: Option<(u8, [f64; 4])>,
+        side: Side,
+    ) -> (f64, f64) {
         let x = match exact {
             Some((mask, xs)) if mask & (1 << j) != 0 => xs[j],
             _ => self.speed * t - self.off[j],
@@ -831,12 +1115,27 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Wheel input forces `v_j = k_L z_D + c_L z_D'` [N].
-    pub fn wheel_inputs(&self, t: f64, exact: Option<(u8, [f64; 4])>, side: Side, stats: &mut SolverStats) -> [f64; 4] {
-        stats.road_evals += 4;
-        std::array::from_fn(|j| {
+    pub fn wheel_inputs(
+        &self,
+        t: f64,
+        exact: Option<(u8, [f64; 4])>,
+        side: Side,
+        stats: &mut SolverStats,
+    ) -> [f64; 4] {
+        let one = |j: usize| {
             let (z, zd) = self.road_at(t, j, exact, side);
             self.k_l[j] * z + self.c_l[j] * zd
-        })
+        };
+        if self.identical {
+            // Same profile on both tracks, same tyre per axle: the right wheels see exactly
+            // what the left ones see.
+            stats.road_evals += 2;
+            let (front, rear) = (one(0), one(2));
+            [front, front, rear, rear]
+        } else {
+            stats.road_evals += 4;
+            std::array::from_fn(one)
+        }
     }
 }
 
@@ -893,7 +1192,16 @@ impl Recorder {
 
     /// Contributions of the interval `[t0, t1]` with end points `p0`, `p1`.
     #[allow(clippy::too_many_arguments)]
-    pub fn interval(&mut self, t0: f64, p0: &Point, t1: f64, p1: &Point, _s: ContactState, v: &Vehicle, _wp: &WheelParams) {
+    pub fn interval(
+        &mut self,
+        t0: f64,
+        p0: &Point,
+        t1: f64,
+        p1: &Point,
+        _s: ContactState,
+        v: &Vehicle,
+        _wp: &WheelParams,
+    ) {
         let dt = t1 - t0;
         let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
         self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
@@ -920,8 +1228,21 @@ impl Recorder {
     }
 
     /// A contact switch of wheel `j` at `t`; `delta_m` is the tyre deflection `z_D - z_j'`.
-    pub fn event(&mut self, t: f64, j: usize, lift_off: bool, delta_m: f64, wp: &WheelParams) {
-        self.events.push(ContactEvent { t_s: t, wheel: j, lift_off });
+    pub fn event(
+        &mut self,
+        t: f64,
+        j: usize,
+        lift_off: bool,
+        delta_m: f64,
+        uncertainty_s: f64,
+        wp: &WheelParams,
+    ) {
+        self.events.push(ContactEvent {
+            t_s: t,
+            wheel: j,
+            lift_off,
+            uncertainty_s,
+        });
         let w = &mut self.wheels[j];
         if lift_off {
             w.lift_offs += 1;
@@ -942,7 +1263,8 @@ impl Recorder {
     }
 
     pub fn finish(mut self, t_max: f64, r_static: &[f64; 4]) -> RunResult {
-        self.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
+        self.events
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
         for j in 0..4 {
             if let Some(t0) = self.flight_start[j].take() {
                 let d = t_max - t0;
@@ -966,10 +1288,31 @@ impl Recorder {
     /// Integrates the power terms over `[t, t + θ_end τ]` with 8-point Gauss-Legendre on the
     /// dense output.
     #[allow(clippy::too_many_arguments)]
-    pub fn energy_segment(&mut self, tay: &Taylor, theta_end: f64, vpoly: &[[f64; MAX_NODES]; 4], nodes: usize, v: &Vehicle, wp: &WheelParams, s: ContactState, ev: &Evaluator<'_>, t0: f64) {
+    pub fn energy_segment(
+        &mut self,
+        tay: &Taylor,
+        theta_end: f64,
+        vpoly: &[[f64; MAX_NODES]; 4],
+        nodes: usize,
+        v: &Vehicle,
+        wp: &WheelParams,
+        s: ContactState,
+        ev: &Evaluator<'_>,
+        t0: f64,
+    ) {
         let _ = v;
-        const GL_X: [f64; 4] = [0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363];
-        const GL_W: [f64; 4] = [0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763];
+        const GL_X: [f64; 4] = [
+            0.1834346424956498,
+            0.525532409916329,
+            0.7966664774136267,
+            0.9602898564975363,
+        ];
+        const GL_W: [f64; 4] = [
+            0.362683783378362,
+            0.3137066458778873,
+            0.2223810344533745,
+            0.1012285362903763,
+        ];
         let len = theta_end * tay.tau;
         let e = self.energy.as_mut().expect("audit on");
         for (xi, wi) in GL_X.iter().zip(GL_W) {
@@ -1006,7 +1349,13 @@ impl Recorder {
 }
 
 /// Kinetic and potential energy [J]; tyre springs count only for wheels in contact.
-fn mechanical_energy(v: &Vehicle, x: &[f64; NX], s: ContactState, z_road: &[f64; 4], wp: &WheelParams) -> (f64, f64) {
+fn mechanical_energy(
+    v: &Vehicle,
+    x: &[f64; NX],
+    s: ContactState,
+    z_road: &[f64; 4],
+    wp: &WheelParams,
+) -> (f64, f64) {
     let m = [v.m_b, v.j_by, v.j_bx, v.m_c1, v.j_c1, v.m_c2, v.j_c2];
     let ke: f64 = (0..NQ).map(|i| 0.5 * m[i] * x[NQ + i] * x[NQ + i]).sum();
     let g = model::G_M_PER_S2;
@@ -1029,13 +1378,20 @@ fn mechanical_energy(v: &Vehicle, x: &[f64; NX], s: ContactState, z_road: &[f64;
 /// slopes `d0, d1` (`dy/dθ`) on `[0, 1]`, ends included.
 fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
+    if d0 * d1 > 0.0 {
+        // Same slope sign at both ends: the step has no interior extremum worth resolving.
+        return (lo, hi);
+    }
     let a = 6.0 * y0 + 3.0 * d0 - 6.0 * y1 + 3.0 * d1;
     let b = -6.0 * y0 - 4.0 * d0 + 6.0 * y1 - 2.0 * d1;
     let c = d0;
     let p = |t: f64| {
         let t2 = t * t;
         let t3 = t2 * t;
-        (2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + t) * d0 + (-2.0 * t3 + 3.0 * t2) * y1 + (t3 - t2) * d1
+        (2.0 * t3 - 3.0 * t2 + 1.0) * y0
+            + (t3 - 2.0 * t2 + t) * d0
+            + (-2.0 * t3 + 3.0 * t2) * y1
+            + (t3 - t2) * d1
     };
     let disc = b * b - 4.0 * a * c;
     let roots = if a.abs() < 1e-300 {

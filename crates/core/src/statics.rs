@@ -37,7 +37,12 @@ mod tests {
         let q0 = equilibrium(&Vehicle::gaz66());
         let want = [-0.0351, 0.0005, 0.0, -0.0111, 0.0, -0.0099, 0.0];
         for i in 0..NQ {
-            assert!((q0[i] - want[i]).abs() < 0.5e-4, "q0[{i}] = {} vs {}", q0[i], want[i]);
+            assert!(
+                (q0[i] - want[i]).abs() < 0.5e-4,
+                "q0[{i}] = {} vs {}",
+                q0[i],
+                want[i]
+            );
         }
     }
 
@@ -47,10 +52,20 @@ mod tests {
         let r = static_wheel_loads(&v);
         let total: f64 = r.iter().sum();
         let weight = (v.m_b + v.m_c1 + v.m_c2) * model::G_M_PER_S2;
-        assert!((total - weight).abs() < 1e-8 * weight, "{total} vs {weight}");
+        assert!(
+            (total - weight).abs() < 1e-8 * weight,
+            "{total} vs {weight}"
+        );
         assert_eq!(r[0], r[1]);
         let x0 = initial_state(&v);
-        let acc = model::accelerations(&v, ContactState::ALL, &x0[..NQ], &[0.0; NQ], &[0.0; 4], &[0.0; 4]);
+        let acc = model::accelerations(
+            &v,
+            ContactState::ALL,
+            &x0[..NQ],
+            &[0.0; NQ],
+            &[0.0; 4],
+            &[0.0; 4],
+        );
         assert!(acc.iter().all(|a| a.abs() < 1e-9), "{acc:?}");
     }
 }

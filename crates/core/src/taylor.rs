@@ -26,15 +26,30 @@ pub struct Taylor {
 }
 
 impl Taylor {
-    /// Expands the solution from `x` over a step of length `tau` with input coefficients
-    /// `alpha[n][channel]` (θ-basis, `n < nodes`). Returns `None` when the series does not
-    /// converge within [`MAX_TERMS`] terms.
-    pub fn build(sys: &LinearSystem, x: &[f64; NX], alpha: &[[f64; NU]; MAX_NODES], nodes: usize, tau: f64) -> Option<Self> {
-        let mut t = Taylor {
+    /// A zeroed buffer to expand into.
+    pub fn boxed() -> Box<Self> {
+        Box::new(Taylor {
             b: [[0.0; NX]; MAX_TERMS],
             len: 0,
-            tau,
-        };
+            tau: 0.0,
+        })
+    }
+
+    /// Expands the solution from `x` over a step of length `tau` with input coefficients
+    /// `alpha[n][channel]` (θ-basis, `n < nodes`) into `self`, reusing its storage. Returns
+    /// `false` when the series does not converge within [`MAX_TERMS`] terms.
+    #[inline]
+    pub fn build(
+        &mut self,
+        sys: &LinearSystem,
+        x: &[f64; NX],
+        alpha: &[[f64; NU]; MAX_NODES],
+        nodes: usize,
+        tau: f64,
+    ) -> bool {
+        let t = self;
+        t.tau = tau;
+        t.len = 0;
         t.b[0] = *x;
         let mut scale = x.map(f64::abs);
         let mut quiet = 0;
@@ -45,21 +60,14 @@ impl Taylor {
             for i in 0..NQ {
                 next[i] = f * prev[NQ + i];
             }
-            for i in NQ..NX {
-                let row = &sys.a[i];
-                let mut acc = 0.0;
-                for j in 0..NX {
-                    acc += row[j] * prev[j];
-                }
-                if n < nodes {
-                    let a = &alpha[n];
-                    let bi = &sys.b[i];
-                    acc += (bi[0] * a[0] + bi[1] * a[1]) + (bi[2] * a[2] + bi[3] * a[3]);
-                }
-                if n == 0 {
-                    acc += sys.g[i];
-                }
-                next[i] = f * acc;
+            let acc = sys.accel_rows(&prev, if n < nodes { Some(&alpha[n]) } else { None });
+            for i in 0..NQ {
+                let a = if n == 0 {
+                    acc[i] + sys.g[NQ + i]
+                } else {
+                    acc[i]
+                };
+                next[NQ + i] = f * a;
             }
             t.b[n + 1] = next;
             let mut small = true;
@@ -76,16 +84,17 @@ impl Taylor {
                 quiet += 1;
                 if quiet == 2 {
                     t.len = n + 2;
-                    return Some(t);
+                    return true;
                 }
             } else {
                 quiet = 0;
             }
         }
-        None
+        false
     }
 
     /// State at `θ` (`s = θ τ`).
+    #[inline]
     pub fn eval(&self, theta: f64) -> [f64; NX] {
         let mut out = self.b[self.len - 1];
         for n in (0..self.len - 1).rev() {

@@ -129,7 +129,10 @@ impl Vehicle {
 
     /// SI unit of a parameter, `None` for an unknown name.
     pub fn unit_of(name: &str) -> Option<&'static str> {
-        TABLE.iter().find(|(n, _, _)| *n == name).map(|(_, u, _)| *u)
+        TABLE
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .map(|(_, u, _)| *u)
     }
 
     fn slot_mut(&mut self, name: &str) -> Option<&mut f64> {

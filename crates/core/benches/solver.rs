@@ -1,0 +1,115 @@
+//! Work-precision benchmark of the core solver (`make bench`).
+//!
+//! The sine road of the published table over 200 speeds from 40 to 90 km/h, `t_max` 5 s,
+//! single thread. For each setting: simulations per second and the worst `T_LC` error over
+//! all speeds and wheels against the solver's own tightest setting, all in one run. The
+//! fixed-step RK4 baseline at `dt = 1e-4 s` is measured in the same run for comparison.
+
+use std::time::Instant;
+
+use ridesweep_core::published::SINE_ROAD;
+use ridesweep_core::{Road, RunInput, RunResult, Settings, Sine, Solver, Vehicle};
+
+fn sweep(settings: Settings, speeds: &[f64]) -> (Vec<RunResult>, f64) {
+    let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("valid settings");
+    let (q, l, t0, t_max) = SINE_ROAD;
+    let roads: Vec<Road> = speeds
+        .iter()
+        .map(|v| Road::both(Sine::new(q, l, v * t0).expect("valid road")))
+        .collect();
+    // Warm the propagator cache outside the timing, as a sweep would.
+    let _ = solver.simulate(&RunInput {
+        road: &roads[roads.len() / 2],
+        speed_m_s: speeds[speeds.len() / 2],
+        t_max_s: t_max,
+    });
+    let mut best = f64::INFINITY;
+    let mut out = Vec::new();
+    let reps = 3;
+    for _ in 0..reps {
+        let start = Instant::now();
+        out = speeds
+            .iter()
+            .zip(&roads)
+            .map(|(&v, road)| {
+                solver
+                    .simulate(&RunInput {
+                        road,
+                        speed_m_s: v,
+                        t_max_s: t_max,
+                    })
+                    .expect("run succeeds")
+            })
+            .collect();
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    (out, speeds.len() as f64 / best)
+}
+
+fn worst_error(a: &[RunResult], reference: &[RunResult]) -> (f64, usize, usize) {
+    let mut worst = (0.0, 0, 0);
+    for (i, (x, y)) in a.iter().zip(reference).enumerate() {
+        for j in 0..4 {
+            let e = (x.wheels[j].t_lc_s - y.wheels[j].t_lc_s).abs();
+            if e > worst.0 {
+                worst = (e, i, j);
+            }
+        }
+    }
+    worst
+}
+
+fn main() {
+    let n = 200;
+    let speeds: Vec<f64> = (0..n)
+        .map(|i| (40.0 + 50.0 * i as f64 / (n - 1) as f64) / 3.6)
+        .collect();
+    println!(
+        "core solver: sine road (q = 0.065 m, L = 7 m, t0 = 0.5 s), 200 speeds 40..90 km/h, t_max = 5 s, 1 thread"
+    );
+    let (reference, _) = sweep(Settings::exponential(0.0005, 8), &speeds);
+    println!("reference: exponential integrator, step 0.5 ms, 8 nodes\n");
+    println!(
+        "{:<38} {:>12} {:>16} {:>10} {:>8}",
+        "setting", "sims/s", "worst T_LC err s", "at km/h", "steps"
+    );
+    let mut rows: Vec<(String, Settings)> = vec![
+        (
+            "exponential h=8 ms, 5 nodes".into(),
+            Settings::exponential(0.008, 5),
+        ),
+        (
+            "exponential h=4 ms, 5 nodes (default)".into(),
+            Settings::default(),
+        ),
+        (
+            "exponential h=4 ms, 4 nodes".into(),
+            Settings::exponential(0.004, 4),
+        ),
+        (
+            "exponential h=2 ms, 5 nodes".into(),
+            Settings::exponential(0.002, 5),
+        ),
+        (
+            "exponential h=1 ms, 6 nodes".into(),
+            Settings::exponential(0.001, 6),
+        ),
+    ];
+    rows.push((
+        "baseline RK4 fixed dt=1e-4 s".into(),
+        Settings::fixed_step(1e-4),
+    ));
+    rows.push((
+        "baseline RK4 fixed dt=1e-3 s".into(),
+        Settings::fixed_step(1e-3),
+    ));
+    for (name, settings) in rows {
+        let (res, rate) = sweep(settings, &speeds);
+        let (err, i, _) = worst_error(&res, &reference);
+        let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / res.len() as u64;
+        println!(
+            "{name:<38} {rate:>12.0} {err:>16.3e} {:>10.2} {steps:>8}",
+            speeds[i] * 3.6
+        );
+    }
+}

@@ -1,0 +1,363 @@
+//! Physics checks of the solver against known answers: the published table (MODEL.md 9) and
+//! the independent checks of MODEL.md 10 (linear frequency response, rest, convergence,
+//! energy balance, mirror symmetry), plus root-location accuracy and SIMD/portable identity.
+#![allow(clippy::needless_range_loop)]
+
+use faer::Mat;
+use ridesweep_core::model::{ContactState, MatrixForm, NQ};
+use ridesweep_core::published::{self, SINE_ROAD, SINE_SPEEDS_KMH};
+use ridesweep_core::solver::ContactModel;
+use ridesweep_core::{
+    ParabolicPulse, Profile, Road, RunInput, RunResult, Settings, Side, Sine, Solver, Vehicle,
+};
+
+fn sine_road(speed_m_s: f64) -> Road {
+    let (q, l, t0, _) = SINE_ROAD;
+    Road::both(Sine::new(q, l, speed_m_s * t0).unwrap())
+}
+
+fn run(solver: &mut Solver, road: &Road, speed_m_s: f64, t_max_s: f64) -> RunResult {
+    solver
+        .simulate(&RunInput {
+            road,
+            speed_m_s,
+            t_max_s,
+        })
+        .unwrap()
+}
+
+fn run_sine(solver: &mut Solver, kmh: f64) -> RunResult {
+    let v = kmh / 3.6;
+    run(solver, &sine_road(v), v, SINE_ROAD.3)
+}
+
+#[test]
+fn published_sine_table_within_6_ms_and_zeros_exact() {
+    let mut solver = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    for (i, &kmh) in SINE_SPEEDS_KMH.iter().enumerate() {
+        let r = run_sine(&mut solver, kmh);
+        for j in 0..4 {
+            let want = published::sine_t_lc_s(i, j);
+            let got = r.wheels[j].t_lc_s;
+            if want == 0.0 {
+                assert_eq!(got, 0.0, "{kmh} km/h wheel {}", j + 1);
+                assert_eq!(r.wheels[j].lift_offs, 0);
+            } else {
+                assert!(
+                    (got - want).abs() <= published::SINE_TOLERANCE_S,
+                    "{kmh} km/h wheel {}: {got} vs {want}",
+                    j + 1
+                );
+            }
+        }
+    }
+}
+
+/// Steady-state response `Q(w) = (K - w^2 M + i w C)^-1 F(w)` of the always-in-contact model to
+/// per-wheel road inputs `z_Dj = q_j sin(w (t - t_j))`, as the real 14 x 14 system of real and
+/// imaginary parts. Returns `(Re Q, Im Q)` with `q(t) = q0 + Im(Q e^{iwt})`.
+fn frequency_response(v: &Vehicle, w: f64, q: [f64; 4], t_j: [f64; 4]) -> ([f64; NQ], [f64; NQ]) {
+    let mf = MatrixForm::new(v, ContactState::ALL);
+    let kl = [v.k_lf, v.k_lf, v.k_lr, v.k_lr];
+    let cl = [v.c_lf, v.c_lf, v.c_lr, v.c_lr];
+    // Complex force amplitudes per generalised coordinate: wheel j adds (k + i w c) Z_j with
+    // Z_j = q_j e^{-i w t_j} to its axle's heave row and +-b times that to its roll row.
+    let mut f_re = [0.0; NQ];
+    let mut f_im = [0.0; NQ];
+    for j in 0..4 {
+        let (zr, zi) = (q[j] * (w * t_j[j]).cos(), -q[j] * (w * t_j[j]).sin());
+        let (fr, fi) = (kl[j] * zr - w * cl[j] * zi, kl[j] * zi + w * cl[j] * zr);
+        let (rz, rpsi) = if j < 2 { (3, 4) } else { (5, 6) };
+        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        f_re[rz] += fr;
+        f_im[rz] += fi;
+        f_re[rpsi] += sgn * v.b * fr;
+        f_im[rpsi] += sgn * v.b * fi;
+    }
+    let n = NQ;
+    let a = Mat::from_fn(2 * n, 2 * n, |i, j| {
+        let (bi, bj) = (i / n, j / n);
+        let (ii, jj) = (i % n, j % n);
+        let kmw = mf.k[ii][jj] - if ii == jj { w * w * mf.m[ii] } else { 0.0 };
+        let wc = w * mf.c[ii][jj];
+        match (bi, bj) {
+            (0, 0) | (1, 1) => kmw,
+            (0, 1) => -wc,
+            _ => wc,
+        }
+    });
+    let rhs: Vec<f64> = f_re.iter().chain(f_im.iter()).copied().collect();
+    let sol = ridesweep_core::linalg::solve(&a, &rhs);
+    (
+        std::array::from_fn(|i| sol[i]),
+        std::array::from_fn(|i| sol[n + i]),
+    )
+}
+
+#[test]
+fn always_in_contact_mode_reproduces_the_linear_frequency_response() {
+    let v = Vehicle::gaz66();
+    let speed = 60.0 / 3.6;
+    let (ql, qr, lam) = (0.03, 0.012, 5.0);
+    let (x0l, x0r) = (2.0, 3.1);
+    let road = Road::new(
+        Box::new(Sine::new(ql, lam, x0l).unwrap()),
+        Box::new(Sine::new(qr, lam, x0r).unwrap()),
+    );
+    let t_max = 40.0;
+    let settings = Settings {
+        contact: ContactModel::Always,
+        series_dt_s: Some(0.01),
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&v, settings).unwrap();
+    let (_, series) = solver
+        .simulate_with_series(&RunInput {
+            road: &road,
+            speed_m_s: speed,
+            t_max_s: t_max,
+        })
+        .unwrap();
+    let series = series.unwrap();
+    let w = std::f64::consts::TAU * speed / lam;
+    let da = v.wheelbase_m();
+    let t_j = [
+        x0l / speed,
+        x0r / speed,
+        (x0l + da) / speed,
+        (x0r + da) / speed,
+    ];
+    let (qre, qim) = frequency_response(&v, w, [ql, qr, ql, qr], t_j);
+    let q0 = ridesweep_core::statics::equilibrium(&v);
+    // Over the last two seconds, every coordinate and rate within 1e-6 of its amplitude.
+    let mut worst = 0.0f64;
+    for k in 0..series.len() {
+        let t = series.t_s[k];
+        if t < t_max - 2.0 {
+            continue;
+        }
+        let (c, s) = ((w * t).cos(), (w * t).sin());
+        for i in 0..NQ {
+            let amp = (qre[i] * qre[i] + qim[i] * qim[i]).sqrt();
+            let want = q0[i] + qre[i] * s + qim[i] * c;
+            let want_rate = w * (qre[i] * c - qim[i] * s);
+            worst = worst.max((series.q[k][i] - want).abs() / amp);
+            worst = worst.max((series.qd[k][i] - want_rate).abs() / (w * amp));
+        }
+    }
+    eprintln!("frequency response: worst relative deviation {worst:e}");
+    assert!(worst < 1e-6, "worst relative deviation {worst:e}");
+}
+
+/// A level road that does not declare itself flat, so the solver really integrates it.
+#[derive(Debug)]
+struct Level;
+
+impl Profile for Level {
+    fn eval(&self, _x_m: f64, _side: Side) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+    fn kinks(&self, _from_m: f64, _to_m: f64, _out: &mut Vec<f64>) {}
+}
+
+#[test]
+fn vehicle_at_rest_on_a_level_road_stays_at_q0() {
+    let v = Vehicle::gaz66();
+    let mut solver = Solver::new(&v, Settings::default()).unwrap();
+    let road = Road::new(Box::new(Level), Box::new(Level));
+    let settings = Settings {
+        series_dt_s: Some(1.0),
+        ..Settings::default()
+    };
+    let mut with_series = Solver::new(&v, settings).unwrap();
+    let (r, series) = with_series
+        .simulate_with_series(&RunInput {
+            road: &road,
+            speed_m_s: 20.0,
+            t_max_s: 60.0,
+        })
+        .unwrap();
+    let series = series.unwrap();
+    let q0 = ridesweep_core::statics::equilibrium(&v);
+    for k in 0..series.len() {
+        for i in 0..NQ {
+            assert!(
+                (series.q[k][i] - q0[i]).abs() < 1e-14,
+                "t {} q{i}",
+                series.t_s[k]
+            );
+            assert!(series.qd[k][i].abs() < 1e-13);
+        }
+    }
+    assert!(
+        r.stats.steps > 1000,
+        "the level road must be integrated, not skipped"
+    );
+    let statics = ridesweep_core::statics::static_wheel_loads(&v);
+    for j in 0..4 {
+        assert_eq!(r.wheels[j].t_lc_s, 0.0);
+        assert!((r.wheels[j].r_max_n - statics[j]).abs() < 1e-8 * statics[j]);
+    }
+    assert!(r.body.accel_peak_m_per_s2 < 1e-10);
+    // The same on a road that says it is flat (the solver may skip the rest).
+    let flat = Road::both(ridesweep_core::Flat);
+    let r2 = run(&mut solver, &flat, 20.0, 60.0);
+    assert_eq!(r2.wheels[0].t_lc_s, 0.0);
+    assert!((r2.wheels[0].r_max_n - statics[0]).abs() < 1e-8 * statics[0]);
+}
+
+#[test]
+fn t_lc_converges_as_the_step_shrinks_with_the_order_of_the_interpolation() {
+    let v = Vehicle::gaz66();
+    // Speeds where lift-offs are long, short and grazing.
+    let speeds = [52.0, 55.0, 57.3, 60.0, 90.0];
+    let mut reference = Solver::new(&v, Settings::exponential(0.00025, 8)).unwrap();
+    let refs: Vec<RunResult> = speeds
+        .iter()
+        .map(|&k| run_sine(&mut reference, k))
+        .collect();
+    let mut errors = Vec::new();
+    for h in [0.008, 0.004, 0.002] {
+        let mut solver = Solver::new(&v, Settings::exponential(h, 3)).unwrap();
+        let mut worst = 0.0f64;
+        for (k, r0) in speeds.iter().zip(&refs) {
+            let r = run_sine(&mut solver, *k);
+            for j in 0..4 {
+                assert_eq!(
+                    r.wheels[j].lift_offs, r0.wheels[j].lift_offs,
+                    "{k} km/h h {h}"
+                );
+                worst = worst.max((r.wheels[j].t_lc_s - r0.wheels[j].t_lc_s).abs());
+            }
+        }
+        errors.push(worst);
+    }
+    let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    eprintln!("3-node T_LC errors at h = 8, 4, 2 ms: {errors:?}; observed orders {orders:.2?}");
+    for o in &orders {
+        assert!(*o > 2.5, "order {o} (errors {errors:?})");
+    }
+    // The default setting is far inside 1e-6 s.
+    let mut solver = Solver::new(&v, Settings::default()).unwrap();
+    for (k, r0) in speeds.iter().zip(&refs) {
+        let r = run_sine(&mut solver, *k);
+        for j in 0..4 {
+            assert!(
+                (r.wheels[j].t_lc_s - r0.wheels[j].t_lc_s).abs() < 1e-7,
+                "{k} km/h"
+            );
+        }
+    }
+}
+
+#[test]
+fn contact_switches_are_located_to_better_than_a_nanosecond() {
+    let mut solver = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    for kmh in [50.0, 55.0, 60.0, 90.0] {
+        let r = run_sine(&mut solver, kmh);
+        assert!(!r.events.is_empty());
+        for e in &r.events {
+            assert!(e.uncertainty_s < 1e-9, "{kmh} km/h {e:?}");
+        }
+    }
+}
+
+#[test]
+fn road_work_balances_dissipation_and_energy_change() {
+    let v = Vehicle::gaz66();
+    let settings = Settings {
+        energy_audit: true,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&v, settings).unwrap();
+    let pulse = Road::both(ParabolicPulse::new(0.05, 0.6, 20.0 / 3.6 * 0.5).unwrap());
+    let cases: Vec<(&str, Road, f64)> = vec![
+        (
+            "sine 40 km/h, no lift-off",
+            sine_road(40.0 / 3.6),
+            40.0 / 3.6,
+        ),
+        ("sine 60 km/h, lift-offs", sine_road(60.0 / 3.6), 60.0 / 3.6),
+        ("pulse 20 km/h", pulse, 20.0 / 3.6),
+    ];
+    for (name, road, speed) in cases {
+        let r = run(&mut solver, &road, speed, 3.0);
+        let e = r.energy.unwrap();
+        let scale = e.road_work_j.abs() + e.suspension_dissipation_j + e.tyre_dissipation_j;
+        assert!(scale > 1.0, "{name}: {e:?}");
+        eprintln!(
+            "energy {name}: road work {:.3} J, residual {:.3e} J",
+            e.road_work_j,
+            e.residual_j()
+        );
+        assert!(
+            e.residual_j().abs() < 1e-6 * scale,
+            "{name}: residual {} of {scale}: {e:?}",
+            e.residual_j()
+        );
+    }
+}
+
+#[test]
+fn swapping_the_tracks_swaps_the_wheels_bit_for_bit() {
+    let v = Vehicle::gaz66();
+    let mut solver = Solver::new(&v, Settings::default()).unwrap();
+    let speed = 62.0 / 3.6;
+    let make = || {
+        Road::new(
+            Box::new(Sine::new(0.065, 7.0, speed * 0.5).unwrap()),
+            Box::new(Sine::new(0.04, 5.5, speed * 0.61).unwrap()),
+        )
+    };
+    let a = run(&mut solver, &make(), speed, 5.0);
+    let b = run(&mut solver, &make().mirrored(), speed, 5.0);
+    assert!(a.wheels[0].lift_offs > 0 && a.wheels[1].lift_offs > 0);
+    assert_ne!(a.wheels[0].t_lc_s, a.wheels[1].t_lc_s);
+    for (j, m) in [(0, 1), (1, 0), (2, 3), (3, 2)] {
+        let (x, y) = (&a.wheels[j], &b.wheels[m]);
+        assert_eq!(x.t_lc_s.to_bits(), y.t_lc_s.to_bits(), "wheel {}", j + 1);
+        assert_eq!(x.r_max_n.to_bits(), y.r_max_n.to_bits());
+        assert_eq!(x.lift_offs, y.lift_offs);
+        assert_eq!(x.longest_flight_s.to_bits(), y.longest_flight_s.to_bits());
+        assert_eq!(x.stroke_max_m.to_bits(), y.stroke_max_m.to_bits());
+        assert_eq!(x.stroke_min_m.to_bits(), y.stroke_min_m.to_bits());
+    }
+    assert_eq!(
+        a.body.accel_rms_m_per_s2.to_bits(),
+        b.body.accel_rms_m_per_s2.to_bits()
+    );
+    assert_eq!(
+        a.body.roll_peak_rad.to_bits(),
+        b.body.roll_peak_rad.to_bits()
+    );
+    assert_eq!(
+        a.body.pitch_peak_rad.to_bits(),
+        b.body.pitch_peak_rad.to_bits()
+    );
+}
+
+#[test]
+fn simd_and_portable_builds_give_the_same_bits() {
+    let v = Vehicle::gaz66();
+    let mut fast = Solver::new(&v, Settings::default()).unwrap();
+    let mut portable = Solver::new(&v, Settings::default()).unwrap();
+    portable.force_portable();
+    for kmh in [45.0, 55.0, 75.0] {
+        let a = run_sine(&mut fast, kmh);
+        let b = run_sine(&mut portable, kmh);
+        assert_eq!(a, b, "{kmh} km/h");
+    }
+}
+
+#[test]
+fn fixed_step_baseline_agrees_with_the_exact_solver_to_its_own_accuracy() {
+    let v = Vehicle::gaz66();
+    let mut exact = Solver::new(&v, Settings::default()).unwrap();
+    let mut rk4 = Solver::new(&v, Settings::fixed_step(2e-4)).unwrap();
+    let a = run_sine(&mut exact, 70.0);
+    let b = run_sine(&mut rk4, 70.0);
+    for j in 0..4 {
+        let d = (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs();
+        assert!(d < 5e-3 && d > 0.0, "wheel {}: {d}", j + 1);
+    }
+}

@@ -31,7 +31,7 @@ use crate::taylor::{MAX_NODES, Poly, Taylor};
 use crate::vehicle::Vehicle;
 
 /// Default step of the exponential integrator [s].
-pub const DEFAULT_STEP_S: f64 = 0.004;
+pub const DEFAULT_STEP_S: f64 = 0.008;
 /// Default number of road interpolation nodes per step.
 pub const DEFAULT_NODES: usize = 5;
 

@@ -1,0 +1,241 @@
+//! Typed errors of the study layer: every message names the study file and the key path.
+
+use std::path::PathBuf;
+
+use ridesweep_core::ParamError;
+use thiserror::Error;
+
+/// Why a study file cannot be used.
+///
+/// Every variant that concerns a study file carries the file's path; the key path (`road.amplitude_m`,
+/// `sweep[0].grid.vehicle.k_tf`, ...) is the dotted path into the study document.
+#[derive(Debug, Error)]
+pub enum StudyError {
+    /// The file could not be read.
+    #[error("{}: cannot read the study file: {source}", .file.display())]
+    Read {
+        /// The study file.
+        file: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON.
+    #[error("{}: invalid JSON at line {line} column {column}: {message}; fix the JSON syntax", .file.display())]
+    Syntax {
+        /// The study file.
+        file: PathBuf,
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// What the JSON parser expected.
+        message: String,
+    },
+    /// The JSON does not have the shape of a study: unknown key, wrong type, missing key,
+    /// unknown road kind or sampling method.
+    #[error("{}: {}{message}", .file.display(), key_prefix(.key))]
+    Shape {
+        /// The study file.
+        file: PathBuf,
+        /// Dotted key path of the offending value (empty for the top level).
+        key: String,
+        /// What was wrong and what was expected, as the deserialiser says it.
+        message: String,
+    },
+    /// A key holds a value that has the right type but cannot be used.
+    #[error("{}: {}{problem}", .file.display(), key_prefix(.key))]
+    Invalid {
+        /// The study file.
+        file: PathBuf,
+        /// Dotted key path of the offending value (empty for the top level).
+        key: String,
+        /// What is wrong with it.
+        problem: Problem,
+    },
+    /// A sweep names an axis that is not a numeric parameter of the study.
+    #[error("{}: {key}: `{axis}` is not a parameter that can be swept: use one of {valid}", .file.display())]
+    UnknownAxis {
+        /// The study file.
+        file: PathBuf,
+        /// Key path of the axis, e.g. `sweep[0].grid.vehicle.k_tx`.
+        key: String,
+        /// The axis path as written.
+        axis: String,
+        /// The axis paths that would have been accepted, comma separated.
+        valid: String,
+    },
+    /// The axes of a `zip` do not all have the same number of values.
+    #[error("{}: {key}: zipped axes must have the same number of values, but `{first}` has {first_len} and `{other}` has {other_len}", .file.display())]
+    ZipLengths {
+        /// The study file.
+        file: PathBuf,
+        /// Key path of the zip, e.g. `sweep[0].zip`.
+        key: String,
+        /// The first axis of the zip.
+        first: String,
+        /// Its number of values.
+        first_len: usize,
+        /// The first axis whose length differs.
+        other: String,
+        /// Its number of values.
+        other_len: usize,
+    },
+    /// The vehicle preset does not exist.
+    #[error("{}: vehicle.preset: unknown vehicle preset `{preset}`: use one of {valid}", .file.display())]
+    UnknownPreset {
+        /// The study file.
+        file: PathBuf,
+        /// The preset name as written.
+        preset: String,
+        /// The presets that exist, comma separated.
+        valid: String,
+    },
+    /// One expanded run has a non-physical value.
+    #[error("{}: run {run_id}: {key} ({origin}): {source}", .file.display())]
+    InvalidRun {
+        /// The study file.
+        file: PathBuf,
+        /// Index of the run in expansion order.
+        run_id: u64,
+        /// Key path of the offending value, e.g. `speed_kmh` or `road.left.wavelength_m`.
+        key: String,
+        /// Where the value came from: `from sweep[0].grid` or `from the base study`.
+        origin: String,
+        /// The core's verdict, which names the parameter, its value and the admissible range
+        /// (boxed to keep the error small).
+        source: Box<ParamError>,
+    },
+    /// A run id beyond the end of the study was asked for.
+    #[error("{}: run {run_id} does not exist: the study has {run_count} runs (ids 0 to {})", .file.display(), .run_count.saturating_sub(1))]
+    NoSuchRun {
+        /// The study file.
+        file: PathBuf,
+        /// The id that was asked for.
+        run_id: u64,
+        /// Number of runs of the study.
+        run_count: u64,
+    },
+}
+
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
+    }
+}
+
+/// What is wrong with a value that has the right type.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Problem {
+    /// Two keys that say the same thing are both given.
+    #[error("both `{first}` and `{second}` are given: keep only one of them")]
+    BothGiven {
+        /// One key.
+        first: &'static str,
+        /// The other key.
+        second: &'static str,
+    },
+    /// Neither of two alternative keys is given.
+    #[error("missing: give `{first}` or `{second}`")]
+    NeitherGiven {
+        /// One key.
+        first: &'static str,
+        /// The other key.
+        second: &'static str,
+    },
+    /// A road setting is given for neither both tracks nor each track.
+    #[error(
+        "missing: give `road.{field}` for both tracks, or `road.left.{field}` and `road.right.{field}`"
+    )]
+    MissingTrackField {
+        /// The field, e.g. `amplitude_m`.
+        field: &'static str,
+    },
+    /// An axis has an empty list of values.
+    #[error("no values: give at least one")]
+    NoValues,
+    /// `linspace` or `logspace` with `n = 0`.
+    #[error("`{form}` needs n >= 1 values, got {n}")]
+    ZeroCount {
+        /// `linspace` or `logspace`.
+        form: &'static str,
+        /// The count that was given.
+        n: u64,
+    },
+    /// A `range` whose step is zero or points away from its stop.
+    #[error(
+        "range [{start}, {stop}, {step}] is empty or endless: give a non-zero step that goes from start towards stop"
+    )]
+    BadRange {
+        /// Start value.
+        start: f64,
+        /// Stop value.
+        stop: f64,
+        /// Step.
+        step: f64,
+    },
+    /// A `logspace` with a non-positive end.
+    #[error(
+        "logspace [{start}, {stop}, n] needs start and stop greater than zero (they are values, not exponents)"
+    )]
+    BadLogspace {
+        /// Start value.
+        start: f64,
+        /// Stop value.
+        stop: f64,
+    },
+    /// An axis or a sample would have more values than the study layer accepts.
+    #[error(
+        "{count} values is more than the limit of {max}: use a coarser step or split the study"
+    )]
+    TooManyValues {
+        /// How many values were asked for.
+        count: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// The study expands to more runs than the study layer accepts.
+    #[error("the study expands to more than {max} runs: use coarser sweeps or split the study")]
+    TooManyRuns {
+        /// The limit.
+        max: u64,
+    },
+    /// A sweep block with neither `grid`, `zip` nor `sample`.
+    #[error("empty sweep block: give `grid`, `zip` or `sample`")]
+    EmptyBlock,
+    /// A `grid`, `zip` or `sample.ranges` without any axis.
+    #[error("no axes: give at least one axis path with its values, or leave `{section}` out")]
+    NoAxes {
+        /// `grid`, `zip` or `sample.ranges`.
+        section: &'static str,
+    },
+    /// The same axis appears twice in one block.
+    #[error("`{axis}` is swept twice in this block (also in `{other}`): sweep it once")]
+    DuplicateAxis {
+        /// The axis path.
+        axis: String,
+        /// The other section of the block that sweeps it.
+        other: String,
+    },
+    /// Two axes of one block set the same quantity (`speed_kmh` and `speed_m_s`, or `start_s`
+    /// and `start_m` of one track).
+    #[error("`{axis}` and `{other}` set the same quantity: sweep only one of them in a block")]
+    ConflictingAxes {
+        /// One axis path.
+        axis: String,
+        /// The other.
+        other: String,
+    },
+    /// A sample range `[lo, hi]` that is empty.
+    #[error("sample range [{lo}, {hi}] is empty: give [lo, hi] with lo < hi")]
+    BadSampleRange {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// A sample with `n = 0`.
+    #[error("a sample needs n >= 1 points")]
+    ZeroSample,
+}

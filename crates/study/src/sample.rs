@@ -1,0 +1,216 @@
+//! Seeded random designs of a `sample` block: Latin hypercube (`lhs`) and independent uniform
+//! points, with random access to any point.
+//!
+//! # The exact algorithm
+//!
+//! The points depend only on `seed`, `n`, `method` and, per dimension, its axis path and
+//! `[lo, hi]`: not on the other dimensions, their order, the block or the thread count.
+//!
+//! For a dimension with axis path `p` (e.g. `"speed_kmh"`):
+//!
+//! 1. `m` = the first 8 bytes of SHA-256(`p` as UTF-8), read as a little-endian `u64`, shifted
+//!    right by one bit. The dimension uses two ChaCha streams of the generator
+//!    `ChaCha8Rng::seed_from_u64(seed)` (rand_chacha 0.9; `seed_from_u64` expands the seed
+//!    with PCG32 as documented by rand_core): stream `2m` for its permutation and stream
+//!    `2m + 1` for its offsets.
+//! 2. Offset of point `i` (`0 <= i < n`): the `u64` made of words `2i` and `2i + 1` of the
+//!    offset stream (what `next_u64` returns after `set_word_pos(2i)`), `x`, gives
+//!    `u_i = (x >> 11) * 2^-53`, uniform in `[0, 1)`.
+//! 3. `uniform`: value of point `i` is `lo + u_i (hi - lo)`.
+//! 4. `lhs`: the permutation `perm` of `0 .. n` is made by Fisher-Yates on the permutation
+//!    stream read from word 0 with `next_u64`: start from the identity, and for `i` from
+//!    `n - 1` down to 1 swap `perm[i]` with `perm[j]`, `j = (next_u64() * (i + 1)) >> 64`
+//!    (128-bit product). The value of point `i` is `lo + (perm[i] + u_i) / n (hi - lo)`, so
+//!    each of the `n` strata `[lo + k (hi - lo) / n, lo + (k + 1) (hi - lo) / n)` holds
+//!    exactly one point per dimension.
+//!
+//! Permutations are stored (`n` `u32` per dimension); offsets are recomputed on access.
+
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sha2::{Digest, Sha256};
+
+use crate::file::SampleMethod;
+
+/// Most points one sample block may have (also the most runs of a study).
+pub const MAX_SAMPLE_POINTS: u64 = crate::spec::MAX_RUNS;
+
+/// One sampled dimension: its interval and random streams.
+#[derive(Debug, Clone)]
+pub(crate) struct Dimension {
+    lo: f64,
+    hi: f64,
+    /// Generator positioned on the offset stream.
+    offsets: ChaCha8Rng,
+    /// Stratum of each point (LHS only).
+    perm: Vec<u32>,
+}
+
+/// A sample design with random access to its points.
+#[derive(Debug, Clone)]
+pub(crate) struct Design {
+    n: u64,
+    method: SampleMethod,
+    dims: Vec<Dimension>,
+}
+
+/// The stream pair index `m` of an axis path (step 1 of the module doc).
+fn stream_pair(path: &str) -> u64 {
+    let digest = Sha256::digest(path.as_bytes());
+    let mut first = [0u8; 8];
+    first.copy_from_slice(&digest[..8]);
+    u64::from_le_bytes(first) >> 1
+}
+
+/// The Fisher-Yates permutation of `0 .. n` (step 4 of the module doc).
+fn permutation(rng: &mut ChaCha8Rng, n: u64) -> Vec<u32> {
+    let mut perm: Vec<u32> = (0..n).map(|i| i as u32).collect();
+    for i in (1..n as usize).rev() {
+        let j = ((u128::from(rng.next_u64()) * (i as u128 + 1)) >> 64) as usize;
+        perm.swap(i, j);
+    }
+    perm
+}
+
+impl Design {
+    /// The design of `n` points over `(path, [lo, hi])` dimensions. `n` must be in
+    /// `1 ..= MAX_SAMPLE_POINTS` (checked by the caller).
+    pub(crate) fn new(n: u64, method: SampleMethod, seed: u64, dims: &[(&str, [f64; 2])]) -> Self {
+        debug_assert!((1..=MAX_SAMPLE_POINTS).contains(&n));
+        let base = ChaCha8Rng::seed_from_u64(seed);
+        let dims = dims
+            .iter()
+            .map(|&(path, [lo, hi])| {
+                let m = stream_pair(path);
+                let perm = match method {
+                    SampleMethod::Lhs => {
+                        let mut rng = base.clone();
+                        rng.set_stream(2 * m);
+                        rng.set_word_pos(0);
+                        permutation(&mut rng, n)
+                    }
+                    SampleMethod::Uniform => Vec::new(),
+                };
+                let mut offsets = base.clone();
+                offsets.set_stream(2 * m + 1);
+                Dimension {
+                    lo,
+                    hi,
+                    offsets,
+                    perm,
+                }
+            })
+            .collect();
+        Self { n, method, dims }
+    }
+
+    /// Number of points.
+    pub(crate) fn len(&self) -> u64 {
+        self.n
+    }
+
+    /// Value of dimension `k` at point `i < n` (steps 2 to 4 of the module doc).
+    pub(crate) fn value(&self, k: usize, i: u64) -> f64 {
+        let d = &self.dims[k];
+        let mut rng = d.offsets.clone();
+        rng.set_word_pos(2 * u128::from(i));
+        let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let t = match self.method {
+            SampleMethod::Uniform => u,
+            SampleMethod::Lhs => (f64::from(d.perm[i as usize]) + u) / self.n as f64,
+        };
+        d.lo + t * (d.hi - d.lo)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn points(d: &Design, k: usize) -> Vec<f64> {
+        (0..d.len()).map(|i| d.value(k, i)).collect()
+    }
+
+    #[test]
+    fn lhs_hits_every_stratum_once_per_dimension() {
+        let n = 257;
+        let d = Design::new(
+            n,
+            SampleMethod::Lhs,
+            7,
+            &[
+                ("speed_kmh", [20.0, 100.0]),
+                ("road.amplitude_m", [-0.1, 0.1]),
+            ],
+        );
+        for (k, (lo, hi)) in [(0, (20.0, 100.0)), (1, (-0.1, 0.1))] {
+            let mut hits = vec![0u32; n as usize];
+            for v in points(&d, k) {
+                assert!((lo..hi).contains(&v), "{v} outside [{lo}, {hi})");
+                let stratum = ((v - lo) / (hi - lo) * n as f64).floor() as usize;
+                hits[stratum] += 1;
+            }
+            assert!(hits.iter().all(|&h| h == 1), "dimension {k}: {hits:?}");
+        }
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_points_whatever_else_changes() {
+        let a = Design::new(
+            50,
+            SampleMethod::Lhs,
+            42,
+            &[("speed_kmh", [20.0, 100.0]), ("vehicle.k_tf", [1e5, 4e5])],
+        );
+        let b = Design::new(
+            50,
+            SampleMethod::Lhs,
+            42,
+            &[
+                ("vehicle.k_tf", [1e5, 4e5]),
+                ("t_max_s", [1.0, 2.0]),
+                ("speed_kmh", [20.0, 100.0]),
+            ],
+        );
+        assert_eq!(points(&a, 0), points(&b, 2));
+        assert_eq!(points(&a, 1), points(&b, 0));
+        let c = Design::new(50, SampleMethod::Lhs, 43, &[("speed_kmh", [20.0, 100.0])]);
+        assert_ne!(points(&a, 0), points(&c, 0));
+        // Pinned values: a change of algorithm or of a dependency's stream shows up here.
+        let u = Design::new(3, SampleMethod::Uniform, 7, &[("speed_kmh", [0.0, 1.0])]);
+        assert_eq!(
+            points(&u, 0),
+            [0.9033037212983586, 0.35438606470429934, 0.5834433124174857]
+        );
+        let l = Design::new(4, SampleMethod::Lhs, 7, &[("speed_kmh", [0.0, 1.0])]);
+        assert_eq!(
+            points(&l, 0),
+            [
+                0.9758259303245896,
+                0.5885965161760749,
+                0.3958608281043714,
+                0.12345605185654629
+            ]
+        );
+    }
+
+    #[test]
+    fn random_access_matches_sequential_generation() {
+        let d = Design::new(10, SampleMethod::Uniform, 1, &[("speed_kmh", [0.0, 1.0])]);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        rng.set_stream(2 * stream_pair("speed_kmh") + 1);
+        for i in 0..10 {
+            let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+            assert_eq!(d.value(0, i), u);
+        }
+    }
+
+    #[test]
+    fn uniform_points_are_spread_over_the_range() {
+        let d = Design::new(4000, SampleMethod::Uniform, 3, &[("t_max_s", [1.0, 3.0])]);
+        let v = points(&d, 0);
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        assert!((mean - 2.0).abs() < 0.05, "{mean}");
+        assert!(v.iter().all(|x| (1.0..3.0).contains(x)));
+    }
+}

@@ -1,0 +1,355 @@
+//! The values of one sweep axis: a list or a `linspace`, `range` or `logspace` form.
+//!
+//! | form | values |
+//! |---|---|
+//! | `[v0, v1, ...]` | the list, in order |
+//! | `{"linspace": [a, b, n]}` | `a + (b - a) i / (n - 1)` for `i = 0 .. n`; exactly `a` and `b` at the ends |
+//! | `{"range": [a, b, s]}` | `a + i s` for `i = 0, 1, ...` while it does not pass `b` by more than `1e-9 |s|`; a last value within that tolerance of `b` is `b` exactly |
+//! | `{"logspace": [a, b, n]}` | `exp(ln a + (ln b - ln a) i / (n - 1))`, `a, b > 0` (values, not exponents); exactly `a` and `b` at the ends |
+//!
+//! `n = 1` gives `[a]` for `linspace` and `logspace`.
+
+use std::borrow::Cow;
+use std::fmt;
+
+use schemars::{JsonSchema, Schema, SchemaGenerator};
+use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
+
+use crate::error::Problem;
+
+/// Most values one axis may expand to.
+pub const MAX_AXIS_VALUES: u64 = 10_000_000;
+
+/// Relative tolerance, in steps, with which a `range` includes its stop.
+pub const RANGE_TOLERANCE: f64 = 1e-9;
+
+/// The values of one sweep axis as written in the study file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Values {
+    /// An explicit list.
+    List(Vec<f64>),
+    /// `{"linspace": [start, stop, n]}`: `n` evenly spaced values, both ends included.
+    Linspace(f64, f64, u64),
+    /// `{"range": [start, stop, step]}`: `start, start + step, ...`, and `stop` when it falls on
+    /// the grid.
+    Range(f64, f64, f64),
+    /// `{"logspace": [start, stop, n]}`: `n` geometrically spaced values, both ends included.
+    Logspace(f64, f64, u64),
+}
+
+impl Values {
+    /// Number of values, without expanding them.
+    pub fn len(&self) -> Result<u64, Problem> {
+        let n = match *self {
+            Values::List(ref v) => v.len() as u64,
+            Values::Linspace(_, _, n) | Values::Logspace(_, _, n) => n,
+            Values::Range(start, stop, step) => range_count(start, stop, step)?,
+        };
+        if n == 0 {
+            return Err(match *self {
+                Values::Linspace(_, _, n) => Problem::ZeroCount {
+                    form: "linspace",
+                    n,
+                },
+                Values::Logspace(_, _, n) => Problem::ZeroCount {
+                    form: "logspace",
+                    n,
+                },
+                _ => Problem::NoValues,
+            });
+        }
+        if n > MAX_AXIS_VALUES {
+            return Err(Problem::TooManyValues {
+                count: n,
+                max: MAX_AXIS_VALUES,
+            });
+        }
+        Ok(n)
+    }
+
+    /// Whether the form has no values (an empty list or `n = 0`).
+    pub fn is_empty(&self) -> bool {
+        matches!(
+            self.len(),
+            Err(Problem::NoValues | Problem::ZeroCount { .. })
+        )
+    }
+
+    /// The values, in order.
+    pub fn expand(&self) -> Result<Vec<f64>, Problem> {
+        let n = self.len()?;
+        Ok(match *self {
+            Values::List(ref v) => v.clone(),
+            Values::Linspace(a, b, _) => spaced(n, |t| a + (b - a) * t, a, b),
+            Values::Logspace(a, b, _) => {
+                if !(a > 0.0 && b > 0.0) {
+                    return Err(Problem::BadLogspace { start: a, stop: b });
+                }
+                let (la, lb) = (a.ln(), b.ln());
+                spaced(n, |t| (la + (lb - la) * t).exp(), a, b)
+            }
+            Values::Range(a, b, s) => {
+                let mut v: Vec<f64> = (0..n).map(|i| a + i as f64 * s).collect();
+                let last = v.last_mut().expect("n >= 1");
+                if (*last - b).abs() <= RANGE_TOLERANCE * s.abs() {
+                    *last = b;
+                }
+                v
+            }
+        })
+    }
+}
+
+/// `n` values `f(i / (n - 1))` with the ends pinned to `a` and `b`.
+fn spaced(n: u64, f: impl Fn(f64) -> f64, a: f64, b: f64) -> Vec<f64> {
+    if n == 1 {
+        return vec![a];
+    }
+    let last = (n - 1) as f64;
+    let mut v: Vec<f64> = (0..n).map(|i| f(i as f64 / last)).collect();
+    v[0] = a;
+    v[n as usize - 1] = b;
+    v
+}
+
+/// Number of values of `range [start, stop, step]`.
+fn range_count(start: f64, stop: f64, step: f64) -> Result<u64, Problem> {
+    let bad = Problem::BadRange { start, stop, step };
+    if !(step.is_finite() && step != 0.0) {
+        return Err(bad);
+    }
+    let q = (stop - start) / step;
+    if !q.is_finite() || q < -RANGE_TOLERANCE {
+        return Err(bad);
+    }
+    let n = (q + RANGE_TOLERANCE).floor() + 1.0;
+    if n > MAX_AXIS_VALUES as f64 {
+        return Err(Problem::TooManyValues {
+            count: n as u64,
+            max: MAX_AXIS_VALUES,
+        });
+    }
+    Ok(n as u64)
+}
+
+const FORMS: &[&str] = &["linspace", "range", "logspace"];
+
+impl<'de> Deserialize<'de> for Values {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(ValuesVisitor)
+    }
+}
+
+struct ValuesVisitor;
+
+impl<'de> Visitor<'de> for ValuesVisitor {
+    type Value = Values;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(
+            "a list of numbers, {\"linspace\": [start, stop, n]}, {\"range\": [start, stop, step]} \
+             or {\"logspace\": [start, stop, n]}",
+        )
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Values, A::Error> {
+        let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0));
+        while let Some(x) = seq.next_element::<f64>()? {
+            v.push(x);
+        }
+        Ok(Values::List(v))
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Values, A::Error> {
+        let Some(key) = map.next_key::<String>()? else {
+            return Err(de::Error::custom(
+                "empty object: give one of linspace, range or logspace",
+            ));
+        };
+        let values = match key.as_str() {
+            "linspace" => {
+                let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+                Values::Linspace(a, b, n)
+            }
+            "logspace" => {
+                let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+                Values::Logspace(a, b, n)
+            }
+            "range" => {
+                let (a, b, s) = map.next_value::<(f64, f64, f64)>()?;
+                Values::Range(a, b, s)
+            }
+            other => return Err(de::Error::unknown_field(other, FORMS)),
+        };
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::custom(format_args!(
+                "`{extra}` next to `{key}`: give exactly one of linspace, range or logspace"
+            )));
+        }
+        Ok(values)
+    }
+}
+
+/// Values of a sweep axis: a list, or one of the linspace, range and logspace forms.
+// Schema-only mirror of `Values`, whose `Deserialize` is written by hand for clearer messages.
+#[allow(dead_code)]
+#[derive(JsonSchema)]
+#[serde(untagged)]
+enum ValuesShape {
+    /// An explicit list of values.
+    List(Vec<f64>),
+    /// `n` evenly spaced values from start to stop, both included.
+    Linspace {
+        /// `[start, stop, n]`.
+        linspace: (f64, f64, u64),
+    },
+    /// `start, start + step, ...`, and `stop` itself when it falls on the grid (tolerance
+    /// `1e-9 * step`).
+    Range {
+        /// `[start, stop, step]`.
+        range: (f64, f64, f64),
+    },
+    /// `n` geometrically spaced values from start to stop (values, not exponents; both > 0).
+    Logspace {
+        /// `[start, stop, n]`.
+        logspace: (f64, f64, u64),
+    },
+}
+
+impl JsonSchema for Values {
+    fn schema_name() -> Cow<'static, str> {
+        "Values".into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let mut schema = ValuesShape::json_schema(generator);
+        // Each object form has exactly its one key.
+        if let Some(any_of) = schema.get_mut("anyOf").and_then(|v| v.as_array_mut()) {
+            for alt in any_of {
+                if alt.get("type").and_then(|t| t.as_str()) == Some("object") {
+                    alt["additionalProperties"] = serde_json::Value::Bool(false);
+                }
+            }
+        }
+        schema
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Values {
+        serde_json::from_str(s).unwrap()
+    }
+
+    #[test]
+    fn range_includes_its_stop_exactly() {
+        let v = parse(r#"{"range": [40, 90, 10]}"#).expand().unwrap();
+        assert_eq!(v, vec![40.0, 50.0, 60.0, 70.0, 80.0, 90.0]);
+        let v = parse(r#"{"range": [0, 0.3, 0.1]}"#).expand().unwrap();
+        assert_eq!(v.len(), 4);
+        assert_eq!(v[3], 0.3);
+        let v = parse(r#"{"range": [5, 50, 5]}"#).expand().unwrap();
+        assert_eq!(v.len(), 10);
+        assert_eq!((v[0], v[9]), (5.0, 50.0));
+        // Off the grid: stop is not included.
+        let v = parse(r#"{"range": [0, 1, 0.3]}"#).expand().unwrap();
+        assert_eq!(v.len(), 4);
+        assert!((v[3] - 0.9).abs() < 1e-15);
+        // Descending.
+        let v = parse(r#"{"range": [3, 1, -1]}"#).expand().unwrap();
+        assert_eq!(v, vec![3.0, 2.0, 1.0]);
+        // A single value.
+        assert_eq!(
+            parse(r#"{"range": [7, 7, 1]}"#).expand().unwrap(),
+            vec![7.0]
+        );
+    }
+
+    #[test]
+    fn bad_ranges_are_refused() {
+        for s in [
+            r#"{"range": [0, 1, 0]}"#,
+            r#"{"range": [0, 1, -0.5]}"#,
+            r#"{"range": [1, 0, 0.5]}"#,
+        ] {
+            let err = parse(s).expand().unwrap_err();
+            assert!(matches!(err, Problem::BadRange { .. }), "{s}: {err}");
+        }
+        let err = parse(r#"{"range": [0, 1, 1e-12]}"#).expand().unwrap_err();
+        assert!(matches!(err, Problem::TooManyValues { .. }), "{err}");
+    }
+
+    #[test]
+    fn linspace_has_exact_ends_and_even_spacing() {
+        let v = parse(r#"{"linspace": [0.01, 0.1, 10]}"#).expand().unwrap();
+        assert_eq!(v.len(), 10);
+        assert_eq!((v[0], v[9]), (0.01, 0.1));
+        for w in v.windows(2) {
+            assert!((w[1] - w[0] - 0.01).abs() < 1e-15);
+        }
+        assert_eq!(
+            parse(r#"{"linspace": [3, 9, 1]}"#).expand().unwrap(),
+            vec![3.0]
+        );
+        assert_eq!(
+            parse(r#"{"linspace": [3, 9, 0]}"#).expand().unwrap_err(),
+            Problem::ZeroCount {
+                form: "linspace",
+                n: 0
+            }
+        );
+    }
+
+    #[test]
+    fn logspace_takes_values_not_exponents() {
+        let v = parse(r#"{"logspace": [1, 1000, 4]}"#).expand().unwrap();
+        assert_eq!((v[0], v[3]), (1.0, 1000.0));
+        assert!(
+            (v[1] - 10.0).abs() < 1e-12 && (v[2] - 100.0).abs() < 1e-12,
+            "{v:?}"
+        );
+        let v = parse(r#"{"logspace": [0.3, 7.7, 9]}"#).expand().unwrap();
+        assert_eq!((v[0], v[8]), (0.3, 7.7));
+        for w in v.windows(3) {
+            assert!((w[1] / w[0] - w[2] / w[1]).abs() < 1e-12);
+        }
+        let err = parse(r#"{"logspace": [0, 10, 3]}"#).expand().unwrap_err();
+        assert!(matches!(err, Problem::BadLogspace { .. }));
+    }
+
+    #[test]
+    fn lists_keep_their_order_and_must_not_be_empty() {
+        assert_eq!(parse("[3, 1, 2]").expand().unwrap(), vec![3.0, 1.0, 2.0]);
+        assert_eq!(parse("[]").expand().unwrap_err(), Problem::NoValues);
+        assert!(parse("[]").is_empty());
+    }
+
+    #[test]
+    fn malformed_forms_say_what_is_expected() {
+        let err = serde_json::from_str::<Values>(r#"{"linspace": [1, 2]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("invalid length 2"), "{err}");
+        let err = serde_json::from_str::<Values>(r#"{"linspace": [1, 2, 2.5]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("expected u64"), "{err}");
+        let err = serde_json::from_str::<Values>(r#"{"geomspace": [1, 2, 3]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("unknown field `geomspace`") && err.contains("logspace"),
+            "{err}"
+        );
+        let err = serde_json::from_str::<Values>(r#"{"range": [1, 2, 1], "linspace": [1, 2, 3]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("exactly one"), "{err}");
+        let err = serde_json::from_str::<Values>("60")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a list of numbers"), "{err}");
+    }
+}

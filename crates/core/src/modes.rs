@@ -97,24 +97,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gaz66_modes_are_those_of_a_truck() {
-        let m = modes(&Vehicle::gaz66());
+    fn gaz66_modes_solve_the_eigenproblem_and_look_like_a_truck() {
+        let v = Vehicle::gaz66();
+        let m = modes(&v);
         assert_eq!(m.undamped.len(), 7);
-        // Body bounce and pitch near 1-2 Hz, axle hop near 6-10 Hz.
-        assert!(
-            m.undamped[0].frequency_hz > 0.8 && m.undamped[0].frequency_hz < 2.5,
-            "{:?}",
-            m.undamped[0]
-        );
-        assert!(m.undamped[6].frequency_hz > 5.0 && m.undamped[6].frequency_hz < 20.0);
+        let mf = MatrixForm::new(&v, ContactState::ALL);
+        for mode in &m.undamped {
+            // K φ = ω² M φ, to rounding.
+            let w2 = (std::f64::consts::TAU * mode.frequency_hz).powi(2);
+            for i in 0..NQ {
+                let kphi: f64 = (0..NQ).map(|j| mf.k[i][j] * mode.shape[j]).sum();
+                let scale = (0..NQ).map(|j| (mf.k[i][j] * mode.shape[j]).abs()).sum::<f64>();
+                assert!((kphi - w2 * mf.m[i] * mode.shape[i]).abs() <= 1e-9 * scale, "{mode:?}");
+            }
+        }
+        // Three body modes (bounce, pitch, roll) between 1 and 4 Hz, four axle modes above 5 Hz.
+        for k in 0..3 {
+            let f = m.undamped[k].frequency_hz;
+            assert!(f > 1.0 && f < 4.0, "{:?}", m.undamped[k]);
+        }
+        for k in 3..7 {
+            assert!(m.undamped[k].frequency_hz > 5.0, "{:?}", m.undamped[k]);
+        }
         // The fastest decay is the tyre-damped axle roll, about 634 1/s (issue text).
-        let fastest = m
-            .damped
-            .iter()
-            .map(|d| d.decay_rate_per_s)
-            .fold(0.0, f64::max);
-        assert!(fastest > 500.0 && fastest < 800.0, "{fastest}");
-        // Every mode decays.
+        let fastest = m.damped.iter().map(|d| d.decay_rate_per_s).fold(0.0, f64::max);
+        assert!(fastest > 600.0 && fastest < 670.0, "{fastest}");
         assert!(m.damped.iter().all(|d| d.decay_rate_per_s > 0.0));
     }
 }

@@ -1,1 +1,29 @@
-//! placeholder
+//! Study files of ridesweep: parsing, validation and expansion of parameter sweeps into runs.
+//!
+//! A study file (STUDY.md) describes a base run (vehicle, road, speed, duration) and a list of
+//! sweep blocks. [`Study::load`] parses it, checks its shape and every one of its runs, and then
+//! gives random access to the runs by id ([`Study::run`]) without materialising them, so that
+//! a study of millions of runs takes little memory.
+//!
+//! Module map: [`file`] holds the serde/JSON Schema types of the file, [`values`] the forms of
+//! an axis's values, `expand` the axis paths and the block index arithmetic, [`sample`] the
+//! seeded sampling designs, [`spec`] the loaded [`Study`] and its [`RunSpec`]s, [`error`] the
+//! typed errors.
+#![deny(missing_docs)]
+
+pub mod error;
+mod expand;
+pub mod file;
+pub mod manifest;
+pub mod output;
+pub mod progress;
+pub mod runner;
+pub mod sample;
+pub mod shard;
+pub mod spec;
+pub mod values;
+
+pub use error::{Problem, StudyError};
+pub use file::{RoadKind, SampleMethod, StudyFile, json_schema};
+pub use spec::{RoadSpec, RunSpec, Study, TrackSpec};
+pub use values::Values;

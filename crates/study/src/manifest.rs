@@ -1,0 +1,635 @@
+//! `manifest.json` (or `manifest-shard-K-of-N.json`): what an output directory holds.
+//!
+//! The manifest describes exactly the committed parts of its share: it is rebuilt from the part
+//! footers and rewritten atomically (temporary file, sync, rename, directory sync) after every
+//! part. The part files are the truth; a manifest that lags behind them (a kill between a part's
+//! rename and the manifest update) is simply rebuilt on `--resume` and by `ridesweep status`.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use serde::{Deserialize, Serialize};
+
+use crate::output::{OutputError, PartFooter, SUMMARY_DIR, part_file_name, write_atomic};
+use crate::shard::Shard;
+
+/// Format tag of the manifest.
+pub const FORMAT: &str = "ridesweep-manifest/1";
+
+/// The manifest of one share (the whole study, or one shard).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// The program that wrote it.
+    pub program: Program,
+    /// The study as expanded.
+    pub study: StudyEntry,
+    /// The shard, `None` for the whole study.
+    pub shard: Option<ShardEntry>,
+    /// Runs per part of this dataset; part `p` holds runs `p * rows_per_part ..`.
+    pub rows_per_part: u64,
+    /// Run counts of this share.
+    pub runs: RunCounts,
+    /// Committed parts of this share, by index.
+    pub parts: Vec<PartEntry>,
+    /// Timings over all sessions.
+    pub timings: Timings,
+    /// Whether every part of the share is committed.
+    pub complete: bool,
+}
+
+/// Name and version of the writing program.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Program {
+    /// `ridesweep`.
+    pub name: String,
+    /// Its version.
+    pub version: String,
+}
+
+/// The study as the runner saw it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyEntry {
+    /// Study name.
+    pub name: String,
+    /// The study file as given on the command line.
+    pub path: PathBuf,
+    /// Its description.
+    pub description: Option<String>,
+    /// Hex SHA-256 of the study.
+    pub hash: String,
+    /// Swept axes, in column order.
+    pub axes: Vec<String>,
+    /// Runs in the whole study.
+    pub runs: u64,
+    /// The study document.
+    pub document: serde_json::Value,
+}
+
+/// A shard, as recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShardEntry {
+    /// This shard (0-based).
+    pub index: u32,
+    /// Number of shards.
+    pub count: u32,
+}
+
+/// Run counts of a share.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunCounts {
+    /// Runs assigned to this share (the whole study when unsharded).
+    pub total: u64,
+    /// Runs in committed parts.
+    pub done: u64,
+    /// Committed runs with status `ok`.
+    pub ok: u64,
+    /// Committed runs that failed.
+    pub failed: u64,
+    /// Runs still to compute.
+    pub missing: u64,
+}
+
+/// One committed part.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartEntry {
+    /// Path relative to the output directory, e.g. `summary/part-00003.parquet`.
+    pub file: String,
+    /// Global part index.
+    pub index: u64,
+    /// First run id.
+    pub first_run_id: u64,
+    /// Last run id (inclusive).
+    pub last_run_id: u64,
+    /// Rows in the part.
+    pub rows: u64,
+    /// Rows with status `ok`.
+    pub ok: u64,
+    /// Failed rows.
+    pub failed: u64,
+}
+
+/// Wall-clock record over all sessions that worked on this share.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Timings {
+    /// Start of the first session, UTC (RFC 3339).
+    pub start_utc: String,
+    /// Last update, UTC.
+    pub updated_utc: String,
+    /// When the share was completed, UTC; `None` while parts are missing.
+    pub end_utc: Option<String>,
+    /// Wall time summed over sessions [s].
+    pub wall_s: f64,
+    /// Number of sessions (1 + number of resumes).
+    pub sessions: u32,
+}
+
+impl Timings {
+    /// Timings of a first session starting now.
+    pub fn starting_now() -> Self {
+        let now = utc_now();
+        Self {
+            start_utc: now.clone(),
+            updated_utc: now,
+            end_utc: None,
+            wall_s: 0.0,
+            sessions: 1,
+        }
+    }
+}
+
+impl From<Shard> for Option<ShardEntry> {
+    fn from(s: Shard) -> Self {
+        (!s.is_all()).then_some(ShardEntry {
+            index: s.index,
+            count: s.count,
+        })
+    }
+}
+
+impl Manifest {
+    /// The manifest of `shard`'s share given its committed parts.
+    pub fn build(
+        study: StudyEntry,
+        shard: Shard,
+        rows_per_part: u64,
+        parts: &BTreeMap<u64, PartFooter>,
+        timings: Timings,
+    ) -> Self {
+        let total = share_runs(study.runs, rows_per_part, shard);
+        let mut runs = RunCounts {
+            total,
+            ..RunCounts::default()
+        };
+        let parts: Vec<PartEntry> = parts
+            .values()
+            .map(|p| {
+                runs.done += p.rows;
+                runs.ok += p.ok;
+                runs.failed += p.failed;
+                PartEntry {
+                    file: format!("{SUMMARY_DIR}/{}", part_file_name(p.index)),
+                    index: p.index,
+                    first_run_id: p.first_run_id,
+                    last_run_id: (p.first_run_id + p.rows).saturating_sub(1),
+                    rows: p.rows,
+                    ok: p.ok,
+                    failed: p.failed,
+                }
+            })
+            .collect();
+        runs.missing = total.saturating_sub(runs.done);
+        let mut timings = timings;
+        timings.updated_utc = utc_now();
+        let complete = runs.missing == 0;
+        if complete && timings.end_utc.is_none() {
+            timings.end_utc = Some(timings.updated_utc.clone());
+        }
+        Manifest {
+            format: FORMAT.to_owned(),
+            program: Program {
+                name: "ridesweep".to_owned(),
+                version: env!("CARGO_PKG_VERSION").to_owned(),
+            },
+            study,
+            shard: shard.into(),
+            rows_per_part,
+            runs,
+            parts,
+            timings,
+            complete,
+        }
+    }
+
+    /// The shard this manifest describes.
+    pub fn shard(&self) -> Shard {
+        self.shard.map_or(Shard::ALL, |s| Shard {
+            index: s.index,
+            count: s.count,
+        })
+    }
+
+    /// Reads a manifest.
+    pub fn load(path: &Path) -> Result<Manifest, OutputError> {
+        let text = fs::read_to_string(path).map_err(OutputError::io(path))?;
+        serde_json::from_str(&text).map_err(|e| OutputError::NotAManifest {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// Writes the manifest atomically into `out_dir` under its shard's name.
+    pub fn store(&self, out_dir: &Path) -> Result<(), OutputError> {
+        let mut text = serde_json::to_string_pretty(self).expect("a manifest serialises");
+        text.push('\n');
+        write_atomic(&out_dir.join(self.shard().manifest_name()), text.as_bytes())
+    }
+}
+
+/// Number of parts of a study.
+pub fn part_count(study_runs: u64, rows_per_part: u64) -> u64 {
+    study_runs.div_ceil(rows_per_part)
+}
+
+/// Run ids `first..end` of part `index`.
+pub fn part_range(index: u64, study_runs: u64, rows_per_part: u64) -> std::ops::Range<u64> {
+    let first = index * rows_per_part;
+    first.min(study_runs)..(first + rows_per_part).min(study_runs)
+}
+
+/// Runs in `shard`'s share of a study.
+pub fn share_runs(study_runs: u64, rows_per_part: u64, shard: Shard) -> u64 {
+    (0..part_count(study_runs, rows_per_part))
+        .filter(|&p| shard.owns(p))
+        .map(|p| part_range(p, study_runs, rows_per_part).count() as u64)
+        .sum()
+}
+
+/// Manifest files in `out_dir` (`manifest.json`, `manifest-shard-K-of-N.json`), sorted, and
+/// temporary manifest files left by an interrupted writer.
+pub fn list_manifests(out_dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>), OutputError> {
+    let (mut found, mut temps) = (Vec::new(), Vec::new());
+    let entries = match fs::read_dir(out_dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok((found, temps)),
+        Err(e) => {
+            return Err(OutputError::Io {
+                path: out_dir.to_owned(),
+                source: e,
+            });
+        }
+    };
+    for entry in entries {
+        let entry = entry.map_err(OutputError::io(out_dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if is_manifest_name(&name) {
+            found.push(entry.path());
+        } else if name
+            .strip_prefix('.')
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .is_some_and(is_manifest_name)
+        {
+            temps.push(entry.path());
+        }
+    }
+    found.sort();
+    temps.sort();
+    Ok((found, temps))
+}
+
+fn is_manifest_name(name: &str) -> bool {
+    name == "manifest.json"
+        || name
+            .strip_prefix("manifest-shard-")
+            .and_then(|n| n.strip_suffix(".json"))
+            .and_then(|n| n.split_once("-of-"))
+            .is_some_and(|(k, n)| k.parse::<u32>().is_ok() && n.parse::<u32>().is_ok())
+}
+
+/// Now as an RFC 3339 UTC timestamp with second resolution.
+pub fn utc_now() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    utc_string(secs)
+}
+
+/// Seconds since the Unix epoch as `YYYY-MM-DDThh:mm:ssZ` (proleptic Gregorian calendar).
+pub fn utc_string(unix_s: u64) -> String {
+    let days = (unix_s / 86_400) as i64;
+    let rem = unix_s % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+/// What an output directory holds, across all shards, trusting the part files.
+#[derive(Debug, Clone, Default)]
+pub struct DirStatus {
+    /// Name of the study most of the results belong to.
+    pub study_name: String,
+    /// Its hash.
+    pub study_hash: String,
+    /// Runs in that study.
+    pub study_runs: u64,
+    /// Part size, when known.
+    pub rows_per_part: Option<u64>,
+    /// Committed parts of the study.
+    pub parts: u64,
+    /// Runs in committed parts.
+    pub done: u64,
+    /// Of which `ok`.
+    pub ok: u64,
+    /// Of which failed.
+    pub failed: u64,
+    /// Runs not yet committed.
+    pub missing: u64,
+    /// The first few ranges of missing run ids.
+    pub missing_ranges: Vec<std::ops::Range<u64>>,
+    /// Per manifest found.
+    pub shares: Vec<ShareStatus>,
+    /// Files of other studies or unreadable files.
+    pub foreign: Vec<String>,
+    /// Temporary files left by interrupted writers.
+    pub temps: u64,
+}
+
+/// The state of one share (one manifest) according to the parts on disk.
+#[derive(Debug, Clone)]
+pub struct ShareStatus {
+    /// Manifest file name.
+    pub file: String,
+    /// The share.
+    pub shard: Shard,
+    /// Counts rebuilt from the parts on disk.
+    pub runs: RunCounts,
+    /// Parts listed by the manifest itself (it may lag behind the parts after a kill).
+    pub listed_parts: u64,
+    /// Parts of the share on disk.
+    pub parts_on_disk: u64,
+    /// Last update recorded in the manifest.
+    pub updated_utc: String,
+}
+
+/// Reads all manifests and parts in `dir`. `None` when it holds no ridesweep results.
+pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
+    use crate::output::{list_summary, read_part};
+    let (manifest_paths, manifest_temps) = list_manifests(dir)?;
+    let listing = list_summary(dir)?;
+    let mut st = DirStatus {
+        temps: (manifest_temps.len() + listing.temps.len()) as u64,
+        ..DirStatus::default()
+    };
+    let mut manifests = Vec::new();
+    for path in manifest_paths {
+        match Manifest::load(&path) {
+            Ok(m) => manifests.push((path, m)),
+            Err(e @ OutputError::Io { .. }) => return Err(e),
+            Err(e) => st.foreign.push(e.to_string()),
+        }
+    }
+    let mut parts = Vec::new();
+    for (_, path) in listing.parts {
+        match read_part(&path) {
+            Ok(p) => parts.push(p),
+            Err(e @ OutputError::Io { .. }) => return Err(e),
+            Err(e) => st.foreign.push(e.to_string()),
+        }
+    }
+    // The study: the hash most files carry.
+    let mut votes: BTreeMap<&str, usize> = BTreeMap::new();
+    for h in manifests
+        .iter()
+        .map(|(_, m)| m.study.hash.as_str())
+        .chain(parts.iter().map(|p| p.study_hash.as_str()))
+    {
+        *votes.entry(h).or_default() += 1;
+    }
+    let Some(hash) = votes
+        .iter()
+        .max_by_key(|(_, n)| **n)
+        .map(|(h, _)| h.to_string())
+    else {
+        return Ok((!st.foreign.is_empty() || st.temps > 0).then_some(st));
+    };
+    st.study_hash = hash.clone();
+    for (path, m) in &manifests {
+        if m.study.hash == hash {
+            st.study_name = m.study.name.clone();
+            st.study_runs = m.study.runs;
+            st.rows_per_part = Some(m.rows_per_part);
+        } else {
+            st.foreign.push(format!(
+                "{}: results of another study, `{}`",
+                path.display(),
+                m.study.name
+            ));
+        }
+    }
+    let mut on_disk: BTreeMap<u64, PartFooter> = BTreeMap::new();
+    for p in parts {
+        if p.study_hash != hash {
+            st.foreign
+                .push(format!("{}: a part of another study", p.path.display()));
+            continue;
+        }
+        if st.study_name.is_empty() {
+            st.study_name = p
+                .study_document
+                .as_ref()
+                .and_then(|d| d.get("name"))
+                .and_then(|n| n.as_str())
+                .unwrap_or("")
+                .to_owned();
+        }
+        st.study_runs = p.footer.study_runs;
+        st.rows_per_part.get_or_insert(p.footer.rows_per_part);
+        on_disk.insert(p.footer.index, p.footer);
+    }
+    st.parts = on_disk.len() as u64;
+    for p in on_disk.values() {
+        st.done += p.rows;
+        st.ok += p.ok;
+        st.failed += p.failed;
+    }
+    st.missing = st.study_runs.saturating_sub(st.done);
+    if let Some(rpp) = st.rows_per_part {
+        for index in (0..part_count(st.study_runs, rpp)).filter(|i| !on_disk.contains_key(i)) {
+            let r = part_range(index, st.study_runs, rpp);
+            let full = st.missing_ranges.len() >= 5;
+            match st.missing_ranges.last_mut() {
+                Some(last) if last.end == r.start => last.end = r.end,
+                _ if full => break,
+                _ => st.missing_ranges.push(r),
+            }
+        }
+        for (path, m) in manifests.iter().filter(|(_, m)| m.study.hash == hash) {
+            let shard = m.shard();
+            let mine: BTreeMap<u64, PartFooter> = on_disk
+                .iter()
+                .filter(|(i, _)| shard.owns(**i))
+                .map(|(i, p)| (*i, *p))
+                .collect();
+            let mut runs = RunCounts {
+                total: share_runs(st.study_runs, rpp, shard),
+                ..RunCounts::default()
+            };
+            for p in mine.values() {
+                runs.done += p.rows;
+                runs.ok += p.ok;
+                runs.failed += p.failed;
+            }
+            runs.missing = runs.total.saturating_sub(runs.done);
+            st.shares.push(ShareStatus {
+                file: path
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                shard,
+                runs,
+                listed_parts: m.parts.len() as u64,
+                parts_on_disk: mine.len() as u64,
+                updated_utc: m.timings.updated_utc.clone(),
+            });
+        }
+    }
+    Ok(Some(st))
+}
+
+/// What differs between two study documents, as dotted key paths: `changed road.amplitude_m`,
+/// `added description`, `removed sweep`. Objects are compared key by key, anything else whole.
+pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
+    fn walk(prefix: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<String>) {
+        use serde_json::Value::Object;
+        match (old, new) {
+            (Object(a), Object(b)) => {
+                let join = |k: &str| {
+                    if prefix.is_empty() {
+                        k.to_owned()
+                    } else {
+                        format!("{prefix}.{k}")
+                    }
+                };
+                for (k, va) in a {
+                    match b.get(k) {
+                        Some(vb) => walk(&join(k), va, vb, out),
+                        None => out.push(format!("removed `{}`", join(k))),
+                    }
+                }
+                for k in b.keys().filter(|k| !a.contains_key(*k)) {
+                    out.push(format!("added `{}`", join(k)));
+                }
+            }
+            (a, b) if a == b => {}
+            _ if prefix.is_empty() => out.push("changed the whole document".to_owned()),
+            _ => out.push(format!("changed `{prefix}`")),
+        }
+    }
+    let mut out = Vec::new();
+    walk("", old, new, &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_strings_are_right() {
+        assert_eq!(utc_string(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc_string(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(utc_string(1_700_000_000), "2023-11-14T22:13:20Z");
+    }
+
+    #[test]
+    fn parts_cover_the_study_and_shards_split_it() {
+        assert_eq!(part_count(25, 10), 3);
+        assert_eq!(part_range(2, 25, 10), 20..25);
+        let shards = (0..3).map(|index| share_runs(25, 10, Shard { index, count: 3 }));
+        assert_eq!(shards.collect::<Vec<_>>(), vec![10, 10, 5]);
+        assert_eq!(share_runs(25, 10, Shard { index: 3, count: 4 }), 0);
+    }
+
+    #[test]
+    fn document_changes_name_the_keys() {
+        let old = serde_json::json!({"name": "a", "road": {"amplitude_m": 0.065, "kind": "sine"}, "t_max_s": 5});
+        let new = serde_json::json!({"name": "a", "road": {"amplitude_m": 0.07, "kind": "sine"}, "speed_kmh": 60});
+        let c = document_changes(&old, &new);
+        assert_eq!(
+            c,
+            vec![
+                "changed `road.amplitude_m`",
+                "removed `t_max_s`",
+                "added `speed_kmh`"
+            ]
+        );
+        assert!(document_changes(&old, &old).is_empty());
+    }
+
+    #[test]
+    fn manifest_names() {
+        assert!(is_manifest_name("manifest.json"));
+        assert!(is_manifest_name("manifest-shard-2-of-3.json"));
+        assert!(!is_manifest_name("manifest-shard-x-of-3.json"));
+        assert!(!is_manifest_name(".manifest.json.tmp"));
+    }
+
+    #[test]
+    fn build_counts_and_round_trips() {
+        let study = StudyEntry {
+            name: "s".into(),
+            path: "s.json".into(),
+            description: None,
+            hash: "h".into(),
+            axes: vec!["speed_kmh".into()],
+            runs: 25,
+            document: serde_json::json!({"name": "s"}),
+        };
+        let mut parts = BTreeMap::new();
+        let footer = |index, rows, failed| PartFooter {
+            index,
+            first_run_id: index * 10,
+            rows,
+            ok: rows - failed,
+            failed,
+            rows_per_part: 10,
+            study_runs: 25,
+        };
+        parts.insert(0, footer(0, 10, 1));
+        let m = Manifest::build(
+            study.clone(),
+            Shard::ALL,
+            10,
+            &parts,
+            Timings::starting_now(),
+        );
+        assert_eq!(
+            m.runs,
+            RunCounts {
+                total: 25,
+                done: 10,
+                ok: 9,
+                failed: 1,
+                missing: 15
+            }
+        );
+        assert!(!m.complete && m.timings.end_utc.is_none());
+        parts.insert(1, footer(1, 10, 0));
+        parts.insert(2, footer(2, 5, 0));
+        let m = Manifest::build(study, Shard::ALL, 10, &parts, m.timings);
+        assert!(m.complete && m.timings.end_utc.is_some());
+        assert_eq!(m.parts[2].last_run_id, 24);
+        let dir = tempfile::tempdir().unwrap();
+        m.store(dir.path()).unwrap();
+        assert_eq!(
+            Manifest::load(&dir.path().join("manifest.json")).unwrap(),
+            m
+        );
+        let (found, temps) = list_manifests(dir.path()).unwrap();
+        assert_eq!((found.len(), temps.len()), (1, 0));
+    }
+}

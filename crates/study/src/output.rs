@@ -1,0 +1,633 @@
+//! The summary table: one Parquet part per block of consecutive runs, written crash-safely.
+//!
+//! Columns: `run_id` (uint64), one float64 column per swept axis named by its path, `status`
+//! (`ok` or `failed: <reason>`), then every column of [`RunResult::columns`] (null for failed
+//! runs). Each field carries `{"unit", "description"}` Arrow metadata; the file's key-value
+//! metadata (and, but for the part entry, the Arrow schema metadata) holds the study document,
+//! its hash, the program version, a column-to-unit map and a description of the part itself
+//! (`ridesweep.part`), so that a part file alone says what it holds and the manifest can be
+//! rebuilt from the parts.
+//!
+//! **Commit protocol:** a part is written as `summary/.part-NNNNN.parquet.tmp` (a name no reader
+//! globs), synced, renamed to `summary/part-NNNNN.parquet` and the directory synced. A part
+//! file therefore either exists completely or not at all.
+
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::builder::{Float64Builder, StringBuilder, UInt32Builder, UInt64Builder};
+use arrow_array::{ArrayRef, RecordBatch};
+use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::errors::ParquetError;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use ridesweep_core::{Column, ColumnKind, RunResult, Value};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Sub-directory of the output directory that holds the parts.
+pub const SUMMARY_DIR: &str = "summary";
+
+/// Default number of runs per part.
+pub const DEFAULT_ROWS_PER_PART: u64 = 10_000;
+
+/// Key-value metadata key of the study document (JSON).
+pub const KEY_STUDY: &str = "ridesweep.study";
+/// Key-value metadata key of the study hash (hex SHA-256).
+pub const KEY_STUDY_HASH: &str = "ridesweep.study_hash";
+/// Key-value metadata key of the program version.
+pub const KEY_VERSION: &str = "ridesweep.version";
+/// Key-value metadata key of the column-to-unit map (JSON object).
+pub const KEY_UNITS: &str = "ridesweep.units";
+/// Key-value metadata key of the part description ([`PartFooter`] as JSON).
+pub const KEY_PART: &str = "ridesweep.part";
+
+/// Why the summary could not be written or read.
+#[derive(Debug, Error)]
+pub enum OutputError {
+    /// A file-system operation failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
+    /// The Parquet writer or reader failed.
+    #[error("{}: {source}", path.display())]
+    Parquet {
+        /// The part file.
+        path: PathBuf,
+        /// The cause.
+        source: ParquetError,
+    },
+    /// Building the Arrow batch failed (a bug: the rows do not match the schema).
+    #[error("building the record batch of {}: {source}", path.display())]
+    Arrow {
+        /// The part file.
+        path: PathBuf,
+        /// The cause.
+        source: ArrowError,
+    },
+    /// A file in `summary/` that looks like a part but is not one of ours.
+    #[error("{}: not a ridesweep part ({reason}); move it out of the way and run again", path.display())]
+    NotAPart {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A manifest file that cannot be read as one.
+    #[error("{}: not a ridesweep manifest ({reason}); delete it and run with --resume to rebuild it from the parts", path.display())]
+    NotAManifest {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+impl OutputError {
+    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(io::Error) -> OutputError {
+        let path = path.into();
+        move |source| OutputError::Io { path, source }
+    }
+}
+
+/// The outcome of one run, as it goes into the table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The run finished; values in the order of [`RunResult::columns`].
+    Ok(Vec<Value>),
+    /// The run failed; the reason goes into `status` after `failed: `.
+    Failed(String),
+}
+
+impl Outcome {
+    /// Whether the run failed.
+    pub fn is_failed(&self) -> bool {
+        matches!(self, Outcome::Failed(_))
+    }
+}
+
+/// One row of the summary table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Index of the run in expansion order.
+    pub run_id: u64,
+    /// Axis values, aligned with the study's axes (`None` where a block lacks the axis).
+    pub axis_values: Vec<Option<f64>>,
+    /// Result or failure.
+    pub outcome: Outcome,
+}
+
+impl Row {
+    /// The `status` column: `ok` or `failed: <reason>`.
+    pub fn status(&self) -> String {
+        match &self.outcome {
+            Outcome::Ok(_) => "ok".to_owned(),
+            Outcome::Failed(why) => format!("failed: {why}"),
+        }
+    }
+}
+
+/// What a part file records about itself (key `ridesweep.part`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PartFooter {
+    /// Global index of the part: it holds runs `index * rows_per_part ..`.
+    pub index: u64,
+    /// First `run_id` in the part.
+    pub first_run_id: u64,
+    /// Number of rows (consecutive run ids from `first_run_id`).
+    pub rows: u64,
+    /// Rows with status `ok`.
+    pub ok: u64,
+    /// Rows with a failed status.
+    pub failed: u64,
+    /// Part size of the dataset this part belongs to.
+    pub rows_per_part: u64,
+    /// Runs in the whole study.
+    pub study_runs: u64,
+}
+
+/// What identifies the study in every part.
+#[derive(Debug, Clone)]
+pub struct StudyStamp {
+    /// Study name.
+    pub name: String,
+    /// Hex SHA-256 of the study.
+    pub hash: String,
+    /// The study document, serialised as JSON.
+    pub document_json: String,
+    /// Runs in the study.
+    pub runs: u64,
+}
+
+/// A part file as found on disk.
+#[derive(Debug, Clone)]
+pub struct FoundPart {
+    /// The file.
+    pub path: PathBuf,
+    /// Its self-description.
+    pub footer: PartFooter,
+    /// Study hash recorded in the part.
+    pub study_hash: String,
+    /// Study document recorded in the part.
+    pub study_document: Option<serde_json::Value>,
+}
+
+/// File name of part `index`: `part-NNNNN.parquet`.
+pub fn part_file_name(index: u64) -> String {
+    format!("part-{index:05}.parquet")
+}
+
+/// Temporary name of part `index` while it is written: `.part-NNNNN.parquet.tmp`.
+pub fn temp_file_name(index: u64) -> String {
+    format!(".{}.tmp", part_file_name(index))
+}
+
+/// The part index in a committed part name, `None` for anything else.
+pub fn parse_part_name(name: &str) -> Option<u64> {
+    let digits = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    if digits.len() >= 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
+        digits.parse().ok()
+    } else {
+        None
+    }
+}
+
+/// The part index in a temporary part name, `None` for anything else.
+pub fn parse_temp_name(name: &str) -> Option<u64> {
+    parse_part_name(name.strip_prefix('.')?.strip_suffix(".tmp")?)
+}
+
+/// Writes the parts of one study's summary table.
+#[derive(Debug)]
+pub struct SummaryWriter {
+    dir: PathBuf,
+    schema: SchemaRef,
+    columns: Vec<Column>,
+    n_axes: usize,
+    stamp: StudyStamp,
+    units_json: String,
+    rows_per_part: u64,
+}
+
+impl SummaryWriter {
+    /// A writer into `out_dir/summary/` (created) for a study with these axes (paths and
+    /// units).
+    pub fn new(
+        out_dir: &Path,
+        axes: &[String],
+        axis_units: &[&str],
+        stamp: StudyStamp,
+        rows_per_part: u64,
+    ) -> Result<Self, OutputError> {
+        let dir = out_dir.join(SUMMARY_DIR);
+        fs::create_dir_all(&dir).map_err(OutputError::io(&dir))?;
+        let columns = RunResult::columns();
+        let (schema, units) = schema(axes, axis_units, &columns);
+        let units_json = serde_json::to_string(&units).expect("a map of strings serialises");
+        // The same entries as schema metadata: pyarrow shows the schema stored in
+        // `ARROW:schema` and not the file's other key-value entries.
+        let schema = schema.with_metadata(
+            [
+                (KEY_STUDY, stamp.document_json.as_str()),
+                (KEY_STUDY_HASH, stamp.hash.as_str()),
+                (KEY_VERSION, env!("CARGO_PKG_VERSION")),
+                (KEY_UNITS, units_json.as_str()),
+            ]
+            .into_iter()
+            .collect::<arrow_schema::Metadata>(),
+        );
+        Ok(Self {
+            dir,
+            schema: Arc::new(schema),
+            columns,
+            n_axes: axes.len(),
+            stamp,
+            units_json,
+            rows_per_part,
+        })
+    }
+
+    /// The Arrow schema of every part.
+    pub fn schema(&self) -> &SchemaRef {
+        &self.schema
+    }
+
+    /// Writes and commits part `index` holding `rows` (consecutive run ids, in order).
+    pub fn write_part(
+        &self,
+        index: u64,
+        rows: &[Row],
+    ) -> Result<(PathBuf, PartFooter), OutputError> {
+        let path = self.dir.join(part_file_name(index));
+        let tmp = self.dir.join(temp_file_name(index));
+        let ok = rows
+            .iter()
+            .filter(|r| matches!(r.outcome, Outcome::Ok(_)))
+            .count() as u64;
+        let footer = PartFooter {
+            index,
+            first_run_id: rows
+                .first()
+                .map_or(index * self.rows_per_part, |r| r.run_id),
+            rows: rows.len() as u64,
+            ok,
+            failed: rows.len() as u64 - ok,
+            rows_per_part: self.rows_per_part,
+            study_runs: self.stamp.runs,
+        };
+        let batch = self.batch(rows).map_err(|source| OutputError::Arrow {
+            path: path.clone(),
+            source,
+        })?;
+        let kv = vec![
+            KeyValue::new(KEY_STUDY.to_owned(), self.stamp.document_json.clone()),
+            KeyValue::new(KEY_STUDY_HASH.to_owned(), self.stamp.hash.clone()),
+            KeyValue::new(KEY_VERSION.to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+            KeyValue::new(KEY_UNITS.to_owned(), self.units_json.clone()),
+            KeyValue::new(
+                KEY_PART.to_owned(),
+                serde_json::to_string(&footer).expect("plain struct serialises"),
+            ),
+        ];
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
+            ))
+            .set_key_value_metadata(Some(kv))
+            .build();
+        let file = File::create(&tmp).map_err(OutputError::io(&tmp))?;
+        let parquet_err = |source| OutputError::Parquet {
+            path: tmp.clone(),
+            source,
+        };
+        let mut writer =
+            ArrowWriter::try_new(&file, self.schema.clone(), Some(props)).map_err(parquet_err)?;
+        writer.write(&batch).map_err(parquet_err)?;
+        writer.close().map_err(parquet_err)?;
+        file.sync_all().map_err(OutputError::io(&tmp))?;
+        drop(file);
+        fs::rename(&tmp, &path).map_err(OutputError::io(&path))?;
+        sync_dir(&self.dir)?;
+        Ok((path, footer))
+    }
+
+    fn batch(&self, rows: &[Row]) -> Result<RecordBatch, ArrowError> {
+        let n = rows.len();
+        let mut run_id = UInt64Builder::with_capacity(n);
+        let mut axes: Vec<Float64Builder> = (0..self.n_axes)
+            .map(|_| Float64Builder::with_capacity(n))
+            .collect();
+        let mut status = StringBuilder::with_capacity(n, 4 * n);
+        let mut metrics: Vec<MetricBuilder> = self
+            .columns
+            .iter()
+            .map(|c| MetricBuilder::new(c.kind, n))
+            .collect();
+        for row in rows {
+            run_id.append_value(row.run_id);
+            for (b, v) in axes.iter_mut().zip(&row.axis_values) {
+                b.append_option(*v);
+            }
+            status.append_value(row.status());
+            match &row.outcome {
+                Outcome::Ok(values) => {
+                    for (b, v) in metrics.iter_mut().zip(values) {
+                        b.append(Some(*v));
+                    }
+                }
+                Outcome::Failed(_) => metrics.iter_mut().for_each(|b| b.append(None)),
+            }
+        }
+        let mut arrays: Vec<ArrayRef> = vec![Arc::new(run_id.finish())];
+        arrays.extend(axes.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+        arrays.push(Arc::new(status.finish()));
+        arrays.extend(metrics.iter_mut().map(MetricBuilder::finish));
+        RecordBatch::try_new(self.schema.clone(), arrays)
+    }
+}
+
+/// Builder of one metric column.
+enum MetricBuilder {
+    F64(Float64Builder),
+    U32(UInt32Builder),
+    U64(UInt64Builder),
+}
+
+impl MetricBuilder {
+    fn new(kind: ColumnKind, n: usize) -> Self {
+        match kind {
+            ColumnKind::F64 => Self::F64(Float64Builder::with_capacity(n)),
+            ColumnKind::U32 => Self::U32(UInt32Builder::with_capacity(n)),
+            ColumnKind::U64 => Self::U64(UInt64Builder::with_capacity(n)),
+        }
+    }
+
+    /// Appends a value, or null. A value of the wrong kind would be a core bug; it is
+    /// written as null rather than crashing the sweep.
+    fn append(&mut self, v: Option<Value>) {
+        match (self, v) {
+            (Self::F64(b), Some(Value::F64(x))) => b.append_option(x),
+            (Self::U32(b), Some(Value::U32(x))) => b.append_value(x),
+            (Self::U64(b), Some(Value::U64(x))) => b.append_value(x),
+            (Self::F64(b), _) => b.append_null(),
+            (Self::U32(b), _) => b.append_null(),
+            (Self::U64(b), _) => b.append_null(),
+        }
+    }
+
+    fn finish(&mut self) -> ArrayRef {
+        match self {
+            Self::F64(b) => Arc::new(b.finish()),
+            Self::U32(b) => Arc::new(b.finish()),
+            Self::U64(b) => Arc::new(b.finish()),
+        }
+    }
+}
+
+/// The schema of the summary table and the column-to-unit map.
+fn schema(
+    axes: &[String],
+    axis_units: &[&str],
+    columns: &[Column],
+) -> (Schema, serde_json::Map<String, serde_json::Value>) {
+    let mut fields = Vec::new();
+    let mut units = serde_json::Map::new();
+    let mut field = |name: &str, ty: DataType, nullable: bool, unit: &str, doc: &str| {
+        units.insert(name.to_owned(), unit.into());
+        fields.push(
+            Field::new(name, ty, nullable).with_metadata([("unit", unit), ("description", doc)]),
+        );
+    };
+    field(
+        "run_id",
+        DataType::UInt64,
+        false,
+        "",
+        "index of the run in expansion order",
+    );
+    for (i, axis) in axes.iter().enumerate() {
+        let doc = format!("swept axis `{axis}`");
+        field(
+            axis,
+            DataType::Float64,
+            true,
+            axis_units.get(i).copied().unwrap_or(""),
+            &doc,
+        );
+    }
+    field(
+        "status",
+        DataType::Utf8,
+        false,
+        "",
+        "`ok`, or `failed: <reason>`",
+    );
+    for c in columns {
+        let ty = match c.kind {
+            ColumnKind::F64 => DataType::Float64,
+            ColumnKind::U32 => DataType::UInt32,
+            ColumnKind::U64 => DataType::UInt64,
+        };
+        field(&c.name, ty, true, c.unit, &c.doc);
+    }
+    (Schema::new(fields), units)
+}
+
+/// Syncs a directory so that a rename in it is durable.
+pub fn sync_dir(dir: &Path) -> Result<(), OutputError> {
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(OutputError::io(dir))
+}
+
+/// Writes `bytes` to `path` atomically: `.NAME.tmp` beside it, synced, renamed, directory synced.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let mut f = File::create(&tmp).map_err(OutputError::io(&tmp))?;
+    f.write_all(bytes)
+        .and_then(|()| f.sync_all())
+        .map_err(OutputError::io(&tmp))?;
+    drop(f);
+    fs::rename(&tmp, path).map_err(OutputError::io(path))?;
+    sync_dir(dir)
+}
+
+/// Reads the self-description of a part file from its footer.
+pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
+    let file = File::open(path).map_err(OutputError::io(path))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| OutputError::Parquet {
+            path: path.to_owned(),
+            source,
+        })?;
+    let kv = builder.metadata().file_metadata().key_value_metadata();
+    let get = |key: &str| {
+        kv.and_then(|kv| kv.iter().find(|e| e.key == key))
+            .and_then(|e| e.value.clone())
+    };
+    let not_ours = |reason: &str| OutputError::NotAPart {
+        path: path.to_owned(),
+        reason: reason.to_owned(),
+    };
+    let footer: PartFooter = get(KEY_PART)
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .ok_or_else(|| not_ours("no `ridesweep.part` metadata"))?;
+    let study_hash =
+        get(KEY_STUDY_HASH).ok_or_else(|| not_ours("no `ridesweep.study_hash` metadata"))?;
+    let rows = builder.metadata().file_metadata().num_rows();
+    if u64::try_from(rows).ok() != Some(footer.rows) {
+        return Err(not_ours(
+            "its row count differs from its `ridesweep.part` metadata",
+        ));
+    }
+    let study_document = get(KEY_STUDY).and_then(|s| serde_json::from_str(&s).ok());
+    Ok(FoundPart {
+        path: path.to_owned(),
+        footer,
+        study_hash,
+        study_document,
+    })
+}
+
+/// Files in a summary directory: committed parts by index, and temporary files.
+#[derive(Debug, Default)]
+pub struct SummaryListing {
+    /// `(index, path)` of each committed part, by index.
+    pub parts: Vec<(u64, PathBuf)>,
+    /// `(index, path)` of each temporary part file left by an interrupted writer.
+    pub temps: Vec<(u64, PathBuf)>,
+}
+
+/// Lists `out_dir/summary/` (empty when it does not exist).
+pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
+    let dir = out_dir.join(SUMMARY_DIR);
+    let mut out = SummaryListing::default();
+    let entries = match fs::read_dir(&dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(out),
+        Err(e) => {
+            return Err(OutputError::Io {
+                path: dir,
+                source: e,
+            });
+        }
+    };
+    for entry in entries {
+        let entry = entry.map_err(OutputError::io(&dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some(i) = parse_part_name(&name) {
+            out.parts.push((i, entry.path()));
+        } else if let Some(i) = parse_temp_name(&name) {
+            out.temps.push((i, entry.path()));
+        }
+    }
+    out.parts.sort();
+    out.temps.sort();
+    Ok(out)
+}
+
+/// Reads every committed part of `out_dir/summary/` as record batches, by part index.
+pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
+    let mut batches = Vec::new();
+    for (_, path) in list_summary(out_dir)?.parts {
+        let file = File::open(&path).map_err(OutputError::io(&path))?;
+        let perr = |source| OutputError::Parquet {
+            path: path.clone(),
+            source,
+        };
+        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+            .map_err(perr)?
+            .build()
+            .map_err(perr)?;
+        for batch in reader {
+            batches.push(batch.map_err(|source| OutputError::Arrow {
+                path: path.clone(),
+                source,
+            })?);
+        }
+    }
+    Ok(batches)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn part_names_round_trip_and_temps_are_not_globbed() {
+        assert_eq!(part_file_name(3), "part-00003.parquet");
+        assert_eq!(parse_part_name("part-00003.parquet"), Some(3));
+        assert_eq!(parse_part_name("part-123456.parquet"), Some(123_456));
+        assert_eq!(parse_part_name("part-3.parquet"), None);
+        let tmp = temp_file_name(7);
+        assert!(tmp.starts_with('.') && !tmp.ends_with(".parquet"));
+        assert_eq!(parse_temp_name(&tmp), Some(7));
+        assert_eq!(parse_part_name(&tmp), None);
+    }
+
+    #[test]
+    fn a_part_is_written_with_metadata_and_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let stamp = StudyStamp {
+            name: "t".into(),
+            hash: "abc".into(),
+            document_json: r#"{"name":"t"}"#.into(),
+            runs: 3,
+        };
+        let axes = vec!["speed_kmh".to_owned()];
+        let w = SummaryWriter::new(dir.path(), &axes, &["km/h"], stamp, 2).unwrap();
+        let ok = RunResult::default().values();
+        let rows = vec![Row {
+            run_id: 2,
+            axis_values: vec![Some(60.0)],
+            outcome: Outcome::Ok(ok),
+        }];
+        let (path, footer) = w.write_part(1, &rows).unwrap();
+        assert!(path.ends_with("summary/part-00001.parquet"));
+        assert_eq!((footer.first_run_id, footer.rows, footer.ok), (2, 1, 1));
+        let found = read_part(&path).unwrap();
+        assert_eq!(found.footer, footer);
+        assert_eq!(found.study_hash, "abc");
+        w.write_part(
+            0,
+            &[Row {
+                run_id: 0,
+                axis_values: vec![None],
+                outcome: Outcome::Failed("x".into()),
+            }],
+        )
+        .unwrap();
+        let listing = list_summary(dir.path()).unwrap();
+        assert_eq!(listing.parts.len(), 2);
+        assert!(listing.temps.is_empty());
+        let batches = read_summary(dir.path()).unwrap();
+        assert_eq!(batches.len(), 2);
+        let f = batches[0]
+            .schema()
+            .field_with_name("r_max_1_n")
+            .unwrap()
+            .clone();
+        assert_eq!(f.metadata().get("unit").map(String::as_str), Some("N"));
+        assert_eq!(
+            batches[0].column_by_name("t_lc_1_s").unwrap().null_count(),
+            1
+        );
+    }
+}

@@ -1,0 +1,219 @@
+//! Shards: a disjoint share of a study's parts, so that N machines together write one dataset.
+//!
+//! A study's runs are cut into parts of `rows_per_part` consecutive `run_id`s; part `p` holds
+//! runs `p * rows_per_part ..` and is computed by shard `p % N`. Part files are named by their
+//! global index (`part-NNNNN.parquet`), so the parts of different shards never collide and the
+//! union of all shards is exactly the dataset of one unsharded run.
+//!
+//! `--shard auto` takes the shard from the environment, in this order:
+//! `RIDESWEEP_SHARD=K/N`; Slurm job arrays (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`,
+//! and `SLURM_ARRAY_TASK_MIN` when the array does not start at 0); Kubernetes Indexed Jobs
+//! (`JOB_COMPLETION_INDEX`, with the count in `RIDESWEEP_SHARD_COUNT`, which the Job spec sets
+//! to its `completions`).
+
+use std::fmt;
+use std::str::FromStr;
+
+use thiserror::Error;
+
+/// One share of a sharded sweep: shard `index` of `count` (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard, `0 <= index < count`.
+    pub index: u32,
+    /// Number of shards.
+    pub count: u32,
+}
+
+/// A `--shard` value that cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum ShardError {
+    /// Not of the form `K/N` with `0 <= K < N`.
+    #[error("invalid shard `{given}`: expected K/N with 0 <= K < N (e.g. 0/4), or `auto`")]
+    Syntax {
+        /// What was given.
+        given: String,
+    },
+    /// `--shard auto` found no usable environment variables.
+    #[error(
+        "--shard auto found no shard in the environment: set RIDESWEEP_SHARD=K/N, run as a Slurm array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or as a Kubernetes Indexed Job (JOB_COMPLETION_INDEX with RIDESWEEP_SHARD_COUNT)"
+    )]
+    NotInEnvironment,
+    /// An environment variable held something unusable.
+    #[error("--shard auto: environment variable {name}={value}: {expected}")]
+    BadVariable {
+        /// The variable.
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// What was expected.
+        expected: &'static str,
+    },
+}
+
+impl Shard {
+    /// The unsharded case as a shard: everything.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Whether part `part_index` belongs to this shard.
+    pub fn owns(&self, part_index: u64) -> bool {
+        part_index % u64::from(self.count) == u64::from(self.index)
+    }
+
+    /// Whether this is the whole study (`0/1`).
+    pub fn is_all(&self) -> bool {
+        self.count == 1
+    }
+
+    /// The manifest file of this shard: `manifest.json` unsharded, else
+    /// `manifest-shard-K-of-N.json`.
+    pub fn manifest_name(&self) -> String {
+        if self.is_all() {
+            "manifest.json".to_owned()
+        } else {
+            format!("manifest-shard-{}-of-{}.json", self.index, self.count)
+        }
+    }
+
+    /// Reads the shard from the environment (see the module documentation).
+    pub fn from_env() -> Result<Shard, ShardError> {
+        Self::from_lookup(|name| std::env::var(name).ok())
+    }
+
+    /// [`Shard::from_env`] with an explicit variable lookup (for tests).
+    pub fn from_lookup(get: impl Fn(&str) -> Option<String>) -> Result<Shard, ShardError> {
+        if let Some(v) = get("RIDESWEEP_SHARD") {
+            return v.parse();
+        }
+        let num = |name: &'static str, value: String| -> Result<u32, ShardError> {
+            value
+                .trim()
+                .parse::<u32>()
+                .map_err(|_| ShardError::BadVariable {
+                    name,
+                    value,
+                    expected: "a non-negative integer",
+                })
+        };
+        if let Some(id) = get("SLURM_ARRAY_TASK_ID") {
+            let id = num("SLURM_ARRAY_TASK_ID", id)?;
+            let min = match get("SLURM_ARRAY_TASK_MIN") {
+                Some(m) => num("SLURM_ARRAY_TASK_MIN", m)?,
+                None => 0,
+            };
+            let count = match get("SLURM_ARRAY_TASK_COUNT") {
+                Some(c) => num("SLURM_ARRAY_TASK_COUNT", c)?,
+                None => match get("RIDESWEEP_SHARD_COUNT") {
+                    Some(c) => num("RIDESWEEP_SHARD_COUNT", c)?,
+                    None => return Err(ShardError::NotInEnvironment),
+                },
+            };
+            let index = id.checked_sub(min).ok_or(ShardError::BadVariable {
+                name: "SLURM_ARRAY_TASK_ID",
+                value: id.to_string(),
+                expected: "at least SLURM_ARRAY_TASK_MIN",
+            })?;
+            return Self::checked(index, count, format!("{index}/{count}"));
+        }
+        if let Some(idx) = get("JOB_COMPLETION_INDEX") {
+            let index = num("JOB_COMPLETION_INDEX", idx)?;
+            let count = match get("RIDESWEEP_SHARD_COUNT") {
+                Some(c) => num("RIDESWEEP_SHARD_COUNT", c)?,
+                None => {
+                    return Err(ShardError::BadVariable {
+                        name: "RIDESWEEP_SHARD_COUNT",
+                        value: String::new(),
+                        expected: "the number of completions of the Indexed Job",
+                    });
+                }
+            };
+            return Self::checked(index, count, format!("{index}/{count}"));
+        }
+        Err(ShardError::NotInEnvironment)
+    }
+
+    fn checked(index: u32, count: u32, given: String) -> Result<Shard, ShardError> {
+        if count == 0 || index >= count {
+            return Err(ShardError::Syntax { given });
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl FromStr for Shard {
+    type Err = ShardError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || ShardError::Syntax {
+            given: s.to_owned(),
+        };
+        let (k, n) = s.trim().split_once('/').ok_or_else(bad)?;
+        let k: u32 = k.trim().parse().map_err(|_| bad())?;
+        let n: u32 = n.trim().parse().map_err(|_| bad())?;
+        Self::checked(k, n, s.to_owned())
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |name| {
+            vars.iter()
+                .find(|(k, _)| *k == name)
+                .map(|(_, v)| v.to_string())
+        }
+    }
+
+    #[test]
+    fn parses_k_of_n_and_refuses_nonsense() {
+        assert_eq!(
+            "1/3".parse::<Shard>().unwrap(),
+            Shard { index: 1, count: 3 }
+        );
+        for bad in ["3/3", "0/0", "1", "a/b", "-1/2", ""] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn shards_partition_the_parts() {
+        let shards: Vec<Shard> = (0..3).map(|index| Shard { index, count: 3 }).collect();
+        for p in 0..100 {
+            assert_eq!(shards.iter().filter(|s| s.owns(p)).count(), 1);
+        }
+        assert!((0..100).all(|p| Shard::ALL.owns(p)));
+    }
+
+    #[test]
+    fn auto_reads_slurm_and_kubernetes() {
+        let s = Shard::from_lookup(env(&[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "3"),
+        ]));
+        assert_eq!(s.unwrap(), Shard { index: 2, count: 4 });
+        let k = Shard::from_lookup(env(&[
+            ("JOB_COMPLETION_INDEX", "0"),
+            ("RIDESWEEP_SHARD_COUNT", "2"),
+        ]));
+        assert_eq!(k.unwrap(), Shard { index: 0, count: 2 });
+        assert_eq!(
+            Shard::from_lookup(env(&[])),
+            Err(ShardError::NotInEnvironment)
+        );
+        assert!(Shard::from_lookup(env(&[("JOB_COMPLETION_INDEX", "0")])).is_err());
+        let o = Shard::from_lookup(env(&[
+            ("RIDESWEEP_SHARD", "1/2"),
+            ("JOB_COMPLETION_INDEX", "0"),
+        ]));
+        assert_eq!(o.unwrap(), Shard { index: 1, count: 2 });
+    }
+}

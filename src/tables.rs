@@ -1,0 +1,363 @@
+//! Text tables of the command line: `list`, `modes`, `compare` and `status`.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::Result;
+use arrow_array::Array;
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, UInt64Type};
+use ridesweep_core::model::{COORDINATES, MatrixForm};
+use ridesweep_core::published::{SINE_SPEEDS_KMH, SINE_TOLERANCE_S, sine_t_lc_s};
+use ridesweep_core::{ContactState, Vehicle};
+use ridesweep_study::Study;
+use ridesweep_study::manifest::dir_status;
+use ridesweep_study::output::read_summary;
+
+use crate::{Exit, UsageError};
+
+/// Prints lines to stdout; a closed pipe (`| head`) ends the output quietly.
+pub fn print_lines(lines: impl IntoIterator<Item = String>) -> Result<Exit> {
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    for line in lines {
+        writeln!(out, "{line}")?;
+    }
+    out.flush()?;
+    Ok(Exit::Ok)
+}
+
+/// Whether the error is stdout being closed by the reader.
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+}
+
+/// A number for people: at most 10 significant digits, exact when it has fewer.
+pub fn num(x: f64) -> String {
+    let exact = format!("{x}");
+    if exact.len() <= 12 || !x.is_finite() {
+        return exact;
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-4..10).contains(&mag) {
+        let s = format!("{:.*}", (9 - mag).max(0) as usize, x);
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &s
+        };
+        s.to_owned()
+    } else {
+        format!("{x:.9e}")
+    }
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_owned(), num)
+}
+
+/// `ridesweep list`: run ids and axis values, `limit` runs at most (0: all).
+pub fn list(study: &Study, limit: u64) -> Result<Exit> {
+    let n = if limit == 0 {
+        study.run_count()
+    } else {
+        limit.min(study.run_count())
+    };
+    let id_width = study
+        .run_count()
+        .saturating_sub(1)
+        .to_string()
+        .len()
+        .max("run_id".len());
+    let widths: Vec<usize> = study.axes().iter().map(|a| a.len().max(12)).collect();
+    let mut header = format!("{:>id_width$}", "run_id");
+    for (a, w) in study.axes().iter().zip(&widths) {
+        header.push_str(&format!("  {a:>w$}"));
+    }
+    let rows = (0..n).map(|id| -> Result<String> {
+        let spec = study.run(id)?;
+        let mut line = format!("{id:>id_width$}");
+        for (v, w) in spec.axis_values.iter().zip(&widths) {
+            line.push_str(&format!("  {:>w$}", cell(*v)));
+        }
+        Ok(line)
+    });
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    writeln!(out, "{header}")?;
+    for row in rows {
+        writeln!(out, "{}", row?)?;
+    }
+    if n < study.run_count() {
+        writeln!(
+            out,
+            "... {} more runs (--limit 0 lists all)",
+            study.run_count() - n
+        )?;
+    }
+    out.flush()?;
+    Ok(Exit::Ok)
+}
+
+/// `ridesweep modes`: undamped and damped modes of the GAZ-66 or of a study's run 0.
+pub fn modes(study: Option<&Path>) -> Result<Exit> {
+    let (vehicle, what) = match study {
+        None => (Vehicle::gaz66(), "GAZ-66 preset".to_owned()),
+        Some(path) => {
+            let study = Study::load(path)?;
+            let vehicle = study.run(0)?.vehicle;
+            let swept = study.axes().iter().any(|a| a.starts_with("vehicle."));
+            let note = if swept {
+                "; the vehicle varies across runs"
+            } else {
+                ""
+            };
+            (vehicle, format!("study `{}`, run 0{note}", study.name))
+        }
+    };
+    let m = ridesweep_core::modes::modes(&vehicle);
+    let mass = MatrixForm::new(&vehicle, ContactState::ALL).m;
+    let mut lines = vec![
+        format!("modes of the vehicle with all wheels on the road ({what})"),
+        String::new(),
+    ];
+    lines.push("undamped".to_owned());
+    lines.push(format!(
+        "{:>3}  {:>12}  {}",
+        "#", "frequency_hz", "dominant coordinate (share of modal kinetic energy)"
+    ));
+    for (i, u) in m.undamped.iter().enumerate() {
+        let energy: Vec<f64> = u
+            .shape
+            .iter()
+            .zip(&mass)
+            .map(|(x, mi)| mi * x * x)
+            .collect();
+        let total: f64 = energy.iter().sum();
+        let (k, e) = energy
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .expect("seven coordinates");
+        let (name, unit) = COORDINATES[k];
+        lines.push(format!(
+            "{:>3}  {:>12.4}  {name} [{unit}], {:.0}%",
+            i + 1,
+            u.frequency_hz,
+            100.0 * e / total.max(f64::MIN_POSITIVE)
+        ));
+    }
+    lines.push(String::new());
+    lines.push("damped (state matrix eigenvalues; one line per complex pair)".to_owned());
+    lines.push(format!(
+        "{:>3}  {:>12}  {:>13}  {:>16}",
+        "#", "frequency_hz", "damping_ratio", "decay_rate_per_s"
+    ));
+    for (i, d) in m.damped.iter().enumerate() {
+        lines.push(format!(
+            "{:>3}  {:>12.4}  {:>13.4}  {:>16.3}",
+            i + 1,
+            d.frequency_hz,
+            d.damping_ratio,
+            d.decay_rate_per_s
+        ));
+    }
+    print_lines(lines)
+}
+
+/// `ridesweep compare`: model `T_LC` beside the published sine table.
+pub fn compare(dir: &Path) -> Result<Exit> {
+    let batches = read_summary(dir)?;
+    if batches.is_empty() {
+        return Err(UsageError(format!(
+            "{}: no summary parts; run `ridesweep run studies/paper-sine.json` first",
+            dir.display()
+        ))
+        .into());
+    }
+    // (speed, run_id, t_lc per wheel) of the ok rows.
+    let mut rows: Vec<(f64, u64, [Option<f64>; 4])> = Vec::new();
+    for b in &batches {
+        let col = |name: &str| {
+            b.column_by_name(name).and_then(|c| c.as_primitive_opt::<Float64Type>()).ok_or_else(|| {
+                UsageError(format!(
+                    "{}: the summary has no float column `{name}`: compare needs the result of studies/paper-sine.json",
+                    dir.display()
+                ))
+            })
+        };
+        let speed = col("speed_kmh")?;
+        let t_lc = [
+            col("t_lc_1_s")?,
+            col("t_lc_2_s")?,
+            col("t_lc_3_s")?,
+            col("t_lc_4_s")?,
+        ];
+        let ids = b
+            .column_by_name("run_id")
+            .and_then(|c| c.as_primitive_opt::<UInt64Type>());
+        for i in 0..b.num_rows() {
+            if speed.is_null(i) {
+                continue;
+            }
+            let t = std::array::from_fn(|j| (!t_lc[j].is_null(i)).then(|| t_lc[j].value(i)));
+            rows.push((speed.value(i), ids.map_or(0, |a| a.value(i)), t));
+        }
+    }
+    rows.sort_by_key(|r| r.1);
+    let mut lines = vec![
+        format!(
+            "T_LC [s], total time of loss of contact on the sine road: model ({}) vs published",
+            dir.display()
+        ),
+        format!(
+            "{:>6} | {:^26} | {:^26} | {:^26} | {:^26}",
+            "speed", "wheel 1", "wheel 2", "wheel 3", "wheel 4"
+        )
+        .trim_end()
+        .to_owned(),
+        format!(
+            "{:>6} | {}",
+            "km/h",
+            ["  model   paper      diff "; 4].join(" | ")
+        )
+        .trim_end()
+        .to_owned(),
+    ];
+    let mut worst: Option<(f64, f64, usize)> = None;
+    let mut missing = 0;
+    for (i, &v) in SINE_SPEEDS_KMH.iter().enumerate() {
+        let found = rows.iter().find(|r| (r.0 - v).abs() < 1e-9);
+        let mut line = format!("{v:>6.0}");
+        for j in 0..4 {
+            let paper = sine_t_lc_s(i, j);
+            match found.and_then(|r| r.2[j]) {
+                Some(model) => {
+                    let diff = model - paper;
+                    if worst.is_none_or(|w| diff.abs() > w.0.abs()) {
+                        worst = Some((diff, v, j));
+                    }
+                    line.push_str(&format!(" | {model:7.4} {paper:7.4} {diff:+9.4} "));
+                }
+                None => {
+                    missing += 1;
+                    line.push_str(&format!(" | {:>7} {paper:7.4} {:>9} ", "-", "-"));
+                }
+            }
+        }
+        lines.push(line.trim_end().to_owned());
+    }
+    let mut exit = Exit::Ok;
+    if let Some((diff, v, j)) = worst {
+        let verdict = if diff.abs() <= SINE_TOLERANCE_S {
+            "within"
+        } else {
+            exit = Exit::Failed;
+            "OUTSIDE"
+        };
+        lines.push(format!(
+            "largest |diff| {:.4} s (at {v} km/h, wheel {}): {verdict} the tolerance of {SINE_TOLERANCE_S} s",
+            diff.abs(),
+            j + 1
+        ));
+    }
+    if missing > 0 {
+        exit = Exit::Failed;
+        lines.push(format!(
+            "{missing} cells have no ok result in {}",
+            dir.display()
+        ));
+    }
+    print_lines(lines)?;
+    Ok(exit)
+}
+
+/// `ridesweep status`: done, failed and missing runs across all shards.
+pub fn status(dir: &Path) -> Result<Exit> {
+    let Some(st) = dir_status(dir)? else {
+        return Err(UsageError(format!("{}: no ridesweep results here", dir.display())).into());
+    };
+    let mut lines = Vec::new();
+    let rpp = st
+        .rows_per_part
+        .map_or_else(String::new, |r| format!(", {r} runs per part"));
+    lines.push(format!(
+        "{}: study `{}` (hash {}), {} runs{rpp}",
+        dir.display(),
+        st.study_name,
+        &st.study_hash[..st.study_hash.len().min(12)],
+        st.study_runs
+    ));
+    lines.push(format!(
+        "total {}  done {}  ok {}  failed {}  missing {}  ({} committed {})",
+        st.study_runs,
+        st.done,
+        st.ok,
+        st.failed,
+        st.missing,
+        st.parts,
+        if st.parts == 1 { "part" } else { "parts" }
+    ));
+    if !st.missing_ranges.is_empty() {
+        let ranges: Vec<String> = st
+            .missing_ranges
+            .iter()
+            .map(|r| format!("{}..{}", r.start, r.end))
+            .collect();
+        let more = if st.missing_ranges.len() >= 5 {
+            ", ..."
+        } else {
+            ""
+        };
+        lines.push(format!("missing run ids: {}{more}", ranges.join(", ")));
+    }
+    if !st.shares.is_empty() {
+        lines.push("shares:".to_owned());
+        let width = st.shares.iter().map(|s| s.file.len()).max().unwrap_or(0);
+        for s in &st.shares {
+            let state = if s.runs.missing == 0 {
+                "complete"
+            } else {
+                "incomplete"
+            };
+            let lag = if s.listed_parts == s.parts_on_disk {
+                String::new()
+            } else {
+                format!(
+                    " (manifest lists {} parts, {} on disk; --resume updates it)",
+                    s.listed_parts, s.parts_on_disk
+                )
+            };
+            lines.push(format!(
+                "  {:width$}  {:>11}  {}/{} runs done, {} failed, {state}, updated {}{lag}",
+                s.file,
+                if s.shard.is_all() {
+                    "all runs".to_owned()
+                } else {
+                    format!("shard {}", s.shard)
+                },
+                s.runs.done,
+                s.runs.total,
+                s.runs.failed,
+                s.updated_utc
+            ));
+        }
+    }
+    if st.temps > 0 {
+        lines.push(format!(
+            "{} temporary files left by an interrupted writer (--resume removes them)",
+            st.temps
+        ));
+    }
+    for f in &st.foreign {
+        lines.push(format!("not part of this dataset: {f}"));
+    }
+    print_lines(lines)?;
+    Ok(if st.missing == 0 && st.failed == 0 {
+        Exit::Ok
+    } else {
+        Exit::Failed
+    })
+}

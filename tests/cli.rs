@@ -1,0 +1,709 @@
+//! End-to-end tests of the `ridesweep` command line: bad study files, determinism over threads
+//! and shards, kill -9 and resume, refusals, failure isolation, `compare` and `status`.
+//!
+//! Every test builds its studies in a temporary directory and keeps them small (short `t_max_s`,
+//! few runs) so that the whole binary runs in seconds.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, UInt32Type, UInt64Type};
+use arrow_array::{Array, RecordBatch};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+fn ridesweep() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ridesweep"))
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[&str]) -> Output {
+    ridesweep().args(args).output().expect("ridesweep starts")
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().expect("exited, not killed")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Writes a study with a speed x amplitude grid of `n_speed x n_amp` runs.
+fn grid_study(dir: &Path, name: &str, n_speed: u32, n_amp: u32, t_max_s: f64) -> PathBuf {
+    let path = dir.join(format!("{name}.json"));
+    let text = format!(
+        r#"{{
+  "name": "{name}",
+  "vehicle": {{ "preset": "gaz66" }},
+  "road": {{ "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2 }},
+  "speed_kmh": 60,
+  "t_max_s": {t_max_s},
+  "sweep": [ {{ "grid": {{ "speed_kmh": {{"linspace": [30, 90, {n_speed}]}},
+                          "road.amplitude_m": {{"linspace": [0.02, 0.08, {n_amp}]}} }} }} ]
+}}"#
+    );
+    fs::write(&path, text).unwrap();
+    path
+}
+
+/// One cell of the table, bit for bit.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+enum Cell {
+    Null,
+    F64(u64),
+    U32(u32),
+    U64(u64),
+    Str(String),
+}
+
+/// The summary table of an output directory: column names and types, and rows by run id.
+#[derive(Debug, PartialEq)]
+struct Table {
+    fields: Vec<String>,
+    rows: BTreeMap<u64, Vec<Cell>>,
+}
+
+fn parts(out: &Path) -> Vec<PathBuf> {
+    let mut p: Vec<PathBuf> = fs::read_dir(out.join("summary"))
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    p.retain(|p| p.extension().is_some_and(|e| e == "parquet"));
+    p.sort();
+    p
+}
+
+fn read_batches(path: &Path) -> Vec<RecordBatch> {
+    let f = fs::File::open(path).unwrap();
+    ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap()
+        .map(|b| b.unwrap())
+        .collect()
+}
+
+fn read_table(out: &Path) -> Table {
+    let mut fields = None;
+    let mut rows = BTreeMap::new();
+    for part in parts(out) {
+        for b in read_batches(&part) {
+            let schema = b.schema();
+            let names: Vec<String> = schema
+                .fields()
+                .iter()
+                .map(|f| format!("{}:{}", f.name(), f.data_type()))
+                .collect();
+            assert_eq!(
+                fields.get_or_insert_with(|| names.clone()),
+                &names,
+                "every part has the same schema"
+            );
+            let ids = b
+                .column_by_name("run_id")
+                .unwrap()
+                .as_primitive::<UInt64Type>()
+                .clone();
+            for i in 0..b.num_rows() {
+                let cells: Vec<Cell> = b
+                    .columns()
+                    .iter()
+                    .map(|c| {
+                        if c.is_null(i) {
+                            Cell::Null
+                        } else if let Some(a) = c.as_primitive_opt::<Float64Type>() {
+                            Cell::F64(a.value(i).to_bits())
+                        } else if let Some(a) = c.as_primitive_opt::<UInt32Type>() {
+                            Cell::U32(a.value(i))
+                        } else if let Some(a) = c.as_primitive_opt::<UInt64Type>() {
+                            Cell::U64(a.value(i))
+                        } else {
+                            Cell::Str(c.as_string::<i32>().value(i).to_owned())
+                        }
+                    })
+                    .collect();
+                assert!(
+                    rows.insert(ids.value(i), cells).is_none(),
+                    "run {} appears twice",
+                    ids.value(i)
+                );
+            }
+        }
+    }
+    Table {
+        fields: fields.unwrap_or_default(),
+        rows,
+    }
+}
+
+fn column<'a>(t: &'a Table, name: &str) -> impl Iterator<Item = &'a Cell> + 'a {
+    let i = t
+        .fields
+        .iter()
+        .position(|f| f.split(':').next() == Some(name))
+        .expect("column exists");
+    t.rows.values().map(move |r| &r[i])
+}
+
+fn manifest(out: &Path, name: &str) -> serde_json::Value {
+    serde_json::from_str(&fs::read_to_string(out.join(name)).unwrap()).unwrap()
+}
+
+#[test]
+fn bad_studies_are_refused_with_their_messages() {
+    let dir = repo().join("tests/bad_studies");
+    let expected: serde_json::Map<String, serde_json::Value> = serde_json::from_str(
+        &fs::read_to_string(dir.join("expected.json")).expect("tests/bad_studies/expected.json"),
+    )
+    .unwrap();
+    assert!(!expected.is_empty());
+    let tmp = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    for (file, want) in &expected {
+        let path = dir.join(file);
+        assert!(
+            path.exists(),
+            "{file} is listed in expected.json but missing"
+        );
+        let want: Vec<String> = match want {
+            serde_json::Value::String(s) => vec![s.clone()],
+            serde_json::Value::Array(a) => {
+                a.iter().map(|s| s.as_str().unwrap().to_owned()).collect()
+            }
+            other => panic!("{file}: expected a string or a list of strings, got {other}"),
+        };
+        let out = tmp.path().join(file);
+        for args in [
+            vec!["check", path.to_str().unwrap()],
+            vec![
+                "run",
+                path.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ],
+        ] {
+            let o = run(&args);
+            let err = stderr(&o);
+            if code(&o) != 2
+                || err.contains("panicked")
+                || !want.iter().all(|w| err.contains(w.as_str()))
+            {
+                failures.push(format!(
+                    "{} {file}: exit {} stderr {err:?}, want {want:?}",
+                    args[0],
+                    code(&o)
+                ));
+            }
+            if !parts(&out).is_empty() {
+                failures.push(format!("{file}: parquet written"));
+            }
+        }
+    }
+    // Every bad study in the folder is in the table.
+    for e in fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".json") && name != "expected.json" && !expected.contains_key(&name) {
+            failures.push(format!("{name} has no entry in expected.json"));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn table_has_the_contracted_columns_types_units_and_metadata() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "cols", 3, 2, 1.0);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("6 runs: 6 ok, 0 failed"),
+        "{}",
+        stderr(&o)
+    );
+    let batches = read_batches(&out.join("summary/part-00000.parquet"));
+    let schema = batches[0].schema();
+    let ty = |n: &str| schema.field_with_name(n).unwrap().data_type().to_string();
+    assert_eq!(schema.field(0).name(), "run_id");
+    assert_eq!(ty("run_id"), "UInt64");
+    assert!(!schema.field(0).is_nullable());
+    assert_eq!(ty("speed_kmh"), "Float64");
+    assert_eq!(ty("road.amplitude_m"), "Float64");
+    assert_eq!(ty("status"), "Utf8");
+    for j in 1..=4 {
+        assert_eq!(ty(&format!("t_lc_{j}_s")), "Float64");
+        assert_eq!(ty(&format!("lift_offs_{j}")), "UInt32");
+        assert_eq!(ty(&format!("r_max_{j}_n")), "Float64");
+    }
+    assert_eq!(ty("solver_steps"), "UInt64");
+    let unit = |n: &str| {
+        schema
+            .field_with_name(n)
+            .unwrap()
+            .metadata()
+            .get("unit")
+            .cloned()
+    };
+    assert_eq!(unit("r_max_1_n").as_deref(), Some("N"));
+    assert_eq!(unit("t_lc_2_s").as_deref(), Some("s"));
+    assert_eq!(unit("speed_kmh").as_deref(), Some("km/h"));
+    assert!(
+        schema
+            .field_with_name("t_lc_1_s")
+            .unwrap()
+            .metadata()
+            .contains_key("description")
+    );
+
+    let f = fs::File::open(out.join("summary/part-00000.parquet")).unwrap();
+    let builder = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let kv: BTreeMap<String, String> = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|e| (e.key.clone(), e.value.clone().unwrap_or_default()))
+        .collect();
+    let doc: serde_json::Value = serde_json::from_str(&kv["ridesweep.study"]).unwrap();
+    assert_eq!(doc["name"], "cols");
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(
+        kv["ridesweep.study_hash"],
+        m["study"]["hash"].as_str().unwrap()
+    );
+    assert_eq!(kv["ridesweep.version"], env!("CARGO_PKG_VERSION"));
+    let units: serde_json::Value = serde_json::from_str(&kv["ridesweep.units"]).unwrap();
+    assert_eq!(units["r_max_3_n"], "N");
+    assert_eq!(m["runs"]["total"], 6);
+    assert_eq!(m["runs"]["ok"], 6);
+    assert_eq!(m["complete"], true);
+    assert_eq!(m["parts"][0]["last_run_id"], 5);
+}
+
+#[test]
+fn one_and_two_threads_give_identical_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "threads", 8, 5, 1.5);
+    let mut tables = Vec::new();
+    for threads in ["1", "2"] {
+        let out = tmp.path().join(format!("t{threads}"));
+        let o = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--rows-per-part",
+            "7",
+            "-q",
+        ]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        assert!(
+            stderr(&o).is_empty(),
+            "--quiet prints nothing: {}",
+            stderr(&o)
+        );
+        tables.push(read_table(&out));
+    }
+    assert_eq!(tables[0].rows.len(), 40);
+    assert!(
+        column(&tables[0], "lift_offs_1").any(|c| *c != Cell::U32(0)),
+        "some runs lift off"
+    );
+    assert_eq!(tables[0], tables[1]);
+}
+
+#[test]
+fn shards_merged_equal_one_unsharded_run_and_status_counts_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "shards", 7, 5, 1.0);
+    let s = study.to_str().unwrap();
+    let whole = tmp.path().join("whole");
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        whole.to_str().unwrap(),
+        "--rows-per-part",
+        "4",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let sharded = tmp.path().join("sharded");
+    let d = sharded.to_str().unwrap();
+    for k in 0..3 {
+        if k == 2 {
+            // Two of three shards done: status sees the missing runs.
+            let st = run(&["status", d]);
+            assert_eq!(code(&st), 1, "{}", stdout(&st));
+            let text = stdout(&st);
+            assert!(text.contains("total 35"), "{text}");
+            assert!(text.contains("missing 11"), "{text}");
+            assert!(text.contains("manifest-shard-0-of-3.json"), "{text}");
+        }
+        let shard = format!("{k}/3");
+        let o = run(&[
+            "run",
+            s,
+            "--out",
+            d,
+            "--rows-per-part",
+            "4",
+            "--shard",
+            &shard,
+            "-q",
+        ]);
+        assert_eq!(code(&o), 0, "shard {shard}: {}", stderr(&o));
+    }
+    for k in 0..3 {
+        let m = manifest(&sharded, &format!("manifest-shard-{k}-of-3.json"));
+        assert_eq!(m["complete"], true);
+        assert_eq!(m["shard"]["index"], k);
+    }
+    assert_eq!(read_table(&sharded), read_table(&whole));
+    let st = run(&["status", d]);
+    assert_eq!(code(&st), 0, "{}", stdout(&st));
+    assert!(
+        stdout(&st).contains("done 35  ok 35  failed 0  missing 0"),
+        "{}",
+        stdout(&st)
+    );
+    // `--shard auto` from a Kubernetes Indexed Job environment.
+    let auto = tmp.path().join("auto");
+    let o = ridesweep()
+        .args([
+            "run",
+            s,
+            "--out",
+            auto.to_str().unwrap(),
+            "--rows-per-part",
+            "4",
+            "--shard",
+            "auto",
+            "-q",
+        ])
+        .env("JOB_COMPLETION_INDEX", "1")
+        .env("RIDESWEEP_SHARD_COUNT", "3")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(auto.join("manifest-shard-1-of-3.json").exists());
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        auto.to_str().unwrap(),
+        "--shard",
+        "auto",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 2, "no shard in the environment is a usage error");
+}
+
+/// Starts `ridesweep run ... --resume` and kills it with SIGKILL after `after`; true if the
+/// kill landed before the sweep finished.
+fn run_and_kill(study: &str, out: &str, after: Duration) -> bool {
+    let mut child = ridesweep()
+        .args([
+            "run",
+            study,
+            "--out",
+            out,
+            "--rows-per-part",
+            "6",
+            "--resume",
+            "-q",
+            "--inject-faults",
+            "delay_ms:2",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while start.elapsed() < after {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "resumed run failed: {status}");
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    status.code().is_none()
+}
+
+#[test]
+fn kill_9_at_any_moment_then_resume_gives_the_rows_of_an_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "kill", 20, 12, 1.0);
+    let s = study.to_str().unwrap();
+    let reference = tmp.path().join("reference");
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        reference.to_str().unwrap(),
+        "--rows-per-part",
+        "6",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let out = tmp.path().join("killed");
+    let d = out.to_str().unwrap();
+    let mut kills = 0;
+    let mut mid_sweep = 0;
+    for attempt in 0..60 {
+        let after = Duration::from_millis(30 + 17 * attempt);
+        if !run_and_kill(s, d, after) {
+            break;
+        }
+        kills += 1;
+        let done = parts(&out).len();
+        if done > 0 && done < 40 {
+            mid_sweep += 1;
+        }
+    }
+    eprintln!("kill test: {kills} kills, {mid_sweep} with the sweep part-way");
+    assert!(
+        kills >= 2 && mid_sweep >= 1,
+        "the kills landed mid-sweep ({kills} kills, {mid_sweep} mid-sweep)"
+    );
+    assert_eq!(read_table(&out), read_table(&reference));
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], 240);
+    assert_eq!(m["parts"].as_array().unwrap().len(), 40);
+    assert!(m["timings"]["sessions"].as_u64().unwrap() >= 2);
+    let stray: Vec<_> = fs::read_dir(out.join("summary"))
+        .unwrap()
+        .filter(|e| {
+            let name = e.as_ref().unwrap().file_name();
+            name.to_string_lossy().starts_with('.')
+        })
+        .collect();
+    assert!(stray.is_empty(), "no temporary files remain");
+}
+
+#[test]
+fn resume_trusts_the_parts_over_a_lagging_manifest_and_removes_stray_temps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "lag", 5, 5, 1.0);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&["run", s, "--out", d, "--rows-per-part", "5", "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let reference = read_table(&out);
+    // As if killed: one part lost, a half-written part, a manifest that lags, one that is gone.
+    fs::remove_file(out.join("summary/part-00002.parquet")).unwrap();
+    fs::write(out.join("summary/.part-00002.parquet.tmp"), b"half a part").unwrap();
+    fs::write(out.join(".manifest.json.tmp"), b"{").unwrap();
+    fs::remove_file(out.join("manifest.json")).unwrap();
+    let st = run(&["status", d]);
+    assert_eq!(code(&st), 1);
+    assert!(stdout(&st).contains("missing 5"), "{}", stdout(&st));
+    assert!(
+        stdout(&st).contains("missing run ids: 10..15"),
+        "{}",
+        stdout(&st)
+    );
+    let o = run(&["run", s, "--out", d, "--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("20 runs already committed"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), reference);
+    assert!(!out.join("summary/.part-00002.parquet.tmp").exists());
+    assert!(!out.join(".manifest.json.tmp").exists());
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], 25);
+    assert_eq!(m["parts"].as_array().unwrap().len(), 5);
+    // A different part size on resume is refused rather than mixed in.
+    let o = run(&["run", s, "--out", d, "--resume", "--rows-per-part", "7"]);
+    assert_eq!(code(&o), 3);
+    assert!(stderr(&o).contains("--rows-per-part 5"), "{}", stderr(&o));
+}
+
+#[test]
+fn output_directory_conflicts_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "mine", 3, 2, 1.0);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    assert_eq!(code(&run(&["run", s, "--out", d, "-q"])), 0);
+    let before = read_table(&out);
+
+    // The same study again without --resume.
+    let o = run(&["run", s, "--out", d, "-q"]);
+    assert_eq!(code(&o), 3);
+    assert!(
+        stderr(&o).contains("--resume") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+
+    // A changed study with --resume: refused, naming the change.
+    let text = fs::read_to_string(&study)
+        .unwrap()
+        .replace("\"t_max_s\": 1", "\"t_max_s\": 1.5");
+    let changed = tmp.path().join("changed.json");
+    fs::write(&changed, text).unwrap();
+    let o = run(&[
+        "run",
+        changed.to_str().unwrap(),
+        "--out",
+        d,
+        "--resume",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 3);
+    assert!(stderr(&o).contains("changed `t_max_s`"), "{}", stderr(&o));
+
+    // Another study: refused without --force, and nothing touched.
+    let other = grid_study(tmp.path(), "other", 2, 2, 1.0);
+    let o = run(&["run", other.to_str().unwrap(), "--out", d, "-q"]);
+    assert_eq!(code(&o), 3);
+    assert!(
+        stderr(&o).contains("another study, `mine`") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), before);
+
+    // --force replaces it.
+    let o = run(&["run", other.to_str().unwrap(), "--out", d, "--force", "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(read_table(&out).rows.len(), 4);
+    assert_eq!(manifest(&out, "manifest.json")["study"]["name"], "other");
+}
+
+#[test]
+fn failed_runs_become_rows_and_the_sweep_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "faults", 4, 2, 1.0);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        d,
+        "--rows-per-part",
+        "3",
+        "--inject-faults",
+        "fail:2,panic:5",
+    ]);
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("6 ok, 2 failed"), "{}", stderr(&o));
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 8);
+    let status: Vec<&Cell> = column(&t, "status").collect();
+    assert_eq!(*status[0], Cell::Str("ok".into()));
+    assert_eq!(
+        *status[2],
+        Cell::Str("failed: injected failure in run 2".into())
+    );
+    assert_eq!(
+        *status[5],
+        Cell::Str("failed: panicked: injected panic in run 5".into())
+    );
+    let t_lc: Vec<&Cell> = column(&t, "t_lc_1_s").collect();
+    assert_eq!((t_lc[2], t_lc[5]), (&Cell::Null, &Cell::Null));
+    assert!(matches!(t_lc[4], Cell::F64(_)));
+    assert!(
+        column(&t, "speed_kmh").all(|c| matches!(c, Cell::F64(_))),
+        "axis values stay for failed runs"
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(
+        (m["runs"]["ok"].as_u64(), m["runs"]["failed"].as_u64()),
+        (Some(6), Some(2))
+    );
+    let st = run(&["status", d]);
+    assert!(
+        stdout(&st).contains("ok 6  failed 2  missing 0"),
+        "{}",
+        stdout(&st)
+    );
+}
+
+#[test]
+fn compare_prints_the_published_table_beside_the_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("paper-sine");
+    let study = repo().join("studies/paper-sine.json");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["compare", out.to_str().unwrap()]);
+    let text = stdout(&o);
+    assert_eq!(code(&o), 0, "{text}{}", stderr(&o));
+    for published in [
+        "0.1227", "1.8661", "1.9940", "2.0715", "2.0522", "1.6051", "2.0024", "2.1795", "2.1509",
+    ] {
+        assert!(text.contains(published), "{published} missing from\n{text}");
+    }
+    assert!(text.contains("within the tolerance"), "{text}");
+}
+
+#[test]
+fn check_list_schema_and_modes_print_their_tables() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "inspect", 4, 3, 0.5);
+    let s = study.to_str().unwrap();
+    let o = run(&["check", s, "--calibration-runs", "4"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("runs: 12"), "{text}");
+    assert!(
+        text.contains("speed_kmh") && text.contains("4 values from 30 to 90"),
+        "{text}"
+    );
+    assert!(text.contains("estimated wall time"), "{text}");
+    let o = run(&["list", s, "--limit", "5"]);
+    let text = stdout(&o);
+    assert_eq!(text.lines().count(), 7, "{text}");
+    assert!(
+        text.lines().next().unwrap().contains("road.amplitude_m"),
+        "{text}"
+    );
+    assert!(text.contains("7 more runs"), "{text}");
+    let o = run(&["schema"]);
+    let schema: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the schema is JSON");
+    assert!(schema.is_object());
+    let o = run(&["modes"]);
+    assert_eq!(code(&o), 0);
+    assert!(
+        stdout(&o).contains("undamped") && stdout(&o).contains("damping_ratio"),
+        "{}",
+        stdout(&o)
+    );
+    let o = run(&["--help"]);
+    assert!(stdout(&o).contains("Exit codes"), "{}", stdout(&o));
+}

@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Interoperability check: read a ridesweep result directory with real Parquet clients.
+
+Usage: python tests/interop.py RESULT_DIR
+
+Reads RESULT_DIR/summary/*.parquet with pyarrow.dataset, DuckDB's read_parquet and
+polars.scan_parquet, and checks against RESULT_DIR/manifest.json (or the shard manifests):
+row counts, the contracted column names (run_id, the axis columns, status, t_lc_1_s..t_lc_4_s,
+lift_offs_1..4, r_max_1_n..4), units in the Arrow field metadata, and the study embedded in the
+Parquet key-value metadata. Prints "interop: N passed, M failed" and exits non-zero on failure.
+Needs pyarrow, duckdb and polars (pip install pyarrow duckdb polars, in a virtual environment).
+"""
+
+import glob
+import json
+import os
+import sys
+import traceback
+
+
+def load_manifests(result_dir):
+    """The study name, axes and total run count, from manifest.json or the shard manifests."""
+    paths = sorted(glob.glob(os.path.join(result_dir, "manifest*.json")))
+    if not paths:
+        raise SystemExit(f"interop: {result_dir}: no manifest.json; run `ridesweep run` first")
+    manifests = [json.load(open(p)) for p in paths]
+    study = manifests[0]["study"]
+    assert all(m["study"]["hash"] == study["hash"] for m in manifests), "manifests of one study"
+    plain = [m for m in manifests if m["shard"] is None]
+    total = plain[0]["runs"]["total"] if plain else sum(m["runs"]["total"] for m in manifests)
+    return study, total
+
+
+def required_columns(axes):
+    cols = ["run_id", "status"] + list(axes)
+    for j in range(1, 5):
+        cols += [f"t_lc_{j}_s", f"lift_offs_{j}", f"r_max_{j}_n"]
+    return cols
+
+
+def main():
+    if len(sys.argv) != 2:
+        print(__doc__.strip().splitlines()[2], file=sys.stderr)
+        return 2
+    result_dir = sys.argv[1]
+    pattern = os.path.join(result_dir, "summary", "*.parquet")
+    study, total = load_manifests(result_dir)
+    want = required_columns(study["axes"])
+    checks = []
+
+    def check(name):
+        def register(fn):
+            checks.append((name, fn))
+            return fn
+
+        return register
+
+    @check("pyarrow.dataset")
+    def _pyarrow():
+        import pyarrow.dataset as ds
+        import pyarrow.parquet as pq
+
+        dataset = ds.dataset(os.path.join(result_dir, "summary"), format="parquet")
+        table = dataset.to_table()
+        assert table.num_rows == total, f"{table.num_rows} rows, manifest says {total}"
+        missing = [c for c in want if c not in table.schema.names]
+        assert not missing, f"missing columns {missing}"
+        schema = dataset.schema
+        units = {
+            "r_max_1_n": b"N",
+            "t_lc_1_s": b"s",
+            "lift_offs_1": b"",
+        }
+        for col, unit in units.items():
+            meta = schema.field(col).metadata or {}
+            assert meta.get(b"unit") == unit, f"{col}: unit {meta.get(b'unit')!r}, want {unit!r}"
+            assert b"description" in meta, f"{col}: no description"
+        for axis in study["axes"]:
+            assert b"unit" in (schema.field(axis).metadata or {}), f"{axis}: no unit"
+        assert str(schema.field("run_id").type) == "uint64"
+        assert str(schema.field("lift_offs_1").type) == "uint32"
+        ids = sorted(table.column("run_id").to_pylist())
+        assert ids == list(range(total)), "run ids 0..total, each once"
+        # The Arrow schema metadata, as pyarrow shows it, carries the study too.
+        md = schema.metadata or {}
+        assert json.loads(md[b"ridesweep.study"])["name"] == study["name"], "study in schema metadata"
+        assert md[b"ridesweep.study_hash"].decode() == study["hash"]
+        first = sorted(glob.glob(pattern))[0]
+        kv = pq.read_metadata(first).metadata
+        doc = json.loads(kv[b"ridesweep.study"])
+        assert doc["name"] == study["name"], f"embedded study {doc.get('name')!r}"
+        assert kv[b"ridesweep.study_hash"].decode() == study["hash"]
+        units_map = json.loads(kv[b"ridesweep.units"])
+        assert units_map["r_max_2_n"] == "N"
+        assert b"ridesweep.version" in kv
+
+    @check("duckdb read_parquet")
+    def _duckdb():
+        import duckdb
+
+        con = duckdb.connect()
+        (n,) = con.execute(f"SELECT count(*) FROM read_parquet('{pattern}')").fetchone()
+        assert n == total, f"{n} rows, manifest says {total}"
+        cols = [r[0] for r in con.execute(f"DESCRIBE SELECT * FROM read_parquet('{pattern}')").fetchall()]
+        missing = [c for c in want if c not in cols]
+        assert not missing, f"missing columns {missing}"
+        (distinct,) = con.execute(f"SELECT count(DISTINCT run_id) FROM read_parquet('{pattern}')").fetchone()
+        assert distinct == total, "no run twice"
+        (ok,) = con.execute(f"SELECT count(*) FROM read_parquet('{pattern}') WHERE status = 'ok'").fetchone()
+        assert ok <= total
+        rows = con.execute(
+            f"SELECT key, value FROM parquet_kv_metadata('{pattern}') WHERE key = 'ridesweep.study'"
+        ).fetchall()
+        assert rows, "no ridesweep.study key-value metadata"
+        value = rows[0][1]
+        doc = json.loads(value.decode() if isinstance(value, (bytes, bytearray)) else value)
+        assert doc["name"] == study["name"]
+
+    @check("polars.scan_parquet")
+    def _polars():
+        import polars as pl
+
+        lf = pl.scan_parquet(pattern)
+        df = lf.select(want).collect()
+        assert df.height == total, f"{df.height} rows, manifest says {total}"
+        assert df["run_id"].n_unique() == total, "no run twice"
+        assert df["status"].dtype == pl.Utf8 or df["status"].dtype == pl.String
+        assert df["lift_offs_1"].dtype == pl.UInt32
+        assert df["t_lc_1_s"].dtype == pl.Float64
+
+    passed = failed = 0
+    for name, fn in checks:
+        try:
+            fn()
+            passed += 1
+            print(f"interop: {name}: ok")
+        except Exception as e:  # report every client, not just the first failure
+            failed += 1
+            print(f"interop: {name}: FAILED: {e}", file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
+    print(f"interop: {passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -74,11 +74,26 @@ fn main() {
         "setting", "sims/s", "worst T_LC err s", "at km/h", "steps"
     );
     let mut rows: Vec<(String, Settings)> = vec![
-        ("exponential h=8 ms, 5 nodes (default)".into(), Settings::default()),
-        ("exponential h=8 ms, 4 nodes".into(), Settings::exponential(0.008, 4)),
-        ("exponential h=8 ms, 3 nodes".into(), Settings::exponential(0.008, 3)),
-        ("exponential h=4 ms, 5 nodes".into(), Settings::exponential(0.004, 5)),
-        ("exponential h=2 ms, 6 nodes".into(), Settings::exponential(0.002, 6)),
+        (
+            "exponential h=8 ms, 5 nodes (default)".into(),
+            Settings::default(),
+        ),
+        (
+            "exponential h=8 ms, 4 nodes".into(),
+            Settings::exponential(0.008, 4),
+        ),
+        (
+            "exponential h=8 ms, 3 nodes".into(),
+            Settings::exponential(0.008, 3),
+        ),
+        (
+            "exponential h=4 ms, 5 nodes".into(),
+            Settings::exponential(0.004, 5),
+        ),
+        (
+            "exponential h=2 ms, 6 nodes".into(),
+            Settings::exponential(0.002, 6),
+        ),
     ];
     rows.push((
         "baseline RK4 fixed dt=1e-4 s".into(),

@@ -107,8 +107,13 @@ mod tests {
             let w2 = (std::f64::consts::TAU * mode.frequency_hz).powi(2);
             for i in 0..NQ {
                 let kphi: f64 = (0..NQ).map(|j| mf.k[i][j] * mode.shape[j]).sum();
-                let scale = (0..NQ).map(|j| (mf.k[i][j] * mode.shape[j]).abs()).sum::<f64>();
-                assert!((kphi - w2 * mf.m[i] * mode.shape[i]).abs() <= 1e-9 * scale, "{mode:?}");
+                let scale = (0..NQ)
+                    .map(|j| (mf.k[i][j] * mode.shape[j]).abs())
+                    .sum::<f64>();
+                assert!(
+                    (kphi - w2 * mf.m[i] * mode.shape[i]).abs() <= 1e-9 * scale,
+                    "{mode:?}"
+                );
             }
         }
         // Three body modes (bounce, pitch, roll) between 1 and 4 Hz, four axle modes above 5 Hz.
@@ -120,7 +125,11 @@ mod tests {
             assert!(m.undamped[k].frequency_hz > 5.0, "{:?}", m.undamped[k]);
         }
         // The fastest decay is the tyre-damped axle roll, about 634 1/s (issue text).
-        let fastest = m.damped.iter().map(|d| d.decay_rate_per_s).fold(0.0, f64::max);
+        let fastest = m
+            .damped
+            .iter()
+            .map(|d| d.decay_rate_per_s)
+            .fold(0.0, f64::max);
         assert!(fastest > 600.0 && fastest < 670.0, "{fastest}");
         assert!(m.damped.iter().all(|d| d.decay_rate_per_s > 0.0));
     }

@@ -18,7 +18,7 @@ pub(crate) fn run(
     let vehicle = *solver.vehicle();
     let wp = *solver.wheel_params();
     let t_max = run.t_max_s;
-    let mut rec = Recorder::new(false);
+    let mut rec = Recorder::new(false, solver.static_wheel_loads_n(), None, None);
     let mut s = ContactState::ALL;
     let mut x = solver.initial_state();
     let mut t = 0.0;
@@ -51,7 +51,7 @@ pub(crate) fn run(
         }
         let v1 = ev.wheel_inputs(t1, None, Side::After, &mut stats);
         let p1 = solver.point(s, &x1, &v1, &[0.0; 4]);
-        rec.interval(t, &pt, t1, &p1, s, &vehicle, &wp);
+        rec.interval(t, &pt, t1, tau, &p1, s, &vehicle);
         let mut s_new = s;
         for j in 0..4 {
             let violated = if s.touches(j) {

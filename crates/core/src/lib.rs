@@ -15,12 +15,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod baseline;
+pub mod comfort;
 pub mod error;
 pub mod linalg;
 pub mod metrics;
 pub mod model;
 pub mod modes;
 pub mod published;
+pub mod ride;
 pub mod road;
 pub mod series;
 pub mod solver;

@@ -2,8 +2,10 @@
 //!
 //! Per wheel: total time of loss of contact `T_LC` measured between located contact switches,
 //! lift-off count, longest flight, first lift-off time, peak reaction force and dynamic load
-//! coefficient, suspension stroke extremes. Body: peak and RMS vertical acceleration, peak
-//! pitch and roll. Solver statistics.
+//! coefficient, suspension stroke extremes, dynamic tyre load. Body: peak and RMS vertical
+//! acceleration, peak pitch and roll; ISO 2631-1 ride metrics when requested. Solver statistics.
+
+pub use crate::ride::{RideMetrics, TyreLoadMetrics};
 
 /// Results for one wheel.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -97,6 +99,10 @@ pub struct RunResult {
     pub energy: Option<EnergyAudit>,
     /// Contact events in time order.
     pub events: Vec<ContactEvent>,
+    /// Dynamic tyre load per wheel.
+    pub tyre: [TyreLoadMetrics; 4],
+    /// Ride metrics, when requested.
+    pub ride: Option<RideMetrics>,
 }
 
 /// A located contact switch.
@@ -215,6 +221,30 @@ const WHEEL_FIELDS: [WheelField; 8] = [
     ),
 ];
 
+type TyreField = (&'static str, &'static str, &'static str, fn(&TyreLoadMetrics) -> Option<f64>);
+
+const TYRE_FIELDS: [TyreField; 6] = [
+    ("dyn_load_rms", "n", "RMS of the dynamic tyre load R_D - R_static", |t| Some(t.dyn_load_rms_n)),
+    ("dyn_load_min", "n", "smallest dynamic tyre load", |t| Some(t.dyn_load_min_n)),
+    ("dyn_load_max", "n", "largest dynamic tyre load", |t| Some(t.dyn_load_max_n)),
+    ("contact_fraction", "", "fraction of the run in contact", |t| Some(t.contact_fraction)),
+    ("ss_dyn_load_rms", "n", "steady state: RMS dynamic tyre load over whole road cycles (null if not periodic)", |t| t.ss_dyn_load_rms_n),
+    ("ss_t_lc_per_cycle", "s", "steady state: loss of contact per road cycle (null if not periodic)", |t| t.ss_t_lc_per_cycle_s),
+];
+
+type RideField = (&'static str, &'static str, &'static str, fn(&RideMetrics) -> Option<f64>);
+
+const RIDE_FIELDS: [RideField; 8] = [
+    ("wk_rms_cog_m_per_s2", "m/s^2", "ISO 2631-1 Wk-weighted RMS vertical acceleration at the body centre of mass", |r| Some(r.wk_rms_cog_m_per_s2)),
+    ("wk_rms_seat_m_per_s2", "m/s^2", "ISO 2631-1 Wk-weighted RMS vertical acceleration at the seat point", |r| Some(r.wk_rms_seat_m_per_s2)),
+    ("vdv_cog_m_per_s1_75", "m/s^1.75", "vibration dose value at the body centre of mass", |r| Some(r.vdv_cog_m_per_s1_75)),
+    ("vdv_seat_m_per_s1_75", "m/s^1.75", "vibration dose value at the seat point", |r| Some(r.vdv_seat_m_per_s1_75)),
+    ("crest_factor_cog", "", "crest factor of the Wk-weighted acceleration at the centre of mass", |r| Some(r.crest_factor_cog)),
+    ("crest_factor_seat", "", "crest factor of the Wk-weighted acceleration at the seat point", |r| Some(r.crest_factor_seat)),
+    ("ss_wk_rms_cog_m_per_s2", "m/s^2", "steady state: Wk RMS at the centre of mass over whole road cycles", |r| r.ss_wk_rms_cog_m_per_s2),
+    ("ss_wk_rms_seat_m_per_s2", "m/s^2", "steady state: Wk RMS at the seat over whole road cycles", |r| r.ss_wk_rms_seat_m_per_s2),
+];
+
 type BodyField = (
     &'static str,
     &'static str,
@@ -289,6 +319,29 @@ impl RunResult {
                 });
             }
         }
+        for (stem, suffix, doc, _) in TYRE_FIELDS {
+            for (j, wheel) in crate::model::WHEEL_NAMES.iter().enumerate() {
+                let name = if suffix.is_empty() {
+                    format!("{stem}_{}", j + 1)
+                } else {
+                    format!("{stem}_{}_{suffix}", j + 1)
+                };
+                out.push(Column {
+                    name,
+                    unit: unit_name(suffix),
+                    kind: ColumnKind::F64,
+                    doc: format!("{doc}, wheel {} ({wheel})", j + 1),
+                });
+            }
+        }
+        for (name, unit, doc, _) in RIDE_FIELDS.iter().copied() {
+            out.push(Column {
+                name: name.to_owned(),
+                unit,
+                kind: ColumnKind::F64,
+                doc: format!("{doc} (null unless the study asks for ride metrics)"),
+            });
+        }
         for (name, unit, doc, _) in BODY_FIELDS {
             out.push(Column {
                 name: name.to_owned(),
@@ -315,6 +368,14 @@ impl RunResult {
             for w in &self.wheels {
                 out.push(get(w));
             }
+        }
+        for (_, _, _, get) in TYRE_FIELDS {
+            for t in &self.tyre {
+                out.push(Value::F64(get(t)));
+            }
+        }
+        for (_, _, _, get) in RIDE_FIELDS {
+            out.push(Value::F64(self.ride.as_ref().and_then(get)));
         }
         for (_, _, _, get) in BODY_FIELDS {
             out.push(Value::F64(Some(get(&self.body))));

@@ -105,24 +105,31 @@ mod tests {
         for mode in &m.undamped {
             // K φ = ω² M φ, to rounding.
             let w2 = (std::f64::consts::TAU * mode.frequency_hz).powi(2);
+            let scale = (0..NQ)
+                .flat_map(|i| (0..NQ).map(move |j| (i, j)))
+                .map(|(i, j)| (mf.k[i][j] * mode.shape[j]).abs())
+                .fold(0.0, f64::max);
             for i in 0..NQ {
                 let kphi: f64 = (0..NQ).map(|j| mf.k[i][j] * mode.shape[j]).sum();
-                let scale = (0..NQ)
-                    .map(|j| (mf.k[i][j] * mode.shape[j]).abs())
-                    .sum::<f64>();
                 assert!(
                     (kphi - w2 * mf.m[i] * mode.shape[i]).abs() <= 1e-9 * scale,
                     "{mode:?}"
                 );
             }
         }
-        // Three body modes (bounce, pitch, roll) between 1 and 4 Hz, four axle modes above 5 Hz.
+        let f: Vec<f64> = m.undamped.iter().map(|u| u.frequency_hz).collect();
+        eprintln!("undamped frequencies [Hz]: {f:.3?}");
+        // Three body modes (bounce, pitch, roll) between 2 and 5 Hz (a stiffly sprung truck),
+        // four axle modes (hop and tramp) above 8 Hz.
         for k in 0..3 {
             let f = m.undamped[k].frequency_hz;
-            assert!(f > 1.0 && f < 4.0, "{:?}", m.undamped[k]);
+            assert!(f > 2.0 && f < 5.0, "{:?}", m.undamped[k]);
         }
+        // The lowest is body bounce, the next body roll.
+        assert_eq!(m.undamped[0].shape[0], 1.0);
+        assert_eq!(m.undamped[1].shape[2].abs(), 1.0);
         for k in 3..7 {
-            assert!(m.undamped[k].frequency_hz > 5.0, "{:?}", m.undamped[k]);
+            assert!(m.undamped[k].frequency_hz > 8.0, "{:?}", m.undamped[k]);
         }
         // The fastest decay is the tyre-damped axle roll, about 634 1/s (issue text).
         let fastest = m

@@ -28,6 +28,7 @@ use crate::road::{Road, Side};
 use crate::series::TimeSeries;
 use crate::statics;
 use crate::taylor::{MAX_NODES, Poly, Taylor};
+use crate::ride::{RideRecorder, RideSettings, TyreLoadRecorder};
 use crate::vehicle::Vehicle;
 
 /// Default step of the exponential integrator [s].
@@ -80,6 +81,9 @@ pub struct Settings {
     pub energy_audit: bool,
     /// Record a time series sampled at this step [s] (exponential method only).
     pub series_dt_s: Option<f64>,
+    /// Compute the ride metrics (ISO 2631-1 `Wk`, VDV, crest factor, steady state) with these
+    /// settings (exponential method only); `None` leaves them out.
+    pub ride: Option<RideSettings>,
 }
 
 impl Default for Settings {
@@ -94,6 +98,7 @@ impl Default for Settings {
             max_events: 100_000,
             energy_audit: false,
             series_dt_s: None,
+            ride: None,
         }
     }
 }
@@ -209,6 +214,9 @@ pub struct Solver {
     systems: Box<[LinearSystem; 16]>,
     /// Whether the AVX2 build of the integrator may be used.
     allow_simd: bool,
+    /// Largest `|λ|` of the in-contact state matrix [1/s]; bounds the step of the Taylor
+    /// dense output.
+    spectral_radius_per_s: f64,
 }
 
 /// Gauss-Lobatto nodes on `[0, 1]` for `m` points.
@@ -261,8 +269,20 @@ impl Solver {
                 vinv[k][i] = col[k];
             }
         }
+        let in_contact = LinearSystem::new(vehicle, ContactState::ALL);
+        let a = Mat::from_fn(NX, NX, |i, j| in_contact.a[i][j]);
+        let spectral_radius_per_s = a
+            .eigenvalues()
+            .map_err(|_| SolveError::Setup {
+                state: ContactState::ALL.0,
+                reason: "the eigenvalues of the state matrix did not converge",
+            })?
+            .iter()
+            .map(|l| (l.re * l.re + l.im * l.im).sqrt())
+            .fold(0.0, f64::max);
         Ok(Self {
             vehicle: *vehicle,
+            spectral_radius_per_s,
             wp: WheelParams::of(vehicle),
             settings,
             x0: statics::initial_state(vehicle),
@@ -437,19 +457,34 @@ impl Solver {
             }
         }
         raw.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // Ends of the steady-state window are stops too (no wheel has a kink there), so that no
+        // interval straddles them.
+        if let Some((w0, w1, _)) = self.settings.ride.and_then(|r| r.window) {
+            for t in [w0, w1] {
+                if t > 0.0 && t < run.t_max_s {
+                    raw.push((t, 4, 0.0));
+                }
+            }
+            raw.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        }
         let mut stops: Vec<Stop> = Vec::new();
         for (t, j, x) in raw {
+            let bit = if j < 4 { 1u8 << j } else { 0 };
             match stops.last_mut() {
                 Some(s) if s.t_s == t => {
-                    s.mask |= 1 << j;
-                    s.x_m[j] = x;
+                    s.mask |= bit;
+                    if j < 4 {
+                        s.x_m[j] = x;
+                    }
                 }
                 _ => {
                     let mut xs = [0.0; 4];
-                    xs[j] = x;
+                    if j < 4 {
+                        xs[j] = x;
+                    }
                     stops.push(Stop {
                         t_s: t,
-                        mask: 1 << j,
+                        mask: bit,
                         x_m: xs,
                     });
                 }
@@ -512,6 +547,11 @@ impl Solver {
             .min_wavelength_m()
             .min(run.road.right.min_wavelength_m());
         let mut h = h;
+        // The dense output is a Taylor series: keep |λ h| <= 6 for the fastest mode so that it
+        // converges without cancellation (GAZ-66: 634 1/s, 8 ms steps stay).
+        while h * self.spectral_radius_per_s > 6.0 && h > 1e-6 {
+            h *= 0.5;
+        }
         if lambda.is_finite() {
             let need = lambda / (run.speed_m_s * self.settings.points_per_wavelength);
             while h > need && h > 1e-6 {
@@ -528,7 +568,13 @@ impl Solver {
         // unilateral model; in the always-in-contact model `s` stays all-in-contact).
         let mut s = ContactState::ALL;
         let mut c = ContactState::ALL;
-        let mut rec = Recorder::new(self.settings.energy_audit);
+        let ride_rows: [[f64; NX]; 3] = std::array::from_fn(|k| self.systems[0].a[NQ + k]);
+        let mut rec = Recorder::new(
+            self.settings.energy_audit,
+            self.r_static,
+            self.settings.ride.map(|r| RideRecorder::new(r, h, ride_rows)),
+            self.settings.ride.and_then(|r| r.window),
+        );
         if let Some(e) = rec.energy.as_mut() {
             let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);
             let (ke, pe) = mechanical_energy(&self.vehicle, &x, s, &z_road, &self.wp);
@@ -752,7 +798,11 @@ impl Solver {
                 let v_e = ev.wheel_inputs(t_e, None, Side::After, &mut stats);
                 let vdot_e = poly_rate(&vpoly, nodes, theta_e, tau);
                 let pt_e = self.point(s, &x_e, &v_e, &vdot_e);
-                rec.interval(t, &pt, t_e, &pt_e, s, &self.vehicle, &self.wp);
+                let p0 = Point {
+                    rbar_dot: rbar_dot_start,
+                    ..pt
+                };
+                rec.interval(t, &p0, t_e, theta_e * tau, &pt_e, s, &self.vehicle);
                 self.track_peaks(&mut rec, tay, s, &pt, &pt_e, theta_e, &vpoly, nodes);
                 if rec.energy.is_some() {
                     rec.energy_segment(
@@ -800,7 +850,11 @@ impl Solver {
             }
             // Accept the step.
             let t_new = if full { t + tau } else { t_stop };
-            rec.interval(t, &pt, t_new, &pt_end, s, &self.vehicle, &self.wp);
+            let p0 = Point {
+                rbar_dot: rbar_dot_start,
+                ..pt
+            };
+            rec.interval(t, &p0, t_new, tau, &pt_end, s, &self.vehicle);
             rec.point(t_new, &pt_end, s, &self.vehicle);
             if have_taylor {
                 self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
@@ -1147,10 +1201,18 @@ pub(crate) struct Recorder {
     pub body: crate::metrics::BodyMetrics,
     pub energy: Option<EnergyAudit>,
     events: Vec<ContactEvent>,
+    flights: [Vec<(f64, f64)>; 4],
+    tyre: TyreLoadRecorder,
+    ride: Option<RideRecorder>,
 }
 
 impl Recorder {
-    pub fn new(audit: bool) -> Self {
+    pub fn new(
+        audit: bool,
+        r_static: [f64; 4],
+        ride: Option<RideRecorder>,
+        window: Option<(f64, f64, u32)>,
+    ) -> Self {
         let mut wheels = [crate::metrics::WheelMetrics::default(); 4];
         for w in &mut wheels {
             w.stroke_max_m = f64::NEG_INFINITY;
@@ -1163,6 +1225,9 @@ impl Recorder {
             body: Default::default(),
             energy: audit.then(EnergyAudit::default),
             events: Vec::new(),
+            flights: Default::default(),
+            tyre: TyreLoadRecorder::new(r_static, window),
+            ride,
         }
     }
 
@@ -1197,12 +1262,18 @@ impl Recorder {
         t0: f64,
         p0: &Point,
         t1: f64,
+        tau: f64,
         p1: &Point,
-        _s: ContactState,
+        s: ContactState,
         v: &Vehicle,
-        _wp: &WheelParams,
     ) {
         let dt = t1 - t0;
+        let touches = std::array::from_fn(|j| s.touches(j));
+        self.tyre
+            .interval(t0, tau, &p0.rbar, &p0.rbar_dot, &p1.rbar, &p1.rbar_dot, touches);
+        if let Some(r) = self.ride.as_mut() {
+            r.interval(t0, tau, &p0.dx, &p1.dx);
+        }
         let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
         self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
         // Interior extrema of slow quantities from cubic Hermite models.
@@ -1251,6 +1322,7 @@ impl Recorder {
             }
             self.flight_start[j] = Some(t);
         } else if let Some(t0) = self.flight_start[j].take() {
+            self.flights[j].push((t0, t));
             let d = t - t0;
             w.t_lc_s += d;
             w.longest_flight_s = w.longest_flight_s.max(d);
@@ -1267,6 +1339,7 @@ impl Recorder {
             .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
         for j in 0..4 {
             if let Some(t0) = self.flight_start[j].take() {
+                self.flights[j].push((t0, t_max));
                 let d = t_max - t0;
                 let w = &mut self.wheels[j];
                 w.t_lc_s += d;
@@ -1276,7 +1349,10 @@ impl Recorder {
             w.dynamic_load_coefficient = w.r_max_n / r_static[j];
         }
         self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
+        let t_lc = self.wheels.map(|w| w.t_lc_s);
         RunResult {
+            tyre: self.tyre.finish(t_max, &t_lc, &self.flights),
+            ride: self.ride.as_ref().map(|r| r.finish(t_max)),
             wheels: self.wheels,
             body: self.body,
             stats: SolverStats::default(),

@@ -5,12 +5,13 @@
 //! node count), the coefficients follow `b_0 = x`,
 //! `b_{n+1} = τ / (n + 1) (A b_n + B α_n + [n = 0] g)`. The series is summed until two
 //! consecutive terms are below rounding in every component. Steps are at most a few
-//! milliseconds, where `|λ τ| < 4` for every mode, so about 30 terms suffice.
+//! milliseconds and the solver keeps `|λ τ| <= 6` for the fastest mode, so at most about 50
+//! terms are needed.
 
 use crate::model::{LinearSystem, NQ, NU, NX};
 
 /// Largest number of Taylor terms; past it the step is too long for the series.
-pub const MAX_TERMS: usize = 64;
+pub const MAX_TERMS: usize = 96;
 /// Largest number of input interpolation nodes.
 pub const MAX_NODES: usize = 8;
 

@@ -361,3 +361,72 @@ fn fixed_step_baseline_agrees_with_the_exact_solver_to_its_own_accuracy() {
         assert!(d < 5e-3 && d > 0.0, "wheel {}: {d}", j + 1);
     }
 }
+
+#[test]
+fn weighted_rms_in_steady_state_equals_the_filtered_frequency_response() {
+    use ridesweep_core::comfort::WkFilter;
+    use ridesweep_core::ride::RideSettings;
+    let v = Vehicle::gaz66();
+    let speed = 50.0 / 3.6;
+    let (q, lam, x0) = (0.01, 4.0, 1.0);
+    let road = Road::both(Sine::new(q, lam, x0).unwrap());
+    let period = lam / speed;
+    let t_a = 20.0;
+    let cycles = 40u32;
+    let t_max = t_a + f64::from(cycles) * period + 0.3;
+    let (seat_x, seat_y) = (1.2, 0.4);
+    let settings = Settings {
+        contact: ContactModel::Always,
+        ride: Some(RideSettings {
+            seat_x_m: seat_x,
+            seat_y_m: seat_y,
+            window: Some((t_a, t_a + f64::from(cycles) * period, cycles)),
+        }),
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&v, settings).unwrap();
+    let r = run(&mut solver, &road, speed, t_max);
+    let ride = r.ride.unwrap();
+    let w = std::f64::consts::TAU * speed / lam;
+    let da = v.wheelbase_m();
+    let t_j = [x0 / speed, x0 / speed, (x0 + da) / speed, (x0 + da) / speed];
+    let (qre, qim) = frequency_response(&v, w, [q; 4], t_j);
+    // Acceleration amplitude at the centre of mass and at the seat (roll is zero here).
+    let amp = |c: [f64; 3]| {
+        let re = c[0] * qre[0] + c[1] * qre[1] + c[2] * qre[2];
+        let im = c[0] * qim[0] + c[1] * qim[1] + c[2] * qim[2];
+        w * w * re.hypot(im)
+    };
+    let wk = WkFilter::wk().magnitude(w / std::f64::consts::TAU);
+    let want_cog = wk * amp([1.0, 0.0, 0.0]) / 2f64.sqrt();
+    let want_seat = wk * amp([1.0, seat_x, seat_y]) / 2f64.sqrt();
+    let got_cog = ride.ss_wk_rms_cog_m_per_s2.unwrap();
+    let got_seat = ride.ss_wk_rms_seat_m_per_s2.unwrap();
+    eprintln!("Wk RMS steady state: cog {got_cog} vs {want_cog}, seat {got_seat} vs {want_seat}");
+    assert!((got_cog / want_cog - 1.0).abs() < 1e-4, "{got_cog} vs {want_cog}");
+    assert!((got_seat / want_seat - 1.0).abs() < 1e-4, "{got_seat} vs {want_seat}");
+    // Crest factor of a sine is sqrt(2); over the whole run the transient raises it.
+    assert!(ride.crest_factor_cog > 1.3);
+    assert!(ride.vdv_cog_m_per_s1_75 > 0.0);
+    // Dynamic tyre load: never in flight here, contact fraction 1.
+    for j in 0..4 {
+        assert_eq!(r.tyre[j].contact_fraction, 1.0);
+        assert!(r.tyre[j].dyn_load_rms_n > 0.0);
+    }
+}
+
+#[test]
+fn a_stiffly_damped_tyre_halves_the_step_and_still_converges() {
+    let mut v = Vehicle::gaz66();
+    v.c_lf = 400_000.0;
+    v.c_lr = 400_000.0;
+    let mut solver = Solver::new(&v, Settings::default()).unwrap();
+    let mut reference = Solver::new(&v, Settings::exponential(0.0001, 8)).unwrap();
+    for kmh in [55.0, 80.0] {
+        let a = run_sine(&mut solver, kmh);
+        let b = run_sine(&mut reference, kmh);
+        for j in 0..4 {
+            assert!((a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs() < 1e-6, "{kmh} km/h wheel {}", j + 1);
+        }
+    }
+}

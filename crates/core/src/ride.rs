@@ -1,0 +1,247 @@
+//! Ride and road-holding metrics accumulated over a run: ISO 2631-1 `Wk`-weighted RMS
+//! acceleration, VDV and crest factor of the body at its centre of mass and at a seat point,
+//! the dynamic tyre load per wheel, and the same over a steady-state window of whole road
+//! cycles.
+//!
+//! Integrals over a solver interval use Simpson's rule on the interval's ends and midpoint:
+//! the filter state at the midpoint is propagated exactly (see [`crate::comfort`]), the tyre
+//! force there is the cubic Hermite value from the ends' forces and rates.
+
+use crate::comfort::{self, NW, StepMap, WkFilter};
+use crate::model::{NQ, NX};
+
+/// What the ride metrics need besides the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RideSettings {
+    /// Seat point on the body, ahead of the centre of mass [m].
+    pub seat_x_m: f64,
+    /// Seat point on the body, to the left of the centre of mass [m].
+    pub seat_y_m: f64,
+    /// Steady-state window `[t0, t1]` [s] of whole road cycles, and how many cycles it holds;
+    /// `None` for no steady-state metrics (non-periodic roads).
+    pub window: Option<(f64, f64, u32)>,
+}
+
+/// Ride results of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RideMetrics {
+    /// `Wk`-weighted RMS vertical acceleration at the centre of mass [m/s^2].
+    pub wk_rms_cog_m_per_s2: f64,
+    /// `Wk`-weighted RMS vertical acceleration at the seat point [m/s^2].
+    pub wk_rms_seat_m_per_s2: f64,
+    /// Vibration dose value at the centre of mass `(∫ a_w^4 dt)^(1/4)` [m/s^1.75].
+    pub vdv_cog_m_per_s1_75: f64,
+    /// Vibration dose value at the seat point [m/s^1.75].
+    pub vdv_seat_m_per_s1_75: f64,
+    /// Crest factor at the centre of mass, peak over RMS of `a_w` [-].
+    pub crest_factor_cog: f64,
+    /// Crest factor at the seat point [-].
+    pub crest_factor_seat: f64,
+    /// Steady state: `Wk` RMS at the centre of mass over the window [m/s^2].
+    pub ss_wk_rms_cog_m_per_s2: Option<f64>,
+    /// Steady state: `Wk` RMS at the seat over the window [m/s^2].
+    pub ss_wk_rms_seat_m_per_s2: Option<f64>,
+}
+
+/// Per-wheel dynamic tyre load `R_Dj - R_Dj,static` statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TyreLoadMetrics {
+    /// RMS of the dynamic tyre load over the run [N].
+    pub dyn_load_rms_n: f64,
+    /// Smallest dynamic load [N] (`-R_static` while airborne).
+    pub dyn_load_min_n: f64,
+    /// Largest dynamic load [N].
+    pub dyn_load_max_n: f64,
+    /// Fraction of `[0, t_max]` in contact (`Rbar_j >= 0`) [-].
+    pub contact_fraction: f64,
+    /// Steady state: RMS dynamic load over the window [N].
+    pub ss_dyn_load_rms_n: Option<f64>,
+    /// Steady state: loss-of-contact time per road cycle in the window [s].
+    pub ss_t_lc_per_cycle_s: Option<f64>,
+}
+
+/// A filter with its integrals.
+#[derive(Debug, Clone)]
+struct Channel {
+    w: [f64; NW],
+    sq: f64,
+    quad: f64,
+    peak: f64,
+    ss_sq: f64,
+}
+
+impl Channel {
+    fn new() -> Self {
+        Self {
+            w: [0.0; NW],
+            sq: 0.0,
+            quad: 0.0,
+            peak: 0.0,
+            ss_sq: 0.0,
+        }
+    }
+}
+
+/// Accumulates ride metrics interval by interval.
+#[derive(Debug, Clone)]
+pub(crate) struct RideRecorder {
+    settings: RideSettings,
+    filter: WkFilter,
+    full: (f64, StepMap, StepMap),
+    /// Body rows of `A` (z_B'', phi_B'', psi_B''), to get jerks from state rates.
+    body_rows: [[f64; NX]; 3],
+    cog: Channel,
+    seat: Channel,
+}
+
+impl RideRecorder {
+    pub fn new(settings: RideSettings, h: f64, body_rows: [[f64; NX]; 3]) -> Self {
+        let filter = WkFilter::wk();
+        let full = (h, StepMap::new(&filter, h), StepMap::new(&filter, 0.5 * h));
+        Self {
+            settings,
+            filter,
+            full,
+            body_rows,
+            cog: Channel::new(),
+            seat: Channel::new(),
+        }
+    }
+
+    /// Body vertical accelerations at the centre of mass and the seat, and their rates, from a
+    /// state rate `dx`.
+    fn accel_and_jerk(&self, dx: &[f64; NX]) -> ([f64; 2], [f64; 2]) {
+        let jerk: [f64; 3] = std::array::from_fn(|k| {
+            let mut acc = 0.0;
+            for j in 0..NX {
+                acc += self.body_rows[k][j] * dx[j];
+            }
+            acc
+        });
+        let (x, y) = (self.settings.seat_x_m, self.settings.seat_y_m);
+        let a = [dx[NQ], dx[NQ] + x * dx[NQ + 1] + y * dx[NQ + 2]];
+        let j = [jerk[0], jerk[0] + x * jerk[1] + y * jerk[2]];
+        (a, j)
+    }
+
+    /// One interval `[t0, t0 + tau]` with state rates at its ends.
+    pub fn interval(&mut self, t0: f64, tau: f64, dx0: &[f64; NX], dx1: &[f64; NX]) {
+        if tau <= 0.0 {
+            return;
+        }
+        let (a0, j0) = self.accel_and_jerk(dx0);
+        let (a1, j1) = self.accel_and_jerk(dx1);
+        let in_window = self
+            .settings
+            .window
+            .is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
+        let full = tau == self.full.0;
+        for (k, ch) in [&mut self.cog, &mut self.seat].into_iter().enumerate() {
+            let p = comfort::hermite_coefficients(a0[k], j0[k], a1[k], j1[k], tau);
+            let ph = comfort::first_half(&p);
+            let am = p[0] + 0.5 * (p[1] + 0.5 * (p[2] + 0.5 * p[3]));
+            let (wm, w1) = if full {
+                (self.full.2.apply(&ch.w, &ph), self.full.1.apply(&ch.w, &p))
+            } else {
+                (
+                    comfort::propagate_taylor(&self.filter, &ch.w, &ph, 0.5 * tau),
+                    comfort::propagate_taylor(&self.filter, &ch.w, &p, tau),
+                )
+            };
+            let y0 = self.filter.output(&ch.w, a0[k]);
+            let ym = self.filter.output(&wm, am);
+            let y1 = self.filter.output(&w1, a1[k]);
+            let simpson = |f: fn(f64) -> f64| tau / 6.0 * (f(y0) + 4.0 * f(ym) + f(y1));
+            let sq = simpson(|y| y * y);
+            ch.sq += sq;
+            ch.quad += simpson(|y| (y * y) * (y * y));
+            ch.peak = ch.peak.max(y0.abs()).max(ym.abs()).max(y1.abs());
+            if in_window {
+                ch.ss_sq += sq;
+            }
+            ch.w = w1;
+        }
+    }
+
+    pub fn finish(&self, t_max: f64) -> RideMetrics {
+        let rms = |c: &Channel| (c.sq / t_max).sqrt();
+        let crest = |c: &Channel| if c.sq > 0.0 { c.peak / rms(c) } else { 0.0 };
+        let ss = |c: &Channel| self.settings.window.map(|(w0, w1, _)| (c.ss_sq / (w1 - w0)).sqrt());
+        RideMetrics {
+            wk_rms_cog_m_per_s2: rms(&self.cog),
+            wk_rms_seat_m_per_s2: rms(&self.seat),
+            vdv_cog_m_per_s1_75: self.cog.quad.powf(0.25),
+            vdv_seat_m_per_s1_75: self.seat.quad.powf(0.25),
+            crest_factor_cog: crest(&self.cog),
+            crest_factor_seat: crest(&self.seat),
+            ss_wk_rms_cog_m_per_s2: ss(&self.cog),
+            ss_wk_rms_seat_m_per_s2: ss(&self.seat),
+        }
+    }
+}
+
+/// Dynamic tyre load statistics of the four wheels, accumulated interval by interval.
+#[derive(Debug, Clone)]
+pub(crate) struct TyreLoadRecorder {
+    r_static: [f64; 4],
+    window: Option<(f64, f64, u32)>,
+    sq: [f64; 4],
+    ss_sq: [f64; 4],
+    min: [f64; 4],
+    max: [f64; 4],
+}
+
+impl TyreLoadRecorder {
+    pub fn new(r_static: [f64; 4], window: Option<(f64, f64, u32)>) -> Self {
+        Self {
+            r_static,
+            window,
+            sq: [0.0; 4],
+            ss_sq: [0.0; 4],
+            min: [f64::INFINITY; 4],
+            max: [f64::NEG_INFINITY; 4],
+        }
+    }
+
+    /// One interval with tyre test forces `rbar` and rates at its ends; `touches[j]` whether
+    /// wheel `j` pushes on the road during it.
+    #[allow(clippy::too_many_arguments)]
+    pub fn interval(&mut self, t0: f64, tau: f64, rbar0: &[f64; 4], rate0: &[f64; 4], rbar1: &[f64; 4], rate1: &[f64; 4], touches: [bool; 4]) {
+        let in_window = self.window.is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
+        for j in 0..4 {
+            let (f0, fm, f1) = if touches[j] {
+                let mid = 0.5 * (rbar0[j] + rbar1[j]) + tau * (rate0[j] - rate1[j]) / 8.0;
+                (rbar0[j].max(0.0), mid.max(0.0), rbar1[j].max(0.0))
+            } else {
+                (0.0, 0.0, 0.0)
+            };
+            let rs = self.r_static[j];
+            let (d0, dm, d1) = (f0 - rs, fm - rs, f1 - rs);
+            let sq = tau / 6.0 * (d0 * d0 + 4.0 * dm * dm + d1 * d1);
+            self.sq[j] += sq;
+            if in_window {
+                self.ss_sq[j] += sq;
+            }
+            self.min[j] = self.min[j].min(d0).min(dm).min(d1);
+            self.max[j] = self.max[j].max(d0).max(dm).max(d1);
+        }
+    }
+
+    /// Results; `flights[j]` are the wheel's flight intervals.
+    pub fn finish(&self, t_max: f64, t_lc: &[f64; 4], flights: &[Vec<(f64, f64)>; 4]) -> [TyreLoadMetrics; 4] {
+        std::array::from_fn(|j| {
+            let ss_t_lc = self.window.map(|(w0, w1, cycles)| {
+                let inside: f64 = flights[j].iter().map(|&(a, b)| (b.min(w1) - a.max(w0)).max(0.0)).sum();
+                inside / f64::from(cycles.max(1))
+            });
+            TyreLoadMetrics {
+                dyn_load_rms_n: (self.sq[j] / t_max).sqrt(),
+                dyn_load_min_n: if self.min[j].is_finite() { self.min[j] } else { 0.0 },
+                dyn_load_max_n: if self.max[j].is_finite() { self.max[j] } else { 0.0 },
+                contact_fraction: 1.0 - t_lc[j] / t_max,
+                ss_dyn_load_rms_n: self.window.map(|(w0, w1, _)| (self.ss_sq[j] / (w1 - w0)).sqrt()),
+                ss_t_lc_per_cycle_s: ss_t_lc,
+            }
+        })
+    }
+}

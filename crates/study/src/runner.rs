@@ -894,7 +894,7 @@ mod tests {
     fn vehicle_keys_tell_vehicles_apart_by_bits() {
         let a = Vehicle::gaz66();
         let mut b = a;
-        b.c_tf = 1500.000_000_000_001;
+        b.c_tf = 1_500.000_000_000_001;
         assert_eq!(vehicle_key(&a), vehicle_key(&Vehicle::gaz66()));
         assert_ne!(vehicle_key(&a), vehicle_key(&b));
     }

@@ -49,10 +49,22 @@ fn biquads() -> [Biquad; 4] {
     let (w1, w2, w3, w4, w5, w6) = (w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35));
     let (q1, q2, q4, q5, q6) = (FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.63, 0.91, 0.91);
     [
-        Biquad { b: [0.0, 0.0, 1.0], a: [w1 * w1, w1 / q1] },
-        Biquad { b: [w2 * w2, 0.0, 0.0], a: [w2 * w2, w2 / q2] },
-        Biquad { b: [w4 * w4, w4 * w4 / w3, 0.0], a: [w4 * w4, w4 / q4] },
-        Biquad { b: [w5 * w5, w5 / q5, 1.0], a: [w6 * w6, w6 / q6] },
+        Biquad {
+            b: [0.0, 0.0, 1.0],
+            a: [w1 * w1, w1 / q1],
+        },
+        Biquad {
+            b: [w2 * w2, 0.0, 0.0],
+            a: [w2 * w2, w2 / q2],
+        },
+        Biquad {
+            b: [w4 * w4, w4 * w4 / w3, 0.0],
+            a: [w4 * w4, w4 / q4],
+        },
+        Biquad {
+            b: [w5 * w5, w5 / q5, 1.0],
+            a: [w6 * w6, w6 / q6],
+        },
     ]
 }
 
@@ -102,7 +114,12 @@ impl WkFilter {
                 _ => eye,
             }
         });
-        let rhs: Vec<f64> = self.g.iter().copied().chain(std::iter::repeat_n(0.0, n)).collect();
+        let rhs: Vec<f64> = self
+            .g
+            .iter()
+            .copied()
+            .chain(std::iter::repeat_n(0.0, n))
+            .collect();
         let x = linalg::solve(&a, &rhs);
         let re: f64 = self.d + (0..n).map(|i| self.c[i] * x[i]).sum::<f64>();
         let im: f64 = (0..n).map(|i| self.c[i] * x[n + i]).sum::<f64>();
@@ -176,7 +193,8 @@ impl StepMap {
             for j in 0..NW {
                 acc += self.e[i][j] * w[j];
             }
-            acc + (self.gamma[0][i] * p[0] + self.gamma[1][i] * p[1]) + (self.gamma[2][i] * p[2] + self.gamma[3][i] * p[3])
+            acc + (self.gamma[0][i] * p[0] + self.gamma[1][i] * p[1])
+                + (self.gamma[2][i] * p[2] + self.gamma[3][i] * p[3])
         })
     }
 }
@@ -219,7 +237,12 @@ pub fn propagate_taylor(filter: &WkFilter, w0: &[f64; NW], p: &[f64; 4], tau: f6
 #[inline]
 pub fn hermite_coefficients(y0: f64, r0: f64, y1: f64, r1: f64, tau: f64) -> [f64; 4] {
     let (d0, d1) = (r0 * tau, r1 * tau);
-    [y0, d0, 3.0 * (y1 - y0) - 2.0 * d0 - d1, 2.0 * (y0 - y1) + d0 + d1]
+    [
+        y0,
+        d0,
+        3.0 * (y1 - y0) - 2.0 * d0 - d1,
+        2.0 * (y0 - y1) + d0 + d1,
+    ]
 }
 
 /// The same cubic on the first half of the step, in the θ-basis of the half.
@@ -252,7 +275,12 @@ mod tests {
         let a = map.apply(&w0, &p);
         let b = propagate_taylor(&wk, &w0, &p, h);
         for i in 0..NW {
-            assert!((a[i] - b[i]).abs() < 1e-12 * (1.0 + a[i].abs()), "{i}: {} vs {}", a[i], b[i]);
+            assert!(
+                (a[i] - b[i]).abs() < 1e-12 * (1.0 + a[i].abs()),
+                "{i}: {} vs {}",
+                a[i],
+                b[i]
+            );
         }
     }
 

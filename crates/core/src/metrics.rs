@@ -221,28 +221,102 @@ const WHEEL_FIELDS: [WheelField; 8] = [
     ),
 ];
 
-type TyreField = (&'static str, &'static str, &'static str, fn(&TyreLoadMetrics) -> Option<f64>);
+type TyreField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&TyreLoadMetrics) -> Option<f64>,
+);
 
 const TYRE_FIELDS: [TyreField; 6] = [
-    ("dyn_load_rms", "n", "RMS of the dynamic tyre load R_D - R_static", |t| Some(t.dyn_load_rms_n)),
-    ("dyn_load_min", "n", "smallest dynamic tyre load", |t| Some(t.dyn_load_min_n)),
-    ("dyn_load_max", "n", "largest dynamic tyre load", |t| Some(t.dyn_load_max_n)),
-    ("contact_fraction", "", "fraction of the run in contact", |t| Some(t.contact_fraction)),
-    ("ss_dyn_load_rms", "n", "steady state: RMS dynamic tyre load over whole road cycles (null if not periodic)", |t| t.ss_dyn_load_rms_n),
-    ("ss_t_lc_per_cycle", "s", "steady state: loss of contact per road cycle (null if not periodic)", |t| t.ss_t_lc_per_cycle_s),
+    (
+        "dyn_load_rms",
+        "n",
+        "RMS of the dynamic tyre load R_D - R_static",
+        |t| Some(t.dyn_load_rms_n),
+    ),
+    ("dyn_load_min", "n", "smallest dynamic tyre load", |t| {
+        Some(t.dyn_load_min_n)
+    }),
+    ("dyn_load_max", "n", "largest dynamic tyre load", |t| {
+        Some(t.dyn_load_max_n)
+    }),
+    (
+        "contact_fraction",
+        "",
+        "fraction of the run in contact",
+        |t| Some(t.contact_fraction),
+    ),
+    (
+        "ss_dyn_load_rms",
+        "n",
+        "steady state: RMS dynamic tyre load over whole road cycles (null if not periodic)",
+        |t| t.ss_dyn_load_rms_n,
+    ),
+    (
+        "ss_t_lc_per_cycle",
+        "s",
+        "steady state: loss of contact per road cycle (null if not periodic)",
+        |t| t.ss_t_lc_per_cycle_s,
+    ),
 ];
 
-type RideField = (&'static str, &'static str, &'static str, fn(&RideMetrics) -> Option<f64>);
+type RideField = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&RideMetrics) -> Option<f64>,
+);
 
 const RIDE_FIELDS: [RideField; 8] = [
-    ("wk_rms_cog_m_per_s2", "m/s^2", "ISO 2631-1 Wk-weighted RMS vertical acceleration at the body centre of mass", |r| Some(r.wk_rms_cog_m_per_s2)),
-    ("wk_rms_seat_m_per_s2", "m/s^2", "ISO 2631-1 Wk-weighted RMS vertical acceleration at the seat point", |r| Some(r.wk_rms_seat_m_per_s2)),
-    ("vdv_cog_m_per_s1_75", "m/s^1.75", "vibration dose value at the body centre of mass", |r| Some(r.vdv_cog_m_per_s1_75)),
-    ("vdv_seat_m_per_s1_75", "m/s^1.75", "vibration dose value at the seat point", |r| Some(r.vdv_seat_m_per_s1_75)),
-    ("crest_factor_cog", "", "crest factor of the Wk-weighted acceleration at the centre of mass", |r| Some(r.crest_factor_cog)),
-    ("crest_factor_seat", "", "crest factor of the Wk-weighted acceleration at the seat point", |r| Some(r.crest_factor_seat)),
-    ("ss_wk_rms_cog_m_per_s2", "m/s^2", "steady state: Wk RMS at the centre of mass over whole road cycles", |r| r.ss_wk_rms_cog_m_per_s2),
-    ("ss_wk_rms_seat_m_per_s2", "m/s^2", "steady state: Wk RMS at the seat over whole road cycles", |r| r.ss_wk_rms_seat_m_per_s2),
+    (
+        "wk_rms_cog_m_per_s2",
+        "m/s^2",
+        "ISO 2631-1 Wk-weighted RMS vertical acceleration at the body centre of mass",
+        |r| Some(r.wk_rms_cog_m_per_s2),
+    ),
+    (
+        "wk_rms_seat_m_per_s2",
+        "m/s^2",
+        "ISO 2631-1 Wk-weighted RMS vertical acceleration at the seat point",
+        |r| Some(r.wk_rms_seat_m_per_s2),
+    ),
+    (
+        "vdv_cog_m_per_s1_75",
+        "m/s^1.75",
+        "vibration dose value at the body centre of mass",
+        |r| Some(r.vdv_cog_m_per_s1_75),
+    ),
+    (
+        "vdv_seat_m_per_s1_75",
+        "m/s^1.75",
+        "vibration dose value at the seat point",
+        |r| Some(r.vdv_seat_m_per_s1_75),
+    ),
+    (
+        "crest_factor_cog",
+        "",
+        "crest factor of the Wk-weighted acceleration at the centre of mass",
+        |r| Some(r.crest_factor_cog),
+    ),
+    (
+        "crest_factor_seat",
+        "",
+        "crest factor of the Wk-weighted acceleration at the seat point",
+        |r| Some(r.crest_factor_seat),
+    ),
+    (
+        "ss_wk_rms_cog_m_per_s2",
+        "m/s^2",
+        "steady state: Wk RMS at the centre of mass over whole road cycles",
+        |r| r.ss_wk_rms_cog_m_per_s2,
+    ),
+    (
+        "ss_wk_rms_seat_m_per_s2",
+        "m/s^2",
+        "steady state: Wk RMS at the seat over whole road cycles",
+        |r| r.ss_wk_rms_seat_m_per_s2,
+    ),
 ];
 
 type BodyField = (

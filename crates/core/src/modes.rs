@@ -117,8 +117,6 @@ mod tests {
                 );
             }
         }
-        let f: Vec<f64> = m.undamped.iter().map(|u| u.frequency_hz).collect();
-        eprintln!("undamped frequencies [Hz]: {f:.3?}");
         // Three body modes (bounce, pitch, roll) between 2 and 5 Hz (a stiffly sprung truck),
         // four axle modes (hop and tramp) above 8 Hz.
         for k in 0..3 {

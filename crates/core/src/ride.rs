@@ -166,7 +166,11 @@ impl RideRecorder {
     pub fn finish(&self, t_max: f64) -> RideMetrics {
         let rms = |c: &Channel| (c.sq / t_max).sqrt();
         let crest = |c: &Channel| if c.sq > 0.0 { c.peak / rms(c) } else { 0.0 };
-        let ss = |c: &Channel| self.settings.window.map(|(w0, w1, _)| (c.ss_sq / (w1 - w0)).sqrt());
+        let ss = |c: &Channel| {
+            self.settings
+                .window
+                .map(|(w0, w1, _)| (c.ss_sq / (w1 - w0)).sqrt())
+        };
         RideMetrics {
             wk_rms_cog_m_per_s2: rms(&self.cog),
             wk_rms_seat_m_per_s2: rms(&self.seat),
@@ -206,8 +210,19 @@ impl TyreLoadRecorder {
     /// One interval with tyre test forces `rbar` and rates at its ends; `touches[j]` whether
     /// wheel `j` pushes on the road during it.
     #[allow(clippy::too_many_arguments)]
-    pub fn interval(&mut self, t0: f64, tau: f64, rbar0: &[f64; 4], rate0: &[f64; 4], rbar1: &[f64; 4], rate1: &[f64; 4], touches: [bool; 4]) {
-        let in_window = self.window.is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
+    pub fn interval(
+        &mut self,
+        t0: f64,
+        tau: f64,
+        rbar0: &[f64; 4],
+        rate0: &[f64; 4],
+        rbar1: &[f64; 4],
+        rate1: &[f64; 4],
+        touches: [bool; 4],
+    ) {
+        let in_window = self
+            .window
+            .is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
         for j in 0..4 {
             let (f0, fm, f1) = if touches[j] {
                 let mid = 0.5 * (rbar0[j] + rbar1[j]) + tau * (rate0[j] - rate1[j]) / 8.0;
@@ -228,18 +243,36 @@ impl TyreLoadRecorder {
     }
 
     /// Results; `flights[j]` are the wheel's flight intervals.
-    pub fn finish(&self, t_max: f64, t_lc: &[f64; 4], flights: &[Vec<(f64, f64)>; 4]) -> [TyreLoadMetrics; 4] {
+    pub fn finish(
+        &self,
+        t_max: f64,
+        t_lc: &[f64; 4],
+        flights: &[Vec<(f64, f64)>; 4],
+    ) -> [TyreLoadMetrics; 4] {
         std::array::from_fn(|j| {
             let ss_t_lc = self.window.map(|(w0, w1, cycles)| {
-                let inside: f64 = flights[j].iter().map(|&(a, b)| (b.min(w1) - a.max(w0)).max(0.0)).sum();
+                let inside: f64 = flights[j]
+                    .iter()
+                    .map(|&(a, b)| (b.min(w1) - a.max(w0)).max(0.0))
+                    .sum();
                 inside / f64::from(cycles.max(1))
             });
             TyreLoadMetrics {
                 dyn_load_rms_n: (self.sq[j] / t_max).sqrt(),
-                dyn_load_min_n: if self.min[j].is_finite() { self.min[j] } else { 0.0 },
-                dyn_load_max_n: if self.max[j].is_finite() { self.max[j] } else { 0.0 },
+                dyn_load_min_n: if self.min[j].is_finite() {
+                    self.min[j]
+                } else {
+                    0.0
+                },
+                dyn_load_max_n: if self.max[j].is_finite() {
+                    self.max[j]
+                } else {
+                    0.0
+                },
                 contact_fraction: 1.0 - t_lc[j] / t_max,
-                ss_dyn_load_rms_n: self.window.map(|(w0, w1, _)| (self.ss_sq[j] / (w1 - w0)).sqrt()),
+                ss_dyn_load_rms_n: self
+                    .window
+                    .map(|(w0, w1, _)| (self.ss_sq[j] / (w1 - w0)).sqrt()),
                 ss_t_lc_per_cycle_s: ss_t_lc,
             }
         })

@@ -24,11 +24,11 @@ use crate::error::SolveError;
 use crate::linalg;
 use crate::metrics::{ContactEvent, EnergyAudit, RunResult, SolverStats};
 use crate::model::{self, ContactState, LinearSystem, NQ, NU, NX, WheelParams, axle_inputs};
+use crate::ride::{RideRecorder, RideSettings, TyreLoadRecorder};
 use crate::road::{Road, Side};
 use crate::series::TimeSeries;
 use crate::statics;
 use crate::taylor::{MAX_NODES, Poly, Taylor};
-use crate::ride::{RideRecorder, RideSettings, TyreLoadRecorder};
 use crate::vehicle::Vehicle;
 
 /// Default step of the exponential integrator [s].
@@ -572,7 +572,9 @@ impl Solver {
         let mut rec = Recorder::new(
             self.settings.energy_audit,
             self.r_static,
-            self.settings.ride.map(|r| RideRecorder::new(r, h, ride_rows)),
+            self.settings
+                .ride
+                .map(|r| RideRecorder::new(r, h, ride_rows)),
             self.settings.ride.and_then(|r| r.window),
         );
         if let Some(e) = rec.energy.as_mut() {
@@ -1269,8 +1271,15 @@ impl Recorder {
     ) {
         let dt = t1 - t0;
         let touches = std::array::from_fn(|j| s.touches(j));
-        self.tyre
-            .interval(t0, tau, &p0.rbar, &p0.rbar_dot, &p1.rbar, &p1.rbar_dot, touches);
+        self.tyre.interval(
+            t0,
+            tau,
+            &p0.rbar,
+            &p0.rbar_dot,
+            &p1.rbar,
+            &p1.rbar_dot,
+            touches,
+        );
         if let Some(r) = self.ride.as_mut() {
             r.interval(t0, tau, &p0.dx, &p1.dx);
         }

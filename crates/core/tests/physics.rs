@@ -403,8 +403,14 @@ fn weighted_rms_in_steady_state_equals_the_filtered_frequency_response() {
     let got_cog = ride.ss_wk_rms_cog_m_per_s2.unwrap();
     let got_seat = ride.ss_wk_rms_seat_m_per_s2.unwrap();
     eprintln!("Wk RMS steady state: cog {got_cog} vs {want_cog}, seat {got_seat} vs {want_seat}");
-    assert!((got_cog / want_cog - 1.0).abs() < 1e-4, "{got_cog} vs {want_cog}");
-    assert!((got_seat / want_seat - 1.0).abs() < 1e-4, "{got_seat} vs {want_seat}");
+    assert!(
+        (got_cog / want_cog - 1.0).abs() < 1e-4,
+        "{got_cog} vs {want_cog}"
+    );
+    assert!(
+        (got_seat / want_seat - 1.0).abs() < 1e-4,
+        "{got_seat} vs {want_seat}"
+    );
     // Crest factor of a sine is sqrt(2); over the whole run the transient raises it.
     assert!(ride.crest_factor_cog > 1.3);
     assert!(ride.vdv_cog_m_per_s1_75 > 0.0);
@@ -426,7 +432,11 @@ fn a_stiffly_damped_tyre_halves_the_step_and_still_converges() {
         let a = run_sine(&mut solver, kmh);
         let b = run_sine(&mut reference, kmh);
         for j in 0..4 {
-            assert!((a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs() < 1e-6, "{kmh} km/h wheel {}", j + 1);
+            assert!(
+                (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs() < 1e-6,
+                "{kmh} km/h wheel {}",
+                j + 1
+            );
         }
     }
 }

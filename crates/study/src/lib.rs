@@ -11,6 +11,7 @@
 //! typed errors.
 #![deny(missing_docs)]
 
+pub mod critical;
 pub mod error;
 mod expand;
 pub mod file;

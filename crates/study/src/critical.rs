@@ -100,9 +100,9 @@ mod tests {
         let r = search
             .run(|v| Ok::<_, ()>(std::array::from_fn(|j| v >= onsets[j])))
             .unwrap();
-        for j in 0..3 {
+        for (j, onset) in onsets.iter().enumerate().take(3) {
             let c = r.speed_kmh[j].unwrap();
-            assert!(c >= onsets[j] && c - onsets[j] <= 0.01, "{j}: {c}");
+            assert!(c >= *onset && c - onset <= 0.01, "{j}: {c}");
         }
         assert_eq!(r.speed_kmh[3], None);
         // Wheels 1 and 2 share every simulation.

@@ -373,40 +373,39 @@ fn unit_name(suffix: &'static str) -> &'static str {
     }
 }
 
+/// Appends `stem_1_suffix .. stem_4_suffix` (or `stem_1 ..` without a unit).
+fn per_wheel_columns(
+    out: &mut Vec<Column>,
+    stem: &str,
+    suffix: &'static str,
+    doc: &str,
+    kind: ColumnKind,
+) {
+    for (j, wheel) in crate::model::WHEEL_NAMES.iter().enumerate() {
+        let name = if suffix.is_empty() {
+            format!("{stem}_{}", j + 1)
+        } else {
+            format!("{stem}_{}_{suffix}", j + 1)
+        };
+        out.push(Column {
+            name,
+            unit: unit_name(suffix),
+            kind,
+            doc: format!("{doc}, wheel {} ({wheel})", j + 1),
+        });
+    }
+}
+
 impl RunResult {
     /// The flat columns of a run result, in table order: per-wheel fields grouped by
     /// quantity (`t_lc_1_s .. t_lc_4_s`, `lift_offs_1 .. lift_offs_4`, ...), body, solver.
     pub fn columns() -> Vec<Column> {
         let mut out = Vec::new();
         for (stem, suffix, doc, kind, _) in WHEEL_FIELDS {
-            for (j, wheel) in crate::model::WHEEL_NAMES.iter().enumerate() {
-                let name = if suffix.is_empty() {
-                    format!("{stem}_{}", j + 1)
-                } else {
-                    format!("{stem}_{}_{suffix}", j + 1)
-                };
-                out.push(Column {
-                    name,
-                    unit: unit_name(suffix),
-                    kind,
-                    doc: format!("{doc}, wheel {} ({wheel})", j + 1),
-                });
-            }
+            per_wheel_columns(&mut out, stem, suffix, doc, kind);
         }
         for (stem, suffix, doc, _) in TYRE_FIELDS {
-            for (j, wheel) in crate::model::WHEEL_NAMES.iter().enumerate() {
-                let name = if suffix.is_empty() {
-                    format!("{stem}_{}", j + 1)
-                } else {
-                    format!("{stem}_{}_{suffix}", j + 1)
-                };
-                out.push(Column {
-                    name,
-                    unit: unit_name(suffix),
-                    kind: ColumnKind::F64,
-                    doc: format!("{doc}, wheel {} ({wheel})", j + 1),
-                });
-            }
+            per_wheel_columns(&mut out, stem, suffix, doc, ColumnKind::F64);
         }
         for (name, unit, doc, _) in RIDE_FIELDS.iter().copied() {
             out.push(Column {

@@ -1024,31 +1024,38 @@ fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64, margin_fraction: f64) -> boo
         return true;
     }
     let margin = margin_fraction * g0.max(g1);
-    // p(θ) = h00 g0 + h10 d0 + h01 g1 + h11 d1; p'(θ) = aθ² + bθ + c.
-    let a = 6.0 * g0 + 3.0 * d0 - 6.0 * g1 + 3.0 * d1;
-    let b = -6.0 * g0 - 4.0 * d0 + 6.0 * g1 - 2.0 * d1;
+    hermite_stationary_values(g0, d0, g1, d1)
+        .iter()
+        .any(|&v| v < margin)
+}
+
+/// Values of the cubic Hermite interpolant (values `y0, y1`, scaled slopes `d0, d1`) at its
+/// stationary points inside `(0, 1)`; NaN where there is none.
+fn hermite_stationary_values(y0: f64, d0: f64, y1: f64, d1: f64) -> [f64; 2] {
+    // p(θ) = h00 y0 + h10 d0 + h01 y1 + h11 d1; p'(θ) = aθ² + bθ + c.
+    let a = 6.0 * y0 + 3.0 * d0 - 6.0 * y1 + 3.0 * d1;
+    let b = -6.0 * y0 - 4.0 * d0 + 6.0 * y1 - 2.0 * d1;
     let c = d0;
     let p = |t: f64| {
         let t2 = t * t;
         let t3 = t2 * t;
-        (2.0 * t3 - 3.0 * t2 + 1.0) * g0
+        (2.0 * t3 - 3.0 * t2 + 1.0) * y0
             + (t3 - 2.0 * t2 + t) * d0
-            + (-2.0 * t3 + 3.0 * t2) * g1
+            + (-2.0 * t3 + 3.0 * t2) * y1
             + (t3 - t2) * d1
     };
-    let mut roots = [f64::NAN; 2];
-    if a.abs() < 1e-300 {
-        if b != 0.0 {
-            roots[0] = -c / b;
-        }
+    let roots = if a.abs() < 1e-300 {
+        [if b != 0.0 { -c / b } else { f64::NAN }, f64::NAN]
     } else {
         let disc = b * b - 4.0 * a * c;
         if disc >= 0.0 {
             let sq = disc.sqrt();
-            roots = [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)];
+            [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)]
+        } else {
+            [f64::NAN; 2]
         }
-    }
-    roots.iter().any(|&r| r > 0.0 && r < 1.0 && p(r) < margin)
+    };
+    roots.map(|r| if r > 0.0 && r < 1.0 { p(r) } else { f64::NAN })
 }
 
 fn build_taylor(
@@ -1467,29 +1474,8 @@ fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
         // Same slope sign at both ends: the step has no interior extremum worth resolving.
         return (lo, hi);
     }
-    let a = 6.0 * y0 + 3.0 * d0 - 6.0 * y1 + 3.0 * d1;
-    let b = -6.0 * y0 - 4.0 * d0 + 6.0 * y1 - 2.0 * d1;
-    let c = d0;
-    let p = |t: f64| {
-        let t2 = t * t;
-        let t3 = t2 * t;
-        (2.0 * t3 - 3.0 * t2 + 1.0) * y0
-            + (t3 - 2.0 * t2 + t) * d0
-            + (-2.0 * t3 + 3.0 * t2) * y1
-            + (t3 - t2) * d1
-    };
-    let disc = b * b - 4.0 * a * c;
-    let roots = if a.abs() < 1e-300 {
-        [if b != 0.0 { -c / b } else { f64::NAN }, f64::NAN]
-    } else if disc >= 0.0 {
-        let sq = disc.sqrt();
-        [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)]
-    } else {
-        [f64::NAN; 2]
-    };
-    for r in roots {
-        if r > 0.0 && r < 1.0 {
-            let y = p(r);
+    for y in hermite_stationary_values(y0, d0, y1, d1) {
+        if y.is_finite() {
             lo = lo.min(y);
             hi = hi.max(y);
         }

@@ -36,6 +36,10 @@ pub use metrics::{
     WheelMetrics,
 };
 pub use model::ContactState;
+pub use road::{
+    Bump, Coherence, HarmonicProfile, Interpolation, Iso8608, IsoClass, Measured, MeasuredError,
+    Pothole, PotholeShape, Ramp, Step, Sum, TrackCorrelation,
+};
 pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine};
 pub use series::TimeSeries;
 pub use solver::{Method, RunInput, Settings, Solver};

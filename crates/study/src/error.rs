@@ -105,6 +105,18 @@ pub enum StudyError {
         /// (boxed to keep the error small).
         source: Box<ParamError>,
     },
+    /// The data file of a measured road cannot be used.
+    #[error("{}: {key}: {}: {problem}", .file.display(), .data_file.display())]
+    Data {
+        /// The study file.
+        file: PathBuf,
+        /// Key path of the file name, e.g. `road.file` or `road.parts[0].file`.
+        key: String,
+        /// The data file, as resolved against the study file's directory.
+        data_file: PathBuf,
+        /// What is wrong with it (boxed to keep the error small).
+        problem: Box<DataProblem>,
+    },
     /// A run id beyond the end of the study was asked for.
     #[error("{}: run {run_id} does not exist: the study has {run_count} runs (ids 0 to {})", .file.display(), .run_count.saturating_sub(1))]
     NoSuchRun {
@@ -146,11 +158,48 @@ pub enum Problem {
     },
     /// A road setting is given for neither both tracks nor each track.
     #[error(
-        "missing: give `road.{field}` for both tracks, or `road.left.{field}` and `road.right.{field}`"
+        "missing: give `{road}.{field}` for both tracks, or `{road}.left.{field}` and `{road}.right.{field}`"
     )]
     MissingTrackField {
+        /// Key path of the road object, e.g. `road` or `road.parts[1]`.
+        road: String,
         /// The field, e.g. `amplitude_m`.
         field: &'static str,
+    },
+    /// A road object lacks a key its kind needs.
+    #[error("missing: a `{kind}` road needs `{key}`")]
+    MissingRoadKey {
+        /// The road kind.
+        kind: &'static str,
+        /// The key it needs.
+        key: &'static str,
+    },
+    /// A key that the road object's kind does not take.
+    #[error("`{key}` is not a setting of a `{kind}` road: use {allowed}")]
+    NotForKind {
+        /// The key as written.
+        key: &'static str,
+        /// The road kind.
+        kind: &'static str,
+        /// The keys this kind takes, comma separated.
+        allowed: String,
+    },
+    /// A setting of correlated random tracks given for other tracks.
+    #[error(
+        "`{key}` applies to correlated tracks only: set `tracks` to \"correlated\" or remove it"
+    )]
+    OnlyCorrelated {
+        /// The key.
+        key: &'static str,
+    },
+    /// A `sum` road without parts.
+    #[error("a `sum` road needs at least one road object in `parts`")]
+    NoParts,
+    /// Sums nested deeper, or with more parts, than their settings can be addressed.
+    #[error("sums nest at most {max_depth} deep with at most 256 parts each: flatten the sum")]
+    SumTooLarge {
+        /// The deepest nesting.
+        max_depth: usize,
     },
     /// An axis has an empty list of values.
     #[error("no values: give at least one")]
@@ -238,4 +287,99 @@ pub enum Problem {
     /// A sample with `n = 0`.
     #[error("a sample needs n >= 1 points")]
     ZeroSample,
+}
+
+/// What is wrong with the data file of a measured road.
+#[derive(Debug, Error)]
+pub enum DataProblem {
+    /// The file could not be read.
+    #[error("cannot read the data file: {0}")]
+    Read(std::io::Error),
+    /// The extension names no format that is read.
+    #[error(
+        "cannot tell the format from the extension `{extension}`: name the file .csv, .parquet or .pq"
+    )]
+    Format {
+        /// The extension, lower case (empty when there is none).
+        extension: String,
+    },
+    /// A CSV file that is not UTF-8.
+    #[error("not UTF-8 text after byte {offset}: save the CSV file as UTF-8")]
+    Text {
+        /// Bytes of valid text before the problem.
+        offset: usize,
+    },
+    /// A CSV file with no header line.
+    #[error("no header line: start the file with `x_m,z_left_m,z_right_m`")]
+    NoHeader,
+    /// A CSV header that does not name the three columns.
+    #[error(
+        "line {line}: header `{found}`: expected the columns x_m, z_left_m and z_right_m (in any order)"
+    )]
+    Header {
+        /// Line of the header, from 1.
+        line: usize,
+        /// The header as found.
+        found: String,
+    },
+    /// A CSV line with another number of fields than three.
+    #[error("line {line}: {count} fields: expected 3 (x_m, z_left_m, z_right_m)")]
+    Fields {
+        /// Line, from 1.
+        line: usize,
+        /// Fields found.
+        count: usize,
+    },
+    /// A CSV field that is not a number.
+    #[error("line {line}: `{column}` = `{text}` is not a number")]
+    Number {
+        /// Line, from 1.
+        line: usize,
+        /// The column.
+        column: &'static str,
+        /// The field as written.
+        text: String,
+    },
+    /// The Parquet file could not be read.
+    #[error("cannot read it as Parquet: {message}")]
+    Parquet {
+        /// What the Parquet reader said.
+        message: String,
+    },
+    /// A Parquet file without one of the columns.
+    #[error("no column `{column}`: give the columns x_m, z_left_m and z_right_m")]
+    MissingColumn {
+        /// The missing column.
+        column: &'static str,
+    },
+    /// A Parquet column that does not hold floating-point numbers.
+    #[error("column `{column}` has type {found}: store it as Float64 (or Float32)")]
+    ColumnType {
+        /// The column.
+        column: &'static str,
+        /// Its Arrow type.
+        found: String,
+    },
+    /// A null in a Parquet column.
+    #[error("row {row}: `{column}` is null: every sample needs a value")]
+    Null {
+        /// Row, from 1.
+        row: usize,
+        /// The column.
+        column: &'static str,
+    },
+    /// Fewer than two samples.
+    #[error("{count} samples: give at least two")]
+    TooFew {
+        /// Samples found.
+        count: usize,
+    },
+    /// A sample that the profile cannot take (non-finite, out of order).
+    #[error("{at}: {message}")]
+    Samples {
+        /// `line L` (CSV) or `row R` (Parquet).
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
 }

@@ -19,7 +19,7 @@ use crate::values::Values;
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(
     deny_unknown_fields,
-    expecting = "a study: a JSON object with name, vehicle, road, speed_kmh or speed_m_s, t_max_s and optionally sweep"
+    expecting = "a study: a JSON object with name, vehicle, road, speed_kmh or speed_m_s, t_max_s and optionally contact and sweep"
 )]
 #[schemars(title = "ridesweep study")]
 pub struct StudyFile {
@@ -40,6 +40,10 @@ pub struct StudyFile {
     pub speed_m_s: Option<f64>,
     /// Simulated duration of every run [s], greater than zero.
     pub t_max_s: f64,
+    /// How the tyres meet the road: `unilateral` (the default, MODEL.md) or `always` (the
+    /// classic always-in-contact linear model).
+    #[serde(default)]
+    pub contact: Option<ContactFile>,
     /// Blocks of runs, expanded in order. No sweep (or an empty list) means one run: the base.
     #[serde(default)]
     pub sweep: Vec<BlockFile>,
@@ -96,7 +100,7 @@ vehicle_file! {
     c: "Half distance between the left and right suspension attachments [m].",
 }
 
-/// Shape of the road profile (MODEL.md section 7).
+/// Shape of the road profile (MODEL.md section 7 and the profiles of `ridesweep_core::road`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadKind {
@@ -104,14 +108,99 @@ pub enum RoadKind {
     Sine,
     /// A single parabolic bump of height `q` and length `L` from the start on.
     ParabolicPulse,
+    /// ISO 8608 random road of a class (or `Gd(n0)` and exponent) by harmonic superposition.
+    Iso8608,
+    /// A measured profile read from a CSV or Parquet file (`x_m`, `z_left_m`, `z_right_m`).
+    Measured,
+    /// Half-sine (cosine) bump `h/2 (1 - cos(2 pi u / L))` of height `h` and length `L`.
+    Bump,
+    /// Step (kerb) of height `h`: up for `h > 0`, down for `h < 0`.
+    Step,
+    /// Pothole of depth `d` and length `L`, rectangular or cosine.
+    Pothole,
+    /// Linear rise of `h` over the length `L`, level after it.
+    Ramp,
+    /// The sum of the road objects in `parts` (a bump on a random road).
+    Sum,
 }
 
 impl RoadKind {
-    /// The name used in study files: `sine` or `parabolic_pulse`.
+    /// Every kind, in documentation order.
+    pub const ALL: [RoadKind; 9] = [
+        RoadKind::Sine,
+        RoadKind::ParabolicPulse,
+        RoadKind::Iso8608,
+        RoadKind::Measured,
+        RoadKind::Bump,
+        RoadKind::Step,
+        RoadKind::Pothole,
+        RoadKind::Ramp,
+        RoadKind::Sum,
+    ];
+
+    /// The name used in study files: `sine`, `parabolic_pulse`, `iso8608`, ...
     pub fn as_str(self) -> &'static str {
         match self {
             RoadKind::Sine => "sine",
             RoadKind::ParabolicPulse => "parabolic_pulse",
+            RoadKind::Iso8608 => "iso8608",
+            RoadKind::Measured => "measured",
+            RoadKind::Bump => "bump",
+            RoadKind::Step => "step",
+            RoadKind::Pothole => "pothole",
+            RoadKind::Ramp => "ramp",
+            RoadKind::Sum => "sum",
+        }
+    }
+
+    /// The keys a road object of this kind may hold besides `kind`, in documentation order.
+    pub fn keys(self) -> &'static [&'static str] {
+        const START: [&str; 2] = ["start_s", "start_m"];
+        match self {
+            RoadKind::Sine | RoadKind::ParabolicPulse => &[
+                "amplitude_m",
+                "wavelength_m",
+                START[0],
+                START[1],
+                "left",
+                "right",
+            ],
+            RoadKind::Iso8608 => &[
+                "class",
+                "gd_n0_m3",
+                "exponent",
+                "band_cycles_per_m",
+                "harmonics",
+                "seed",
+                "tracks",
+                "coherence",
+                "track_width_m",
+                START[0],
+                START[1],
+            ],
+            RoadKind::Measured => &["file", "interpolation", START[0], START[1]],
+            RoadKind::Bump | RoadKind::Ramp => {
+                &["height_m", "length_m", START[0], START[1], "left", "right"]
+            }
+            RoadKind::Step => &["height_m", START[0], START[1], "left", "right"],
+            RoadKind::Pothole => &[
+                "depth_m", "length_m", "shape", START[0], START[1], "left", "right",
+            ],
+            RoadKind::Sum => &["parts"],
+        }
+    }
+
+    /// The keys `road.left` / `road.right` of this kind may hold (empty: no per-track
+    /// settings).
+    pub fn track_keys(self) -> &'static [&'static str] {
+        match self {
+            RoadKind::Sine | RoadKind::ParabolicPulse => {
+                &["amplitude_m", "wavelength_m", "start_s", "start_m"]
+            }
+            RoadKind::Bump | RoadKind::Ramp => &["height_m", "length_m", "start_s", "start_m"],
+            RoadKind::Step => &["height_m", "start_s", "start_m"],
+            RoadKind::Pothole => &["depth_m", "length_m", "start_s", "start_m"],
+            RoadKind::Iso8608 | RoadKind::Measured | RoadKind::Sum => &[],
         }
     }
 }
@@ -122,25 +211,163 @@ impl fmt::Display for RoadKind {
     }
 }
 
-/// `road`: the profile kind, settings for both tracks and per-track overrides.
+/// Road class of ISO 8608.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, JsonSchema)]
+pub enum IsoClassFile {
+    /// `Gd(n0) = 16e-6 m^3`.
+    A,
+    /// `Gd(n0) = 64e-6 m^3`.
+    B,
+    /// `Gd(n0) = 256e-6 m^3`.
+    C,
+    /// `Gd(n0) = 1024e-6 m^3`.
+    D,
+    /// `Gd(n0) = 4096e-6 m^3`.
+    E,
+    /// `Gd(n0) = 16384e-6 m^3`.
+    F,
+    /// `Gd(n0) = 65536e-6 m^3`.
+    G,
+    /// `Gd(n0) = 262144e-6 m^3`.
+    H,
+}
+
+/// How the right track of a random road relates to the left one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TracksFile {
+    /// The same profile under both tracks (the default).
+    #[default]
+    Identical,
+    /// Independent profiles of the same spectrum.
+    Independent,
+    /// Profiles whose coherence follows `coherence`.
+    Correlated,
+}
+
+/// Coherence model of correlated tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CoherenceFile {
+    /// Homogeneous isotropic road surface (Dodds and Robson 1973, Kamash and Robson 1978):
+    /// `γ(n) = 2^(1-ν)/Γ(ν) ξ^ν K_ν(ξ)`, `ν = w/2`, `ξ = 2π n B` (the default).
+    #[default]
+    Isotropic,
+}
+
+/// Cross-section of a pothole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PotholeShapeFile {
+    /// Vertical edges and a flat bottom at `-d` (the default).
+    #[default]
+    Rectangular,
+    /// A smooth dip `-d/2 (1 - cos(2 pi u / L))`.
+    Cosine,
+}
+
+/// How a measured profile runs between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum InterpolationFile {
+    /// Natural cubic spline: continuous slope and curvature (the default; with the tyre's
+    /// damper a linear profile saw-tooths the tyre force at every sample).
+    #[default]
+    Cubic,
+    /// Straight lines between samples.
+    Linear,
+}
+
+/// How the tyre meets the road.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactFile {
+    /// The tyre can push but not pull (MODEL.md; the default).
+    #[default]
+    Unilateral,
+    /// The classic always-in-contact linear model: the tyre may pull. `T_LC` still reports
+    /// the time the tyre force would be negative.
+    Always,
+}
+
+/// A road object: the profile kind and its settings, with per-track overrides where the kind
+/// has them. Which keys a kind takes is [`RoadKind::keys`]; any other key is refused.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(transform = kind_rules)]
 pub struct RoadFile {
-    /// Profile shape of both tracks.
+    /// Profile shape.
     pub kind: RoadKind,
-    /// Amplitude (sine) or height (pulse) `q` [m] of both tracks; zero is flat, negative a dip.
+    /// `sine`: amplitude; `parabolic_pulse`: height `q` [m]. Zero is flat, negative a dip.
     #[serde(default)]
     pub amplitude_m: Option<f64>,
-    /// Wavelength (sine) or length (pulse) `L` [m] of both tracks, greater than zero.
+    /// `sine`: wavelength; `parabolic_pulse`: length `L` [m], greater than zero.
     #[serde(default)]
     pub wavelength_m: Option<f64>,
-    /// Time [s] at which the front axle reaches the start of the profile (`x0 = V t0`).
+    /// `bump`, `step`, `ramp`: height `h` [m]; negative goes down.
+    #[serde(default)]
+    pub height_m: Option<f64>,
+    /// `bump`, `pothole`, `ramp`: length `L` [m] along the road, greater than zero.
+    #[serde(default)]
+    pub length_m: Option<f64>,
+    /// `pothole`: depth `d` [m], zero or more.
+    #[serde(default)]
+    pub depth_m: Option<f64>,
+    /// `pothole`: `rectangular` (the default) or `cosine`.
+    #[serde(default)]
+    pub shape: Option<PotholeShapeFile>,
+    /// Time [s] at which the front axle reaches the start of the profile (`x0 = V t0`); for
+    /// `measured`, the time at which it reaches the file's `x_m = 0`.
     #[serde(default)]
     pub start_s: Option<f64>,
-    /// Distance [m] from the front axle at `t = 0` to the start of the profile. Give this or
-    /// `start_s`; neither means 0.
+    /// Distance [m] from the front axle at `t = 0` to the start of the profile (`measured`:
+    /// to the file's `x_m = 0`). Give this or `start_s`; neither means 0.
     #[serde(default)]
     pub start_m: Option<f64>,
+    /// `iso8608`: road class `A` to `H`; give this or `gd_n0_m3`.
+    #[serde(default)]
+    pub class: Option<IsoClassFile>,
+    /// `iso8608`: `Gd(n0)` [m^3] at `n0 = 0.1` cycles/m; give this or `class`.
+    #[serde(default)]
+    pub gd_n0_m3: Option<f64>,
+    /// `iso8608`: waviness `w` of `Gd(n) = Gd(n0) (n/n0)^-w`; default 2 (ISO 8608).
+    #[serde(default)]
+    pub exponent: Option<f64>,
+    /// `iso8608`: band `[lo, hi]` of the harmonics [cycles/m]; default `[0.01, 10]`. With
+    /// the point-contact tyre the upper end governs lift-off (waves shorter than the tyre's
+    /// contact patch, some 0.25 m, are enveloped by a real tyre): sweep
+    /// `road.band_cycles_per_m[1]` to see how much.
+    #[serde(default)]
+    pub band_cycles_per_m: Option<[f64; 2]>,
+    /// `iso8608`: number of harmonics, log-spaced over the band; default 1000.
+    #[serde(default)]
+    pub harmonics: Option<u64>,
+    /// `iso8608`: study seed of the road, 0 to 2^53; default 0. A run's road depends on it
+    /// and on the road's place in the file only, so every speed, vehicle and contact model of
+    /// a study meets the same road; sweep `road.seed` for other realisations.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// `iso8608`: `identical` (the default), `independent` or `correlated` tracks.
+    #[serde(default)]
+    pub tracks: Option<TracksFile>,
+    /// `iso8608` with correlated tracks: the coherence model, `isotropic` (the default).
+    #[serde(default)]
+    pub coherence: Option<CoherenceFile>,
+    /// `iso8608` with correlated tracks: distance `B` [m] between the wheel tracks; default
+    /// `2 b` of the run's vehicle.
+    #[serde(default)]
+    pub track_width_m: Option<f64>,
+    /// `measured`: CSV (`.csv`) or Parquet (`.parquet`, `.pq`) file with columns `x_m`,
+    /// `z_left_m`, `z_right_m`, relative to the study file's directory.
+    #[serde(default)]
+    pub file: Option<String>,
+    /// `measured`: `cubic` (the default) or `linear` between samples.
+    #[serde(default)]
+    pub interpolation: Option<InterpolationFile>,
+    /// `sum`: the road objects to add, at least one.
+    #[serde(default)]
+    #[schemars(length(min = 1))]
+    pub parts: Option<Vec<RoadFile>>,
     /// Overrides for the left track (wheels 1 and 3).
     #[serde(default)]
     pub left: Option<TrackFile>,
@@ -149,22 +376,109 @@ pub struct RoadFile {
     pub right: Option<TrackFile>,
 }
 
-/// `road.left` / `road.right`: per-track overrides of the settings at the top of `road`.
+impl RoadFile {
+    /// The keys given besides `kind`, in declaration order.
+    pub fn given_keys(&self) -> Vec<&'static str> {
+        let given = [
+            ("amplitude_m", self.amplitude_m.is_some()),
+            ("wavelength_m", self.wavelength_m.is_some()),
+            ("height_m", self.height_m.is_some()),
+            ("length_m", self.length_m.is_some()),
+            ("depth_m", self.depth_m.is_some()),
+            ("shape", self.shape.is_some()),
+            ("start_s", self.start_s.is_some()),
+            ("start_m", self.start_m.is_some()),
+            ("class", self.class.is_some()),
+            ("gd_n0_m3", self.gd_n0_m3.is_some()),
+            ("exponent", self.exponent.is_some()),
+            ("band_cycles_per_m", self.band_cycles_per_m.is_some()),
+            ("harmonics", self.harmonics.is_some()),
+            ("seed", self.seed.is_some()),
+            ("tracks", self.tracks.is_some()),
+            ("coherence", self.coherence.is_some()),
+            ("track_width_m", self.track_width_m.is_some()),
+            ("file", self.file.is_some()),
+            ("interpolation", self.interpolation.is_some()),
+            ("parts", self.parts.is_some()),
+            ("left", self.left.is_some()),
+            ("right", self.right.is_some()),
+        ];
+        given
+            .into_iter()
+            .filter_map(|(k, g)| g.then_some(k))
+            .collect()
+    }
+}
+
+/// `road.left` / `road.right`: per-track overrides of the settings at the top of the road
+/// object. Which keys a kind takes is [`RoadKind::track_keys`].
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrackFile {
-    /// Amplitude or height `q` [m] of this track.
+    /// Amplitude or height `q` [m] of this track (`sine`, `parabolic_pulse`).
     #[serde(default)]
     pub amplitude_m: Option<f64>,
-    /// Wavelength or length `L` [m] of this track, greater than zero.
+    /// Wavelength or length `L` [m] of this track, greater than zero (`sine`,
+    /// `parabolic_pulse`).
     #[serde(default)]
     pub wavelength_m: Option<f64>,
+    /// Height `h` [m] of this track's obstacle (`bump`, `step`, `ramp`).
+    #[serde(default)]
+    pub height_m: Option<f64>,
+    /// Length `L` [m] of this track's obstacle (`bump`, `pothole`, `ramp`).
+    #[serde(default)]
+    pub length_m: Option<f64>,
+    /// Depth `d` [m] of this track's pothole.
+    #[serde(default)]
+    pub depth_m: Option<f64>,
     /// Start time [s] of this track's profile; replaces the start given at the top of `road`.
     #[serde(default)]
     pub start_s: Option<f64>,
     /// Start distance [m] of this track's profile; replaces the start given at the top of `road`.
     #[serde(default)]
     pub start_m: Option<f64>,
+}
+
+impl TrackFile {
+    /// The keys given, in declaration order.
+    pub fn given_keys(&self) -> Vec<&'static str> {
+        let given = [
+            ("amplitude_m", self.amplitude_m.is_some()),
+            ("wavelength_m", self.wavelength_m.is_some()),
+            ("height_m", self.height_m.is_some()),
+            ("length_m", self.length_m.is_some()),
+            ("depth_m", self.depth_m.is_some()),
+            ("start_s", self.start_s.is_some()),
+            ("start_m", self.start_m.is_some()),
+        ];
+        given
+            .into_iter()
+            .filter_map(|(k, g)| g.then_some(k))
+            .collect()
+    }
+}
+
+/// `if kind = K then only K's keys` for every kind: the table ([`RoadKind::keys`],
+/// [`RoadKind::track_keys`]) that loading enforces, in the schema of [`RoadFile`].
+fn kind_rules(schema: &mut Schema) {
+    let rules: Vec<serde_json::Value> = RoadKind::ALL
+        .iter()
+        .map(|k| {
+            let mut keys = vec!["kind"];
+            keys.extend_from_slice(k.keys());
+            let mut then = serde_json::json!({ "propertyNames": { "enum": keys } });
+            let track: &[&str] = k.track_keys();
+            if !track.is_empty() {
+                let per_track = serde_json::json!({ "propertyNames": { "enum": track } });
+                then["properties"] = serde_json::json!({ "left": per_track, "right": per_track });
+            }
+            serde_json::json!({
+                "if": { "properties": { "kind": { "const": k.as_str() } } },
+                "then": then,
+            })
+        })
+        .collect();
+    schema.insert("allOf".into(), rules.into());
 }
 
 /// One block of `sweep`: a grid, a zip, a sample, or any combination of them.
@@ -253,10 +567,20 @@ impl<V: JsonSchema> JsonSchema for AxisMap<V> {
     fn json_schema(generator: &mut SchemaGenerator) -> Schema {
         let values = generator.subschema_for::<V>();
         let paths: Vec<String> = Target::all().iter().map(Target::path).collect();
+        // Settings of the parts of a sum: road.parts[i](.parts[j]...)[.left|.right].<field>.
+        let fields: Vec<&str> = crate::expand::Field::ALL.iter().map(|f| f.name()).collect();
+        let pattern = format!(
+            "^road(\\.parts\\[[0-9]+\\])+\\.((left|right)\\.)?({})$",
+            fields
+                .iter()
+                .map(|f| f.replace('[', "\\[").replace(']', "\\]"))
+                .collect::<Vec<_>>()
+                .join("|")
+        );
         schemars::json_schema!({
             "type": "object",
-            "description": "Axis path (speed_kmh, speed_m_s, t_max_s, road.amplitude_m, road.left.start_s, vehicle.k_tf, ...) mapped to its values, in order.",
-            "propertyNames": { "enum": paths },
+            "description": "Axis path (speed_kmh, speed_m_s, t_max_s, road.amplitude_m, road.left.start_s, road.parts[1].height_m, vehicle.k_tf, ...) mapped to its values, in order. A road path must name a setting that the study's road has.",
+            "propertyNames": { "anyOf": [{ "enum": paths }, { "pattern": pattern }] },
             "additionalProperties": values,
         })
     }
@@ -307,8 +631,93 @@ mod tests {
             "start_s",
             "vehicle.c_lr",
             "road.right.start_m",
+            "iso8608",
+            "gd_n0_m3",
+            "band_cycles_per_m",
+            "correlated",
+            "isotropic",
+            "pothole",
+            "rectangular",
+            "interpolation",
+            "unilateral",
+            "always",
+            "road.band_cycles_per_m[1]",
         ] {
             assert!(text.contains(word), "{word} missing from the schema");
+        }
+        assert!(props.get("contact").is_some());
+        // The road: every key of every kind is a property, one rule per kind lists its keys,
+        // and parts are road objects.
+        let road = &schema["$defs"]["RoadFile"];
+        assert_eq!(road["additionalProperties"], serde_json::Value::Bool(false));
+        let road_props = road["properties"].as_object().unwrap();
+        for kind in RoadKind::ALL {
+            for key in kind.keys().iter().chain(kind.track_keys()) {
+                assert!(road_props.contains_key(*key), "{key} of {kind}");
+            }
+        }
+        let rules = road["allOf"].as_array().unwrap();
+        assert_eq!(rules.len(), RoadKind::ALL.len());
+        assert_eq!(rules[2]["if"]["properties"]["kind"]["const"], "iso8608");
+        let iso_keys = rules[2]["then"]["propertyNames"]["enum"]
+            .as_array()
+            .unwrap();
+        assert!(iso_keys.iter().any(|k| k == "seed") && !iso_keys.iter().any(|k| k == "left"));
+        assert!(road_props["parts"].to_string().contains("RoadFile"));
+        let pattern = schema["$defs"]["AxisMap_of_Values"]["propertyNames"]["anyOf"][1]["pattern"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        assert!(
+            pattern.contains("parts") && pattern.contains("band_cycles_per_m\\[0\\]"),
+            "{pattern}"
+        );
+    }
+
+    #[test]
+    fn road_objects_list_the_keys_they_take() {
+        // Every key a kind takes is a field of the file type, and the other way round.
+        let all: std::collections::BTreeSet<&str> = RoadKind::ALL
+            .iter()
+            .flat_map(|k| k.keys().iter().copied())
+            .collect();
+        let every = RoadFile {
+            kind: RoadKind::Sine,
+            amplitude_m: Some(0.0),
+            wavelength_m: Some(0.0),
+            height_m: Some(0.0),
+            length_m: Some(0.0),
+            depth_m: Some(0.0),
+            shape: Some(PotholeShapeFile::Cosine),
+            start_s: Some(0.0),
+            start_m: Some(0.0),
+            class: Some(IsoClassFile::C),
+            gd_n0_m3: Some(0.0),
+            exponent: Some(0.0),
+            band_cycles_per_m: Some([0.0, 0.0]),
+            harmonics: Some(1),
+            seed: Some(1),
+            tracks: Some(TracksFile::Correlated),
+            coherence: Some(CoherenceFile::Isotropic),
+            track_width_m: Some(0.0),
+            file: Some(String::new()),
+            interpolation: Some(InterpolationFile::Linear),
+            parts: Some(vec![]),
+            left: Some(TrackFile::default()),
+            right: Some(TrackFile::default()),
+        };
+        let given: std::collections::BTreeSet<&str> = every.given_keys().into_iter().collect();
+        assert_eq!(given, all);
+        let json = r#"{"kind": "bump", "height_m": 0.1, "length_m": 0.5, "left": {"height_m": 0}}"#;
+        let bump: RoadFile = serde_json::from_str(json).unwrap();
+        assert_eq!(bump.given_keys(), ["height_m", "length_m", "left"]);
+        assert_eq!(bump.left.unwrap().given_keys(), ["height_m"]);
+        for kind in RoadKind::ALL {
+            for k in kind.track_keys() {
+                assert!(kind.keys().contains(k), "{kind}: {k}");
+            }
+            let parsed: RoadKind = serde_json::from_value(kind.as_str().into()).unwrap();
+            assert_eq!(parsed, kind);
         }
     }
 

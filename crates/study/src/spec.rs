@@ -6,39 +6,125 @@
 //! becomes a small typed parameter set; an axis value is applied to a copy of it by a typed
 //! setter, which is what the JSON document would say after setting the value at the axis path
 //! (setting `speed_kmh` replaces a base `speed_m_s` and vice versa; setting `road.start_s`
-//! replaces a `road.start_m` at the same level). Every run is then resolved and checked
-//! before [`Study::load`] returns.
+//! replaces a `road.start_m` at the same level; setting `road.gd_n0_m3` replaces a
+//! `road.class`). Every run is then resolved and checked before [`Study::load`] returns.
+//!
+//! # Roads
+//!
+//! The road is a tree of road objects (a `sum` holds `parts`), stored flat with the parts of
+//! each sum side by side. Which keys each kind takes is [`RoadKind::keys`]; every number of
+//! a road object is sweepable at its path (`road.height_m`, `road.left.start_s`,
+//! `road.parts[1].seed`, `road.band_cycles_per_m[1]`, ...). The data of `measured` roads are
+//! read when the study loads ([`MeasuredData`]) and shared by its runs.
+//!
+//! **Random-road seeds.** An `iso8608` road object has a study seed `seed` (default 0, an
+//! integer from 0 to 2^53, sweepable). The core draws the road from the run's seed
+//!
+//! ```text
+//! run_seed = SplitMix64(key(path) XOR seed).next_u64()
+//! key(path) = first 8 bytes, little-endian, of SHA-256("ridesweep iso8608 road " + path)
+//! ```
+//!
+//! with `path` the road object's key path (`road`, `road.parts[0]`, ...). So a run's road
+//! depends on its seed and its place in the file only, never on the run id, thread or shard;
+//! two random parts of one sum differ; and every speed, vehicle, contact model and amplitude
+//! (`class`, `gd_n0_m3`) of a study meets the same realisation, which makes comparisons
+//! across a sweep free of road-to-road scatter (common random numbers). Independent
+//! realisations come from sweeping `road.seed`.
 
 use std::fmt::Write as _;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use ridesweep_core::{ParabolicPulse, ParamError, Profile, Road, Sine, Vehicle};
+use ridesweep_core::road::SplitMix64;
+use ridesweep_core::road::iso8608::{DEFAULT_BAND_CYCLES_PER_M, DEFAULT_HARMONICS, MAX_HARMONICS};
+use ridesweep_core::solver::ContactModel;
+use ridesweep_core::{
+    Bump, Coherence, Interpolation, Iso8608, IsoClass, Measured, ParabolicPulse, ParamError,
+    Pothole, PotholeShape, Profile, Ramp, Road, Settings, Sine, Step, Sum, TrackCorrelation,
+    Vehicle,
+};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Problem, StudyError};
-use crate::expand::{Block, Columns, Field, Level, Target};
-use crate::file::{RoadKind, StudyFile, TrackFile};
+use crate::expand::{Block, Columns, Field, Level, MAX_DEPTH, RoadAt, Target, road_path};
+use crate::file::{
+    CoherenceFile, ContactFile, InterpolationFile, IsoClassFile, PotholeShapeFile, RoadFile,
+    RoadKind, StudyFile, TrackFile, TracksFile,
+};
+
+mod measured;
+
+pub use measured::MeasuredData;
 
 /// Most runs a study may expand to.
 pub const MAX_RUNS: u64 = 100_000_000;
 
-/// Start of a track's profile as given: a time or a distance.
+/// Largest integer a seed may be: every integer up to it is exact as a sweep value.
+pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
+
+/// Extra road [m] tabulated past the front axle's last position on a random road.
+const TABLE_MARGIN_M: f64 = 1.0;
+
+/// The numeric settings of one level of a road object, by [`Field`]; `None` where not given.
+type Numbers = [Option<f64>; Field::COUNT];
+
+/// One road object of the study, before validation of its numbers.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Start {
-    /// `start_s` [s]: the distance is `start_s * speed_m_s` (MODEL.md section 7).
-    Seconds(f64),
-    /// `start_m` [m].
-    Metres(f64),
+struct Node {
+    kind: RoadKind,
+    /// Indexed by [`Level`]: both tracks, left, right.
+    levels: [Numbers; 3],
+    /// `iso8608`: the class, until a sweep sets `gd_n0_m3`.
+    class: Option<IsoClass>,
+    tracks: TracksFile,
+    coherence: CoherenceFile,
+    shape: PotholeShape,
+    interpolation: Interpolation,
+    /// `measured`: index of its data in [`Study::data`].
+    data: Option<usize>,
+    /// `sum`: `(first, count)` of its parts in the node list.
+    children: (usize, usize),
+    /// `iso8608`: [`seed_key`] of its path.
+    seed_key: u64,
 }
 
-/// The settings of one level of `road` (top, left or right); `None` where not given.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct TrackLevel {
-    amplitude_m: Option<f64>,
-    wavelength_m: Option<f64>,
-    start: Option<Start>,
+impl Node {
+    fn new(kind: RoadKind) -> Self {
+        Self {
+            kind,
+            levels: [[None; Field::COUNT]; 3],
+            class: None,
+            tracks: TracksFile::Identical,
+            coherence: CoherenceFile::Isotropic,
+            shape: PotholeShape::Rectangular,
+            interpolation: Interpolation::Cubic,
+            data: None,
+            children: (0, 0),
+            seed_key: 0,
+        }
+    }
+
+    fn get(&self, level: Level, field: Field) -> Option<f64> {
+        self.levels[level as usize][field as usize]
+    }
+
+    /// A track setting: the track's own value, else the one for both tracks, with its level.
+    fn pick(&self, level: Level, field: Field) -> Option<(f64, Level)> {
+        self.get(level, field)
+            .map(|v| (v, level))
+            .or_else(|| self.get(Level::Both, field).map(|v| (v, Level::Both)))
+    }
+}
+
+/// The key of a random road's path for its run seeds (module documentation).
+fn seed_key(path: &str) -> u64 {
+    let digest = Sha256::digest(format!("ridesweep iso8608 road {path}").as_bytes());
+    let mut first = [0u8; 8];
+    first.copy_from_slice(&digest[..8]);
+    u64::from_le_bytes(first)
 }
 
 /// Speed as given.
@@ -50,14 +136,14 @@ enum Speed {
 
 /// The numeric content of a study document, before validation: the base run, or the base
 /// run with a sweep's values applied.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Params {
     speed: Speed,
     t_max_s: f64,
-    kind: RoadKind,
-    /// Indexed by [`Level`]: both tracks, left, right.
-    levels: [TrackLevel; 3],
+    /// The road objects; the first is `road`, the parts of a sum lie side by side.
+    road: Vec<Node>,
     vehicle: Vehicle,
+    contact: ContactModel,
 }
 
 /// A value that fails validation: the key it sits at and the core's verdict.
@@ -83,6 +169,81 @@ fn positive(
     }
 }
 
+/// `value` as a whole number in `lo ..= hi`.
+fn whole(
+    target: Target,
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    expected: &'static str,
+) -> Result<u64, Rejection> {
+    if value.fract() == 0.0 && value >= lo && value <= hi {
+        Ok(value as u64)
+    } else {
+        Err((
+            target,
+            ParamError::Setting {
+                name,
+                value,
+                expected,
+            },
+        ))
+    }
+}
+
+/// Index of the road object at `chain` (indices of `parts` from the top), if there is one.
+fn node_at(road: &[Node], chain: &[u8]) -> Option<usize> {
+    let mut i = 0;
+    for &p in chain {
+        let (first, count) = road[i].children;
+        if road[i].kind != RoadKind::Sum || usize::from(p) >= count {
+            return None;
+        }
+        i = first + usize::from(p);
+    }
+    Some(i)
+}
+
+/// Every axis path of a study whose road is `road`.
+fn valid_targets(road: &[Node]) -> Vec<Target> {
+    let mut out = vec![Target::SpeedKmh, Target::SpeedMS, Target::TMax];
+    let mut stack = vec![(0usize, RoadAt::top(Level::Both, Field::Amplitude))];
+    let mut roads = Vec::new();
+    while let Some((i, at)) = stack.pop() {
+        roads.push((i, at));
+        let (first, count) = road[i].children;
+        for p in (0..count).rev() {
+            let chain: Vec<usize> = at
+                .chain()
+                .iter()
+                .map(|&c| usize::from(c))
+                .chain([p])
+                .collect();
+            let child = RoadAt::at(&chain, Level::Both, Field::Amplitude)
+                .expect("checked at load: sums are small enough");
+            stack.push((first + p, child));
+        }
+    }
+    for (i, at) in roads {
+        let kind = road[i].kind;
+        for level in [Level::Both, Level::Left, Level::Right] {
+            let keys = if level == Level::Both {
+                kind.keys()
+            } else {
+                kind.track_keys()
+            };
+            for f in Field::ALL {
+                if keys.contains(&f.key()) && (level == Level::Both || f.per_track()) {
+                    out.push(Target::Road(at.with(level, f)));
+                }
+            }
+        }
+    }
+    out.extend(Vehicle::parameter_names().map(Target::Vehicle));
+    out
+}
+
 impl Params {
     /// Sets the value at an axis path, as setting it into the JSON document would.
     fn apply(&mut self, target: Target, value: f64) {
@@ -90,13 +251,16 @@ impl Params {
             Target::SpeedKmh => self.speed = Speed::Kmh(value),
             Target::SpeedMS => self.speed = Speed::MS(value),
             Target::TMax => self.t_max_s = value,
-            Target::Road(level, field) => {
-                let l = &mut self.levels[level as usize];
-                match field {
-                    Field::Amplitude => l.amplitude_m = Some(value),
-                    Field::Wavelength => l.wavelength_m = Some(value),
-                    Field::StartS => l.start = Some(Start::Seconds(value)),
-                    Field::StartM => l.start = Some(Start::Metres(value)),
+            Target::Road(at) => {
+                let i = node_at(&self.road, at.chain()).expect("axis targets are checked at load");
+                let node = &mut self.road[i];
+                let level = &mut node.levels[at.level as usize];
+                level[at.field as usize] = Some(value);
+                match at.field {
+                    Field::StartS => level[Field::StartM as usize] = None,
+                    Field::StartM => level[Field::StartS as usize] = None,
+                    Field::GdN0 => node.class = None,
+                    _ => {}
                 }
             }
             Target::Vehicle(name) => self
@@ -106,75 +270,13 @@ impl Params {
         }
     }
 
-    /// A track setting: the track's own value, else the one for both tracks, with its level.
-    fn pick<T: Copy>(
-        &self,
-        track: Level,
-        get: impl Fn(&TrackLevel) -> Option<T>,
-    ) -> Option<(T, Level)> {
-        get(&self.levels[track as usize])
-            .map(|v| (v, track))
-            .or_else(|| get(&self.levels[Level::Both as usize]).map(|v| (v, Level::Both)))
-    }
-
-    /// Resolves one track into metres and checks it with the core's profile constructors.
-    fn track(&self, track: Level, speed_m_s: f64) -> Result<TrackSpec, Rejection> {
-        let (amplitude_m, amplitude_level) = self
-            .pick(track, |l| l.amplitude_m)
-            .expect("checked at load");
-        let (wavelength_m, wavelength_level) = self
-            .pick(track, |l| l.wavelength_m)
-            .expect("checked at load");
-        let (start, start_level) = self
-            .pick(track, |l| l.start)
-            .unwrap_or((Start::Metres(0.0), Level::Both));
-        let (start_m, start_target) = match start {
-            Start::Metres(m) => (m, Target::Road(start_level, Field::StartM)),
-            Start::Seconds(s) => {
-                let target = Target::Road(start_level, Field::StartS);
-                if !s.is_finite() {
-                    let expected = "a finite time in seconds";
-                    return Err((
-                        target,
-                        ParamError::Setting {
-                            name: "start_s",
-                            value: s,
-                            expected,
-                        },
-                    ));
-                }
-                (s * speed_m_s, target)
-            }
-        };
-        let checked = match self.kind {
-            RoadKind::Sine => Sine::new(amplitude_m, wavelength_m, start_m).map(|_| ()),
-            RoadKind::ParabolicPulse => {
-                ParabolicPulse::new(amplitude_m, wavelength_m, start_m).map(|_| ())
-            }
-        };
-        checked.map_err(|e| {
-            let target = match &e {
-                ParamError::Setting {
-                    name: "amplitude_m",
-                    ..
-                } => Target::Road(amplitude_level, Field::Amplitude),
-                ParamError::Setting {
-                    name: "wavelength_m",
-                    ..
-                } => Target::Road(wavelength_level, Field::Wavelength),
-                _ => start_target,
-            };
-            (target, e)
-        })?;
-        Ok(TrackSpec {
-            amplitude_m,
-            wavelength_m,
-            start_m,
-        })
-    }
-
     /// Checks every value and resolves the run.
-    fn resolve(&self, run_id: u64, axis_values: Vec<Option<f64>>) -> Result<RunSpec, Rejection> {
+    fn resolve(
+        &self,
+        run_id: u64,
+        axis_values: Vec<Option<f64>>,
+        data: &[Arc<MeasuredData>],
+    ) -> Result<RunSpec, Rejection> {
         let expected = "a finite speed greater than zero";
         let (speed_m_s, given_kmh) = match self.speed {
             Speed::Kmh(v) => (
@@ -197,69 +299,392 @@ impl Params {
             };
             (Target::Vehicle(name), e)
         })?;
-        let left = self.track(Level::Left, speed_m_s)?;
-        let right = self.track(Level::Right, speed_m_s)?;
+        let run = RunContext {
+            speed_m_s,
+            t_max_s,
+            vehicle: &self.vehicle,
+            data,
+        };
+        let road = self.road_spec(0, RoadAt::top(Level::Both, Field::Amplitude), &run)?;
         Ok(RunSpec {
             run_id,
             axis_values,
             vehicle: self.vehicle,
-            road: RoadSpec {
-                kind: self.kind,
-                left,
-                right,
-            },
+            road,
             speed_m_s,
             t_max_s,
+            contact: self.contact,
             given_kmh,
         })
     }
-}
 
-/// One track of a resolved run, in metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrackSpec {
-    /// Amplitude (sine) or height (pulse) `q` [m].
-    pub amplitude_m: f64,
-    /// Wavelength (sine) or length (pulse) `L` [m].
-    pub wavelength_m: f64,
-    /// Start distance `x0` [m]; a start given in seconds is multiplied by the run's speed.
-    pub start_m: f64,
-}
+    /// Start distance [m] of one level of road object `node` and the target it came from.
+    fn start(
+        &self,
+        node: &Node,
+        at: RoadAt,
+        level: Level,
+        speed_m_s: f64,
+    ) -> Result<(f64, Target), Rejection> {
+        let own = |l: Level| {
+            node.get(l, Field::StartS)
+                .map(|s| (s, l, true))
+                .or_else(|| node.get(l, Field::StartM).map(|m| (m, l, false)))
+        };
+        let found = if level == Level::Both {
+            own(Level::Both)
+        } else {
+            own(level).or_else(|| own(Level::Both))
+        };
+        match found {
+            None => Ok((0.0, Target::Road(at.with(Level::Both, Field::StartM)))),
+            Some((m, l, false)) => Ok((m, Target::Road(at.with(l, Field::StartM)))),
+            Some((s, l, true)) => {
+                let target = Target::Road(at.with(l, Field::StartS));
+                if !s.is_finite() {
+                    let expected = "a finite time in seconds";
+                    return Err((
+                        target,
+                        ParamError::Setting {
+                            name: "start_s",
+                            value: s,
+                            expected,
+                        },
+                    ));
+                }
+                Ok((s * speed_m_s, target))
+            }
+        }
+    }
 
-impl TrackSpec {
-    fn profile(&self, kind: RoadKind) -> Box<dyn Profile> {
-        // The values were checked when the run was built; construct directly so that this
-        // cannot fail.
-        match kind {
-            RoadKind::Sine => Box::new(Sine {
-                amplitude_m: self.amplitude_m,
-                wavelength_m: self.wavelength_m,
-                start_m: self.start_m,
-            }),
-            RoadKind::ParabolicPulse => Box::new(ParabolicPulse {
-                height_m: self.amplitude_m,
-                length_m: self.wavelength_m,
-                start_m: self.start_m,
-            }),
+    /// Resolves road object `i` (at `at`) into metres and checks it with the core's
+    /// constructors.
+    fn road_spec(&self, i: usize, at: RoadAt, run: &RunContext<'_>) -> Result<RoadSpec, Rejection> {
+        let node = &self.road[i];
+        // The target of a core error: the field it names, at the level the value came from.
+        let blame = |e: ParamError, level: Level, start: Target| -> Rejection {
+            let target = match &e {
+                ParamError::Setting { name, .. } => match Field::named(name) {
+                    Some(Field::StartM) | None => start,
+                    Some(f) => {
+                        let from = node.pick(level, f).map_or(Level::Both, |(_, l)| l);
+                        Target::Road(at.with(from, f))
+                    }
+                },
+                _ => start,
+            };
+            (target, e)
+        };
+        match node.kind {
+            RoadKind::Sum => {
+                let (first, count) = node.children;
+                let parts = (0..count)
+                    .map(|p| {
+                        let mut chain: Vec<usize> =
+                            at.chain().iter().map(|&c| usize::from(c)).collect();
+                        chain.push(p);
+                        let child = RoadAt::at(&chain, Level::Both, Field::Amplitude)
+                            .expect("checked at load: sums are small enough");
+                        self.road_spec(first + p, child, run)
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok(RoadSpec::Sum(parts))
+            }
+            RoadKind::Measured => {
+                let (start_m, start) = self.start(node, at, Level::Both, run.speed_m_s)?;
+                let data = Arc::clone(&run.data[node.data.expect("read at load")]);
+                if !data.can_shift_by(start_m) {
+                    let e = ParamError::Setting {
+                        name: "start_m",
+                        value: start_m,
+                        expected: "a start small enough that the shifted samples stay apart after rounding",
+                    };
+                    return Err((start, e));
+                }
+                Ok(RoadSpec::Measured {
+                    data,
+                    start_m,
+                    interpolation: node.interpolation,
+                })
+            }
+            RoadKind::Iso8608 => {
+                let (start_m, start) = self.start(node, at, Level::Both, run.speed_m_s)?;
+                let target = |f| Target::Road(at.with(Level::Both, f));
+                let get = |f| node.get(Level::Both, f);
+                let gd_n0_m3 = match node.class {
+                    Some(c) => c.gd_n0_m3(),
+                    None => get(Field::GdN0).expect("checked at load"),
+                };
+                let harmonics = whole(
+                    target(Field::Harmonics),
+                    "harmonics",
+                    get(Field::Harmonics).unwrap_or(DEFAULT_HARMONICS as f64),
+                    1.0,
+                    MAX_HARMONICS as f64,
+                    "a whole number of harmonics from 1 to 100000",
+                )? as usize;
+                let seed = whole(
+                    target(Field::Seed),
+                    "seed",
+                    get(Field::Seed).unwrap_or(0.0),
+                    0.0,
+                    MAX_SEED,
+                    "a whole number from 0 to 2^53",
+                )?;
+                let tracks = match node.tracks {
+                    TracksFile::Identical => TrackCorrelation::Identical,
+                    TracksFile::Independent => TrackCorrelation::Independent,
+                    TracksFile::Correlated => {
+                        let track_width_m = get(Field::TrackWidth).unwrap_or(2.0 * run.vehicle.b);
+                        TrackCorrelation::Correlated(match node.coherence {
+                            CoherenceFile::Isotropic => Coherence::Isotropic { track_width_m },
+                        })
+                    }
+                };
+                let road = Iso8608 {
+                    gd_n0_m3,
+                    exponent: get(Field::Exponent).unwrap_or(2.0),
+                    band_cycles_per_m: [
+                        get(Field::BandLo).unwrap_or(DEFAULT_BAND_CYCLES_PER_M[0]),
+                        get(Field::BandHi).unwrap_or(DEFAULT_BAND_CYCLES_PER_M[1]),
+                    ],
+                    harmonics,
+                    tracks,
+                    start_m,
+                };
+                road.validate().map_err(|e| blame(e, Level::Both, start))?;
+                let length_m = (run.speed_m_s * run.t_max_s - start_m).max(0.0) + TABLE_MARGIN_M;
+                Ok(RoadSpec::Iso8608 {
+                    road,
+                    seed: SplitMix64::new(node.seed_key ^ seed).next_u64(),
+                    length_m,
+                })
+            }
+            kind => {
+                let track = |level: Level| -> Result<TrackSpec, Rejection> {
+                    let (start_m, start) = self.start(node, at, level, run.speed_m_s)?;
+                    let need = |f| {
+                        node.pick(level, f)
+                            .map(|(v, _)| v)
+                            .expect("checked at load")
+                    };
+                    let t = match kind {
+                        RoadKind::Sine => {
+                            Sine::new(need(Field::Amplitude), need(Field::Wavelength), start_m)
+                                .map(TrackSpec::Sine)
+                        }
+                        RoadKind::ParabolicPulse => ParabolicPulse::new(
+                            need(Field::Amplitude),
+                            need(Field::Wavelength),
+                            start_m,
+                        )
+                        .map(TrackSpec::ParabolicPulse),
+                        RoadKind::Bump => {
+                            Bump::new(need(Field::Height), need(Field::Length), start_m)
+                                .map(TrackSpec::Bump)
+                        }
+                        RoadKind::Step => {
+                            Step::new(need(Field::Height), start_m).map(TrackSpec::Step)
+                        }
+                        RoadKind::Pothole => Pothole::new(
+                            need(Field::Depth),
+                            need(Field::Length),
+                            start_m,
+                            node.shape,
+                        )
+                        .map(TrackSpec::Pothole),
+                        RoadKind::Ramp => {
+                            Ramp::new(need(Field::Height), need(Field::Length), start_m)
+                                .map(TrackSpec::Ramp)
+                        }
+                        RoadKind::Sum | RoadKind::Measured | RoadKind::Iso8608 => {
+                            unreachable!("matched above")
+                        }
+                    };
+                    // The core names the height of a parabolic pulse `amplitude_m` and its
+                    // length `wavelength_m`, as the study file does.
+                    t.map_err(|e| blame(e, level, start))
+                };
+                Ok(RoadSpec::Tracks {
+                    kind,
+                    left: track(Level::Left)?,
+                    right: track(Level::Right)?,
+                })
+            }
         }
     }
 }
 
-/// The road of a resolved run.
+/// What the road of a run needs to know of the run.
+struct RunContext<'a> {
+    speed_m_s: f64,
+    t_max_s: f64,
+    vehicle: &'a Vehicle,
+    data: &'a [Arc<MeasuredData>],
+}
+
+/// One track of a resolved obstacle or periodic road, in metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RoadSpec {
-    /// Profile shape of both tracks.
-    pub kind: RoadKind,
-    /// Left track (wheels 1 and 3).
-    pub left: TrackSpec,
-    /// Right track (wheels 2 and 4).
-    pub right: TrackSpec,
+pub enum TrackSpec {
+    /// A sine wave.
+    Sine(Sine),
+    /// A parabolic pulse.
+    ParabolicPulse(ParabolicPulse),
+    /// A half-sine bump.
+    Bump(Bump),
+    /// A step (kerb).
+    Step(Step),
+    /// A pothole.
+    Pothole(Pothole),
+    /// A ramp.
+    Ramp(Ramp),
+}
+
+impl TrackSpec {
+    /// Start distance `x0` [m]; a start given in seconds is multiplied by the run's speed.
+    pub fn start_m(&self) -> f64 {
+        match self {
+            TrackSpec::Sine(p) => p.start_m,
+            TrackSpec::ParabolicPulse(p) => p.start_m,
+            TrackSpec::Bump(p) => p.start_m,
+            TrackSpec::Step(p) => p.start_m,
+            TrackSpec::Pothole(p) => p.start_m,
+            TrackSpec::Ramp(p) => p.start_m,
+        }
+    }
+
+    fn profile(&self) -> Arc<dyn Profile> {
+        match *self {
+            TrackSpec::Sine(p) => Arc::new(p),
+            TrackSpec::ParabolicPulse(p) => Arc::new(p),
+            TrackSpec::Bump(p) => Arc::new(p),
+            TrackSpec::Step(p) => Arc::new(p),
+            TrackSpec::Pothole(p) => Arc::new(p),
+            TrackSpec::Ramp(p) => Arc::new(p),
+        }
+    }
+}
+
+/// The road of a resolved run: every value checked, starts in metres, seeds derived.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RoadSpec {
+    /// A sine, parabolic pulse or single obstacle, with its settings per track.
+    Tracks {
+        /// Profile shape of both tracks.
+        kind: RoadKind,
+        /// Left track (wheels 1 and 3).
+        left: TrackSpec,
+        /// Right track (wheels 2 and 4).
+        right: TrackSpec,
+    },
+    /// An ISO 8608 random road.
+    Iso8608 {
+        /// Its spectrum, harmonics, tracks and start.
+        road: Iso8608,
+        /// The run's seed, derived from the study seed (module documentation).
+        seed: u64,
+        /// Length of road tabulated from the start [m]: to the front axle's last position.
+        length_m: f64,
+    },
+    /// A measured profile.
+    Measured {
+        /// The samples, shared by the study's runs.
+        data: Arc<MeasuredData>,
+        /// Road distance of the file's `x_m = 0` [m].
+        start_m: f64,
+        /// Between samples.
+        interpolation: Interpolation,
+    },
+    /// The sum of road objects.
+    Sum(Vec<RoadSpec>),
 }
 
 impl RoadSpec {
-    /// The core road of this specification.
+    /// The kind of road object this is.
+    pub fn kind(&self) -> RoadKind {
+        match self {
+            RoadSpec::Tracks { kind, .. } => *kind,
+            RoadSpec::Iso8608 { .. } => RoadKind::Iso8608,
+            RoadSpec::Measured { .. } => RoadKind::Measured,
+            RoadSpec::Sum(_) => RoadKind::Sum,
+        }
+    }
+
+    /// The per-track settings of a sine, pulse or obstacle road.
+    pub fn tracks(&self) -> Option<(&TrackSpec, &TrackSpec)> {
+        match self {
+            RoadSpec::Tracks { left, right, .. } => Some((left, right)),
+            _ => None,
+        }
+    }
+
+    /// The core road of this specification. Identical tracks share one profile, which the
+    /// solver then evaluates once per instant (same results, half the road evaluations).
     pub fn build(&self) -> Road {
-        Road::new(self.left.profile(self.kind), self.right.profile(self.kind))
+        match self.profiles() {
+            (left, None) => Road::shared(left),
+            (left, Some(right)) => Road::new(Box::new(left), Box::new(right)),
+        }
+    }
+
+    /// The left profile and the right one, `None` when it is the same.
+    fn profiles(&self) -> (Arc<dyn Profile>, Option<Arc<dyn Profile>>) {
+        match self {
+            RoadSpec::Tracks { left, right, .. } => {
+                let l = left.profile();
+                let r = (left != right).then(|| right.profile());
+                (l, r)
+            }
+            RoadSpec::Iso8608 {
+                road,
+                seed,
+                length_m,
+            } => {
+                let (l, r) = road
+                    .tracks(*seed, *length_m)
+                    .expect("the road was checked when the run was built");
+                let l: Arc<dyn Profile> = Arc::new(l);
+                (l, r.map(|r| Arc::new(r) as Arc<dyn Profile>))
+            }
+            RoadSpec::Measured {
+                data,
+                start_m,
+                interpolation,
+            } => {
+                let x: Arc<[f64]> = if *start_m == 0.0 {
+                    Arc::clone(&data.x_m)
+                } else {
+                    data.x_m.iter().map(|x| x + start_m).collect()
+                };
+                let (l, r) = Measured::pair(
+                    x,
+                    Arc::clone(&data.z_left_m),
+                    Arc::clone(&data.z_right_m),
+                    *interpolation,
+                )
+                .expect("the samples were checked when the study loaded");
+                let l: Arc<dyn Profile> = Arc::new(l);
+                (
+                    l,
+                    (!data.tracks_identical()).then(|| Arc::new(r) as Arc<dyn Profile>),
+                )
+            }
+            RoadSpec::Sum(parts) => {
+                let profiles: Vec<_> = parts.iter().map(RoadSpec::profiles).collect();
+                let left = Sum(profiles
+                    .iter()
+                    .map(|(l, _)| Box::new(Arc::clone(l)) as Box<dyn Profile>)
+                    .collect());
+                if profiles.iter().all(|(_, r)| r.is_none()) {
+                    return (Arc::new(left), None);
+                }
+                let right = Sum(profiles
+                    .iter()
+                    .map(|(l, r)| Box::new(Arc::clone(r.as_ref().unwrap_or(l))) as Box<dyn Profile>)
+                    .collect());
+                (Arc::new(left), Some(Arc::new(right)))
+            }
+        }
     }
 }
 
@@ -279,14 +704,25 @@ pub struct RunSpec {
     pub speed_m_s: f64,
     /// Simulated duration [s].
     pub t_max_s: f64,
+    /// How the tyres meet the road (the study's `contact`).
+    pub contact: ContactModel,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     given_kmh: Option<f64>,
 }
 
 impl RunSpec {
-    /// The road of this run, ready for [`ridesweep_core::RunInput`].
+    /// The road of this run, ready for [`ridesweep_core::RunInput`]. A random road is drawn
+    /// and tabulated here (a few milliseconds).
     pub fn build_road(&self) -> Road {
         self.road.build()
+    }
+
+    /// Solver settings for this run: the defaults with this run's contact model.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            contact: self.contact,
+            ..Settings::default()
+        }
     }
 
     /// The speed [km/h]: exactly the value of the study when it was given in km/h.
@@ -309,11 +745,15 @@ pub struct Study {
     pub description: Option<String>,
     /// The study file as parsed JSON, with the keys of every object sorted.
     pub document: Value,
-    /// Lower-case hex SHA-256 of `serde_json::to_string(&document)`: the same for two files
-    /// that differ only in whitespace and key order.
+    /// Lower-case hex SHA-256 of `serde_json::to_string(&document)`, followed, for each data
+    /// file of a measured road in document order, by a zero byte and the file's SHA-256: the
+    /// same for two files that differ only in whitespace and key order, and different when a
+    /// data file changes.
     pub hash: String,
     text: String,
     base: Params,
+    /// The samples of every measured road, by [`Node::data`].
+    data: Vec<Arc<MeasuredData>>,
     blocks: Vec<Block>,
     /// First run id of each block.
     starts: Vec<u64>,
@@ -358,7 +798,8 @@ impl Study {
         Study::from_json_str(&text, path)
     }
 
-    /// Parses and validates a study from its text; `path` is used in messages only.
+    /// Parses and validates a study from its text; `path` is used in messages and to find the
+    /// data files of measured roads (relative to its directory).
     pub fn from_json_str(text: &str, path: &Path) -> Result<Study, StudyError> {
         let file = path.to_owned();
         let document: Value = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
@@ -378,20 +819,26 @@ impl Study {
             }
         })?;
 
+        let (base, data) = base_params(&study, &file)?;
         let document = canonical(document);
-        let canonical_text = serde_json::to_string(&document).expect("a JSON value serialises");
+        let mut hasher = Sha256::new();
+        hasher.update(serde_json::to_string(&document).expect("a JSON value serialises"));
+        for d in &data {
+            hasher.update([0u8]);
+            hasher.update(d.digest);
+        }
         let mut hash = String::with_capacity(64);
-        for byte in Sha256::digest(canonical_text.as_bytes()) {
+        for byte in hasher.finalize() {
             write!(hash, "{byte:02x}").expect("writing to a string");
         }
 
-        let base = base_params(&study, &file)?;
+        let valid = valid_targets(&base.road);
         let mut columns = Columns::default();
         let mut blocks = Vec::with_capacity(study.sweep.len());
         let mut starts = Vec::with_capacity(study.sweep.len());
         let mut run_count: u64 = if study.sweep.is_empty() { 1 } else { 0 };
         for (index, block) in study.sweep.iter().enumerate() {
-            let block = Block::build(index, block, &file, &mut columns)?;
+            let block = Block::build(index, block, &file, &mut columns, &valid)?;
             starts.push(run_count);
             run_count = run_count
                 .checked_add(block.count())
@@ -412,6 +859,7 @@ impl Study {
             hash,
             text: text.to_owned(),
             base,
+            data,
             blocks,
             starts,
             run_count,
@@ -468,7 +916,7 @@ impl Study {
                 run_count: self.run_count,
             });
         }
-        let mut params = self.base;
+        let mut params = self.base.clone();
         let mut axis_values = if with_values {
             vec![None; self.columns.paths.len()]
         } else {
@@ -488,7 +936,7 @@ impl Study {
             Some(block)
         };
         params
-            .resolve(run_id, axis_values)
+            .resolve(run_id, axis_values, &self.data)
             .map_err(|(target, source)| {
                 let origin = match block.and_then(|b| b.section_of(target).map(|s| (b.index, s))) {
                     Some((index, section)) => format!("from sweep[{index}].{}", section.name()),
@@ -518,7 +966,7 @@ fn check_objects(document: &Value, file: &Path) -> Result<(), StudyError> {
     };
     if !document.is_object() {
         let message = format!(
-            "invalid type: {}, expected a study: a JSON object with name, vehicle, road, speed_kmh or speed_m_s, t_max_s and optionally sweep",
+            "invalid type: {}, expected a study: a JSON object with name, vehicle, road, speed_kmh or speed_m_s, t_max_s and optionally contact and sweep",
             kind_of(document)
         );
         return Err(StudyError::Shape {
@@ -527,11 +975,19 @@ fn check_objects(document: &Value, file: &Path) -> Result<(), StudyError> {
             message,
         });
     }
-    for key in ["vehicle", "road"] {
-        object(key, &document[key])?;
-    }
-    for key in ["left", "right"] {
-        object(&format!("road.{key}"), &document["road"][key])?;
+    object("vehicle", &document["vehicle"])?;
+    // Road objects, with their tracks and parts, all the way down.
+    let mut roads = vec![("road".to_owned(), &document["road"])];
+    while let Some((key, road)) = roads.pop() {
+        object(&key, road)?;
+        for track in ["left", "right"] {
+            object(&format!("{key}.{track}"), &road[track])?;
+        }
+        if let Some(parts) = road["parts"].as_array() {
+            for (i, part) in parts.iter().enumerate() {
+                roads.push((format!("{key}.parts[{i}]"), part));
+            }
+        }
     }
     if let Some(blocks) = document["sweep"].as_array() {
         for (i, block) in blocks.iter().enumerate() {
@@ -553,8 +1009,12 @@ fn kind_of(v: &Value) -> &'static str {
     }
 }
 
-/// The base run of a study file: vehicle preset with overrides, road levels, speed, duration.
-fn base_params(study: &StudyFile, file: &Path) -> Result<Params, StudyError> {
+/// The base run of a study file: vehicle preset with overrides, road objects, speed,
+/// duration, contact model; and the samples of its measured roads.
+fn base_params(
+    study: &StudyFile,
+    file: &Path,
+) -> Result<(Params, Vec<Arc<MeasuredData>>), StudyError> {
     let invalid = |key: &str, problem: Problem| StudyError::Invalid {
         file: file.to_owned(),
         key: key.to_owned(),
@@ -596,71 +1056,269 @@ fn base_params(study: &StudyFile, file: &Path) -> Result<Params, StudyError> {
         }
     };
 
-    let road = &study.road;
-    let level = |prefix: &str,
-                 amplitude_m,
-                 wavelength_m,
-                 start_s,
-                 start_m|
-     -> Result<TrackLevel, StudyError> {
-        let start = match (start_s, start_m) {
-            (Some(s), None) => Some(Start::Seconds(s)),
-            (None, Some(m)) => Some(Start::Metres(m)),
-            (None, None) => None,
-            (Some(_), Some(_)) => {
-                return Err(invalid(
-                    &format!("{prefix}start_m"),
-                    Problem::BothGiven {
-                        first: "start_s",
-                        second: "start_m",
-                    },
-                ));
-            }
-        };
-        Ok(TrackLevel {
-            amplitude_m,
-            wavelength_m,
-            start,
-        })
+    let mut loader = RoadLoader {
+        file,
+        dir: file.parent().unwrap_or(Path::new("")),
+        nodes: vec![Node::new(study.road.kind)],
+        data: Vec::new(),
     };
-    let track = |prefix: &str, t: &Option<TrackFile>| {
-        let t = t.clone().unwrap_or_default();
-        level(prefix, t.amplitude_m, t.wavelength_m, t.start_s, t.start_m)
+    loader.fill(0, &study.road, &mut Vec::new())?;
+    let contact = match study.contact.unwrap_or_default() {
+        ContactFile::Unilateral => ContactModel::Unilateral,
+        ContactFile::Always => ContactModel::Always,
     };
-    let levels = [
-        level(
-            "road.",
-            road.amplitude_m,
-            road.wavelength_m,
-            road.start_s,
-            road.start_m,
-        )?,
-        track("road.left.", &road.left)?,
-        track("road.right.", &road.right)?,
-    ];
-    // Amplitude and wavelength must be given for each track, at the top or per track.
-    let given = |field: Field, l: &TrackLevel| match field {
-        Field::Amplitude => l.amplitude_m.is_some(),
-        _ => l.wavelength_m.is_some(),
+    let params = Params {
+        speed,
+        t_max_s: study.t_max_s,
+        road: loader.nodes,
+        vehicle,
+        contact,
     };
-    for (field, name) in [
-        (Field::Amplitude, "amplitude_m"),
-        (Field::Wavelength, "wavelength_m"),
-    ] {
-        let [both, left, right] = &levels;
-        if !(given(field, both) || (given(field, left) && given(field, right))) {
-            let problem = Problem::MissingTrackField { field: name };
-            return Err(invalid(&format!("road.{name}"), problem));
+    Ok((params, loader.data))
+}
+
+/// Turns the road objects of a study file into [`Node`]s, checking their keys and reading
+/// their data files.
+struct RoadLoader<'a> {
+    file: &'a Path,
+    /// Directory against which data files are resolved.
+    dir: &'a Path,
+    nodes: Vec<Node>,
+    data: Vec<Arc<MeasuredData>>,
+}
+
+impl RoadLoader<'_> {
+    fn invalid(&self, key: String, problem: Problem) -> StudyError {
+        StudyError::Invalid {
+            file: self.file.to_owned(),
+            key,
+            problem,
         }
     }
 
-    Ok(Params {
-        speed,
-        t_max_s: study.t_max_s,
-        kind: road.kind,
-        levels,
-        vehicle,
-    })
+    /// Fills node `i` from `road`, at the `parts` indices `chain`.
+    fn fill(
+        &mut self,
+        i: usize,
+        road: &RoadFile,
+        chain: &mut Vec<usize>,
+    ) -> Result<(), StudyError> {
+        let at: Vec<u8> = chain.iter().map(|&c| c as u8).collect();
+        let key = road_path(&at);
+        let kind = road.kind;
+        let allowed = |keys: &[&str]| keys.join(", ");
+        for k in road.given_keys() {
+            if !kind.keys().contains(&k) {
+                let problem = Problem::NotForKind {
+                    key: k,
+                    kind: kind.as_str(),
+                    allowed: allowed(kind.keys()),
+                };
+                return Err(self.invalid(format!("{key}.{k}"), problem));
+            }
+        }
+        let mut node = Node::new(kind);
+        let empty = TrackFile::default();
+        for (level, track) in [
+            (Level::Both, None),
+            (
+                Level::Left,
+                Some(("left", road.left.as_ref().unwrap_or(&empty))),
+            ),
+            (
+                Level::Right,
+                Some(("right", road.right.as_ref().unwrap_or(&empty))),
+            ),
+        ] {
+            let (prefix, numbers) = match track {
+                None => (key.clone(), numbers_of_road(road)),
+                Some((name, t)) => {
+                    let prefix = format!("{key}.{name}");
+                    for k in t.given_keys() {
+                        if !kind.track_keys().contains(&k) {
+                            let problem = Problem::NotForKind {
+                                key: k,
+                                kind: kind.as_str(),
+                                allowed: allowed(kind.track_keys()),
+                            };
+                            return Err(self.invalid(format!("{prefix}.{k}"), problem));
+                        }
+                    }
+                    (prefix, numbers_of_track(t))
+                }
+            };
+            if numbers[Field::StartS as usize].is_some()
+                && numbers[Field::StartM as usize].is_some()
+            {
+                let problem = Problem::BothGiven {
+                    first: "start_s",
+                    second: "start_m",
+                };
+                return Err(self.invalid(format!("{prefix}.start_m"), problem));
+            }
+            node.levels[level as usize] = numbers;
+        }
+        // Settings needed for both tracks, at the top or per track.
+        let needed: &[Field] = match kind {
+            RoadKind::Sine | RoadKind::ParabolicPulse => &[Field::Amplitude, Field::Wavelength],
+            RoadKind::Bump | RoadKind::Ramp => &[Field::Height, Field::Length],
+            RoadKind::Step => &[Field::Height],
+            RoadKind::Pothole => &[Field::Depth, Field::Length],
+            RoadKind::Iso8608 | RoadKind::Measured | RoadKind::Sum => &[],
+        };
+        for &f in needed {
+            let given = |l: Level| node.get(l, f).is_some();
+            if !(given(Level::Both) || (given(Level::Left) && given(Level::Right))) {
+                let problem = Problem::MissingTrackField {
+                    road: key.clone(),
+                    field: f.name(),
+                };
+                return Err(self.invalid(format!("{key}.{}", f.name()), problem));
+            }
+        }
+        match kind {
+            RoadKind::Iso8608 => {
+                node.class = road.class.map(iso_class);
+                match (road.class.is_some(), road.gd_n0_m3.is_some()) {
+                    (true, true) => {
+                        let problem = Problem::BothGiven {
+                            first: "class",
+                            second: "gd_n0_m3",
+                        };
+                        return Err(self.invalid(format!("{key}.gd_n0_m3"), problem));
+                    }
+                    (false, false) => {
+                        let problem = Problem::NeitherGiven {
+                            first: "class",
+                            second: "gd_n0_m3",
+                        };
+                        return Err(self.invalid(key.clone(), problem));
+                    }
+                    _ => {}
+                }
+                node.tracks = road.tracks.unwrap_or_default();
+                node.coherence = road.coherence.unwrap_or_default();
+                if node.tracks != TracksFile::Correlated {
+                    for (k, given) in [
+                        ("coherence", road.coherence.is_some()),
+                        ("track_width_m", road.track_width_m.is_some()),
+                    ] {
+                        if given {
+                            return Err(self.invalid(
+                                format!("{key}.{k}"),
+                                Problem::OnlyCorrelated { key: k },
+                            ));
+                        }
+                    }
+                }
+                node.seed_key = seed_key(&key);
+            }
+            RoadKind::Pothole => {
+                node.shape = match road.shape.unwrap_or_default() {
+                    PotholeShapeFile::Rectangular => PotholeShape::Rectangular,
+                    PotholeShapeFile::Cosine => PotholeShape::Cosine,
+                };
+            }
+            RoadKind::Measured => {
+                let Some(name) = &road.file else {
+                    let problem = Problem::MissingRoadKey {
+                        kind: kind.as_str(),
+                        key: "file",
+                    };
+                    return Err(self.invalid(format!("{key}.file"), problem));
+                };
+                node.interpolation = match road.interpolation.unwrap_or_default() {
+                    InterpolationFile::Cubic => Interpolation::Cubic,
+                    InterpolationFile::Linear => Interpolation::Linear,
+                };
+                let path = self.dir.join(name);
+                let data = MeasuredData::read(&path).map_err(|problem| StudyError::Data {
+                    file: self.file.to_owned(),
+                    key: format!("{key}.file"),
+                    data_file: path.clone(),
+                    problem: Box::new(problem),
+                })?;
+                node.data = Some(self.data.len());
+                self.data.push(Arc::new(data));
+            }
+            RoadKind::Sum => {
+                let parts = road.parts.as_deref().unwrap_or_default();
+                if parts.is_empty() {
+                    return Err(self.invalid(format!("{key}.parts"), Problem::NoParts));
+                }
+                if chain.len() >= MAX_DEPTH || parts.len() > 256 {
+                    let problem = Problem::SumTooLarge {
+                        max_depth: MAX_DEPTH,
+                    };
+                    return Err(self.invalid(format!("{key}.parts"), problem));
+                }
+                let first = self.nodes.len();
+                node.children = (first, parts.len());
+                self.nodes.extend(parts.iter().map(|p| Node::new(p.kind)));
+                self.nodes[i] = node;
+                for (p, part) in parts.iter().enumerate() {
+                    chain.push(p);
+                    self.fill(first + p, part, chain)?;
+                    chain.pop();
+                }
+                return Ok(());
+            }
+            _ => {}
+        }
+        self.nodes[i] = node;
+        Ok(())
+    }
+}
+
+fn iso_class(c: IsoClassFile) -> IsoClass {
+    match c {
+        IsoClassFile::A => IsoClass::A,
+        IsoClassFile::B => IsoClass::B,
+        IsoClassFile::C => IsoClass::C,
+        IsoClassFile::D => IsoClass::D,
+        IsoClassFile::E => IsoClass::E,
+        IsoClassFile::F => IsoClass::F,
+        IsoClassFile::G => IsoClass::G,
+        IsoClassFile::H => IsoClass::H,
+    }
+}
+
+/// The numbers at the top of a road object, by [`Field`].
+fn numbers_of_road(r: &RoadFile) -> Numbers {
+    let mut n = [None; Field::COUNT];
+    let band = r.band_cycles_per_m;
+    for f in Field::ALL {
+        n[f as usize] = match f {
+            Field::Amplitude => r.amplitude_m,
+            Field::Wavelength => r.wavelength_m,
+            Field::Height => r.height_m,
+            Field::Length => r.length_m,
+            Field::Depth => r.depth_m,
+            Field::StartS => r.start_s,
+            Field::StartM => r.start_m,
+            Field::GdN0 => r.gd_n0_m3,
+            Field::Exponent => r.exponent,
+            Field::BandLo => band.map(|b| b[0]),
+            Field::BandHi => band.map(|b| b[1]),
+            Field::Harmonics => r.harmonics.map(|h| h as f64),
+            Field::Seed => r.seed.map(|s| s as f64),
+            Field::TrackWidth => r.track_width_m,
+        };
+    }
+    n
+}
+
+/// The numbers of `left` or `right`, by [`Field`].
+fn numbers_of_track(t: &TrackFile) -> Numbers {
+    let mut n = [None; Field::COUNT];
+    n[Field::Amplitude as usize] = t.amplitude_m;
+    n[Field::Wavelength as usize] = t.wavelength_m;
+    n[Field::Height as usize] = t.height_m;
+    n[Field::Length as usize] = t.length_m;
+    n[Field::Depth as usize] = t.depth_m;
+    n[Field::StartS as usize] = t.start_s;
+    n[Field::StartM as usize] = t.start_m;
+    n
 }
 
 #[cfg(test)]
@@ -685,6 +1343,30 @@ mod tests {
             .to_string()
     }
 
+    fn left(r: &RunSpec) -> TrackSpec {
+        *r.road.tracks().expect("a road with tracks").0
+    }
+
+    fn right(r: &RunSpec) -> TrackSpec {
+        *r.road.tracks().expect("a road with tracks").1
+    }
+
+    fn amplitude(t: TrackSpec) -> f64 {
+        match t {
+            TrackSpec::Sine(s) => s.amplitude_m,
+            TrackSpec::ParabolicPulse(p) => p.height_m,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    fn wavelength(t: TrackSpec) -> f64 {
+        match t {
+            TrackSpec::Sine(s) => s.wavelength_m,
+            TrackSpec::ParabolicPulse(p) => p.length_m,
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn a_study_can_be_shared_between_threads() {
         fn shareable<T: Send + Sync>() {}
@@ -702,8 +1384,8 @@ mod tests {
         assert_eq!(r.speed_kmh(), 60.0);
         assert_eq!(r.speed_m_s, 60.0 / 3.6);
         assert_eq!(r.vehicle, Vehicle::gaz66());
-        assert_eq!(r.road.left, r.road.right);
-        assert_eq!(r.road.left.start_m, 0.5 * 60.0 / 3.6);
+        assert_eq!(left(&r), right(&r));
+        assert_eq!(left(&r).start_m(), 0.5 * 60.0 / 3.6);
         assert!(r.axis_values.is_empty());
         let m = s.run(1).unwrap_err().to_string();
         assert!(
@@ -723,8 +1405,8 @@ mod tests {
         let r = s.run(1).unwrap();
         assert_eq!(r.vehicle.k_tf, 200000.0);
         assert_eq!(r.vehicle.k_tr, Vehicle::gaz66().k_tr);
-        assert_eq!(r.road.right.amplitude_m, 0.01);
-        assert_eq!(r.road.left.amplitude_m, 0.065);
+        assert_eq!(amplitude(right(&r)), 0.01);
+        assert_eq!(amplitude(left(&r)), 0.065);
         assert_eq!(r.t_max_s, 2.0);
         assert_eq!(r.axis_values, [Some(200000.0), Some(0.01), Some(2.0)]);
     }
@@ -734,9 +1416,7 @@ mod tests {
         let s = study(r#""sweep": [{"grid": {"speed_kmh": [36, 72]}}, {"grid": {"speed_m_s": [5]}}, {"grid": {"road.left.start_m": [3]}}]"#).unwrap();
         assert_eq!(s.run_count(), 4);
         assert_eq!(s.axes(), ["speed_kmh", "speed_m_s", "road.left.start_m"]);
-        let starts: Vec<f64> = (0..4)
-            .map(|i| s.run(i).unwrap().road.left.start_m)
-            .collect();
+        let starts: Vec<f64> = (0..4).map(|i| left(&s.run(i).unwrap()).start_m()).collect();
         assert!(
             (starts[0] - 5.0).abs() < 1e-12 && (starts[1] - 10.0).abs() < 1e-12,
             "{starts:?}"
@@ -746,7 +1426,7 @@ mod tests {
         let r = s.run(2).unwrap();
         assert_eq!(r.speed_m_s, 5.0);
         assert_eq!(r.axis_values, [None, Some(5.0), None]);
-        assert_eq!(s.run(3).unwrap().road.right.start_m, 0.5 * 60.0 / 3.6);
+        assert_eq!(right(&s.run(3).unwrap()).start_m(), 0.5 * 60.0 / 3.6);
         let r = s.run(1).unwrap();
         assert_eq!(r.speed_kmh(), 72.0);
     }
@@ -759,16 +1439,16 @@ mod tests {
             "sweep": [{"grid": {"road.start_s": [2]}}, {"grid": {"speed_kmh": [36]}}]}"#;
         let s = Study::from_json_str(text, Path::new("t.json")).unwrap();
         let r = s.run(0).unwrap();
-        assert_eq!((r.road.left.start_m, r.road.right.start_m), (20.0, 10.0));
-        assert_eq!(r.road.kind, RoadKind::ParabolicPulse);
+        assert_eq!((left(&r).start_m(), right(&r).start_m()), (20.0, 10.0));
+        assert_eq!(r.road.kind(), RoadKind::ParabolicPulse);
         let r = s.run(1).unwrap();
         assert_eq!(r.speed_kmh(), 36.0);
         assert!((r.speed_m_s - 10.0).abs() < 1e-12);
-        assert_eq!(r.road.left.start_m, 4.0);
+        assert_eq!(left(&r).start_m(), 4.0);
         let road = r.build_road();
         let (z, _) = road
             .right
-            .eval(r.road.right.start_m + 0.3, ridesweep_core::Side::After);
+            .eval(right(&r).start_m() + 0.3, ridesweep_core::Side::After);
         assert!((z - 0.05).abs() < 1e-12);
     }
 
@@ -832,7 +1512,7 @@ mod tests {
         );
         let m = err(&format!("{{{}}}", BASE.replace("sine", "square")));
         assert!(
-            m.contains("road.kind: unknown variant `square`, expected `sine` or `parabolic_pulse`"),
+            m.contains("road.kind: unknown variant `square`, expected one of `sine`, `parabolic_pulse`, `iso8608`, `measured`, `bump`, `step`, `pothole`, `ramp`, `sum`"),
             "{m}"
         );
         let m = err(&format!(
@@ -965,18 +1645,23 @@ mod tests {
             "every bad study needs an entry in expected.json"
         );
         for (name, wanted) in &expected {
-            let path = Path::new("tests/bad_studies").join(name);
-            let text = std::fs::read_to_string(dir.join(name)).unwrap();
+            // The study's own path (data files are found beside it), shown as given.
+            let path = dir.join(name);
+            let text = std::fs::read_to_string(&path).unwrap();
             let message = match Study::from_json_str(&text, &path) {
                 Ok(s) => panic!("{name} loaded with {} runs", s.run_count()),
                 Err(e) => e.to_string(),
             };
+            if std::env::var_os("RIDESWEEP_PRINT_BAD").is_some() {
+                println!("{name}: {message}");
+            }
             for w in wanted.as_array().unwrap() {
                 let w = w.as_str().unwrap();
                 assert!(message.contains(w), "{name}: `{w}` is not in: {message}");
             }
             assert!(!message.ends_with('.'), "{message}");
-            assert!(message.starts_with("tests/bad_studies/"), "{message}");
+            let prefix = format!("{}: ", path.display());
+            assert!(message.starts_with(&prefix), "{message}");
         }
         let m = Study::load(&dir.join("no_such_file.json"))
             .unwrap_err()
@@ -991,16 +1676,23 @@ mod tests {
     fn every_example_study_loads_and_expands() {
         let dir = repo("studies");
         let counts = [
+            ("always-contact.json", 6),
             ("asymmetric.json", 18),
+            ("bump-on-iso.json", 9),
+            ("iso-class-c.json", 5),
+            ("kerb.json", 9),
             ("lhs.json", 1000),
+            ("measured.json", 3),
             ("overnight.json", 1_000_000),
             ("paper-pulse.json", 10),
             ("paper-sine.json", 6),
+            ("pothole.json", 9),
             ("vehicle-sweep.json", 24),
         ];
         let mut files: Vec<String> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.ends_with(".json"))
             .collect();
         files.sort();
         assert_eq!(
@@ -1025,14 +1717,14 @@ mod tests {
         let r = sine.run(0).unwrap();
         assert_eq!(
             (
-                r.road.kind,
-                r.road.left.amplitude_m,
-                r.road.left.wavelength_m,
+                r.road.kind(),
+                amplitude(left(&r)),
+                wavelength(left(&r)),
                 r.t_max_s
             ),
             (RoadKind::Sine, 0.065, 7.0, 5.0)
         );
-        assert!((r.road.left.start_m - 0.5 * 40.0 / 3.6).abs() < 1e-12);
+        assert!((left(&r).start_m() - 0.5 * 40.0 / 3.6).abs() < 1e-12);
 
         let pulse = Study::load(&dir.join("paper-pulse.json")).unwrap();
         let speeds: Vec<f64> = pulse.runs(0..10).map(|r| r.unwrap().speed_kmh()).collect();
@@ -1040,15 +1732,12 @@ mod tests {
             speeds,
             [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0]
         );
-        assert_eq!(pulse.run(0).unwrap().road.kind, RoadKind::ParabolicPulse);
+        assert_eq!(pulse.run(0).unwrap().road.kind(), RoadKind::ParabolicPulse);
 
         let asym = Study::load(&dir.join("asymmetric.json")).unwrap();
         let r = asym.run(1).unwrap();
-        assert_eq!(
-            (r.road.left.amplitude_m, r.road.right.amplitude_m),
-            (0.065, 0.03)
-        );
-        assert!((r.road.right.start_m - 0.6 * 40.0 / 3.6).abs() < 1e-12);
+        assert_eq!((amplitude(left(&r)), amplitude(right(&r))), (0.065, 0.03));
+        assert!((right(&r).start_m() - 0.6 * 40.0 / 3.6).abs() < 1e-12);
 
         let vs = Study::load(&dir.join("vehicle-sweep.json")).unwrap();
         assert_eq!(vs.axes(), ["vehicle.k_tf", "vehicle.c_tf", "speed_kmh"]);
@@ -1058,6 +1747,101 @@ mod tests {
             (200000.0, 1250.0, 50.0)
         );
 
+        let always = Study::load(&dir.join("always-contact.json")).unwrap();
+        let r = always.run(2).unwrap();
+        assert_eq!(r.contact, ContactModel::Always);
+        assert_eq!(r.settings().contact, ContactModel::Always);
+        assert_eq!(sine.run(2).unwrap().settings(), Settings::default());
+
+        let iso = Study::load(&dir.join("iso-class-c.json")).unwrap();
+        assert_eq!(iso.axes(), ["road.seed"]);
+        assert_eq!(iso.axis_units(), ["1"]);
+        let seeds: Vec<u64> = iso
+            .runs(0..5)
+            .map(|r| match r.unwrap().road {
+                RoadSpec::Iso8608 {
+                    road,
+                    seed,
+                    length_m,
+                } => {
+                    assert_eq!(road.gd_n0_m3, 256e-6);
+                    assert_eq!(
+                        road.tracks,
+                        TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.8 })
+                    );
+                    assert!((road.start_m - 0.2 * 60.0 / 3.6).abs() < 1e-12);
+                    assert!((length_m - (5.0 * 60.0 / 3.6 - road.start_m + 1.0)).abs() < 1e-9);
+                    seed
+                }
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        let mut distinct = seeds.clone();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 5, "{seeds:?}");
+
+        let measured = Study::load(&dir.join("measured.json")).unwrap();
+        let r = measured.run(0).unwrap();
+        let RoadSpec::Measured {
+            data,
+            start_m,
+            interpolation,
+        } = &r.road
+        else {
+            panic!("{:?}", r.road)
+        };
+        assert_eq!(
+            (data.x_m.len(), *start_m, *interpolation),
+            (801, 0.0, Interpolation::Cubic)
+        );
+        assert!(!data.tracks_identical());
+        let road = r.build_road();
+        assert!(!road.tracks_identical());
+        // Level lead-in (the spline's ringing from the rough part dies out within metres).
+        let (z, dz) = road.left.eval(2.0, ridesweep_core::Side::After);
+        assert!(z.abs() < 1e-15 && dz.abs() < 1e-15, "{z} {dz}");
+
+        let sum = Study::load(&dir.join("bump-on-iso.json")).unwrap();
+        assert_eq!(sum.axes(), ["road.parts[1].height_m", "speed_kmh"]);
+        let r = sum.run(4).unwrap();
+        let RoadSpec::Sum(parts) = &r.road else {
+            panic!()
+        };
+        assert_eq!(parts[0].kind(), RoadKind::Iso8608);
+        let (TrackSpec::Bump(b), _) = parts[1].tracks().unwrap() else {
+            panic!()
+        };
+        assert_eq!(b.height_m, 0.05);
+        assert!((b.start_m - 40.0 / 3.6).abs() < 1e-12);
+        // Every speed meets the same random road.
+        let seed_of = |r: &RunSpec| match &r.road {
+            RoadSpec::Sum(p) => match p[0] {
+                RoadSpec::Iso8608 { seed, .. } => seed,
+                _ => panic!(),
+            },
+            _ => panic!(),
+        };
+        assert_eq!(seed_of(&sum.run(0).unwrap()), seed_of(&sum.run(8).unwrap()));
+
+        let kerb = Study::load(&dir.join("kerb.json")).unwrap();
+        let r = kerb.run(3).unwrap();
+        assert_eq!(
+            r.road.tracks().unwrap(),
+            (
+                &TrackSpec::Step(Step::new(0.1, 2.0).unwrap()),
+                &TrackSpec::Step(Step::new(0.0, 2.0).unwrap())
+            )
+        );
+        let pothole = Study::load(&dir.join("pothole.json")).unwrap();
+        let r = pothole.run(8).unwrap();
+        let (TrackSpec::Pothole(l), TrackSpec::Pothole(p)) = r.road.tracks().unwrap() else {
+            panic!()
+        };
+        assert_eq!(
+            (l.depth_m, p.depth_m, p.shape),
+            (0.0, 0.09, PotholeShape::Rectangular)
+        );
+
         let lhs = Study::load(&dir.join("lhs.json")).unwrap();
         let again = Study::load(&dir.join("lhs.json")).unwrap();
         assert_eq!(lhs.run(123).unwrap(), again.run(123).unwrap());
@@ -1065,6 +1849,398 @@ mod tests {
         assert!(
             (20.0..100.0).contains(&r.speed_kmh())
                 && (150000.0..350000.0).contains(&r.vehicle.k_tf)
+        );
+    }
+
+    fn iso(r: &RunSpec) -> (Iso8608, u64, f64) {
+        match &r.road {
+            RoadSpec::Iso8608 {
+                road,
+                seed,
+                length_m,
+            } => (*road, *seed, *length_m),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn random_road_settings_sweep_by_path() {
+        let text = r#"{"name": "t", "vehicle": {"preset": "gaz66", "b": 0.8}, "speed_kmh": 36, "t_max_s": 2,
+            "road": {"kind": "iso8608", "class": "C", "seed": 4, "tracks": "correlated", "start_m": 3, "harmonics": 200},
+            "sweep": [{"grid": {"road.gd_n0_m3": [1e-4], "road.band_cycles_per_m[1]": [3], "road.harmonics": [100], "road.exponent": [2.5]}},
+                      {"grid": {"road.seed": [4, 5], "speed_kmh": [18, 36]}},
+                      {"grid": {"road.track_width_m": [1.5], "road.start_s": [0.5]}}]}"#;
+        let s = Study::from_json_str(text, Path::new("t.json")).unwrap();
+        assert_eq!(s.run_count(), 6);
+        assert_eq!(
+            s.axis_units(),
+            ["m^3", "cycles/m", "1", "1", "1", "km/h", "m", "s"]
+        );
+        let (road, seed, length) = iso(&s.run(0).unwrap());
+        assert_eq!(road.gd_n0_m3, 1e-4, "setting gd_n0_m3 replaces the class");
+        assert_eq!(road.band_cycles_per_m, [0.01, 3.0]);
+        assert_eq!((road.harmonics, road.exponent), (100, 2.5));
+        assert_eq!(
+            road.tracks,
+            TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.6 })
+        );
+        assert_eq!((road.start_m, length), (3.0, 10.0 * 2.0 - 3.0 + 1.0));
+        // The run seed depends on the study seed and the road's place only.
+        let seeds: Vec<u64> = (1..5).map(|i| iso(&s.run(i).unwrap()).1).collect();
+        assert_eq!(seeds[0], seed);
+        assert_eq!(seeds[0], seeds[1]);
+        assert_eq!(seeds[2], seeds[3]);
+        assert_ne!(seeds[0], seeds[2]);
+        // Pinned: the derivation of the module documentation.
+        assert_eq!(seed, SplitMix64::new(seed_key("road") ^ 4).next_u64());
+        assert_eq!(
+            seed_key("road"),
+            0xf262_d708_7033_563b,
+            "{:#x}",
+            seed_key("road")
+        );
+        let (road, _, _) = iso(&s.run(5).unwrap());
+        assert_eq!(road.harmonics, 200);
+        assert_eq!(road.start_m, 5.0);
+        assert_eq!(
+            road.tracks,
+            TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.5 })
+        );
+        let built = s.run(5).unwrap().build_road();
+        assert!(!built.tracks_identical());
+        assert_eq!(built.left.zero_before_m(), 5.0);
+    }
+
+    #[test]
+    fn sums_take_settings_by_part_and_seeds_by_place() {
+        let text = r#"{"name": "t", "vehicle": {"preset": "gaz66"}, "speed_m_s": 10, "t_max_s": 2,
+            "road": {"kind": "sum", "parts": [
+                {"kind": "bump", "height_m": 0.05, "length_m": 0.5, "start_m": 4, "left": {"height_m": 0.07}},
+                {"kind": "iso8608", "class": "B", "seed": 1},
+                {"kind": "sum", "parts": [{"kind": "iso8608", "class": "B", "seed": 1}, {"kind": "ramp", "height_m": 0.1, "length_m": 2}]}
+            ]},
+            "sweep": [{"grid": {"road.parts[0].left.height_m": [0.08], "road.parts[2].parts[1].height_m": [0.2]}},
+                      {"grid": {"road.parts[1].seed": [2]}}]}"#;
+        let s = Study::from_json_str(text, Path::new("t.json")).unwrap();
+        assert_eq!(
+            s.axes(),
+            [
+                "road.parts[0].left.height_m",
+                "road.parts[2].parts[1].height_m",
+                "road.parts[1].seed"
+            ]
+        );
+        let parts = |r: &RunSpec| match &r.road {
+            RoadSpec::Sum(p) => p.clone(),
+            other => panic!("{other:?}"),
+        };
+        let r = s.run(0).unwrap();
+        let p = parts(&r);
+        let (TrackSpec::Bump(l), TrackSpec::Bump(rt)) = p[0].tracks().unwrap() else {
+            panic!()
+        };
+        assert_eq!((l.height_m, rt.height_m), (0.08, 0.05));
+        let RoadSpec::Sum(inner) = &p[2] else {
+            panic!()
+        };
+        let (TrackSpec::Ramp(ramp), _) = inner[1].tracks().unwrap() else {
+            panic!()
+        };
+        assert_eq!(ramp.height_m, 0.2);
+        // Two random roads with one study seed at two places are two roads.
+        let (_, a, _) = match &p[1] {
+            RoadSpec::Iso8608 {
+                road,
+                seed,
+                length_m,
+            } => (road, *seed, length_m),
+            _ => panic!(),
+        };
+        let b = match &inner[0] {
+            RoadSpec::Iso8608 { seed, .. } => *seed,
+            _ => panic!(),
+        };
+        assert_ne!(a, b);
+        let c = match &parts(&s.run(1).unwrap())[1] {
+            RoadSpec::Iso8608 { seed, .. } => *seed,
+            _ => panic!(),
+        };
+        assert_ne!(a, c);
+        let road = r.build_road();
+        assert!(!road.tracks_identical(), "the bump differs per track");
+        let (z, _) = road.left.eval(4.25, ridesweep_core::Side::After);
+        let (zr, _) = road.right.eval(4.25, ridesweep_core::Side::After);
+        assert!((z - zr - 0.03).abs() < 1e-12, "{z} {zr}");
+        let mut kinks = vec![];
+        road.left.kinks(f64::NEG_INFINITY, 100.0, &mut kinks);
+        assert!(kinks.contains(&4.0) && kinks.contains(&4.5) && kinks.contains(&2.0));
+
+        // Paths that this road does not have.
+        for (axis, hint) in [
+            ("road.parts[5].height_m", "road.parts[0].height_m"),
+            ("road.parts[1].height_m", "road.parts[1].seed"),
+            (
+                "road.parts[1].left.start_s",
+                "road.parts[2].parts[1].left.height_m",
+            ),
+            ("road.height_m", "road.parts[0].length_m"),
+        ] {
+            let bad = text.replace("road.parts[1].seed", axis);
+            let m = Study::from_json_str(&bad, Path::new("t.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                m.contains(&format!("`{axis}` is not a parameter that can be swept"))
+                    && m.contains(hint),
+                "{m}"
+            );
+        }
+        // A sum of parts that are the same on both tracks is one shared profile.
+        let same = r#"{"name": "t", "vehicle": {"preset": "gaz66"}, "speed_m_s": 10, "t_max_s": 2,
+            "road": {"kind": "sum", "parts": [{"kind": "iso8608", "class": "A"}, {"kind": "step", "height_m": 0.02, "start_m": 1}]}}"#;
+        let s = Study::from_json_str(same, Path::new("t.json")).unwrap();
+        assert!(s.run(0).unwrap().build_road().tracks_identical());
+    }
+
+    #[test]
+    fn road_objects_refuse_keys_of_other_kinds() {
+        let m = |road: &str| {
+            let text = format!(
+                r#"{{"name": "t", "vehicle": {{"preset": "gaz66"}}, "speed_m_s": 10, "t_max_s": 2, "road": {road}}}"#
+            );
+            Study::from_json_str(&text, Path::new("t.json"))
+                .map(|_| String::new())
+                .unwrap_or_else(|e| e.to_string())
+        };
+        let e = m(r#"{"kind": "iso8608", "class": "A", "left": {"start_m": 1}}"#);
+        assert!(
+            e.contains("road.left: `left` is not a setting of a `iso8608` road"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "step", "height_m": 0.1, "left": {"length_m": 1}}"#);
+        assert!(
+            e.contains("road.left.length_m: `length_m` is not a setting of a `step` road: use height_m, start_s, start_m"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "sum", "parts": [{"kind": "bump", "height_m": 0.1}]}"#);
+        assert!(
+            e.contains(
+                "road.parts[0].length_m: missing: give `road.parts[0].length_m` for both tracks"
+            ),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "sum", "parts": [[1, 2]]}"#);
+        assert!(
+            e.contains("road.parts[0]: invalid type: sequence, expected an object"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "iso8608"}"#);
+        assert!(
+            e.contains("road: missing: give `class` or `gd_n0_m3`"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "measured"}"#);
+        assert!(
+            e.contains("road.file: missing: a `measured` road needs `file`"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "iso8608", "class": "A", "coherence": "isotropic"}"#);
+        assert!(
+            e.contains("road.coherence: `coherence` applies to correlated tracks only"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "iso8608", "class": "A", "harmonics": 0}"#);
+        assert!(
+            e.contains("road.harmonics (from the base study): `harmonics` = 0"),
+            "{e}"
+        );
+        let e = m(r#"{"kind": "iso8608", "class": "A", "seed": 18446744073709551615}"#);
+        assert!(e.contains("road.seed (from the base study)"), "{e}");
+        let e = m(r#"{"kind": "iso8608", "gd_n0_m3": -1}"#);
+        assert!(
+            e.contains("road.gd_n0_m3 (from the base study): `gd_n0_m3` = -1"),
+            "{e}"
+        );
+        let e = m(
+            r#"{"kind": "iso8608", "gd_n0_m3": 1e-4, "tracks": "correlated", "track_width_m": 0}"#,
+        );
+        assert!(
+            e.contains("road.track_width_m (from the base study): `track_width_m` = 0"),
+            "{e}"
+        );
+        let deep = r#"{"kind": "sum", "parts": [{"kind": "sum", "parts": [{"kind": "sum", "parts": [{"kind": "sum", "parts": [{"kind": "sum", "parts": [{"kind": "step", "height_m": 0.1}]}]}]}]}]}"#;
+        let e = m(deep);
+        assert!(e.contains("sums nest at most 4 deep"), "{e}");
+        assert_eq!(
+            m(r#"{"kind": "ramp", "height_m": 0.1, "length_m": 2, "right": {"height_m": -0.1}}"#),
+            ""
+        );
+    }
+
+    #[test]
+    fn contact_is_unilateral_unless_the_study_says_always() {
+        let s = study("").unwrap();
+        let r = s.run(0).unwrap();
+        assert_eq!(r.contact, ContactModel::Unilateral);
+        assert_eq!(r.settings(), Settings::default());
+        let s = study(r#""contact": "always""#).unwrap();
+        let r = s.run(0).unwrap();
+        assert_eq!(r.settings().contact, ContactModel::Always);
+        assert_eq!(
+            Settings {
+                contact: ContactModel::Unilateral,
+                ..r.settings()
+            },
+            Settings::default()
+        );
+    }
+
+    fn write_parquet(path: &Path, x: Vec<f64>, zl: Vec<Option<f32>>, zr: Vec<f64>) {
+        use arrow_array::{ArrayRef, Float32Array, Float64Array, RecordBatch};
+        let batch = RecordBatch::try_from_iter([
+            ("x_m", Arc::new(Float64Array::from(x)) as ArrayRef),
+            ("z_left_m", Arc::new(Float32Array::from(zl)) as ArrayRef),
+            ("z_right_m", Arc::new(Float64Array::from(zr)) as ArrayRef),
+            (
+                "note",
+                Arc::new(Float64Array::from(vec![0.0; 3])) as ArrayRef,
+            ),
+        ])
+        .unwrap();
+        let file = std::fs::File::create(path).unwrap();
+        let mut w = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None).unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+    }
+
+    #[test]
+    fn measured_roads_read_csv_and_parquet_beside_the_study() {
+        let dir = tempfile::tempdir().unwrap();
+        let study_path = dir.path().join("s.json");
+        let load = |file: &str, extra: &str| {
+            let text = format!(
+                r#"{{"name": "t", "vehicle": {{"preset": "gaz66"}}, "speed_m_s": 10, "t_max_s": 1,
+                    "road": {{"kind": "measured", "file": "{file}"{extra}}}}}"#
+            );
+            Study::from_json_str(&text, &study_path)
+        };
+        let measured = |s: &Study| match s.run(0).unwrap().road {
+            RoadSpec::Measured {
+                data,
+                start_m,
+                interpolation,
+            } => (data, start_m, interpolation),
+            other => panic!("{other:?}"),
+        };
+        std::fs::create_dir(dir.path().join("d")).unwrap();
+        std::fs::write(
+            dir.path().join("d/p.csv"),
+            "# a comment\n\n z_right_m , x_m,z_left_m\n0.0, 0, 0\n0.01,1.0,0.02\n# another\n0,2,0.0\n",
+        )
+        .unwrap();
+        let s = load("d/p.csv", r#", "start_s": 0.5, "interpolation": "linear""#).unwrap();
+        let (data, start, interpolation) = measured(&s);
+        assert_eq!(&*data.x_m, &[0.0, 1.0, 2.0]);
+        assert_eq!(&*data.z_left_m, &[0.0, 0.02, 0.0]);
+        assert_eq!(&*data.z_right_m, &[0.0, 0.01, 0.0]);
+        assert_eq!((start, interpolation), (5.0, Interpolation::Linear));
+        let road = s.run(0).unwrap().build_road();
+        assert_eq!(
+            road.left.eval(5.5, ridesweep_core::Side::After),
+            (0.01, 0.02)
+        );
+        assert_eq!(
+            road.right.eval(8.0, ridesweep_core::Side::After),
+            (0.0, 0.0)
+        );
+        // The hash covers the data.
+        let before = s.hash.clone();
+        std::fs::write(
+            dir.path().join("d/p.csv"),
+            "x_m,z_left_m,z_right_m\n0,0,0\n1,0.03,0.01\n2,0,0\n",
+        )
+        .unwrap();
+        let again = load("d/p.csv", r#", "start_s": 0.5, "interpolation": "linear""#).unwrap();
+        assert_ne!(again.hash, before);
+
+        write_parquet(
+            &dir.path().join("p.parquet"),
+            vec![0.0, 0.5, 1.5],
+            vec![Some(0.0), Some(0.25), Some(0.0)],
+            vec![0.0, 0.5, 0.0],
+        );
+        let s = load("p.parquet", "").unwrap();
+        let (data, start, interpolation) = measured(&s);
+        assert_eq!(&*data.z_left_m, &[0.0, 0.25, 0.0]);
+        assert_eq!(&*data.z_right_m, &[0.0, 0.5, 0.0]);
+        assert_eq!((start, interpolation), (0.0, Interpolation::Cubic));
+
+        let err = |file: &str| load(file, "").unwrap_err().to_string();
+        write_parquet(
+            &dir.path().join("null.pq"),
+            vec![0.0, 0.5, 1.5],
+            vec![Some(0.0), None, Some(0.0)],
+            vec![0.0, 0.5, 0.0],
+        );
+        let e = err("null.pq");
+        assert!(
+            e.contains("road.file: ") && e.contains("null.pq: row 2: `z_left_m` is null"),
+            "{e}"
+        );
+        write_parquet(
+            &dir.path().join("unsorted.parquet"),
+            vec![0.0, 1.5, 0.5],
+            vec![Some(0.0); 3],
+            vec![0.0; 3],
+        );
+        let e = err("unsorted.parquet");
+        assert!(
+            e.contains("row 3: x_m = 0.5 is not greater than x_m = 1.5 on the row before"),
+            "{e}"
+        );
+        std::fs::write(dir.path().join("junk.parquet"), "not parquet").unwrap();
+        assert!(err("junk.parquet").contains("cannot read it as Parquet"));
+        std::fs::write(dir.path().join("p.txt"), "x_m,z_left_m,z_right_m\n").unwrap();
+        assert!(err("p.txt").contains("cannot tell the format from the extension `txt`"));
+        for (body, want) in [
+            (
+                "x_m,z_left_m,z_right_m\n0,0,0\n",
+                "1 samples: give at least two",
+            ),
+            (
+                "x_m,z_left_m,z_right_m\n0,0,0\n1,0\n",
+                "line 3: 2 fields: expected 3",
+            ),
+            (
+                "x_m,z_left_m,z_right_m\n0,0,0\n1,0,zero\n",
+                "line 3: `z_right_m` = `zero` is not a number",
+            ),
+            ("# only a comment\n", "no header line"),
+            (
+                "x_m,z_left_m,z_right_m,extra\n",
+                "line 1: header `x_m,z_left_m,z_right_m,extra`",
+            ),
+            (
+                "x_m,z_left_m,z_right_m\n0,0,0\n-1,0,inf\n",
+                "line 3: `z_right_m` = inf is not a finite number",
+            ),
+        ] {
+            std::fs::write(dir.path().join("bad.csv"), body).unwrap();
+            let e = err("bad.csv");
+            assert!(e.contains(want), "{body:?}: {e}");
+        }
+        // A start that would merge samples after rounding.
+        std::fs::write(
+            dir.path().join("fine.csv"),
+            "x_m,z_left_m,z_right_m\n0,0,0\n1e-9,0,0\n",
+        )
+        .unwrap();
+        let e = load("fine.csv", r#", "start_m": 1e9"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("run 0: road.start_m (from the base study): `start_m` = 1000000000"),
+            "{e}"
         );
     }
 
@@ -1102,7 +2278,7 @@ mod tests {
         assert_eq!(r.axis_values, [Some(100.0), Some(0.1), Some(10.0)]);
         let r = s.run(10_101).unwrap();
         assert_eq!(
-            (r.road.left.amplitude_m, r.road.right.wavelength_m),
+            (amplitude(left(&r)), wavelength(right(&r))),
             (0.01 + 0.09 / 99.0, 1.0 + 9.0 / 99.0)
         );
     }

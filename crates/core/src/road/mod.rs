@@ -2,16 +2,37 @@
 //!
 //! A [`Profile`] gives the height `z_D(x)` [m] and slope `dz_D/dx` [-] of one track at a
 //! distance `x` [m] along it, and declares the distances where the profile has a kink (its
-//! slope or height jumps), so that the integrator can stop exactly there. A [`Road`] holds
+//! height, slope or a higher derivative jumps), so that the integrator can stop exactly there. A [`Road`] holds
 //! the left track (wheels 1, 3) and the right track (wheels 2, 4). `x` is the distance
 //! travelled by the front axle; the rear axle meets the same track `d_a = a1 + a2` later.
 //!
 //! Between two declared kinks a profile must be smooth (analytic in practice): the integrator
 //! approximates the road input within a step by a polynomial.
+//!
+//! Profiles, by module:
+//!
+//! | profile | module | shape |
+//! |---|---|---|
+//! | [`Flat`], [`Sine`], [`ParabolicPulse`] | here | MODEL.md section 7 |
+//! | [`Bump`], [`Step`], [`Pothole`], [`Ramp`] | [`obstacle`] | single obstacles |
+//! | [`HarmonicProfile`] built by [`Iso8608`] | [`iso8608`] | ISO 8608 random road |
+//! | [`Measured`] | [`measured`] | samples, linear or cubic spline in between |
+//! | [`Sum`] | here | the sum of any profiles |
 
 use std::fmt::Debug;
+use std::sync::Arc;
 
 use crate::error::ParamError;
+
+pub mod iso8608;
+pub mod measured;
+pub mod obstacle;
+mod rng;
+
+pub use iso8608::{Coherence, Harmonic, HarmonicProfile, Iso8608, IsoClass, TrackCorrelation};
+pub use measured::{Interpolation, Measured, MeasuredError};
+pub use obstacle::{Bump, Pothole, PotholeShape, Ramp, Step};
+pub use rng::SplitMix64;
 
 /// Which one-sided limit to take at a kink.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,6 +119,102 @@ fn before(x_m: f64, x0_m: f64, side: Side) -> bool {
 fn push_in(out: &mut Vec<f64>, x: f64, from_m: f64, to_m: f64) {
     if x > from_m && x <= to_m {
         out.push(x);
+    }
+}
+
+/// `Ok(value)` when `value` is finite, else a [`ParamError::Setting`] naming it.
+fn finite(name: &'static str, value: f64, expected: &'static str) -> Result<f64, ParamError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(ParamError::Setting {
+            name,
+            value,
+            expected,
+        })
+    }
+}
+
+/// `Ok(value)` when `value` is finite and greater than zero, else a [`ParamError::Setting`].
+fn positive(name: &'static str, value: f64, expected: &'static str) -> Result<f64, ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(ParamError::Setting {
+            name,
+            value,
+            expected,
+        })
+    }
+}
+
+/// A shared profile is the profile it points to, so that one profile (a large table, say) can
+/// serve both tracks of a [`Road::both`] without a copy.
+impl<P: Profile + ?Sized> Profile for Arc<P> {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        (**self).eval(x_m, side)
+    }
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        (**self).kinks(from_m, to_m, out)
+    }
+    fn zero_before_m(&self) -> f64 {
+        (**self).zero_before_m()
+    }
+    fn min_wavelength_m(&self) -> f64 {
+        (**self).min_wavelength_m()
+    }
+}
+
+/// The sum of profiles: `z_D = Σ_i z_i(x)` (a bump on a random road, a kerb on a sine).
+///
+/// Its kinks are the union of the parts' kinks, it is zero before the earliest of the parts'
+/// zero-before distances, and its shortest wavelength is the shortest of the parts'. An empty
+/// sum is a flat track.
+#[derive(Debug, Default)]
+pub struct Sum(pub Vec<Box<dyn Profile>>);
+
+impl Profile for Sum {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        let mut z = 0.0;
+        let mut dz = 0.0;
+        for p in &self.0 {
+            let (zi, dzi) = p.eval(x_m, side);
+            z += zi;
+            dz += dzi;
+        }
+        (z, dz)
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        let first = out.len();
+        for p in &self.0 {
+            p.kinks(from_m, to_m, out);
+        }
+        // Two parts may kink at the same distance: report it once, in order.
+        let mine = &mut out[first..];
+        mine.sort_by(f64::total_cmp);
+        let mut kept = first;
+        for i in first..out.len() {
+            if kept == first || out[i] != out[kept - 1] {
+                out[kept] = out[i];
+                kept += 1;
+            }
+        }
+        out.truncate(kept);
+    }
+
+    fn zero_before_m(&self) -> f64 {
+        self.0
+            .iter()
+            .map(|p| p.zero_before_m())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn min_wavelength_m(&self) -> f64 {
+        self.0
+            .iter()
+            .map(|p| p.min_wavelength_m())
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -261,6 +378,16 @@ impl Road {
         }
     }
 
+    /// A road with one shared profile under both tracks (the profile is not copied); the
+    /// solver evaluates it once per instant, as for [`Road::both`].
+    pub fn shared(p: Arc<dyn Profile>) -> Self {
+        Self {
+            left: Box::new(Arc::clone(&p)),
+            right: Box::new(p),
+            identical: true,
+        }
+    }
+
     /// A road with its own profile per track.
     pub fn new(left: Box<dyn Profile>, right: Box<dyn Profile>) -> Self {
         Self {
@@ -323,6 +450,43 @@ mod tests {
         }
         assert!(worst <= 4.0 * f64::EPSILON, "{worst:e}");
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn a_sum_adds_heights_and_joins_kinks() {
+        let sum = Sum(vec![
+            Box::new(Sine::new(0.01, 2.0, 1.0).unwrap()),
+            Box::new(Bump::new(0.05, 0.5, 4.0).unwrap()),
+            Box::new(Step::new(0.02, 1.0).unwrap()),
+            Box::new(Flat),
+        ]);
+        let (z, dz) = sum.eval(4.25, Side::After);
+        let (zs, dzs) = Sine::new(0.01, 2.0, 1.0).unwrap().eval(4.25, Side::After);
+        assert!((z - (zs + 0.05 + 0.02)).abs() < 1e-15 && (dz - dzs).abs() < 1e-14);
+        assert_eq!(sum.eval(1.0, Side::Before), (0.0, 0.0));
+        let mut k = vec![7.0];
+        sum.kinks(0.0, 100.0, &mut k);
+        assert_eq!(
+            k,
+            [7.0, 1.0, 4.0, 4.5],
+            "kept what was there, then sorted, once each"
+        );
+        assert_eq!(sum.zero_before_m(), 1.0);
+        assert_eq!(sum.min_wavelength_m(), 0.5);
+        let empty = Sum::default();
+        assert_eq!(empty.eval(3.0, Side::After), (0.0, 0.0));
+        assert_eq!(empty.zero_before_m(), f64::INFINITY);
+    }
+
+    #[test]
+    fn a_shared_profile_serves_both_tracks() {
+        let p: Arc<dyn Profile> = Arc::new(Sine::new(0.02, 3.0, 0.5).unwrap());
+        let road = Road::shared(Arc::clone(&p));
+        assert!(road.tracks_identical());
+        assert_eq!(road.left.eval(1.3, Side::After), p.eval(1.3, Side::After));
+        assert_eq!(road.right.eval(1.3, Side::After), p.eval(1.3, Side::After));
+        assert_eq!(road.track(3).zero_before_m(), 0.5);
+        assert_eq!(Arc::strong_count(&p), 3);
     }
 
     #[test]

@@ -1,0 +1,1257 @@
+//! ISO 8608 random roads by harmonic superposition, with correlated left and right tracks.
+//!
+//! # Spectrum
+//!
+//! ISO 8608 gives the displacement power spectral density of a road class as
+//! `Gd(n) = Gd(n0) (n / n0)^-w`, `n0 = 0.1` cycles/m, waviness `w = 2`, with the geometric-mean
+//! `Gd(n0)` of classes A to H equal to 16, 64, 256, 1024, 4096, 16384, 65536 and 262144
+//! x 1e-6 m^3 ([`IsoClass::gd_n0_m3`]). A user `Gd(n0)` and `w` may replace the class.
+//!
+//! # Harmonic superposition
+//!
+//! The band `[n_lo, n_hi]` (default 0.01 to 10 cycles/m) is cut into `N` bins of equal width on
+//! a log scale, edges `e_k = n_lo (n_hi / n_lo)^(k / N)`. Bin `k` holds one harmonic at a
+//! frequency `n_k` drawn uniformly in `[e_k, e_{k+1})`, of amplitude
+//! `A_k = sqrt(2 Gd(n_k) (e_{k+1} - e_k))` and phase `φ_k` uniform in `[0, 2π)`. Then
+//!
+//! ```text
+//! z_L(x) = Σ_k A_k [sin(2π n_k (x - x0) + φ_k) - sin φ_k]      x >= x0,    0 before.
+//! ```
+//!
+//! Drawing the frequency inside its bin makes the expected spectrum exactly `Gd(n)` over the band
+//! (a fixed frequency grid would make it a comb) and keeps the profile from repeating. The
+//! log-spaced bins give every octave the same number of harmonics: with the default `N = 1000`
+//! there are 100 per octave (a bin 0.7 % wide), so the narrowest resonance of the reference
+//! truck (body bounce near 2.8 Hz, half-power bandwidth about 0.43 Hz, i.e. 0.026 cycles/m
+//! around 0.17 cycles/m at 60 km/h) spans some twenty harmonics, and the heights are close to
+//! Gaussian (no harmonic carries more than 0.7 % of the variance). Fewer harmonics cost less
+//! to tabulate (the table costs about 0.6 ns per harmonic and node with AVX2): 250 still give
+//! five per resonance bandwidth.
+//!
+//! **Start.** Subtracting `Σ A_k sin φ_k` makes the profile start at height zero where the
+//! vehicle leaves the level road at `x0`; it shifts the whole road by a constant and leaves its
+//! spectrum untouched. The slope jumps at `x0`, which is declared as a kink.
+//!
+//! # Left and right tracks ([`TrackCorrelation`])
+//!
+//! The right track uses the same frequencies and amplitudes, with
+//!
+//! ```text
+//! z_R(x) = Σ_k A_k [γ_k sin(θ_k + φ_k) + sqrt(1 - γ_k²) sin(θ_k + ψ_k)] - (its value at x0),
+//! ```
+//!
+//! `θ_k = 2π n_k (x - x0)` and phases `ψ_k` independent of the `φ_k`. Its expected spectrum is
+//! again `Gd(n)` and the cross-spectrum of the tracks is `γ(n) Gd(n)`: `γ` is their coherence
+//! (the real coherency, whose square is the squared coherence). `identical` is `γ = 1`,
+//! `independent` `γ = 0`, and `correlated` the coherence of a homogeneous isotropic road
+//! surface ([`Coherence::Isotropic`]).
+//!
+//! **The band and the point-contact tyre.** The tyre of MODEL.md touches the road at a point
+//! through a spring and a damper (`c_L` = 62 kN s/m on the reference truck), so the road's
+//! slope reaches the wheel as a force `c_L V dz/dx`, and the ISO spectrum's slope is white:
+//! every octave of short waves adds as much of it as every octave of long ones. The upper end
+//! of the band therefore governs lift-off. Class C at 60 km/h, correlated tracks, three seeds,
+//! `T_LC` of the front wheels over 5 s: about 0, 0.37, 0.92, 1.67 and 2.57 s for an upper end
+//! of 1, 2, 3, 5 and 10 cycles/m. A real tyre envelops waves shorter than its contact patch
+//! (some 0.2 to 0.3 m); choose the band for the question, e.g. `[0.01, 3]`.
+//!
+//! # Random numbers
+//!
+//! One [`SplitMix64`] generator seeded with the run's seed draws, for `k = 0 .. N` in order,
+//! `u_k` (position in the bin), `φ_k / 2π` and `ψ_k / 2π`, each as
+//! [`SplitMix64::next_f64`]. So the left track does not depend on the right track's model, and
+//! one seed gives one road, bit for bit. The seed is the caller's: the study layer derives a
+//! run's seed from the study seed (ridesweep-study documents how).
+//!
+//! # Evaluation
+//!
+//! Summing `N` sines per evaluation would cost microseconds, and a run evaluates the road some
+//! 10^5 times. [`HarmonicProfile`] therefore tabulates the height and its first two derivatives,
+//! summed exactly, on a uniform grid of [`NODES_PER_WAVELENGTH`] nodes per shortest wavelength
+//! (1 cm for the default band) over the length the caller asks for, and evaluates by quintic
+//! Hermite interpolation of those values: `C²` (so the solver's polynomial model of the input
+//! within a step stays accurate), with an interpolation error of order
+//! `(2π h / λ)^6 / 46080` of the shortest harmonic, below 1e-6 of the profile's RMS height and
+//! below 1e-4 of its RMS slope (tests measure it). The table is built by rotating each harmonic
+//! from node to node (re-seeded with an exact `sin_cos` every 128 nodes). Past the table the
+//! profile is summed directly (correct, slow); the end of the table is declared as a kink so
+//! that the switch happens at a solver stop.
+
+use std::sync::Arc;
+
+use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
+use crate::error::ParamError;
+
+/// The reference spatial frequency of ISO 8608, `n0` [cycles/m].
+pub const N0_CYCLES_PER_M: f64 = 0.1;
+
+/// Default harmonic band [cycles/m]: wavelengths from 100 m to 0.1 m.
+pub const DEFAULT_BAND_CYCLES_PER_M: [f64; 2] = [0.01, 10.0];
+
+/// Default number of harmonics (100 per octave over the default band).
+pub const DEFAULT_HARMONICS: usize = 1000;
+
+/// Most harmonics a road may have.
+pub const MAX_HARMONICS: usize = 100_000;
+
+/// Table nodes per shortest wavelength of the profile.
+pub const NODES_PER_WAVELENGTH: f64 = 10.0;
+
+/// Most table nodes of one track (past them the profile is summed directly).
+pub const MAX_TABLE_NODES: usize = 1 << 22;
+
+/// Nodes between exact re-seedings of the harmonic rotation in the table.
+const RESEED_EVERY: usize = 128;
+
+/// Road class of ISO 8608.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IsoClass {
+    /// `Gd(n0) = 16e-6 m^3`.
+    A,
+    /// `Gd(n0) = 64e-6 m^3`.
+    B,
+    /// `Gd(n0) = 256e-6 m^3`.
+    C,
+    /// `Gd(n0) = 1024e-6 m^3`.
+    D,
+    /// `Gd(n0) = 4096e-6 m^3`.
+    E,
+    /// `Gd(n0) = 16384e-6 m^3`.
+    F,
+    /// `Gd(n0) = 65536e-6 m^3`.
+    G,
+    /// `Gd(n0) = 262144e-6 m^3`.
+    H,
+}
+
+impl IsoClass {
+    /// Every class, from A (smoothest) to H.
+    pub const ALL: [IsoClass; 8] = [
+        IsoClass::A,
+        IsoClass::B,
+        IsoClass::C,
+        IsoClass::D,
+        IsoClass::E,
+        IsoClass::F,
+        IsoClass::G,
+        IsoClass::H,
+    ];
+
+    /// Geometric-mean displacement PSD at `n0 = 0.1` cycles/m [m^3]: `16e-6 * 4^i` for the
+    /// `i`-th class from A.
+    pub fn gd_n0_m3(self) -> f64 {
+        16e-6 * f64::from(4u32.pow(self as u32))
+    }
+
+    /// The class's letter, `"A"` to `"H"`.
+    pub fn letter(self) -> &'static str {
+        ["A", "B", "C", "D", "E", "F", "G", "H"][self as usize]
+    }
+}
+
+/// Coherence model `γ(n)` between the left and right tracks of a random road.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Coherence {
+    /// Homogeneous isotropic road surface (Dodds and Robson, "The description of road surface
+    /// roughness", J. Sound Vib. 31(2), 1973; Kamash and Robson, "The application of isotropy
+    /// in road surface modelling", J. Sound Vib. 57(1), 1978): every direction on the surface
+    /// has the same statistics, so the cross-spectrum of two tracks a distance `B` apart
+    /// follows from the one-track spectrum. For `Gd ∝ n^-w` the surface spectrum is
+    /// `∝ κ^-(w+1)` and
+    ///
+    /// `γ(n) = 2^(1-ν) / Γ(ν) · ξ^ν K_ν(ξ)`, `ν = w / 2`, `ξ = 2π n B`,
+    ///
+    /// with `K_ν` the modified Bessel function of the second kind: `ξ K_1(ξ)` for `w = 2`,
+    /// exactly `exp(-2π n B)` for `w = 1`. Long waves are common to both tracks, waves much
+    /// shorter than `B` independent.
+    Isotropic {
+        /// Distance `B` between the two wheel tracks [m] (`2 b` of the vehicle).
+        track_width_m: f64,
+    },
+}
+
+impl Coherence {
+    /// `γ(n)` at spatial frequency `n` [cycles/m] for waviness `w`, in `[0, 1]`.
+    pub fn gamma(&self, n_cycles_per_m: f64, exponent: f64) -> f64 {
+        match *self {
+            Coherence::Isotropic { track_width_m } => {
+                let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
+                matern(xi, 0.5 * exponent)
+            }
+        }
+    }
+}
+
+/// How the right track relates to the left one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TrackCorrelation {
+    /// The same profile under both tracks (`γ = 1`): pure bounce and pitch.
+    Identical,
+    /// Independent phases on the right (`γ = 0`).
+    Independent,
+    /// Phases mixed so that the coherence of the tracks is the model's.
+    Correlated(Coherence),
+}
+
+/// An ISO 8608 random road, before its seed is chosen (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iso8608 {
+    /// `Gd(n0)` [m^3] at `n0 = 0.1` cycles/m, positive.
+    pub gd_n0_m3: f64,
+    /// Waviness `w` [-]: `Gd(n) = Gd(n0) (n / n0)^-w`; 2 in ISO 8608.
+    pub exponent: f64,
+    /// Band `[n_lo, n_hi]` of the harmonics [cycles/m], `0 < n_lo < n_hi`.
+    pub band_cycles_per_m: [f64; 2],
+    /// Number of harmonics `N`.
+    pub harmonics: usize,
+    /// Left-right relation.
+    pub tracks: TrackCorrelation,
+    /// Start distance `x0` [m]: level road before, height zero at it.
+    pub start_m: f64,
+}
+
+impl Iso8608 {
+    /// A road of class `class` with the defaults: `w = 2`, band 0.01 to 10 cycles/m, 1000
+    /// harmonics, identical tracks, start at 0.
+    pub fn class(class: IsoClass) -> Self {
+        Self {
+            gd_n0_m3: class.gd_n0_m3(),
+            exponent: 2.0,
+            band_cycles_per_m: DEFAULT_BAND_CYCLES_PER_M,
+            harmonics: DEFAULT_HARMONICS,
+            tracks: TrackCorrelation::Identical,
+            start_m: 0.0,
+        }
+    }
+
+    /// Checks every parameter; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let bad = |name, value, expected| {
+            Err(ParamError::Setting {
+                name,
+                value,
+                expected,
+            })
+        };
+        if !(self.gd_n0_m3.is_finite() && self.gd_n0_m3 > 0.0) {
+            return bad(
+                "gd_n0_m3",
+                self.gd_n0_m3,
+                "a finite spectral density greater than zero in m^3",
+            );
+        }
+        if !(self.exponent.is_finite() && self.exponent > 0.0 && self.exponent <= 10.0) {
+            return bad(
+                "exponent",
+                self.exponent,
+                "a waviness greater than 0 and at most 10 (ISO 8608 uses 2)",
+            );
+        }
+        let [lo, hi] = self.band_cycles_per_m;
+        if !(lo.is_finite() && lo > 0.0) {
+            return bad(
+                "band_cycles_per_m[0]",
+                lo,
+                "a finite lowest frequency greater than zero in cycles/m",
+            );
+        }
+        if !(hi.is_finite() && hi > lo) {
+            return bad(
+                "band_cycles_per_m[1]",
+                hi,
+                "a finite highest frequency greater than the lowest, in cycles/m",
+            );
+        }
+        if !(1..=MAX_HARMONICS).contains(&self.harmonics) {
+            return bad(
+                "harmonics",
+                self.harmonics as f64,
+                "a number of harmonics from 1 to 100000",
+            );
+        }
+        if let TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m }) = self.tracks
+            && !(track_width_m.is_finite() && track_width_m > 0.0)
+        {
+            return bad(
+                "track_width_m",
+                track_width_m,
+                "a finite distance between the tracks greater than zero",
+            );
+        }
+        if !self.start_m.is_finite() {
+            return bad("start_m", self.start_m, "a finite distance in metres");
+        }
+        Ok(())
+    }
+
+    /// `Gd(n)` [m^3] at spatial frequency `n` [cycles/m].
+    pub fn gd_m3(&self, n_cycles_per_m: f64) -> f64 {
+        let r = N0_CYCLES_PER_M / n_cycles_per_m;
+        if self.exponent == 2.0 {
+            self.gd_n0_m3 * r * r
+        } else {
+            self.gd_n0_m3 * r.powf(self.exponent)
+        }
+    }
+
+    /// The two tracks for `seed`, tabulated over `length_m` [m] from the start (see the
+    /// module documentation); `None` on the right for identical tracks.
+    pub fn tracks(
+        &self,
+        seed: u64,
+        length_m: f64,
+    ) -> Result<(HarmonicProfile, Option<HarmonicProfile>), ParamError> {
+        self.validate()?;
+        if !(length_m.is_finite() && length_m >= 0.0) {
+            // Checked before drawing anything.
+            return Err(ParamError::Setting {
+                name: "length_m",
+                value: length_m,
+                expected: "a finite length of road to tabulate, zero or more metres",
+            });
+        }
+        let n = self.harmonics;
+        let [lo, hi] = self.band_cycles_per_m;
+        let ln_ratio = (hi / lo).ln();
+        let edge = |k: usize| {
+            if k == n {
+                hi
+            } else {
+                lo * (ln_ratio * k as f64 / n as f64).exp()
+            }
+        };
+        let mut g = SplitMix64::new(seed);
+        let mut left = Vec::with_capacity(n);
+        let mut right = Vec::with_capacity(n);
+        let tau = std::f64::consts::TAU;
+        for k in 0..n {
+            let (e0, e1) = (edge(k), edge(k + 1));
+            let u = g.next_f64();
+            let phi = tau * g.next_f64();
+            let psi = tau * g.next_f64();
+            let f = e0 + u * (e1 - e0);
+            let a = (2.0 * self.gd_m3(f) * (e1 - e0)).sqrt();
+            left.push(Harmonic {
+                cycles_per_m: f,
+                amplitude_m: a,
+                phase_rad: phi,
+            });
+            let gamma = match self.tracks {
+                TrackCorrelation::Identical => continue,
+                TrackCorrelation::Independent => 0.0,
+                TrackCorrelation::Correlated(c) => c.gamma(f, self.exponent),
+            };
+            // γ sin(θ + φ) + s sin(θ + ψ) = R sin(θ + χ).
+            let s = (1.0 - gamma * gamma).max(0.0).sqrt();
+            let (sp, cp) = sin_cos(phi);
+            let (sq, cq) = sin_cos(psi);
+            let (rs, rc) = (gamma * sp + s * sq, gamma * cp + s * cq);
+            right.push(Harmonic {
+                cycles_per_m: f,
+                amplitude_m: a * rs.hypot(rc),
+                phase_rad: rs.atan2(rc),
+            });
+        }
+        let left = HarmonicProfile::new(&left, self.start_m, length_m)?;
+        let right = match self.tracks {
+            TrackCorrelation::Identical => None,
+            _ => Some(HarmonicProfile::new(&right, self.start_m, length_m)?),
+        };
+        Ok((left, right))
+    }
+
+    /// The road for `seed`, tabulated over `length_m` [m] from the start; identical tracks
+    /// share one table.
+    pub fn road(&self, seed: u64, length_m: f64) -> Result<Road, ParamError> {
+        Ok(match self.tracks(seed, length_m)? {
+            (left, None) => Road::shared(Arc::new(left)),
+            (left, Some(right)) => Road::new(Box::new(left), Box::new(right)),
+        })
+    }
+}
+
+/// `2^(1-ν) / Γ(ν) ξ^ν K_ν(ξ)`: 1 at `ξ = 0`, decreasing to 0.
+fn matern(xi: f64, nu: f64) -> f64 {
+    if xi <= 0.0 {
+        return 1.0;
+    }
+    if xi > 700.0 {
+        return 0.0;
+    }
+    // ln of 2^(1-ν) ξ^ν K_ν(ξ) / Γ(ν), with K_ν(ξ) = e^-ξ ∫ exp(-ξ (cosh t - 1)) cosh(ν t) dt.
+    let ln = (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln()
+        - ln_gamma(nu);
+    ln.exp().clamp(0.0, 1.0)
+}
+
+/// Trapezoidal sum with step `h` of `f(t)` over `t = t0 + i h`, both ways from `t0` until the
+/// terms fall below `1e-18` of the sum. For the analytic, double-exponentially decaying
+/// integrands here its error is of order `exp(-π² / h)`.
+fn trapezoid(f: impl Fn(f64) -> f64, t0: f64, h: f64, lower: Option<f64>) -> f64 {
+    let mut sum = 0.0;
+    let mut i = 0i64;
+    loop {
+        let t = t0 + i as f64 * h;
+        let v = f(t);
+        sum += v;
+        i += 1;
+        if v <= 1e-18 * sum && i > 8 {
+            break;
+        }
+    }
+    match lower {
+        Some(lo) => sum -= 0.5 * f(lo),
+        None => {
+            let mut i = -1i64;
+            loop {
+                let v = f(t0 + i as f64 * h);
+                sum += v;
+                i -= 1;
+                if v <= 1e-18 * sum && i < -8 {
+                    break;
+                }
+            }
+        }
+    }
+    sum * h
+}
+
+/// `e^ξ K_ν(ξ) = ∫_0^∞ exp(-ξ (cosh t - 1)) cosh(ν t) dt`, `ξ > 0`.
+fn bessel_k_scaled(nu: f64, xi: f64) -> f64 {
+    // The integrand is about exp(-ξ t² / 2) near 0: keep some points across its width.
+    let h = (0.5 / xi.sqrt()).min(0.1);
+    trapezoid(
+        |t: f64| (-xi * (t.cosh() - 1.0)).exp() * (nu * t).cosh(),
+        0.0,
+        h,
+        Some(0.0),
+    )
+}
+
+/// `ln Γ(ν) = ln ∫ exp(ν s - e^s) ds`, `ν > 0` (the substitution `t = e^s` in Euler's
+/// integral), around the integrand's peak at `s = ln ν`.
+fn ln_gamma(nu: f64) -> f64 {
+    let peak = nu.ln();
+    // Factor out the peak value exp(ν ln ν - ν) for range.
+    let scale = nu * peak - nu;
+    let h = 0.05 / nu.sqrt().max(1.0);
+    trapezoid(|s: f64| (nu * s - s.exp() - scale).exp(), peak, h, None).ln() + scale
+}
+
+/// One term `A sin(2π n (x - x0) + φ)` of a harmonic profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    /// Spatial frequency `n` [cycles/m].
+    pub cycles_per_m: f64,
+    /// Amplitude `A` [m].
+    pub amplitude_m: f64,
+    /// Phase `φ` [rad] at the start.
+    pub phase_rad: f64,
+}
+
+/// Harmonics in structure-of-arrays form, padded with silent terms to a multiple of
+/// [`LANES`] so that sums run in lanes in a fixed order.
+#[derive(Debug, Clone, PartialEq)]
+struct Terms {
+    /// `κ = 2π n` [rad/m].
+    kappa: Vec<f64>,
+    /// `A` [m].
+    a: Vec<f64>,
+    /// `A κ`.
+    a_k: Vec<f64>,
+    /// `-A κ²`.
+    a_kk: Vec<f64>,
+    /// `φ` [rad].
+    phase: Vec<f64>,
+}
+
+impl Terms {
+    fn new(h: &[Harmonic]) -> Self {
+        let len = h.len().div_ceil(LANES) * LANES;
+        let mut t = Terms {
+            kappa: vec![0.0; len],
+            a: vec![0.0; len],
+            a_k: vec![0.0; len],
+            a_kk: vec![0.0; len],
+            phase: vec![0.0; len],
+        };
+        for (i, h) in h.iter().enumerate() {
+            let k = std::f64::consts::TAU * h.cycles_per_m;
+            t.kappa[i] = k;
+            t.a[i] = h.amplitude_m;
+            t.a_k[i] = h.amplitude_m * k;
+            t.a_kk[i] = -h.amplitude_m * k * k;
+            t.phase[i] = h.phase_rad;
+        }
+        t
+    }
+
+    /// `(Σ A sin, Σ A κ cos, -Σ A κ² sin)` of the given `(sin, cos)` per term, lane by lane
+    /// in the order of [`tabulate`], so that node 0 of a table is these sums exactly.
+    fn sums(&self, s: &[f64], c: &[f64]) -> [f64; 3] {
+        let mut acc = [[0.0f64; LANES]; 3];
+        for g in (0..self.a.len()).step_by(LANES) {
+            for l in 0..LANES {
+                acc[0][l] += self.a[g + l] * s[g + l];
+                acc[1][l] += self.a_k[g + l] * c[g + l];
+                acc[2][l] += self.a_kk[g + l] * s[g + l];
+            }
+        }
+        acc.map(lane_sum)
+    }
+
+    /// The sums at distance `u` [m] past the start, each term by `sin_cos`.
+    fn sums_at(&self, u: f64) -> [f64; 3] {
+        let (s, c): (Vec<f64>, Vec<f64>) = self
+            .kappa
+            .iter()
+            .zip(&self.phase)
+            .map(|(&k, &p)| sin_cos(k * u + p))
+            .unzip();
+        self.sums(&s, &c)
+    }
+}
+
+/// A sum of harmonics from a start distance, tabulated for fast evaluation (see the module
+/// documentation): `z(x) = Σ A_k [sin(2π n_k (x - x0) + φ_k) - sin φ_k]` for `x >= x0`, 0
+/// before.
+#[derive(Clone, PartialEq)]
+pub struct HarmonicProfile {
+    harmonics: Vec<Harmonic>,
+    terms: Terms,
+    start_m: f64,
+    /// `Σ A_k sin φ_k` [m], subtracted so that the profile starts at zero.
+    offset_m: f64,
+    /// Grid step `h` [m] and its inverse.
+    grid_m: f64,
+    inv_grid: f64,
+    /// `(z, z' h, z'' h²)` at the nodes `x0 + j h`, `z` with the offset subtracted.
+    table: Vec<[f64; 3]>,
+    min_wavelength_m: f64,
+}
+
+impl HarmonicProfile {
+    /// The profile of `harmonics` from `start_m`, tabulated over `length_m` [m] (at most
+    /// [`MAX_TABLE_NODES`] nodes). Errors name `cycles_per_m` (finite, positive),
+    /// `amplitude_m` or `phase_rad` (finite), `start_m` or `length_m`.
+    pub fn new(harmonics: &[Harmonic], start_m: f64, length_m: f64) -> Result<Self, ParamError> {
+        let bad = |name, value, expected| {
+            Err(ParamError::Setting {
+                name,
+                value,
+                expected,
+            })
+        };
+        for h in harmonics {
+            if !(h.cycles_per_m.is_finite() && h.cycles_per_m > 0.0) {
+                return bad(
+                    "cycles_per_m",
+                    h.cycles_per_m,
+                    "a finite spatial frequency greater than zero",
+                );
+            }
+            if !h.amplitude_m.is_finite() {
+                return bad("amplitude_m", h.amplitude_m, "a finite amplitude in metres");
+            }
+            if !h.phase_rad.is_finite() {
+                return bad("phase_rad", h.phase_rad, "a finite phase in radians");
+            }
+        }
+        if !start_m.is_finite() {
+            return bad("start_m", start_m, "a finite distance in metres");
+        }
+        if !(length_m.is_finite() && length_m >= 0.0) {
+            return bad(
+                "length_m",
+                length_m,
+                "a finite length of road to tabulate, zero or more metres",
+            );
+        }
+        Ok(Self::tabulated(harmonics, start_m, length_m))
+    }
+
+    fn tabulated(harmonics: &[Harmonic], start_m: f64, length_m: f64) -> Self {
+        let terms = Terms::new(harmonics);
+        let n_max = harmonics.iter().map(|h| h.cycles_per_m).fold(0.0, f64::max);
+        let min_wavelength_m = if n_max > 0.0 {
+            1.0 / n_max
+        } else {
+            f64::INFINITY
+        };
+        let grid_m = if n_max > 0.0 {
+            min_wavelength_m / NODES_PER_WAVELENGTH
+        } else {
+            1.0
+        };
+        let offset_m = terms.sums_at(0.0)[0];
+        let nodes = if length_m > 0.0 {
+            ((length_m / grid_m).ceil() as usize + 1).min(MAX_TABLE_NODES)
+        } else {
+            0
+        };
+        let table = tabulate(&terms, grid_m, nodes, offset_m);
+        Self {
+            harmonics: harmonics.to_vec(),
+            terms,
+            start_m,
+            offset_m,
+            grid_m,
+            inv_grid: 1.0 / grid_m,
+            table,
+            min_wavelength_m,
+        }
+    }
+
+    /// The harmonics, in order.
+    pub fn harmonics(&self) -> &[Harmonic] {
+        &self.harmonics
+    }
+
+    /// Step of the table [m].
+    pub fn grid_m(&self) -> f64 {
+        self.grid_m
+    }
+
+    /// End of the table [m]: past it the profile is summed directly.
+    pub fn table_end_m(&self) -> f64 {
+        self.start_m + self.table.len().saturating_sub(1) as f64 * self.grid_m
+    }
+
+    /// Height [m], slope and curvature [1/m] at `x_m >= x0`, summed term by term (no table).
+    pub fn exact(&self, x_m: f64) -> (f64, f64, f64) {
+        let [z, dz, ddz] = self.terms.sums_at(x_m - self.start_m);
+        (z - self.offset_m, dz, ddz)
+    }
+}
+
+impl std::fmt::Debug for HarmonicProfile {
+    // The table runs to megabytes: show its size, not its content.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HarmonicProfile")
+            .field("harmonics", &self.harmonics.len())
+            .field("start_m", &self.start_m)
+            .field("offset_m", &self.offset_m)
+            .field("grid_m", &self.grid_m)
+            .field("table_nodes", &self.table.len())
+            .field("min_wavelength_m", &self.min_wavelength_m)
+            .finish()
+    }
+}
+
+/// Harmonics summed together in the table, in independent lanes.
+const LANES: usize = 8;
+
+/// The table `(z - offset, z' h, z'' h²)` at `nodes` nodes `j h`, and the raw height sum at
+/// node 0 (the offset, when `offset_m` is `None`).
+///
+/// Nodes come in blocks of [`RESEED_EVERY`]; within a block, each group of [`LANES`]
+/// harmonics starts from an exact `sin_cos` and is rotated from node to node while it is
+/// added into per-node, per-lane sums (a group's state stays in registers, the block's sums
+/// in L1). A node's value is the sum of its lanes in a fixed order, so the table is the same
+/// bits however long it is and on whatever CPU.
+fn tabulate(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { tabulate_avx2(terms, h, nodes, offset_m) };
+    }
+    tabulate_impl(terms, h, nodes, offset_m)
+}
+
+/// [`tabulate`] built for AVX2: the same IEEE operations in the same order (Rust never fuses
+/// `a * b + c`), in wider registers, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tabulate_avx2(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
+    tabulate_impl(terms, h, nodes, offset_m)
+}
+
+#[inline(always)]
+fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
+    let len = terms.kappa.len();
+    debug_assert!(len.is_multiple_of(LANES));
+    let rot: Vec<(f64, f64)> = terms.kappa.iter().map(|&k| sin_cos(k * h)).collect();
+    let mut table = Vec::with_capacity(nodes);
+    let mut acc = vec![[[0.0f64; LANES]; 3]; RESEED_EVERY];
+    for first in (0..nodes).step_by(RESEED_EVERY) {
+        let count = RESEED_EVERY.min(nodes - first);
+        let acc = &mut acc[..count];
+        acc.iter_mut().for_each(|a| *a = [[0.0; LANES]; 3]);
+        let u0 = first as f64 * h;
+        for g in (0..len).step_by(LANES) {
+            let lane = |v: &[f64]| -> [f64; LANES] { std::array::from_fn(|l| v[g + l]) };
+            let (a, ak, akk) = (lane(&terms.a), lane(&terms.a_k), lane(&terms.a_kk));
+            let sd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].0);
+            let cd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].1);
+            let mut s = [0.0; LANES];
+            let mut c = [0.0; LANES];
+            for l in 0..LANES {
+                (s[l], c[l]) = sin_cos(terms.kappa[g + l] * u0 + terms.phase[g + l]);
+            }
+            for node in acc.iter_mut() {
+                for l in 0..LANES {
+                    node[0][l] += a[l] * s[l];
+                    node[1][l] += ak[l] * c[l];
+                    node[2][l] += akk[l] * s[l];
+                    let (s0, c0) = (s[l], c[l]);
+                    s[l] = s0 * cd[l] + c0 * sd[l];
+                    c[l] = c0 * cd[l] - s0 * sd[l];
+                }
+            }
+        }
+        for node in acc.iter() {
+            let [z, dz, ddz] = node.map(lane_sum);
+            table.push([z - offset_m, dz * h, ddz * h * h]);
+        }
+    }
+    table
+}
+
+/// The sum of the lanes in a fixed pairwise order.
+#[inline(always)]
+fn lane_sum(v: [f64; LANES]) -> f64 {
+    ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+}
+
+impl Profile for HarmonicProfile {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        if before(x_m, self.start_m, side) {
+            return (0.0, 0.0);
+        }
+        let u = (x_m - self.start_m) * self.inv_grid;
+        let last = self.table.len().saturating_sub(1);
+        let in_table = u < last as f64 || (u == last as f64 && side == Side::Before && last > 0);
+        if !in_table {
+            let (z, dz, _) = self.exact(x_m);
+            return (z, dz);
+        }
+        let i = (u as usize).min(last - 1);
+        let t = u - i as f64;
+        let [p0, m0, a0] = self.table[i];
+        let [p1, m1, a1] = self.table[i + 1];
+        // Quintic Hermite in Taylor form on [0, 1]: values, slopes and curvatures match at
+        // both ends.
+        let d = p1 - p0;
+        let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
+        let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
+        let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
+        let c2 = 0.5 * a0;
+        let z = p0 + t * (m0 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
+        let dz = m0 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)));
+        (z, dz * self.inv_grid)
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        push_in(out, self.start_m, from_m, to_m);
+        if self.table.len() > 1 {
+            push_in(out, self.table_end_m(), from_m, to_m);
+        }
+    }
+
+    fn zero_before_m(&self) -> f64 {
+        self.start_m
+    }
+
+    fn min_wavelength_m(&self) -> f64 {
+        self.min_wavelength_m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// In-place radix-2 FFT of `(re, im)`, length a power of two.
+    fn fft(re: &mut [f64], im: &mut [f64]) {
+        let n = re.len();
+        let mut j = 0;
+        for i in 1..n {
+            let mut bit = n >> 1;
+            while j & bit != 0 {
+                j ^= bit;
+                bit >>= 1;
+            }
+            j |= bit;
+            if i < j {
+                re.swap(i, j);
+                im.swap(i, j);
+            }
+        }
+        let mut len = 2;
+        while len <= n {
+            let w = -std::f64::consts::TAU / len as f64;
+            for start in (0..n).step_by(len) {
+                for k in 0..len / 2 {
+                    let (ws, wc) = (w * k as f64).sin_cos();
+                    let (a, b) = (start + k, start + k + len / 2);
+                    let tr = re[b] * wc - im[b] * ws;
+                    let ti = re[b] * ws + im[b] * wc;
+                    re[b] = re[a] - tr;
+                    im[b] = im[a] - ti;
+                    re[a] += tr;
+                    im[a] += ti;
+                }
+            }
+            len <<= 1;
+        }
+    }
+
+    const DX: f64 = 0.05;
+    const SEG: usize = 2048;
+
+    /// Welch estimates, Hann window, 50 % overlap, segment mean removed: one-sided auto
+    /// spectra of `a` and `b` [m^3] and the real part of their cross-spectrum, at the
+    /// frequencies `m / (SEG DX)`, `m = 0 .. SEG / 2`.
+    fn welch(a: &[f64], b: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let w: Vec<f64> = (0..SEG)
+            .map(|i| 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / SEG as f64).cos())
+            .collect();
+        let u: f64 = w.iter().map(|w| w * w).sum();
+        let (mut gaa, mut gbb, mut gab) =
+            (vec![0.0; SEG / 2], vec![0.0; SEG / 2], vec![0.0; SEG / 2]);
+        let mut count = 0;
+        let mut start = 0;
+        while start + SEG <= a.len() {
+            let spec = |x: &[f64]| {
+                let mean = x.iter().sum::<f64>() / SEG as f64;
+                let mut re: Vec<f64> = x.iter().zip(&w).map(|(x, w)| (x - mean) * w).collect();
+                let mut im = vec![0.0; SEG];
+                fft(&mut re, &mut im);
+                (re, im)
+            };
+            let (ar, ai) = spec(&a[start..start + SEG]);
+            let (br, bi) = spec(&b[start..start + SEG]);
+            for m in 0..SEG / 2 {
+                let k = 2.0 * DX / u;
+                gaa[m] += k * (ar[m] * ar[m] + ai[m] * ai[m]);
+                gbb[m] += k * (br[m] * br[m] + bi[m] * bi[m]);
+                gab[m] += k * (ar[m] * br[m] + ai[m] * bi[m]);
+            }
+            count += 1;
+            start += SEG / 2;
+        }
+        for g in [&mut gaa, &mut gbb, &mut gab] {
+            g.iter_mut().for_each(|v| *v /= count as f64);
+        }
+        (gaa, gbb, gab)
+    }
+
+    fn samples(p: &dyn Profile, from_m: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| p.eval(from_m + i as f64 * DX, Side::After).0)
+            .collect()
+    }
+
+    /// Least-squares fit of `ln G = ln Gd(n0) - w ln(n / n0)` over `[lo, hi]` cycles/m:
+    /// `(Gd(n0), w)`.
+    fn fit(g: &[f64], lo: f64, hi: f64) -> (f64, f64) {
+        let df = 1.0 / (SEG as f64 * DX);
+        let pts: Vec<(f64, f64)> = (1..g.len())
+            .map(|m| (m as f64 * df, g[m]))
+            .filter(|&(n, _)| n >= lo && n <= hi)
+            .map(|(n, g)| ((n / N0_CYCLES_PER_M).ln(), g.ln()))
+            .collect();
+        let k = pts.len() as f64;
+        let (mx, my) = pts
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / k, b + y / k));
+        let sxy: f64 = pts.iter().map(|(x, y)| (x - mx) * (y - my)).sum();
+        let sxx: f64 = pts.iter().map(|(x, _)| (x - mx) * (x - mx)).sum();
+        let slope = sxy / sxx;
+        ((my - slope * mx).exp(), -slope)
+    }
+
+    /// Welch PSD over 1000 m at 0.05 m, averaged over 8 seeds, fitted over 0.05 .. 2
+    /// cycles/m: `Gd(n0)` within 10 % and `w` within 2 ± 0.1.
+    fn psd_fits(class: IsoClass) {
+        let road = Iso8608::class(class);
+        let n = 20_000;
+        let mut avg = vec![0.0; SEG / 2];
+        let seeds = 8;
+        // Eight seeds of its own per class: independent evidence for each.
+        for seed in (class as u64 * seeds)..(class as u64 + 1) * seeds {
+            let (p, _) = road.tracks(seed, n as f64 * DX).unwrap();
+            let z = samples(&p, 0.0, n);
+            let (g, _, _) = welch(&z, &z);
+            for (a, g) in avg.iter_mut().zip(g) {
+                *a += g / seeds as f64;
+            }
+        }
+        let (gd, w) = fit(&avg, 0.05, 2.0);
+        let rel = gd / class.gd_n0_m3() - 1.0;
+        // Printed for the record (`cargo test -- --nocapture`).
+        #[allow(clippy::print_stdout)]
+        {
+            println!(
+                "class {}: Gd(n0) fit {gd:.4e} m^3 ({:+.2} %), w fit {w:.4}",
+                class.letter(),
+                100.0 * rel
+            );
+        }
+        assert!(rel.abs() < 0.10, "class {}: Gd(n0) {gd:e}", class.letter());
+        assert!((w - 2.0).abs() < 0.1, "class {}: w {w}", class.letter());
+    }
+
+    #[test]
+    fn psd_of_class_a() {
+        psd_fits(IsoClass::A);
+    }
+    #[test]
+    fn psd_of_class_b() {
+        psd_fits(IsoClass::B);
+    }
+    #[test]
+    fn psd_of_class_c() {
+        psd_fits(IsoClass::C);
+    }
+    #[test]
+    fn psd_of_class_d() {
+        psd_fits(IsoClass::D);
+    }
+    #[test]
+    fn psd_of_class_e() {
+        psd_fits(IsoClass::E);
+    }
+    #[test]
+    fn psd_of_class_f() {
+        psd_fits(IsoClass::F);
+    }
+    #[test]
+    fn psd_of_class_g() {
+        psd_fits(IsoClass::G);
+    }
+    #[test]
+    fn psd_of_class_h() {
+        psd_fits(IsoClass::H);
+    }
+
+    #[test]
+    fn class_values_follow_iso_8608() {
+        let want = [
+            16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0,
+        ];
+        for (c, w) in IsoClass::ALL.iter().zip(want) {
+            assert_eq!(c.gd_n0_m3(), w * 1e-6);
+        }
+        let r = Iso8608::class(IsoClass::C);
+        assert_eq!(r.gd_m3(0.1), 256e-6);
+        assert!((r.gd_m3(1.0) - 2.56e-6).abs() < 1e-18);
+    }
+
+    #[test]
+    fn a_seed_gives_one_profile_bit_for_bit() {
+        let road = Iso8608 {
+            tracks: TrackCorrelation::Independent,
+            start_m: 3.0,
+            ..Iso8608::class(IsoClass::D)
+        };
+        let (a, ar) = road.tracks(42, 50.0).unwrap();
+        let (b, br) = road.tracks(42, 80.0).unwrap();
+        let (c, _) = road.tracks(43, 50.0).unwrap();
+        let (ar, br) = (ar.unwrap(), br.unwrap());
+        let mut differs = 0;
+        for i in 0..5000 {
+            let x = 3.0 + i as f64 * 0.00997;
+            assert_eq!(a.eval(x, Side::After), b.eval(x, Side::After), "at {x}");
+            assert_eq!(ar.eval(x, Side::After), br.eval(x, Side::After), "at {x}");
+            if a.eval(x, Side::After) != c.eval(x, Side::After) {
+                differs += 1;
+            }
+        }
+        assert!(differs > 4990, "{differs}");
+        assert_eq!(a.harmonics(), b.harmonics());
+        assert_ne!(a.harmonics(), ar.harmonics());
+        // The left track is the same whatever the right track's model.
+        let (same, none) = Iso8608 {
+            tracks: TrackCorrelation::Identical,
+            ..road
+        }
+        .tracks(42, 50.0)
+        .unwrap();
+        assert!(none.is_none());
+        assert_eq!(same, a);
+        // Pinned: a change to the generator would change every stored road. Phases are pure
+        // IEEE arithmetic on the generator's output; frequencies and heights also go through
+        // the platform's `exp` and `ln`, so they are pinned to a relative 1e-12.
+        let close = |got: f64, bits: u64| {
+            let want = f64::from_bits(bits);
+            assert!((got / want - 1.0).abs() < 1e-12, "{got} vs {want}");
+        };
+        let (first, last) = (a.harmonics()[0], a.harmonics()[999]);
+        assert_eq!(first.phase_rad.to_bits(), 0x3ff01371340ddce0);
+        assert_eq!(last.phase_rad.to_bits(), 0x3fee192cac4b8679);
+        close(first.cycles_per_m, 0x3f8495d4732f8365);
+        close(first.amplitude_m, 0x3f6eb52b28dc384c);
+        close(last.cycles_per_m, 0x4023ff4d1f27cd91);
+        close(last.amplitude_m, 0x3f1f215a41bb434a);
+        close(a.eval(10.0, Side::After).0, 0xbf862ddde7c0625a);
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_table_has_the_portable_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let (p, _) = Iso8608::class(IsoClass::C).tracks(5, 30.0).unwrap();
+        let portable = tabulate_impl(&p.terms, p.grid_m, p.table.len(), p.offset_m);
+        assert_eq!(portable, p.table);
+    }
+
+    #[test]
+    fn starts_at_zero_with_its_kinks_declared() {
+        let road = Iso8608 {
+            start_m: 5.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (p, _) = road.tracks(1, 20.0).unwrap();
+        assert_eq!(p.eval(5.0, Side::Before), (0.0, 0.0));
+        let (z, dz) = p.eval(5.0, Side::After);
+        assert_eq!(z, 0.0);
+        assert!(dz != 0.0);
+        assert_eq!(p.eval(4.0, Side::After), (0.0, 0.0));
+        let mut k = vec![];
+        p.kinks(f64::NEG_INFINITY, 1e9, &mut k);
+        assert_eq!(k, [5.0, p.table_end_m()]);
+        assert!(p.table_end_m() >= 25.0 && p.table_end_m() < 25.0 + p.grid_m() * 1.5);
+        assert_eq!(p.zero_before_m(), 5.0);
+        let n_max = p
+            .harmonics()
+            .iter()
+            .map(|h| h.cycles_per_m)
+            .fold(0.0, f64::max);
+        assert!(n_max <= 10.0 && n_max > 9.9);
+        assert_eq!(p.min_wavelength_m(), 1.0 / n_max);
+        // Past the table the profile is summed directly, continuous to rounding.
+        let end = p.table_end_m();
+        let (zb, db) = p.eval(end, Side::Before);
+        let (za, da) = p.eval(end, Side::After);
+        assert!(
+            (zb - za).abs() < 1e-9 && (db - da).abs() < 1e-6,
+            "{zb} {za} {db} {da}"
+        );
+        let (z, _) = p.eval(end + 3.3, Side::After);
+        assert_eq!(z, p.exact(end + 3.3).0);
+    }
+
+    /// Accuracy of the table against the exact sum, in units of the profile's RMS height
+    /// and slope; printed for the record.
+    #[test]
+    fn table_matches_the_exact_sum() {
+        let road = Iso8608::class(IsoClass::C);
+        let (p, _) = road.tracks(7, 100.0).unwrap();
+        let (mut ez, mut ed, mut rz, mut rd) = (0.0f64, 0.0f64, 0.0, 0.0);
+        let n = 20_000;
+        for i in 0..n {
+            // Off-grid points spread over the cells.
+            let x = 0.5 + i as f64 * 0.004_987_3;
+            let (z, dz) = p.eval(x, Side::After);
+            let (zx, dzx, _) = p.exact(x);
+            ez = ez.max((z - zx).abs());
+            ed = ed.max((dz - dzx).abs());
+            rz += zx * zx / n as f64;
+            rd += dzx * dzx / n as f64;
+        }
+        let (rz, rd) = (rz.sqrt(), rd.sqrt());
+        #[allow(clippy::print_stdout)]
+        {
+            println!(
+                "table error: height {ez:.2e} m ({:.1e} of RMS {rz:.3e} m), slope {ed:.2e} ({:.1e} of RMS {rd:.3e})",
+                ez / rz,
+                ed / rd
+            );
+        }
+        assert!(ez < 1e-6 * rz, "{ez:e} vs RMS {rz:e}");
+        assert!(ed < 1e-4 * rd, "{ed:e} vs RMS {rd:e}");
+        // The variance is that of the spectrum: ∫ Gd = Gd(n0) n0² (1/lo - 1/hi).
+        let var = 256e-6 * 0.01 * (1.0 / 0.01 - 1.0 / 10.0);
+        let total: f64 = p
+            .harmonics()
+            .iter()
+            .map(|h| h.amplitude_m.powi(2) / 2.0)
+            .sum();
+        assert!((total / var - 1.0).abs() < 0.02, "{total} vs {var}");
+    }
+
+    #[test]
+    fn isotropic_coherence_has_its_closed_forms() {
+        // w = 1: exp(-ξ); w = 2: ξ K_1(ξ), K_1(1) = 0.601907230197234574737540.
+        for xi in [0.01, 0.3, 1.0, 2.5, 10.0] {
+            assert!((matern(xi, 0.5) - (-xi).exp()).abs() < 1e-12, "{xi}");
+        }
+        assert!((matern(1.0, 1.0) - 0.601_907_230_197_234_6).abs() < 1e-12);
+        assert!((ln_gamma(0.5) - 0.5 * std::f64::consts::PI.ln()).abs() < 1e-13);
+        assert!((ln_gamma(1.75) - (-0.084_401_121_020_485_55f64)).abs() < 1e-12);
+        assert!((ln_gamma(4.0) - 6.0f64.ln()).abs() < 1e-12);
+        assert_eq!(matern(0.0, 1.0), 1.0);
+        let c = Coherence::Isotropic { track_width_m: 1.8 };
+        let mut last = 1.0;
+        for i in 0..100 {
+            let g = c.gamma(0.001 * 1.1f64.powi(i), 2.0);
+            assert!(g <= last && (0.0..=1.0).contains(&g));
+            last = g;
+        }
+        assert!(last < 1e-6);
+    }
+
+    #[test]
+    fn correlated_tracks_have_the_model_coherence() {
+        let b = 1.8;
+        let coherence = Coherence::Isotropic { track_width_m: b };
+        let road = Iso8608 {
+            tracks: TrackCorrelation::Correlated(coherence),
+            ..Iso8608::class(IsoClass::C)
+        };
+        let n = 20_000;
+        let (mut gll, mut grr, mut glr) =
+            (vec![0.0; SEG / 2], vec![0.0; SEG / 2], vec![0.0; SEG / 2]);
+        for seed in 100..116 {
+            let (l, r) = road.tracks(seed, n as f64 * DX).unwrap();
+            let (zl, zr) = (samples(&l, 0.0, n), samples(&r.unwrap(), 0.0, n));
+            let (a, b, c) = welch(&zl, &zr);
+            for m in 0..SEG / 2 {
+                gll[m] += a[m];
+                grr[m] += b[m];
+                glr[m] += c[m];
+            }
+        }
+        let df = 1.0 / (SEG as f64 * DX);
+        for n_want in [0.03, 0.06, 0.1, 0.2, 0.4] {
+            let m = (n_want / df).round() as usize;
+            // Average a few bins (5 % of the frequency either side) for a steadier estimate.
+            let (mut ll, mut rr, mut lr) = (0.0, 0.0, 0.0);
+            let w = (m / 20).max(1);
+            for k in m - w..=m + w {
+                ll += gll[k];
+                rr += grr[k];
+                lr += glr[k];
+            }
+            let got = lr / (ll * rr).sqrt();
+            let want = coherence.gamma(m as f64 * df, 2.0);
+            #[allow(clippy::print_stdout)]
+            {
+                println!(
+                    "coherence at {:.3} cycles/m: {got:.3} (model {want:.3})",
+                    m as f64 * df
+                );
+            }
+            assert!((got - want).abs() < 0.1, "at {n_want}: {got} vs {want}");
+            assert!(
+                (rr / ll - 1.0).abs() < 0.3,
+                "right spectrum at {n_want}: {}",
+                rr / ll
+            );
+        }
+    }
+
+    #[test]
+    fn harmonic_profiles_check_their_terms() {
+        let ok = Harmonic {
+            cycles_per_m: 1.0,
+            amplitude_m: 0.01,
+            phase_rad: 0.3,
+        };
+        let name =
+            |h: Harmonic, start: f64, len: f64| match HarmonicProfile::new(&[ok, h], start, len) {
+                Err(ParamError::Setting { name, .. }) => name,
+                other => panic!("{other:?}"),
+            };
+        assert_eq!(
+            name(
+                Harmonic {
+                    cycles_per_m: 0.0,
+                    ..ok
+                },
+                0.0,
+                1.0
+            ),
+            "cycles_per_m"
+        );
+        assert_eq!(
+            name(
+                Harmonic {
+                    amplitude_m: f64::NAN,
+                    ..ok
+                },
+                0.0,
+                1.0
+            ),
+            "amplitude_m"
+        );
+        assert_eq!(
+            name(
+                Harmonic {
+                    phase_rad: f64::INFINITY,
+                    ..ok
+                },
+                0.0,
+                1.0
+            ),
+            "phase_rad"
+        );
+        assert_eq!(name(ok, f64::NAN, 1.0), "start_m");
+        assert_eq!(name(ok, 0.0, -1.0), "length_m");
+        // One harmonic: the table follows the sine it is, within the quintic Hermite bound
+        // (2π h / λ)^6 / 46080 = 1.3e-6 of its amplitude at 10 nodes per wavelength.
+        let p = HarmonicProfile::new(&[ok], 2.0, 10.0).unwrap();
+        assert_eq!(p.grid_m(), 0.1);
+        for i in 0..1000 {
+            let x = 2.0 + i as f64 * 0.009_73;
+            let want = 0.01 * ((std::f64::consts::TAU * (x - 2.0) + 0.3).sin() - 0.3f64.sin());
+            assert!(
+                (p.eval(x, Side::After).0 - want).abs() < 1.3e-6 * 0.01,
+                "{x}"
+            );
+            assert!((p.exact(x).0 - want).abs() < 1e-15, "{x}");
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let name = |r: Iso8608| match r.validate().unwrap_err() {
+            ParamError::Setting { name, .. } => name,
+            other => panic!("{other:?}"),
+        };
+        let c = Iso8608::class(IsoClass::B);
+        assert_eq!(name(Iso8608 { gd_n0_m3: 0.0, ..c }), "gd_n0_m3");
+        assert_eq!(
+            name(Iso8608 {
+                exponent: f64::NAN,
+                ..c
+            }),
+            "exponent"
+        );
+        assert_eq!(
+            name(Iso8608 {
+                band_cycles_per_m: [0.0, 1.0],
+                ..c
+            }),
+            "band_cycles_per_m[0]"
+        );
+        assert_eq!(
+            name(Iso8608 {
+                band_cycles_per_m: [1.0, 1.0],
+                ..c
+            }),
+            "band_cycles_per_m[1]"
+        );
+        assert_eq!(name(Iso8608 { harmonics: 0, ..c }), "harmonics");
+        assert_eq!(
+            name(Iso8608 {
+                tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+                    track_width_m: -1.0
+                }),
+                ..c
+            }),
+            "track_width_m"
+        );
+        assert_eq!(
+            name(Iso8608 {
+                start_m: f64::NAN,
+                ..c
+            }),
+            "start_m"
+        );
+        assert!(c.tracks(0, f64::NAN).is_err());
+    }
+}

@@ -33,6 +33,8 @@ use crate::vehicle::Vehicle;
 
 /// Default step of the exponential integrator [s].
 pub const DEFAULT_STEP_S: f64 = 0.008;
+/// Stops closer than this [s] are merged: no step is shorter.
+const MIN_STEP_S: f64 = 1e-12;
 /// Default number of road interpolation nodes per step.
 pub const DEFAULT_NODES: usize = 5;
 
@@ -614,7 +616,8 @@ impl Solver {
         let theta = self.theta;
         let vinv = self.vinv;
         let mut tay = Taylor::boxed();
-        let max_events = self.settings.max_events;
+        // Every kink may legitimately switch every wheel twice.
+        let max_events = self.settings.max_events + 8 * stops.len();
         while t < t_max {
             if let Some(st) = stops.get(next_stop).copied()
                 && st.t_s <= t
@@ -652,6 +655,12 @@ impl Solver {
                 None => (t_max, None),
             };
             let remaining = t_stop - t;
+            if remaining < MIN_STEP_S && stop.is_some() {
+                // Two stops closer than rounding (e.g. front and rear kinks at times one ulp
+                // apart): move onto the next one; the state changes by O(1e-12 s) there.
+                t = t_stop;
+                continue;
+            }
             let full = remaining > h;
             let tau = if full { h } else { remaining };
             // Road inputs at the nodes.
@@ -1202,15 +1211,27 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+/// One flight of a wheel: lift-off at `t0`, touch-down at `t1` (or the end of the run).
+#[derive(Debug, Clone, Copy)]
+struct Flight {
+    t0: f64,
+    u0: f64,
+    t1: f64,
+    u1: f64,
+    /// Whether it ended with a touch-down (else at `t_max`).
+    closed: bool,
+}
+
 /// Accumulates the metrics of a run from points, intervals and events.
 pub(crate) struct Recorder {
     pub wheels: [crate::metrics::WheelMetrics; 4],
-    flight_start: [Option<f64>; 4],
+    /// Start time and location uncertainty of the flight in progress, per wheel.
+    flight_start: [Option<(f64, f64)>; 4],
     accel_sq_integral: f64,
     pub body: crate::metrics::BodyMetrics,
     pub energy: Option<EnergyAudit>,
     events: Vec<ContactEvent>,
-    flights: [Vec<(f64, f64)>; 4],
+    flights: [Vec<Flight>; 4],
     tyre: TyreLoadRecorder,
     ride: Option<RideRecorder>,
 }
@@ -1324,24 +1345,16 @@ impl Recorder {
         uncertainty_s: f64,
         wp: &WheelParams,
     ) {
-        self.events.push(ContactEvent {
-            t_s: t,
-            wheel: j,
-            lift_off,
-            uncertainty_s,
-        });
-        let w = &mut self.wheels[j];
         if lift_off {
-            w.lift_offs += 1;
-            if w.first_lift_off_s.is_none() {
-                w.first_lift_off_s = Some(t);
-            }
-            self.flight_start[j] = Some(t);
-        } else if let Some(t0) = self.flight_start[j].take() {
-            self.flights[j].push((t0, t));
-            let d = t - t0;
-            w.t_lc_s += d;
-            w.longest_flight_s = w.longest_flight_s.max(d);
+            self.flight_start[j] = Some((t, uncertainty_s));
+        } else if let Some((t0, u0)) = self.flight_start[j].take() {
+            self.flights[j].push(Flight {
+                t0,
+                u0,
+                t1: t,
+                u1: uncertainty_s,
+                closed: true,
+            });
         }
         if let Some(e) = self.energy.as_mut() {
             // Tyre spring energy: released when the wheel leaves, taken up when it lands.
@@ -1351,23 +1364,64 @@ impl Recorder {
     }
 
     pub fn finish(mut self, t_max: f64, r_static: &[f64; 4]) -> RunResult {
-        self.events
-            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
+        let mut spans: [Vec<(f64, f64)>; 4] = Default::default();
         for j in 0..4 {
-            if let Some(t0) = self.flight_start[j].take() {
-                self.flights[j].push((t0, t_max));
-                let d = t_max - t0;
-                let w = &mut self.wheels[j];
-                w.t_lc_s += d;
-                w.longest_flight_s = w.longest_flight_s.max(d);
+            if let Some((t0, u0)) = self.flight_start[j].take() {
+                self.flights[j].push(Flight {
+                    t0,
+                    u0,
+                    t1: t_max,
+                    u1: 0.0,
+                    closed: false,
+                });
+            }
+            // A flight of zero length (the wheel lifts and lands at one instant, e.g. a
+            // switch located at a road kink that the kink reverses) is no lift-off, and a
+            // contact of zero length does not end a flight.
+            let mut merged: Vec<Flight> = Vec::new();
+            for f in self.flights[j].drain(..) {
+                if f.t1 <= f.t0 && f.closed {
+                    continue;
+                }
+                match merged.last_mut() {
+                    Some(last) if last.t1 >= f.t0 => {
+                        last.t1 = f.t1;
+                        last.u1 = f.u1;
+                        last.closed = f.closed;
+                    }
+                    _ => merged.push(f),
+                }
             }
             let w = &mut self.wheels[j];
+            w.lift_offs = merged.len() as u32;
+            w.first_lift_off_s = merged.first().map(|f| f.t0);
+            w.t_lc_s = merged.iter().map(|f| f.t1 - f.t0).sum();
+            w.longest_flight_s = merged.iter().map(|f| f.t1 - f.t0).fold(0.0, f64::max);
             w.dynamic_load_coefficient = w.r_max_n / r_static[j];
+            for f in &merged {
+                self.events.push(ContactEvent {
+                    t_s: f.t0,
+                    wheel: j,
+                    lift_off: true,
+                    uncertainty_s: f.u0,
+                });
+                if f.closed {
+                    self.events.push(ContactEvent {
+                        t_s: f.t1,
+                        wheel: j,
+                        lift_off: false,
+                        uncertainty_s: f.u1,
+                    });
+                }
+            }
+            spans[j] = merged.iter().map(|f| (f.t0, f.t1)).collect();
         }
+        self.events
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
         self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
         let t_lc = self.wheels.map(|w| w.t_lc_s);
         RunResult {
-            tyre: self.tyre.finish(t_max, &t_lc, &self.flights),
+            tyre: self.tyre.finish(t_max, &t_lc, &spans),
             ride: self.ride.as_ref().map(|r| r.finish(t_max)),
             wheels: self.wheels,
             body: self.body,

@@ -205,27 +205,19 @@ fn random_road_cost() {
 }
 
 /// A linear interpolant of the same samples delivers the road's curvature as slope jumps at
-/// the samples; with the tyre damper that saw-tooth holds the wheels at the edge of contact
-/// near lift-off, and the solver gives up with contact chattering (see `road::measured`).
-/// Kept as a record of why the spline is the default; `--ignored --nocapture` prints it.
+/// the samples (a saw-tooth in the tyre force); the solver stops at every sample and the
+/// result still lands within 1e-3 s of the sine road.
 #[test]
-#[ignore = "diagnostic: prints how a linear measured copy of the sine road fails"]
-fn linear_measured_sine_chatters() {
+fn a_linearly_measured_sine_road_reproduces_its_t_lc_to_a_millisecond() {
+    let (q, l, t0, t_max) = SINE_ROAD;
     let v = 60.0 / 3.6;
-    for dx in [0.01, 0.002, 0.001] {
-        let road = measured_sine(v, dx, Interpolation::Linear);
-        let mut solver = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
-        let r = solver.simulate(&RunInput {
-            road: &road,
-            speed_m_s: v,
-            t_max_s: SINE_ROAD.3,
-        });
-        match r {
-            Ok(r) => println!(
-                "linear, every {dx} m: T_LC {:?}",
-                r.wheels.map(|w| w.t_lc_s)
-            ),
-            Err(e) => println!("linear, every {dx} m: {e}"),
+    let exact = simulate(&Road::both(Sine::new(q, l, v * t0).unwrap()), v, t_max);
+    for dx in [0.01, 0.002] {
+        let measured = simulate(&measured_sine(v, dx, Interpolation::Linear), v, t_max);
+        for j in 0..4 {
+            let (a, b) = (exact.wheels[j].t_lc_s, measured.wheels[j].t_lc_s);
+            println!("linear every {dx} m, wheel {}: {b:.6} vs {a:.6} s", j + 1);
+            assert!((a - b).abs() < 1e-3, "wheel {}: {b} vs {a}", j + 1);
         }
     }
 }

@@ -270,11 +270,11 @@ pub enum PotholeShapeFile {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InterpolationFile {
-    /// Natural cubic spline: continuous slope and curvature (the default; with the tyre's
-    /// damper a linear profile saw-tooths the tyre force at every sample).
-    #[default]
+    /// Natural cubic spline: continuous slope and curvature (with the tyre's damper a linear
+    /// profile saw-tooths the tyre force at every sample; the spline does not).
     Cubic,
-    /// Straight lines between samples.
+    /// Straight lines between samples, every sample a kink (the default, as measured).
+    #[default]
     Linear,
 }
 
@@ -361,7 +361,7 @@ pub struct RoadFile {
     /// `z_left_m`, `z_right_m`, relative to the study file's directory.
     #[serde(default)]
     pub file: Option<String>,
-    /// `measured`: `cubic` (the default) or `linear` between samples.
+    /// `measured`: `linear` (the default) or `cubic` between samples.
     #[serde(default)]
     pub interpolation: Option<InterpolationFile>,
     /// `sum`: the road objects to add, at least one.

@@ -1792,7 +1792,7 @@ mod tests {
         };
         assert_eq!(
             (data.x_m.len(), *start_m, *interpolation),
-            (801, 0.0, Interpolation::Cubic)
+            (801, 0.0, Interpolation::Linear)
         );
         assert!(!data.tracks_identical());
         let road = r.build_road();
@@ -2173,7 +2173,7 @@ mod tests {
         let (data, start, interpolation) = measured(&s);
         assert_eq!(&*data.z_left_m, &[0.0, 0.25, 0.0]);
         assert_eq!(&*data.z_right_m, &[0.0, 0.5, 0.0]);
-        assert_eq!((start, interpolation), (0.0, Interpolation::Cubic));
+        assert_eq!((start, interpolation), (0.0, Interpolation::Linear));
 
         let err = |file: &str| load(file, "").unwrap_err().to_string();
         write_parquet(

@@ -14,14 +14,14 @@
 //! - [`Interpolation::Cubic`]: the natural cubic spline through the samples (`C²`: height,
 //!   slope and curvature continuous at the samples, zero curvature at both ends).
 //!
-//! **Why cubic is offered (and preferred).** The tyre of MODEL.md has a damper, so the road
-//! reaches the wheel through its velocity `V dz_D/dx`. A linear interpolant has no curvature
-//! between samples and a slope jump at every sample: the road's curvature arrives as a
-//! saw-tooth in `Rbar_j` (jumps of `c_L V Δ(dz/dx)` at the samples, the missing `c_L V² z''`
-//! in between), which near lift-off alternates the wheel between contact and flight at every
-//! sample, however fine the sampling. The spline keeps the road velocity continuous; it
-//! reproduces the published sine road from 1 cm samples (`tests/roads.rs`), where a linear
-//! copy chatters.
+//! **Linear is the default (the data as measured); cubic is offered.** The tyre of MODEL.md has
+//! a damper, so the road reaches the wheel through its velocity `V dz_D/dx`. A linear
+//! interpolant has no curvature between samples and a slope jump at every sample: the road's
+//! curvature arrives as a saw-tooth in `Rbar_j` (jumps of `c_L V Δ(dz/dx)` at the samples, the
+//! missing `c_L V² z''` in between), which near lift-off makes the wheel leave and land at
+//! many samples. The solver stops at every sample and resolves that exactly; the spline keeps
+//! the road velocity continuous instead. Both reproduce the published sine road from 1 cm
+//! samples (`tests/roads.rs`).
 //!
 //! **Outside the samples.** Before the first sample the road is the level plane `z_D = 0` on
 //! which the vehicle starts at rest (MODEL.md section 5), so a first sample off zero is a step
@@ -85,10 +85,10 @@ pub enum MeasuredError {
 /// How a measured profile runs between its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Interpolation {
-    /// Straight lines: the slope jumps at every sample.
-    Linear,
-    /// The natural cubic spline: continuous slope and curvature (the default).
+    /// Straight lines: the slope jumps at every sample (the default).
     #[default]
+    Linear,
+    /// The natural cubic spline: continuous slope and curvature.
     Cubic,
 }
 

@@ -251,10 +251,9 @@ impl TyreLoadRecorder {
     ) -> [TyreLoadMetrics; 4] {
         std::array::from_fn(|j| {
             let ss_t_lc = self.window.map(|(w0, w1, cycles)| {
-                let inside: f64 = flights[j]
+                let inside = flights[j]
                     .iter()
-                    .map(|&(a, b)| (b.min(w1) - a.max(w0)).max(0.0))
-                    .sum();
+                    .fold(0.0, |acc, &(a, b)| acc + (b.min(w1) - a.max(w0)).max(0.0));
                 inside / f64::from(cycles.max(1))
             });
             TyreLoadMetrics {

@@ -309,6 +309,11 @@ impl Solver {
         &self.settings
     }
 
+    /// Changes the ride metrics of the following runs (they do not affect the propagators).
+    pub fn set_ride(&mut self, ride: Option<RideSettings>) {
+        self.settings.ride = ride;
+    }
+
     /// Static reactions `R_Dj,static` [N].
     pub fn static_wheel_loads_n(&self) -> [f64; 4] {
         self.r_static
@@ -1395,7 +1400,7 @@ impl Recorder {
             let w = &mut self.wheels[j];
             w.lift_offs = merged.len() as u32;
             w.first_lift_off_s = merged.first().map(|f| f.t0);
-            w.t_lc_s = merged.iter().map(|f| f.t1 - f.t0).sum();
+            w.t_lc_s = merged.iter().fold(0.0, |acc, f| acc + (f.t1 - f.t0));
             w.longest_flight_s = merged.iter().map(|f| f.t1 - f.t0).fold(0.0, f64::max);
             w.dynamic_load_coefficient = w.r_max_n / r_static[j];
             for f in &merged {

@@ -40,7 +40,8 @@ fn published_sine_table_within_6_ms_and_zeros_exact() {
             let want = published::sine_t_lc_s(i, j);
             let got = r.wheels[j].t_lc_s;
             if want == 0.0 {
-                assert_eq!(got, 0.0, "{kmh} km/h wheel {}", j + 1);
+                // Exactly +0.0 (not -0.0, which tables would print as such).
+                assert_eq!(got.to_bits(), 0, "{kmh} km/h wheel {}: {got}", j + 1);
                 assert_eq!(r.wheels[j].lift_offs, 0);
             } else {
                 assert!(

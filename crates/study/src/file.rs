@@ -44,6 +44,11 @@ pub struct StudyFile {
     /// classic always-in-contact linear model).
     #[serde(default)]
     pub contact: Option<ContactFile>,
+    /// Ride metrics (ISO 2631-1 `Wk`-weighted RMS, VDV, crest factor at the centre of mass and
+    /// a seat point; steady-state metrics over whole cycles of periodic roads). Absent: those
+    /// columns are null.
+    #[serde(default)]
+    pub ride: Option<RideFile>,
     /// Blocks of runs, expanded in order. No sweep (or an empty list) means one run: the base.
     #[serde(default)]
     pub sweep: Vec<BlockFile>,
@@ -264,6 +269,26 @@ pub enum PotholeShapeFile {
     Rectangular,
     /// A smooth dip `-d/2 (1 - cos(2 pi u / L))`.
     Cosine,
+}
+
+/// Ride metrics of a study.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RideFile {
+    /// Seat point ahead of the body centre of mass [m] (default 0).
+    #[serde(default)]
+    pub seat_x_m: f64,
+    /// Seat point to the left of the body centre of mass [m] (default 0).
+    #[serde(default)]
+    pub seat_y_m: f64,
+    /// Periodic (sine) roads: steady-state metrics start this long after the last wheel
+    /// meets the road [s] (default 2) and cover whole road cycles up to `t_max_s`.
+    #[serde(default = "default_settle_s")]
+    pub settle_s: f64,
+}
+
+fn default_settle_s() -> f64 {
+    2.0
 }
 
 /// How a measured profile runs between its samples.

@@ -650,7 +650,7 @@ fn describe_changes(old: &serde_json::Value, new: &serde_json::Value) -> String 
 /// Solvers of one worker thread, by vehicle; a handful, since most studies vary few vehicles.
 #[derive(Default)]
 struct SolverCache {
-    solvers: Vec<([u64; 19], Solver)>,
+    solvers: Vec<(([u64; 19], Settings), Solver)>,
 }
 
 const SOLVER_CACHE_SIZE: usize = 8;
@@ -664,16 +664,19 @@ fn vehicle_key(v: &Vehicle) -> [u64; 19] {
 }
 
 impl SolverCache {
-    fn get(&mut self, v: &Vehicle) -> Result<&mut Solver, ridesweep_core::SolveError> {
-        let key = vehicle_key(v);
+    fn get(
+        &mut self,
+        v: &Vehicle,
+        settings: &Settings,
+    ) -> Result<&mut Solver, ridesweep_core::SolveError> {
+        let key = (vehicle_key(v), *settings);
         let at = match self.solvers.iter().position(|(k, _)| *k == key) {
             Some(i) => i,
             None => {
                 if self.solvers.len() >= SOLVER_CACHE_SIZE {
                     self.solvers.remove(0);
                 }
-                self.solvers
-                    .push((key, Solver::new(v, Settings::default())?));
+                self.solvers.push((key, Solver::new(v, *settings)?));
                 self.solvers.len() - 1
             }
         };
@@ -736,7 +739,19 @@ impl<'a> Executor<'a> {
             if self.faults.fail.contains(&run_id) {
                 return Err(format!("injected failure in run {run_id}"));
             }
-            let solver = cache.get(&spec.vehicle).map_err(|e| e.to_string())?;
+            // Propagators depend on the vehicle and the integration settings only; the ride
+            // window changes from run to run and is set per run.
+            let settings = spec.settings();
+            let solver = cache
+                .get(
+                    &spec.vehicle,
+                    &Settings {
+                        ride: None,
+                        ..settings
+                    },
+                )
+                .map_err(|e| e.to_string())?;
+            solver.set_ride(settings.ride);
             let road = spec.build_road();
             let input = RunInput {
                 road: &road,

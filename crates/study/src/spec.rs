@@ -37,6 +37,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use ridesweep_core::ride::RideSettings;
 use ridesweep_core::road::SplitMix64;
 use ridesweep_core::road::iso8608::{DEFAULT_BAND_CYCLES_PER_M, DEFAULT_HARMONICS, MAX_HARMONICS};
 use ridesweep_core::solver::ContactModel;
@@ -144,6 +145,7 @@ struct Params {
     road: Vec<Node>,
     vehicle: Vehicle,
     contact: ContactModel,
+    ride: Option<crate::file::RideFile>,
 }
 
 /// A value that fails validation: the key it sits at and the core's verdict.
@@ -306,6 +308,17 @@ impl Params {
             data,
         };
         let road = self.road_spec(0, RoadAt::top(Level::Both, Field::Amplitude), &run)?;
+        let ride = self.ride.map(|r| RideSettings {
+            seat_x_m: r.seat_x_m,
+            seat_y_m: r.seat_y_m,
+            window: steady_window(
+                &road,
+                speed_m_s,
+                t_max_s,
+                self.vehicle.wheelbase_m(),
+                r.settle_s,
+            ),
+        });
         Ok(RunSpec {
             run_id,
             axis_values,
@@ -314,6 +327,7 @@ impl Params {
             speed_m_s,
             t_max_s,
             contact: self.contact,
+            ride,
             given_kmh,
         })
     }
@@ -706,6 +720,8 @@ pub struct RunSpec {
     pub t_max_s: f64,
     /// How the tyres meet the road (the study's `contact`).
     pub contact: ContactModel,
+    /// Ride metrics to compute (the study's `ride`), with this run's steady-state window.
+    pub ride: Option<RideSettings>,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     given_kmh: Option<f64>,
 }
@@ -717,10 +733,12 @@ impl RunSpec {
         self.road.build()
     }
 
-    /// Solver settings for this run: the defaults with this run's contact model.
+    /// Solver settings for this run: the defaults with this run's contact model and ride
+    /// metrics.
     pub fn settings(&self) -> Settings {
         Settings {
             contact: self.contact,
+            ride: self.ride,
             ..Settings::default()
         }
     }
@@ -1073,8 +1091,36 @@ fn base_params(
         road: loader.nodes,
         vehicle,
         contact,
+        ride: study.ride,
     };
     Ok((params, loader.data))
+}
+
+/// The steady-state window of a periodic road: whole cycles from `settle_s` after the last
+/// wheel meets a sine road (both tracks the same wavelength) up to `t_max_s`; `None` for other
+/// roads or when not one cycle fits.
+fn steady_window(
+    road: &RoadSpec,
+    speed_m_s: f64,
+    t_max_s: f64,
+    wheelbase_m: f64,
+    settle_s: f64,
+) -> Option<(f64, f64, u32)> {
+    let RoadSpec::Tracks {
+        left: TrackSpec::Sine(l),
+        right: TrackSpec::Sine(r),
+        ..
+    } = road
+    else {
+        return None;
+    };
+    if l.wavelength_m != r.wavelength_m {
+        return None;
+    }
+    let period = l.wavelength_m / speed_m_s;
+    let t0 = (l.start_m.max(r.start_m) + wheelbase_m) / speed_m_s + settle_s;
+    let cycles = ((t_max_s - t0) / period).floor();
+    (cycles >= 1.0).then(|| (t0, t0 + cycles * period, cycles as u32))
 }
 
 /// Turns the road objects of a study file into [`Node`]s, checking their keys and reading
@@ -1687,6 +1733,7 @@ mod tests {
             ("paper-pulse.json", 10),
             ("paper-sine.json", 6),
             ("pothole.json", 9),
+            ("ride-comfort.json", 7),
             ("vehicle-sweep.json", 24),
         ];
         let mut files: Vec<String> = std::fs::read_dir(&dir)
@@ -2075,6 +2122,25 @@ mod tests {
             m(r#"{"kind": "ramp", "height_m": 0.1, "length_m": 2, "right": {"height_m": -0.1}}"#),
             ""
         );
+    }
+
+    #[test]
+    fn ride_block_sets_seat_and_a_window_of_whole_sine_cycles() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies");
+        let s = Study::load(&dir.join("ride-comfort.json")).unwrap();
+        let r = s.run(2).unwrap(); // 40 km/h
+        let ride = r.settings().ride.unwrap();
+        assert_eq!((ride.seat_x_m, ride.seat_y_m), (1.1, 0.45));
+        let (t0, t1, cycles) = ride.window.unwrap();
+        let v = 40.0 / 3.6;
+        let period = 4.0 / v;
+        // The rear axle meets the road at 0.5 s + wheelbase / V; then 2 s of settling.
+        assert!((t0 - (0.5 + 3.3 / v + 2.0)).abs() < 1e-12, "{t0}");
+        assert!(t1 <= 8.0 && 8.0 - t1 < period);
+        assert!(((t1 - t0) / period - f64::from(cycles)).abs() < 1e-9);
+        // No ride block: no ride metrics.
+        let plain = Study::load(&dir.join("paper-sine.json")).unwrap();
+        assert_eq!(plain.run(0).unwrap().settings().ride, None);
     }
 
     #[test]

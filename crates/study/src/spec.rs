@@ -1120,7 +1120,7 @@ fn steady_window(
     let period = l.wavelength_m / speed_m_s;
     let t0 = (l.start_m.max(r.start_m) + wheelbase_m) / speed_m_s + settle_s;
     let cycles = ((t_max_s - t0) / period).floor();
-    (cycles >= 1.0).then(|| (t0, t0 + cycles * period, cycles as u32))
+    (cycles >= 1.0).then_some((t0, t0 + cycles * period, cycles as u32))
 }
 
 /// Turns the road objects of a study file into [`Node`]s, checking their keys and reading

@@ -82,11 +82,342 @@ impl CriticalSpeedSearch {
     }
 }
 
+/// Combinations per part file of the `critical/` table.
+pub const COMBINATIONS_PER_PART: u64 = 1000;
+
+/// What a critical-speed pass did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CriticalReport {
+    /// Combinations searched in this session.
+    pub searched: u64,
+    /// Combinations already in committed parts (skipped).
+    pub skipped: u64,
+    /// Combinations whose search failed.
+    pub failed: u64,
+    /// Part files written.
+    pub parts_written: u64,
+}
+
+/// Runs the searches of every `critical_speed` block of `study` whose part belongs to `shard`
+/// into `out_dir/critical/part-NNNNN.parquet` (one row per combination and wheel), skipping
+/// parts already written. Parts are numbered across blocks in block order; each is written
+/// under a temporary name, synced and renamed.
+pub fn run_critical(
+    study: &crate::Study,
+    out_dir: &std::path::Path,
+    pool: &rayon::ThreadPool,
+    shard: crate::shard::Shard,
+) -> Result<CriticalReport, crate::output::OutputError> {
+    use rayon::prelude::*;
+    let blocks = study.critical_blocks();
+    let mut report = CriticalReport::default();
+    if blocks.is_empty() {
+        return Ok(report);
+    }
+    let dir = out_dir.join("critical");
+    std::fs::create_dir_all(&dir).map_err(crate::output::OutputError::io(&dir))?;
+    let axes = union_axes(blocks);
+    let mut part_index = 0u64;
+    for block in blocks {
+        let n = block.combination_count();
+        for first in (0..n).step_by(COMBINATIONS_PER_PART as usize) {
+            let index = part_index;
+            part_index += 1;
+            if !shard.owns(index) {
+                continue;
+            }
+            let last = (first + COMBINATIONS_PER_PART).min(n);
+            let path = dir.join(crate::output::part_file_name(index));
+            if path.exists() {
+                report.skipped += last - first;
+                continue;
+            }
+            let rows: Vec<(u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>)> =
+                pool.install(|| {
+                    (first..last)
+                        .into_par_iter()
+                        .map(|i| {
+                            let (values, result) = search_one(block, i);
+                            (i, values, result)
+                        })
+                        .collect()
+                });
+            report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
+            report.searched += rows.len() as u64;
+            let bytes = part_bytes(study, block, &axes, &rows).map_err(|source| {
+                crate::output::OutputError::Parquet {
+                    path: path.clone(),
+                    source,
+                }
+            })?;
+            crate::output::write_atomic(&path, &bytes)?;
+            report.parts_written += 1;
+        }
+    }
+    Ok(report)
+}
+
+fn union_axes(blocks: &[crate::spec::CriticalBlock]) -> Vec<String> {
+    let mut axes: Vec<String> = Vec::new();
+    for b in blocks {
+        for a in b.axes() {
+            if !axes.contains(a) {
+                axes.push(a.clone());
+            }
+        }
+    }
+    axes
+}
+
+/// Searches one combination; a failing run or a panic fails only this combination.
+fn search_one(
+    block: &crate::spec::CriticalBlock,
+    i: u64,
+) -> (Vec<Option<f64>>, Result<CriticalSpeeds, String>) {
+    use ridesweep_core::{RunInput, Solver};
+    let values = match block.combination(i) {
+        Ok(spec) => spec.axis_values,
+        Err(e) => return (Vec::new(), Err(e.to_string())),
+    };
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut solver: Option<Solver> = None;
+        block.search.run(|kmh| -> Result<[bool; 4], String> {
+            let spec = block.combination_at(i, kmh).map_err(|e| e.to_string())?;
+            if solver.is_none() {
+                solver =
+                    Some(Solver::new(&spec.vehicle, spec.settings()).map_err(|e| e.to_string())?);
+            }
+            let s = solver.as_mut().expect("built above");
+            let road = spec.build_road();
+            let r = s
+                .simulate(&RunInput {
+                    road: &road,
+                    speed_m_s: spec.speed_m_s,
+                    t_max_s: spec.t_max_s,
+                })
+                .map_err(|e| e.to_string())?;
+            Ok(std::array::from_fn(|j| r.wheels[j].lift_offs > 0))
+        })
+    }));
+    let result = match outcome {
+        Ok(r) => r,
+        Err(_) => Err("panicked".to_owned()),
+    };
+    (values, result)
+}
+
+type CriticalRow = (u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>);
+
+fn part_bytes(
+    study: &crate::Study,
+    block: &crate::spec::CriticalBlock,
+    axes: &[String],
+    rows: &[CriticalRow],
+) -> Result<Vec<u8>, parquet::errors::ParquetError> {
+    use arrow_array::builder::{Float64Builder, StringBuilder, UInt32Builder, UInt64Builder};
+    use arrow_array::{ArrayRef, RecordBatch};
+    use arrow_schema::{DataType, Field, Schema};
+    use parquet::arrow::ArrowWriter;
+    use parquet::basic::{Compression, ZstdLevel};
+    use parquet::file::metadata::KeyValue;
+    use parquet::file::properties::WriterProperties;
+    use std::collections::HashMap;
+    use std::sync::Arc;
+
+    let meta = |unit: &str, doc: &str| {
+        HashMap::from([
+            ("unit".to_owned(), unit.to_owned()),
+            ("description".to_owned(), doc.to_owned()),
+        ])
+    };
+    let units = study.axis_units();
+    let mut fields = vec![
+        Field::new("block", DataType::UInt32, false)
+            .with_metadata(meta("", "index of the critical_speed block in sweep")),
+        Field::new("combination_id", DataType::UInt64, false)
+            .with_metadata(meta("", "index of the combination of the block's axes")),
+    ];
+    for a in axes {
+        let unit = study
+            .axes()
+            .iter()
+            .position(|x| x == a)
+            .map_or("", |k| units[k]);
+        fields.push(
+            Field::new(a, DataType::Float64, true).with_metadata(meta(unit, "value of this axis")),
+        );
+    }
+    fields.push(
+        Field::new("wheel", DataType::UInt32, false).with_metadata(meta(
+            "",
+            "1 front-left, 2 front-right, 3 rear-left, 4 rear-right",
+        )),
+    );
+    fields.push(
+        Field::new("critical_speed_kmh", DataType::Float64, true).with_metadata(meta(
+            "km/h",
+            "lowest speed in the range at which the wheel loses contact (null: none in the range)",
+        )),
+    );
+    fields.push(
+        Field::new("status", DataType::Utf8, false)
+            .with_metadata(meta("", "ok, or why the search failed")),
+    );
+    fields.push(
+        Field::new("simulations", DataType::UInt32, false)
+            .with_metadata(meta("", "simulations the search ran")),
+    );
+    let schema = Arc::new(Schema::new(fields));
+    let n = rows.len() * 4;
+    let mut b_block = UInt32Builder::with_capacity(n);
+    let mut b_combo = UInt64Builder::with_capacity(n);
+    let mut b_axes: Vec<Float64Builder> = axes
+        .iter()
+        .map(|_| Float64Builder::with_capacity(n))
+        .collect();
+    let mut b_wheel = UInt32Builder::with_capacity(n);
+    let mut b_speed = Float64Builder::with_capacity(n);
+    let mut b_status = StringBuilder::with_capacity(n, 4 * n);
+    let mut b_sims = UInt32Builder::with_capacity(n);
+    for (i, values, result) in rows {
+        for j in 0..4 {
+            b_block.append_value(block.block_index as u32);
+            b_combo.append_value(*i);
+            for (k, a) in axes.iter().enumerate() {
+                let v = block
+                    .axes()
+                    .iter()
+                    .position(|x| x == a)
+                    .and_then(|p| values.get(p).copied().flatten());
+                b_axes[k].append_option(v);
+            }
+            b_wheel.append_value(j as u32 + 1);
+            match result {
+                Ok(r) => {
+                    b_speed.append_option(r.speed_kmh[j]);
+                    b_status.append_value("ok");
+                    b_sims.append_value(r.simulations);
+                }
+                Err(e) => {
+                    b_speed.append_null();
+                    b_status.append_value(format!("failed: {e}"));
+                    b_sims.append_value(0);
+                }
+            }
+        }
+    }
+    let mut columns: Vec<ArrayRef> = vec![Arc::new(b_block.finish()), Arc::new(b_combo.finish())];
+    for mut b in b_axes {
+        columns.push(Arc::new(b.finish()));
+    }
+    columns.push(Arc::new(b_wheel.finish()));
+    columns.push(Arc::new(b_speed.finish()));
+    columns.push(Arc::new(b_status.finish()));
+    columns.push(Arc::new(b_sims.finish()));
+    let batch = RecordBatch::try_new(schema.clone(), columns)?;
+    let kv = vec![
+        KeyValue::new(
+            "ridesweep.study".to_owned(),
+            serde_json::to_string(&study.document).expect("JSON serialises"),
+        ),
+        KeyValue::new("ridesweep.study_hash".to_owned(), study.hash.clone()),
+        KeyValue::new(
+            "ridesweep.version".to_owned(),
+            env!("CARGO_PKG_VERSION").to_owned(),
+        ),
+    ];
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(3).expect("valid level"),
+        ))
+        .set_key_value_metadata(Some(kv))
+        .build();
+    let mut buf = Vec::new();
+    let mut w = ArrowWriter::try_new(&mut buf, schema, Some(props))?;
+    w.write(&batch)?;
+    w.close()?;
+    Ok(buf)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use ridesweep_core::published::SINE_ROAD;
     use ridesweep_core::{Road, RunInput, Settings, Sine, Solver, Vehicle};
+
+    #[test]
+    fn a_study_block_writes_one_row_per_combination_and_wheel_and_resumes() {
+        use arrow_array::Array;
+        use arrow_array::cast::AsArray;
+        use arrow_array::types::Float64Type;
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("c.json");
+        std::fs::write(
+            &path,
+            r#"{ "name": "c", "vehicle": { "preset": "gaz66" },
+                 "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+                 "speed_kmh": 60, "t_max_s": 5.0,
+                 "sweep": [ { "critical_speed": { "speed_kmh": [30, 90], "tolerance_kmh": 0.01, "scan_points": 25 },
+                              "grid": { "road.amplitude_m": [0.065, 0.0] } } ] }"#,
+        )
+        .unwrap();
+        let study = crate::Study::load(&path).unwrap();
+        assert_eq!(study.run_count(), 0);
+        assert_eq!(study.critical_blocks()[0].combination_count(), 2);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let out = tmp.path().join("out");
+        let r = run_critical(&study, &out, &pool, crate::shard::Shard::ALL).unwrap();
+        assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 1));
+        let file = std::fs::File::open(out.join("critical/part-00000.parquet")).unwrap();
+        let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+            .unwrap()
+            .build()
+            .unwrap();
+        let batch = reader.map(|b| b.unwrap()).next().unwrap();
+        assert_eq!(batch.num_rows(), 8);
+        let speed = batch
+            .column_by_name("critical_speed_kmh")
+            .unwrap()
+            .as_primitive::<Float64Type>();
+        // The published road: front between 40 and 50 km/h, rear between 50 and 60.
+        assert!(
+            speed.value(0) > 40.0 && speed.value(0) < 50.0,
+            "{}",
+            speed.value(0)
+        );
+        assert!(
+            speed.value(2) > 50.0 && speed.value(2) < 60.0,
+            "{}",
+            speed.value(2)
+        );
+        // A flat road: no lift-off in the range, null.
+        assert!((4..8).all(|k| speed.is_null(k)));
+        // A second pass finds the part and searches nothing.
+        let again = run_critical(&study, &out, &pool, crate::shard::Shard::ALL).unwrap();
+        assert_eq!((again.searched, again.skipped), (0, 2));
+    }
+
+    #[test]
+    fn a_critical_block_may_not_sweep_the_speed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("c.json");
+        std::fs::write(
+            &path,
+            r#"{ "name": "c", "vehicle": { "preset": "gaz66" },
+                 "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+                 "speed_kmh": 60, "t_max_s": 5.0,
+                 "sweep": [ { "critical_speed": { "speed_kmh": [30, 90] }, "grid": { "speed_kmh": [40, 50] } } ] }"#,
+        )
+        .unwrap();
+        let msg = crate::Study::load(&path).unwrap_err().to_string();
+        assert!(
+            msg.contains("sweep[0].grid.speed_kmh") && msg.contains("remove `speed_kmh`"),
+            "{msg}"
+        );
+    }
 
     #[test]
     fn bisection_finds_a_step_to_the_tolerance() {

@@ -250,6 +250,26 @@ pub enum Problem {
         /// The limit.
         max: u64,
     },
+    /// A `critical_speed` block that also sweeps the speed.
+    #[error("a critical_speed block searches the speed itself: remove `{axis}` from its axes")]
+    CriticalSpeedSwept {
+        /// The speed axis found.
+        axis: String,
+    },
+    /// A `critical_speed` block with an unusable range, tolerance or scan.
+    #[error(
+        "critical_speed needs 0 < speed_kmh[0] < speed_kmh[1], tolerance_kmh > 0 and scan_points >= 2, got speed_kmh [{lo}, {hi}], tolerance_kmh {tolerance}, scan_points {scan}"
+    )]
+    CriticalSpeedRange {
+        /// Lower end [km/h].
+        lo: f64,
+        /// Upper end [km/h].
+        hi: f64,
+        /// Tolerance [km/h].
+        tolerance: f64,
+        /// Scan points.
+        scan: usize,
+    },
     /// A sweep block with neither `grid`, `zip` nor `sample`.
     #[error("empty sweep block: give `grid`, `zip` or `sample`")]
     EmptyBlock,

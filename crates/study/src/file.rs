@@ -521,6 +521,32 @@ pub struct BlockFile {
     /// Random points in a box; each point is crossed with the zip and the grid.
     #[serde(default)]
     pub sample: Option<SampleFile>,
+    /// Instead of runs: for every combination of this block's other axes, find the lowest
+    /// speed at which each wheel first loses contact (written to `critical/`).
+    #[serde(default)]
+    pub critical_speed: Option<CriticalSpeedFile>,
+}
+
+/// `critical_speed`: the speed range to search, the final bracket width and the scan.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CriticalSpeedFile {
+    /// `[lo, hi]` [km/h], `0 < lo < hi`.
+    pub speed_kmh: [f64; 2],
+    /// Width of the final bracket [km/h] (default 0.01).
+    #[serde(default = "default_tolerance_kmh")]
+    pub tolerance_kmh: f64,
+    /// Speeds of the initial scan, ends included (default 21, at least 2).
+    #[serde(default = "default_scan_points")]
+    pub scan_points: usize,
+}
+
+fn default_tolerance_kmh() -> f64 {
+    0.01
+}
+
+fn default_scan_points() -> usize {
+    21
 }
 
 /// Sampling design of a `sample` block.

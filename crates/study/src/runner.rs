@@ -196,6 +196,8 @@ pub struct RunReport {
     pub threads: usize,
     /// Stray temporary files deleted.
     pub temps_removed: usize,
+    /// The critical-speed searches of this session.
+    pub critical: crate::critical::CriticalReport,
 }
 
 /// Builds the worker pool: `threads` threads, or one per core.
@@ -334,7 +336,10 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let (ok, failed) = committed
         .values()
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
+    // The critical-speed searches, into `critical/`, after the summary runs.
+    let critical = crate::critical::run_critical(study, &dir, &pool, shard)?;
     Ok(RunReport {
+        critical,
         out_dir: dir.clone(),
         manifest_path,
         shard,

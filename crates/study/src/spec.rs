@@ -777,6 +777,188 @@ pub struct Study {
     starts: Vec<u64>,
     run_count: u64,
     columns: Columns,
+    critical: Vec<CriticalBlock>,
+}
+
+/// A `critical_speed` block: a search per combination of its other axes.
+#[derive(Debug, Clone)]
+pub struct CriticalBlock {
+    /// Index of the block in `sweep`.
+    pub block_index: usize,
+    /// The search.
+    pub search: crate::critical::CriticalSpeedSearch,
+    /// The study document with `sweep` reduced to this block's axes.
+    document: Value,
+    path: PathBuf,
+    /// The combinations at the lower speed, for counts and axes.
+    combos: Box<Study>,
+}
+
+impl CriticalBlock {
+    fn new(
+        index: usize,
+        block: &crate::file::BlockFile,
+        c: crate::file::CriticalSpeedFile,
+        document: &Value,
+        file: &Path,
+    ) -> Result<Self, StudyError> {
+        let key = format!("sweep[{index}].critical_speed");
+        let [lo, hi] = c.speed_kmh;
+        if !(lo > 0.0 && hi > lo && c.tolerance_kmh > 0.0 && c.scan_points >= 2) {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key,
+                problem: Problem::CriticalSpeedRange {
+                    lo,
+                    hi,
+                    tolerance: c.tolerance_kmh,
+                    scan: c.scan_points,
+                },
+            });
+        }
+        let mut reduced = document["sweep"][index].clone();
+        if let Value::Object(m) = &mut reduced {
+            m.remove("critical_speed");
+        }
+        for section in ["grid", "zip"] {
+            if let Some(Value::Object(axes)) = reduced.get(section) {
+                for axis in ["speed_kmh", "speed_m_s"] {
+                    if axes.contains_key(axis) {
+                        return Err(StudyError::Invalid {
+                            file: file.to_owned(),
+                            key: format!("sweep[{index}].{section}.{axis}"),
+                            problem: Problem::CriticalSpeedSwept { axis: axis.into() },
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(Value::Object(ranges)) = reduced.get("sample").and_then(|s| s.get("ranges")) {
+            for axis in ["speed_kmh", "speed_m_s"] {
+                if ranges.contains_key(axis) {
+                    return Err(StudyError::Invalid {
+                        file: file.to_owned(),
+                        key: format!("sweep[{index}].sample.ranges.{axis}"),
+                        problem: Problem::CriticalSpeedSwept { axis: axis.into() },
+                    });
+                }
+            }
+        }
+        let mut doc = document.clone();
+        let has_axes = block.grid.is_some() || block.zip.is_some() || block.sample.is_some();
+        doc["sweep"] = if has_axes {
+            Value::Array(vec![reduced])
+        } else {
+            Value::Array(vec![])
+        };
+        // Every combination must be valid at both ends of the range.
+        study_at_speed(&doc, file, hi)?;
+        let combos = Box::new(study_at_speed(&doc, file, lo)?);
+        Ok(Self {
+            block_index: index,
+            search: crate::critical::CriticalSpeedSearch {
+                lo_kmh: lo,
+                hi_kmh: hi,
+                tolerance_kmh: c.tolerance_kmh,
+                scan_points: c.scan_points,
+            },
+            document: doc,
+            path: file.to_owned(),
+            combos,
+        })
+    }
+
+    /// Number of combinations searched.
+    pub fn combination_count(&self) -> u64 {
+        self.combos.run_count()
+    }
+
+    /// The axes of the combinations.
+    pub fn axes(&self) -> &[String] {
+        self.combos.axes()
+    }
+
+    /// Axis values of combination `i`.
+    pub fn combination(&self, i: u64) -> Result<RunSpec, StudyError> {
+        self.combos.run(i)
+    }
+
+    /// The combinations as a study at `speed_kmh`: `run(i)` is combination `i` at that speed.
+    pub fn study_at(&self, speed_kmh: f64) -> Result<Study, StudyError> {
+        study_at_speed(&self.document, &self.path, speed_kmh)
+    }
+
+    /// Combination `i` alone at `speed_kmh`, as a one-run study (cheap to build).
+    pub fn combination_at(&self, i: u64, speed_kmh: f64) -> Result<RunSpec, StudyError> {
+        let spec = self.combos.run(i)?;
+        let mut doc = self.document.clone();
+        doc["sweep"] = Value::Array(vec![]);
+        for (path, value) in self.combos.axes().iter().zip(&spec.axis_values) {
+            if let Some(v) = value {
+                set_path(&mut doc, path, *v);
+            }
+        }
+        study_at_speed(&doc, &self.path, speed_kmh)?.run(0)
+    }
+}
+
+/// Sets `value` at a dotted axis path (`road.left.start_s`, `road.parts[1].height_m`) of a
+/// study document, creating missing objects and replacing the alternative spelling of the
+/// same quantity (`start_s`/`start_m`, `speed_kmh`/`speed_m_s`) at that level.
+fn set_path(doc: &mut Value, path: &str, value: f64) {
+    let mut node = doc;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (k, part) in parts.iter().enumerate() {
+        let (name, indices) = match part.find('[') {
+            Some(at) => (&part[..at], &part[at..]),
+            None => (*part, ""),
+        };
+        let last = k + 1 == parts.len() && indices.is_empty();
+        if !node.is_object() {
+            *node = Value::Object(Default::default());
+        }
+        let map = node.as_object_mut().expect("made an object");
+        if last {
+            for (a, b) in [("start_s", "start_m"), ("speed_kmh", "speed_m_s")] {
+                if name == a {
+                    map.remove(b);
+                } else if name == b {
+                    map.remove(a);
+                }
+            }
+            map.insert(name.to_owned(), Value::from(value));
+            return;
+        }
+        node = map.entry(name.to_owned()).or_insert(Value::Null);
+        let mut rest = indices;
+        while let Some(close) = rest.find(']') {
+            let index: usize = rest[1..close].parse().unwrap_or(0);
+            rest = &rest[close + 1..];
+            let at_end = k + 1 == parts.len() && rest.is_empty();
+            let Some(items) = node.as_array_mut() else {
+                return;
+            };
+            let Some(slot) = items.get_mut(index) else {
+                return;
+            };
+            if at_end {
+                *slot = Value::from(value);
+                return;
+            }
+            node = slot;
+        }
+    }
+}
+
+/// `document` with its base speed set to `speed_kmh`, loaded as a study.
+fn study_at_speed(document: &Value, path: &Path, speed_kmh: f64) -> Result<Study, StudyError> {
+    let mut doc = document.clone();
+    if let Value::Object(m) = &mut doc {
+        m.remove("speed_m_s");
+        m.insert("speed_kmh".into(), Value::from(speed_kmh));
+    }
+    let text = serde_json::to_string(&doc).expect("a JSON value serialises");
+    Study::from_json_str(&text, path)
 }
 
 /// The document with the keys of every object in sorted order, whatever serde_json's map type.
@@ -855,7 +1037,12 @@ impl Study {
         let mut blocks = Vec::with_capacity(study.sweep.len());
         let mut starts = Vec::with_capacity(study.sweep.len());
         let mut run_count: u64 = if study.sweep.is_empty() { 1 } else { 0 };
+        let mut critical = Vec::new();
         for (index, block) in study.sweep.iter().enumerate() {
+            if let Some(c) = block.critical_speed {
+                critical.push(CriticalBlock::new(index, block, c, &document, &file)?);
+                continue;
+            }
             let block = Block::build(index, block, &file, &mut columns, &valid)?;
             starts.push(run_count);
             run_count = run_count
@@ -882,6 +1069,7 @@ impl Study {
             starts,
             run_count,
             columns,
+            critical,
         };
         study.validate_runs()?;
         Ok(study)
@@ -898,6 +1086,11 @@ impl Study {
     /// Number of runs.
     pub fn run_count(&self) -> u64 {
         self.run_count
+    }
+
+    /// The `critical_speed` blocks of the study, searched instead of run.
+    pub fn critical_blocks(&self) -> &[CriticalBlock] {
+        &self.critical
     }
 
     /// Paths of the swept axes in column order: the union over blocks, in first-appearance
@@ -1725,6 +1918,7 @@ mod tests {
             ("always-contact.json", 6),
             ("asymmetric.json", 18),
             ("bump-on-iso.json", 9),
+            ("critical-speed.json", 0),
             ("iso-class-c.json", 5),
             ("kerb.json", 9),
             ("lhs.json", 1000),
@@ -1751,6 +1945,11 @@ mod tests {
             let s = Study::load(&dir.join(name)).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(s.run_count(), count, "{name}");
             assert_eq!(s.name, name.trim_end_matches(".json"));
+            if count == 0 {
+                // Searches only: nine combinations of amplitude and wavelength.
+                assert_eq!(s.critical_blocks()[0].combination_count(), 9, "{name}");
+                continue;
+            }
             let last = s.run(count - 1).unwrap();
             assert_eq!(last.run_id, count - 1);
             assert_eq!(last.axis_values.len(), s.axes().len());

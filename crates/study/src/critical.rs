@@ -132,16 +132,15 @@ pub fn run_critical(
                 report.skipped += last - first;
                 continue;
             }
-            let rows: Vec<(u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>)> =
-                pool.install(|| {
-                    (first..last)
-                        .into_par_iter()
-                        .map(|i| {
-                            let (values, result) = search_one(block, i);
-                            (i, values, result)
-                        })
-                        .collect()
-                });
+            let rows: Vec<CriticalRow> = pool.install(|| {
+                (first..last)
+                    .into_par_iter()
+                    .map(|i| {
+                        let (values, result) = search_one(block, i);
+                        (i, values, result)
+                    })
+                    .collect()
+            });
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
             report.searched += rows.len() as u64;
             let bytes = part_bytes(study, block, &axes, &rows).map_err(|source| {

@@ -337,7 +337,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         .values()
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
     // The critical-speed searches, into `critical/`, after the summary runs.
-    let critical = crate::critical::run_critical(study, &dir, &pool, shard)?;
+    let critical = crate::critical::run_critical(study, dir, &pool, shard)?;
     Ok(RunReport {
         critical,
         out_dir: dir.clone(),

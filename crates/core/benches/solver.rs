@@ -8,7 +8,9 @@
 use std::time::Instant;
 
 use ridesweep_core::published::SINE_ROAD;
-use ridesweep_core::{Road, RunInput, RunResult, Settings, Sine, Solver, Vehicle};
+use ridesweep_core::{
+    Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Sine, Solver, Vehicle,
+};
 
 fn sweep(settings: Settings, speeds: &[f64]) -> (Vec<RunResult>, f64) {
     let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("valid settings");
@@ -111,5 +113,64 @@ fn main() {
             "{name:<38} {rate:>12.0} {err:>16.3e} {:>10.2} {steps:>8}",
             speeds[i] * 3.6
         );
+    }
+    iso_class_c();
+}
+
+/// ISO 8608 class C random road (default band 0.01..10 cycles/m), 60 km/h, 5 s: the step
+/// follows the shortest wavelength (0.1 m), so this is the expensive case. Accuracy against
+/// the same solver with four times the points per wavelength and 8 nodes.
+fn iso_class_c() {
+    let speed = 60.0 / 3.6;
+    let t_max = 5.0;
+    let seeds: Vec<u64> = (1..=10).collect();
+    let roads: Vec<Road> = seeds
+        .iter()
+        .map(|&s| {
+            Iso8608::class(IsoClass::C)
+                .road(s, speed * t_max + 10.0)
+                .expect("valid road")
+        })
+        .collect();
+    let run_all = |settings: Settings| -> (Vec<RunResult>, f64) {
+        let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("settings");
+        let start = Instant::now();
+        let out: Vec<RunResult> = roads
+            .iter()
+            .map(|road| {
+                solver
+                    .simulate(&RunInput {
+                        road,
+                        speed_m_s: speed,
+                        t_max_s: t_max,
+                    })
+                    .expect("run")
+            })
+            .collect();
+        (out, roads.len() as f64 / start.elapsed().as_secs_f64())
+    };
+    let tight = Settings {
+        points_per_wavelength: 128.0,
+        ..Settings::exponential(0.008, 8)
+    };
+    let (reference, _) = run_all(tight);
+    println!(
+        "\nISO 8608 class C road, 60 km/h, t_max 5 s, 10 seeds, 1 thread (road tables built outside the timing)"
+    );
+    println!("reference: 128 steps per shortest wavelength, 8 nodes");
+    for ppw in [32.0, 16.0, 8.0] {
+        let settings = Settings {
+            points_per_wavelength: ppw,
+            ..Settings::default()
+        };
+        let (res, rate) = run_all(settings);
+        let (err, _, _) = worst_error(&res, &reference);
+        let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / res.len() as u64;
+        let name = if ppw == 32.0 {
+            "exponential, default (32 steps/wavelength)".to_owned()
+        } else {
+            format!("exponential, {ppw} steps/wavelength")
+        };
+        println!("{name:<44} {rate:>8.1} sims/s {err:>12.3e} s {steps:>8} steps");
     }
 }

@@ -34,7 +34,7 @@ use thiserror::Error;
 pub const SUMMARY_DIR: &str = "summary";
 
 /// Default number of runs per part.
-pub const DEFAULT_ROWS_PER_PART: u64 = 10_000;
+pub const DEFAULT_ROWS_PER_PART: u64 = 2_000;
 
 /// Key-value metadata key of the study document (JSON).
 pub const KEY_STUDY: &str = "ridesweep.study";

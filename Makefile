@@ -2,7 +2,8 @@
 #
 #   make run      runs the published sine study and prints T_LC per wheel and speed beside
 #                 the published values (MODEL.md section 9)
-#   make test     what CI runs: format, lints, all tests, Python interop of the Parquet output
+#   make test     what CI runs: format, lints, all tests, Python interop of the Parquet output,
+#                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium
 #   make bench    work-precision table of the solver and the runner's throughput and memory
 #   make profile  where the solver's time goes (instruction counts from callgrind)
 
@@ -10,8 +11,10 @@ CARGO ?= cargo
 VENV  ?= .venv
 PY    := $(VENV)/bin/python
 BIN   := target/release/ridesweep
+# The tests use the debug build (already built by `cargo test`) so CI compiles once.
+TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -20,7 +23,7 @@ run: build
 	$(BIN) run studies/paper-sine.json --force
 	$(BIN) compare results/paper-sine
 
-test: fmt-check lint unit interop
+test: fmt-check lint unit interop timeseries-interop report-check
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
@@ -38,10 +41,40 @@ $(PY):
 venv: $(PY)
 
 # Reads a real result dataset with pyarrow, DuckDB and Polars.
-interop: build $(PY)
+interop: $(PY)
+	$(CARGO) build --bin ridesweep
 	rm -rf target/interop
-	$(BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
+	$(TEST_BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
 	$(PY) tests/interop.py target/interop/asymmetric
+
+# A small real result with time series, one injected failure, its plots and its report.
+# (`ridesweep run` exits 1 because of the injected failure.)
+VIZ := target/viz/asymmetric
+viz:
+	$(CARGO) build --bin ridesweep
+	rm -rf target/viz
+	$(TEST_BIN) run studies/asymmetric.json --out $(VIZ) --quiet --rows-per-part 5 \
+	    --inject-faults fail:3 --time-series '{"runs": [0, 7, 17], "sample_dt_s": 0.001}'; \
+	    test $$? -eq 1
+	$(TEST_BIN) report $(VIZ)
+
+# Reads the time-series dataset with pyarrow, DuckDB and Polars; T_LC from s_j vs the summary.
+timeseries-interop: viz $(PY)
+	$(PY) tests/timeseries_interop.py $(VIZ)
+
+# Renders the report in headless Chromium (Debian's package; .ci/run installs it).
+report-check: viz
+	python3 tests/browser_check.py $(VIZ)/report/index.html --min-images 5 \
+	    --screenshot target/viz/report.png
+
+# The images in README.md, from the published sine study.
+docs-images: build
+	$(BIN) simulate studies/paper-sine.json --run 2 --wheels 1,4 --out target/docs/sine-60
+	$(BIN) run studies/asymmetric.json --out target/docs/asymmetric --force --quiet
+	$(BIN) plot target/docs/asymmetric
+	mkdir -p docs
+	cp target/docs/sine-60/reaction_forces.png docs/reaction-forces-sine-60kmh.png
+	cp target/docs/asymmetric/plots/t_lc_curves.png docs/t-lc-asymmetric.png
 
 bench: bench-core bench-runner
 

@@ -10,10 +10,13 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
+use ridesweep_study::manifest::Manifest;
 use ridesweep_study::output::OutputError;
+use ridesweep_study::plot::{PlotError, Summary, road_description, short};
 use ridesweep_study::progress::{ProgressMode, human_duration};
 use ridesweep_study::runner::{Faults, RunOptions, RunnerError, calibrate, run_study, thread_pool};
 use ridesweep_study::shard::{Shard, ShardError};
+use ridesweep_study::timeseries::{TimeSeriesError, TimeSeriesOutputs};
 use ridesweep_study::{Study, StudyError};
 
 const EXIT_CODES: &str = "\
@@ -77,6 +80,70 @@ enum Command {
         /// The output directory
         dir: PathBuf,
     },
+    /// Simulates one run of a study and writes its time series and plots
+    #[command(after_long_help = SIMULATE_HELP)]
+    Simulate(SimulateArgs),
+    /// Draws T_LC plots (and critical-speed curves) of a result directory into DIR/plots/
+    #[command(after_long_help = PLOT_HELP)]
+    Plot {
+        /// The output directory of `ridesweep run`
+        dir: PathBuf,
+    },
+    /// Writes the HTML report of a result directory, DIR/report/index.html
+    #[command(after_long_help = REPORT_HELP)]
+    Report {
+        /// The output directory of `ridesweep run`
+        dir: PathBuf,
+    },
+}
+
+const SIMULATE_HELP: &str = "\
+Output (default results/<name>/simulate/run-N/):
+  timeseries.parquet        one row per sample: t_s, every coordinate with its rate and
+                            acceleration (z_b_m, z_b_m_per_s, z_b_m_per_s2, ...), rbar_j_n,
+                            r_d_j_n, f_t_j_n, stroke_j_m and s_j for the wheels j = 1..4; units
+                            in the Arrow field metadata, the located contact events in the
+                            key-value metadata (ridesweep.events)
+  reaction_forces.svg/.png  road reactions R_Dj(t) of the chosen wheels, flights shaded from
+                            the located lift-off and touch-down times
+  body.svg/.png             body bounce, pitch and roll
+  strokes.svg/.png          suspension strokes of the four wheels
+
+The run is simulated with the same solver settings as in a sweep, so its T_LC agrees with
+the run's row in the summary table (to rounding: a sampled run integrates the flat lead-in
+that a sweep skips).";
+
+const PLOT_HELP: &str = "\
+Output: DIR/plots/t_lc_curves.svg/.png (T_LC per wheel against the first swept axis, one
+curve per value of the second) and DIR/plots/t_lc_heatmap.svg/.png (T_LC over the first two
+axes). Further axes that take few values are held at the value of the first run. With
+critical_speed blocks: DIR/plots/critical_speed.svg/.png from DIR/critical/ (per wheel, against
+the block's first axis, one curve per value of its second).";
+
+const REPORT_HELP: &str = "\
+Output: DIR/report/index.html, one self-contained page (plots inlined, no script, nothing
+fetched): run counts and failures by reason, the modal frequencies of the vehicle, the plots,
+the road reactions of the runs with a time series, the runs with the longest loss of contact
+and the study file. Draws DIR/plots/ on the way.";
+
+#[derive(Debug, Args)]
+struct SimulateArgs {
+    /// The study file
+    study: PathBuf,
+    /// The run to simulate (see `ridesweep list`); 0 is the first run, the base when the
+    /// study sweeps nothing
+    #[arg(long, default_value_t = 0)]
+    run: u64,
+    /// Output directory (default: results/<name>/simulate/run-N/)
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Sampling step of the time series [s]
+    #[arg(long, value_name = "S", default_value_t = ridesweep_study::timeseries::DEFAULT_SAMPLE_DT_S)]
+    sample_dt: f64,
+    /// Wheels whose road reactions to plot: 1 front-left, 2 front-right, 3 rear-left,
+    /// 4 rear-right
+    #[arg(long, value_name = "LIST", default_value = "1,2,3,4")]
+    wheels: String,
 }
 
 const RUN_HELP: &str = "\
@@ -119,12 +186,17 @@ struct RunArgs {
     /// No progress and no final line
     #[arg(long, short)]
     quiet: bool,
-    /// Runs per Parquet part (default 10000; a resumed sweep keeps its part size)
+    /// Runs per Parquet part (default 2000; a resumed sweep keeps its part size)
     #[arg(long, value_name = "N")]
     rows_per_part: Option<u64>,
     /// Inject failures into runs, e.g. `fail:3,panic:5` (for testing)
     #[arg(long, hide = true)]
     inject_faults: Option<String>,
+    /// Also write time series of selected runs to DIR/timeseries/run_id=N/, as the study's
+    /// `outputs.time_series` would ask: '{"runs": [0, 5], "sample_dt_s": 0.001}' or
+    /// '{"runs": {"every": 10}}'; overrides the study's
+    #[arg(long, value_name = "JSON")]
+    time_series: Option<String>,
 }
 
 /// The documented exit codes.
@@ -159,6 +231,23 @@ fn exit_code(err: &anyhow::Error) -> Exit {
         }
         if cause.downcast_ref::<UsageError>().is_some() {
             return Exit::Usage;
+        }
+        if let Some(e) = cause.downcast_ref::<TimeSeriesError>() {
+            return match e {
+                TimeSeriesError::Outputs { .. }
+                | TimeSeriesError::SampleStep { .. }
+                | TimeSeriesError::Study(_) => Exit::Usage,
+                TimeSeriesError::Solve { .. } => Exit::Failed,
+                TimeSeriesError::Output(o) => output_exit(o),
+            };
+        }
+        if let Some(e) = cause.downcast_ref::<PlotError>() {
+            return match e {
+                PlotError::NoSummary { .. } => Exit::Usage,
+                PlotError::MissingColumn { .. } => Exit::Conflict,
+                PlotError::Draw { .. } | PlotError::Png { .. } => Exit::Io,
+                PlotError::Output(o) => output_exit(o),
+            };
         }
         if let Some(o) = cause.downcast_ref::<OutputError>() {
             return output_exit(o);
@@ -252,6 +341,9 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Modes { study } => tables::modes(study.as_deref()),
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),
+        Command::Simulate(args) => simulate(args),
+        Command::Plot { dir } => plot(&dir),
+        Command::Report { dir } => report(&dir),
     }
 }
 
@@ -290,6 +382,7 @@ fn run(args: RunArgs) -> Result<Exit> {
             ))
         })?,
     };
+    let series = time_series_outputs(&study, args.time_series.as_deref())?;
     let opts = RunOptions {
         out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
         threads: args.threads,
@@ -336,7 +429,177 @@ fn run(args: RunArgs) -> Result<Exit> {
             );
         }
     }
-    Ok(if r.failed > 0 { Exit::Failed } else { Exit::Ok })
+    // After the summary is complete: runs are deterministic, so the selected ones are simply
+    // simulated again with sampling on.
+    let series_failed = match &series {
+        Some(ts) => sweep_series(&study, ts, &r, args.threads, args.quiet)?,
+        None => 0,
+    };
+    Ok(if r.failed > 0 || series_failed > 0 {
+        Exit::Failed
+    } else {
+        Exit::Ok
+    })
+}
+
+/// The time series a sweep should write: `--time-series` if given, else the study's
+/// `outputs.time_series`.
+fn time_series_outputs(study: &Study, option: Option<&str>) -> Result<Option<TimeSeriesOutputs>> {
+    let Some(text) = option else {
+        return Ok(ridesweep_study::timeseries::study_outputs(study)?);
+    };
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        UsageError(format!(
+            "--time-series: invalid JSON ({e}); expected e.g. '{{\"runs\": [0, 5]}}'"
+        ))
+    })?;
+    Ok(Some(ridesweep_study::timeseries::parse_time_series(
+        &value,
+        std::path::Path::new("--time-series"),
+        "time_series",
+        study.run_count(),
+    )?))
+}
+
+/// Writes the time series of the selected runs of this share after the summary is complete;
+/// returns how many selected runs failed.
+fn sweep_series(
+    study: &Study,
+    ts: &TimeSeriesOutputs,
+    r: &ridesweep_study::runner::RunReport,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<usize> {
+    let rows_per_part = Manifest::load(&r.manifest_path)?.rows_per_part;
+    let pool = thread_pool(threads)?;
+    let rep = ridesweep_study::timeseries::write_sweep_series(
+        study,
+        ts,
+        &r.out_dir,
+        r.shard,
+        rows_per_part,
+        &pool,
+    )?;
+    for (id, why) in &rep.failed {
+        eprintln!("ridesweep: no time series for run {id}: {why}");
+    }
+    if !quiet {
+        let kept = if rep.kept > 0 {
+            format!(", {} already there", rep.kept)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "ridesweep: time series of {} runs in {} ({} written{kept}, every {} s)",
+            rep.written + rep.kept,
+            rep.dir.display(),
+            rep.written,
+            short(ts.sample_dt_s)
+        );
+    }
+    Ok(rep.failed.len())
+}
+
+/// `--wheels 1,4` as 0-based indices.
+fn parse_wheels(s: &str) -> Result<Vec<usize>> {
+    let mut wheels = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        match part.parse::<usize>() {
+            Ok(j @ 1..=4) if !wheels.contains(&(j - 1)) => wheels.push(j - 1),
+            Ok(1..=4) => {}
+            _ => {
+                return Err(UsageError(format!(
+                    "invalid --wheels `{s}`: expected wheel numbers 1 to 4 separated by commas, e.g. 1,4"
+                ))
+                .into());
+            }
+        }
+    }
+    if wheels.is_empty() {
+        return Err(UsageError(format!(
+            "invalid --wheels `{s}`: name at least one wheel, e.g. 1,4"
+        ))
+        .into());
+    }
+    Ok(wheels)
+}
+
+fn simulate(args: SimulateArgs) -> Result<Exit> {
+    use ridesweep_study::timeseries::{self, TIMESERIES_FILE};
+    let wheels = parse_wheels(&args.wheels)?;
+    let study = Study::load(&args.study)?;
+    let spec = study.run(args.run)?;
+    let run = timeseries::simulate(&spec, args.sample_dt)?;
+    let out = args.out.unwrap_or_else(|| {
+        default_out_dir(&study.name)
+            .join("simulate")
+            .join(format!("run-{}", args.run))
+    });
+    let series_path = out.join(TIMESERIES_FILE);
+    timeseries::write_file(&series_path, &study, &run)?;
+    let values: std::collections::BTreeMap<String, String> = study
+        .axes()
+        .iter()
+        .zip(&spec.axis_values)
+        .filter_map(|(a, v)| Some((a.clone(), short((*v)?))))
+        .collect();
+    let road = format!(
+        "{}; at {} km/h",
+        road_description(&study.document, &values),
+        short(spec.speed_kmh())
+    );
+    let title = format!("{}, run {}", study.name, args.run);
+    let files = ridesweep_study::plot::run_plots(&out, &run, &title, &road, &wheels)?;
+    let mut lines = vec![
+        format!("{title}: {road}, {} s", short(spec.t_max_s)),
+        format!(
+            "{:>3}  {:<12}  {:>10}  {:>9}  {:>10}",
+            "j", "wheel", "t_lc_s", "lift_offs", "r_max_kn"
+        ),
+    ];
+    for (j, w) in run.result.wheels.iter().enumerate() {
+        lines.push(format!(
+            "{:>3}  {:<12}  {:>10.6}  {:>9}  {:>10.2}",
+            j + 1,
+            ridesweep_core::model::WHEEL_NAMES[j],
+            w.t_lc_s,
+            w.lift_offs,
+            w.r_max_n / 1000.0
+        ));
+    }
+    lines.push(format!(
+        "wrote {} ({} samples every {} s)",
+        series_path.display(),
+        run.series.len(),
+        short(args.sample_dt)
+    ));
+    for f in files {
+        lines.push(format!("wrote {}", f.display()));
+    }
+    tables::print_lines(lines)
+}
+
+fn plot(dir: &std::path::Path) -> Result<Exit> {
+    let summary = Summary::read(dir)?;
+    let plots = ridesweep_study::plot::sweep_plots(&summary)?;
+    let mut lines: Vec<String> = plots
+        .files
+        .iter()
+        .map(|f| format!("wrote {}", f.display()))
+        .collect();
+    lines.extend(plots.skipped.iter().map(|s| format!("skipped {s}")));
+    tables::print_lines(lines)
+}
+
+fn report(dir: &std::path::Path) -> Result<Exit> {
+    let out = ridesweep_study::report::write_report(dir)?;
+    let mut lines: Vec<String> = out
+        .plots
+        .iter()
+        .map(|f| format!("wrote {}", f.display()))
+        .collect();
+    lines.push(format!("wrote {}", out.index.display()));
+    tables::print_lines(lines)
 }
 
 fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize) -> Result<Exit> {
@@ -373,6 +636,13 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
                 tables::num(s.max)
             ));
         }
+    }
+    if let Some(ts) = ridesweep_study::timeseries::study_outputs(&study)? {
+        lines.push(format!(
+            "time series: {} runs, sampled every {} s, into DIR/timeseries/",
+            ts.runs.ids(study.run_count()).len(),
+            short(ts.sample_dt_s)
+        ));
     }
     let cal = calibrate(&study, &pool, calibration_runs);
     let failed = if cal.failed > 0 {

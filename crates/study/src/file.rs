@@ -49,6 +49,12 @@ pub struct StudyFile {
     /// columns are null.
     #[serde(default)]
     pub ride: Option<RideFile>,
+    /// Extra outputs: `{"time_series": {"runs": [..] | {"every": k}, "sample_dt_s": ..}}`,
+    /// read and validated by the runner (`crate::timeseries`). Not part of the study hash:
+    /// asking for other time series does not change the results.
+    #[serde(default)]
+    #[schemars(with = "Option<serde_json::Map<String, serde_json::Value>>")]
+    pub outputs: Option<serde_json::Value>,
     /// Blocks of runs, expanded in order. No sweep (or an empty list) means one run: the base.
     #[serde(default)]
     pub sweep: Vec<BlockFile>,

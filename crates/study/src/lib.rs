@@ -8,7 +8,8 @@
 //! Module map: [`file`] holds the serde/JSON Schema types of the file, [`values`] the forms of
 //! an axis's values, `expand` the axis paths and the block index arithmetic, [`sample`] the
 //! seeded sampling designs, [`spec`] the loaded [`Study`] and its [`RunSpec`]s, [`error`] the
-//! typed errors.
+//! typed errors. After a run: [`timeseries`] samples single runs and writes them to Parquet,
+//! [`plot`] draws runs and sweeps (SVG and PNG), [`report`] writes the HTML report.
 #![deny(missing_docs)]
 
 pub mod critical;
@@ -17,11 +18,14 @@ mod expand;
 pub mod file;
 pub mod manifest;
 pub mod output;
+pub mod plot;
 pub mod progress;
+pub mod report;
 pub mod runner;
 pub mod sample;
 pub mod shard;
 pub mod spec;
+pub mod timeseries;
 pub mod values;
 
 pub use error::{Problem, StudyError};

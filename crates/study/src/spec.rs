@@ -763,7 +763,8 @@ pub struct Study {
     pub description: Option<String>,
     /// The study file as parsed JSON, with the keys of every object sorted.
     pub document: Value,
-    /// Lower-case hex SHA-256 of `serde_json::to_string(&document)`, followed, for each data
+    /// Lower-case hex SHA-256 of `serde_json::to_string(&document)` without its `outputs`
+    /// (which select extra outputs, not results), followed, for each data
     /// file of a measured road in document order, by a zero byte and the file's SHA-256: the
     /// same for two files that differ only in whitespace and key order, and different when a
     /// data file changes.
@@ -1022,7 +1023,11 @@ impl Study {
         let (base, data) = base_params(&study, &file)?;
         let document = canonical(document);
         let mut hasher = Sha256::new();
-        hasher.update(serde_json::to_string(&document).expect("a JSON value serialises"));
+        let mut hashed = document.clone();
+        if let Value::Object(m) = &mut hashed {
+            m.remove("outputs");
+        }
+        hasher.update(serde_json::to_string(&hashed).expect("a JSON value serialises"));
         for d in &data {
             hasher.update([0u8]);
             hasher.update(d.digest);

@@ -428,6 +428,16 @@ fn run(args: RunArgs) -> Result<Exit> {
                 r.failed
             );
         }
+        let c = r.critical;
+        if c.searched + c.skipped > 0 {
+            eprintln!(
+                "ridesweep: critical speeds: {} combinations searched, {} already committed, {} failed; results in {}",
+                c.searched,
+                c.skipped,
+                c.failed,
+                r.out_dir.join("critical").display()
+            );
+        }
     }
     // After the summary is complete: runs are deterministic, so the selected ones are simply
     // simulated again with sampling on.
@@ -435,11 +445,13 @@ fn run(args: RunArgs) -> Result<Exit> {
         Some(ts) => sweep_series(&study, ts, &r, args.threads, args.quiet)?,
         None => 0,
     };
-    Ok(if r.failed > 0 || series_failed > 0 {
-        Exit::Failed
-    } else {
-        Exit::Ok
-    })
+    Ok(
+        if r.failed > 0 || series_failed > 0 || r.critical.failed > 0 {
+            Exit::Failed
+        } else {
+            Exit::Ok
+        },
+    )
 }
 
 /// The time series a sweep should write: `--time-series` if given, else the study's
@@ -612,8 +624,10 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
     lines.push(format!("hash: {}", study.hash));
     lines.push(format!("runs: {}", study.run_count()));
     let stats = ridesweep_study::runner::axis_stats(&study, &pool)?;
-    if stats.is_empty() {
+    if stats.is_empty() && study.run_count() == 1 {
         lines.push("axes: none (one run: the base)".to_owned());
+    } else if stats.is_empty() {
+        lines.push("axes: none".to_owned());
     } else {
         lines.push("axes:".to_owned());
         let width = stats.iter().map(|s| s.path.len()).max().unwrap_or(0);
@@ -643,6 +657,22 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
             ts.runs.ids(study.run_count()).len(),
             short(ts.sample_dt_s)
         ));
+    }
+    for b in study.critical_blocks() {
+        let s = &b.search;
+        lines.push(format!(
+            "critical speeds (sweep[{}]): {} combinations of {}, each searched over {} to {} km/h to {} km/h ({} scan points, then bisection)",
+            b.block_index,
+            b.combination_count(),
+            if b.axes().is_empty() { "no axes".to_owned() } else { b.axes().join(", ") },
+            short(s.lo_kmh),
+            short(s.hi_kmh),
+            short(s.tolerance_kmh),
+            s.scan_points
+        ));
+    }
+    if study.run_count() == 0 {
+        return tables::print_lines(lines);
     }
     let cal = calibrate(&study, &pool, calibration_runs);
     let failed = if cal.failed > 0 {

@@ -7,9 +7,9 @@ use anyhow::Result;
 use arrow_array::Array;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
-use ridesweep_core::model::{COORDINATES, MatrixForm};
+use ridesweep_core::Vehicle;
+use ridesweep_core::model::COORDINATES;
 use ridesweep_core::published::{SINE_SPEEDS_KMH, SINE_TOLERANCE_S, sine_t_lc_s};
-use ridesweep_core::{ContactState, Vehicle};
 use ridesweep_study::Study;
 use ridesweep_study::manifest::dir_status;
 use ridesweep_study::output::read_summary;
@@ -118,7 +118,6 @@ pub fn modes(study: Option<&Path>) -> Result<Exit> {
         }
     };
     let m = ridesweep_core::modes::modes(&vehicle);
-    let mass = MatrixForm::new(&vehicle, ContactState::ALL).m;
     let mut lines = vec![
         format!("modes of the vehicle with all wheels on the road ({what})"),
         String::new(),
@@ -129,24 +128,13 @@ pub fn modes(study: Option<&Path>) -> Result<Exit> {
         "#", "frequency_hz", "dominant coordinate (share of modal kinetic energy)"
     ));
     for (i, u) in m.undamped.iter().enumerate() {
-        let energy: Vec<f64> = u
-            .shape
-            .iter()
-            .zip(&mass)
-            .map(|(x, mi)| mi * x * x)
-            .collect();
-        let total: f64 = energy.iter().sum();
-        let (k, e) = energy
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .expect("seven coordinates");
+        let (k, share) = u.dominant_coordinate(&vehicle);
         let (name, unit) = COORDINATES[k];
         lines.push(format!(
             "{:>3}  {:>12.4}  {name} [{unit}], {:.0}%",
             i + 1,
             u.frequency_hz,
-            100.0 * e / total.max(f64::MIN_POSITIVE)
+            100.0 * share
         ));
     }
     lines.push(String::new());

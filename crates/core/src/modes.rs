@@ -15,6 +15,22 @@ pub struct UndampedMode {
     pub shape: [f64; NQ],
 }
 
+impl UndampedMode {
+    /// The coordinate (index into `q`) holding the largest share of the mode's kinetic energy
+    /// `m_i φ_i²`, and that share (0 to 1), for the vehicle `v` the mode belongs to.
+    pub fn dominant_coordinate(&self, v: &Vehicle) -> (usize, f64) {
+        let mass = MatrixForm::new(v, ContactState::ALL).m;
+        let energy: [f64; NQ] = std::array::from_fn(|i| mass[i] * self.shape[i] * self.shape[i]);
+        let total = energy.iter().fold(0.0, |a, e| a + e);
+        let (k, e) = energy
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .expect("seven coordinates");
+        (k, e / total)
+    }
+}
+
 /// One damped mode (a complex pair, or a real overdamped root).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampedMode {

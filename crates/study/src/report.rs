@@ -11,8 +11,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use ridesweep_core::model::{COORDINATES, MatrixForm, WHEEL_NAMES};
-use ridesweep_core::{ContactState, Vehicle};
+use ridesweep_core::Vehicle;
+use ridesweep_core::model::{COORDINATES, WHEEL_NAMES};
 use serde_json::Value;
 
 use crate::Study;
@@ -153,31 +153,19 @@ fn modes_section(html: &mut String, summary: &Summary) {
         }
     };
     let m = ridesweep_core::modes::modes(&vehicle);
-    let mass = MatrixForm::new(&vehicle, ContactState::ALL).m;
     let _ = writeln!(
         html,
         "<p>All four wheels on the road (linear model). {note}</p>\n<div class=\"row\"><table>\n<caption>Undamped</caption>\n<tr><th>#</th><th>frequency [Hz]</th><th>dominant coordinate (share of modal kinetic energy)</th></tr>"
     );
     for (i, u) in m.undamped.iter().enumerate() {
-        let energy: Vec<f64> = u
-            .shape
-            .iter()
-            .zip(&mass)
-            .map(|(x, mi)| mi * x * x)
-            .collect();
-        let total: f64 = energy.iter().sum();
-        let (k, e) = energy
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .expect("seven coordinates");
+        let (k, share) = u.dominant_coordinate(&vehicle);
         let (name, unit) = COORDINATES[k];
         let _ = writeln!(
             html,
             "<tr><td>{}</td><td class=\"num\">{:.3}</td><td>{name} [{unit}], {:.0} %</td></tr>",
             i + 1,
             u.frequency_hz,
-            100.0 * e / total.max(f64::MIN_POSITIVE)
+            100.0 * share
         );
     }
     html.push_str("</table>\n<table>\n<caption>Damped (one line per complex pair)</caption>\n<tr><th>#</th><th>frequency [Hz]</th><th>damping ratio [-]</th><th>decay rate [1/s]</th></tr>\n");

@@ -300,7 +300,7 @@ impl SummaryWriter {
         ];
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
+                ZstdLevel::try_new(1).expect("1 is a valid zstd level"),
             ))
             .set_key_value_metadata(Some(kv))
             .build();

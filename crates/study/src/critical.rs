@@ -344,22 +344,29 @@ mod tests {
     use ridesweep_core::published::SINE_ROAD;
     use ridesweep_core::{Road, RunInput, Settings, Sine, Solver, Vehicle};
 
+    /// Writes a study on the published sine road with the given `sweep` into `dir`.
+    fn sine_study(dir: &std::path::Path, sweep: &str) -> std::path::PathBuf {
+        let path = dir.join("c.json");
+        let text = format!(
+            r#"{{ "name": "c", "vehicle": {{ "preset": "gaz66" }},
+                 "road": {{ "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 }},
+                 "speed_kmh": 60, "t_max_s": 5.0, "sweep": {sweep} }}"#
+        );
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
     #[test]
     fn a_study_block_writes_one_row_per_combination_and_wheel_and_resumes() {
         use arrow_array::Array;
         use arrow_array::cast::AsArray;
         use arrow_array::types::Float64Type;
         let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("c.json");
-        std::fs::write(
-            &path,
-            r#"{ "name": "c", "vehicle": { "preset": "gaz66" },
-                 "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
-                 "speed_kmh": 60, "t_max_s": 5.0,
-                 "sweep": [ { "critical_speed": { "speed_kmh": [30, 90], "tolerance_kmh": 0.01, "scan_points": 25 },
-                              "grid": { "road.amplitude_m": [0.065, 0.0] } } ] }"#,
-        )
-        .unwrap();
+        let path = sine_study(
+            tmp.path(),
+            r#"[ { "critical_speed": { "speed_kmh": [30, 90], "tolerance_kmh": 0.01, "scan_points": 25 },
+                   "grid": { "road.amplitude_m": [0.065, 0.0] } } ]"#,
+        );
         let study = crate::Study::load(&path).unwrap();
         assert_eq!(study.run_count(), 0);
         assert_eq!(study.critical_blocks()[0].combination_count(), 2);
@@ -402,15 +409,10 @@ mod tests {
     #[test]
     fn a_critical_block_may_not_sweep_the_speed() {
         let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("c.json");
-        std::fs::write(
-            &path,
-            r#"{ "name": "c", "vehicle": { "preset": "gaz66" },
-                 "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
-                 "speed_kmh": 60, "t_max_s": 5.0,
-                 "sweep": [ { "critical_speed": { "speed_kmh": [30, 90] }, "grid": { "speed_kmh": [40, 50] } } ] }"#,
-        )
-        .unwrap();
+        let path = sine_study(
+            tmp.path(),
+            r#"[ { "critical_speed": { "speed_kmh": [30, 90] }, "grid": { "speed_kmh": [40, 50] } } ]"#,
+        );
         let msg = crate::Study::load(&path).unwrap_err().to_string();
         assert!(
             msg.contains("sweep[0].grid.speed_kmh") && msg.contains("remove `speed_kmh`"),

@@ -34,9 +34,11 @@ lint:
 unit:
 	$(CARGO) test --workspace
 
-$(PY):
+# The venv is rebuilt when the pinned requirements change.
+$(PY): tests/requirements.txt
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --disable-pip-version-check pyarrow duckdb polars
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r tests/requirements.txt
+	touch $(PY)
 
 venv: $(PY)
 

@@ -9,6 +9,7 @@ use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
 use ridesweep_core::Vehicle;
 use ridesweep_core::model::COORDINATES;
+use ridesweep_core::modes::mode_name;
 use ridesweep_core::published::{SINE_SPEEDS_KMH, SINE_TOLERANCE_S, sine_t_lc_s};
 use ridesweep_study::Study;
 use ridesweep_study::manifest::dir_status;
@@ -124,32 +125,54 @@ pub fn modes(study: Option<&Path>) -> Result<Exit> {
     ];
     lines.push("undamped".to_owned());
     lines.push(format!(
-        "{:>3}  {:>12}  {}",
-        "#", "frequency_hz", "dominant coordinate (share of modal kinetic energy)"
+        "{:>3}  {:<17}  {:>12}  {}",
+        "#", "mode", "frequency_hz", "dominant coordinate (share of modal kinetic energy)"
     ));
     for (i, u) in m.undamped.iter().enumerate() {
         let (k, share) = u.dominant_coordinate(&vehicle);
         let (name, unit) = COORDINATES[k];
         lines.push(format!(
-            "{:>3}  {:>12.4}  {name} [{unit}], {:.0}%",
+            "{:>3}  {:<17}  {:>12.4}  {name} [{unit}], {:.0}%",
             i + 1,
+            mode_name(k),
             u.frequency_hz,
             100.0 * share
         ));
     }
     lines.push(String::new());
-    lines.push("damped (state matrix eigenvalues; one line per complex pair)".to_owned());
+    lines.push(
+        "damped (state matrix eigenvalues: one line per complex pair; a real root is an \
+         overdamped mode, which decays without oscillating)"
+            .to_owned(),
+    );
+    let width = m.damped.iter().map(|d| d.name().len()).max().unwrap_or(4);
     lines.push(format!(
-        "{:>3}  {:>12}  {:>13}  {:>16}",
-        "#", "frequency_hz", "damping_ratio", "decay_rate_per_s"
+        "{:>3}  {:<width$}  {:>12}  {:>13}  {:>16}  {:>15}  {}",
+        "#",
+        "mode",
+        "frequency_hz",
+        "damping_ratio",
+        "decay_rate_per_s",
+        "time_constant_s",
+        "dominant coordinate"
     ));
     for (i, d) in m.damped.iter().enumerate() {
+        let (coord, unit) = COORDINATES[d.dominant_coordinate];
+        let (freq, zeta) = if d.overdamped {
+            ("overdamped".to_owned(), "-".to_owned())
+        } else {
+            (
+                format!("{:.4}", d.frequency_hz),
+                format!("{:.4}", d.damping_ratio),
+            )
+        };
         lines.push(format!(
-            "{:>3}  {:>12.4}  {:>13.4}  {:>16.3}",
+            "{:>3}  {:<width$}  {freq:>12}  {zeta:>13}  {:>16.3}  {:>15.5}  {coord} [{unit}], {:.0}%",
             i + 1,
-            d.frequency_hz,
-            d.damping_ratio,
-            d.decay_rate_per_s
+            d.name(),
+            d.decay_rate_per_s,
+            d.time_constant_s(),
+            100.0 * d.dominant_share
         ));
     }
     print_lines(lines)

@@ -704,6 +704,14 @@ fn check_list_schema_and_modes_print_their_tables() {
         "{}",
         stdout(&o)
     );
+    // Overdamped roots are shown as such, never as "0.0000 Hz, damping ratio 1.0000"; the
+    // wheel-hop and axle-tramp modes are named.
+    let text = stdout(&o);
+    assert!(!text.contains("0.0000         1.0000"), "{text}");
+    assert_eq!(text.matches("overdamped  ").count(), 8, "{text}");
+    for name in ["front axle hop", "rear axle tramp", "body pitch"] {
+        assert!(text.contains(name), "{text}");
+    }
     let o = run(&["--help"]);
     assert!(stdout(&o).contains("Exit codes"), "{}", stdout(&o));
 }

@@ -155,27 +155,35 @@ fn modes_section(html: &mut String, summary: &Summary) {
     let m = ridesweep_core::modes::modes(&vehicle);
     let _ = writeln!(
         html,
-        "<p>All four wheels on the road (linear model). {note}</p>\n<div class=\"row\"><table>\n<caption>Undamped</caption>\n<tr><th>#</th><th>frequency [Hz]</th><th>dominant coordinate (share of modal kinetic energy)</th></tr>"
+        "<p>All four wheels on the road (linear model). {note}</p>\n<div class=\"row\"><table>\n<caption>Undamped</caption>\n<tr><th>#</th><th>mode</th><th>frequency [Hz]</th><th>dominant coordinate (share of modal kinetic energy)</th></tr>"
     );
     for (i, u) in m.undamped.iter().enumerate() {
         let (k, share) = u.dominant_coordinate(&vehicle);
         let (name, unit) = COORDINATES[k];
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td class=\"num\">{:.3}</td><td>{name} [{unit}], {:.0} %</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td class=\"num\">{:.3}</td><td>{name} [{unit}], {:.0} %</td></tr>",
             i + 1,
+            ridesweep_core::modes::mode_name(k),
             u.frequency_hz,
             100.0 * share
         );
     }
-    html.push_str("</table>\n<table>\n<caption>Damped (one line per complex pair)</caption>\n<tr><th>#</th><th>frequency [Hz]</th><th>damping ratio [-]</th><th>decay rate [1/s]</th></tr>\n");
+    html.push_str("</table>\n<table>\n<caption>Damped (one line per complex pair; a real root is an overdamped mode)</caption>\n<tr><th>#</th><th>mode</th><th>frequency [Hz]</th><th>damping ratio [-]</th><th>decay rate [1/s]</th></tr>\n");
     for (i, d) in m.damped.iter().enumerate() {
+        let (freq, zeta) = if d.overdamped {
+            ("overdamped".to_owned(), "-".to_owned())
+        } else {
+            (
+                format!("{:.3}", d.frequency_hz),
+                format!("{:.3}", d.damping_ratio),
+            )
+        };
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td class=\"num\">{:.3}</td><td class=\"num\">{:.3}</td><td class=\"num\">{:.2}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td class=\"num\">{freq}</td><td class=\"num\">{zeta}</td><td class=\"num\">{:.2}</td></tr>",
             i + 1,
-            d.frequency_hz,
-            d.damping_ratio,
+            d.name(),
             d.decay_rate_per_s
         );
     }

@@ -64,8 +64,9 @@ viz:
 timeseries-interop: viz $(PY)
 	$(PY) tests/timeseries_interop.py $(VIZ)
 
-# Renders the report in headless Chromium (Debian's package; .ci/run installs it).
+# Renders the report in headless Chromium (Debian's package, installed when missing and root).
 report-check: viz
+	bash tests/setup/ensure-debian-packages.sh /usr/bin/chromium chromium fonts-dejavu-core
 	python3 tests/browser_check.py $(VIZ)/report/index.html --min-images 5 \
 	    --screenshot target/viz/report.png
 

@@ -17,6 +17,7 @@ pub mod error;
 mod expand;
 pub mod file;
 pub mod manifest;
+pub mod order;
 pub mod output;
 pub mod plot;
 pub mod progress;

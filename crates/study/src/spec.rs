@@ -764,11 +764,16 @@ pub struct Study {
     /// The study file as parsed JSON, with the keys of every object sorted.
     pub document: Value,
     /// Lower-case hex SHA-256 of `serde_json::to_string(&document)` without its `outputs`
-    /// (which select extra outputs, not results), followed, for each data
+    /// (which select extra outputs, not results), `description` and `$schema`, then, when
+    /// [`Study::axis_order`] is not empty, a zero byte, `axis_order` and its JSON, then, for
+    /// each data
     /// file of a measured road in document order, by a zero byte and the file's SHA-256: the
     /// same for two files that differ only in whitespace and key order, and different when a
     /// data file changes.
     pub hash: String,
+    /// The file order of the axis maps with two or more axes (in the hash; see
+    /// [`crate::order`]).
+    pub axis_order: Vec<crate::order::SectionOrder>,
     text: String,
     base: Params,
     /// The samples of every measured road, by [`Node::data`].
@@ -790,6 +795,8 @@ pub struct CriticalBlock {
     pub search: crate::critical::CriticalSpeedSearch,
     /// The study document with `sweep` reduced to this block's axes.
     document: Value,
+    /// The file order of the block's axis maps, as block 0 of `document`.
+    order: Vec<crate::order::SectionOrder>,
     path: PathBuf,
     /// The combinations at the lower speed, for counts and axes.
     combos: Box<Study>,
@@ -801,6 +808,7 @@ impl CriticalBlock {
         block: &crate::file::BlockFile,
         c: crate::file::CriticalSpeedFile,
         document: &Value,
+        order: &[crate::order::SectionOrder],
         file: &Path,
     ) -> Result<Self, StudyError> {
         let key = format!("sweep[{index}].critical_speed");
@@ -852,9 +860,10 @@ impl CriticalBlock {
         } else {
             Value::Array(vec![])
         };
+        let order = crate::order::block_order(order, index, 0);
         // Every combination must be valid at both ends of the range.
-        study_at_speed(&doc, file, hi)?;
-        let combos = Box::new(study_at_speed(&doc, file, lo)?);
+        study_at_speed(&doc, &order, file, hi)?;
+        let combos = Box::new(study_at_speed(&doc, &order, file, lo)?);
         Ok(Self {
             block_index: index,
             search: crate::critical::CriticalSpeedSearch {
@@ -864,6 +873,7 @@ impl CriticalBlock {
                 scan_points: c.scan_points,
             },
             document: doc,
+            order,
             path: file.to_owned(),
             combos,
         })
@@ -886,7 +896,7 @@ impl CriticalBlock {
 
     /// The combinations as a study at `speed_kmh`: `run(i)` is combination `i` at that speed.
     pub fn study_at(&self, speed_kmh: f64) -> Result<Study, StudyError> {
-        study_at_speed(&self.document, &self.path, speed_kmh)
+        study_at_speed(&self.document, &self.order, &self.path, speed_kmh)
     }
 
     /// Combination `i` alone at `speed_kmh`, as a one-run study (cheap to build).
@@ -899,7 +909,7 @@ impl CriticalBlock {
                 set_path(&mut doc, path, *v);
             }
         }
-        study_at_speed(&doc, &self.path, speed_kmh)?.run(0)
+        study_at_speed(&doc, &[], &self.path, speed_kmh)?.run(0)
     }
 }
 
@@ -951,14 +961,20 @@ fn set_path(doc: &mut Value, path: &str, value: f64) {
     }
 }
 
-/// `document` with its base speed set to `speed_kmh`, loaded as a study.
-fn study_at_speed(document: &Value, path: &Path, speed_kmh: f64) -> Result<Study, StudyError> {
+/// `document` (with its axis maps in `order`) with its base speed set to `speed_kmh`, loaded as
+/// a study.
+fn study_at_speed(
+    document: &Value,
+    order: &[crate::order::SectionOrder],
+    path: &Path,
+    speed_kmh: f64,
+) -> Result<Study, StudyError> {
     let mut doc = document.clone();
     if let Value::Object(m) = &mut doc {
         m.remove("speed_m_s");
         m.insert("speed_kmh".into(), Value::from(speed_kmh));
     }
-    let text = serde_json::to_string(&doc).expect("a JSON value serialises");
+    let text = crate::order::ordered_json(&doc, order);
     Study::from_json_str(&text, path)
 }
 
@@ -1022,12 +1038,21 @@ impl Study {
 
         let (base, data) = base_params(&study, &file)?;
         let document = canonical(document);
+        let axis_order = crate::order::axis_order(&study.sweep);
         let mut hasher = Sha256::new();
         let mut hashed = document.clone();
         if let Value::Object(m) = &mut hashed {
-            m.remove("outputs");
+            // Neither selects nor changes results: editing them does not block `--resume`.
+            for key in ["outputs", "description", "$schema"] {
+                m.remove(key);
+            }
         }
         hasher.update(serde_json::to_string(&hashed).expect("a JSON value serialises"));
+        if !axis_order.is_empty() {
+            hasher.update([0u8]);
+            hasher.update("axis_order");
+            hasher.update(serde_json::to_string(&axis_order).expect("plain data serialises"));
+        }
         for d in &data {
             hasher.update([0u8]);
             hasher.update(d.digest);
@@ -1045,7 +1070,14 @@ impl Study {
         let mut critical = Vec::new();
         for (index, block) in study.sweep.iter().enumerate() {
             if let Some(c) = block.critical_speed {
-                critical.push(CriticalBlock::new(index, block, c, &document, &file)?);
+                critical.push(CriticalBlock::new(
+                    index,
+                    block,
+                    c,
+                    &document,
+                    &axis_order,
+                    &file,
+                )?);
                 continue;
             }
             let block = Block::build(index, block, &file, &mut columns, &valid)?;
@@ -1067,6 +1099,7 @@ impl Study {
             description: study.description,
             document,
             hash,
+            axis_order,
             text: text.to_owned(),
             base,
             data,
@@ -1086,6 +1119,12 @@ impl Study {
             self.build(run_id, false)?;
         }
         Ok(())
+    }
+
+    /// The study document as JSON text with its axis maps in file order (what the outputs
+    /// store; parsing it gives [`Study::document`] back).
+    pub fn document_json(&self) -> String {
+        crate::order::ordered_json(&self.document, &self.axis_order)
     }
 
     /// Number of runs.
@@ -1849,10 +1888,46 @@ mod tests {
         assert_eq!(a.hash, b.hash);
         assert_eq!(a.hash.len(), 64);
         assert_eq!(a.document, b.document);
+        // The description neither selects nor changes results: not hashed.
         let c = study(r#""description": "changed""#).unwrap();
-        assert_ne!(a.hash, c.hash);
+        assert_eq!(a.hash, c.hash);
         assert_eq!(c.description.as_deref(), Some("changed"));
         assert_eq!(a.source_text(), format!("{{{BASE}}}"));
+    }
+
+    #[test]
+    fn the_hash_and_the_runs_follow_the_grid_axis_order() {
+        let grid = |g: &str| study(&format!(r#""sweep": [{{"grid": {{{g}}}}}]"#)).unwrap();
+        let a = grid(r#""speed_kmh": [40, 50], "road.amplitude_m": [0.03, 0.05, 0.08]"#);
+        let b = grid(r#""road.amplitude_m": [0.03, 0.05, 0.08], "speed_kmh": [40, 50]"#);
+        // The sorted documents are equal; the order is what tells them apart.
+        assert_eq!(a.document, b.document);
+        assert_ne!(a.hash, b.hash);
+        assert_eq!(a.axis_order[0].axes, ["speed_kmh", "road.amplitude_m"]);
+        // Run 1: speed fixed (outer), amplitude the second value; in b the other way round.
+        assert_eq!(a.run(1).unwrap().axis_values, [Some(40.0), Some(0.05)]);
+        assert_eq!(b.run(1).unwrap().axis_values, [Some(0.03), Some(50.0)]);
+        // A single-axis grid records no order: its hash is that of the document alone.
+        assert!(grid(r#""speed_kmh": [40, 50]"#).axis_order.is_empty());
+    }
+
+    #[test]
+    fn critical_speed_blocks_keep_the_file_axis_order() {
+        let s = study(
+            r#""sweep": [{"grid": {"road.wavelength_m": [6, 8], "road.amplitude_m": [0.03, 0.05]},
+                "critical_speed": {"speed_kmh": [20, 80]}}]"#,
+        )
+        .unwrap();
+        let c = &s.critical_blocks()[0];
+        assert_eq!(c.axes(), ["road.wavelength_m", "road.amplitude_m"]);
+        // Wavelength is the outer loop: combination 1 keeps the first wavelength.
+        assert_eq!(
+            c.combination(1).unwrap().axis_values,
+            [Some(6.0), Some(0.05)]
+        );
+        let at = c.study_at(30.0).unwrap();
+        assert_eq!(at.axes(), ["road.wavelength_m", "road.amplitude_m"]);
+        assert_eq!(at.run(1).unwrap().axis_values, [Some(6.0), Some(0.05)]);
     }
 
     #[test]

@@ -1031,3 +1031,103 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     );
     assert!(html.contains("Vehicle of the first critical-speed search"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 9: never mix, never lose (axis order in the hash, commits by time, signals, shard lock,
+// --force, read-only directories).
+// ---------------------------------------------------------------------------------------------
+
+/// The issue's study A (speed, then amplitude) or B (the same axes in the other order).
+fn ab_study(dir: &Path, name: &str, speed_first: bool, description: &str) -> PathBuf {
+    let speed = r#""speed_kmh": {"linspace": [40, 90, 10]}"#;
+    let amp = r#""road.amplitude_m": [0.03, 0.05, 0.065, 0.08]"#;
+    let (a, b) = if speed_first {
+        (speed, amp)
+    } else {
+        (amp, speed)
+    };
+    let path = dir.join(format!("{name}.json"));
+    fs::write(
+        &path,
+        format!(
+            r#"{{"name": "ab", "description": "{description}", "vehicle": {{"preset": "gaz66"}},
+  "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2}},
+  "speed_kmh": 60, "t_max_s": 0.3,
+  "sweep": [{{"grid": {{{a}, {b}}}}}]}}"#
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn resume_with_the_grid_axes_in_another_order_is_refused_naming_the_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = ab_study(tmp.path(), "a", true, "first");
+    let b = ab_study(tmp.path(), "b", false, "first");
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let r = run(&[
+        "run",
+        a.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--rows-per-part",
+        "10",
+        "--shard",
+        "0/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let r = run(&[
+        "run",
+        b.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 3, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(
+            "grid axis order changed in sweep[0]: was [speed_kmh, road.amplitude_m], now [road.amplitude_m, speed_kmh]"
+        ),
+        "{}",
+        stderr(&r)
+    );
+    // The stored study keeps the file order: in the manifest and in the Parquet metadata.
+    let m = fs::read_to_string(out.join("manifest-shard-0-of-2.json")).unwrap();
+    let (s, amp) = (
+        m.find("\"speed_kmh\": {").unwrap(),
+        m.find("\"road.amplitude_m\": [").unwrap(),
+    );
+    assert!(s < amp, "{m}");
+    let kv = kv_metadata(&parts(&out)[0]);
+    let doc = &kv["ridesweep.study"];
+    assert!(doc.find("\"speed_kmh\":{").unwrap() < doc.find("\"road.amplitude_m\":[").unwrap());
+    // Editing the description is no change of the study: resume goes on.
+    let a2 = ab_study(tmp.path(), "a2", true, "edited");
+    let r = run(&[
+        "run",
+        a2.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    // 40 rows of 40 distinct points, speed the outer loop as in A.
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 40);
+    let points: std::collections::BTreeSet<_> = t
+        .rows
+        .values()
+        .map(|r| (r[1].clone(), r[2].clone()))
+        .collect();
+    assert_eq!(points.len(), 40);
+    assert_eq!(t.fields[1], "speed_kmh:Float64");
+    assert_eq!(t.rows[&1][1], Cell::F64(40f64.to_bits()));
+    assert_eq!(t.rows[&1][2], Cell::F64(0.05f64.to_bits()));
+}

@@ -315,10 +315,7 @@ fn part_bytes(
     columns.push(Arc::new(b_sims.finish()));
     let batch = RecordBatch::try_new(schema.clone(), columns)?;
     let kv = vec![
-        KeyValue::new(
-            "ridesweep.study".to_owned(),
-            serde_json::to_string(&study.document).expect("JSON serialises"),
-        ),
+        KeyValue::new("ridesweep.study".to_owned(), study.document_json()),
         KeyValue::new("ridesweep.study_hash".to_owned(), study.hash.clone()),
         KeyValue::new(
             "ridesweep.version".to_owned(),

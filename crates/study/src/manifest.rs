@@ -54,7 +54,7 @@ pub struct Program {
 }
 
 /// The study as the runner saw it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyEntry {
     /// Study name.
@@ -69,8 +69,33 @@ pub struct StudyEntry {
     pub axes: Vec<String>,
     /// Runs in the whole study.
     pub runs: u64,
-    /// The study document.
+    /// The study document (written with its axis maps in file order).
     pub document: serde_json::Value,
+    /// The file order of its axis maps with two or more axes.
+    #[serde(default)]
+    pub axis_order: Vec<crate::order::SectionOrder>,
+}
+
+impl Serialize for StudyEntry {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("StudyEntry", 8)?;
+        st.serialize_field("name", &self.name)?;
+        st.serialize_field("path", &self.path)?;
+        st.serialize_field("description", &self.description)?;
+        st.serialize_field("hash", &self.hash)?;
+        st.serialize_field("axes", &self.axes)?;
+        st.serialize_field("runs", &self.runs)?;
+        st.serialize_field(
+            "document",
+            &crate::order::OrderedDocument {
+                value: &self.document,
+                order: &self.axis_order,
+            },
+        )?;
+        st.serialize_field("axis_order", &self.axis_order)?;
+        st.end()
+    }
 }
 
 /// A shard, as recorded.
@@ -588,6 +613,7 @@ mod tests {
             axes: vec!["speed_kmh".into()],
             runs: 25,
             document: serde_json::json!({"name": "s"}),
+            axis_order: Vec::new(),
         };
         let mut parts = BTreeMap::new();
         let footer = |index, rows, failed| PartFooter {

@@ -81,6 +81,21 @@ pub fn ordered_json_pretty(doc: &Value, order: &[SectionOrder]) -> String {
     serde_json::to_string_pretty(&Ordered::top(doc, order)).expect("a JSON value serialises")
 }
 
+/// A document that serialises with its axis maps in file order (for a field of a struct).
+#[derive(Debug, Clone, Copy)]
+pub struct OrderedDocument<'a> {
+    /// The document (keys sorted).
+    pub value: &'a Value,
+    /// The file order of its axis maps.
+    pub order: &'a [SectionOrder],
+}
+
+impl Serialize for OrderedDocument<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        Ordered::top(self.value, self.order).serialize(s)
+    }
+}
+
 /// What differs in the axis order between two studies, e.g. `grid axis order changed in
 /// sweep[0]: was [a, b], now [b, a]`. Only maps recorded in both are compared (a map whose
 /// axes differ is reported by the document comparison).

@@ -44,6 +44,9 @@ pub const KEY_STUDY_HASH: &str = "ridesweep.study_hash";
 pub const KEY_VERSION: &str = "ridesweep.version";
 /// Key-value metadata key of the column-to-unit map (JSON object).
 pub const KEY_UNITS: &str = "ridesweep.units";
+/// Key-value metadata key of the file order of the study's axis maps (JSON list of
+/// [`crate::order::SectionOrder`]).
+pub const KEY_AXIS_ORDER: &str = "ridesweep.axis_order";
 /// Key-value metadata key of the part description ([`PartFooter`] as JSON).
 pub const KEY_PART: &str = "ridesweep.part";
 
@@ -162,8 +165,10 @@ pub struct StudyStamp {
     pub name: String,
     /// Hex SHA-256 of the study.
     pub hash: String,
-    /// The study document, serialised as JSON.
+    /// The study document, serialised as JSON with its axis maps in file order.
     pub document_json: String,
+    /// The file order of the axis maps, as JSON.
+    pub axis_order_json: String,
     /// Runs in the study.
     pub runs: u64,
 }
@@ -179,6 +184,8 @@ pub struct FoundPart {
     pub study_hash: String,
     /// Study document recorded in the part.
     pub study_document: Option<serde_json::Value>,
+    /// The file order of its axis maps recorded in the part.
+    pub axis_order: Vec<crate::order::SectionOrder>,
 }
 
 /// File name of part `index`: `part-NNNNN.parquet`.
@@ -239,6 +246,7 @@ impl SummaryWriter {
             [
                 (KEY_STUDY, stamp.document_json.as_str()),
                 (KEY_STUDY_HASH, stamp.hash.as_str()),
+                (KEY_AXIS_ORDER, stamp.axis_order_json.as_str()),
                 (KEY_VERSION, env!("CARGO_PKG_VERSION")),
                 (KEY_UNITS, units_json.as_str()),
             ]
@@ -291,6 +299,10 @@ impl SummaryWriter {
         let kv = vec![
             KeyValue::new(KEY_STUDY.to_owned(), self.stamp.document_json.clone()),
             KeyValue::new(KEY_STUDY_HASH.to_owned(), self.stamp.hash.clone()),
+            KeyValue::new(
+                KEY_AXIS_ORDER.to_owned(),
+                self.stamp.axis_order_json.clone(),
+            ),
             KeyValue::new(KEY_VERSION.to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
             KeyValue::new(KEY_UNITS.to_owned(), self.units_json.clone()),
             KeyValue::new(
@@ -498,11 +510,15 @@ pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
         ));
     }
     let study_document = get(KEY_STUDY).and_then(|s| serde_json::from_str(&s).ok());
+    let axis_order = get(KEY_AXIS_ORDER)
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or_default();
     Ok(FoundPart {
         path: path.to_owned(),
         footer,
         study_hash,
         study_document,
+        axis_order,
     })
 }
 
@@ -589,6 +605,7 @@ mod tests {
             name: "t".into(),
             hash: "abc".into(),
             document_json: r#"{"name":"t"}"#.into(),
+            axis_order_json: "[]".into(),
             runs: 3,
         };
         let axes = vec!["speed_kmh".to_owned()];

@@ -366,6 +366,7 @@ fn study_entry(study: &Study) -> StudyEntry {
         axes: study.axes().to_vec(),
         runs: study.run_count(),
         document: study.document.clone(),
+        axis_order: study.axis_order.clone(),
     }
 }
 
@@ -373,7 +374,8 @@ fn stamp(study: &Study) -> StudyStamp {
     StudyStamp {
         name: study.name.clone(),
         hash: study.hash.clone(),
-        document_json: serde_json::to_string(&study.document).expect("a JSON value serialises"),
+        document_json: study.document_json(),
+        axis_order_json: serde_json::to_string(&study.axis_order).expect("plain data serialises"),
         runs: study.run_count(),
     }
 }
@@ -492,20 +494,27 @@ impl Existing {
             .manifests
             .iter()
             .find(|(_, m)| &m.study.hash != hash)
-            .map(|(_, m)| (m.study.name.clone(), Some(m.study.document.clone())))
+            .map(|(_, m)| {
+                (
+                    m.study.name.clone(),
+                    Some(m.study.document.clone()),
+                    m.study.axis_order.clone(),
+                )
+            })
             .or_else(|| {
                 self.parts.iter().find(|p| &p.study_hash != hash).map(|p| {
                     (
                         doc_name(p.study_document.as_ref()),
                         p.study_document.clone(),
+                        p.axis_order.clone(),
                     )
                 })
             });
         let unreadable = self.bad_manifests.len() + self.bad_parts.len();
         if other_doc.is_some() || unreadable > 0 {
             let changes = match &other_doc {
-                Some((_, Some(doc))) => describe_changes(doc, &study.document),
-                Some((_, None)) => "its study document is not recorded".to_owned(),
+                Some((_, Some(doc), order)) => describe_changes(doc, order, study),
+                Some((_, None, _)) => "its study document is not recorded".to_owned(),
                 None => format!("{unreadable} unreadable result files"),
             };
             if opts.resume && !opts.force {
@@ -520,10 +529,10 @@ impl Existing {
             }
             if !opts.force {
                 let other = match &other_doc {
-                    Some((name, _)) if name == &study.name => {
+                    Some((name, _, _)) if name == &study.name => {
                         "an earlier version of this study".to_owned()
                     }
-                    Some((name, _)) => format!("another study, `{name}`"),
+                    Some((name, _, _)) => format!("another study, `{name}`"),
                     None => "files that are not readable results".to_owned(),
                 };
                 return Err(RunnerError::OtherStudy {
@@ -643,8 +652,13 @@ fn doc_name(doc: Option<&serde_json::Value>) -> String {
         .to_owned()
 }
 
-fn describe_changes(old: &serde_json::Value, new: &serde_json::Value) -> String {
-    let changes = document_changes(old, new);
+fn describe_changes(
+    old: &serde_json::Value,
+    old_order: &[crate::order::SectionOrder],
+    new: &Study,
+) -> String {
+    let mut changes = crate::order::order_changes(old_order, &new.axis_order);
+    changes.extend(document_changes(old, &new.document));
     match changes.len() {
         0 => "the documents are equal but their hashes differ".to_owned(),
         n if n <= 6 => changes.join(", "),

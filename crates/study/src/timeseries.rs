@@ -533,7 +533,7 @@ pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), 
         })
         .collect();
     let events = serde_json::to_string(&events).expect("plain structs serialise");
-    let document = serde_json::to_string(&study.document).expect("a JSON value serialises");
+    let document = study.document_json();
     let entries = [
         (KEY_STUDY, document.as_str()),
         (KEY_STUDY_HASH, study.hash.as_str()),

@@ -26,8 +26,11 @@ Exit codes:
      tolerance (compare), or results incomplete (status)
   2  bad study file or bad usage
   3  the output directory holds conflicting results (another study, or this one without
-     --resume or --force), or --resume was refused because the study changed
-  4  I/O error (cannot read or write files)";
+     --resume or --force), --resume was refused because the study changed, or another
+     process is writing the same shard (its lock file .lock-shard-K-of-N names it)
+  4  I/O error (cannot read or write files)
+  130  run: stopped by SIGINT (Ctrl-C) after committing the finished parts; --resume goes on
+  143  run: stopped by SIGTERM (e.g. Slurm's time limit or preemption), likewise";
 
 const ABOUT: &str = "Batch parameter studies of a 7-DOF truck ride model with wheel lift-off";
 
@@ -157,7 +160,17 @@ of an uninterrupted run.
 
 Without --resume, a directory that already holds results of this study is refused;
 one that holds results of another study is refused unless --force, which deletes them.
---resume with a changed study file is refused, naming what changed.
+--resume with a changed study file is refused, naming what changed (including the
+order of the grid, zip and sample axes, which decides which run gets which run_id).
+
+One writer per shard: a run holds an advisory lock on DIR/.lock-shard-K-of-N (pid, host,
+start time inside); a second process on the same shard is refused with exit code 3. The
+kernel releases the lock when the process ends in any way, so a killed run blocks nothing.
+
+SIGINT and SIGTERM stop the sweep after the runs under way: the parts finished so far are
+committed (the part being computed is dropped), the manifest is written, the --resume
+command is printed, and the exit code is 130 (SIGINT) or 143 (SIGTERM). A second signal
+ends the process at once.
 
 Sharding: --shard K/N runs the parts whose index modulo N is K; N shards writing into
 one directory form one dataset. --shard auto reads RIDESWEEP_SHARD=K/N, or a Slurm array
@@ -207,6 +220,26 @@ enum Exit {
     Usage = 2,
     Conflict = 3,
     Io = 4,
+    Interrupted = 130,
+    Terminated = 143,
+}
+
+const SIGINT: usize = signal_hook::consts::SIGINT as usize;
+
+/// A flag that SIGINT and SIGTERM set to their number; a second signal ends the process at
+/// once (with 130 or 143), for a user who does not want to wait for the runs under way.
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    let stop = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for (signal, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+        signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(&seen))?;
+        signal_hook::flag::register(signal, Arc::clone(&seen))?;
+        signal_hook::flag::register_usize(signal, Arc::clone(&stop), signal as usize)?;
+    }
+    Ok(stop)
 }
 
 /// Maps an error to its exit code: the one place that does.
@@ -217,6 +250,8 @@ fn exit_code(err: &anyhow::Error) -> Exit {
                 RunnerError::Study(_) | RunnerError::Zero { .. } => Exit::Usage,
                 RunnerError::Output(o) => output_exit(o),
                 RunnerError::ThreadPool(_) => Exit::Io,
+                RunnerError::Lock(ridesweep_study::lock::LockError::Held { .. }) => Exit::Conflict,
+                RunnerError::Lock(_) => Exit::Io,
                 RunnerError::AlreadyThere { .. }
                 | RunnerError::OtherStudy { .. }
                 | RunnerError::StudyChanged { .. }
@@ -392,8 +427,38 @@ fn run(args: RunArgs) -> Result<Exit> {
         rows_per_part: args.rows_per_part,
         progress: ProgressMode::detect(args.quiet),
         faults,
+        stop: Some(stop_on_signals()?),
     };
     let r = run_study(&study, &opts)?;
+    if let Some(signal) = r.interrupted {
+        let name = if signal == SIGINT {
+            "SIGINT"
+        } else {
+            "SIGTERM"
+        };
+        let shard = if r.shard.is_all() {
+            String::new()
+        } else {
+            format!(" --shard {}", r.shard)
+        };
+        eprintln!(
+            "ridesweep: stopped by {name}: {} of {} runs{} committed; continue with:\n  ridesweep run {} --out {}{shard} --resume",
+            r.skipped + r.computed,
+            r.share_runs,
+            if r.shard.is_all() {
+                String::new()
+            } else {
+                format!(" of shard {}", r.shard)
+            },
+            args.study.display(),
+            r.out_dir.display()
+        );
+        return Ok(if signal == SIGINT {
+            Exit::Interrupted
+        } else {
+            Exit::Terminated
+        });
+    }
     if !args.quiet {
         let share = if r.shard.is_all() {
             String::new()

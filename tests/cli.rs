@@ -1131,3 +1131,146 @@ fn resume_with_the_grid_axes_in_another_order_is_refused_naming_the_order() {
     assert_eq!(t.rows[&1][1], Cell::F64(40f64.to_bits()));
     assert_eq!(t.rows[&1][2], Cell::F64(0.05f64.to_bits()));
 }
+
+/// Starts a slow run (50 ms a run on one thread, parts of 5 runs) of `study` into `out`.
+fn slow_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--rows-per-part", "5", "--threads", "1", "-q"])
+        .args(["--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until `out/summary` holds at least `n` committed parts.
+fn wait_for_parts(out: &Path, n: usize) {
+    let start = Instant::now();
+    while parts(out).len() < n {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no parts appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn files_named_tmp(out: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for d in [out.to_owned(), out.join("summary")] {
+        for e in fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.to_string_lossy().ends_with(".tmp") {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "sig", 8, 5, 0.3); // 40 runs, 2 s
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    for (signal, exit) in [("TERM", 143), ("INT", 130)] {
+        let out = tmp.path().join(format!("out-{signal}"));
+        let child = slow_run(&study, &out, &[]);
+        wait_for_parts(&out, 1);
+        let sent = Instant::now();
+        let k = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let waited = sent.elapsed();
+        assert_eq!(o.status.code(), Some(exit), "{}", stderr(&o));
+        assert!(waited < Duration::from_secs(3), "took {waited:?} to stop");
+        let e = stderr(&o);
+        assert!(e.contains(&format!("stopped by SIG{signal}")), "{e}");
+        assert!(e.contains("--resume"), "{e}");
+        assert!(files_named_tmp(&out).is_empty());
+        // The manifest lists exactly the parts on disk, and the share is not complete.
+        let m = manifest(&out, "manifest.json");
+        let on_disk = parts(&out).len();
+        assert_eq!(m["parts"].as_array().unwrap().len(), on_disk);
+        assert!(on_disk < 8 && !m["complete"].as_bool().unwrap());
+        let r = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+            "--resume",
+        ]);
+        assert_eq!(code(&r), 0, "{}", stderr(&r));
+        assert_eq!(read_table(&out), read_table(&reference));
+    }
+}
+
+#[test]
+fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_blocks_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "lock", 8, 5, 0.3);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let mut first = slow_run(&study, &out, &["--shard", "0/2"]);
+    wait_for_parts(&out, 1);
+    let second = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&second), 3, "{}", stderr(&second));
+    let e = stderr(&second);
+    assert!(
+        e.contains(&format!("pid {}", first.id())) && e.contains(".lock-shard-0-of-2"),
+        "{e}"
+    );
+    // The other shard is free meanwhile.
+    let other = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&other), 0, "{}", stderr(&other));
+    first.kill().unwrap(); // SIGKILL: the kernel releases the lock
+    first.wait().unwrap();
+    let again = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&again), 0, "{}", stderr(&again));
+    assert_eq!(read_table(&out).rows.len(), 40);
+}

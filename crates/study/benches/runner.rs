@@ -55,6 +55,7 @@ fn main() {
         rows_per_part: None,
         progress: ProgressMode::Quiet,
         faults: Faults::default(),
+        stop: None,
     };
     let start = Instant::now();
     let report = run_study(&study, &opts).expect("run succeeds");

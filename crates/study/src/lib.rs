@@ -16,6 +16,7 @@ pub mod critical;
 pub mod error;
 mod expand;
 pub mod file;
+pub mod lock;
 pub mod manifest;
 pub mod order;
 pub mod output;

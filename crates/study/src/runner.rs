@@ -21,8 +21,9 @@
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -112,6 +113,9 @@ pub enum RunnerError {
         /// The option.
         what: &'static str,
     },
+    /// Another process writes this shard, or its lock file cannot be used.
+    #[error(transparent)]
+    Lock(#[from] crate::lock::LockError),
     /// The worker threads could not be started.
     #[error("could not start the worker threads: {0}")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
@@ -167,6 +171,10 @@ pub struct RunOptions {
     /// Injected failures (testing only).
     #[doc(hidden)]
     pub faults: Faults,
+    /// Set to a signal number (non-zero) to stop: the runs under way finish, the part being
+    /// computed is dropped, the manifest of the committed parts is written and
+    /// [`RunReport::interrupted`] says so.
+    pub stop: Option<Arc<AtomicUsize>>,
 }
 
 /// What a session did.
@@ -198,6 +206,8 @@ pub struct RunReport {
     pub temps_removed: usize,
     /// The critical-speed searches of this session.
     pub critical: crate::critical::CriticalReport,
+    /// The signal number that stopped the session, if one did (the share is then incomplete).
+    pub interrupted: Option<usize>,
 }
 
 /// Builds the worker pool: `threads` threads, or one per core.
@@ -223,6 +233,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let pool = thread_pool(opts.threads)?;
     let dir = &opts.out_dir;
     let shard = opts.shard;
+    // Before anything is read or removed: a second writer of this shard stops here.
+    let _lock = crate::lock::ShardLock::acquire(dir, shard)?;
     let existing = Existing::scan(dir)?;
     let plan = existing.decide(study, opts)?;
 
@@ -298,7 +310,11 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         ));
     }
 
-    let parts_written = todo.len() as u64;
+    let stopped = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
+    // Runs are handed to the pool a few per thread at a time, so that a stop is seen within
+    // about the time of a few runs.
+    let chunk = (pool.current_num_threads() as u64 * 4).max(1);
+    let mut parts_written = 0;
     let result = std::thread::scope(|s| -> Result<BTreeMap<u64, PartFooter>, RunnerError> {
         // A rendezvous channel: the next part is computed while the writer commits this one.
         let (tx, rx) = sync_channel::<(u64, Vec<Row>)>(0);
@@ -312,18 +328,29 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
             Ok(committed)
         });
-        for &index in &todo {
+        'parts: for &index in &todo {
             let range = part_range(index, runs, rows_per_part);
-            let rows: Vec<Row> = pool.install(|| {
-                range
-                    .into_par_iter()
-                    .map(|id| {
-                        let row = executor.execute(id);
-                        progress.run_finished(row.outcome.is_failed());
-                        row
-                    })
-                    .collect()
-            });
+            let mut rows: Vec<Row> = Vec::with_capacity(range.clone().count());
+            let mut at = range.start;
+            while at < range.end {
+                if stopped() != 0 {
+                    break 'parts;
+                }
+                let end = (at + chunk).min(range.end);
+                let batch: Vec<Row> = pool.install(|| {
+                    (at..end)
+                        .into_par_iter()
+                        .map(|id| {
+                            let row = executor.execute(id);
+                            progress.run_finished(row.outcome.is_failed());
+                            row
+                        })
+                        .collect()
+                });
+                rows.extend(batch);
+                at = end;
+            }
+            parts_written += 1;
             if tx.send((index, rows)).is_err() {
                 break; // the writer stopped on an error, which join reports
             }
@@ -333,11 +360,17 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     });
     let wall = progress.finish();
     let committed = result?;
+    let interrupted = Some(stopped()).filter(|&s| s != 0);
     let (ok, failed) = committed
         .values()
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
     // The critical-speed searches, into `critical/`, after the summary runs.
-    let critical = crate::critical::run_critical(study, dir, &pool, shard)?;
+    let critical = if interrupted.is_some() {
+        crate::critical::CriticalReport::default()
+    } else {
+        crate::critical::run_critical(study, dir, &pool, shard)?
+    };
+    let done: u64 = committed.values().map(|p| p.rows).sum();
     Ok(RunReport {
         critical,
         out_dir: dir.clone(),
@@ -345,7 +378,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         shard,
         share_runs: share,
         skipped,
-        computed: share - skipped,
+        computed: done - skipped,
+        interrupted,
         ok,
         failed,
         parts_written,
@@ -950,6 +984,7 @@ mod tests {
             rows_per_part: Some(2),
             progress: ProgressMode::Quiet,
             faults: Faults::default(),
+            stop: None,
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(

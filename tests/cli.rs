@@ -1274,3 +1274,32 @@ fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_bloc
     assert_eq!(code(&again), 0, "{}", stderr(&again));
     assert_eq!(read_table(&out).rows.len(), 40);
 }
+
+#[test]
+fn a_finished_resume_rewrites_nothing() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "done", 3, 2, 0.3);
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--rows-per-part",
+        "2",
+    ];
+    assert_eq!(code(&run(&args)), 0);
+    let before = fs::metadata(out.join("manifest.json")).unwrap();
+    let text = fs::read_to_string(out.join("manifest.json")).unwrap();
+    std::thread::sleep(Duration::from_millis(1100)); // a rewrite would change `updated_utc`
+    let r = run(&[&args[..], &["--resume"]].concat());
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let after = fs::metadata(out.join("manifest.json")).unwrap();
+    assert_eq!(
+        (before.ino(), before.mtime_nsec()),
+        (after.ino(), after.mtime_nsec())
+    );
+    assert_eq!(fs::read_to_string(out.join("manifest.json")).unwrap(), text);
+}

@@ -287,7 +287,25 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         timings.sessions += 1;
         timings.end_utc = None;
     }
-    store(&committed, &mut timings)?;
+    // A finished share resumed again writes nothing (so that a read-only directory of finished
+    // results can be resumed): its manifest already says everything but the time.
+    let unchanged = todo.is_empty()
+        && Manifest::load(&manifest_path).is_ok_and(|old| {
+            let new = Manifest::build(
+                entry.clone(),
+                shard,
+                rows_per_part,
+                &committed,
+                old.timings.clone(),
+            );
+            Manifest {
+                timings: old.timings.clone(),
+                ..new
+            } == old
+        });
+    if !unchanged {
+        store(&committed, &mut timings)?;
+    }
 
     let skipped: u64 = committed.values().map(|p| p.rows).sum();
     let share = share_runs(runs, rows_per_part, shard);

@@ -1039,3 +1039,275 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     );
     assert!(html.contains("Vehicle of the first critical-speed search"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 9: never mix, never lose (axis order in the hash, commits by time, signals, shard lock,
+// --force, read-only directories).
+// ---------------------------------------------------------------------------------------------
+
+/// The issue's study A (speed, then amplitude) or B (the same axes in the other order).
+fn ab_study(dir: &Path, name: &str, speed_first: bool, description: &str) -> PathBuf {
+    let speed = r#""speed_kmh": {"linspace": [40, 90, 10]}"#;
+    let amp = r#""road.amplitude_m": [0.03, 0.05, 0.065, 0.08]"#;
+    let (a, b) = if speed_first {
+        (speed, amp)
+    } else {
+        (amp, speed)
+    };
+    let path = dir.join(format!("{name}.json"));
+    fs::write(
+        &path,
+        format!(
+            r#"{{"name": "ab", "description": "{description}", "vehicle": {{"preset": "gaz66"}},
+  "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2}},
+  "speed_kmh": 60, "t_max_s": 0.3,
+  "sweep": [{{"grid": {{{a}, {b}}}}}]}}"#
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn resume_with_the_grid_axes_in_another_order_is_refused_naming_the_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = ab_study(tmp.path(), "a", true, "first");
+    let b = ab_study(tmp.path(), "b", false, "first");
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let r = run(&[
+        "run",
+        a.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--rows-per-part",
+        "10",
+        "--shard",
+        "0/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let r = run(&[
+        "run",
+        b.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 3, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(
+            "grid axis order changed in sweep[0]: was [speed_kmh, road.amplitude_m], now [road.amplitude_m, speed_kmh]"
+        ),
+        "{}",
+        stderr(&r)
+    );
+    // The stored study keeps the file order: in the manifest and in the Parquet metadata.
+    let m = fs::read_to_string(out.join("manifest-shard-0-of-2.json")).unwrap();
+    let (s, amp) = (
+        m.find("\"speed_kmh\": {").unwrap(),
+        m.find("\"road.amplitude_m\": [").unwrap(),
+    );
+    assert!(s < amp, "{m}");
+    let kv = kv_metadata(&parts(&out)[0]);
+    let doc = &kv["ridesweep.study"];
+    assert!(doc.find("\"speed_kmh\":{").unwrap() < doc.find("\"road.amplitude_m\":[").unwrap());
+    // Editing the description is no change of the study: resume goes on.
+    let a2 = ab_study(tmp.path(), "a2", true, "edited");
+    let r = run(&[
+        "run",
+        a2.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    // 40 rows of 40 distinct points, speed the outer loop as in A.
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 40);
+    let points: std::collections::BTreeSet<_> = t
+        .rows
+        .values()
+        .map(|r| (r[1].clone(), r[2].clone()))
+        .collect();
+    assert_eq!(points.len(), 40);
+    assert_eq!(t.fields[1], "speed_kmh:Float64");
+    assert_eq!(t.rows[&1][1], Cell::F64(40f64.to_bits()));
+    assert_eq!(t.rows[&1][2], Cell::F64(0.05f64.to_bits()));
+}
+
+/// Starts a slow run (50 ms a run on one thread, parts of 5 runs) of `study` into `out`.
+fn slow_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--rows-per-part", "5", "--threads", "1", "-q"])
+        .args(["--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until `out/summary` holds at least `n` committed parts.
+fn wait_for_parts(out: &Path, n: usize) {
+    let start = Instant::now();
+    while parts(out).len() < n {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no parts appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn files_named_tmp(out: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for d in [out.to_owned(), out.join("summary")] {
+        for e in fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.to_string_lossy().ends_with(".tmp") {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "sig", 8, 5, 0.3); // 40 runs, 2 s
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    for (signal, exit) in [("TERM", 143), ("INT", 130)] {
+        let out = tmp.path().join(format!("out-{signal}"));
+        let child = slow_run(&study, &out, &[]);
+        wait_for_parts(&out, 1);
+        let sent = Instant::now();
+        let k = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let waited = sent.elapsed();
+        assert_eq!(o.status.code(), Some(exit), "{}", stderr(&o));
+        assert!(waited < Duration::from_secs(3), "took {waited:?} to stop");
+        let e = stderr(&o);
+        assert!(e.contains(&format!("stopped by SIG{signal}")), "{e}");
+        assert!(e.contains("--resume"), "{e}");
+        assert!(files_named_tmp(&out).is_empty());
+        // The manifest lists exactly the parts on disk, and the share is not complete.
+        let m = manifest(&out, "manifest.json");
+        let on_disk = parts(&out).len();
+        assert_eq!(m["parts"].as_array().unwrap().len(), on_disk);
+        assert!(on_disk < 8 && !m["complete"].as_bool().unwrap());
+        let r = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+            "--resume",
+        ]);
+        assert_eq!(code(&r), 0, "{}", stderr(&r));
+        assert_eq!(read_table(&out), read_table(&reference));
+    }
+}
+
+#[test]
+fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_blocks_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "lock", 8, 5, 0.3);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let mut first = slow_run(&study, &out, &["--shard", "0/2"]);
+    wait_for_parts(&out, 1);
+    let second = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&second), 3, "{}", stderr(&second));
+    let e = stderr(&second);
+    assert!(
+        e.contains(&format!("pid {}", first.id())) && e.contains(".lock-shard-0-of-2"),
+        "{e}"
+    );
+    // The other shard is free meanwhile.
+    let other = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&other), 0, "{}", stderr(&other));
+    first.kill().unwrap(); // SIGKILL: the kernel releases the lock
+    first.wait().unwrap();
+    let again = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&again), 0, "{}", stderr(&again));
+    assert_eq!(read_table(&out).rows.len(), 40);
+}
+
+#[test]
+fn a_finished_resume_rewrites_nothing() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "done", 3, 2, 0.3);
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--rows-per-part",
+        "2",
+    ];
+    assert_eq!(code(&run(&args)), 0);
+    let before = fs::metadata(out.join("manifest.json")).unwrap();
+    let text = fs::read_to_string(out.join("manifest.json")).unwrap();
+    std::thread::sleep(Duration::from_millis(1100)); // a rewrite would change `updated_utc`
+    let r = run(&[&args[..], &["--resume"]].concat());
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let after = fs::metadata(out.join("manifest.json")).unwrap();
+    assert_eq!(
+        (before.ino(), before.mtime_nsec()),
+        (after.ino(), after.mtime_nsec())
+    );
+    assert_eq!(fs::read_to_string(out.join("manifest.json")).unwrap(), text);
+}

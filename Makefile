@@ -14,7 +14,7 @@ BIN   := target/release/ridesweep
 # The tests use the debug build (already built by `cargo test`) so CI compiles once.
 TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop sensitivity-interop viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -23,7 +23,7 @@ run: build
 	$(BIN) run studies/paper-sine.json --force
 	$(BIN) compare results/paper-sine
 
-test: fmt-check lint unit interop timeseries-interop report-check
+test: fmt-check lint unit interop timeseries-interop sensitivity-interop report-check
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
@@ -48,6 +48,16 @@ interop: $(PY)
 	rm -rf target/interop
 	$(TEST_BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
 	$(PY) tests/interop.py target/interop/asymmetric
+
+# Runs the example Sobol' and Morris studies, analyses them, and checks the indices with SALib.
+sensitivity-interop: $(PY)
+	$(CARGO) build --bin ridesweep
+	rm -rf target/sensitivity
+	$(TEST_BIN) run studies/sobol.json --out target/sensitivity/sobol --quiet
+	$(TEST_BIN) run studies/morris.json --out target/sensitivity/morris --quiet
+	$(TEST_BIN) analyze target/sensitivity/sobol --resamples 200
+	$(TEST_BIN) analyze target/sensitivity/morris --resamples 200
+	$(PY) tests/sensitivity_salib.py target/sensitivity/sobol target/sensitivity/morris
 
 # A small real result with time series, one injected failure, its plots and its report.
 # (`ridesweep run` exits 1 because of the injected failure.)

@@ -41,6 +41,25 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Sobol' indices or Morris statistics of a finished sobol/morris design, written to
+    /// DIR/sensitivity/ and printed
+    Analyze {
+        /// The result directory
+        dir: PathBuf,
+        /// Output columns, comma separated (default: every t_lc, r_max, dyn_load_rms,
+        /// body_accel_rms column and the ride metrics present)
+        #[arg(long, value_delimiter = ',', value_name = "COL,...")]
+        outputs: Option<Vec<String>>,
+        /// Bootstrap resamples of the confidence half-widths
+        #[arg(long, default_value_t = 1000)]
+        resamples: u64,
+        /// Confidence level of the half-widths
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+        /// Seed of the bootstrap
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Runs a study and writes its summary table to Parquet parts
     #[command(after_long_help = RUN_HELP)]
     Run(RunArgs),
@@ -249,6 +268,17 @@ fn exit_code(err: &anyhow::Error) -> Exit {
                 PlotError::Output(o) => output_exit(o),
             };
         }
+        if let Some(e) = cause.downcast_ref::<ridesweep_study::sensitivity::AnalyzeError>() {
+            use ridesweep_study::sensitivity::AnalyzeError as A;
+            return match e {
+                A::Output(o) => output_exit(o),
+                A::Write { .. } | A::Read { .. } | A::Io { .. } => Exit::Io,
+                A::FailedRuns { .. } | A::MissingRuns { .. } | A::StudyChanged { .. } => {
+                    Exit::Conflict
+                }
+                _ => Exit::Usage,
+            };
+        }
         if let Some(o) = cause.downcast_ref::<OutputError>() {
             return output_exit(o);
         }
@@ -328,6 +358,21 @@ fn main() -> ExitCode {
 fn dispatch(command: Command) -> Result<Exit> {
     match command {
         Command::Run(args) => run(args),
+        Command::Analyze {
+            dir,
+            outputs,
+            resamples,
+            confidence,
+            seed,
+        } => analyze(
+            &dir,
+            &ridesweep_study::sensitivity::Options {
+                outputs,
+                resamples,
+                confidence,
+                seed,
+            },
+        ),
         Command::Check {
             study,
             threads,
@@ -369,6 +414,9 @@ fn default_out_dir(name: &str) -> PathBuf {
 
 fn run(args: RunArgs) -> Result<Exit> {
     let study = Study::load(&args.study)?;
+    for w in ridesweep_study::sensitivity::warnings(&study) {
+        eprintln!("{w}");
+    }
     let shard = match args.shard.as_deref() {
         None => Shard::ALL,
         Some("auto") => Shard::from_env()?,
@@ -603,6 +651,97 @@ fn plot(dir: &std::path::Path) -> Result<Exit> {
     tables::print_lines(lines)
 }
 
+fn analyze(dir: &std::path::Path, options: &ridesweep_study::sensitivity::Options) -> Result<Exit> {
+    use ridesweep_study::sensitivity::Analysis;
+    let analysis = ridesweep_study::sensitivity::analyze(dir, options)?;
+    let pct = (options.confidence * 100.0).round();
+    let mut lines = Vec::new();
+    match &analysis {
+        Analysis::Sobol {
+            indices,
+            second_order,
+            constant,
+            base_rows,
+            ..
+        } => {
+            lines.push(format!(
+                "sobol indices, {base_rows} base rows, +- {pct} % half-widths ({} resamples)",
+                options.resamples
+            ));
+            let width = indices
+                .iter()
+                .map(|r| r.parameter.len())
+                .max()
+                .unwrap_or(9)
+                .max(9);
+            let mut last = "";
+            for r in indices {
+                if r.output != last {
+                    lines.push(format!("{}:", r.output));
+                    lines.push(format!(
+                        "  {:width$}  {:>17}  {:>17}",
+                        "parameter", "S1", "ST"
+                    ));
+                    last = &r.output;
+                }
+                lines.push(format!(
+                    "  {:width$}  {:>8.4} +- {:<6.4}  {:>8.4} +- {:<6.4}",
+                    r.parameter, r.s1, r.s1_conf, r.st, r.st_conf
+                ));
+            }
+            for r in second_order {
+                lines.push(format!(
+                    "{}: S2({}, {}) = {:.4} +- {:.4}",
+                    r.output, r.parameter_i, r.parameter_j, r.s2, r.s2_conf
+                ));
+            }
+            for c in constant {
+                lines.push(format!("{c}: constant over the design, no indices"));
+            }
+            lines.push(format!(
+                "wrote {}/sensitivity/sobol.parquet, sobol_convergence.parquet{}",
+                dir.display(),
+                if second_order.is_empty() {
+                    ""
+                } else {
+                    ", sobol_s2.parquet"
+                }
+            ));
+        }
+        Analysis::Morris { rows, trajectories } => {
+            lines.push(format!(
+                "morris statistics, {trajectories} trajectories, mu* +- {pct} % half-width"
+            ));
+            let width = rows
+                .iter()
+                .map(|r| r.parameter.len())
+                .max()
+                .unwrap_or(9)
+                .max(9);
+            let mut last = "";
+            for r in rows {
+                if r.output != last {
+                    lines.push(format!("{}:", r.output));
+                    lines.push(format!(
+                        "  {:width$}  {:>12}  {:>25}  {:>12}",
+                        "parameter", "mu", "mu*", "sigma"
+                    ));
+                    last = &r.output;
+                }
+                lines.push(format!(
+                    "  {:width$}  {:>12.5e}  {:>12.5e} +- {:<9.3e}  {:>12.5e}",
+                    r.parameter, r.mu, r.mu_star, r.mu_star_conf, r.sigma
+                ));
+            }
+            lines.push(format!(
+                "wrote {}/sensitivity/morris.parquet",
+                dir.display()
+            ));
+        }
+    }
+    tables::print_lines(lines)
+}
+
 fn report(dir: &std::path::Path) -> Result<Exit> {
     let out = ridesweep_study::report::write_report(dir)?;
     let mut lines: Vec<String> = out
@@ -616,6 +755,9 @@ fn report(dir: &std::path::Path) -> Result<Exit> {
 
 fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize) -> Result<Exit> {
     let study = Study::load(path)?;
+    for w in ridesweep_study::sensitivity::warnings(&study) {
+        eprintln!("{w}");
+    }
     let pool = thread_pool(threads)?;
     let mut lines = vec![format!("study: {} ({})", study.name, study.path.display())];
     if let Some(d) = &study.description {

@@ -307,6 +307,46 @@ pub enum Problem {
     /// A sample with `n = 0`.
     #[error("a sample needs n >= 1 points")]
     ZeroSample,
+    /// A sample lacks a key its method needs.
+    #[error("missing: a `{method}` sample needs `{key}`")]
+    MissingSampleKey {
+        /// The method.
+        method: &'static str,
+        /// The key it needs.
+        key: &'static str,
+    },
+    /// A key that the sample's method does not take.
+    #[error("`{key}` is not a setting of a `{method}` sample: use {allowed}")]
+    NotForMethod {
+        /// The key.
+        key: &'static str,
+        /// The method.
+        method: &'static str,
+        /// The keys this method takes, comma separated.
+        allowed: &'static str,
+    },
+    /// A sensitivity design shares its block with a grid or a zip.
+    #[error(
+        "a `{method}` sample is the whole block (its rows are the design): move `grid` and `zip` to a block of their own"
+    )]
+    DesignNotAlone {
+        /// The method.
+        method: &'static str,
+    },
+    /// Morris levels that are odd or below 2.
+    #[error("morris levels must be even and at least 2, got {levels}: use 4, 6 or 8")]
+    BadLevels {
+        /// The levels given.
+        levels: u64,
+    },
+    /// A Sobol' design with more parameters than the direction table covers.
+    #[error("a sobol sample takes at most {max} ranges, got {count}: screen with morris first")]
+    TooManyParameters {
+        /// Ranges given.
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
 }
 
 /// What is wrong with the data file of a measured road.

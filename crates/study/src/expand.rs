@@ -11,7 +11,7 @@ use ridesweep_core::Vehicle;
 
 use crate::error::{Problem, StudyError};
 use crate::file::BlockFile;
-use crate::sample::{Design, MAX_SAMPLE_POINTS};
+use crate::sample::Design;
 use crate::spec::MAX_RUNS;
 use crate::values::Values;
 
@@ -415,18 +415,8 @@ impl Block {
 
         let mut sample_dims = Vec::new();
         if let Some(s) = &block.sample {
-            if s.n == 0 {
-                return Err(invalid(format!("{here}.sample.n"), Problem::ZeroSample));
-            }
-            if s.n > MAX_SAMPLE_POINTS {
-                return Err(invalid(
-                    format!("{here}.sample.n"),
-                    Problem::TooManyValues {
-                        count: s.n,
-                        max: MAX_SAMPLE_POINTS,
-                    },
-                ));
-            }
+            crate::sample::check(s, block.grid.is_some() || block.zip.is_some())
+                .map_err(|(key, p)| invalid(format!("{here}.sample{key}"), p))?;
             if s.ranges.0.is_empty() {
                 return Err(invalid(
                     format!("{here}.sample.ranges"),
@@ -521,7 +511,7 @@ impl Block {
                 .iter()
                 .map(|(path, _)| slot(Target::parse(path).expect("checked above"), Section::Sample))
                 .collect();
-            (Design::new(s.n, s.method, s.seed, &sample_dims), slots)
+            (Design::of(s, &sample_dims), slots)
         });
         let zip: Vec<(Slot, Vec<f64>)> = zip
             .into_iter()
@@ -583,6 +573,13 @@ impl Block {
                 f(slot, design.value(k, s));
             }
         }
+    }
+
+    /// The sample design of the block and the axis path of each of its dimensions.
+    pub(crate) fn design(&self) -> Option<(&Design, Vec<String>)> {
+        self.sample
+            .as_ref()
+            .map(|(d, slots)| (d, slots.iter().map(|s| s.target.path()).collect()))
     }
 
     /// The section of this block that sweeps `target`, if any.

@@ -563,16 +563,44 @@ pub enum SampleMethod {
     Lhs,
     /// Independent uniform points.
     Uniform,
+    /// Saltelli's design on a scrambled Sobol' sequence for variance-based sensitivity
+    /// (`n (D + 2)` runs, `n (2D + 2)` with `second_order`); `ridesweep analyze` reads it.
+    Sobol,
+    /// Morris's one-at-a-time trajectories for screening (`trajectories (D + 1)` runs).
+    Morris,
 }
 
-/// `sample`: `n` seeded random points in the box given by `ranges`.
+impl SampleMethod {
+    /// The name used in study files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SampleMethod::Lhs => "lhs",
+            SampleMethod::Uniform => "uniform",
+            SampleMethod::Sobol => "sobol",
+            SampleMethod::Morris => "morris",
+        }
+    }
+}
+
+/// `sample`: `n` seeded random points in the box given by `ranges`, or a sensitivity design.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SampleFile {
-    /// Number of points, at least 1.
-    pub n: u64,
-    /// `lhs` or `uniform`.
+    /// Number of points, at least 1 (`lhs`, `uniform`); base rows of a `sobol` design (a power
+    /// of two is best).
+    #[serde(default)]
+    pub n: Option<u64>,
+    /// `lhs`, `uniform`, `sobol` or `morris`.
     pub method: SampleMethod,
+    /// `sobol`: also the rows for second-order indices (default false).
+    #[serde(default)]
+    pub second_order: Option<bool>,
+    /// `morris`: number of trajectories `r`, at least 1.
+    #[serde(default)]
+    pub trajectories: Option<u64>,
+    /// `morris`: number of grid levels `p`, even and at least 2 (4 is usual).
+    #[serde(default)]
+    pub levels: Option<u64>,
     /// Seed of the random generator: the same seed gives the same points.
     pub seed: u64,
     /// Axis path mapped to its `[lo, hi]` interval.

@@ -25,12 +25,18 @@
 //!    exactly one point per dimension.
 //!
 //! Permutations are stored (`n` `u32` per dimension); offsets are recomputed on access.
+//!
+//! `sobol` and `morris` designs are those of [`crate::sobol`] and [`crate::morris`] over the
+//! ranges in file order, scaled as `lo + u (hi - lo)`.
 
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
-use crate::file::SampleMethod;
+use crate::error::Problem;
+use crate::file::{SampleFile, SampleMethod};
+use crate::morris::Morris;
+use crate::sobol::Saltelli;
 
 /// Most points one sample block may have (also the most runs of a study).
 pub const MAX_SAMPLE_POINTS: u64 = crate::spec::MAX_RUNS;
@@ -52,6 +58,18 @@ pub(crate) struct Design {
     n: u64,
     method: SampleMethod,
     dims: Vec<Dimension>,
+    structured: Structured,
+}
+
+/// The design of a sensitivity method, if the sample is one.
+#[derive(Debug, Clone)]
+pub(crate) enum Structured {
+    /// `lhs` or `uniform`.
+    Random,
+    /// `sobol`.
+    Sobol(Saltelli),
+    /// `morris`.
+    Morris(Morris),
 }
 
 /// The stream pair index `m` of an axis path (step 1 of the module doc).
@@ -72,6 +90,84 @@ fn permutation(rng: &mut ChaCha8Rng, n: u64) -> Vec<u32> {
     perm
 }
 
+/// Checks the keys and sizes of a `sample` block for its method; `with_axes` says whether the
+/// block also has a grid or a zip. The error names the key below `sample` (`.n`, `""`, ...).
+pub(crate) fn check(s: &SampleFile, with_axes: bool) -> Result<(), (String, Problem)> {
+    let method = s.method.as_str();
+    let (allowed, needed): (&'static str, &[&'static str]) = match s.method {
+        SampleMethod::Lhs | SampleMethod::Uniform => ("n, method, seed, ranges", &["n"]),
+        SampleMethod::Sobol => ("n, method, seed, second_order, ranges", &["n"]),
+        SampleMethod::Morris => (
+            "trajectories, levels, method, seed, ranges",
+            &["trajectories", "levels"],
+        ),
+    };
+    let given = [
+        ("n", s.n.is_some()),
+        ("second_order", s.second_order.is_some()),
+        ("trajectories", s.trajectories.is_some()),
+        ("levels", s.levels.is_some()),
+    ];
+    for (key, is_given) in given {
+        if is_given && !allowed.split(", ").any(|a| a == key) {
+            let problem = Problem::NotForMethod {
+                key,
+                method,
+                allowed,
+            };
+            return Err((format!(".{key}"), problem));
+        }
+    }
+    for &key in needed {
+        if !given.iter().any(|&(k, g)| k == key && g) {
+            return Err((String::new(), Problem::MissingSampleKey { method, key }));
+        }
+    }
+    let structured = matches!(s.method, SampleMethod::Sobol | SampleMethod::Morris);
+    if structured && with_axes {
+        return Err((String::new(), Problem::DesignNotAlone { method }));
+    }
+    let d = s.ranges.0.len() as u64;
+    let (key, count, rows) = match s.method {
+        SampleMethod::Lhs | SampleMethod::Uniform => (".n", s.n.unwrap_or(0), s.n.unwrap_or(0)),
+        SampleMethod::Sobol => {
+            let n = s.n.unwrap_or(0);
+            let per = if s.second_order == Some(true) {
+                2 * d + 2
+            } else {
+                d + 2
+            };
+            if d as usize > crate::sobol::MAX_PARAMETERS {
+                let problem = Problem::TooManyParameters {
+                    count: d as usize,
+                    max: crate::sobol::MAX_PARAMETERS,
+                };
+                return Err((".ranges".into(), problem));
+            }
+            (".n", n, n.saturating_mul(per))
+        }
+        SampleMethod::Morris => {
+            let levels = s.levels.unwrap_or(0);
+            if levels < 2 || levels % 2 == 1 {
+                return Err((".levels".into(), Problem::BadLevels { levels }));
+            }
+            let r = s.trajectories.unwrap_or(0);
+            (".trajectories", r, r.saturating_mul(d + 1))
+        }
+    };
+    if count == 0 {
+        return Err((key.into(), Problem::ZeroSample));
+    }
+    if rows > MAX_SAMPLE_POINTS {
+        let problem = Problem::TooManyValues {
+            count: rows,
+            max: MAX_SAMPLE_POINTS,
+        };
+        return Err((key.into(), problem));
+    }
+    Ok(())
+}
+
 impl Design {
     /// The design of `n` points over `(path, [lo, hi])` dimensions. `n` must be in
     /// `1 ..= MAX_SAMPLE_POINTS` (checked by the caller).
@@ -89,7 +185,7 @@ impl Design {
                         rng.set_word_pos(0);
                         permutation(&mut rng, n)
                     }
-                    SampleMethod::Uniform => Vec::new(),
+                    _ => Vec::new(),
                 };
                 let mut offsets = base.clone();
                 offsets.set_stream(2 * m + 1);
@@ -101,7 +197,58 @@ impl Design {
                 }
             })
             .collect();
-        Self { n, method, dims }
+        Self {
+            n,
+            method,
+            dims,
+            structured: Structured::Random,
+        }
+    }
+
+    /// A sensitivity design over `(path, [lo, hi])` dimensions (checked by the caller).
+    pub(crate) fn structured(structured: Structured, dims: &[(&str, [f64; 2])]) -> Self {
+        let (n, method) = match &structured {
+            Structured::Random => unreachable!("random designs are made by `Design::new`"),
+            Structured::Sobol(s) => (s.len(), SampleMethod::Sobol),
+            Structured::Morris(m) => (m.len(), SampleMethod::Morris),
+        };
+        let mut design = Design::new(1, SampleMethod::Uniform, 0, dims);
+        design.n = n;
+        design.method = method;
+        design.structured = structured;
+        design
+    }
+
+    /// The design of a checked `sample` block (see [`check`]) over its ranges.
+    pub(crate) fn of(s: &SampleFile, dims: &[(&str, [f64; 2])]) -> Self {
+        match s.method {
+            SampleMethod::Lhs | SampleMethod::Uniform => {
+                Design::new(s.n.expect("checked"), s.method, s.seed, dims)
+            }
+            SampleMethod::Sobol => Design::structured(
+                Structured::Sobol(Saltelli::new(
+                    s.n.expect("checked"),
+                    dims.len(),
+                    s.second_order.unwrap_or(false),
+                    s.seed,
+                )),
+                dims,
+            ),
+            SampleMethod::Morris => Design::structured(
+                Structured::Morris(Morris::new(
+                    s.trajectories.expect("checked"),
+                    dims.len(),
+                    s.levels.expect("checked"),
+                    s.seed,
+                )),
+                dims,
+            ),
+        }
+    }
+
+    /// The sensitivity design, if any.
+    pub(crate) fn kind(&self) -> &Structured {
+        &self.structured
     }
 
     /// Number of points.
@@ -112,12 +259,18 @@ impl Design {
     /// Value of dimension `k` at point `i < n` (steps 2 to 4 of the module doc).
     pub(crate) fn value(&self, k: usize, i: u64) -> f64 {
         let d = &self.dims[k];
+        match &self.structured {
+            Structured::Random => {}
+            Structured::Sobol(s) => return d.lo + s.unit(k, i) * (d.hi - d.lo),
+            Structured::Morris(m) => return d.lo + m.unit(k, i) * (d.hi - d.lo),
+        }
         let mut rng = d.offsets.clone();
         rng.set_word_pos(2 * u128::from(i));
         let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
         let t = match self.method {
             SampleMethod::Uniform => u,
             SampleMethod::Lhs => (f64::from(d.perm[i as usize]) + u) / self.n as f64,
+            SampleMethod::Sobol | SampleMethod::Morris => unreachable!("structured above"),
         };
         d.lo + t * (d.hi - d.lo)
     }
@@ -212,5 +365,75 @@ mod tests {
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         assert!((mean - 2.0).abs() < 0.05, "{mean}");
         assert!(v.iter().all(|x| (1.0..3.0).contains(x)));
+    }
+
+    #[test]
+    fn sensitivity_samples_take_their_own_keys() {
+        let msg = |json: &str, axes: bool| {
+            let s: SampleFile = serde_json::from_str(json).unwrap();
+            check(&s, axes).map_err(|(k, p)| format!("{k}: {p}"))
+        };
+        let r = r#""ranges": {"speed_kmh": [20, 100], "t_max_s": [1, 2]}"#;
+        assert!(
+            msg(
+                &format!(r#"{{"method": "sobol", "n": 8, "seed": 1, {r}}}"#),
+                false
+            )
+            .is_ok()
+        );
+        let m = msg(
+            &format!(r#"{{"method": "sobol", "n": 8, "seed": 1, {r}}}"#),
+            true,
+        );
+        assert!(m.unwrap_err().contains("move `grid` and `zip`"));
+        let m = msg(
+            &format!(r#"{{"method": "morris", "n": 8, "seed": 1, {r}}}"#),
+            false,
+        );
+        assert!(
+            m.unwrap_err()
+                .starts_with(".n: `n` is not a setting of a `morris` sample")
+        );
+        let m = msg(
+            &format!(r#"{{"method": "morris", "trajectories": 4, "levels": 3, "seed": 1, {r}}}"#),
+            false,
+        );
+        assert!(m.unwrap_err().contains("levels must be even"));
+        let m = msg(
+            &format!(r#"{{"method": "morris", "levels": 4, "seed": 1, {r}}}"#),
+            false,
+        );
+        assert!(
+            m.unwrap_err()
+                .contains("a `morris` sample needs `trajectories`")
+        );
+        let m = msg(
+            &format!(r#"{{"method": "lhs", "n": 8, "second_order": true, "seed": 1, {r}}}"#),
+            false,
+        );
+        assert!(
+            m.unwrap_err()
+                .contains("`second_order` is not a setting of a `lhs` sample")
+        );
+        // Run counts: n (2D + 2) and r (D + 1).
+        let s: SampleFile = serde_json::from_str(&format!(
+            r#"{{"method": "sobol", "n": 8, "second_order": true, "seed": 1, {r}}}"#
+        ))
+        .unwrap();
+        let dims = [("speed_kmh", [20.0, 100.0]), ("t_max_s", [1.0, 2.0])];
+        let d = Design::of(&s, &dims);
+        assert_eq!(d.len(), 8 * 6);
+        assert!((0..d.len()).all(|i| (20.0..100.0).contains(&d.value(0, i))));
+        let s: SampleFile = serde_json::from_str(&format!(
+            r#"{{"method": "morris", "trajectories": 5, "levels": 4, "seed": 1, {r}}}"#
+        ))
+        .unwrap();
+        let d = Design::of(&s, &dims);
+        assert_eq!(d.len(), 15);
+        // Morris values sit on the 4-level grid of each range.
+        for i in 0..15 {
+            let level = (d.value(1, i) - 1.0) * 3.0;
+            assert!((level - level.round()).abs() < 1e-9, "{level}");
+        }
     }
 }

@@ -1114,6 +1114,16 @@ impl Study {
         &self.text
     }
 
+    /// The sampled blocks: first run id, the design and its axis paths, in block order.
+    pub(crate) fn sample_blocks(
+        &self,
+    ) -> impl Iterator<Item = (u64, &crate::sample::Design, Vec<String>)> + '_ {
+        self.blocks
+            .iter()
+            .zip(&self.starts)
+            .filter_map(|(b, &start)| b.design().map(|(d, paths)| (start, d, paths)))
+    }
+
     /// Run `run_id` (`< run_count`), built in constant time from its index.
     pub fn run(&self, run_id: u64) -> Result<RunSpec, StudyError> {
         self.build(run_id, true)
@@ -1928,11 +1938,13 @@ mod tests {
             ("kerb.json", 9),
             ("lhs.json", 1000),
             ("measured.json", 3),
+            ("morris.json", 40 * 9),
             ("overnight.json", 1_000_000),
             ("paper-pulse.json", 10),
             ("paper-sine.json", 6),
             ("pothole.json", 9),
             ("ride-comfort.json", 7),
+            ("sobol.json", 256 * 10),
             ("vehicle-sweep.json", 24),
         ];
         let mut files: Vec<String> = std::fs::read_dir(&dir)

@@ -27,6 +27,9 @@
 //! Memory: the parts are read one at a time with only `run_id`, `status` and the analysed
 //! columns; rows wait only until their base row (trajectory) is complete.
 
+// The estimators index several parallel arrays by parameter, as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -355,7 +358,7 @@ pub fn normal_quantile(p: f64) -> f64 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.38357751867269e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];

@@ -1031,3 +1031,52 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     );
     assert!(html.contains("Vehicle of the first critical-speed search"));
 }
+
+#[test]
+fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = repo().join("studies/morris.json");
+    let out = tmp.path().join("m");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--inject-faults",
+        "fail:3",
+    ]);
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    let o = run(&["analyze", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 run(s) of the design failed (run_id 3)"),
+        "{}",
+        stderr(&o)
+    );
+    let good = tmp.path().join("g");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        good.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&[
+        "analyze",
+        good.to_str().unwrap(),
+        "--outputs",
+        "t_lc_1_s",
+        "--resamples",
+        "50",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("morris statistics, 40 trajectories"),
+        "{}",
+        stdout(&o)
+    );
+    let t = read_batches(&good.join("sensitivity/morris.parquet"));
+    assert_eq!(t.iter().map(|b| b.num_rows()).sum::<usize>(), 8);
+}

@@ -807,6 +807,8 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
             });
         }
     };
+    // Failed and missing runs first: their null values would otherwise hide the outputs.
+    scan(dir, &design, &[], |_, _| {})?;
     let columns = numeric_columns(dir, study.axes())?;
     let outputs: Vec<String> = match &options.outputs {
         Some(list) => {

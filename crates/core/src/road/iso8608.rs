@@ -585,7 +585,8 @@ impl HarmonicProfile {
         };
         let offset_m = terms.sums_at(0.0)[0];
         let nodes = if length_m > 0.0 {
-            ((length_m / grid_m).ceil() as usize + 1).min(MAX_TABLE_NODES)
+            // In floating point first: a length beyond `usize` must not overflow.
+            ((length_m / grid_m).ceil() + 1.0).min(MAX_TABLE_NODES as f64) as usize
         } else {
             0
         };
@@ -1204,6 +1205,12 @@ mod tests {
             );
             assert!((p.exact(x).0 - want).abs() < 1e-15, "{x}");
         }
+        // A length whose node count does not fit `usize` caps the table (it overflowed).
+        let far = HarmonicProfile::new(&[ok], 0.0, 1e30).unwrap();
+        assert_eq!(far.table_end_m(), (MAX_TABLE_NODES - 1) as f64 * 0.1);
+        let x = 1e6 + 0.25;
+        let want = 0.01 * ((std::f64::consts::TAU * x + 0.3).sin() - 0.3f64.sin());
+        assert!((far.eval(x, Side::After).0 - want).abs() < 1e-9, "past the table");
     }
 
     #[test]

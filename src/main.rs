@@ -224,6 +224,10 @@ fn exit_code(err: &anyhow::Error) -> Exit {
                 | RunnerError::ForeignPart { .. } => Exit::Conflict,
             };
         }
+        // A study file that cannot be read is an I/O error, as documented.
+        if let Some(StudyError::Read { .. }) = cause.downcast_ref::<StudyError>() {
+            return Exit::Io;
+        }
         if cause.downcast_ref::<StudyError>().is_some()
             || cause.downcast_ref::<ShardError>().is_some()
         {
@@ -383,6 +387,9 @@ fn run(args: RunArgs) -> Result<Exit> {
         })?,
     };
     let series = time_series_outputs(&study, args.time_series.as_deref())?;
+    for w in study_warnings(&study, series.as_ref()) {
+        eprintln!("ridesweep: warning: {w}");
+    }
     let opts = RunOptions {
         out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
         threads: args.threads,
@@ -651,7 +658,11 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
             ));
         }
     }
-    if let Some(ts) = ridesweep_study::timeseries::study_outputs(&study)? {
+    let series = ridesweep_study::timeseries::study_outputs(&study)?;
+    for w in study_warnings(&study, series.as_ref()) {
+        lines.push(format!("warning: {w}"));
+    }
+    if let Some(ts) = series {
         lines.push(format!(
             "time series: {} runs, sampled every {} s, into DIR/timeseries/",
             ts.runs.ids(study.run_count()).len(),
@@ -680,12 +691,39 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
     } else {
         String::new()
     };
+    let scaled = if cal.simulated_fraction < 1.0 {
+        format!(
+            ", timed over {:.2} % of t_max_s and scaled",
+            100.0 * cal.simulated_fraction
+        )
+    } else {
+        String::new()
+    };
     lines.push(format!(
-        "estimated wall time: {} on {} threads ({} calibration runs, {} per run{failed})",
+        "estimated wall time: {} on {} threads ({} calibration runs, {} per run{scaled}{failed})",
         human_duration(cal.estimated_wall_s),
         cal.threads,
         cal.runs,
         human_duration(cal.mean_run_s)
     ));
-    tables::print_lines(lines)
+    for (id, why) in &cal.failures {
+        lines.push(format!("calibration run {id} failed: {why}"));
+    }
+    // A study whose calibration runs fail would give failed rows: exit 1, as `run` would.
+    let code = tables::print_lines(lines)?;
+    Ok(if cal.failed > 0 { Exit::Failed } else { code })
+}
+
+/// The warnings of a study (costly or pointless values), with that of its time series.
+fn study_warnings(
+    study: &Study,
+    series: Option<&TimeSeriesOutputs>,
+) -> Vec<ridesweep_study::spec::Warning> {
+    let mut out = study.warnings().to_vec();
+    if let Some(ts) = series {
+        let runs = ts.runs.ids(study.run_count()).len() as u64;
+        let bytes = 8 * ridesweep_study::timeseries::columns().len();
+        out.extend(study.time_series_warning(runs, ts.sample_dt_s, bytes));
+    }
+    out
 }

@@ -1031,3 +1031,85 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     );
     assert!(html.contains("Vehicle of the first critical-speed search"));
 }
+
+/// Runs `ridesweep args` and kills it after `limit`: `None` when it had to be killed.
+fn run_within(args: &[&str], limit: Duration) -> Option<Output> {
+    let mut child = ridesweep()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("ridesweep starts");
+    let start = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            child.kill().ok();
+            child.wait().ok();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Some(child.wait_with_output().expect("output"))
+}
+
+#[test]
+fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_short_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        fs::write(&p, text).unwrap();
+        p
+    };
+    let sine = |t_max: &str| {
+        format!(
+            r#"{{"name": "x", "vehicle": {{"preset": "gaz66"}},
+            "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5}},
+            "speed_kmh": 60, "t_max_s": {t_max}}}"#
+        )
+    };
+    let pulse = r#"{"name": "x", "vehicle": {"preset": "gaz66"},
+        "road": {"kind": "parabolic_pulse", "amplitude_m": 0.05, "wavelength_m": 0.6, "start_s": 0.5},
+        "speed_kmh": 30, "t_max_s": 1e308}"#;
+    let iso = r#"{"name": "x", "vehicle": {"preset": "gaz66"},
+        "road": {"kind": "iso8608", "class": "C", "tracks": "correlated", "start_s": 0.2},
+        "speed_kmh": 1e20, "t_max_s": 5}"#;
+    let out = dir.path().join("out");
+    for (path, key, want) in [
+        (write("sine.json", sine("1e20")), "t_max_s", "at most 86400 s"),
+        (write("pulse.json", pulse.into()), "t_max_s", "at most 86400 s"),
+        (write("iso.json", iso.into()), "speed_kmh", "at most 500 km/h"),
+    ] {
+        let p = path.to_str().unwrap();
+        for args in [
+            vec!["check", p],
+            vec!["run", p, "--out", out.to_str().unwrap(), "--quiet"],
+        ] {
+            // They used to hang (t_max_s) or panic in every run (speed on a random road).
+            let o = run_within(&args, Duration::from_secs(30))
+                .unwrap_or_else(|| panic!("{args:?} did not finish in 30 s"));
+            let err = stderr(&o);
+            assert_eq!(code(&o), 2, "{args:?}: {err}");
+            assert!(err.contains(key) && err.contains(want), "{err}");
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+    // A day of simulated time is legal: check times a short stretch of it and scales it up.
+    let day = write("day.json", sine("86400"));
+    let o = run_within(&["check", day.to_str().unwrap()], Duration::from_secs(60))
+        .expect("check of a day-long run answers without simulating the day");
+    let text = stdout(&o);
+    assert_eq!(code(&o), 0, "{text} {}", stderr(&o));
+    assert!(text.contains("% of t_max_s and scaled"), "{text}");
+    assert!(text.contains("warning: t_max_s"), "{text}");
+    // A calibration run that fails makes check exit 1, naming the run and why.
+    let failing = write(
+        "failing.json",
+        sine("1").replace(r#""gaz66"}"#, r#""gaz66", "m_c1": 1e-9}"#),
+    );
+    let o = run(&["check", failing.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    assert!(stdout(&o).contains("calibration run 0 failed"), "{}", stdout(&o));
+    // A study file that does not exist is an I/O error.
+    let o = run(&["check", dir.path().join("missing.json").to_str().unwrap()]);
+    assert_eq!(code(&o), 4, "{}", stderr(&o));
+}

@@ -258,7 +258,7 @@ pub enum Problem {
     },
     /// A `critical_speed` block with an unusable range, tolerance or scan.
     #[error(
-        "critical_speed needs 0 < speed_kmh[0] < speed_kmh[1], tolerance_kmh > 0 and scan_points >= 2, got speed_kmh [{lo}, {hi}], tolerance_kmh {tolerance}, scan_points {scan}"
+        "critical_speed needs 0 < speed_kmh[0] < speed_kmh[1] <= 500, tolerance_kmh >= 1e-6 and scan_points from 2 to 10000, got speed_kmh [{lo}, {hi}], tolerance_kmh {tolerance}, scan_points {scan}"
     )]
     CriticalSpeedRange {
         /// Lower end [km/h].
@@ -307,6 +307,28 @@ pub enum Problem {
     /// A sample with `n = 0`.
     #[error("a sample needs n >= 1 points")]
     ZeroSample,
+    /// A number outside its documented range (README, "Limits").
+    #[error("= {value}: expected {expected}")]
+    OutOfRange {
+        /// The value as read.
+        value: f64,
+        /// The range, in words.
+        expected: &'static str,
+    },
+    /// A sample range `[lo, hi]` with an end outside the range of its axis.
+    #[error("sample range [{lo}, {hi}]: `{name}` = {value} is outside its range: expected {expected}")]
+    SampleRangeOutside {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+        /// The parameter.
+        name: &'static str,
+        /// The end that is outside.
+        value: f64,
+        /// The parameter's range, in words.
+        expected: &'static str,
+    },
 }
 
 /// What is wrong with the data file of a measured road.

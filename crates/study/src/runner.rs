@@ -791,50 +791,101 @@ fn non_finite_reason(r: &RunResult) -> String {
     format!("non-finite result ({})", bad.unwrap_or_default())
 }
 
+/// Wall-time budget of [`calibrate`] [s]: `check` answers in about this long.
+pub const CALIBRATION_BUDGET_S: f64 = 1.0;
+
+/// Simulated time [s] of a calibration run's first, warm-up pass (at most `t_max_s`).
+const CALIBRATION_FIRST_S: f64 = 0.02;
+
 /// Timing of a few runs, to size a study.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Calibration {
     /// Runs timed.
     pub runs: usize,
-    /// Of which failed.
+    /// Of which failed (an error, a non-finite result or a panic).
     pub failed: usize,
-    /// Mean wall time of one run on one thread [s].
+    /// The first failures: run id and reason.
+    pub failures: Vec<(u64, String)>,
+    /// Estimated mean wall time of one whole run on one thread [s].
     pub mean_run_s: f64,
+    /// Mean share of `t_max_s` the timed runs simulated (1 when they ran whole).
+    pub simulated_fraction: f64,
     /// Threads the estimate assumes.
     pub threads: usize,
     /// Estimated wall time of the whole study [s].
     pub estimated_wall_s: f64,
 }
 
-/// Times `n` runs sampled evenly across the study on all threads of `pool` (after a warm-up
-/// that builds the solvers) and extrapolates to the whole study.
+/// [`calibrate_within`] with the budget of `check`, [`CALIBRATION_BUDGET_S`].
 pub fn calibrate(study: &Study, pool: &rayon::ThreadPool, n: usize) -> Calibration {
+    calibrate_within(study, pool, n, CALIBRATION_BUDGET_S)
+}
+
+/// Times `n` runs sampled evenly across the study on all threads of `pool` and extrapolates
+/// to the whole study, in about `budget_s` of wall time whatever `t_max_s` is.
+///
+/// Each run is simulated first over `min(t_max_s, 0.02 s)` (which also builds its solver),
+/// then again over a duration grown by up to 8 times per pass while its share of the budget
+/// (`budget_s threads / n`) allows; the last pass, scaled by `t_max_s` over its duration, is
+/// the run's estimate. A run that fails in any pass counts as failed.
+pub fn calibrate_within(
+    study: &Study,
+    pool: &rayon::ThreadPool,
+    n: usize,
+    budget_s: f64,
+) -> Calibration {
     let total = study.run_count();
     let n = (n as u64).min(total).max(1);
     let ids: Vec<u64> = (0..n).map(|i| i * total / n).collect();
     let faults = Faults::default();
     let threads = pool.current_num_threads();
     let exec = Executor::new(study, threads, &faults);
-    let time_all = || -> Vec<(f64, bool)> {
-        pool.install(|| {
-            ids.par_iter()
-                .map(|&id| {
-                    let t = Instant::now();
-                    let row = exec.execute(id);
-                    (t.elapsed().as_secs_f64(), row.outcome.is_failed())
-                })
-                .collect()
-        })
+    let per_run_s = budget_s * threads as f64 / ids.len() as f64;
+    let timed: Vec<Result<(f64, f64), String>> = pool.install(|| {
+        ids.par_iter()
+            .map(|&id| {
+                let spec = study.run(id).map_err(|e| e.to_string())?;
+                let mut t = spec.t_max_s.min(CALIBRATION_FIRST_S);
+                let mut spent = 0.0;
+                loop {
+                    let start = Instant::now();
+                    if let Outcome::Failed(why) = exec.simulate(&spec.truncated(t)) {
+                        return Err(why);
+                    }
+                    let el = start.elapsed().as_secs_f64();
+                    spent += el;
+                    let remaining = per_run_s - spent;
+                    if t >= spec.t_max_s || remaining < 2.0 * el {
+                        return Ok((el * spec.t_max_s / t, t / spec.t_max_s));
+                    }
+                    // At least doubles, so a day of simulated time takes some 22 passes.
+                    t = spec.t_max_s.min(t * (remaining / el.max(1e-9)).min(8.0));
+                }
+            })
+            .collect()
+    });
+    let ok: Vec<(f64, f64)> = timed.iter().filter_map(|r| r.as_ref().ok().copied()).collect();
+    let failures: Vec<(u64, String)> = ids
+        .iter()
+        .zip(&timed)
+        .filter_map(|(&id, r)| r.as_ref().err().map(|why| (id, why.clone())))
+        .collect();
+    let mean = |f: fn(&(f64, f64)) -> f64| {
+        if ok.is_empty() {
+            0.0
+        } else {
+            ok.iter().map(f).sum::<f64>() / ok.len() as f64
+        }
     };
-    let _warm = time_all();
-    let timed = time_all();
-    let mean = timed.iter().map(|(t, _)| t).sum::<f64>() / timed.len() as f64;
+    let mean_run_s = mean(|r| r.0);
     Calibration {
         runs: timed.len(),
-        failed: timed.iter().filter(|(_, f)| *f).count(),
-        mean_run_s: mean,
+        failed: failures.len(),
+        failures: failures.into_iter().take(5).collect(),
+        mean_run_s,
+        simulated_fraction: mean(|r| r.1),
         threads,
-        estimated_wall_s: mean * total as f64 / threads as f64,
+        estimated_wall_s: mean_run_s * total as f64 / threads as f64,
     }
 }
 

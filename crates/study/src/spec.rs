@@ -56,12 +56,21 @@ use crate::file::{
     RoadKind, StudyFile, TrackFile, TracksFile,
 };
 
+pub mod limits;
 mod measured;
+mod warnings;
 
 pub use measured::MeasuredData;
+pub use warnings::Warning;
 
 /// Most runs a study may expand to.
 pub const MAX_RUNS: u64 = 100_000_000;
+
+/// Finest bracket of a critical-speed search [km/h].
+pub const MIN_TOLERANCE_KMH: f64 = 1e-6;
+
+/// Most scan points of a critical-speed search.
+pub const MAX_SCAN_POINTS: usize = 10_000;
 
 /// Largest integer a seed may be: every integer up to it is exact as a sweep value.
 pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
@@ -151,24 +160,9 @@ struct Params {
 /// A value that fails validation: the key it sits at and the core's verdict.
 type Rejection = (Target, ParamError);
 
-fn positive(
-    target: Target,
-    name: &'static str,
-    value: f64,
-    expected: &'static str,
-) -> Result<f64, Rejection> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err((
-            target,
-            ParamError::Setting {
-                name,
-                value,
-                expected,
-            },
-        ))
-    }
+/// `value` checked against the range of run setting `name` ([`limits`]).
+fn in_range(target: Target, name: &'static str, value: f64) -> Result<f64, Rejection> {
+    limits::check_setting(name, value).map_err(|e| (target, e))
 }
 
 /// `value` as a whole number in `lo ..= hi`.
@@ -279,20 +273,11 @@ impl Params {
         axis_values: Vec<Option<f64>>,
         data: &[Arc<MeasuredData>],
     ) -> Result<RunSpec, Rejection> {
-        let expected = "a finite speed greater than zero";
         let (speed_m_s, given_kmh) = match self.speed {
-            Speed::Kmh(v) => (
-                positive(Target::SpeedKmh, "speed_kmh", v, expected)? / 3.6,
-                Some(v),
-            ),
-            Speed::MS(v) => (positive(Target::SpeedMS, "speed_m_s", v, expected)?, None),
+            Speed::Kmh(v) => (in_range(Target::SpeedKmh, "speed_kmh", v)? / 3.6, Some(v)),
+            Speed::MS(v) => (in_range(Target::SpeedMS, "speed_m_s", v)?, None),
         };
-        let t_max_s = positive(
-            Target::TMax,
-            "t_max_s",
-            self.t_max_s,
-            "a finite duration greater than zero",
-        )?;
+        let t_max_s = in_range(Target::TMax, "t_max_s", self.t_max_s)?;
         self.vehicle.validate().map_err(|e| {
             let name = match &e {
                 ParamError::OutOfRange { name, .. } => *name,
@@ -301,6 +286,10 @@ impl Params {
             };
             (Target::Vehicle(name), e)
         })?;
+        for name in Vehicle::parameter_names() {
+            let value = self.vehicle.get(name).expect("a parameter name");
+            limits::check_vehicle(name, value).map_err(|e| (Target::Vehicle(name), e))?;
+        }
         let run = RunContext {
             speed_m_s,
             t_max_s,
@@ -375,6 +364,15 @@ impl Params {
     /// constructors.
     fn road_spec(&self, i: usize, at: RoadAt, run: &RunContext<'_>) -> Result<RoadSpec, Rejection> {
         let node = &self.road[i];
+        // Every number of the object in its range, at the level it is given.
+        for level in [Level::Both, Level::Left, Level::Right] {
+            for f in Field::ALL {
+                if let Some(v) = node.get(level, f) {
+                    limits::check_setting(f.name(), v)
+                        .map_err(|e| (Target::Road(at.with(level, f)), e))?;
+                }
+            }
+        }
         // The target of a core error: the field it names, at the level the value came from.
         let blame = |e: ParamError, level: Level, start: Target| -> Rejection {
             let target = match &e {
@@ -743,6 +741,37 @@ impl RunSpec {
         }
     }
 
+    /// This run cut short at `t_max_s` [s] (no longer than its own): random roads tabulated
+    /// only as far as the shorter run needs, a steady-state window that no longer fits
+    /// dropped. `check` times such runs and scales them to the whole duration.
+    pub fn truncated(&self, t_max_s: f64) -> RunSpec {
+        fn shorten(road: &mut RoadSpec, speed_m_s: f64, t_max_s: f64) {
+            match road {
+                RoadSpec::Iso8608 { road, length_m, .. } => {
+                    *length_m = (speed_m_s * t_max_s - road.start_m).max(0.0) + TABLE_MARGIN_M;
+                }
+                RoadSpec::Sum(parts) => {
+                    for p in parts {
+                        shorten(p, speed_m_s, t_max_s);
+                    }
+                }
+                RoadSpec::Tracks { .. } | RoadSpec::Measured { .. } => {}
+            }
+        }
+        let mut run = self.clone();
+        if t_max_s >= self.t_max_s {
+            return run;
+        }
+        run.t_max_s = t_max_s;
+        shorten(&mut run.road, run.speed_m_s, t_max_s);
+        if let Some(r) = run.ride.as_mut()
+            && r.window.is_some_and(|(_, end, _)| end > t_max_s)
+        {
+            r.window = None;
+        }
+        run
+    }
+
     /// The speed [km/h]: exactly the value of the study when it was given in km/h.
     pub fn speed_kmh(&self) -> f64 {
         match self.given_kmh {
@@ -779,6 +808,9 @@ pub struct Study {
     run_count: u64,
     columns: Columns,
     critical: Vec<CriticalBlock>,
+    warnings: Vec<Warning>,
+    /// Longest `t_max_s` of any run [s].
+    max_t_max_s: f64,
 }
 
 /// A `critical_speed` block: a search per combination of its other axes.
@@ -805,7 +837,14 @@ impl CriticalBlock {
     ) -> Result<Self, StudyError> {
         let key = format!("sweep[{index}].critical_speed");
         let [lo, hi] = c.speed_kmh;
-        if !(lo > 0.0 && hi > lo && c.tolerance_kmh > 0.0 && c.scan_points >= 2) {
+        // A tolerance below the spacing of floating-point speeds would bisect for ever.
+        if !(lo > 0.0
+            && hi > lo
+            && hi <= limits::MAX_SPEED_KMH
+            && c.tolerance_kmh >= MIN_TOLERANCE_KMH
+            && c.tolerance_kmh.is_finite()
+            && (2..=MAX_SCAN_POINTS).contains(&c.scan_points))
+        {
             return Err(StudyError::Invalid {
                 file: file.to_owned(),
                 key,
@@ -1048,7 +1087,11 @@ impl Study {
                 critical.push(CriticalBlock::new(index, block, c, &document, &file)?);
                 continue;
             }
-            let block = Block::build(index, block, &file, &mut columns, &valid)?;
+            let built = Block::build(index, block, &file, &mut columns, &valid)?;
+            if let Some(sample) = &block.sample {
+                check_sample_ranges(index, &sample.ranges.0, &file)?;
+            }
+            let block = built;
             starts.push(run_count);
             run_count = run_count
                 .checked_add(block.count())
@@ -1061,7 +1104,7 @@ impl Study {
             blocks.push(block);
         }
 
-        let study = Study {
+        let mut study = Study {
             path: file,
             name: study.name,
             description: study.description,
@@ -1075,17 +1118,49 @@ impl Study {
             run_count,
             columns,
             critical,
+            warnings: Vec::new(),
+            max_t_max_s: 0.0,
         };
-        study.validate_runs()?;
+        let costs = study.validate_runs()?;
+        study.warnings = costs.warnings();
+        study.max_t_max_s = costs.max_t_max_s;
         Ok(study)
     }
 
-    /// Builds every run once, so that a study that loads has no invalid run.
-    fn validate_runs(&self) -> Result<(), StudyError> {
+    /// Builds every run once, so that a study that loads has no invalid run, and estimates
+    /// what the runs will cost.
+    fn validate_runs(&self) -> Result<warnings::Costs, StudyError> {
+        let mut costs = warnings::Costs::default();
         for run_id in 0..self.run_count {
-            self.build(run_id, false)?;
+            costs.add(&self.build(run_id, false)?);
         }
-        Ok(())
+        Ok(costs)
+    }
+
+    /// Legal values that will cost much or do nothing (module `warnings`), found when the
+    /// study loaded; `check` and `run` print them.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// A warning when time series of `runs` runs sampled every `sample_dt_s` [s] may exceed
+    /// [`warnings::LARGE_SERIES_BYTES`]: `runs (t_max / dt + 1)` samples of
+    /// `bytes_per_sample` bytes, with the longest `t_max_s` of the study.
+    pub fn time_series_warning(
+        &self,
+        runs: u64,
+        sample_dt_s: f64,
+        bytes_per_sample: usize,
+    ) -> Option<Warning> {
+        let samples = (self.max_t_max_s / sample_dt_s).floor() + 1.0;
+        let bytes = runs as f64 * samples * bytes_per_sample as f64;
+        (bytes > warnings::LARGE_SERIES_BYTES).then(|| Warning {
+            key: "outputs.time_series".into(),
+            message: format!(
+                "{runs} time series of up to {samples:.0} samples each (t_max_s / sample_dt_s + 1) come to up to {:.1} GB: select fewer runs or give a larger sample_dt_s",
+                bytes / 1e9
+            ),
+        })
     }
 
     /// Number of runs.
@@ -1167,6 +1242,40 @@ impl Study {
                 }
             })
     }
+}
+
+/// Refuses a sample range with an end outside the range of its axis ([`limits`]): the points
+/// between the ends are then all in range (the limits are intervals).
+fn check_sample_ranges(
+    index: usize,
+    ranges: &[(String, [f64; 2])],
+    file: &Path,
+) -> Result<(), StudyError> {
+    for (path, [lo, hi]) in ranges {
+        let (name, range) = match Target::parse(path) {
+            Some(Target::SpeedKmh) => ("speed_kmh", limits::run_setting("speed_kmh")),
+            Some(Target::SpeedMS) => ("speed_m_s", limits::run_setting("speed_m_s")),
+            Some(Target::TMax) => ("t_max_s", limits::run_setting("t_max_s")),
+            Some(Target::Road(at)) => (at.field.name(), limits::road_setting(at.field.name())),
+            Some(Target::Vehicle(name)) => (name, limits::vehicle_parameter(name).map(|(r, _)| r)),
+            None => continue,
+        };
+        let Some(range) = range else { continue };
+        if let Some(&value) = [lo, hi].into_iter().find(|v| !range.contains(**v)) {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key: format!("sweep[{index}].sample.ranges.{path}"),
+                problem: Problem::SampleRangeOutside {
+                    lo: *lo,
+                    hi: *hi,
+                    name,
+                    value,
+                    expected: range.expected,
+                },
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Refuses an array where the file has an object: serde would read it as the fields in order.
@@ -1283,6 +1392,23 @@ fn base_params(
         ContactFile::Unilateral => ContactModel::Unilateral,
         ContactFile::Always => ContactModel::Always,
     };
+    if let Some(r) = &study.ride {
+        let seat = "a finite distance from -50 to 50 m";
+        for (key, value, ok, expected) in [
+            ("ride.seat_x_m", r.seat_x_m, r.seat_x_m.abs() <= 50.0, seat),
+            ("ride.seat_y_m", r.seat_y_m, r.seat_y_m.abs() <= 50.0, seat),
+            (
+                "ride.settle_s",
+                r.settle_s,
+                (0.0..=limits::MAX_T_MAX_S).contains(&r.settle_s),
+                "a finite time from 0 to 86400 s",
+            ),
+        ] {
+            if !ok {
+                return Err(invalid(key, Problem::OutOfRange { value, expected }));
+            }
+        }
+    }
     let params = Params {
         speed,
         t_max_s: study.t_max_s,
@@ -1617,6 +1743,100 @@ mod tests {
         shareable::<Study>();
         shareable::<RunSpec>();
         shareable::<StudyError>();
+    }
+
+    #[test]
+    fn every_number_is_checked_against_its_range_in_every_run() {
+        // A sweep value past a limit names the run, the key and the range.
+        let e = study(r#""sweep": [{"grid": {"vehicle.k_tf": [2e5, 5e9]}}]"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("run 1: vehicle.k_tf (from sweep[0].grid)") && e.contains("at most 1e9 N/m"),
+            "{e}"
+        );
+        let e = study(r#""sweep": [{"zip": {"road.left.start_s": [0.5, 1e5]}}]"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run 1: road.left.start_s") && e.contains("-86400 to 86400 s"), "{e}");
+        let e = study(r#""sweep": [{"grid": {"speed_m_s": {"linspace": [10, 140, 2]}}}]"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run 1: speed_m_s") && e.contains("at most 138.9 m/s"), "{e}");
+        // The ends are legal.
+        let s = study(r#""sweep": [{"grid": {"speed_kmh": [500], "t_max_s": [86400], "road.amplitude_m": [-1, 1]}}]"#)
+            .unwrap();
+        assert_eq!(s.run_count(), 2);
+        let e = study(r#""ride": {"settle_s": -1}"#).unwrap_err().to_string();
+        assert!(e.contains("ride.settle_s: = -1: expected a finite time from 0 to 86400 s"), "{e}");
+        // Random roads: the band and the spectral density have upper ends too.
+        let iso = |extra: &str| {
+            Study::from_json_str(
+                &format!(
+                    r#"{{"name": "i", "vehicle": {{"preset": "gaz66"}}, "speed_kmh": 60, "t_max_s": 1,
+                    "road": {{"kind": "iso8608", {extra}}}}}"#
+                ),
+                Path::new("i.json"),
+            )
+        };
+        let e = iso(r#""gd_n0_m3": 2"#).unwrap_err().to_string();
+        assert!(e.contains("road.gd_n0_m3") && e.contains("at most 1 m^3"), "{e}");
+        let e = iso(r#""class": "C", "band_cycles_per_m": [0.01, 1e4]"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("road.band_cycles_per_m[1]") && e.contains("1000 cycles/m"), "{e}");
+    }
+
+    #[test]
+    fn costly_or_pointless_values_warn_with_their_estimate() {
+        assert!(study("").unwrap().warnings().is_empty());
+        // 60 km/h for 5 s reaches 83.3 m: an obstacle at 100 m is never met.
+        let s = Study::from_json_str(
+            r#"{"name": "b", "vehicle": {"preset": "gaz66"}, "speed_kmh": 60, "t_max_s": 5,
+               "road": {"kind": "bump", "height_m": 0.1, "length_m": 0.5, "start_m": 100},
+               "sweep": [{"grid": {"t_max_s": [5, 5.5, 7]}}]}"#,
+            Path::new("b.json"),
+        )
+        .unwrap();
+        let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
+        assert_eq!(w.len(), 1, "{w:?}");
+        // 7 s reaches 116.7 m: runs 0 and 1 only.
+        assert!(w[0].starts_with("road: 2 runs (worst: run 0)"), "{}", w[0]);
+        // 5 s on a 7 m sine at 60 km/h: 8 * 83.3 / 7 = 95 events at most, no warning; a day:
+        // 86400 s / 8 ms = 1.08e7 steps and 8 * (1.44e6 - 8.3) / 7 = 1.65e6 events.
+        let s = study(r#""sweep": [{"grid": {"t_max_s": [86400]}}]"#).unwrap();
+        let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("up to 1.1e7 integration steps"), "{}", w[0]);
+        assert!(w[1].contains("up to 1.6e6 contact events"), "{}", w[1]);
+        // Time series: 10 runs of 86400 / 0.5 + 1 samples of 1000 bytes are 1.73 GB.
+        let ts = s.time_series_warning(10, 0.5, 1000).unwrap().to_string();
+        assert!(ts.contains("up to 172801 samples") && ts.contains("1.7 GB"), "{ts}");
+        assert!(study("").unwrap().time_series_warning(10, 0.001, 100).is_none());
+    }
+
+    #[test]
+    fn a_truncated_run_tabulates_only_the_road_it_meets() {
+        let s = Study::from_json_str(
+            r#"{"name": "i", "vehicle": {"preset": "gaz66"}, "speed_m_s": 20, "t_max_s": 100,
+               "road": {"kind": "sum", "parts": [{"kind": "iso8608", "class": "C", "start_m": 5},
+                                                  {"kind": "bump", "height_m": 0.1, "length_m": 1}]}}"#,
+            Path::new("i.json"),
+        )
+        .unwrap();
+        let run = s.run(0).unwrap();
+        let short = run.truncated(2.0);
+        let length = |r: &RunSpec| match &r.road {
+            RoadSpec::Sum(p) => match &p[0] {
+                RoadSpec::Iso8608 { length_m, .. } => *length_m,
+                other => panic!("{other:?}"),
+            },
+            other => panic!("{other:?}"),
+        };
+        // (V t - x0) + 1 m of margin.
+        assert_eq!(length(&run), 20.0 * 100.0 - 5.0 + 1.0);
+        assert_eq!((short.t_max_s, length(&short)), (2.0, 20.0 * 2.0 - 5.0 + 1.0));
+        assert_eq!(run.truncated(500.0), run);
     }
 
     #[test]

@@ -1,0 +1,259 @@
+//! The physical range of every number of a study file, checked for every run before anything
+//! runs (README, "Limits").
+//!
+//! The core checks what its models need (a positive mass, a finite start, `lo < hi` for a
+//! band); these ranges add the upper bounds a real truck on a real road stays within, so that a
+//! typo such as `"t_max_s": 1e20` or `"speed_kmh": 1e20` is refused with the key and the range
+//! instead of running for ever or tabulating more road than memory holds. The lower bound of
+//! each range is the core's, in the core's words, so a non-physical value reads as before.
+
+use ridesweep_core::ParamError;
+
+/// Highest speed [km/h].
+pub const MAX_SPEED_KMH: f64 = 500.0;
+
+/// Longest simulated duration of one run [s]: a day.
+pub const MAX_T_MAX_S: f64 = 86_400.0;
+
+/// Largest height, amplitude or depth of a road object [m].
+pub const MAX_HEIGHT_M: f64 = 1.0;
+
+/// Longest wavelength or obstacle length [m].
+pub const MAX_LENGTH_M: f64 = 10_000.0;
+
+/// Largest start distance, either way [m]: beyond a day at the highest speed (12 000 km).
+pub const MAX_START_M: f64 = 2e7;
+
+/// Largest start time, either way [s].
+pub const MAX_START_S: f64 = MAX_T_MAX_S;
+
+/// Largest `Gd(n0)` of a random road [m^3]: four times class H.
+pub const MAX_GD_N0_M3: f64 = 1.0;
+
+/// Highest spatial frequency of a random road's band [cycles/m]: 1 mm waves.
+pub const MAX_BAND_CYCLES_PER_M: f64 = 1000.0;
+
+/// Widest distance between correlated random tracks [m].
+pub const MAX_TRACK_WIDTH_M: f64 = 100.0;
+
+/// A closed or half-open interval with the words that say it.
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    /// Lowest value.
+    pub lo: f64,
+    /// Whether `lo` itself is excluded.
+    pub lo_open: bool,
+    /// Highest value (included).
+    pub hi: f64,
+    /// What a value must be, as the error message says it.
+    pub expected: &'static str,
+}
+
+impl Range {
+    const fn new(lo: f64, lo_open: bool, hi: f64, expected: &'static str) -> Self {
+        Self {
+            lo,
+            lo_open,
+            hi,
+            expected,
+        }
+    }
+
+    /// Whether `value` lies in the range (a NaN never does).
+    pub fn contains(&self, value: f64) -> bool {
+        let above = if self.lo_open {
+            value > self.lo
+        } else {
+            value >= self.lo
+        };
+        above && value <= self.hi
+    }
+}
+
+/// The range of a run setting: `speed_kmh`, `speed_m_s` or `t_max_s`.
+pub fn run_setting(name: &str) -> Option<Range> {
+    Some(match name {
+        "speed_kmh" => Range::new(
+            0.0,
+            true,
+            MAX_SPEED_KMH,
+            "a finite speed greater than zero and at most 500 km/h",
+        ),
+        "speed_m_s" => Range::new(
+            0.0,
+            true,
+            MAX_SPEED_KMH / 3.6,
+            "a finite speed greater than zero and at most 138.9 m/s (500 km/h)",
+        ),
+        "t_max_s" => Range::new(
+            0.0,
+            true,
+            MAX_T_MAX_S,
+            "a finite duration greater than zero and at most 86400 s (one day)",
+        ),
+        _ => return None,
+    })
+}
+
+/// The range of a road setting by its field name (`amplitude_m`, `band_cycles_per_m[1]`, ...);
+/// `None` for the whole numbers (`harmonics`, `seed`), which are checked where they are read.
+pub fn road_setting(name: &str) -> Option<Range> {
+    Some(match name {
+        "amplitude_m" | "height_m" => Range::new(
+            -MAX_HEIGHT_M,
+            false,
+            MAX_HEIGHT_M,
+            "a finite height from -1 to 1 m",
+        ),
+        "depth_m" => Range::new(
+            0.0,
+            false,
+            MAX_HEIGHT_M,
+            "a finite depth of zero or more and at most 1 m (a raised obstacle is a bump or a step)",
+        ),
+        "wavelength_m" | "length_m" => Range::new(
+            0.0,
+            true,
+            MAX_LENGTH_M,
+            "a finite length greater than zero and at most 10000 m",
+        ),
+        "start_s" => Range::new(
+            -MAX_START_S,
+            false,
+            MAX_START_S,
+            "a finite time from -86400 to 86400 s",
+        ),
+        "start_m" => Range::new(
+            -MAX_START_M,
+            false,
+            MAX_START_M,
+            "a finite distance from -2e7 to 2e7 m (20000 km)",
+        ),
+        "gd_n0_m3" => Range::new(
+            0.0,
+            true,
+            MAX_GD_N0_M3,
+            "a finite spectral density greater than zero and at most 1 m^3 (class H is 0.26 m^3)",
+        ),
+        "exponent" => Range::new(
+            0.0,
+            true,
+            10.0,
+            "a waviness greater than 0 and at most 10 (ISO 8608 uses 2)",
+        ),
+        "band_cycles_per_m[0]" | "band_cycles_per_m[1]" => Range::new(
+            0.0,
+            true,
+            MAX_BAND_CYCLES_PER_M,
+            "a finite spatial frequency greater than zero and at most 1000 cycles/m",
+        ),
+        "track_width_m" => Range::new(
+            0.0,
+            true,
+            MAX_TRACK_WIDTH_M,
+            "a finite distance between the tracks greater than zero and at most 100 m",
+        ),
+        _ => return None,
+    })
+}
+
+/// The range of a vehicle parameter by its MODEL.md symbol, with its unit.
+pub fn vehicle_parameter(name: &str) -> Option<(Range, &'static str)> {
+    let positive = |hi, expected| Range::new(0.0, true, hi, expected);
+    let non_negative = |hi, expected| Range::new(0.0, false, hi, expected);
+    Some(match name {
+        "m_b" | "m_c1" | "m_c2" => (
+            positive(1e5, "a finite value greater than zero and at most 100000 kg"),
+            "kg",
+        ),
+        "j_bx" | "j_by" | "j_c1" | "j_c2" => (
+            positive(1e6, "a finite value greater than zero and at most 1e6 kg m^2"),
+            "kg m^2",
+        ),
+        "k_tf" | "k_tr" | "k_lf" | "k_lr" => (
+            positive(1e9, "a finite value greater than zero and at most 1e9 N/m"),
+            "N/m",
+        ),
+        "c_tf" | "c_tr" | "c_lf" | "c_lr" => (
+            non_negative(1e7, "a finite value of zero or more and at most 1e7 N s/m"),
+            "N s/m",
+        ),
+        "a1" | "a2" => (
+            positive(20.0, "a finite value greater than zero and at most 20 m"),
+            "m",
+        ),
+        "b" | "c" => (
+            positive(5.0, "a finite value greater than zero and at most 5 m"),
+            "m",
+        ),
+        _ => return None,
+    })
+}
+
+/// `value` checked against the range of run or road setting `name`.
+pub(crate) fn check_setting(name: &'static str, value: f64) -> Result<f64, ParamError> {
+    match run_setting(name).or_else(|| road_setting(name)) {
+        Some(r) if !r.contains(value) => Err(ParamError::Setting {
+            name,
+            value,
+            expected: r.expected,
+        }),
+        _ => Ok(value),
+    }
+}
+
+/// `value` checked against the range of vehicle parameter `name`.
+pub(crate) fn check_vehicle(name: &'static str, value: f64) -> Result<f64, ParamError> {
+    match vehicle_parameter(name) {
+        Some((r, unit)) if !r.contains(value) => Err(ParamError::OutOfRange {
+            name,
+            value,
+            unit,
+            expected: r.expected,
+        }),
+        _ => Ok(value),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_number_of_a_study_has_a_range() {
+        for name in ridesweep_core::Vehicle::parameter_names() {
+            assert!(vehicle_parameter(name).is_some(), "{name}");
+        }
+        for f in crate::expand::Field::ALL {
+            let whole = matches!(f.name(), "harmonics" | "seed");
+            assert_eq!(road_setting(f.name()).is_none(), whole, "{}", f.name());
+        }
+        for name in ["speed_kmh", "speed_m_s", "t_max_s"] {
+            assert!(run_setting(name).is_some(), "{name}");
+        }
+    }
+
+    #[test]
+    fn the_ends_are_where_the_documentation_says() {
+        let t = run_setting("t_max_s").unwrap();
+        assert!(t.contains(86_400.0) && !t.contains(86_400.000_001) && !t.contains(0.0));
+        assert!(!t.contains(f64::NAN) && !t.contains(f64::INFINITY));
+        let v = run_setting("speed_m_s").unwrap();
+        assert!(v.contains(500.0 / 3.6) && !v.contains(139.0));
+        let d = road_setting("depth_m").unwrap();
+        assert!(d.contains(0.0) && d.contains(1.0) && !d.contains(-1e-9));
+        let h = road_setting("height_m").unwrap();
+        assert!(h.contains(-1.0) && !h.contains(-1.000_001));
+        // Every preset parameter lies inside its range.
+        let g = ridesweep_core::Vehicle::gaz66();
+        for name in ridesweep_core::Vehicle::parameter_names() {
+            let (r, _) = vehicle_parameter(name).unwrap();
+            assert!(r.contains(g.get(name).unwrap()), "{name}");
+        }
+        let msg = check_setting("t_max_s", 1e20).unwrap_err().to_string();
+        assert_eq!(
+            msg,
+            "`t_max_s` = 100000000000000000000: expected a finite duration greater than zero and at most 86400 s (one day)"
+        );
+    }
+}

@@ -1,0 +1,208 @@
+//! Warnings for legal but costly or pointless values, gathered while every run is validated.
+//!
+//! Each estimate is an upper bound a user can check by hand:
+//!
+//! - **Integration steps** per run: `t_max_s / h`, with `h` the default step (8 ms) halved
+//!   until `h <= λ_min / (32 V)` (the solver's rule; `λ_min` the shortest wavelength of a sine
+//!   or random road). Above [`LONG_RUN_STEPS`] a run takes minutes.
+//! - **Contact events** per run on a sine road: at most one lift-off and one touch-down per
+//!   wheel and cycle, `8 (V t_max - x0) / L`. Above the solver's limit (100 000) such runs may
+//!   stop with "contact chattering".
+//! - **Random-road table**: `(V t_max + margin) / (λ_min / 10)` nodes per track, 24 bytes
+//!   each; past [`ridesweep_core::road::iso8608::MAX_TABLE_NODES`] the road is summed
+//!   harmonic by harmonic, hundreds of times slower.
+//! - **Unreached road objects**: a sine, pulse or obstacle that starts past the front axle's
+//!   last position `V t_max` leaves the run on a flat road.
+
+use std::fmt;
+
+use ridesweep_core::Settings;
+use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
+use ridesweep_core::solver::DEFAULT_STEP_S;
+
+use super::{RoadSpec, RunSpec};
+
+/// Integration steps per run above which a warning is given.
+pub const LONG_RUN_STEPS: f64 = 1e7;
+
+/// Bytes of the time series of a study above which a warning is given (256 MB).
+pub const LARGE_SERIES_BYTES: f64 = 256e6;
+
+/// A legal value that will cost much or do nothing, with the estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    /// Key path the warning is about (`t_max_s`, `road.start_s`, `outputs.time_series`).
+    pub key: String,
+    /// What was found and what it implies.
+    pub message: String,
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.key, self.message)
+    }
+}
+
+/// The worst case of one kind over the runs: the largest estimate, its run and how many runs
+/// are affected.
+#[derive(Debug, Clone, Copy, Default)]
+struct Worst {
+    runs: u64,
+    run_id: u64,
+    value: f64,
+}
+
+impl Worst {
+    fn add(&mut self, run_id: u64, value: f64) {
+        if self.runs == 0 || value > self.value {
+            self.value = value;
+            self.run_id = run_id;
+        }
+        self.runs += 1;
+    }
+}
+
+/// Estimates of every run, accumulated in run order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Costs {
+    steps: Worst,
+    events: Worst,
+    table: Worst,
+    unreached: Worst,
+    /// Longest `t_max_s` of any run [s].
+    pub(crate) max_t_max_s: f64,
+}
+
+/// Shortest wavelength [m] of a sine or random road object and its parts; `inf` if none.
+fn min_wavelength_m(road: &RoadSpec) -> f64 {
+    match road {
+        RoadSpec::Tracks { left, right, .. } => {
+            let w = |t: &super::TrackSpec| match t {
+                super::TrackSpec::Sine(s) => s.wavelength_m,
+                _ => f64::INFINITY,
+            };
+            w(left).min(w(right))
+        }
+        RoadSpec::Iso8608 { road, .. } => 1.0 / road.band_cycles_per_m[1],
+        RoadSpec::Measured { .. } => f64::INFINITY,
+        RoadSpec::Sum(parts) => parts.iter().map(min_wavelength_m).fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// Visits every road object of a run, parts of sums included.
+fn each_object(road: &RoadSpec, f: &mut impl FnMut(&RoadSpec)) {
+    f(road);
+    if let RoadSpec::Sum(parts) = road {
+        for p in parts {
+            each_object(p, f);
+        }
+    }
+}
+
+impl Costs {
+    /// Adds the estimates of one run.
+    pub(crate) fn add(&mut self, run: &RunSpec) {
+        let v = run.speed_m_s;
+        let travel_m = v * run.t_max_s;
+        self.max_t_max_s = self.max_t_max_s.max(run.t_max_s);
+        let lambda = min_wavelength_m(&run.road);
+        let mut h = DEFAULT_STEP_S;
+        if lambda.is_finite() {
+            let points = Settings::default().points_per_wavelength;
+            while h > lambda / (v * points) && h > 1e-6 {
+                h *= 0.5;
+            }
+        }
+        let steps = run.t_max_s / h;
+        if steps > LONG_RUN_STEPS {
+            self.steps.add(run.run_id, steps);
+        }
+        let max_events = Settings::default().max_events as f64;
+        let mut events = 0.0;
+        let mut table = 0.0f64;
+        let mut unreached = false;
+        each_object(&run.road, &mut |o| match o {
+            RoadSpec::Tracks { left, right, .. } => {
+                for t in [left, right] {
+                    if t.start_m() > travel_m {
+                        unreached = true;
+                    }
+                    if let super::TrackSpec::Sine(s) = t {
+                        events += 4.0 * ((travel_m - s.start_m) / s.wavelength_m).max(0.0);
+                    }
+                }
+            }
+            RoadSpec::Iso8608 { road, length_m, .. } => {
+                let grid_m = 1.0 / (road.band_cycles_per_m[1] * NODES_PER_WAVELENGTH);
+                table = table.max(length_m / grid_m);
+                if road.start_m > travel_m {
+                    unreached = true;
+                }
+            }
+            RoadSpec::Measured { .. } | RoadSpec::Sum(_) => {}
+        });
+        if events > max_events {
+            self.events.add(run.run_id, events);
+        }
+        if table > MAX_TABLE_NODES as f64 {
+            self.table.add(run.run_id, table);
+        }
+        if unreached {
+            self.unreached.add(run.run_id, 0.0);
+        }
+    }
+
+    /// The warnings, one per kind, each with its worst run.
+    pub(crate) fn warnings(&self) -> Vec<Warning> {
+        let runs = |w: &Worst| {
+            if w.runs == 1 {
+                format!("run {}", w.run_id)
+            } else {
+                format!("{} runs (worst: run {})", w.runs, w.run_id)
+            }
+        };
+        let mut out = Vec::new();
+        if self.steps.runs > 0 {
+            out.push(Warning {
+                key: "t_max_s".into(),
+                message: format!(
+                    "{}: up to {:.1e} integration steps per run (t_max_s / step): expect a minute or more per run; `ridesweep check` estimates the wall time",
+                    runs(&self.steps),
+                    self.steps.value
+                ),
+            });
+        }
+        if self.events.runs > 0 {
+            out.push(Warning {
+                key: "road.wavelength_m".into(),
+                message: format!(
+                    "{}: up to {:.1e} contact events per run (8 per road cycle), more than the solver's limit of {}: a run that lifts off every cycle stops with contact chattering; shorten t_max_s",
+                    runs(&self.events),
+                    self.events.value,
+                    Settings::default().max_events
+                ),
+            });
+        }
+        if self.table.runs > 0 {
+            out.push(Warning {
+                key: "road".into(),
+                message: format!(
+                    "{}: the random road needs {:.1e} table nodes per track, more than {}: past them it is summed harmonic by harmonic, hundreds of times slower; shorten t_max_s or lower the speed",
+                    runs(&self.table),
+                    self.table.value,
+                    MAX_TABLE_NODES
+                ),
+            });
+        }
+        if self.unreached.runs > 0 {
+            out.push(Warning {
+                key: "road".into(),
+                message: format!(
+                    "{}: a road object starts past the front axle's last position (speed x t_max_s), so no wheel reaches it: give a later t_max_s or an earlier start",
+                    runs(&self.unreached)
+                ),
+            });
+        }
+        out
+    }
+}

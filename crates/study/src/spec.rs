@@ -1934,7 +1934,11 @@ mod tests {
             "{m}"
         );
         let m = study(r#""sweep": [{"sample": {"n": 10, "method": "uniform", "seed": 3, "ranges": {"t_max_s": [-1, 0]}}}]"#).unwrap_err().to_string();
-        assert!(m.contains("run 0: t_max_s (from sweep[0].sample)"), "{m}");
+        // The ends of a sample range are checked before any point is drawn.
+        assert!(
+            m.contains("sweep[0].sample.ranges.t_max_s: sample range [-1, 0]: `t_max_s` = -1"),
+            "{m}"
+        );
         let text = BASE.replace("\"speed_kmh\": 60", "\"speed_kmh\": -60");
         let m = err(&format!("{{{text}}}"));
         assert!(

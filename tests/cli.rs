@@ -1075,9 +1075,21 @@ fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_sho
         "speed_kmh": 1e20, "t_max_s": 5}"#;
     let out = dir.path().join("out");
     for (path, key, want) in [
-        (write("sine.json", sine("1e20")), "t_max_s", "at most 86400 s"),
-        (write("pulse.json", pulse.into()), "t_max_s", "at most 86400 s"),
-        (write("iso.json", iso.into()), "speed_kmh", "at most 500 km/h"),
+        (
+            write("sine.json", sine("1e20")),
+            "t_max_s",
+            "at most 86400 s",
+        ),
+        (
+            write("pulse.json", pulse.into()),
+            "t_max_s",
+            "at most 86400 s",
+        ),
+        (
+            write("iso.json", iso.into()),
+            "speed_kmh",
+            "at most 500 km/h",
+        ),
     ] {
         let p = path.to_str().unwrap();
         for args in [
@@ -1108,7 +1120,11 @@ fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_sho
     );
     let o = run(&["check", failing.to_str().unwrap()]);
     assert_eq!(code(&o), 1, "{}", stdout(&o));
-    assert!(stdout(&o).contains("calibration run 0 failed"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("calibration run 0 failed"),
+        "{}",
+        stdout(&o)
+    );
     // A study file that does not exist is an I/O error.
     let o = run(&["check", dir.path().join("missing.json").to_str().unwrap()]);
     assert_eq!(code(&o), 4, "{}", stderr(&o));

@@ -316,7 +316,9 @@ pub enum Problem {
         expected: &'static str,
     },
     /// A sample range `[lo, hi]` with an end outside the range of its axis.
-    #[error("sample range [{lo}, {hi}]: `{name}` = {value} is outside its range: expected {expected}")]
+    #[error(
+        "sample range [{lo}, {hi}]: `{name}` = {value} is outside its range: expected {expected}"
+    )]
     SampleRangeOutside {
         /// Lower bound.
         lo: f64,

@@ -864,7 +864,10 @@ pub fn calibrate_within(
             })
             .collect()
     });
-    let ok: Vec<(f64, f64)> = timed.iter().filter_map(|r| r.as_ref().ok().copied()).collect();
+    let ok: Vec<(f64, f64)> = timed
+        .iter()
+        .filter_map(|r| r.as_ref().ok().copied())
+        .collect();
     let failures: Vec<(u64, String)> = ids
         .iter()
         .zip(&timed)

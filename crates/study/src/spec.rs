@@ -1758,17 +1758,28 @@ mod tests {
         let e = study(r#""sweep": [{"zip": {"road.left.start_s": [0.5, 1e5]}}]"#)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("run 1: road.left.start_s") && e.contains("-86400 to 86400 s"), "{e}");
+        assert!(
+            e.contains("run 1: road.left.start_s") && e.contains("-86400 to 86400 s"),
+            "{e}"
+        );
         let e = study(r#""sweep": [{"grid": {"speed_m_s": {"linspace": [10, 140, 2]}}}]"#)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("run 1: speed_m_s") && e.contains("at most 138.9 m/s"), "{e}");
+        assert!(
+            e.contains("run 1: speed_m_s") && e.contains("at most 138.9 m/s"),
+            "{e}"
+        );
         // The ends are legal.
         let s = study(r#""sweep": [{"grid": {"speed_kmh": [500], "t_max_s": [86400], "road.amplitude_m": [-1, 1]}}]"#)
             .unwrap();
         assert_eq!(s.run_count(), 2);
-        let e = study(r#""ride": {"settle_s": -1}"#).unwrap_err().to_string();
-        assert!(e.contains("ride.settle_s: = -1: expected a finite time from 0 to 86400 s"), "{e}");
+        let e = study(r#""ride": {"settle_s": -1}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("ride.settle_s: = -1: expected a finite time from 0 to 86400 s"),
+            "{e}"
+        );
         // Random roads: the band and the spectral density have upper ends too.
         let iso = |extra: &str| {
             Study::from_json_str(
@@ -1780,11 +1791,17 @@ mod tests {
             )
         };
         let e = iso(r#""gd_n0_m3": 2"#).unwrap_err().to_string();
-        assert!(e.contains("road.gd_n0_m3") && e.contains("at most 1 m^3"), "{e}");
+        assert!(
+            e.contains("road.gd_n0_m3") && e.contains("at most 1 m^3"),
+            "{e}"
+        );
         let e = iso(r#""class": "C", "band_cycles_per_m": [0.01, 1e4]"#)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("road.band_cycles_per_m[1]") && e.contains("1000 cycles/m"), "{e}");
+        assert!(
+            e.contains("road.band_cycles_per_m[1]") && e.contains("1000 cycles/m"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1811,8 +1828,16 @@ mod tests {
         assert!(w[1].contains("up to 1.6e6 contact events"), "{}", w[1]);
         // Time series: 10 runs of 86400 / 0.5 + 1 samples of 1000 bytes are 1.73 GB.
         let ts = s.time_series_warning(10, 0.5, 1000).unwrap().to_string();
-        assert!(ts.contains("up to 172801 samples") && ts.contains("1.7 GB"), "{ts}");
-        assert!(study("").unwrap().time_series_warning(10, 0.001, 100).is_none());
+        assert!(
+            ts.contains("up to 172801 samples") && ts.contains("1.7 GB"),
+            "{ts}"
+        );
+        assert!(
+            study("")
+                .unwrap()
+                .time_series_warning(10, 0.001, 100)
+                .is_none()
+        );
     }
 
     #[test]
@@ -1835,7 +1860,10 @@ mod tests {
         };
         // (V t - x0) + 1 m of margin.
         assert_eq!(length(&run), 20.0 * 100.0 - 5.0 + 1.0);
-        assert_eq!((short.t_max_s, length(&short)), (2.0, 20.0 * 2.0 - 5.0 + 1.0));
+        assert_eq!(
+            (short.t_max_s, length(&short)),
+            (2.0, 20.0 * 2.0 - 5.0 + 1.0)
+        );
         assert_eq!(run.truncated(500.0), run);
     }
 

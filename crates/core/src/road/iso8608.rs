@@ -1210,7 +1210,10 @@ mod tests {
         assert_eq!(far.table_end_m(), (MAX_TABLE_NODES - 1) as f64 * 0.1);
         let x = 1e6 + 0.25;
         let want = 0.01 * ((std::f64::consts::TAU * x + 0.3).sin() - 0.3f64.sin());
-        assert!((far.eval(x, Side::After).0 - want).abs() < 1e-9, "past the table");
+        assert!(
+            (far.eval(x, Side::After).0 - want).abs() < 1e-9,
+            "past the table"
+        );
     }
 
     #[test]

@@ -163,11 +163,17 @@ pub fn vehicle_parameter(name: &str) -> Option<(Range, &'static str)> {
     let non_negative = |hi, expected| Range::new(0.0, false, hi, expected);
     Some(match name {
         "m_b" | "m_c1" | "m_c2" => (
-            positive(1e5, "a finite value greater than zero and at most 100000 kg"),
+            positive(
+                1e5,
+                "a finite value greater than zero and at most 100000 kg",
+            ),
             "kg",
         ),
         "j_bx" | "j_by" | "j_c1" | "j_c2" => (
-            positive(1e6, "a finite value greater than zero and at most 1e6 kg m^2"),
+            positive(
+                1e6,
+                "a finite value greater than zero and at most 1e6 kg m^2",
+            ),
             "kg m^2",
         ),
         "k_tf" | "k_tr" | "k_lf" | "k_lr" => (

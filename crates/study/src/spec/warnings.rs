@@ -85,7 +85,10 @@ fn min_wavelength_m(road: &RoadSpec) -> f64 {
         }
         RoadSpec::Iso8608 { road, .. } => 1.0 / road.band_cycles_per_m[1],
         RoadSpec::Measured { .. } => f64::INFINITY,
-        RoadSpec::Sum(parts) => parts.iter().map(min_wavelength_m).fold(f64::INFINITY, f64::min),
+        RoadSpec::Sum(parts) => parts
+            .iter()
+            .map(min_wavelength_m)
+            .fold(f64::INFINITY, f64::min),
     }
 }
 

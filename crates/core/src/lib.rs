@@ -40,7 +40,7 @@ pub use road::{
     Bump, Coherence, HarmonicProfile, Interpolation, Iso8608, IsoClass, Measured, MeasuredError,
     Pothole, PotholeShape, Ramp, Step, Sum, TrackCorrelation,
 };
-pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine};
+pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine, Tyre};
 pub use series::TimeSeries;
 pub use solver::{Method, RunInput, Settings, Solver};
 pub use vehicle::Vehicle;

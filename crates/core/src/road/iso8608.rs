@@ -567,10 +567,17 @@ impl HarmonicProfile {
                 "a finite length of road to tabulate, zero or more metres",
             );
         }
-        Ok(Self::tabulated(harmonics, start_m, length_m))
+        Ok(Self::tabulated(harmonics, start_m, length_m, None))
     }
 
-    fn tabulated(harmonics: &[Harmonic], start_m: f64, length_m: f64) -> Self {
+    /// The profile of checked `harmonics`, tabulated over `length_m`, with `offset_m`
+    /// subtracted from the height (`None`: `Σ A_k sin φ_k`, so that it starts at zero).
+    pub(crate) fn tabulated(
+        harmonics: &[Harmonic],
+        start_m: f64,
+        length_m: f64,
+        offset_m: Option<f64>,
+    ) -> Self {
         let terms = Terms::new(harmonics);
         let n_max = harmonics.iter().map(|h| h.cycles_per_m).fold(0.0, f64::max);
         let min_wavelength_m = if n_max > 0.0 {
@@ -583,7 +590,7 @@ impl HarmonicProfile {
         } else {
             1.0
         };
-        let offset_m = terms.sums_at(0.0)[0];
+        let offset_m = offset_m.unwrap_or_else(|| terms.sums_at(0.0)[0]);
         let nodes = if length_m > 0.0 {
             ((length_m / grid_m).ceil() as usize + 1).min(MAX_TABLE_NODES)
         } else {
@@ -615,6 +622,16 @@ impl HarmonicProfile {
     /// End of the table [m]: past it the profile is summed directly.
     pub fn table_end_m(&self) -> f64 {
         self.start_m + self.table.len().saturating_sub(1) as f64 * self.grid_m
+    }
+
+    /// `Σ A_k sin φ_k` [m]: the constant subtracted from the sum of the harmonics.
+    pub fn offset_m(&self) -> f64 {
+        self.offset_m
+    }
+
+    /// Start distance `x0` [m].
+    pub fn start_m(&self) -> f64 {
+        self.start_m
     }
 
     /// Height [m], slope and curvature [1/m] at `x_m >= x0`, summed term by term (no table).
@@ -754,6 +771,26 @@ impl Profile for HarmonicProfile {
 
     fn min_wavelength_m(&self) -> f64 {
         self.min_wavelength_m
+    }
+
+    /// `Σ A_k (cos φ_k - cos(2π n_k u + φ_k)) / (2π n_k) - u · offset`, `u = x - x0`, from 0
+    /// before `x0`; summed term by term (a microsecond per thousand harmonics).
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        if x_m <= self.start_m {
+            return Some(0.0);
+        }
+        let u = x_m - self.start_m;
+        let sum: f64 = self
+            .harmonics
+            .iter()
+            .map(|h| {
+                let k = std::f64::consts::TAU * h.cycles_per_m;
+                let (_, c) = sin_cos(k * u + h.phase_rad);
+                let (_, c0) = sin_cos(h.phase_rad);
+                h.amplitude_m * (c0 - c) / k
+            })
+            .sum();
+        Some(sum - u * self.offset_m)
     }
 }
 

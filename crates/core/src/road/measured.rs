@@ -103,6 +103,8 @@ pub struct Measured {
     b: Vec<f64>,
     c: Vec<f64>,
     d: Vec<f64>,
+    /// `∫ z ds` from `x_0` to `x_i` [m²], per sample.
+    integral: Vec<f64>,
 }
 
 impl std::fmt::Debug for Measured {
@@ -226,13 +228,17 @@ impl Measured {
                 m[i] = (rhs[i] - h[i] * m[i + 1]) / diag[i];
             }
         }
-        let b = (0..n - 1)
+        let b: Vec<f64> = (0..n - 1)
             .map(|i| slope[i] - h[i] * (2.0 * m[i] + m[i + 1]) / 6.0)
             .collect();
-        let c = (0..n - 1).map(|i| 0.5 * m[i]).collect();
-        let d = (0..n - 1)
+        let c: Vec<f64> = (0..n - 1).map(|i| 0.5 * m[i]).collect();
+        let d: Vec<f64> = (0..n - 1)
             .map(|i| (m[i + 1] - m[i]) / (6.0 * h[i]))
             .collect();
+        let mut integral = vec![0.0; n];
+        for i in 0..n - 1 {
+            integral[i + 1] = integral[i] + piece_integral(z[i], b[i], c[i], d[i], h[i]);
+        }
         Self {
             x,
             z,
@@ -240,6 +246,7 @@ impl Measured {
             b,
             c,
             d,
+            integral,
         }
     }
 
@@ -257,6 +264,12 @@ impl Measured {
     pub fn interpolation(&self) -> Interpolation {
         self.interpolation
     }
+}
+
+/// `∫ z_i + b s + c s² + d s³ ds` from 0 to `t`.
+#[inline]
+fn piece_integral(z: f64, b: f64, c: f64, d: f64, t: f64) -> f64 {
+    t * (z + t * (0.5 * b + t * (c / 3.0 + t * 0.25 * d)))
 }
 
 impl Profile for Measured {
@@ -301,6 +314,22 @@ impl Profile for Measured {
         } else {
             self.x[0]
         }
+    }
+
+    /// The exact integral of the interpolant from `x_0` (0 before it, the last height times
+    /// the distance past the last sample).
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        let (x, z) = (&*self.x, &*self.z);
+        let last = x.len() - 1;
+        if x_m <= x[0] {
+            return Some(0.0);
+        }
+        if x_m >= x[last] {
+            return Some(self.integral[last] + z[last] * (x_m - x[last]));
+        }
+        let i = x.partition_point(|&v| v <= x_m) - 1;
+        let t = x_m - x[i];
+        Some(self.integral[i] + piece_integral(z[i], self.b[i], self.c[i], self.d[i], t))
     }
 }
 

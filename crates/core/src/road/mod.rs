@@ -18,17 +18,20 @@
 //! | [`HarmonicProfile`] built by [`Iso8608`] | [`iso8608`] | ISO 8608 random road |
 //! | [`Measured`] | [`measured`] | samples, linear or cubic spline in between |
 //! | [`Sum`] | here | the sum of any profiles |
+//! | [`MovingAverage`], [`EnvelopedHarmonic`] | [`envelope`] | any of the above seen by a tyre of finite contact length |
 
 use std::fmt::Debug;
 use std::sync::Arc;
 
 use crate::error::ParamError;
 
+pub mod envelope;
 pub mod iso8608;
 pub mod measured;
 pub mod obstacle;
 mod rng;
 
+pub use envelope::{EnvelopedHarmonic, MAX_ENVELOPE_M, MovingAverage, Tyre};
 pub use iso8608::{Coherence, Harmonic, HarmonicProfile, Iso8608, IsoClass, TrackCorrelation};
 pub use measured::{Interpolation, Measured, MeasuredError};
 pub use obstacle::{Bump, Pothole, PotholeShape, Ramp, Step};
@@ -62,6 +65,14 @@ pub trait Profile: Debug + Send + Sync {
     /// step; `inf` for a profile that is a polynomial of degree two or less between kinks.
     fn min_wavelength_m(&self) -> f64 {
         f64::INFINITY
+    }
+
+    /// An antiderivative of the height, `F(x_m) = ∫ z_D(s) ds` from a fixed lower limit to
+    /// `x_m` [m²] (continuous, the same lower limit for every `x_m`), or `None` when the
+    /// profile has none in closed form. The tyre envelope ([`envelope`]) averages a profile
+    /// over the contact length through it: `(F(x + L/2) - F(x - L/2)) / L`.
+    fn integral_m2(&self, _x_m: f64) -> Option<f64> {
+        None
     }
 }
 
@@ -122,6 +133,19 @@ fn push_in(out: &mut Vec<f64>, x: f64, from_m: f64, to_m: f64) {
     }
 }
 
+/// Sorts `out[first..]` and keeps each distance once.
+fn sort_unique(out: &mut Vec<f64>, first: usize) {
+    out[first..].sort_by(f64::total_cmp);
+    let mut kept = first;
+    for i in first..out.len() {
+        if kept == first || out[i] != out[kept - 1] {
+            out[kept] = out[i];
+            kept += 1;
+        }
+    }
+    out.truncate(kept);
+}
+
 /// `Ok(value)` when `value` is finite, else a [`ParamError::Setting`] naming it.
 fn finite(name: &'static str, value: f64, expected: &'static str) -> Result<f64, ParamError> {
     if value.is_finite() {
@@ -163,6 +187,9 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
     fn min_wavelength_m(&self) -> f64 {
         (**self).min_wavelength_m()
     }
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        (**self).integral_m2(x_m)
+    }
 }
 
 /// The sum of profiles: `z_D = Σ_i z_i(x)` (a bump on a random road, a kerb on a sine).
@@ -191,16 +218,7 @@ impl Profile for Sum {
             p.kinks(from_m, to_m, out);
         }
         // Two parts may kink at the same distance: report it once, in order.
-        let mine = &mut out[first..];
-        mine.sort_by(f64::total_cmp);
-        let mut kept = first;
-        for i in first..out.len() {
-            if kept == first || out[i] != out[kept - 1] {
-                out[kept] = out[i];
-                kept += 1;
-            }
-        }
-        out.truncate(kept);
+        sort_unique(out, first);
     }
 
     fn zero_before_m(&self) -> f64 {
@@ -216,6 +234,10 @@ impl Profile for Sum {
             .map(|p| p.min_wavelength_m())
             .fold(f64::INFINITY, f64::min)
     }
+
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        self.0.iter().map(|p| p.integral_m2(x_m)).sum()
+    }
 }
 
 /// A level track: `z_D = 0` everywhere.
@@ -229,6 +251,9 @@ impl Profile for Flat {
     fn kinks(&self, _from_m: f64, _to_m: f64, _out: &mut Vec<f64>) {}
     fn zero_before_m(&self) -> f64 {
         f64::INFINITY
+    }
+    fn integral_m2(&self, _x_m: f64) -> Option<f64> {
+        Some(0.0)
     }
 }
 
@@ -303,6 +328,16 @@ impl Profile for Sine {
             self.start_m
         }
     }
+
+    /// `q / κ (1 - cos(κ (x - x0)))`, `κ = 2π / L`, from 0 before `x0`.
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        if x_m <= self.start_m {
+            return Some(0.0);
+        }
+        let k = std::f64::consts::TAU / self.wavelength_m;
+        let (_, c) = sin_cos(k * (x_m - self.start_m));
+        Some(self.amplitude_m / k * (1.0 - c))
+    }
 }
 
 /// Single parabolic pulse of height `q` and length `L` starting at `x0`:
@@ -353,6 +388,15 @@ impl Profile for ParabolicPulse {
         } else {
             self.start_m
         }
+    }
+
+    /// `-a (u³/3 - L u²/2)`, `a = 4 q / L²`, `u = x - x0` clipped to `[0, L]`: `2 q L / 3`
+    /// after the pulse.
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        let l = self.length_m;
+        let u = (x_m - self.start_m).clamp(0.0, l);
+        let a = 4.0 * self.height_m / (l * l);
+        Some(-a * u * u * (u / 3.0 - 0.5 * l))
     }
 }
 

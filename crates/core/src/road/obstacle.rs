@@ -56,6 +56,20 @@ fn cosine_pulse(h: f64, l: f64, u: f64) -> (f64, f64) {
     (0.5 * h * (1.0 - c), 0.5 * h * k * s)
 }
 
+/// `∫ h/2 (1 - cos(2 pi s / L)) ds` from 0 to `u` clipped to `[0, L]`:
+/// `h/2 (u - sin(2 pi u / L) L / (2 pi))`, `h L / 2` past the end.
+fn cosine_pulse_integral(h: f64, l: f64, u: f64) -> f64 {
+    if u <= 0.0 {
+        return 0.0;
+    }
+    if u >= l {
+        return 0.5 * h * l;
+    }
+    let k = std::f64::consts::TAU / l;
+    let (s, _) = sin_cos(k * u);
+    0.5 * h * (u - s / k)
+}
+
 /// Whether `x` lies past the end `x1` of an obstacle (at `x1` itself: after it, from after).
 #[inline]
 fn past(x_m: f64, x1_m: f64, side: Side) -> bool {
@@ -92,6 +106,14 @@ impl Profile for Bump {
         } else {
             self.length_m
         }
+    }
+
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        Some(cosine_pulse_integral(
+            self.height_m,
+            self.length_m,
+            x_m - self.start_m,
+        ))
     }
 }
 
@@ -136,6 +158,10 @@ impl Profile for Step {
         } else {
             self.start_m
         }
+    }
+
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        Some(self.height_m * (x_m - self.start_m).max(0.0))
     }
 }
 
@@ -219,6 +245,14 @@ impl Profile for Pothole {
             _ => f64::INFINITY,
         }
     }
+
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        let u = x_m - self.start_m;
+        Some(match self.shape {
+            PotholeShape::Rectangular => -self.depth_m * u.clamp(0.0, self.length_m),
+            PotholeShape::Cosine => cosine_pulse_integral(-self.depth_m, self.length_m, u),
+        })
+    }
 }
 
 /// Ramp: a linear rise of `h` over the length `L` from `x0`, level at `h` after it.
@@ -269,6 +303,17 @@ impl Profile for Ramp {
         } else {
             self.start_m
         }
+    }
+
+    /// `h u² / (2 L)` on the incline, `h (u - L / 2)` after it (`u = x - x0`).
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        let u = (x_m - self.start_m).max(0.0);
+        let l = self.length_m;
+        Some(if u <= l {
+            self.height_m * u * u / (2.0 * l)
+        } else {
+            self.height_m * (u - 0.5 * l)
+        })
     }
 }
 

@@ -1,0 +1,403 @@
+//! Tyre enveloping: the road seen by a tyre of finite contact length.
+//!
+//! The tyre of MODEL.md touches the road at a point. A real tyre envelops waves shorter than
+//! its contact patch; the simplest model of it, and the one ISO 8608 and the IRI's 250 mm
+//! moving average point to, is that each wheel sees the mean of its track over a contact
+//! length `L` centred under it:
+//!
+//! ```text
+//! z_E(x) = (1/L) ∫ z_D(s) ds over [x - L/2, x + L/2] = (F(x + L/2) - F(x - L/2)) / L
+//! dz_E/dx = (z_D(x + L/2) - z_D(x - L/2)) / L
+//! ```
+//!
+//! with `F` an antiderivative of the profile ([`Profile::integral_m2`]; every built-in profile
+//! has one in closed form, so the envelope is exact, not a quadrature). In frequency the
+//! moving average multiplies each wave of `n` cycles/m by `E(n) = sin(π n L) / (π n L)`
+//! ([`Tyre::transfer`]): a wave of the contact length or its multiples vanishes, shorter waves
+//! pass at most `1 / (π n L)` of their amplitude.
+//!
+//! What the envelope does to the profile:
+//!
+//! - **kinks**: each kink `k` of `z_D` becomes two, at `k - L/2` and `k + L/2` (the wheel's
+//!   contact patch starts and stops covering it), one order smoother: a step becomes a ramp
+//!   over `L`, a slope jump a curvature jump;
+//! - **zero before**: the flat prefix ends `L/2` earlier (the patch reaches the profile's
+//!   start before its centre does);
+//! - **shortest wavelength**: the same (the harmonics are attenuated, not removed).
+//!
+//! [`MovingAverage`] envelops any profile through its antiderivative. [`EnvelopedHarmonic`]
+//! envelops an ISO 8608 [`HarmonicProfile`] exactly and as fast as the point-contact one: past
+//! `x0 + L/2` it is a new table of the same harmonics, each scaled by `E(n_k)`, with the
+//! original constant offset; within `L/2` of the start (where the patch straddles the start
+//! of the random road) it is summed term by term from the antiderivative.
+//!
+//! **One-sided limits.** At an envelope kink `x = k ± L/2` the profile underneath is evaluated
+//! at `x ∓ L/2`, which rounding may move off `k` by an ulp; where `z_D` jumps (a step) that
+//! would pick the wrong side. The evaluation points are therefore nudged by a few ulps towards
+//! the side asked for (an error of the slope times 1e-15 of the distance elsewhere).
+
+use std::sync::Arc;
+
+use super::iso8608::{Harmonic, HarmonicProfile};
+use super::{Profile, Side, before, sort_unique};
+use crate::error::ParamError;
+
+/// Longest contact length [m] of [`Tyre::MovingAverage`]: a truck tyre's contact patch is some
+/// 0.2 to 0.35 m long; a metre is well past any tyre.
+pub const MAX_ENVELOPE_M: f64 = 1.0;
+
+/// How a wheel sees the road under it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Tyre {
+    /// A point contact (MODEL.md, the published model; the default).
+    #[default]
+    Point,
+    /// The mean of the track over the contact length centred under the wheel.
+    MovingAverage {
+        /// Contact length `L` [m], greater than 0 and at most [`MAX_ENVELOPE_M`].
+        length_m: f64,
+    },
+}
+
+/// `sin(x) / x`, 1 at 0.
+fn sinc(x: f64) -> f64 {
+    if x == 0.0 { 1.0 } else { x.sin() / x }
+}
+
+/// `Ok(length_m)` when it is a contact length [`Tyre::MovingAverage`] takes.
+fn check_length(length_m: f64) -> Result<f64, ParamError> {
+    if length_m.is_finite() && length_m > 0.0 && length_m <= MAX_ENVELOPE_M {
+        Ok(length_m)
+    } else {
+        Err(ParamError::Setting {
+            name: "length_m",
+            value: length_m,
+            expected: "a tyre contact length greater than 0 and at most 1 m (truck tyres: 0.2 to 0.35 m)",
+        })
+    }
+}
+
+impl Tyre {
+    /// Checks the contact length; the error names `length_m`.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        match *self {
+            Tyre::Point => Ok(()),
+            Tyre::MovingAverage { length_m } => check_length(length_m).map(|_| ()),
+        }
+    }
+
+    /// The contact length [m], `None` for a point contact.
+    pub fn length_m(&self) -> Option<f64> {
+        match *self {
+            Tyre::Point => None,
+            Tyre::MovingAverage { length_m } => Some(length_m),
+        }
+    }
+
+    /// Transfer `E(n)` [-] of the envelope for a wave of `n` cycles/m: 1 for a point contact,
+    /// `sin(π n L) / (π n L)` for the moving average.
+    pub fn transfer(&self, n_cycles_per_m: f64) -> f64 {
+        match *self {
+            Tyre::Point => 1.0,
+            Tyre::MovingAverage { length_m } => {
+                sinc(std::f64::consts::PI * n_cycles_per_m * length_m)
+            }
+        }
+    }
+
+    /// The profile this tyre sees on `p`: `p` itself for a point contact, else its
+    /// [`MovingAverage`]. Errors name `length_m`.
+    pub fn profile(&self, p: Arc<dyn Profile>) -> Result<Arc<dyn Profile>, ParamError> {
+        match *self {
+            Tyre::Point => Ok(p),
+            Tyre::MovingAverage { length_m } => Ok(Arc::new(MovingAverage::new(p, length_m)?)),
+        }
+    }
+
+    /// The profile this tyre sees on the random track `p`: `p` itself for a point contact,
+    /// else its [`EnvelopedHarmonic`] (tabulated as fast). Errors name `length_m`.
+    pub fn harmonic(&self, p: HarmonicProfile) -> Result<Arc<dyn Profile>, ParamError> {
+        match *self {
+            Tyre::Point => Ok(Arc::new(p)),
+            Tyre::MovingAverage { length_m } => Ok(Arc::new(EnvelopedHarmonic::new(&p, length_m)?)),
+        }
+    }
+}
+
+/// A few ulps of `x` (and of `l`) towards `side`: see "One-sided limits" in the module
+/// documentation.
+#[inline]
+fn nudge(x_m: f64, l_m: f64, side: Side) -> f64 {
+    let eps = 4.0 * f64::EPSILON * (x_m.abs() + l_m);
+    match side {
+        Side::After => eps,
+        Side::Before => -eps,
+    }
+}
+
+/// Appends the kinks of an envelope of half-length `h` over a profile whose kinks `inner`
+/// reports: each kink shifted by `+h` and by `-h`, those in `(from_m, to_m]`, sorted, once
+/// each.
+fn shifted_kinks(
+    inner: impl Fn(f64, f64, &mut Vec<f64>),
+    h: f64,
+    from_m: f64,
+    to_m: f64,
+    out: &mut Vec<f64>,
+) {
+    let first = out.len();
+    inner(from_m - h, to_m - h, out);
+    out[first..].iter_mut().for_each(|k| *k += h);
+    let mid = out.len();
+    inner(from_m + h, to_m + h, out);
+    out[mid..].iter_mut().for_each(|k| *k -= h);
+    // Rounding of the shift may carry a kink just across an end of the range.
+    let mut kept = first;
+    for i in first..out.len() {
+        if out[i] > from_m && out[i] <= to_m {
+            out[kept] = out[i];
+            kept += 1;
+        }
+    }
+    out.truncate(kept);
+    sort_unique(out, first);
+    // Two kinks a contact length apart meet at one distance up to rounding: keep the first
+    // (the evaluation's nudge reaches both).
+    let mut kept = first;
+    for i in first..out.len() {
+        if kept == first || out[i] - out[kept - 1] > 0.5 * nudge(out[i], 2.0 * h, Side::After) {
+            out[kept] = out[i];
+            kept += 1;
+        }
+    }
+    out.truncate(kept);
+}
+
+/// The moving average of a profile over a contact length (module documentation), exact
+/// through the profile's antiderivative.
+#[derive(Debug, Clone)]
+pub struct MovingAverage<P> {
+    inner: P,
+    length_m: f64,
+}
+
+impl<P: Profile> MovingAverage<P> {
+    /// The moving average of `inner` over `length_m` [m]. Errors name `length_m` (out of
+    /// range, or a profile without an antiderivative, [`Profile::integral_m2`]).
+    pub fn new(inner: P, length_m: f64) -> Result<Self, ParamError> {
+        let length_m = check_length(length_m)?;
+        if inner.integral_m2(0.0).is_none() {
+            return Err(ParamError::Setting {
+                name: "length_m",
+                value: length_m,
+                expected: "a point contact: this road profile has no antiderivative to envelop (every built-in profile has one)",
+            });
+        }
+        Ok(Self { inner, length_m })
+    }
+
+    /// The profile under the envelope.
+    pub fn inner(&self) -> &P {
+        &self.inner
+    }
+
+    /// Contact length `L` [m].
+    pub fn length_m(&self) -> f64 {
+        self.length_m
+    }
+
+    fn integral(&self, x_m: f64) -> f64 {
+        self.inner
+            .integral_m2(x_m)
+            .expect("checked in new: the profile has an antiderivative")
+    }
+}
+
+impl<P: Profile> Profile for MovingAverage<P> {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        let l = self.length_m;
+        let h = 0.5 * l;
+        let z = (self.integral(x_m + h) - self.integral(x_m - h)) / l;
+        let e = nudge(x_m, l, side);
+        let (z_ahead, _) = self.inner.eval(x_m + h + e, side);
+        let (z_behind, _) = self.inner.eval(x_m - h + e, side);
+        (z, (z_ahead - z_behind) / l)
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        shifted_kinks(
+            |a, b, o| self.inner.kinks(a, b, o),
+            0.5 * self.length_m,
+            from_m,
+            to_m,
+            out,
+        );
+    }
+
+    fn zero_before_m(&self) -> f64 {
+        self.inner.zero_before_m() - 0.5 * self.length_m
+    }
+
+    fn min_wavelength_m(&self) -> f64 {
+        self.inner.min_wavelength_m()
+    }
+}
+
+/// The moving average of an ISO 8608 random track (module documentation): a table of the
+/// harmonics scaled by `E(n_k)` past `x0 + L/2`, the exact antiderivative within `L/2` of the
+/// start.
+#[derive(Debug, Clone)]
+pub struct EnvelopedHarmonic {
+    /// The point-contact track without a table (summed term by term): for the start.
+    raw: HarmonicProfile,
+    /// `Σ E(n_k) A_k sin(2π n_k (x - x0) + φ_k) - Σ A_k sin φ_k`, tabulated as the original.
+    smooth: HarmonicProfile,
+    length_m: f64,
+}
+
+impl EnvelopedHarmonic {
+    /// The moving average of `track` over `length_m` [m], tabulated over the same length as
+    /// `track`. Errors name `length_m`.
+    pub fn new(track: &HarmonicProfile, length_m: f64) -> Result<Self, ParamError> {
+        let length_m = check_length(length_m)?;
+        let tyre = Tyre::MovingAverage { length_m };
+        let scaled: Vec<Harmonic> = track
+            .harmonics()
+            .iter()
+            .map(|h| Harmonic {
+                amplitude_m: h.amplitude_m * tyre.transfer(h.cycles_per_m),
+                ..*h
+            })
+            .collect();
+        let x0 = track.start_m();
+        let table_m = track.table_end_m() - x0;
+        Ok(Self {
+            raw: HarmonicProfile::tabulated(track.harmonics(), x0, 0.0, None),
+            smooth: HarmonicProfile::tabulated(&scaled, x0, table_m, Some(track.offset_m())),
+            length_m,
+        })
+    }
+
+    /// Contact length `L` [m].
+    pub fn length_m(&self) -> f64 {
+        self.length_m
+    }
+
+    /// The harmonics as the tyre sees them: amplitudes scaled by `E(n_k)`.
+    pub fn harmonics(&self) -> &[Harmonic] {
+        self.smooth.harmonics()
+    }
+}
+
+impl Profile for EnvelopedHarmonic {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        let l = self.length_m;
+        let h = 0.5 * l;
+        let x0 = self.raw.start_m();
+        if before(x_m, x0 - h, side) {
+            return (0.0, 0.0);
+        }
+        if before(x_m, x0 + h, side) {
+            // The patch straddles the start: the part behind x0 is level at zero, and the
+            // track's height is continuous there.
+            let f = self
+                .raw
+                .integral_m2(x_m + h)
+                .expect("harmonic profiles have one");
+            let (z_ahead, _) = self.raw.eval(x_m + h, Side::After);
+            return (f / l, z_ahead / l);
+        }
+        self.smooth.eval(x_m, side)
+    }
+
+    fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
+        let first = out.len();
+        let h = 0.5 * self.length_m;
+        let x0 = self.raw.start_m();
+        for k in [x0 - h, x0 + h] {
+            if k > from_m && k <= to_m {
+                out.push(k);
+            }
+        }
+        let end = self.smooth.table_end_m();
+        if end > x0 && end > from_m && end <= to_m {
+            out.push(end);
+        }
+        sort_unique(out, first);
+    }
+
+    fn zero_before_m(&self) -> f64 {
+        self.raw.start_m() - 0.5 * self.length_m
+    }
+
+    fn min_wavelength_m(&self) -> f64 {
+        self.smooth.min_wavelength_m()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::road::{Measured, Step};
+
+    #[test]
+    fn a_step_becomes_a_ramp_over_the_contact_length() {
+        let env = MovingAverage::new(Step::new(0.1, 2.0).unwrap(), 0.4).unwrap();
+        assert_eq!(env.eval(1.7, Side::After), (0.0, 0.0));
+        let (z, dz) = env.eval(2.1, Side::After);
+        assert!(
+            (z - 0.075).abs() < 1e-15 && (dz - 0.25).abs() < 1e-15,
+            "{z} {dz}"
+        );
+        let (z, dz) = env.eval(2.3, Side::After);
+        assert!((z - 0.1).abs() < 1e-15 && dz == 0.0);
+        // One-sided slopes at both ends of the ramp, though 2.2 - 0.2 need not round to 2.
+        for end in [1.8, 2.2] {
+            let mut k = vec![];
+            env.kinks(0.0, 10.0, &mut k);
+            let x = k.iter().copied().find(|k| (k - end).abs() < 1e-12).unwrap();
+            let (_, before) = env.eval(x, Side::Before);
+            let (_, after) = env.eval(x, Side::After);
+            let inside = if end < 2.0 { after } else { before };
+            let outside = if end < 2.0 { before } else { after };
+            assert!((inside - 0.25).abs() < 1e-15 && outside == 0.0, "{end}");
+        }
+        assert!((env.zero_before_m() - 1.8).abs() < 1e-15);
+    }
+
+    #[test]
+    fn kinks_are_shifted_both_ways_sorted_and_kept_in_range() {
+        let m = Measured::new(
+            vec![0.0, 1.0, 1.2, 3.0],
+            vec![0.0, 0.1, 0.0, 0.0],
+            crate::road::Interpolation::Linear,
+        )
+        .unwrap();
+        let env = MovingAverage::new(m, 0.2).unwrap();
+        let mut k = vec![-5.0];
+        env.kinks(0.0, 3.0, &mut k);
+        let want = [-5.0, 0.1, 0.9, 1.1, 1.3, 2.9];
+        assert_eq!(k.len(), want.len(), "{k:?}");
+        for (a, b) in k.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{k:?}");
+        }
+    }
+
+    #[test]
+    fn contact_lengths_are_checked() {
+        for bad in [0.0, -0.1, 1.5, f64::NAN] {
+            let e = Tyre::MovingAverage { length_m: bad }
+                .validate()
+                .unwrap_err();
+            assert!(e.to_string().starts_with("`length_m` ="), "{e}");
+        }
+        assert!(Tyre::MovingAverage { length_m: 1.0 }.validate().is_ok());
+        assert_eq!(Tyre::Point.transfer(3.0), 1.0);
+        let t = Tyre::MovingAverage { length_m: 0.25 };
+        assert!(
+            t.transfer(4.0).abs() < 1e-16,
+            "a wave of the contact length vanishes"
+        );
+        assert!((t.transfer(2.0) - 2.0 / std::f64::consts::PI).abs() < 1e-15);
+    }
+}

@@ -195,6 +195,8 @@ pub(crate) enum Target {
     Road(RoadAt),
     /// A vehicle parameter, by its (static) symbol.
     Vehicle(&'static str),
+    /// `tyre.length_m`, the contact length of a `moving_average` tyre envelope.
+    TyreLength,
 }
 
 impl Target {
@@ -205,6 +207,7 @@ impl Target {
             "speed_kmh" => return Some(Target::SpeedKmh),
             "speed_m_s" => return Some(Target::SpeedMS),
             "t_max_s" => return Some(Target::TMax),
+            "tyre.length_m" => return Some(Target::TyreLength),
             _ => {}
         }
         if let Some(name) = path.strip_prefix("vehicle.") {
@@ -246,6 +249,7 @@ impl Target {
             );
         }
         all.extend(Vehicle::parameter_names().map(Target::Vehicle));
+        all.push(Target::TyreLength);
         all
     }
 
@@ -277,6 +281,7 @@ impl Target {
                 at.field.name()
             ),
             Target::Vehicle(name) => format!("vehicle.{name}"),
+            Target::TyreLength => "tyre.length_m".into(),
         }
     }
 
@@ -288,6 +293,7 @@ impl Target {
             Target::TMax => "s",
             Target::Road(at) => at.field.unit(),
             Target::Vehicle(name) => Vehicle::unit_of(name).unwrap_or(""),
+            Target::TyreLength => "m",
         }
     }
 
@@ -605,7 +611,7 @@ mod tests {
         for t in Target::all() {
             assert_eq!(Target::parse(&t.path()), Some(t), "{}", t.path());
         }
-        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19);
+        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19 + 1);
         for bad in [
             "vehicle.k_tx",
             "road.kind",

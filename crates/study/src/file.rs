@@ -49,6 +49,11 @@ pub struct StudyFile {
     /// columns are null.
     #[serde(default)]
     pub ride: Option<RideFile>,
+    /// How a wheel sees the road under it: `{"envelope": "point"}` (the default, MODEL.md) or
+    /// `{"envelope": "moving_average", "length_m": 0.3}`, the mean of the track over the
+    /// contact length centred under the wheel (`tyre.length_m` is sweepable).
+    #[serde(default)]
+    pub tyre: Option<TyreFile>,
     /// Extra outputs: `{"time_series": {"runs": [..] | {"every": k}, "sample_dt_s": ..}}`,
     /// read and validated by the runner (`crate::timeseries`). Not part of the study hash:
     /// asking for other time series does not change the results.
@@ -307,6 +312,27 @@ pub enum InterpolationFile {
     /// Straight lines between samples, every sample a kink (the default, as measured).
     #[default]
     Linear,
+}
+
+/// How a wheel sees the road under it (the tyre envelope).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, JsonSchema)]
+#[serde(tag = "envelope", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TyreFile {
+    /// A point contact: the published model (the default). (A struct variant, so that a
+    /// `length_m` given with it is refused.)
+    Point {},
+    /// The mean of the track over the contact length centred under the wheel: each harmonic
+    /// of a random road is scaled by `sin(π n L) / (π n L)`, a step becomes a ramp over `L`.
+    MovingAverage {
+        /// Contact length `L` [m], greater than 0 and at most 1 (truck tyres: 0.2 to 0.35).
+        length_m: f64,
+    },
+}
+
+impl Default for TyreFile {
+    fn default() -> Self {
+        TyreFile::Point {}
+    }
 }
 
 /// How the tyre meets the road.

@@ -43,7 +43,7 @@ use ridesweep_core::road::iso8608::{DEFAULT_BAND_CYCLES_PER_M, DEFAULT_HARMONICS
 use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{
     Bump, Coherence, Interpolation, Iso8608, IsoClass, Measured, ParabolicPulse, ParamError,
-    Pothole, PotholeShape, Profile, Ramp, Road, Settings, Sine, Step, Sum, TrackCorrelation,
+    Pothole, PotholeShape, Profile, Ramp, Road, Settings, Sine, Step, Sum, TrackCorrelation, Tyre,
     Vehicle,
 };
 use serde_json::Value;
@@ -53,7 +53,7 @@ use crate::error::{Problem, StudyError};
 use crate::expand::{Block, Columns, Field, Level, MAX_DEPTH, RoadAt, Target, road_path};
 use crate::file::{
     CoherenceFile, ContactFile, InterpolationFile, IsoClassFile, PotholeShapeFile, RoadFile,
-    RoadKind, StudyFile, TrackFile, TracksFile,
+    RoadKind, StudyFile, TrackFile, TracksFile, TyreFile,
 };
 
 mod measured;
@@ -146,6 +146,8 @@ struct Params {
     vehicle: Vehicle,
     contact: ContactModel,
     ride: Option<crate::file::RideFile>,
+    /// The contact length [m] of a `moving_average` tyre envelope; `None` for a point contact.
+    tyre_length_m: Option<f64>,
 }
 
 /// A value that fails validation: the key it sits at and the core's verdict.
@@ -207,8 +209,8 @@ fn node_at(road: &[Node], chain: &[u8]) -> Option<usize> {
     Some(i)
 }
 
-/// Every axis path of a study whose road is `road`.
-fn valid_targets(road: &[Node]) -> Vec<Target> {
+/// Every axis path of a study whose road is `road` (and `tyre.length_m` when `tyre_envelope`).
+fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
     let mut out = vec![Target::SpeedKmh, Target::SpeedMS, Target::TMax];
     let mut stack = vec![(0usize, RoadAt::top(Level::Both, Field::Amplitude))];
     let mut roads = Vec::new();
@@ -243,6 +245,9 @@ fn valid_targets(road: &[Node]) -> Vec<Target> {
         }
     }
     out.extend(Vehicle::parameter_names().map(Target::Vehicle));
+    if tyre_envelope {
+        out.push(Target::TyreLength);
+    }
     out
 }
 
@@ -269,6 +274,7 @@ impl Params {
                 .vehicle
                 .set(name, value)
                 .expect("axis targets are vehicle parameters"),
+            Target::TyreLength => self.tyre_length_m = Some(value),
         }
     }
 
@@ -301,6 +307,11 @@ impl Params {
             };
             (Target::Vehicle(name), e)
         })?;
+        let tyre = match self.tyre_length_m {
+            None => Tyre::Point,
+            Some(length_m) => Tyre::MovingAverage { length_m },
+        };
+        tyre.validate().map_err(|e| (Target::TyreLength, e))?;
         let run = RunContext {
             speed_m_s,
             t_max_s,
@@ -328,6 +339,7 @@ impl Params {
             t_max_s,
             contact: self.contact,
             ride,
+            tyre,
             given_kmh,
         })
     }
@@ -635,18 +647,28 @@ impl RoadSpec {
     /// The core road of this specification. Identical tracks share one profile, which the
     /// solver then evaluates once per instant (same results, half the road evaluations).
     pub fn build(&self) -> Road {
-        match self.profiles() {
+        self.build_for(Tyre::Point)
+    }
+
+    /// The core road of this specification as seen by `tyre` (the envelope is linear, so
+    /// each part of a sum is enveloped on its own; a random track keeps its fast table).
+    pub fn build_for(&self, tyre: Tyre) -> Road {
+        match self.profiles(tyre) {
             (left, None) => Road::shared(left),
             (left, Some(right)) => Road::new(Box::new(left), Box::new(right)),
         }
     }
 
-    /// The left profile and the right one, `None` when it is the same.
-    fn profiles(&self) -> (Arc<dyn Profile>, Option<Arc<dyn Profile>>) {
+    /// The left profile and the right one as `tyre` sees them, `None` when it is the same.
+    fn profiles(&self, tyre: Tyre) -> (Arc<dyn Profile>, Option<Arc<dyn Profile>>) {
+        let seen = |p: Arc<dyn Profile>| {
+            tyre.profile(p)
+                .expect("the tyre was checked when the run was built")
+        };
         match self {
             RoadSpec::Tracks { left, right, .. } => {
-                let l = left.profile();
-                let r = (left != right).then(|| right.profile());
+                let l = seen(left.profile());
+                let r = (left != right).then(|| seen(right.profile()));
                 (l, r)
             }
             RoadSpec::Iso8608 {
@@ -657,8 +679,11 @@ impl RoadSpec {
                 let (l, r) = road
                     .tracks(*seed, *length_m)
                     .expect("the road was checked when the run was built");
-                let l: Arc<dyn Profile> = Arc::new(l);
-                (l, r.map(|r| Arc::new(r) as Arc<dyn Profile>))
+                let seen = |p| {
+                    tyre.harmonic(p)
+                        .expect("the tyre was checked when the run was built")
+                };
+                (seen(l), r.map(seen))
             }
             RoadSpec::Measured {
                 data,
@@ -677,14 +702,11 @@ impl RoadSpec {
                     *interpolation,
                 )
                 .expect("the samples were checked when the study loaded");
-                let l: Arc<dyn Profile> = Arc::new(l);
-                (
-                    l,
-                    (!data.tracks_identical()).then(|| Arc::new(r) as Arc<dyn Profile>),
-                )
+                let l = seen(Arc::new(l));
+                (l, (!data.tracks_identical()).then(|| seen(Arc::new(r))))
             }
             RoadSpec::Sum(parts) => {
-                let profiles: Vec<_> = parts.iter().map(RoadSpec::profiles).collect();
+                let profiles: Vec<_> = parts.iter().map(|p| p.profiles(tyre)).collect();
                 let left = Sum(profiles
                     .iter()
                     .map(|(l, _)| Box::new(Arc::clone(l)) as Box<dyn Profile>)
@@ -722,15 +744,17 @@ pub struct RunSpec {
     pub contact: ContactModel,
     /// Ride metrics to compute (the study's `ride`), with this run's steady-state window.
     pub ride: Option<RideSettings>,
+    /// How the wheels see the road (the study's `tyre`).
+    pub tyre: Tyre,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     given_kmh: Option<f64>,
 }
 
 impl RunSpec {
-    /// The road of this run, ready for [`ridesweep_core::RunInput`]. A random road is drawn
-    /// and tabulated here (a few milliseconds).
+    /// The road of this run as its tyres see it, ready for [`ridesweep_core::RunInput`]. A
+    /// random road is drawn and tabulated here (a few milliseconds).
     pub fn build_road(&self) -> Road {
-        self.road.build()
+        self.road.build_for(self.tyre)
     }
 
     /// Solver settings for this run: the defaults with this run's contact model and ride
@@ -1037,7 +1061,7 @@ impl Study {
             write!(hash, "{byte:02x}").expect("writing to a string");
         }
 
-        let valid = valid_targets(&base.road);
+        let valid = valid_targets(&base.road, base.tyre_length_m.is_some());
         let mut columns = Columns::default();
         let mut blocks = Vec::with_capacity(study.sweep.len());
         let mut starts = Vec::with_capacity(study.sweep.len());
@@ -1290,6 +1314,10 @@ fn base_params(
         vehicle,
         contact,
         ride: study.ride,
+        tyre_length_m: match study.tyre.unwrap_or_default() {
+            TyreFile::Point {} => None,
+            TyreFile::MovingAverage { length_m } => Some(length_m),
+        },
     };
     Ok((params, loader.data))
 }
@@ -2345,6 +2373,75 @@ mod tests {
         // No ride block: no ride metrics.
         let plain = Study::load(&dir.join("paper-sine.json")).unwrap();
         assert_eq!(plain.run(0).unwrap().settings().ride, None);
+    }
+
+    #[test]
+    fn the_tyre_envelope_is_read_checked_hashed_and_sweepable() {
+        let point = study("").unwrap();
+        assert_eq!(point.run(0).unwrap().tyre, Tyre::Point);
+        let named = study(r#""tyre": {"envelope": "point"}"#).unwrap();
+        assert_eq!(named.run(0).unwrap().tyre, Tyre::Point);
+        let s = study(r#""tyre": {"envelope": "moving_average", "length_m": 0.3}"#).unwrap();
+        let r = s.run(0).unwrap();
+        assert_eq!(r.tyre, Tyre::MovingAverage { length_m: 0.3 });
+        assert_ne!(s.hash, point.hash);
+        // The run's road is the envelope: a sine of 7 m seen over 0.3 m is scaled by its sinc.
+        let road = r.build_road();
+        let x = r.speed_m_s * 0.5 + 7.0 / 4.0;
+        let e = (std::f64::consts::PI * 0.3 / 7.0).sin() / (std::f64::consts::PI * 0.3 / 7.0);
+        assert!((road.left.eval(x, ridesweep_core::Side::After).0 - 0.065 * e).abs() < 1e-15);
+        assert_eq!(
+            point
+                .run(0)
+                .unwrap()
+                .build_road()
+                .left
+                .eval(x, ridesweep_core::Side::After)
+                .0,
+            0.065
+        );
+        let swept = study(
+            r#""tyre": {"envelope": "moving_average", "length_m": 0.3},
+               "sweep": [{"grid": {"tyre.length_m": [0.1, 0.25]}}]"#,
+        )
+        .unwrap();
+        assert_eq!(
+            swept.run(1).unwrap().tyre,
+            Tyre::MovingAverage { length_m: 0.25 }
+        );
+        let m = study(
+            r#""tyre": {"envelope": "moving_average", "length_m": 0.3},
+               "sweep": [{"grid": {"tyre.length_m": [0.1, 1.5]}}]"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            m.contains("tyre.length_m") && m.contains("at most 1 m"),
+            "{m}"
+        );
+        for bad in [
+            r#""tyre": {"envelope": "moving_average", "length_m": 0}"#,
+            r#""tyre": {"envelope": "moving_average", "length_m": -0.2}"#,
+        ] {
+            let m = study(bad).unwrap_err().to_string();
+            assert!(
+                m.contains("tyre.length_m") && m.contains("greater than 0"),
+                "{m}"
+            );
+        }
+        let m = study(r#""tyre": {"envelope": "moving_average"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("length_m"), "{m}");
+        let m = study(r#""tyre": {"envelope": "point", "length_m": 0.3}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("length_m"), "{m}");
+        // A point contact has no contact length to sweep.
+        let m = study(r#""sweep": [{"grid": {"tyre.length_m": [0.2]}}]"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("tyre.length_m"), "{m}");
     }
 
     #[test]

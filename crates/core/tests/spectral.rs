@@ -54,7 +54,7 @@ fn response(v: &Vehicle, mf: &MatrixForm, n: f64, v_m_s: f64) -> [C; 5] {
     for j in 0..4 {
         let fj = mul(stiff[j], z[j]);
         let (rz, rpsi) = if j < 2 { (3, 4) } else { (5, 6) };
-        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let sgn = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
         f[rz] = (f[rz].0 + fj.0, f[rz].1 + fj.1);
         f[rpsi] = (f[rpsi].0 + sgn * v.b * fj.0, f[rpsi].1 + sgn * v.b * fj.1);
     }
@@ -73,7 +73,7 @@ fn response(v: &Vehicle, mf: &MatrixForm, n: f64, v_m_s: f64) -> [C; 5] {
     let q: [C; NQ] = std::array::from_fn(|i| (sol[i], sol[NQ + i]));
     let tyre_point = |j: usize| {
         let (h, r) = if j < 2 { (q[3], q[4]) } else { (q[5], q[6]) };
-        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let sgn = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
         (h.0 + sgn * v.b * r.0, h.1 + sgn * v.b * r.1)
     };
     let mut out = [(0.0, 0.0); 5];

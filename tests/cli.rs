@@ -1031,3 +1031,71 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     );
     assert!(html.contains("Vehicle of the first critical-speed search"));
 }
+
+#[test]
+fn an_enveloped_kerb_runs_as_a_ramp_over_the_contact_length_and_bad_lengths_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let write = |name: &str, road: &str, extra: &str| {
+        let path = tmp.path().join(format!("{name}.json"));
+        let text = format!(
+            r#"{{"name": "{name}", "vehicle": {{"preset": "gaz66"}}, "road": {road},
+                "speed_kmh": 30, "t_max_s": 2.0{extra}}}"#
+        );
+        fs::write(&path, text).unwrap();
+        path
+    };
+    let kerb = write(
+        "kerb",
+        r#"{"kind": "step", "height_m": 0.1, "start_m": 5.0}"#,
+        r#", "tyre": {"envelope": "moving_average", "length_m": 0.3},
+           "sweep": [{"grid": {"tyre.length_m": [0.3]}}]"#,
+    );
+    let ramp = write(
+        "ramp",
+        r#"{"kind": "ramp", "height_m": 0.1, "length_m": 0.3, "start_m": 4.85}"#,
+        "",
+    );
+    let table = |study: &Path| {
+        let out = tmp.path().join(study.file_stem().unwrap()).join("out");
+        let o = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        read_table(&out)
+    };
+    let (k, r) = (table(&kerb), table(&ramp));
+    assert_eq!(
+        column(&k, "tyre.length_m").next(),
+        Some(&Cell::F64(0.3f64.to_bits()))
+    );
+    for name in [
+        "t_lc_1_s",
+        "t_lc_3_s",
+        "dyn_load_max_1_n",
+        "dyn_load_max_3_n",
+    ] {
+        let (a, b) = match (column(&k, name).next(), column(&r, name).next()) {
+            (Some(Cell::F64(a)), Some(Cell::F64(b))) => (f64::from_bits(*a), f64::from_bits(*b)),
+            other => panic!("{name}: {other:?}"),
+        };
+        assert!(
+            (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+            "{name}: {a} vs {b}"
+        );
+    }
+    let bad = write(
+        "bad",
+        r#"{"kind": "step", "height_m": 0.1, "start_m": 5.0}"#,
+        r#", "tyre": {"envelope": "moving_average", "length_m": 2}"#,
+    );
+    let o = run(&["check", bad.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("tyre.length_m") && stderr(&o).contains("at most 1 m"),
+        "{}",
+        stderr(&o)
+    );
+}

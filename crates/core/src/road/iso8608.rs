@@ -53,7 +53,9 @@
 //! of the band therefore governs lift-off. Class C at 60 km/h, correlated tracks, three seeds,
 //! `T_LC` of the front wheels over 5 s: about 0, 0.37, 0.92, 1.67 and 2.57 s for an upper end
 //! of 1, 2, 3, 5 and 10 cycles/m. A real tyre envelops waves shorter than its contact patch
-//! (some 0.2 to 0.3 m); choose the band for the question, e.g. `[0.01, 3]`.
+//! (some 0.2 to 0.3 m): [`super::envelope`] models that (each harmonic scaled by
+//! `sin(π n L) / (π n L)`, [`super::EnvelopedHarmonic`]), else choose the band for the
+//! question, e.g. `[0.01, 3]`.
 //!
 //! # Random numbers
 //!

@@ -1961,6 +1961,7 @@ mod tests {
             ("paper-sine.json", 6),
             ("pothole.json", 9),
             ("ride-comfort.json", 7),
+            ("tyre-envelope.json", 81),
             ("vehicle-sweep.json", 24),
         ];
         let mut files: Vec<String> = std::fs::read_dir(&dir)

@@ -1435,7 +1435,12 @@ fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_sho
         }
     }
     // A day of simulated time is legal: check times a short stretch of it and scales it up.
-    let day = write("day.json", sine("86400"));
+    // (A small amplitude: at 0.065 m the wheels lift every cycle and a day-long run would
+    // rightly fail at the solver's event limit, which a calibration on a fast machine reaches.)
+    let day = write(
+        "day.json",
+        sine("86400").replace(r#""amplitude_m": 0.065"#, r#""amplitude_m": 0.01"#),
+    );
     let o = run_within(&["check", day.to_str().unwrap()], Duration::from_secs(60))
         .expect("check of a day-long run answers without simulating the day");
     let text = stdout(&o);
@@ -1457,4 +1462,72 @@ fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_sho
     // A study file that does not exist is an I/O error.
     let o = run(&["check", dir.path().join("missing.json").to_str().unwrap()]);
     assert_eq!(code(&o), 4, "{}", stderr(&o));
+}
+
+#[test]
+fn an_enveloped_kerb_runs_as_a_ramp_over_the_contact_length_and_bad_lengths_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let write = |name: &str, road: &str, extra: &str| {
+        let path = tmp.path().join(format!("{name}.json"));
+        let text = format!(
+            r#"{{"name": "{name}", "vehicle": {{"preset": "gaz66"}}, "road": {road},
+                "speed_kmh": 30, "t_max_s": 2.0{extra}}}"#
+        );
+        fs::write(&path, text).unwrap();
+        path
+    };
+    let kerb = write(
+        "kerb",
+        r#"{"kind": "step", "height_m": 0.1, "start_m": 5.0}"#,
+        r#", "tyre": {"envelope": "moving_average", "length_m": 0.3},
+           "sweep": [{"grid": {"tyre.length_m": [0.3]}}]"#,
+    );
+    let ramp = write(
+        "ramp",
+        r#"{"kind": "ramp", "height_m": 0.1, "length_m": 0.3, "start_m": 4.85}"#,
+        "",
+    );
+    let table = |study: &Path| {
+        let out = tmp.path().join(study.file_stem().unwrap()).join("out");
+        let o = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        read_table(&out)
+    };
+    let (k, r) = (table(&kerb), table(&ramp));
+    assert_eq!(
+        column(&k, "tyre.length_m").next(),
+        Some(&Cell::F64(0.3f64.to_bits()))
+    );
+    for name in [
+        "t_lc_1_s",
+        "t_lc_3_s",
+        "dyn_load_max_1_n",
+        "dyn_load_max_3_n",
+    ] {
+        let (a, b) = match (column(&k, name).next(), column(&r, name).next()) {
+            (Some(Cell::F64(a)), Some(Cell::F64(b))) => (f64::from_bits(*a), f64::from_bits(*b)),
+            other => panic!("{name}: {other:?}"),
+        };
+        assert!(
+            (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+            "{name}: {a} vs {b}"
+        );
+    }
+    let bad = write(
+        "bad",
+        r#"{"kind": "step", "height_m": 0.1, "start_m": 5.0}"#,
+        r#", "tyre": {"envelope": "moving_average", "length_m": 2}"#,
+    );
+    let o = run(&["check", bad.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("tyre.length_m") && stderr(&o).contains("at most 1 m"),
+        "{}",
+        stderr(&o)
+    );
 }

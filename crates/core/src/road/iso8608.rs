@@ -53,7 +53,9 @@
 //! of the band therefore governs lift-off. Class C at 60 km/h, correlated tracks, three seeds,
 //! `T_LC` of the front wheels over 5 s: about 0, 0.37, 0.92, 1.67 and 2.57 s for an upper end
 //! of 1, 2, 3, 5 and 10 cycles/m. A real tyre envelops waves shorter than its contact patch
-//! (some 0.2 to 0.3 m); choose the band for the question, e.g. `[0.01, 3]`.
+//! (some 0.2 to 0.3 m): [`super::envelope`] models that (each harmonic scaled by
+//! `sin(π n L) / (π n L)`, [`super::EnvelopedHarmonic`]), else choose the band for the
+//! question, e.g. `[0.01, 3]`.
 //!
 //! # Random numbers
 //!
@@ -567,10 +569,17 @@ impl HarmonicProfile {
                 "a finite length of road to tabulate, zero or more metres",
             );
         }
-        Ok(Self::tabulated(harmonics, start_m, length_m))
+        Ok(Self::tabulated(harmonics, start_m, length_m, None))
     }
 
-    fn tabulated(harmonics: &[Harmonic], start_m: f64, length_m: f64) -> Self {
+    /// The profile of checked `harmonics`, tabulated over `length_m`, with `offset_m`
+    /// subtracted from the height (`None`: `Σ A_k sin φ_k`, so that it starts at zero).
+    pub(crate) fn tabulated(
+        harmonics: &[Harmonic],
+        start_m: f64,
+        length_m: f64,
+        offset_m: Option<f64>,
+    ) -> Self {
         let terms = Terms::new(harmonics);
         let n_max = harmonics.iter().map(|h| h.cycles_per_m).fold(0.0, f64::max);
         let min_wavelength_m = if n_max > 0.0 {
@@ -583,7 +592,7 @@ impl HarmonicProfile {
         } else {
             1.0
         };
-        let offset_m = terms.sums_at(0.0)[0];
+        let offset_m = offset_m.unwrap_or_else(|| terms.sums_at(0.0)[0]);
         let nodes = if length_m > 0.0 {
             // In floating point first: a length beyond `usize` must not overflow.
             ((length_m / grid_m).ceil() + 1.0).min(MAX_TABLE_NODES as f64) as usize
@@ -616,6 +625,16 @@ impl HarmonicProfile {
     /// End of the table [m]: past it the profile is summed directly.
     pub fn table_end_m(&self) -> f64 {
         self.start_m + self.table.len().saturating_sub(1) as f64 * self.grid_m
+    }
+
+    /// `Σ A_k sin φ_k` [m]: the constant subtracted from the sum of the harmonics.
+    pub fn offset_m(&self) -> f64 {
+        self.offset_m
+    }
+
+    /// Start distance `x0` [m].
+    pub fn start_m(&self) -> f64 {
+        self.start_m
     }
 
     /// Height [m], slope and curvature [1/m] at `x_m >= x0`, summed term by term (no table).
@@ -755,6 +774,26 @@ impl Profile for HarmonicProfile {
 
     fn min_wavelength_m(&self) -> f64 {
         self.min_wavelength_m
+    }
+
+    /// `Σ A_k (cos φ_k - cos(2π n_k u + φ_k)) / (2π n_k) - u · offset`, `u = x - x0`, from 0
+    /// before `x0`; summed term by term (a microsecond per thousand harmonics).
+    fn integral_m2(&self, x_m: f64) -> Option<f64> {
+        if x_m <= self.start_m {
+            return Some(0.0);
+        }
+        let u = x_m - self.start_m;
+        let sum: f64 = self
+            .harmonics
+            .iter()
+            .map(|h| {
+                let k = std::f64::consts::TAU * h.cycles_per_m;
+                let (_, c) = sin_cos(k * u + h.phase_rad);
+                let (_, c0) = sin_cos(h.phase_rad);
+                h.amplitude_m * (c0 - c) / k
+            })
+            .sum();
+        Some(sum - u * self.offset_m)
     }
 }
 

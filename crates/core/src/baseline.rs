@@ -18,7 +18,7 @@ pub(crate) fn run(
     let vehicle = *solver.vehicle();
     let wp = *solver.wheel_params();
     let t_max = run.t_max_s;
-    let mut rec = Recorder::new(false, solver.static_wheel_loads_n(), None, None);
+    let mut rec = Recorder::new(false, solver.static_wheel_loads_n(), None, None, false);
     let mut s = ContactState::ALL;
     let mut x = solver.initial_state();
     let mut t = 0.0;

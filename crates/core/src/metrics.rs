@@ -1,8 +1,9 @@
 //! What one run reports (MODEL.md section 8), and its flat column layout for tables.
 //!
 //! Per wheel: total time of loss of contact `T_LC` measured between located contact switches,
-//! lift-off count, longest flight, first lift-off time, peak reaction force and dynamic load
-//! coefficient, suspension stroke extremes, dynamic tyre load. Body: peak and RMS vertical
+//! lift-off count, longest flight, first lift-off time, peak reaction force, static load,
+//! dynamic load coefficient (RMS dynamic tyre load over static load) and peak load ratio,
+//! suspension stroke extremes, dynamic tyre load. Body: peak and RMS vertical
 //! acceleration, peak pitch and roll; ISO 2631-1 ride metrics when requested. Solver statistics.
 
 pub use crate::ride::{RideMetrics, TyreLoadMetrics};
@@ -20,8 +21,13 @@ pub struct WheelMetrics {
     pub first_lift_off_s: Option<f64>,
     /// Peak road reaction force `max R_Dj` [N].
     pub r_max_n: f64,
-    /// Dynamic load coefficient `max R_Dj / R_Dj,static` [-].
+    /// Static road reaction `R_Dj,static` [N].
+    pub static_load_n: f64,
+    /// Dynamic load coefficient: RMS of the dynamic tyre load `R_Dj - R_Dj,static` over the
+    /// run divided by the static load [-] (the literature's DLC).
     pub dynamic_load_coefficient: f64,
+    /// Peak load ratio `max R_Dj / R_Dj,static` [-].
+    pub peak_load_ratio: f64,
     /// Largest suspension stroke `z_{j+4} - z_j` [m] (compression positive).
     pub stroke_max_m: f64,
     /// Smallest suspension stroke `z_{j+4} - z_j` [m].
@@ -162,7 +168,7 @@ type WheelField = (
     fn(&WheelMetrics) -> Value,
 );
 
-const WHEEL_FIELDS: [WheelField; 8] = [
+const WHEEL_FIELDS: [WheelField; 10] = [
     (
         "t_lc",
         "s",
@@ -199,11 +205,25 @@ const WHEEL_FIELDS: [WheelField; 8] = [
         |w| Value::F64(Some(w.r_max_n)),
     ),
     (
+        "static_load",
+        "n",
+        "static road reaction",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.static_load_n)),
+    ),
+    (
         "dlc",
         "",
-        "dynamic load coefficient, peak over static reaction",
+        "dynamic load coefficient, RMS dynamic tyre load over static load",
         ColumnKind::F64,
         |w| Value::F64(Some(w.dynamic_load_coefficient)),
+    ),
+    (
+        "peak_load_ratio",
+        "",
+        "peak road reaction over static load",
+        ColumnKind::F64,
+        |w| Value::F64(Some(w.peak_load_ratio)),
     ),
     (
         "stroke_max",
@@ -228,7 +248,7 @@ type TyreField = (
     fn(&TyreLoadMetrics) -> Option<f64>,
 );
 
-const TYRE_FIELDS: [TyreField; 6] = [
+const TYRE_FIELDS: [TyreField; 7] = [
     (
         "dyn_load_rms",
         "n",
@@ -252,6 +272,12 @@ const TYRE_FIELDS: [TyreField; 6] = [
         "n",
         "steady state: RMS dynamic tyre load over whole road cycles (null if not periodic)",
         |t| t.ss_dyn_load_rms_n,
+    ),
+    (
+        "ss_r_max",
+        "n",
+        "steady state: peak road reaction force over whole road cycles (null if not periodic)",
+        |t| t.ss_r_max_n,
     ),
     (
         "ss_t_lc_per_cycle",

@@ -48,7 +48,8 @@ pub struct RideMetrics {
 pub struct TyreLoadMetrics {
     /// RMS of the dynamic tyre load over the run [N].
     pub dyn_load_rms_n: f64,
-    /// Smallest dynamic load [N] (`-R_static` while airborne).
+    /// Smallest dynamic load [N] (`-R_static` while airborne; in the always-in-contact model
+    /// `Rbar - R_static`, which may be below `-R_static`).
     pub dyn_load_min_n: f64,
     /// Largest dynamic load [N].
     pub dyn_load_max_n: f64,
@@ -56,6 +57,9 @@ pub struct TyreLoadMetrics {
     pub contact_fraction: f64,
     /// Steady state: RMS dynamic load over the window [N].
     pub ss_dyn_load_rms_n: Option<f64>,
+    /// Steady state: peak road reaction `max R_Dj` over the window [N] (on a sine road the
+    /// peak of the whole run comes from the road's start kink).
+    pub ss_r_max_n: Option<f64>,
     /// Steady state: loss-of-contact time per road cycle in the window [s].
     pub ss_t_lc_per_cycle_s: Option<f64>,
 }
@@ -124,8 +128,9 @@ impl RideRecorder {
         (a, j)
     }
 
-    /// One interval `[t0, t0 + tau]` with state rates at its ends.
-    pub fn interval(&mut self, t0: f64, tau: f64, dx0: &[f64; NX], dx1: &[f64; NX]) {
+    /// One interval `[t0, t1]` of length `tau` (`t1 - t0` up to rounding) with state rates
+    /// at its ends.
+    pub fn interval(&mut self, t0: f64, t1: f64, tau: f64, dx0: &[f64; NX], dx1: &[f64; NX]) {
         if tau <= 0.0 {
             return;
         }
@@ -134,7 +139,7 @@ impl RideRecorder {
         let in_window = self
             .settings
             .window
-            .is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
+            .is_some_and(|(w0, w1, _)| t0 >= w0 && t1 <= w1);
         let full = tau == self.full.0;
         for (k, ch) in [&mut self.cog, &mut self.seat].into_iter().enumerate() {
             let p = comfort::hermite_coefficients(a0[k], j0[k], a1[k], j1[k], tau);
@@ -189,6 +194,10 @@ impl RideRecorder {
 pub(crate) struct TyreLoadRecorder {
     r_static: [f64; 4],
     window: Option<(f64, f64, u32)>,
+    /// Always-in-contact model: the load is `Rbar`, never clipped at zero.
+    bilateral: bool,
+    /// Peak reaction inside the window [N].
+    ss_max: [f64; 4],
     sq: [f64; 4],
     ss_sq: [f64; 4],
     min: [f64; 4],
@@ -196,10 +205,12 @@ pub(crate) struct TyreLoadRecorder {
 }
 
 impl TyreLoadRecorder {
-    pub fn new(r_static: [f64; 4], window: Option<(f64, f64, u32)>) -> Self {
+    pub fn new(r_static: [f64; 4], window: Option<(f64, f64, u32)>, bilateral: bool) -> Self {
         Self {
             r_static,
             window,
+            bilateral,
+            ss_max: [f64::NEG_INFINITY; 4],
             sq: [0.0; 4],
             ss_sq: [0.0; 4],
             min: [f64::INFINITY; 4],
@@ -207,12 +218,31 @@ impl TyreLoadRecorder {
         }
     }
 
-    /// One interval with tyre test forces `rbar` and rates at its ends; `touches[j]` whether
-    /// wheel `j` pushes on the road during it.
+    /// Whether `[t0, t1]` lies in the steady-state window.
+    fn in_window(&self, t0: f64, t1: f64) -> bool {
+        self.window.is_some_and(|(w0, w1, _)| t0 >= w0 && t1 <= w1)
+    }
+
+    /// A value `r` [N] of the road reaction of wheel `j` inside `[t0, t1]`: counts towards
+    /// the steady-state peak when the interval lies in the window.
+    pub fn peak(&mut self, j: usize, r: f64, t0: f64, t1: f64) {
+        if self.in_window(t0, t1) && r > self.ss_max[j] {
+            self.ss_max[j] = r;
+        }
+    }
+
+    /// The steady-state peak so far [N] when `[t0, t1]` lies in the window, else `None`.
+    pub fn ss_peak_in(&self, j: usize, t0: f64, t1: f64) -> Option<f64> {
+        self.in_window(t0, t1).then_some(self.ss_max[j])
+    }
+
+    /// One interval `[t0, t1]` of length `tau` with tyre test forces `rbar` and rates at its
+    /// ends; `touches[j]` whether wheel `j` pushes on the road during it.
     #[allow(clippy::too_many_arguments)]
     pub fn interval(
         &mut self,
         t0: f64,
+        t1: f64,
         tau: f64,
         rbar0: &[f64; 4],
         rate0: &[f64; 4],
@@ -220,13 +250,15 @@ impl TyreLoadRecorder {
         rate1: &[f64; 4],
         touches: [bool; 4],
     ) {
-        let in_window = self
-            .window
-            .is_some_and(|(w0, w1, _)| t0 >= w0 && t0 + tau <= w1);
+        let in_window = self.in_window(t0, t1);
         for j in 0..4 {
             let (f0, fm, f1) = if touches[j] {
                 let mid = 0.5 * (rbar0[j] + rbar1[j]) + tau * (rate0[j] - rate1[j]) / 8.0;
-                (rbar0[j].max(0.0), mid.max(0.0), rbar1[j].max(0.0))
+                if self.bilateral {
+                    (rbar0[j], mid, rbar1[j])
+                } else {
+                    (rbar0[j].max(0.0), mid.max(0.0), rbar1[j].max(0.0))
+                }
             } else {
                 (0.0, 0.0, 0.0)
             };
@@ -272,6 +304,13 @@ impl TyreLoadRecorder {
                 ss_dyn_load_rms_n: self
                     .window
                     .map(|(w0, w1, _)| (self.ss_sq[j] / (w1 - w0)).sqrt()),
+                ss_r_max_n: self.window.map(|_| {
+                    if self.ss_max[j].is_finite() {
+                        self.ss_max[j]
+                    } else {
+                        0.0
+                    }
+                }),
                 ss_t_lc_per_cycle_s: ss_t_lc,
             }
         })

@@ -33,8 +33,16 @@ use crate::vehicle::Vehicle;
 
 /// Default step of the exponential integrator [s].
 pub const DEFAULT_STEP_S: f64 = 0.008;
-/// Stops closer than this [s] are merged: no step is shorter.
+/// Stops closer than this [s] (times `max(1, t / 1 s)`) coincide: they are merged, and a
+/// step that would end this close to a stop ends exactly at it.
 const MIN_STEP_S: f64 = 1e-12;
+
+/// Distance [s] below which two instants near `t_s` count as the same one: far above the
+/// rounding of `t` (about `1e-16 t`) and of the road's `x = V t - offset` (an ulp of `x` is
+/// `1e-16 V t`), far below anything the dynamics resolve.
+fn coincide_s(t_s: f64) -> f64 {
+    MIN_STEP_S * t_s.abs().max(1.0)
+}
 /// Default number of road interpolation nodes per step.
 pub const DEFAULT_NODES: usize = 5;
 
@@ -474,11 +482,15 @@ impl Solver {
             }
             raw.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         }
+        // Stops that coincide to within rounding (a left and a right kink, a front kink and a
+        // rear kink `d_a / V` later, a pulse's end and another profile's start, a window end)
+        // are one stop at the earliest of their times, with every wheel's exact kink distance.
+        // A wheel with two kinks that close keeps them apart (one exact distance per stop).
         let mut stops: Vec<Stop> = Vec::new();
         for (t, j, x) in raw {
             let bit = if j < 4 { 1u8 << j } else { 0 };
             match stops.last_mut() {
-                Some(s) if s.t_s == t => {
+                Some(s) if t - s.t_s <= coincide_s(t) && s.mask & bit == 0 => {
                     s.mask |= bit;
                     if j < 4 {
                         s.x_m[j] = x;
@@ -583,6 +595,7 @@ impl Solver {
                 .ride
                 .map(|r| RideRecorder::new(r, h, ride_rows)),
             self.settings.ride.and_then(|r| r.window),
+            always,
         );
         if let Some(e) = rec.energy.as_mut() {
             let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);
@@ -660,14 +673,25 @@ impl Solver {
                 None => (t_max, None),
             };
             let remaining = t_stop - t;
-            if remaining < MIN_STEP_S && stop.is_some() {
-                // Two stops closer than rounding (e.g. front and rear kinks at times one ulp
-                // apart): move onto the next one; the state changes by O(1e-12 s) there.
+            let near = coincide_s(t_stop);
+            if remaining < near && stop.is_some() {
+                // A stop within rounding of where the last step or event ended (e.g. a wheel's
+                // second kink a few ulps after its first): move onto it; the state changes by
+                // O(1e-12 s) there.
                 t = t_stop;
                 continue;
             }
-            let full = remaining > h;
-            let tau = if full { h } else { remaining };
+            // A step whose end would fall within rounding of the stop (a kink `k h` after
+            // another one, on either side of `t + h`) ends exactly at it, with the exact,
+            // before-the-kink road input at its last node. When the step length differs from
+            // `h` by rounding only, the cached propagator of `h` serves (an `O(1e-12 s)`
+            // change of the step, far below its accuracy).
+            let lands = remaining <= h + near;
+            let tau = if !lands || (remaining - h).abs() <= near {
+                h
+            } else {
+                remaining
+            };
             // Road inputs at the nodes.
             let mut vn = [[0.0f64; 4]; MAX_NODES];
             vn[0] = v_start;
@@ -677,7 +701,7 @@ impl Solver {
                 } else {
                     t + theta[i] * tau
                 };
-                let (exact, side) = if i == nodes - 1 && !full {
+                let (exact, side) = if i == nodes - 1 && lands {
                     (stop.map(|st| (st.mask, st.x_m)), Side::Before)
                 } else {
                     (None, Side::After)
@@ -707,7 +731,7 @@ impl Solver {
                 vpoly[3][k] = alpha[k][2] - alpha[k][3];
             }
             let mut have_taylor = false;
-            let x_end = if full && tau == h {
+            let x_end = if tau == h {
                 let p = self.propagator(s, h, nodes, &mut stats);
                 propagate(p, &x, &un, nodes)
             } else {
@@ -811,7 +835,17 @@ impl Solver {
                 let tay = &*tay;
                 let x_e = tay.eval(theta_e);
                 let t_e = t + theta_e * tau;
-                let v_e = ev.wheel_inputs(t_e, None, Side::After, &mut stats);
+                // A switch within rounding of the stop this step lands on happens at the stop,
+                // with the road's exact limit before its kinks; the stop then follows at once.
+                let (t_e, v_e) = if lands && t_stop - t_e <= near {
+                    let exact = stop.map(|st| (st.mask, st.x_m));
+                    (
+                        t_stop,
+                        ev.wheel_inputs(t_stop, exact, Side::Before, &mut stats),
+                    )
+                } else {
+                    (t_e, ev.wheel_inputs(t_e, None, Side::After, &mut stats))
+                };
                 let vdot_e = poly_rate(&vpoly, nodes, theta_e, tau);
                 let pt_e = self.point(s, &x_e, &v_e, &vdot_e);
                 let p0 = Point {
@@ -819,7 +853,17 @@ impl Solver {
                     ..pt
                 };
                 rec.interval(t, &p0, t_e, theta_e * tau, &pt_e, s, &self.vehicle);
-                self.track_peaks(&mut rec, tay, s, &pt, &pt_e, theta_e, &vpoly, nodes);
+                self.track_peaks(
+                    &mut rec,
+                    tay,
+                    s,
+                    &pt,
+                    &pt_e,
+                    theta_e,
+                    &vpoly,
+                    nodes,
+                    (t, t_e),
+                );
                 if rec.energy.is_some() {
                     rec.energy_segment(
                         tay,
@@ -865,7 +909,7 @@ impl Solver {
                 continue;
             }
             // Accept the step.
-            let t_new = if full { t + tau } else { t_stop };
+            let t_new = if lands { t_stop } else { t + tau };
             let p0 = Point {
                 rbar_dot: rbar_dot_start,
                 ..pt
@@ -873,12 +917,32 @@ impl Solver {
             rec.interval(t, &p0, t_new, tau, &pt_end, s, &self.vehicle);
             rec.point(t_new, &pt_end, s, &self.vehicle);
             if have_taylor {
-                self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
-            } else if peak_possible(&rec, s, &pt, &pt_end, &rbar_dot_start, tau) {
+                self.track_peaks(
+                    &mut rec,
+                    &tay,
+                    s,
+                    &pt,
+                    &pt_end,
+                    1.0,
+                    &vpoly,
+                    nodes,
+                    (t, t_new),
+                );
+            } else if peak_possible(&rec, s, &pt, &pt_end, &rbar_dot_start, tau, (t, t_new)) {
                 let sys = &self.systems[s.0 as usize];
                 build_taylor(sys, &x, &alpha, nodes, tau, &mut tay, &mut stats)?;
                 have_taylor = true;
-                self.track_peaks(&mut rec, &tay, s, &pt, &pt_end, 1.0, &vpoly, nodes);
+                self.track_peaks(
+                    &mut rec,
+                    &tay,
+                    s,
+                    &pt,
+                    &pt_end,
+                    1.0,
+                    &vpoly,
+                    nodes,
+                    (t, t_new),
+                );
             }
             if rec.energy.is_some() || series.is_some() {
                 if !have_taylor {
@@ -909,7 +973,7 @@ impl Solver {
             just_switched = 0;
             fresh = 0;
             v_start = v_end;
-            if !full && stop.is_none() {
+            if lands && stop.is_none() {
                 break;
             }
         }
@@ -997,6 +1061,7 @@ impl Solver {
         theta_end: f64,
         vpoly: &[[f64; MAX_NODES]; 4],
         nodes: usize,
+        (t0, t1): (f64, f64),
     ) {
         for j in 0..4 {
             if !s.touches(j) {
@@ -1007,7 +1072,7 @@ impl Solver {
                 // Guess from the linear zero of the rate.
                 let g = theta_end * p0.rbar_dot[j] / (p0.rbar_dot[j] - p1.rbar_dot[j]);
                 if let Some(m) = p.stationary_max(g) {
-                    rec.r_peak(j, m);
+                    rec.r_peak(j, m, t0, t1);
                 }
             }
         }
@@ -1015,6 +1080,7 @@ impl Solver {
 }
 
 /// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
+#[allow(clippy::too_many_arguments)]
 fn peak_possible(
     rec: &Recorder,
     s: ContactState,
@@ -1022,11 +1088,13 @@ fn peak_possible(
     p1: &Point,
     d0: &[f64; 4],
     tau: f64,
+    (t0, t1): (f64, f64),
 ) -> bool {
     (0..4).any(|j| {
         s.touches(j) && d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
             let est = p0.rbar[j].max(p1.rbar[j]) + 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
-            est > rec.wheels[j].r_max_n
+            let ss = rec.tyre.ss_peak_in(j, t0, t1).unwrap_or(f64::INFINITY);
+            est > rec.wheels[j].r_max_n.min(ss)
         }
     })
 }
@@ -1239,6 +1307,8 @@ pub(crate) struct Recorder {
     flights: [Vec<Flight>; 4],
     tyre: TyreLoadRecorder,
     ride: Option<RideRecorder>,
+    /// The always-in-contact model: `R_Dj = Rbar_j`, never clipped at zero.
+    bilateral: bool,
 }
 
 impl Recorder {
@@ -1247,6 +1317,7 @@ impl Recorder {
         r_static: [f64; 4],
         ride: Option<RideRecorder>,
         window: Option<(f64, f64, u32)>,
+        bilateral: bool,
     ) -> Self {
         let mut wheels = [crate::metrics::WheelMetrics::default(); 4];
         for w in &mut wheels {
@@ -1261,21 +1332,29 @@ impl Recorder {
             energy: audit.then(EnergyAudit::default),
             events: Vec::new(),
             flights: Default::default(),
-            tyre: TyreLoadRecorder::new(r_static, window),
+            tyre: TyreLoadRecorder::new(r_static, window, bilateral),
             ride,
+            bilateral,
         }
     }
 
-    pub fn r_peak(&mut self, j: usize, r: f64) {
+    /// A value `r` [N] of the road reaction of wheel `j` inside `[t0, t1]` [s].
+    pub fn r_peak(&mut self, j: usize, r: f64, t0: f64, t1: f64) {
         if r > self.wheels[j].r_max_n {
             self.wheels[j].r_max_n = r;
         }
+        self.tyre.peak(j, r, t0, t1);
     }
 
-    pub fn point(&mut self, _t: f64, p: &Point, s: ContactState, v: &Vehicle) {
+    pub fn point(&mut self, t: f64, p: &Point, s: ContactState, v: &Vehicle) {
         for j in 0..4 {
             if s.touches(j) {
-                self.r_peak(j, p.rbar[j].max(0.0));
+                let r = if self.bilateral {
+                    p.rbar[j]
+                } else {
+                    p.rbar[j].max(0.0)
+                };
+                self.r_peak(j, r, t, t);
             }
         }
         let st = model::strokes(v, &p.x[..NQ]);
@@ -1306,6 +1385,7 @@ impl Recorder {
         let touches = std::array::from_fn(|j| s.touches(j));
         self.tyre.interval(
             t0,
+            t1,
             tau,
             &p0.rbar,
             &p0.rbar_dot,
@@ -1314,7 +1394,7 @@ impl Recorder {
             touches,
         );
         if let Some(r) = self.ride.as_mut() {
-            r.interval(t0, tau, &p0.dx, &p1.dx);
+            r.interval(t0, t1, tau, &p0.dx, &p1.dx);
         }
         let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
         self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
@@ -1402,7 +1482,8 @@ impl Recorder {
             w.first_lift_off_s = merged.first().map(|f| f.t0);
             w.t_lc_s = merged.iter().fold(0.0, |acc, f| acc + (f.t1 - f.t0));
             w.longest_flight_s = merged.iter().map(|f| f.t1 - f.t0).fold(0.0, f64::max);
-            w.dynamic_load_coefficient = w.r_max_n / r_static[j];
+            w.static_load_n = r_static[j];
+            w.peak_load_ratio = w.r_max_n / r_static[j];
             for f in &merged {
                 self.events.push(ContactEvent {
                     t_s: f.t0,
@@ -1425,8 +1506,12 @@ impl Recorder {
             .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
         self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
         let t_lc = self.wheels.map(|w| w.t_lc_s);
+        let tyre = self.tyre.finish(t_max, &t_lc, &spans);
+        for (w, t) in self.wheels.iter_mut().zip(&tyre) {
+            w.dynamic_load_coefficient = t.dyn_load_rms_n / w.static_load_n;
+        }
         RunResult {
-            tyre: self.tyre.finish(t_max, &t_lc, &spans),
+            tyre,
             ride: self.ride.as_ref().map(|r| r.finish(t_max)),
             wheels: self.wheels,
             body: self.body,

@@ -441,3 +441,99 @@ fn a_stiffly_damped_tyre_halves_the_step_and_still_converges() {
         }
     }
 }
+
+/// Issue 8, defect 2: in the always-in-contact model every tyre-load metric describes the
+/// bilateral model that is integrated (the summary clipped `R_D` at zero: 49,134 N RMS
+/// against 69,312 N in the time series).
+#[test]
+fn always_in_contact_tyre_loads_are_not_clipped_at_zero() {
+    use ridesweep_core::ride::RideSettings;
+    let v = Vehicle::gaz66();
+    let speed = 60.0 / 3.6;
+    let (q, lam) = (0.01, 0.5);
+    let road = Road::both(Sine::new(q, lam, 0.0).unwrap());
+    let period = lam / speed;
+    let (t_a, cycles) = (2.0, 90u32);
+    let t_max = 5.0;
+    let settings = Settings {
+        contact: ContactModel::Always,
+        series_dt_s: Some(0.0005),
+        ride: Some(RideSettings {
+            seat_x_m: 0.0,
+            seat_y_m: 0.0,
+            window: Some((t_a, t_a + f64::from(cycles) * period, cycles)),
+        }),
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&v, settings).unwrap();
+    let (r, series) = solver
+        .simulate_with_series(&RunInput {
+            road: &road,
+            speed_m_s: speed,
+            t_max_s: t_max,
+        })
+        .unwrap();
+    let series = series.unwrap();
+    // Linear frequency response (MODEL.md 10): R_Dj - R_static = (k_L + i w c_L)(Z_j - Zt_j).
+    let w = std::f64::consts::TAU * speed / lam;
+    let da = v.wheelbase_m();
+    let t_j = [0.0, 0.0, da / speed, da / speed];
+    let (qre, qim) = frequency_response(&v, w, [q; 4], t_j);
+    let statics = ridesweep_core::statics::static_wheel_loads(&v);
+    for j in 0..4 {
+        let (k, c) = if j < 2 {
+            (v.k_lf, v.c_lf)
+        } else {
+            (v.k_lr, v.c_lr)
+        };
+        let (iz, ipsi) = if j < 2 { (3, 4) } else { (5, 6) };
+        let sgn = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let (zr, zi) = (q * (w * t_j[j]).cos(), -q * (w * t_j[j]).sin());
+        let dr = zr - (qre[iz] + sgn * v.b * qre[ipsi]);
+        let di = zi - (qim[iz] + sgn * v.b * qim[ipsi]);
+        let want_rms = (k * dr - w * c * di).hypot(k * di + w * c * dr) / 2f64.sqrt();
+        // The time series of the same run: trapezoidal RMS and minimum of R_D - R_static.
+        let d: Vec<f64> = series.r_d_n.iter().map(|r| r[j] - statics[j]).collect();
+        let dt = series.dt_s;
+        let mut sq = 0.0;
+        for k in 1..d.len() {
+            sq += 0.5 * dt * (d[k - 1] * d[k - 1] + d[k] * d[k]);
+        }
+        let series_rms = (sq / series.t_s[d.len() - 1]).sqrt();
+        let series_min = d.iter().copied().fold(f64::INFINITY, f64::min);
+        let t = &r.tyre[j];
+        eprintln!(
+            "wheel {}: dyn load RMS {:.0} N (series {series_rms:.0}, frequency response \
+             {want_rms:.0}), steady state {:.0} N, min {:.0} N (series {series_min:.0})",
+            j + 1,
+            t.dyn_load_rms_n,
+            t.ss_dyn_load_rms_n.unwrap(),
+            t.dyn_load_min_n
+        );
+        // The steady state is the linear response; over the whole run the wheel is at rest
+        // until the road starts under it at `t_j`, then the start transient decays.
+        let ss = t.ss_dyn_load_rms_n.unwrap();
+        assert!((ss / want_rms - 1.0).abs() < 1e-4, "wheel {}: {ss}", j + 1);
+        let want_run = want_rms * ((t_max - t_j[j]) / t_max).sqrt();
+        assert!((t.dyn_load_rms_n / want_run - 1.0).abs() < 2e-3);
+        assert!((t.dyn_load_rms_n / series_rms - 1.0).abs() < 1e-3);
+        // The tyre pulls: the minimum is below -R_static, as in the series (sampled every
+        // 0.5 ms, 1/60 of a road cycle: within 0.5 % of the amplitude).
+        assert!(t.dyn_load_min_n < -statics[j]);
+        assert!((t.dyn_load_min_n - series_min).abs() < 5e-3 * want_rms * 2f64.sqrt());
+        assert!(t.dyn_load_min_n <= series_min + 1e-6);
+        // Peak reaction and its ratio, the dynamic load coefficient, the steady-state peak.
+        let w_m = &r.wheels[j];
+        assert_eq!(w_m.static_load_n, statics[j]);
+        assert!((w_m.dynamic_load_coefficient - t.dyn_load_rms_n / statics[j]).abs() < 1e-12);
+        assert!((w_m.peak_load_ratio - w_m.r_max_n / statics[j]).abs() < 1e-12);
+        let ss_peak = t.ss_r_max_n.unwrap();
+        let want_peak = statics[j] + want_rms * 2f64.sqrt();
+        assert!(
+            (ss_peak / want_peak - 1.0).abs() < 1e-4,
+            "wheel {}: steady-state peak {ss_peak} vs {want_peak}",
+            j + 1
+        );
+        assert!(ss_peak <= w_m.r_max_n);
+    }
+}

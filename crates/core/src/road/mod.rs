@@ -303,6 +303,14 @@ impl Profile for Sine {
             self.start_m
         }
     }
+
+    fn min_wavelength_m(&self) -> f64 {
+        if self.amplitude_m == 0.0 {
+            f64::INFINITY
+        } else {
+            self.wavelength_m
+        }
+    }
 }
 
 /// Single parabolic pulse of height `q` and length `L` starting at `x0`:

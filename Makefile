@@ -14,7 +14,7 @@ BIN   := target/release/ridesweep
 # The tests use the debug build (already built by `cargo test`) so CI compiles once.
 TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop reference viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -23,7 +23,7 @@ run: build
 	$(BIN) run studies/paper-sine.json --force
 	$(BIN) compare results/paper-sine
 
-test: fmt-check lint unit interop timeseries-interop report-check
+test: fmt-check lint unit interop reference timeseries-interop report-check
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
@@ -48,6 +48,11 @@ interop: $(PY)
 	rm -rf target/interop
 	$(TEST_BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
 	$(PY) tests/interop.py target/interop/asymmetric
+
+# T_LC of the default solver against an independent SciPy reference (solve_ivp events).
+reference: $(PY)
+	$(CARGO) build --bin ridesweep
+	$(PY) tests/reference/reference.py $(TEST_BIN) target/reference
 
 # A small real result with time series, one injected failure, its plots and its report.
 # (`ridesweep run` exits 1 because of the injected failure.)

@@ -1,7 +1,13 @@
 //! Accuracy of `T_LC` against the solver's own tight setting: road kinks that coincide with
-//! step ends or other stops to within rounding (issue 8, defect 1).
+//! step ends or other stops to within rounding (issue 8, defect 1), and a seeded randomized
+//! test over asymmetric tracks, obstacles, measured profiles and speeds of 5 to 120 km/h.
 
-use ridesweep_core::{Road, RunInput, RunResult, Settings, Sine, Solver, Vehicle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use ridesweep_core::{
+    Bump, Interpolation, Measured, ParabolicPulse, Pothole, PotholeShape, Profile, Ramp, Road,
+    RunInput, RunResult, Settings, Sine, Solver, Step, Sum, Vehicle,
+};
 
 fn simulate(settings: Settings, road: &Road, speed_m_s: f64, t_max_s: f64) -> RunResult {
     let mut solver = Solver::new(&Vehicle::gaz66(), settings).unwrap();
@@ -44,4 +50,211 @@ fn a_kink_on_the_step_grid_is_stepped_onto_exactly() {
     let err = default_vs_tight(&road, v, 5.0);
     eprintln!("kink on the grid: worst T_LC error {err:e} s");
     assert!(err < 1e-6, "worst T_LC error {err:e} s");
+}
+
+/// One generated case: a road, a speed and what it exercises.
+struct Case {
+    road: Road,
+    speed_m_s: f64,
+    what: String,
+}
+
+/// A profile of a random kind starting at `start_m`; `grid_m` is the distance of a number of
+/// default steps, so that lengths of `k grid_m` put the profile's end kinks on the step grid.
+fn profile(
+    rng: &mut ChaCha8Rng,
+    start_m: f64,
+    grid_m: f64,
+    on_grid: bool,
+) -> (Box<dyn Profile>, String) {
+    let length = |rng: &mut ChaCha8Rng, lo: f64, hi: f64| {
+        if on_grid {
+            let k = ((rng.random_range(lo..hi) / grid_m).round()).max(1.0);
+            k * grid_m
+        } else {
+            rng.random_range(lo..hi)
+        }
+    };
+    match rng.random_range(0..9) {
+        0 | 1 => {
+            let (q, l) = (rng.random_range(0.02..0.08), rng.random_range(2.0..10.0));
+            (
+                Box::new(Sine::new(q, l, start_m).unwrap()),
+                format!("sine {q:.3}/{l:.2}"),
+            )
+        }
+        2 => {
+            let (q, l) = (rng.random_range(0.03..0.15), length(rng, 0.5, 4.0));
+            (
+                Box::new(ParabolicPulse::new(q, l, start_m).unwrap()),
+                format!("pulse {q:.3}/{l:.3}"),
+            )
+        }
+        3 => {
+            let (q, l) = (rng.random_range(0.03..0.15), length(rng, 0.3, 3.0));
+            (
+                Box::new(Bump::new(q, l, start_m).unwrap()),
+                format!("bump {q:.3}/{l:.3}"),
+            )
+        }
+        4 => {
+            let q = rng.random_range(-0.08..0.08);
+            (
+                Box::new(Step::new(q, start_m).unwrap()),
+                format!("step {q:.3}"),
+            )
+        }
+        5 => {
+            let (d, l) = (rng.random_range(0.02..0.1), length(rng, 0.3, 2.0));
+            let shape = if rng.random_bool(0.5) {
+                PotholeShape::Rectangular
+            } else {
+                PotholeShape::Cosine
+            };
+            (
+                Box::new(Pothole::new(d, l, start_m, shape).unwrap()),
+                format!("pothole {d:.3}/{l:.3} {shape:?}"),
+            )
+        }
+        6 => {
+            let (q, l) = (rng.random_range(-0.15..0.15), length(rng, 0.3, 2.0));
+            (
+                Box::new(Ramp::new(q, l, start_m).unwrap()),
+                format!("ramp {q:.3}/{l:.3}"),
+            )
+        }
+        7 => {
+            // A sine sampled every `dx` (on the grid: every default step's distance).
+            let (q, l) = (rng.random_range(0.02..0.07), rng.random_range(3.0..10.0));
+            let dx = if on_grid {
+                grid_m
+            } else {
+                rng.random_range(0.05..0.5)
+            };
+            let interpolation = if rng.random_bool(0.5) {
+                Interpolation::Linear
+            } else {
+                Interpolation::Cubic
+            };
+            let n = (60.0 / dx).ceil().min(4000.0) as usize;
+            let x: Vec<f64> = (0..=n).map(|i| start_m + i as f64 * dx).collect();
+            let z: Vec<f64> = x
+                .iter()
+                .map(|&x| q * (std::f64::consts::TAU * (x - start_m) / l).sin())
+                .collect();
+            (
+                Box::new(Measured::new(x, z, interpolation).unwrap()),
+                format!("measured sine {q:.3}/{l:.2} every {dx:.4} m {interpolation:?}"),
+            )
+        }
+        _ => {
+            let (q, l) = (rng.random_range(0.02..0.06), rng.random_range(3.0..8.0));
+            let (b, bl) = (rng.random_range(0.03..0.1), length(rng, 0.5, 2.0));
+            let sum = Sum(vec![
+                Box::new(Sine::new(q, l, start_m).unwrap()),
+                Box::new(Bump::new(b, bl, start_m + length(rng, 1.0, 5.0)).unwrap()),
+            ]);
+            (
+                Box::new(sum),
+                format!("sine {q:.3}/{l:.2} + bump {b:.3}/{bl:.3}"),
+            )
+        }
+    }
+}
+
+fn case(rng: &mut ChaCha8Rng) -> Case {
+    let h = ridesweep_core::solver::DEFAULT_STEP_S;
+    let da = Vehicle::gaz66().wheelbase_m();
+    let (speed_m_s, speed_what) = match rng.random_range(0..4) {
+        // The rear axle meets each kink a whole number of default steps after the front.
+        0 => {
+            let (lo, hi) = (
+                (da / (120.0 / 3.6 * h)).ceil(),
+                (da / (5.0 / 3.6 * h)).floor(),
+            );
+            let k = rng.random_range(lo..=hi).round();
+            (da / (k * h), format!("rear delay {k} steps"))
+        }
+        // Grazing: the published sine road near the speeds where the wheels begin to lift.
+        1 => (
+            rng.random_range(48.0..62.0) / 3.6,
+            "near lift-off onset".into(),
+        ),
+        _ => (rng.random_range(5.0..120.0) / 3.6, "random speed".into()),
+    };
+    let grid_m = speed_m_s * h;
+    let t_left = rng.random_range(0.05..0.8);
+    let left_start = speed_m_s * t_left;
+    let right_on_grid = rng.random_bool(0.6);
+    let right_start = if right_on_grid {
+        // A whole number of default steps after the left track's start kink.
+        left_start + rng.random_range(0..60) as f64 * grid_m
+    } else {
+        speed_m_s * rng.random_range(0.05..0.8)
+    };
+    let on_grid = rng.random_bool(0.5);
+    let (left, lw) = profile(rng, left_start, grid_m, on_grid);
+    let (right, rw) = profile(rng, right_start, grid_m, on_grid);
+    Case {
+        road: Road::new(left, right),
+        speed_m_s,
+        what: format!(
+            "{:.3} km/h ({speed_what}), left {lw} from {left_start:.4} m, right {rw} from \
+             {right_start:.4} m{}{}",
+            speed_m_s * 3.6,
+            if right_on_grid {
+                " (right start on the grid)"
+            } else {
+                ""
+            },
+            if on_grid { ", lengths on the grid" } else { "" },
+        ),
+    }
+}
+
+/// Generated cases (seeded): every default `T_LC` within 1e-6 s of the 0.5 ms / 8-node
+/// setting, with the same lift-off counts.
+#[test]
+fn randomized_cases_match_the_tight_setting() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut default = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    let mut tight = Solver::new(&Vehicle::gaz66(), Settings::exponential(0.0005, 8)).unwrap();
+    let (mut worst, mut with_lift_off) = (0.0f64, 0);
+    let n = 300;
+    let t_max_s = 3.0;
+    for i in 0..n {
+        let c = case(&mut rng);
+        let input = RunInput {
+            road: &c.road,
+            speed_m_s: c.speed_m_s,
+            t_max_s,
+        };
+        let a = default.simulate(&input).unwrap();
+        let b = tight.simulate(&input).unwrap();
+        if a.wheels.iter().any(|w| w.lift_offs > 0) {
+            with_lift_off += 1;
+        }
+        for j in 0..4 {
+            let e = (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs();
+            worst = worst.max(e);
+            assert_eq!(
+                a.wheels[j].lift_offs,
+                b.wheels[j].lift_offs,
+                "case {i} wheel {}: {}",
+                j + 1,
+                c.what
+            );
+            assert!(
+                e < 1e-6,
+                "case {i} wheel {}: error {e:e} s: {}",
+                j + 1,
+                c.what
+            );
+        }
+    }
+    eprintln!("{n} cases, {with_lift_off} with lift-off: worst T_LC error {worst:e} s");
+    assert!(
+        with_lift_off > n / 3,
+        "only {with_lift_off} cases lift a wheel"
+    );
 }

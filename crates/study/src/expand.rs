@@ -195,6 +195,32 @@ pub(crate) enum Target {
     Road(RoadAt),
     /// A vehicle parameter, by its (static) symbol.
     Vehicle(&'static str),
+    /// A solver setting (`solver.step_s`, ...).
+    Solver(SolverKey),
+}
+
+/// A key of the study's `solver` object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum SolverKey {
+    StepS,
+    Nodes,
+    PointsPerWavelength,
+}
+
+impl SolverKey {
+    pub(crate) const ALL: [SolverKey; 3] = [
+        SolverKey::StepS,
+        SolverKey::Nodes,
+        SolverKey::PointsPerWavelength,
+    ];
+
+    pub(crate) fn key(self) -> &'static str {
+        match self {
+            SolverKey::StepS => "step_s",
+            SolverKey::Nodes => "nodes",
+            SolverKey::PointsPerWavelength => "points_per_wavelength",
+        }
+    }
 }
 
 impl Target {
@@ -211,6 +237,12 @@ impl Target {
             return Vehicle::parameter_names()
                 .find(|n| *n == name)
                 .map(Target::Vehicle);
+        }
+        if let Some(name) = path.strip_prefix("solver.") {
+            return SolverKey::ALL
+                .into_iter()
+                .find(|k| k.key() == name)
+                .map(Target::Solver);
         }
         let mut rest = path.strip_prefix("road.")?;
         let mut chain = Vec::new();
@@ -246,6 +278,7 @@ impl Target {
             );
         }
         all.extend(Vehicle::parameter_names().map(Target::Vehicle));
+        all.extend(SolverKey::ALL.map(Target::Solver));
         all
     }
 
@@ -277,6 +310,7 @@ impl Target {
                 at.field.name()
             ),
             Target::Vehicle(name) => format!("vehicle.{name}"),
+            Target::Solver(key) => format!("solver.{}", key.key()),
         }
     }
 
@@ -288,6 +322,8 @@ impl Target {
             Target::TMax => "s",
             Target::Road(at) => at.field.unit(),
             Target::Vehicle(name) => Vehicle::unit_of(name).unwrap_or(""),
+            Target::Solver(SolverKey::StepS) => "s",
+            Target::Solver(_) => "",
         }
     }
 
@@ -605,7 +641,7 @@ mod tests {
         for t in Target::all() {
             assert_eq!(Target::parse(&t.path()), Some(t), "{}", t.path());
         }
-        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19);
+        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19 + 3);
         for bad in [
             "vehicle.k_tx",
             "road.kind",

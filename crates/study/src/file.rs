@@ -49,6 +49,10 @@ pub struct StudyFile {
     /// columns are null.
     #[serde(default)]
     pub ride: Option<RideFile>,
+    /// Solver settings (every key optional; absent keys keep the defaults). Part of the study
+    /// hash like the physics: they change the results, if only within their accuracy.
+    #[serde(default)]
+    pub solver: Option<SolverFile>,
     /// Extra outputs: `{"time_series": {"runs": [..] | {"every": k}, "sample_dt_s": ..}}`,
     /// read and validated by the runner (`crate::timeseries`). Not part of the study hash:
     /// asking for other time series does not change the results.
@@ -275,6 +279,23 @@ pub enum PotholeShapeFile {
     Rectangular,
     /// A smooth dip `-d/2 (1 - cos(2 pi u / L))`.
     Cosine,
+}
+
+/// Solver settings of a study, each sweepable at `solver.<key>`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SolverFile {
+    /// Step `h` of the exponential integrator [s], in (0, 0.01] (default 0.008).
+    #[serde(default)]
+    pub step_s: Option<f64>,
+    /// Road interpolation nodes per step, a whole number from 2 to 8 (default 5; error
+    /// `O(h^nodes)`).
+    #[serde(default)]
+    pub nodes: Option<f64>,
+    /// Least steps per shortest road wavelength, from 1 to 4096 (default 32): the step is
+    /// halved until it holds.
+    #[serde(default)]
+    pub points_per_wavelength: Option<f64>,
 }
 
 /// Ride metrics of a study.

@@ -50,7 +50,9 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Problem, StudyError};
-use crate::expand::{Block, Columns, Field, Level, MAX_DEPTH, RoadAt, Target, road_path};
+use crate::expand::{
+    Block, Columns, Field, Level, MAX_DEPTH, RoadAt, SolverKey, Target, road_path,
+};
 use crate::file::{
     CoherenceFile, ContactFile, InterpolationFile, IsoClassFile, PotholeShapeFile, RoadFile,
     RoadKind, StudyFile, TrackFile, TracksFile,
@@ -146,6 +148,8 @@ struct Params {
     vehicle: Vehicle,
     contact: ContactModel,
     ride: Option<crate::file::RideFile>,
+    /// `solver`: step_s, nodes, points_per_wavelength, as given.
+    solver: [Option<f64>; 3],
 }
 
 /// A value that fails validation: the key it sits at and the core's verdict.
@@ -243,7 +247,47 @@ fn valid_targets(road: &[Node]) -> Vec<Target> {
         }
     }
     out.extend(Vehicle::parameter_names().map(Target::Vehicle));
+    out.extend(SolverKey::ALL.map(Target::Solver));
     out
+}
+
+/// The solver settings of a run: the defaults with the study's `solver` keys, checked.
+fn solver_settings(given: &[Option<f64>; 3]) -> Result<(f64, usize, f64), Rejection> {
+    use ridesweep_core::solver::{DEFAULT_NODES, DEFAULT_STEP_S};
+    let step_s = given[0].unwrap_or(DEFAULT_STEP_S);
+    if !(step_s.is_finite() && step_s > 0.0 && step_s <= 0.01) {
+        return Err((
+            Target::Solver(SolverKey::StepS),
+            ParamError::Setting {
+                name: "step_s",
+                value: step_s,
+                expected: "a step in (0, 0.01] s",
+            },
+        ));
+    }
+    let nodes = match given[1] {
+        None => DEFAULT_NODES,
+        Some(n) => whole(
+            Target::Solver(SolverKey::Nodes),
+            "nodes",
+            n,
+            2.0,
+            8.0,
+            "a whole number of interpolation nodes from 2 to 8",
+        )? as usize,
+    };
+    let ppw = given[2].unwrap_or(Settings::default().points_per_wavelength);
+    if !(ppw.is_finite() && (1.0..=4096.0).contains(&ppw)) {
+        return Err((
+            Target::Solver(SolverKey::PointsPerWavelength),
+            ParamError::Setting {
+                name: "points_per_wavelength",
+                value: ppw,
+                expected: "a number of steps per wavelength from 1 to 4096",
+            },
+        ));
+    }
+    Ok((step_s, nodes, ppw))
 }
 
 impl Params {
@@ -269,6 +313,13 @@ impl Params {
                 .vehicle
                 .set(name, value)
                 .expect("axis targets are vehicle parameters"),
+            Target::Solver(key) => {
+                let i = SolverKey::ALL
+                    .iter()
+                    .position(|k| *k == key)
+                    .expect("a solver key");
+                self.solver[i] = Some(value);
+            }
         }
     }
 
@@ -308,6 +359,7 @@ impl Params {
             data,
         };
         let road = self.road_spec(0, RoadAt::top(Level::Both, Field::Amplitude), &run)?;
+        let (step_s, nodes, points_per_wavelength) = solver_settings(&self.solver)?;
         let ride = self.ride.map(|r| RideSettings {
             seat_x_m: r.seat_x_m,
             seat_y_m: r.seat_y_m,
@@ -328,6 +380,9 @@ impl Params {
             t_max_s,
             contact: self.contact,
             ride,
+            step_s,
+            nodes,
+            points_per_wavelength,
             given_kmh,
         })
     }
@@ -722,6 +777,12 @@ pub struct RunSpec {
     pub contact: ContactModel,
     /// Ride metrics to compute (the study's `ride`), with this run's steady-state window.
     pub ride: Option<RideSettings>,
+    /// Step of the exponential integrator [s] (the study's `solver.step_s`, default 8 ms).
+    pub step_s: f64,
+    /// Road interpolation nodes per step (`solver.nodes`, default 5).
+    pub nodes: usize,
+    /// Least steps per shortest road wavelength (`solver.points_per_wavelength`, default 32).
+    pub points_per_wavelength: f64,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     given_kmh: Option<f64>,
 }
@@ -733,13 +794,14 @@ impl RunSpec {
         self.road.build()
     }
 
-    /// Solver settings for this run: the defaults with this run's contact model and ride
-    /// metrics.
+    /// Solver settings for this run: the defaults with this run's contact model, ride
+    /// metrics and `solver` keys.
     pub fn settings(&self) -> Settings {
         Settings {
             contact: self.contact,
             ride: self.ride,
-            ..Settings::default()
+            points_per_wavelength: self.points_per_wavelength,
+            ..Settings::exponential(self.step_s, self.nodes)
         }
     }
 
@@ -1290,6 +1352,10 @@ fn base_params(
         vehicle,
         contact,
         ride: study.ride,
+        solver: study
+            .solver
+            .map(|s| [s.step_s, s.nodes, s.points_per_wavelength])
+            .unwrap_or_default(),
     };
     Ok((params, loader.data))
 }
@@ -2363,6 +2429,59 @@ mod tests {
             },
             Settings::default()
         );
+    }
+
+    #[test]
+    fn solver_keys_set_the_settings_are_hashed_swept_and_checked() {
+        let base = study("").unwrap();
+        let s = study(r#""solver": {"step_s": 0.004, "nodes": 6}"#).unwrap();
+        assert_eq!(
+            s.run(0).unwrap().settings(),
+            Settings {
+                points_per_wavelength: 32.0,
+                ..Settings::exponential(0.004, 6)
+            }
+        );
+        assert_ne!(s.hash, base.hash, "solver settings are part of the hash");
+        assert_eq!(
+            study(r#""solver": {}"#).unwrap().run(0).unwrap().settings(),
+            Settings::default()
+        );
+        let s = study(
+            r#""solver": {"points_per_wavelength": 64}, "sweep": [{"grid": {"solver.step_s": [0.008, 0.0005], "solver.nodes": [5, 8]}}]"#,
+        )
+        .unwrap();
+        let r = s.run(3).unwrap().settings();
+        assert_eq!(
+            r.method,
+            ridesweep_core::Method::Exponential {
+                step_s: 0.0005,
+                nodes: 8
+            }
+        );
+        assert_eq!(r.points_per_wavelength, 64.0);
+        for (extra, want) in [
+            (
+                r#""solver": {"step_s": 0.02}"#,
+                "run 0: solver.step_s (from the base study): `step_s` = 0.02: expected a step in (0, 0.01] s",
+            ),
+            (
+                r#""sweep": [{"grid": {"solver.nodes": [5, 9]}}]"#,
+                "run 1: solver.nodes (from sweep[0].grid): `nodes` = 9: expected a whole number of interpolation nodes from 2 to 8",
+            ),
+            (
+                r#""solver": {"nodes": 4.5}"#,
+                "solver.nodes (from the base study)",
+            ),
+            (
+                r#""solver": {"points_per_wavelength": 0}"#,
+                "solver.points_per_wavelength (from the base study): `points_per_wavelength` = 0",
+            ),
+            (r#""solver": {"step": 0.001}"#, "step"),
+        ] {
+            let m = study(extra).unwrap_err().to_string();
+            assert!(m.contains(want), "{extra}: {m}");
+        }
     }
 
     fn write_parquet(path: &Path, x: Vec<f64>, zl: Vec<Option<f32>>, zr: Vec<f64>) {

@@ -197,6 +197,32 @@ pub(crate) enum Target {
     Vehicle(&'static str),
     /// `tyre.length_m`, the contact length of a `moving_average` tyre envelope.
     TyreLength,
+    /// A solver setting (`solver.step_s`, ...).
+    Solver(SolverKey),
+}
+
+/// A key of the study's `solver` object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum SolverKey {
+    StepS,
+    Nodes,
+    PointsPerWavelength,
+}
+
+impl SolverKey {
+    pub(crate) const ALL: [SolverKey; 3] = [
+        SolverKey::StepS,
+        SolverKey::Nodes,
+        SolverKey::PointsPerWavelength,
+    ];
+
+    pub(crate) fn key(self) -> &'static str {
+        match self {
+            SolverKey::StepS => "step_s",
+            SolverKey::Nodes => "nodes",
+            SolverKey::PointsPerWavelength => "points_per_wavelength",
+        }
+    }
 }
 
 impl Target {
@@ -214,6 +240,12 @@ impl Target {
             return Vehicle::parameter_names()
                 .find(|n| *n == name)
                 .map(Target::Vehicle);
+        }
+        if let Some(name) = path.strip_prefix("solver.") {
+            return SolverKey::ALL
+                .into_iter()
+                .find(|k| k.key() == name)
+                .map(Target::Solver);
         }
         let mut rest = path.strip_prefix("road.")?;
         let mut chain = Vec::new();
@@ -250,6 +282,7 @@ impl Target {
         }
         all.extend(Vehicle::parameter_names().map(Target::Vehicle));
         all.push(Target::TyreLength);
+        all.extend(SolverKey::ALL.map(Target::Solver));
         all
     }
 
@@ -282,6 +315,7 @@ impl Target {
             ),
             Target::Vehicle(name) => format!("vehicle.{name}"),
             Target::TyreLength => "tyre.length_m".into(),
+            Target::Solver(key) => format!("solver.{}", key.key()),
         }
     }
 
@@ -294,6 +328,8 @@ impl Target {
             Target::Road(at) => at.field.unit(),
             Target::Vehicle(name) => Vehicle::unit_of(name).unwrap_or(""),
             Target::TyreLength => "m",
+            Target::Solver(SolverKey::StepS) => "s",
+            Target::Solver(_) => "",
         }
     }
 
@@ -608,7 +644,7 @@ mod tests {
         for t in Target::all() {
             assert_eq!(Target::parse(&t.path()), Some(t), "{}", t.path());
         }
-        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19 + 1);
+        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19 + 1 + 3);
         for bad in [
             "vehicle.k_tx",
             "road.kind",

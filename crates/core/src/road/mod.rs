@@ -338,6 +338,14 @@ impl Profile for Sine {
         let (_, c) = sin_cos(k * (x_m - self.start_m));
         Some(self.amplitude_m / k * (1.0 - c))
     }
+
+    fn min_wavelength_m(&self) -> f64 {
+        if self.amplitude_m == 0.0 {
+            f64::INFINITY
+        } else {
+            self.wavelength_m
+        }
+    }
 }
 
 /// Single parabolic pulse of height `q` and length `L` starting at `x0`:

@@ -3,7 +3,8 @@
 #   make run      runs the published sine study and prints T_LC per wheel and speed beside
 #                 the published values (MODEL.md section 9)
 #   make test     what CI runs: format, lints, all tests, Python interop of the Parquet output,
-#                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium
+#                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium,
+#                 a real one-node Slurm cluster (cluster-test; as root)
 #   make bench    work-precision table of the solver and the runner's throughput and memory
 #   make profile  where the solver's time goes (instruction counts from callgrind)
 
@@ -14,7 +15,7 @@ BIN   := target/release/ridesweep
 # The tests use the debug build (already built by `cargo test`) so CI compiles once.
 TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -23,7 +24,7 @@ run: build
 	$(BIN) run studies/paper-sine.json --force
 	$(BIN) compare results/paper-sine
 
-test: fmt-check lint unit interop timeseries-interop report-check
+test: fmt-check lint unit interop timeseries-interop report-check cluster-test
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
@@ -69,6 +70,13 @@ report-check: viz
 	bash tests/setup/ensure-debian-packages.sh /usr/bin/chromium chromium fonts-dejavu-core
 	python3 tests/browser_check.py $(VIZ)/report/index.html --min-images 5 \
 	    --screenshot target/viz/report.png
+
+# A one-node Slurm cluster (Debian's slurm-wlm and munge, installed when missing; as root) runs
+# the README's array job, then one cancelled mid-way with scancel and resubmitted; each result
+# is checked row for row against one unsharded run. Stops the daemons and cleans up at exit.
+cluster-test: $(PY)
+	$(CARGO) build --bin ridesweep
+	RIDESWEEP_BIN=$(TEST_BIN) PY=$(PY) bash tests/cluster/run.sh
 
 # The images in README.md, from the published sine study.
 docs-images: build

@@ -228,9 +228,13 @@ wait_job() {
   done
 }
 
-# task_states ID: one line per array task: task id, state, exit code (from slurmctld's memory).
+# task_states ID: one line per array task record: task id (or range, for tasks cancelled while
+# pending), state, exit code (the process's exit status:the signal that ended it).
 task_states() {
-  scontrol -o show job "$1" | sed -E 's/.*ArrayTaskId=([0-9]+) .*JobState=([A-Z_]+) .*ExitCode=([0-9:]+) .*/\1 \2 \3/' | sort -n
+  scontrol -o show job "$1" | awk '{
+    for (i = 1; i <= NF; i++) { split($i, kv, "="); v[kv[1]] = substr($i, length(kv[1]) + 2) }
+    print v["ArrayTaskId"], v["JobState"], v["ExitCode"]
+  }' | sort -n
 }
 
 committed_parts() { find "$1/summary" -maxdepth 1 -name 'part-*.parquet' 2>/dev/null | wc -l; }
@@ -271,7 +275,7 @@ while [ "$(committed_parts "$OUT2")" -lt 3 ]; do
   [ -n "$(squeue -h -j "$JOB" -o %i)" ] || die "job $JOB ended before it could be cancelled"
   sleep 0.2
 done
-running=$(squeue -h -j "$JOB" -t RUNNING -o %K | sort -n | tr '\n' ' ')
+running=$(squeue -h -j "$JOB" -t RUNNING -o %K | sort -n | xargs)
 log "$(committed_parts "$OUT2") of $PARTS parts committed; scancel $JOB (running tasks: $running)"
 scancel "$JOB"
 wait_job "$JOB"
@@ -281,7 +285,11 @@ log "job $JOB cancelled; $after of $PARTS parts committed; task state exit-code:
 echo "$states" | sed 's/^/    /' >&2
 [ "$after" -lt "$PARTS" ] || die "every part was done before the cancel took effect; the study is too small"
 [ "$(echo "$states" | grep -c ' CANCELLED ')" -ge 1 ] || die "no task of job $JOB was cancelled"
+# A task running at the cancel must have stopped on SIGTERM by itself (exit code 143, no signal),
+# before SIGKILL, and printed its --resume command.
 for t in $running; do
+  echo "$states" | grep -q "^$t CANCELLED 143:0$" ||
+    die "task $t was running at the cancel but did not exit with 143 on SIGTERM"
   f="$WORK/log/job-${JOB}_$t.out"
   if grep -q -- "--resume" "$f"; then
     log "task $t (running at the cancel) stopped on SIGTERM: $(grep -- '--resume' "$f" | tail -1)"

@@ -3,7 +3,8 @@
 #   make run      runs the published sine study and prints T_LC per wheel and speed beside
 #                 the published values (MODEL.md section 9)
 #   make test     what CI runs: format, lints, all tests, Python interop of the Parquet output,
-#                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium
+#                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium,
+#                 a real one-node Slurm cluster (cluster-test; as root)
 #   make bench    work-precision table of the solver and the runner's throughput and memory
 #   make profile  where the solver's time goes (instruction counts from callgrind)
 
@@ -14,7 +15,7 @@ BIN   := target/release/ridesweep
 # The tests use the debug build (already built by `cargo test`) so CI compiles once.
 TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -23,7 +24,7 @@ run: build
 	$(BIN) run studies/paper-sine.json --force
 	$(BIN) compare results/paper-sine
 
-test: fmt-check lint unit interop reference timeseries-interop sensitivity-interop report-check
+test: fmt-check lint unit interop reference timeseries-interop sensitivity-interop report-check cluster-test
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
@@ -35,22 +36,25 @@ unit:
 	$(CARGO) test --workspace
 
 # The venv is rebuilt when the pinned requirements change.
-$(PY): tests/requirements.txt
-	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r tests/requirements.txt
-	touch $(PY)
+# A stamp file records that the venv holds the pinned requirements (the interpreter itself
+# is a symlink whose date says nothing).
+VENV_STAMP := $(VENV)/.requirements-installed
+$(VENV_STAMP): tests/requirements.txt
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt
+	touch $(VENV_STAMP)
 
-venv: $(PY)
+venv: $(VENV_STAMP)
 
 # Reads a real result dataset with pyarrow, DuckDB and Polars.
-interop: $(PY)
+interop: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	rm -rf target/interop
 	$(TEST_BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
 	$(PY) tests/interop.py target/interop/asymmetric
 
 # Runs the example Sobol' and Morris studies, analyses them, and checks the indices with SALib.
-sensitivity-interop: $(PY)
+sensitivity-interop: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	rm -rf target/sensitivity
 	$(TEST_BIN) run studies/sobol.json --out target/sensitivity/sobol --quiet
@@ -60,7 +64,7 @@ sensitivity-interop: $(PY)
 	$(PY) tests/sensitivity_salib.py target/sensitivity/sobol target/sensitivity/morris
 
 # T_LC of the default solver against an independent SciPy reference (solve_ivp events).
-reference: $(PY)
+reference: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	$(PY) tests/reference/reference.py $(TEST_BIN) target/reference
 
@@ -76,7 +80,7 @@ viz:
 	$(TEST_BIN) report $(VIZ)
 
 # Reads the time-series dataset with pyarrow, DuckDB and Polars; T_LC from s_j vs the summary.
-timeseries-interop: viz $(PY)
+timeseries-interop: viz $(VENV_STAMP)
 	$(PY) tests/timeseries_interop.py $(VIZ)
 
 # Renders the report in headless Chromium (Debian's package, installed when missing and root).
@@ -84,6 +88,13 @@ report-check: viz
 	bash tests/setup/ensure-debian-packages.sh /usr/bin/chromium chromium fonts-dejavu-core
 	python3 tests/browser_check.py $(VIZ)/report/index.html --min-images 5 \
 	    --screenshot target/viz/report.png
+
+# A one-node Slurm cluster (Debian's slurm-wlm and munge, installed when missing; as root) runs
+# the README's array job, then one cancelled mid-way with scancel and resubmitted; each result
+# is checked row for row against one unsharded run. Stops the daemons and cleans up at exit.
+cluster-test: $(VENV_STAMP)
+	$(CARGO) build --bin ridesweep
+	RIDESWEEP_BIN=$(TEST_BIN) PY=$(PY) bash tests/cluster/run.sh
 
 # The images in README.md, from the published sine study.
 docs-images: build

@@ -154,9 +154,14 @@ Output: DIR/summary/part-NNNNN.parquet (one row per run, part NNNNN holds runs
 NNNNN*rows_per_part ..), DIR/manifest.json (or manifest-shard-K-of-N.json).
 
 Each part is written under a temporary name, synced and renamed, so a part exists
-completely or not at all. After a crash or kill, `--resume` keeps the committed parts,
-removes temporary files and computes the rest: the dataset ends with exactly the rows
-of an uninterrupted run.
+completely or not at all. Commits by time: when --commit-every-s seconds (default 60)
+have passed since the last commit, the finished runs of the part under way are committed
+as a piece, summary/part-NNNNN-rFIRST-nCOUNT.parquet (same protocol); when the part is
+complete its pieces are compacted into part-NNNNN.parquet. A kill at any moment (even
+SIGKILL) therefore loses at most about --commit-every-s seconds of computing. After a
+crash or kill, `--resume` keeps the committed parts and pieces, removes temporary files
+and computes only the missing runs: the dataset ends with exactly the rows of an
+uninterrupted run, each run once.
 
 Without --resume, a directory that already holds results of this study is refused;
 one that holds results of another study is refused unless --force, which deletes them.
@@ -167,8 +172,8 @@ One writer per shard: a run holds an advisory lock on DIR/.lock-shard-K-of-N (pi
 start time inside); a second process on the same shard is refused with exit code 3. The
 kernel releases the lock when the process ends in any way, so a killed run blocks nothing.
 
-SIGINT and SIGTERM stop the sweep after the runs under way: the parts finished so far are
-committed (the part being computed is dropped), the manifest is written, the --resume
+SIGINT and SIGTERM stop the sweep after the runs under way: the finished runs are
+committed (those of the part under way as a piece), the manifest is written, the --resume
 command is printed, and the exit code is 130 (SIGINT) or 143 (SIGTERM). A second signal
 ends the process at once.
 
@@ -202,6 +207,11 @@ struct RunArgs {
     /// Runs per Parquet part (default 2000; a resumed sweep keeps its part size)
     #[arg(long, value_name = "N")]
     rows_per_part: Option<u64>,
+    /// Also commit the finished runs of the part under way as a piece when this many seconds
+    /// have passed since the last commit, so that a kill loses at most about this much
+    /// computing
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    commit_every_s: f64,
     /// Inject failures into runs, e.g. `fail:3,panic:5` (for testing)
     #[arg(long, hide = true)]
     inject_faults: Option<String>,
@@ -297,9 +307,11 @@ fn exit_code(err: &anyhow::Error) -> Exit {
 fn output_exit(e: &OutputError) -> Exit {
     match e {
         OutputError::NotAPart { .. } | OutputError::NotAManifest { .. } => Exit::Conflict,
-        OutputError::Io { .. } | OutputError::Parquet { .. } | OutputError::Arrow { .. } => {
-            Exit::Io
-        }
+        OutputError::Io { .. }
+        | OutputError::Fs { .. }
+        | OutputError::Rename { .. }
+        | OutputError::Parquet { .. }
+        | OutputError::Arrow { .. } => Exit::Io,
     }
 }
 
@@ -418,7 +430,15 @@ fn run(args: RunArgs) -> Result<Exit> {
         })?,
     };
     let series = time_series_outputs(&study, args.time_series.as_deref())?;
+    if !(args.commit_every_s.is_finite() && args.commit_every_s > 0.0) {
+        return Err(UsageError(format!(
+            "invalid --commit-every-s {}: expected a positive number of seconds, e.g. 60",
+            args.commit_every_s
+        ))
+        .into());
+    }
     let opts = RunOptions {
+        commit_every: std::time::Duration::from_secs_f64(args.commit_every_s),
         out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
         threads: args.threads,
         resume: args.resume,

@@ -302,14 +302,19 @@ pub fn status(dir: &Path) -> Result<Exit> {
         st.study_runs
     ));
     lines.push(format!(
-        "total {}  done {}  ok {}  failed {}  missing {}  ({} committed {})",
+        "total {}  done {}  ok {}  failed {}  missing {}  ({} committed {}{})",
         st.study_runs,
         st.done,
         st.ok,
         st.failed,
         st.missing,
         st.parts,
-        if st.parts == 1 { "part" } else { "parts" }
+        if st.parts == 1 { "part" } else { "parts" },
+        match st.pieces {
+            0 => String::new(),
+            1 => ", 1 piece of a part under way".to_owned(),
+            n => format!(", {n} pieces of parts under way"),
+        }
     ));
     if !st.missing_ranges.is_empty() {
         let ranges: Vec<String> = st

@@ -1311,3 +1311,155 @@ fn a_finished_resume_rewrites_nothing() {
     );
     assert_eq!(fs::read_to_string(out.join("manifest.json")).unwrap(), text);
 }
+
+/// The summary files of `out` that are pieces of parts (`part-NNNNN-r...-n....parquet`).
+fn pieces(out: &Path) -> Vec<PathBuf> {
+    parts(out)
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().contains("-r"))
+        .collect()
+}
+
+/// Starts a slow run of `study` into `out` at the default part size (one part of all runs):
+/// 50 ms a run on one thread.
+fn slow_default_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--threads", "1", "-q", "--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The committed rows of `out` are rows of `reference`, bit for bit; returns how many.
+fn committed_rows_match(out: &Path, reference: &Table) -> usize {
+    let t = read_table(out);
+    assert_eq!(t.fields, reference.fields);
+    for (id, row) in &t.rows {
+        assert_eq!(Some(row), reference.rows.get(id), "run {id}");
+    }
+    t.rows.len()
+}
+
+#[test]
+fn a_kill_9_keeps_the_runs_committed_by_time_and_resume_computes_only_the_missing_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "timed", 10, 8, 0.3); // 80 runs, 4 s at 50 ms a run
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let mut child = slow_default_run(&study, &out, &["--commit-every-s", "1"]);
+    let start = Instant::now();
+    while pieces(&out).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no piece was committed by time"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    // Nothing but pieces of part 0: the part of 80 runs was never complete.
+    assert!(parts(&out).iter().all(|p| pieces(&out).contains(p)));
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    let st = run(&["status", out.to_str().unwrap()]);
+    let text = stdout(&st);
+    assert!(
+        text.contains(&format!("done {kept} ")) && text.contains(&format!("missing {}", 80 - kept)),
+        "{text}"
+    );
+    assert!(text.contains("piece"), "{text}");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(&format!("resuming: {kept} runs already committed")),
+        "{}",
+        stderr(&r)
+    );
+    assert!(
+        stderr(&r).contains(&format!("computed {} in", 80 - kept)),
+        "{}",
+        stderr(&r)
+    );
+    // Every column, every run once, bit for bit; the pieces compacted into one part.
+    assert_eq!(read_table(&out), reference);
+    assert_eq!(
+        parts(&out),
+        vec![out.join("summary").join("part-00000.parquet")]
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["parts"].as_array().unwrap().len(), 1);
+    assert_eq!(m["runs"]["done"], 80);
+    assert!(m["complete"].as_bool().unwrap());
+}
+
+#[test]
+fn sigint_commits_the_finished_runs_of_the_part_under_way() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "partial", 10, 8, 0.3); // 80 runs, one part
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let child = slow_default_run(&study, &out, &[]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let sent = Instant::now();
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(sent.elapsed() < Duration::from_secs(3));
+    assert!(files_named_tmp(&out).is_empty());
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    assert!(
+        stderr(&o).contains(&format!("{kept} of 80 runs committed")),
+        "{}",
+        stderr(&o)
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], kept);
+    assert_eq!(m["parts"].as_array().unwrap().len(), pieces(&out).len());
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert_eq!(read_table(&out), reference);
+}

@@ -56,6 +56,7 @@ fn main() {
         progress: ProgressMode::Quiet,
         faults: Faults::default(),
         stop: None,
+        commit_every: ridesweep_study::runner::DEFAULT_COMMIT_EVERY,
     };
     let start = Instant::now();
     let report = run_study(&study, &opts).expect("run succeeds");

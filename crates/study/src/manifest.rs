@@ -13,7 +13,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
 
-use crate::output::{OutputError, PartFooter, SUMMARY_DIR, part_file_name, write_atomic};
+use crate::output::{OutputError, PartFooter, SUMMARY_DIR, write_atomic};
 use crate::shard::Shard;
 
 /// Format tag of the manifest.
@@ -35,7 +35,7 @@ pub struct Manifest {
     pub rows_per_part: u64,
     /// Run counts of this share.
     pub runs: RunCounts,
-    /// Committed parts of this share, by index.
+    /// Committed parts of this share and pieces of parts, in run order.
     pub parts: Vec<PartEntry>,
     /// Timings over all sessions.
     pub timings: Timings,
@@ -128,7 +128,8 @@ pub struct RunCounts {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PartEntry {
-    /// Path relative to the output directory, e.g. `summary/part-00003.parquet`.
+    /// Path relative to the output directory, e.g. `summary/part-00003.parquet`, or
+    /// `summary/part-00003-r000000000030-n00000004.parquet` for a piece of a part.
     pub file: String,
     /// Global part index.
     pub index: u64,
@@ -184,7 +185,7 @@ impl From<Shard> for Option<ShardEntry> {
 }
 
 impl Manifest {
-    /// The manifest of `shard`'s share given its committed parts.
+    /// The manifest of `shard`'s share given its committed parts and pieces (by first run id).
     pub fn build(
         study: StudyEntry,
         shard: Shard,
@@ -204,7 +205,7 @@ impl Manifest {
                 runs.ok += p.ok;
                 runs.failed += p.failed;
                 PartEntry {
-                    file: format!("{SUMMARY_DIR}/{}", part_file_name(p.index)),
+                    file: format!("{SUMMARY_DIR}/{}", p.file_name()),
                     index: p.index,
                     first_run_id: p.first_run_id,
                     last_run_id: (p.first_run_id + p.rows).saturating_sub(1),
@@ -247,7 +248,7 @@ impl Manifest {
 
     /// Reads a manifest.
     pub fn load(path: &Path) -> Result<Manifest, OutputError> {
-        let text = fs::read_to_string(path).map_err(OutputError::io(path))?;
+        let text = fs::read_to_string(path).map_err(OutputError::fs("read the manifest", path))?;
         serde_json::from_str(&text).map_err(|e| OutputError::NotAManifest {
             path: path.to_owned(),
             reason: e.to_string(),
@@ -273,6 +274,25 @@ pub fn part_range(index: u64, study_runs: u64, rows_per_part: u64) -> std::ops::
     first.min(study_runs)..(first + rows_per_part).min(study_runs)
 }
 
+/// The runs of `block` not in any of the `covered` ranges (given in order, not overlapping).
+pub fn missing_runs(
+    block: std::ops::Range<u64>,
+    covered: impl IntoIterator<Item = std::ops::Range<u64>>,
+) -> Vec<std::ops::Range<u64>> {
+    let mut missing = Vec::new();
+    let mut at = block.start;
+    for c in covered {
+        if c.start > at {
+            missing.push(at..c.start.min(block.end));
+        }
+        at = at.max(c.end);
+    }
+    if at < block.end {
+        missing.push(at..block.end);
+    }
+    missing
+}
+
 /// Runs in `shard`'s share of a study.
 pub fn share_runs(study_runs: u64, rows_per_part: u64, shard: Shard) -> u64 {
     (0..part_count(study_runs, rows_per_part))
@@ -289,14 +309,15 @@ pub fn list_manifests(out_dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>), Ou
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok((found, temps)),
         Err(e) => {
-            return Err(OutputError::Io {
+            return Err(OutputError::Fs {
+                op: "list the output directory",
                 path: out_dir.to_owned(),
                 source: e,
             });
         }
     };
     for entry in entries {
-        let entry = entry.map_err(OutputError::io(out_dir))?;
+        let entry = entry.map_err(OutputError::fs("list the output directory", out_dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
         if is_manifest_name(&name) {
             found.push(entry.path());
@@ -363,8 +384,10 @@ pub struct DirStatus {
     pub study_runs: u64,
     /// Part size, when known.
     pub rows_per_part: Option<u64>,
-    /// Committed parts of the study.
+    /// Committed whole parts of the study.
     pub parts: u64,
+    /// Committed pieces of parts under way (commits by time or on a signal).
+    pub pieces: u64,
     /// Runs in committed parts.
     pub done: u64,
     /// Of which `ok`.
@@ -392,9 +415,10 @@ pub struct ShareStatus {
     pub shard: Shard,
     /// Counts rebuilt from the parts on disk.
     pub runs: RunCounts,
-    /// Parts listed by the manifest itself (it may lag behind the parts after a kill).
+    /// Parts and pieces listed by the manifest itself (it may lag behind the files after a
+    /// kill).
     pub listed_parts: u64,
-    /// Parts of the share on disk.
+    /// Parts and pieces of the share on disk.
     pub parts_on_disk: u64,
     /// Last update recorded in the manifest.
     pub updated_utc: String,
@@ -413,7 +437,7 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
     for path in manifest_paths {
         match Manifest::load(&path) {
             Ok(m) => manifests.push((path, m)),
-            Err(e @ OutputError::Io { .. }) => return Err(e),
+            Err(e) if e.is_io() => return Err(e),
             Err(e) => st.foreign.push(e.to_string()),
         }
     }
@@ -421,7 +445,7 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
     for (_, path) in listing.parts {
         match read_part(&path) {
             Ok(p) => parts.push(p),
-            Err(e @ OutputError::Io { .. }) => return Err(e),
+            Err(e) if e.is_io() => return Err(e),
             Err(e) => st.foreign.push(e.to_string()),
         }
     }
@@ -473,9 +497,10 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
         }
         st.study_runs = p.footer.study_runs;
         st.rows_per_part.get_or_insert(p.footer.rows_per_part);
-        on_disk.insert(p.footer.index, p.footer);
+        on_disk.insert(p.footer.first_run_id, p.footer);
     }
-    st.parts = on_disk.len() as u64;
+    st.parts = on_disk.values().filter(|p| p.is_whole()).count() as u64;
+    st.pieces = on_disk.len() as u64 - st.parts;
     for p in on_disk.values() {
         st.done += p.rows;
         st.ok += p.ok;
@@ -483,20 +508,23 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
     }
     st.missing = st.study_runs.saturating_sub(st.done);
     if let Some(rpp) = st.rows_per_part {
-        for index in (0..part_count(st.study_runs, rpp)).filter(|i| !on_disk.contains_key(i)) {
-            let r = part_range(index, st.study_runs, rpp);
-            let full = st.missing_ranges.len() >= 5;
-            match st.missing_ranges.last_mut() {
-                Some(last) if last.end == r.start => last.end = r.end,
-                _ if full => break,
-                _ => st.missing_ranges.push(r),
+        'blocks: for index in 0..part_count(st.study_runs, rpp) {
+            let block = part_range(index, st.study_runs, rpp);
+            let covered = on_disk.range(block.clone()).map(|(_, p)| p.run_range());
+            for r in missing_runs(block, covered) {
+                let full = st.missing_ranges.len() >= 5;
+                match st.missing_ranges.last_mut() {
+                    Some(last) if last.end == r.start => last.end = r.end,
+                    _ if full => break 'blocks,
+                    _ => st.missing_ranges.push(r),
+                }
             }
         }
         for (path, m) in manifests.iter().filter(|(_, m)| m.study.hash == hash) {
             let shard = m.shard();
             let mine: BTreeMap<u64, PartFooter> = on_disk
                 .iter()
-                .filter(|(i, _)| shard.owns(**i))
+                .filter(|(_, p)| shard.owns(p.index))
                 .map(|(i, p)| (*i, *p))
                 .collect();
             let mut runs = RunCounts {
@@ -577,6 +605,24 @@ mod tests {
         let shards = (0..3).map(|index| share_runs(25, 10, Shard { index, count: 3 }));
         assert_eq!(shards.collect::<Vec<_>>(), vec![10, 10, 5]);
         assert_eq!(share_runs(25, 10, Shard { index: 3, count: 4 }), 0);
+    }
+
+    #[test]
+    #[allow(clippy::single_range_in_vec_init)] // lists of ranges, here of one
+    fn missing_runs_are_the_gaps_between_committed_ranges() {
+        assert_eq!(missing_runs(10..20, []), vec![10..20]);
+        assert_eq!(
+            missing_runs(10..20, [10..13, 13..20]),
+            Vec::<std::ops::Range<u64>>::new()
+        );
+        assert_eq!(
+            missing_runs(10..20, std::iter::once(10..13)),
+            [13..20].to_vec()
+        );
+        assert_eq!(
+            missing_runs(10..20, [12..14, 16..18]),
+            vec![10..12, 14..16, 18..20]
+        );
     }
 
     #[test]

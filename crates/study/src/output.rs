@@ -11,6 +11,14 @@
 //! **Commit protocol:** a part is written as `summary/.part-NNNNN.parquet.tmp` (a name no reader
 //! globs), synced, renamed to `summary/part-NNNNN.parquet` and the directory synced. A part
 //! file therefore either exists completely or not at all.
+//!
+//! **Pieces:** a block whose runs take longer than the commit interval is committed in pieces,
+//! `summary/part-NNNNN-rFFFFFFFFFFFF-nCCCCCCCC.parquet` (block `NNNNN`, `CCCCCCCC` consecutive
+//! runs from run id `FFFFFFFFFFFF`), written by the same protocol. When the block is complete
+//! its pieces are compacted into `part-NNNNN.parquet` (written and renamed first, the pieces
+//! deleted after). The pieces of one block never overlap; a piece whose block also has a whole
+//! part (a kill between that rename and the deletions) is *shadowed*: [`list_summary`] and
+//! every reader here ignore it, and the next `--resume` of its shard deletes it.
 
 use std::fs::{self, File};
 use std::io::{self, Write};
@@ -61,6 +69,26 @@ pub enum OutputError {
         /// The cause.
         source: io::Error,
     },
+    /// A file-system operation failed: which one, on which path.
+    #[error("could not {op} {}: {source}", path.display())]
+    Fs {
+        /// What was attempted, e.g. `create the temporary part file`.
+        op: &'static str,
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
+    /// Renaming a finished temporary file into place failed.
+    #[error("could not rename {} to {}: {source}", from.display(), to.display())]
+    Rename {
+        /// The temporary file.
+        from: PathBuf,
+        /// Its committed name.
+        to: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
     /// The Parquet writer or reader failed.
     #[error("{}: {source}", path.display())]
     Parquet {
@@ -99,6 +127,23 @@ impl OutputError {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(io::Error) -> OutputError {
         let path = path.into();
         move |source| OutputError::Io { path, source }
+    }
+
+    /// An [`OutputError::Fs`] maker for `map_err`: `op` on `path` failed.
+    pub(crate) fn fs(
+        op: &'static str,
+        path: impl Into<PathBuf>,
+    ) -> impl FnOnce(io::Error) -> OutputError {
+        let path = path.into();
+        move |source| OutputError::Fs { op, path, source }
+    }
+
+    /// Whether this is a failure of the file system (not of the contents of a file).
+    pub fn is_io(&self) -> bool {
+        matches!(
+            self,
+            OutputError::Io { .. } | OutputError::Fs { .. } | OutputError::Rename { .. }
+        )
     }
 }
 
@@ -158,6 +203,29 @@ pub struct PartFooter {
     pub study_runs: u64,
 }
 
+impl PartFooter {
+    /// Whether this part holds its whole block (else it is a piece of it).
+    pub fn is_whole(&self) -> bool {
+        let start = self.index * self.rows_per_part;
+        let end = (start + self.rows_per_part).min(self.study_runs);
+        self.first_run_id == start && self.first_run_id + self.rows == end
+    }
+
+    /// Run ids `first..end` of the part.
+    pub fn run_range(&self) -> std::ops::Range<u64> {
+        self.first_run_id..self.first_run_id + self.rows
+    }
+
+    /// The part's file name in `summary/`.
+    pub fn file_name(&self) -> String {
+        if self.is_whole() {
+            part_file_name(self.index)
+        } else {
+            piece_file_name(self.index, self.first_run_id, self.rows)
+        }
+    }
+}
+
 /// What identifies the study in every part.
 #[derive(Debug, Clone)]
 pub struct StudyStamp {
@@ -193,24 +261,63 @@ pub fn part_file_name(index: u64) -> String {
     format!("part-{index:05}.parquet")
 }
 
+/// File name of a piece of block `index`: `rows` runs from `first_run_id`,
+/// `part-NNNNN-rFFFFFFFFFFFF-nCCCCCCCC.parquet` (fixed widths, so that names sort in run order
+/// and before the block's whole part).
+pub fn piece_file_name(index: u64, first_run_id: u64, rows: u64) -> String {
+    format!("part-{index:05}-r{first_run_id:012}-n{rows:08}.parquet")
+}
+
 /// Temporary name of part `index` while it is written: `.part-NNNNN.parquet.tmp`.
 pub fn temp_file_name(index: u64) -> String {
     format!(".{}.tmp", part_file_name(index))
 }
 
-/// The part index in a committed part name, `None` for anything else.
-pub fn parse_part_name(name: &str) -> Option<u64> {
-    let digits = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
-    if digits.len() >= 5 && digits.bytes().all(|b| b.is_ascii_digit()) {
-        digits.parse().ok()
+fn digits(s: &str, min_len: usize) -> Option<u64> {
+    if s.len() >= min_len && s.bytes().all(|b| b.is_ascii_digit()) {
+        s.parse().ok()
     } else {
         None
     }
 }
 
-/// The part index in a temporary part name, `None` for anything else.
+/// What a summary file name says: a whole part or a piece of one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct PartName {
+    /// The block (global part index).
+    pub index: u64,
+    /// For a piece: its first run id and its number of runs; `None` for a whole part.
+    pub piece: Option<(u64, u64)>,
+}
+
+/// Parses `part-NNNNN.parquet` or `part-NNNNN-rFFFFFFFFFFFF-nCCCCCCCC.parquet`.
+pub fn parse_part_file_name(name: &str) -> Option<PartName> {
+    let stem = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    match stem.split_once("-r") {
+        None => Some(PartName {
+            index: digits(stem, 5)?,
+            piece: None,
+        }),
+        Some((index, rest)) => {
+            let (first, rows) = rest.split_once("-n")?;
+            Some(PartName {
+                index: digits(index, 5)?,
+                piece: Some((digits(first, 12)?, digits(rows, 8)?)),
+            })
+        }
+    }
+}
+
+/// The part index in a committed whole part's name, `None` for anything else (pieces too).
+pub fn parse_part_name(name: &str) -> Option<u64> {
+    parse_part_file_name(name)
+        .filter(|n| n.piece.is_none())
+        .map(|n| n.index)
+}
+
+/// The block index in a temporary part or piece name, `None` for anything else.
 pub fn parse_temp_name(name: &str) -> Option<u64> {
-    parse_part_name(name.strip_prefix('.')?.strip_suffix(".tmp")?)
+    parse_part_file_name(name.strip_prefix('.')?.strip_suffix(".tmp")?).map(|n| n.index)
 }
 
 /// Writes the parts of one study's summary table.
@@ -264,24 +371,99 @@ impl SummaryWriter {
         })
     }
 
+    /// The summary directory the parts go to.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// The Arrow schema of every part.
     pub fn schema(&self) -> &SchemaRef {
         &self.schema
     }
 
-    /// Writes and commits part `index` holding `rows` (consecutive run ids, in order).
+    /// Writes and commits the whole part `index` holding `rows` (consecutive run ids, in
+    /// order).
     pub fn write_part(
         &self,
         index: u64,
         rows: &[Row],
     ) -> Result<(PathBuf, PartFooter), OutputError> {
+        self.write_block(index, &[], rows)
+    }
+
+    /// Writes and commits a piece of block `index` holding `rows` (consecutive run ids, in
+    /// order, not the whole block), named by its first run id and its length.
+    pub fn write_piece(
+        &self,
+        index: u64,
+        rows: &[Row],
+    ) -> Result<(PathBuf, PartFooter), OutputError> {
+        let footer = self.footer(index, rows, &[]);
+        let batch = self.checked_batch(&footer, rows)?;
+        let path = self.write_file(&footer, &[batch])?;
+        Ok((path, footer))
+    }
+
+    /// Commits the whole part `index` from the committed `pieces` of the block (path and
+    /// footer) and the `rows` computed since: the part is written and renamed into place,
+    /// then the pieces are deleted. Together they must hold exactly the runs of the block.
+    pub fn write_block(
+        &self,
+        index: u64,
+        pieces: &[(PathBuf, PartFooter)],
+        rows: &[Row],
+    ) -> Result<(PathBuf, PartFooter), OutputError> {
+        let footer = self.footer(index, rows, pieces);
         let path = self.dir.join(part_file_name(index));
-        let tmp = self.dir.join(temp_file_name(index));
+        let mut chunks: Vec<(u64, Vec<RecordBatch>)> = Vec::new();
+        for (piece, f) in pieces {
+            chunks.push((f.first_run_id, self.read_batches(piece)?));
+        }
+        if let Some(first) = rows.first() {
+            chunks.push((first.run_id, vec![self.checked_batch(&footer, rows)?]));
+        }
+        chunks.sort_by_key(|(first, _)| *first);
+        // The runs must follow each other from the block's first run to its last.
+        let mut next = index * self.rows_per_part;
+        for (first, batches) in &chunks {
+            let n: usize = batches.iter().map(RecordBatch::num_rows).sum();
+            if *first != next {
+                return Err(OutputError::NotAPart {
+                    path: path.clone(),
+                    reason: format!(
+                        "its pieces and new rows do not follow each other: run {first} where run {next} was expected"
+                    ),
+                });
+            }
+            next += n as u64;
+        }
+        if !footer.is_whole() || next != footer.first_run_id + footer.rows {
+            return Err(OutputError::NotAPart {
+                path,
+                reason: format!(
+                    "its pieces and new rows hold runs {}..{next}, not the whole block",
+                    footer.first_run_id
+                ),
+            });
+        }
+        let batches: Vec<RecordBatch> = chunks.into_iter().flat_map(|(_, b)| b).collect();
+        let path = self.write_file(&footer, &batches)?;
+        for (piece, _) in pieces {
+            fs::remove_file(piece).map_err(OutputError::fs("delete the compacted piece", piece))?;
+        }
+        if !pieces.is_empty() {
+            sync_dir(&self.dir)?;
+        }
+        Ok((path, footer))
+    }
+
+    /// The footer of a part of block `index` made of `pieces` and then `rows`.
+    fn footer(&self, index: u64, rows: &[Row], pieces: &[(PathBuf, PartFooter)]) -> PartFooter {
         let ok = rows
             .iter()
             .filter(|r| matches!(r.outcome, Outcome::Ok(_)))
             .count() as u64;
-        let footer = PartFooter {
+        let mut footer = PartFooter {
             index,
             first_run_id: rows
                 .first()
@@ -292,10 +474,58 @@ impl SummaryWriter {
             rows_per_part: self.rows_per_part,
             study_runs: self.stamp.runs,
         };
-        let batch = self.batch(rows).map_err(|source| OutputError::Arrow {
-            path: path.clone(),
+        for (_, p) in pieces {
+            footer.first_run_id = footer.first_run_id.min(p.first_run_id);
+            footer.rows += p.rows;
+            footer.ok += p.ok;
+            footer.failed += p.failed;
+        }
+        footer
+    }
+
+    fn checked_batch(&self, footer: &PartFooter, rows: &[Row]) -> Result<RecordBatch, OutputError> {
+        self.batch(rows).map_err(|source| OutputError::Arrow {
+            path: self.dir.join(footer.file_name()),
             source,
-        })?;
+        })
+    }
+
+    /// The record batches of a committed piece, with this writer's schema.
+    fn read_batches(&self, path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
+        let file = File::open(path).map_err(OutputError::fs("open the piece", path))?;
+        let perr = |source| OutputError::Parquet {
+            path: path.to_owned(),
+            source,
+        };
+        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+            .map_err(perr)?
+            .build()
+            .map_err(perr)?;
+        let mut out = Vec::new();
+        for batch in reader {
+            let arrow = |source| OutputError::Arrow {
+                path: path.to_owned(),
+                source,
+            };
+            let batch = batch.map_err(arrow)?;
+            out.push(
+                RecordBatch::try_new(self.schema.clone(), batch.columns().to_vec())
+                    .map_err(arrow)?,
+            );
+        }
+        Ok(out)
+    }
+
+    /// Writes `batches` as the part `footer` describes: temporary file, sync, rename,
+    /// directory sync.
+    fn write_file(
+        &self,
+        footer: &PartFooter,
+        batches: &[RecordBatch],
+    ) -> Result<PathBuf, OutputError> {
+        let name = footer.file_name();
+        let path = self.dir.join(&name);
+        let tmp = self.dir.join(format!(".{name}.tmp"));
         let kv = vec![
             KeyValue::new(KEY_STUDY.to_owned(), self.stamp.document_json.clone()),
             KeyValue::new(KEY_STUDY_HASH.to_owned(), self.stamp.hash.clone()),
@@ -307,7 +537,7 @@ impl SummaryWriter {
             KeyValue::new(KEY_UNITS.to_owned(), self.units_json.clone()),
             KeyValue::new(
                 KEY_PART.to_owned(),
-                serde_json::to_string(&footer).expect("plain struct serialises"),
+                serde_json::to_string(footer).expect("plain struct serialises"),
             ),
         ];
         let props = WriterProperties::builder()
@@ -316,20 +546,28 @@ impl SummaryWriter {
             ))
             .set_key_value_metadata(Some(kv))
             .build();
-        let file = File::create(&tmp).map_err(OutputError::io(&tmp))?;
+        let file =
+            File::create(&tmp).map_err(OutputError::fs("create the temporary part file", &tmp))?;
         let parquet_err = |source| OutputError::Parquet {
             path: tmp.clone(),
             source,
         };
         let mut writer =
             ArrowWriter::try_new(&file, self.schema.clone(), Some(props)).map_err(parquet_err)?;
-        writer.write(&batch).map_err(parquet_err)?;
+        for batch in batches {
+            writer.write(batch).map_err(parquet_err)?;
+        }
         writer.close().map_err(parquet_err)?;
-        file.sync_all().map_err(OutputError::io(&tmp))?;
+        file.sync_all()
+            .map_err(OutputError::fs("sync the temporary part file", &tmp))?;
         drop(file);
-        fs::rename(&tmp, &path).map_err(OutputError::io(&path))?;
+        fs::rename(&tmp, &path).map_err(|source| OutputError::Rename {
+            from: tmp.clone(),
+            to: path.clone(),
+            source,
+        })?;
         sync_dir(&self.dir)?;
-        Ok((path, footer))
+        Ok(path)
     }
 
     fn batch(&self, rows: &[Row]) -> Result<RecordBatch, ArrowError> {
@@ -458,7 +696,7 @@ fn schema(
 pub fn sync_dir(dir: &Path) -> Result<(), OutputError> {
     File::open(dir)
         .and_then(|d| d.sync_all())
-        .map_err(OutputError::io(dir))
+        .map_err(OutputError::fs("sync the directory", dir))
 }
 
 /// Writes `bytes` to `path` atomically: `.NAME.tmp` beside it, synced, renamed, directory synced.
@@ -472,18 +710,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp"));
-    let mut f = File::create(&tmp).map_err(OutputError::io(&tmp))?;
+    let mut f = File::create(&tmp).map_err(OutputError::fs("create the temporary file", &tmp))?;
     f.write_all(bytes)
         .and_then(|()| f.sync_all())
-        .map_err(OutputError::io(&tmp))?;
+        .map_err(OutputError::fs("write the temporary file", &tmp))?;
     drop(f);
-    fs::rename(&tmp, path).map_err(OutputError::io(path))?;
+    fs::rename(&tmp, path).map_err(|source| OutputError::Rename {
+        from: tmp.clone(),
+        to: path.to_owned(),
+        source,
+    })?;
     sync_dir(dir)
 }
 
 /// Reads the self-description of a part file from its footer.
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
-    let file = File::open(path).map_err(OutputError::io(path))?;
+    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
     let builder =
         ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| OutputError::Parquet {
             path: path.to_owned(),
@@ -522,12 +764,16 @@ pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
     })
 }
 
-/// Files in a summary directory: committed parts by index, and temporary files.
+/// Files in a summary directory: committed parts and pieces, and temporary files.
 #[derive(Debug, Default)]
 pub struct SummaryListing {
-    /// `(index, path)` of each committed part, by index.
+    /// `(block index, path)` of each committed whole part and of each piece that no whole part
+    /// shadows, in run order (by block, then by first run id).
     pub parts: Vec<(u64, PathBuf)>,
-    /// `(index, path)` of each temporary part file left by an interrupted writer.
+    /// `(block index, path)` of each piece whose block also has a whole part (left by a kill
+    /// during compaction): its runs are in the whole part, readers ignore it.
+    pub shadowed: Vec<(u64, PathBuf)>,
+    /// `(block index, path)` of each temporary part file left by an interrupted writer.
     pub temps: Vec<(u64, PathBuf)>,
 }
 
@@ -539,31 +785,46 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(out),
         Err(e) => {
-            return Err(OutputError::Io {
+            return Err(OutputError::Fs {
+                op: "list the summary directory",
                 path: dir,
                 source: e,
             });
         }
     };
+    let mut found: Vec<(PartName, PathBuf)> = Vec::new();
     for entry in entries {
-        let entry = entry.map_err(OutputError::io(&dir))?;
+        let entry = entry.map_err(OutputError::fs("list the summary directory", &dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        if let Some(i) = parse_part_name(&name) {
-            out.parts.push((i, entry.path()));
+        if let Some(n) = parse_part_file_name(&name) {
+            found.push((n, entry.path()));
         } else if let Some(i) = parse_temp_name(&name) {
             out.temps.push((i, entry.path()));
         }
     }
-    out.parts.sort();
+    found.sort();
+    let whole: std::collections::BTreeSet<u64> = found
+        .iter()
+        .filter(|(n, _)| n.piece.is_none())
+        .map(|(n, _)| n.index)
+        .collect();
+    for (n, path) in found {
+        if n.piece.is_some() && whole.contains(&n.index) {
+            out.shadowed.push((n.index, path));
+        } else {
+            out.parts.push((n.index, path));
+        }
+    }
     out.temps.sort();
     Ok(out)
 }
 
-/// Reads every committed part of `out_dir/summary/` as record batches, by part index.
+/// Reads every committed part and piece of `out_dir/summary/` as record batches, in run order
+/// (shadowed pieces are left out, so every run is read once).
 pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
     let mut batches = Vec::new();
     for (_, path) in list_summary(out_dir)?.parts {
-        let file = File::open(&path).map_err(OutputError::io(&path))?;
+        let file = File::open(&path).map_err(OutputError::fs("open the part", &path))?;
         let perr = |source| OutputError::Parquet {
             path: path.clone(),
             source,
@@ -599,6 +860,95 @@ mod tests {
     }
 
     #[test]
+    fn piece_names_round_trip_sort_in_run_order_and_are_not_whole_parts() {
+        let name = piece_file_name(3, 6_000, 137);
+        assert_eq!(name, "part-00003-r000000006000-n00000137.parquet");
+        assert_eq!(
+            parse_part_file_name(&name),
+            Some(PartName {
+                index: 3,
+                piece: Some((6_000, 137))
+            })
+        );
+        assert_eq!(parse_part_name(&name), None);
+        assert_eq!(parse_temp_name(&format!(".{name}.tmp")), Some(3));
+        assert!(parse_part_file_name("part-00003-r6000-n137.parquet").is_none());
+        let mut names = [
+            part_file_name(4),
+            part_file_name(3),
+            piece_file_name(3, 6_100, 5),
+            piece_file_name(3, 6_000, 100),
+        ];
+        names.sort();
+        assert_eq!(names[0], piece_file_name(3, 6_000, 100));
+        assert_eq!(names[1], piece_file_name(3, 6_100, 5));
+        assert_eq!(names[2], part_file_name(3));
+    }
+
+    fn rows(ids: std::ops::Range<u64>) -> Vec<Row> {
+        ids.map(|run_id| Row {
+            run_id,
+            axis_values: vec![Some(run_id as f64 * 0.1)],
+            outcome: if run_id % 3 == 0 {
+                Outcome::Failed(format!("r{run_id}"))
+            } else {
+                Outcome::Ok(RunResult::default().values())
+            },
+        })
+        .collect()
+    }
+
+    #[test]
+    fn pieces_compact_into_the_part_an_uninterrupted_writer_writes() {
+        let stamp = || StudyStamp {
+            name: "t".into(),
+            hash: "abc".into(),
+            document_json: r#"{"name":"t"}"#.into(),
+            axis_order_json: "[]".into(),
+            runs: 25,
+        };
+        let axes = vec!["speed_kmh".to_owned()];
+        let whole = tempfile::tempdir().unwrap();
+        let w = SummaryWriter::new(whole.path(), &axes, &["km/h"], stamp(), 10).unwrap();
+        let (_, expected) = w.write_part(1, &rows(10..20)).unwrap();
+        let pieced = tempfile::tempdir().unwrap();
+        let p = SummaryWriter::new(pieced.path(), &axes, &["km/h"], stamp(), 10).unwrap();
+        let a = p.write_piece(1, &rows(10..13)).unwrap();
+        let b = p.write_piece(1, &rows(13..17)).unwrap();
+        assert!(a.0.ends_with("summary/part-00001-r000000000010-n00000003.parquet"));
+        assert!(!a.1.is_whole() && b.1.run_range() == (13..17));
+        // Pieces count in the listing and in reading; then they compact.
+        assert_eq!(read_summary(pieced.path()).unwrap().len(), 2);
+        let (path, footer) = p
+            .write_block(1, &[b.clone(), a.clone()], &rows(17..20))
+            .unwrap();
+        assert_eq!(footer, expected);
+        assert!(path.ends_with("summary/part-00001.parquet") && !a.0.exists() && !b.0.exists());
+        let one = read_summary(whole.path()).unwrap();
+        let other = read_summary(pieced.path()).unwrap();
+        assert_eq!((one.len(), one[0].num_rows()), (1, 10));
+        assert_eq!(one, other);
+        // A piece left beside its whole part (a kill during compaction) is shadowed.
+        p.write_piece(1, &rows(10..13)).unwrap();
+        p.write_piece(2, &rows(20..22)).unwrap();
+        let listing = list_summary(pieced.path()).unwrap();
+        assert_eq!(listing.shadowed.len(), 1);
+        assert_eq!(listing.parts.len(), 2);
+        let n: usize = read_summary(pieced.path())
+            .unwrap()
+            .iter()
+            .map(RecordBatch::num_rows)
+            .sum();
+        assert_eq!(n, 12);
+        // Pieces and rows that do not make the block are refused.
+        let gap = p
+            .write_block(2, &[], &rows(23..25))
+            .unwrap_err()
+            .to_string();
+        assert!(gap.contains("run 23 where run 20 was expected"), "{gap}");
+    }
+
+    #[test]
     fn a_part_is_written_with_metadata_and_read_back() {
         let dir = tempfile::tempdir().unwrap();
         let stamp = StudyStamp {
@@ -624,11 +974,18 @@ mod tests {
         assert_eq!(found.study_hash, "abc");
         w.write_part(
             0,
-            &[Row {
-                run_id: 0,
-                axis_values: vec![None],
-                outcome: Outcome::Failed("x".into()),
-            }],
+            &[
+                Row {
+                    run_id: 0,
+                    axis_values: vec![None],
+                    outcome: Outcome::Failed("x".into()),
+                },
+                Row {
+                    run_id: 1,
+                    axis_values: vec![Some(50.0)],
+                    outcome: Outcome::Ok(RunResult::default().values()),
+                },
+            ],
         )
         .unwrap();
         let listing = list_summary(dir.path()).unwrap();

@@ -24,15 +24,15 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
 use thiserror::Error;
 
 use crate::manifest::{
-    Manifest, StudyEntry, Timings, document_changes, list_manifests, part_count, part_range,
-    share_runs,
+    Manifest, StudyEntry, Timings, document_changes, list_manifests, missing_runs, part_count,
+    part_range, share_runs,
 };
 use crate::output::{
     DEFAULT_ROWS_PER_PART, FoundPart, Outcome, OutputError, PartFooter, Row, StudyStamp,
@@ -171,11 +171,18 @@ pub struct RunOptions {
     /// Injected failures (testing only).
     #[doc(hidden)]
     pub faults: Faults,
-    /// Set to a signal number (non-zero) to stop: the runs under way finish, the part being
-    /// computed is dropped, the manifest of the committed parts is written and
+    /// Set to a signal number (non-zero) to stop: the runs under way finish, the finished runs
+    /// of the part being computed are committed as a piece, the manifest is written and
     /// [`RunReport::interrupted`] says so.
     pub stop: Option<Arc<AtomicUsize>>,
+    /// Commit the finished runs of the part under way as a piece when this much time has
+    /// passed since the last commit (default [`DEFAULT_COMMIT_EVERY`]), so that a kill loses
+    /// at most about this much computing.
+    pub commit_every: Duration,
 }
+
+/// Default of [`RunOptions::commit_every`]: 60 s.
+pub const DEFAULT_COMMIT_EVERY: Duration = Duration::from_secs(60);
 
 /// What a session did.
 #[derive(Debug, Clone)]
@@ -196,8 +203,10 @@ pub struct RunReport {
     pub ok: u64,
     /// Runs of the share that failed.
     pub failed: u64,
-    /// Parts written in this session.
+    /// Whole parts written in this session.
     pub parts_written: u64,
+    /// Pieces of parts committed in this session (by time or on a signal).
+    pub pieces_written: u64,
     /// Wall time of this session [s].
     pub wall_s: f64,
     /// Worker threads used.
@@ -240,11 +249,28 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
 
     let rows_per_part = plan.rows_per_part;
     let runs = study.run_count();
+    // This share's committed parts and pieces, by first run id.
     let mut committed: BTreeMap<u64, PartFooter> = BTreeMap::new();
     for p in &plan.parts {
         check_fits(p, runs, rows_per_part)?;
         if shard.owns(p.footer.index) {
-            committed.insert(p.footer.index, p.footer);
+            let before = committed
+                .range(..p.footer.first_run_id + p.footer.rows)
+                .next_back();
+            if let Some((_, q)) = before
+                && q.first_run_id + q.rows > p.footer.first_run_id
+            {
+                return Err(RunnerError::ForeignPart {
+                    path: p.path.clone(),
+                    reason: format!(
+                        "its runs {}..{} overlap those of {}",
+                        p.footer.first_run_id,
+                        p.footer.first_run_id + p.footer.rows,
+                        q.file_name()
+                    ),
+                });
+            }
+            committed.insert(p.footer.first_run_id, p.footer);
         }
     }
     for tmp in &plan.remove {
@@ -252,7 +278,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(source) => {
-                return Err(OutputError::Io {
+                return Err(OutputError::Fs {
+                    op: "delete the stale file",
                     path: tmp.clone(),
                     source,
                 }
@@ -260,7 +287,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
         }
     }
-    std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+    std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
     let entry = study_entry(study);
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
@@ -280,8 +307,16 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             m.store(dir)
         };
 
-    let todo: Vec<u64> = (0..part_count(runs, rows_per_part))
-        .filter(|&p| shard.owns(p) && !committed.contains_key(&p))
+    // Blocks of this share with runs still missing, and those runs (the runs covered by the
+    // parts and pieces on disk are the truth).
+    let todo: Vec<(u64, Vec<std::ops::Range<u64>>)> = (0..part_count(runs, rows_per_part))
+        .filter(|&p| shard.owns(p))
+        .filter_map(|p| {
+            let block = part_range(p, runs, rows_per_part);
+            let covered = committed.range(block.clone()).map(|(_, f)| f.run_range());
+            let missing = missing_runs(block, covered);
+            (!missing.is_empty()).then_some((p, missing))
+        })
         .collect();
     if !todo.is_empty() && plan.resumed_manifest {
         timings.sessions += 1;
@@ -332,44 +367,85 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     // Runs are handed to the pool a few per thread at a time, so that a stop is seen within
     // about the time of a few runs.
     let chunk = (pool.current_num_threads() as u64 * 4).max(1);
+    let commit_every = opts.commit_every;
     let mut parts_written = 0;
+    let mut pieces_written = 0;
     let result = std::thread::scope(|s| -> Result<BTreeMap<u64, PartFooter>, RunnerError> {
-        // A rendezvous channel: the next part is computed while the writer commits this one.
-        let (tx, rx) = sync_channel::<(u64, Vec<Row>)>(0);
+        // A rendezvous channel: computing goes on while the writer commits.
+        let (tx, rx) = sync_channel::<Commit>(0);
         let mut committed = committed;
         let mut timings = timings;
         let writer = s.spawn(move || -> Result<BTreeMap<u64, PartFooter>, OutputError> {
-            for (index, rows) in rx {
-                let (_, footer) = writer.write_part(index, &rows)?;
-                committed.insert(index, footer);
+            for c in rx {
+                let footer = match c {
+                    Commit::Piece { index, rows } => writer.write_piece(index, &rows)?.1,
+                    Commit::Whole { index, rows } => {
+                        let block = part_range(index, runs, rows_per_part);
+                        let pieces: Vec<(PathBuf, PartFooter)> = committed
+                            .range(block)
+                            .map(|(_, f)| (writer.dir().join(f.file_name()), *f))
+                            .collect();
+                        let (_, footer) = writer.write_block(index, &pieces, &rows)?;
+                        for (_, f) in &pieces {
+                            committed.remove(&f.first_run_id);
+                        }
+                        footer
+                    }
+                };
+                committed.insert(footer.first_run_id, footer);
                 store(&committed, &mut timings)?;
             }
             Ok(committed)
         });
-        'parts: for &index in &todo {
-            let range = part_range(index, runs, rows_per_part);
-            let mut rows: Vec<Row> = Vec::with_capacity(range.clone().count());
-            let mut at = range.start;
-            while at < range.end {
-                if stopped() != 0 {
-                    break 'parts;
+        let mut last_commit = Instant::now();
+        'parts: for (index, missing) in &todo {
+            let index = *index;
+            let block_end = part_range(index, runs, rows_per_part).end;
+            let mut rows: Vec<Row> = Vec::new();
+            for (k, range) in missing.iter().enumerate() {
+                let mut at = range.start;
+                while at < range.end {
+                    if stopped() != 0 {
+                        // The finished runs of this block are kept, as a piece.
+                        if !rows.is_empty() {
+                            pieces_written += 1;
+                            let _ = tx.send(Commit::Piece { index, rows });
+                        }
+                        break 'parts;
+                    }
+                    let end = (at + chunk).min(range.end);
+                    let batch: Vec<Row> = pool.install(|| {
+                        (at..end)
+                            .into_par_iter()
+                            .map(|id| {
+                                let row = executor.execute(id);
+                                progress.run_finished(row.outcome.is_failed());
+                                row
+                            })
+                            .collect()
+                    });
+                    rows.extend(batch);
+                    at = end;
+                    let last = k + 1 == missing.len() && at == range.end;
+                    // By time: the finished prefix of the block becomes a piece. A piece also
+                    // ends where a gap of committed runs begins, so that it is consecutive.
+                    let gap = at == range.end && !last && range.end < block_end;
+                    if !last && !rows.is_empty() && (gap || last_commit.elapsed() >= commit_every) {
+                        pieces_written += 1;
+                        last_commit = Instant::now();
+                        let piece = Commit::Piece {
+                            index,
+                            rows: std::mem::take(&mut rows),
+                        };
+                        if tx.send(piece).is_err() {
+                            break 'parts; // the writer stopped on an error, which join reports
+                        }
+                    }
                 }
-                let end = (at + chunk).min(range.end);
-                let batch: Vec<Row> = pool.install(|| {
-                    (at..end)
-                        .into_par_iter()
-                        .map(|id| {
-                            let row = executor.execute(id);
-                            progress.run_finished(row.outcome.is_failed());
-                            row
-                        })
-                        .collect()
-                });
-                rows.extend(batch);
-                at = end;
             }
             parts_written += 1;
-            if tx.send((index, rows)).is_err() {
+            last_commit = Instant::now();
+            if tx.send(Commit::Whole { index, rows }).is_err() {
                 break; // the writer stopped on an error, which join reports
             }
         }
@@ -401,12 +477,21 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         ok,
         failed,
         parts_written,
+        pieces_written,
         wall_s: wall
             .as_secs_f64()
             .max(session_start.elapsed().as_secs_f64()),
         threads: pool.current_num_threads(),
         temps_removed: plan.temps_removed,
     })
+}
+
+/// What the computing thread hands to the writer.
+enum Commit {
+    /// Finished runs of block `index`, not completing it.
+    Piece { index: u64, rows: Vec<Row> },
+    /// The last runs of block `index`: with its pieces on disk they make the whole part.
+    Whole { index: u64, rows: Vec<Row> },
 }
 
 fn study_entry(study: &Study) -> StudyEntry {
@@ -446,7 +531,11 @@ fn check_fits(p: &FoundPart, runs: u64, rows_per_part: u64) -> Result<(), Runner
             "it was written with {} rows per part, not {rows_per_part}",
             f.rows_per_part
         ))
-    } else if f.first_run_id != range.start || f.rows != range.end - range.start {
+    } else if f.rows == 0
+        || f.first_run_id < range.start
+        || f.first_run_id + f.rows > range.end
+        || p.path.file_name().is_none_or(|n| *n != *f.file_name())
+    {
         Some(format!(
             "it holds runs {}..{} but part {} is runs {}..{}",
             f.first_run_id,
@@ -476,6 +565,8 @@ struct Existing {
     parts: Vec<FoundPart>,
     bad_parts: Vec<(u64, PathBuf, OutputError)>,
     part_temps: Vec<(u64, PathBuf)>,
+    /// Pieces whose runs are in a whole part (a kill during compaction).
+    shadowed: Vec<(u64, PathBuf)>,
     manifest_temps: Vec<PathBuf>,
 }
 
@@ -509,8 +600,11 @@ impl Existing {
         let mut parts = Vec::new();
         let mut bad_parts = Vec::new();
         for (index, path) in listing.parts {
+            let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
             match read_part(&path) {
-                Ok(p) if p.footer.index == index => parts.push(p),
+                Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
+                    parts.push(p)
+                }
                 Ok(_) => bad_parts.push((
                     index,
                     path.clone(),
@@ -519,7 +613,7 @@ impl Existing {
                         reason: "its name and its metadata disagree".into(),
                     },
                 )),
-                Err(e @ OutputError::Io { .. }) => return Err(e.into()),
+                Err(e) if e.is_io() => return Err(e.into()),
                 Err(e) => bad_parts.push((index, path, e)),
             }
         }
@@ -530,6 +624,7 @@ impl Existing {
             parts,
             bad_parts,
             part_temps: listing.temps,
+            shadowed: listing.shadowed,
             manifest_temps,
         })
     }
@@ -683,6 +778,12 @@ impl Existing {
             if shard.is_all() || name == format!(".{own_manifest}.tmp") {
                 remove.push(path);
                 temps_removed += 1;
+            }
+        }
+        // Pieces already compacted into a whole part of this share: delete them.
+        for (index, path) in self.shadowed {
+            if mine(index) {
+                remove.push(path);
             }
         }
         let resumed_manifest = carried.is_some();
@@ -1003,6 +1104,7 @@ mod tests {
             progress: ProgressMode::Quiet,
             faults: Faults::default(),
             stop: None,
+            commit_every: DEFAULT_COMMIT_EVERY,
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(

@@ -1463,3 +1463,95 @@ fn sigint_commits_the_finished_runs_of_the_part_under_way() {
     assert_eq!(code(&r), 0, "{}", stderr(&r));
     assert_eq!(read_table(&out), reference);
 }
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut n: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    n.sort();
+    n
+}
+
+#[test]
+fn force_removes_everything_the_program_wrote_and_nothing_else() {
+    let tmp = tempfile::tempdir().unwrap();
+    let old = grid_study(tmp.path(), "old", 3, 2, 0.5);
+    let new = grid_study(tmp.path(), "new", 2, 2, 0.3);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        old.to_str().unwrap(),
+        "--out",
+        d,
+        "-q",
+        "--rows-per-part",
+        "2",
+        "--time-series",
+        r#"{"runs": [5]}"#,
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for cmd in ["plot", "report"] {
+        let o = run(&[cmd, d]);
+        assert_eq!(code(&o), 0, "{cmd}: {}", stderr(&o));
+    }
+    // What other commands write (solver audit, sensitivity indices), a free lock of a shard,
+    // and the user's own files.
+    for sub in ["audit", "sensitivity", "critical"] {
+        fs::create_dir_all(out.join(sub)).unwrap();
+        fs::write(out.join(sub).join("part-00000.parquet"), "old").unwrap();
+    }
+    fs::write(out.join(".lock-shard-1-of-2"), "pid 1\n").unwrap();
+    fs::write(out.join("notes.txt"), "my notes").unwrap();
+    fs::create_dir_all(out.join("mine")).unwrap();
+    fs::write(out.join("mine/keep.csv"), "1,2").unwrap();
+    assert!(names_in(&out).contains(&"timeseries".to_owned()));
+    let o = run(&["run", new.to_str().unwrap(), "--out", d, "-q", "--force"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(
+        names_in(&out),
+        [
+            ".lock-shard-0-of-1",
+            "manifest.json",
+            "mine",
+            "notes.txt",
+            "summary"
+        ]
+    );
+    assert_eq!(names_in(&out.join("summary")), ["part-00000.parquet"]);
+    assert_eq!(read_table(&out).rows.len(), 4);
+    assert_eq!(
+        fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "my notes"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("mine/keep.csv")).unwrap(),
+        "1,2"
+    );
+}
+
+#[test]
+fn io_errors_name_the_operation_and_the_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "io", 2, 2, 0.3);
+    let file = tmp.path().join("a-file");
+    fs::write(&file, "not a directory").unwrap();
+    let out = file.join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&o), 4, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "could not create the output directory {}",
+            out.display()
+        )) && e.contains("Not a directory"),
+        "{e}"
+    );
+}

@@ -3,8 +3,9 @@
 //! The lock is an OS advisory lock (`flock`) on the file, held for the life of the process:
 //! the kernel releases it when the process ends in any way, so a killed run never blocks the
 //! next one. The file holds the holder's pid, host name and start time, for the message of a
-//! second process that finds it taken. The file itself stays (removing it would race with a
-//! process that just opened it).
+//! second process that finds it taken. The file itself stays, but for `--force`, which deletes
+//! the free lock files of other shards: it deletes them while holding their lock, and a process
+//! that locked a file no longer under its name takes the lock again, so this does not race.
 
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, Write};
@@ -31,11 +32,11 @@ pub enum LockError {
         holder: String,
     },
     /// The lock file could not be opened or locked.
-    #[error("cannot {op} the lock file {}: {source}", path.display())]
+    #[error("could not {op} {}: {source}", path.display())]
     Io {
-        /// What was attempted.
+        /// What was attempted, e.g. `create the lock file`.
         op: &'static str,
-        /// The lock file.
+        /// The lock file (or the output directory it goes into).
         path: PathBuf,
         /// The cause.
         source: std::io::Error,
@@ -63,7 +64,7 @@ impl ShardLock {
             let path = path.to_owned();
             move |source| LockError::Io { op, path, source }
         };
-        std::fs::create_dir_all(dir).map_err(io("create the directory of", &path))?;
+        std::fs::create_dir_all(dir).map_err(io("create the output directory", dir))?;
         // A read-only directory holding a lock file from earlier still gets locked (a finished
         // --resume writes nothing); the holder's details are then not written.
         let (mut file, writable) = match OpenOptions::new()
@@ -76,10 +77,14 @@ impl ShardLock {
             Ok(f) => (f, true),
             Err(e) => match File::open(&path) {
                 Ok(f) => (f, false),
-                Err(_) => return Err(io("create", &path)(e)),
+                Err(_) => return Err(io("create the lock file", &path)(e)),
             },
         };
         match fs4::FileExt::try_lock(&file) {
+            // The file may have been removed (by a --force that found it free) between the
+            // open and the lock: then the lock is on a file nobody else can find; take the
+            // one under the name instead.
+            Ok(()) if !same_file(&file, &path) => return Self::acquire(dir, shard),
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
@@ -95,7 +100,7 @@ impl ShardLock {
                     },
                 });
             }
-            Err(fs4::TryLockError::Error(e)) => return Err(io("lock", &path)(e)),
+            Err(fs4::TryLockError::Error(e)) => return Err(io("take the lock on", &path)(e)),
         }
         if writable {
             let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
@@ -111,10 +116,48 @@ impl ShardLock {
                 .and_then(|()| file.rewind())
                 .and_then(|()| file.write_all(text.as_bytes()))
                 .and_then(|()| file.flush())
-                .map_err(io("write", &path))?;
+                .map_err(io("write the holder into the lock file", &path))?;
         }
         Ok(ShardLock { _file: file, path })
     }
+}
+
+/// Whether `path` names the open `file` (and not another file created since).
+fn same_file(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Whether `name` is the name of a shard lock file.
+pub fn is_lock_name(name: &str) -> bool {
+    name.strip_prefix(".lock-shard-")
+        .and_then(|n| n.split_once("-of-"))
+        .is_some_and(|(k, n)| k.parse::<u32>().is_ok() && n.parse::<u32>().is_ok())
+}
+
+/// Deletes the lock file `path` unless a process holds it; returns whether it was deleted.
+/// It is deleted while locked, and [`ShardLock::acquire`] checks that the file it locked is
+/// still the one under the name, so no two processes can hold one shard's lock.
+pub fn remove_if_free(path: &Path) -> Result<bool, LockError> {
+    let io = |op| {
+        let path = path.to_owned();
+        move |source| LockError::Io { op, path, source }
+    };
+    let file = match OpenOptions::new().read(true).write(true).open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(io("open the lock file")(e)),
+    };
+    match fs4::FileExt::try_lock(&file) {
+        Ok(()) => {}
+        Err(fs4::TryLockError::WouldBlock) => return Ok(false),
+        Err(fs4::TryLockError::Error(e)) => return Err(io("take the lock on")(e)),
+    }
+    std::fs::remove_file(path).map_err(io("delete the free lock file"))?;
+    Ok(true)
 }
 
 #[cfg(test)]
@@ -135,6 +178,12 @@ mod tests {
         // Other shards are independent.
         let _other = ShardLock::acquire(dir.path(), Shard { index: 0, count: 3 }).unwrap();
         drop(held);
-        ShardLock::acquire(dir.path(), s).unwrap();
+        let again = ShardLock::acquire(dir.path(), s).unwrap();
+        // A held lock is not removed; a free one is.
+        assert!(!remove_if_free(&again.path).unwrap());
+        drop(again);
+        assert!(remove_if_free(&dir.path().join(".lock-shard-1-of-3")).unwrap());
+        assert!(!dir.path().join(".lock-shard-1-of-3").exists());
+        assert!(is_lock_name(".lock-shard-1-of-3") && !is_lock_name(".lock-shard-x-of-3"));
     }
 }

@@ -287,6 +287,23 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
         }
     }
+    for d in &plan.remove_dirs {
+        match std::fs::remove_dir_all(d) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(OutputError::Fs {
+                    op: "delete the directory",
+                    path: d.clone(),
+                    source,
+                }
+                .into());
+            }
+        }
+    }
+    for lock in &plan.locks {
+        crate::lock::remove_if_free(lock)?;
+    }
     std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
     let entry = study_entry(study);
@@ -578,6 +595,10 @@ struct Plan {
     parts: Vec<FoundPart>,
     /// Files to delete before starting.
     remove: Vec<PathBuf>,
+    /// Directories to delete before starting (`--force`).
+    remove_dirs: Vec<PathBuf>,
+    /// Lock files of other shards to delete if no process holds them (`--force`).
+    locks: Vec<PathBuf>,
     temps_removed: usize,
     /// Timings carried over from this share's manifest.
     timings: Option<Timings>,
@@ -770,7 +791,7 @@ impl Existing {
                 temps_removed += 1;
             }
         }
-        for path in self.manifest_temps {
+        for path in self.manifest_temps.iter().cloned() {
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -786,15 +807,81 @@ impl Existing {
                 remove.push(path);
             }
         }
+        // --force removes everything the program wrote: all of it for the whole study, or for
+        // a shard when no other shard's results of this study are there; else this shard's
+        // share and what was drawn from the whole dataset.
+        let mut remove_dirs = Vec::new();
+        let mut locks = Vec::new();
+        if opts.force && !opts.resume {
+            // Results of this study's other shards are kept (they may be running).
+            let others_there = keep_parts.iter().any(|p| !mine(p.footer.index))
+                || manifests_of_study.iter().any(|m| m.shard() != shard);
+            let wipe = shard.is_all() || !others_there;
+            let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
+            remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
+            if wipe {
+                remove.extend(self.manifest_temps.iter().cloned());
+                let own_lock = crate::lock::lock_name(shard);
+                locks.extend(list_names(&dir)?.into_iter().filter_map(|name| {
+                    (crate::lock::is_lock_name(&name) && name != own_lock).then(|| dir.join(name))
+                }));
+            } else {
+                let critical = dir.join("critical");
+                for name in list_names(&critical)? {
+                    if crate::output::parse_part_name(&name).is_some_and(&mine) {
+                        remove.push(critical.join(name));
+                    }
+                }
+            }
+        }
         let resumed_manifest = carried.is_some();
         Ok(Plan {
             rows_per_part,
             parts: keep_parts,
             remove,
+            remove_dirs,
+            locks,
             temps_removed,
             timings: carried,
             resumed_manifest,
         })
+    }
+}
+
+/// The directories the program writes into an output directory (the summary, critical
+/// speeds, time series, plots, report, solver audit and sensitivity indices).
+pub const GENERATED_DIRS: &[&str] = &[
+    crate::output::SUMMARY_DIR,
+    "critical",
+    crate::timeseries::TIMESERIES_DIR,
+    crate::plot::PLOTS_DIR,
+    crate::report::REPORT_DIR,
+    "audit",
+    "sensitivity",
+];
+
+/// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.
+const DRAWN_DIRS: &[&str] = &[
+    crate::plot::PLOTS_DIR,
+    crate::report::REPORT_DIR,
+    "sensitivity",
+];
+
+/// The names of the entries of `dir` (none when it does not exist).
+fn list_names(dir: &Path) -> Result<Vec<String>, OutputError> {
+    match std::fs::read_dir(dir) {
+        Ok(entries) => entries
+            .map(|e| {
+                e.map(|e| e.file_name().to_string_lossy().into_owned())
+                    .map_err(OutputError::fs("list the directory", dir))
+            })
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(source) => Err(OutputError::Fs {
+            op: "list the directory",
+            path: dir.to_owned(),
+            source,
+        }),
     }
 }
 

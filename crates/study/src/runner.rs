@@ -6,8 +6,15 @@
 //! solver's results do not depend on what it computed before. Rows are collected per part in
 //! `run_id` order, so any thread count and any shard split give the same bits.
 //!
-//! **Memory** is flat in the number of runs: at most two parts of rows exist at once (one being
-//! computed, one being written).
+//! **Commits by count and by time:** a part is committed when complete; before that, when
+//! [`RunOptions::commit_every`] has passed since the last commit (and on SIGINT/SIGTERM), the
+//! finished runs of the part under way are committed as a piece (see [`crate::output`]); the
+//! pieces are compacted into the whole part when it completes. Shards still own whole parts,
+//! so which shard computes a run never depends on timing. On resume, the runs held by the
+//! parts and pieces on disk are the truth: only the missing ones are computed.
+//!
+//! **Memory** is flat in the number of runs: at most about three parts of rows exist at once
+//! (one being computed, one being written, and the pieces of it read back for compaction).
 //!
 //! **Output directory rules:** results of another study (another hash) are refused unless
 //! `force`, which deletes them; results of this study in this share are refused unless

@@ -2,8 +2,9 @@
 //!
 //! A study's runs are cut into parts of `rows_per_part` consecutive `run_id`s; part `p` holds
 //! runs `p * rows_per_part ..` and is computed by shard `p % N`. Part files are named by their
-//! global index (`part-NNNNN.parquet`), so the parts of different shards never collide and the
-//! union of all shards is exactly the dataset of one unsharded run.
+//! global index (`part-NNNNN.parquet`, and `part-NNNNN-r...-n....parquet` for the pieces of a
+//! part under way), so the parts of different shards never collide and the union of all shards
+//! is exactly the dataset of one unsharded run.
 //!
 //! `--shard auto` takes the shard from the environment, in this order:
 //! `RIDESWEEP_SHARD=K/N`; Slurm job arrays (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`,

@@ -1431,7 +1431,16 @@ fn sigint_commits_the_finished_runs_of_the_part_under_way() {
     let reference = read_table(&reference);
     let out = tmp.path().join("out");
     let child = slow_default_run(&study, &out, &[]);
-    std::thread::sleep(Duration::from_millis(1500));
+    // The manifest is written before the first run starts; then a few chunks of runs finish.
+    let start = Instant::now();
+    while !out.join("manifest.json").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(800));
     let sent = Instant::now();
     let k = Command::new("kill")
         .args(["-INT", &child.id().to_string()])

@@ -1531,3 +1531,256 @@ fn an_enveloped_kerb_runs_as_a_ramp_over_the_contact_length_and_bad_lengths_are_
         stderr(&o)
     );
 }
+
+/// The summary files of `out` that are pieces of parts (`part-NNNNN-r...-n....parquet`).
+fn pieces(out: &Path) -> Vec<PathBuf> {
+    parts(out)
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().contains("-r"))
+        .collect()
+}
+
+/// Starts a slow run of `study` into `out` at the default part size (one part of all runs):
+/// 50 ms a run on one thread.
+fn slow_default_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--threads", "1", "-q", "--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The committed rows of `out` are rows of `reference`, bit for bit; returns how many.
+fn committed_rows_match(out: &Path, reference: &Table) -> usize {
+    let t = read_table(out);
+    assert_eq!(t.fields, reference.fields);
+    for (id, row) in &t.rows {
+        assert_eq!(Some(row), reference.rows.get(id), "run {id}");
+    }
+    t.rows.len()
+}
+
+#[test]
+fn a_kill_9_keeps_the_runs_committed_by_time_and_resume_computes_only_the_missing_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "timed", 10, 8, 0.3); // 80 runs, 4 s at 50 ms a run
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let mut child = slow_default_run(&study, &out, &["--commit-every-s", "1"]);
+    let start = Instant::now();
+    while pieces(&out).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no piece was committed by time"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    // Nothing but pieces of part 0: the part of 80 runs was never complete.
+    assert!(parts(&out).iter().all(|p| pieces(&out).contains(p)));
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    let st = run(&["status", out.to_str().unwrap()]);
+    let text = stdout(&st);
+    assert!(
+        text.contains(&format!("done {kept} ")) && text.contains(&format!("missing {}", 80 - kept)),
+        "{text}"
+    );
+    assert!(text.contains("piece"), "{text}");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(&format!("resuming: {kept} runs already committed")),
+        "{}",
+        stderr(&r)
+    );
+    assert!(
+        stderr(&r).contains(&format!("computed {} in", 80 - kept)),
+        "{}",
+        stderr(&r)
+    );
+    // Every column, every run once, bit for bit; the pieces compacted into one part.
+    assert_eq!(read_table(&out), reference);
+    assert_eq!(
+        parts(&out),
+        vec![out.join("summary").join("part-00000.parquet")]
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["parts"].as_array().unwrap().len(), 1);
+    assert_eq!(m["runs"]["done"], 80);
+    assert!(m["complete"].as_bool().unwrap());
+}
+
+#[test]
+fn sigint_commits_the_finished_runs_of_the_part_under_way() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "partial", 10, 8, 0.3); // 80 runs, one part
+    let reference = tmp.path().join("reference");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let child = slow_default_run(&study, &out, &[]);
+    // The manifest is written before the first run starts; then a few chunks of runs finish.
+    let start = Instant::now();
+    while !out.join("manifest.json").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    let sent = Instant::now();
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(sent.elapsed() < Duration::from_secs(3));
+    assert!(files_named_tmp(&out).is_empty());
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    assert!(
+        stderr(&o).contains(&format!("{kept} of 80 runs committed")),
+        "{}",
+        stderr(&o)
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], kept);
+    assert_eq!(m["parts"].as_array().unwrap().len(), pieces(&out).len());
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert_eq!(read_table(&out), reference);
+}
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut n: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    n.sort();
+    n
+}
+
+#[test]
+fn force_removes_everything_the_program_wrote_and_nothing_else() {
+    let tmp = tempfile::tempdir().unwrap();
+    let old = grid_study(tmp.path(), "old", 3, 2, 0.5);
+    let new = grid_study(tmp.path(), "new", 2, 2, 0.3);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        old.to_str().unwrap(),
+        "--out",
+        d,
+        "-q",
+        "--rows-per-part",
+        "2",
+        "--time-series",
+        r#"{"runs": [5]}"#,
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for cmd in ["plot", "report"] {
+        let o = run(&[cmd, d]);
+        assert_eq!(code(&o), 0, "{cmd}: {}", stderr(&o));
+    }
+    // What other commands write (solver audit, sensitivity indices), a free lock of a shard,
+    // and the user's own files.
+    for sub in ["audit", "sensitivity", "critical"] {
+        fs::create_dir_all(out.join(sub)).unwrap();
+        fs::write(out.join(sub).join("part-00000.parquet"), "old").unwrap();
+    }
+    fs::write(out.join(".lock-shard-1-of-2"), "pid 1\n").unwrap();
+    fs::write(out.join("notes.txt"), "my notes").unwrap();
+    fs::create_dir_all(out.join("mine")).unwrap();
+    fs::write(out.join("mine/keep.csv"), "1,2").unwrap();
+    assert!(names_in(&out).contains(&"timeseries".to_owned()));
+    let o = run(&["run", new.to_str().unwrap(), "--out", d, "-q", "--force"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(
+        names_in(&out),
+        [
+            ".lock-shard-0-of-1",
+            "manifest.json",
+            "mine",
+            "notes.txt",
+            "summary"
+        ]
+    );
+    assert_eq!(names_in(&out.join("summary")), ["part-00000.parquet"]);
+    assert_eq!(read_table(&out).rows.len(), 4);
+    assert_eq!(
+        fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "my notes"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("mine/keep.csv")).unwrap(),
+        "1,2"
+    );
+}
+
+#[test]
+fn io_errors_name_the_operation_and_the_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "io", 2, 2, 0.3);
+    let file = tmp.path().join("a-file");
+    fs::write(&file, "not a directory").unwrap();
+    let out = file.join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&o), 4, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "could not create the output directory {}",
+            out.display()
+        )) && e.contains("Not a directory"),
+        "{e}"
+    );
+}

@@ -6,8 +6,15 @@
 //! solver's results do not depend on what it computed before. Rows are collected per part in
 //! `run_id` order, so any thread count and any shard split give the same bits.
 //!
-//! **Memory** is flat in the number of runs: at most two parts of rows exist at once (one being
-//! computed, one being written).
+//! **Commits by count and by time:** a part is committed when complete; before that, when
+//! [`RunOptions::commit_every`] has passed since the last commit (and on SIGINT/SIGTERM), the
+//! finished runs of the part under way are committed as a piece (see [`crate::output`]); the
+//! pieces are compacted into the whole part when it completes. Shards still own whole parts,
+//! so which shard computes a run never depends on timing. On resume, the runs held by the
+//! parts and pieces on disk are the truth: only the missing ones are computed.
+//!
+//! **Memory** is flat in the number of runs: at most about three parts of rows exist at once
+//! (one being computed, one being written, and the pieces of it read back for compaction).
 //!
 //! **Output directory rules:** results of another study (another hash) are refused unless
 //! `force`, which deletes them; results of this study in this share are refused unless
@@ -24,15 +31,15 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
 use thiserror::Error;
 
 use crate::manifest::{
-    Manifest, StudyEntry, Timings, document_changes, list_manifests, part_count, part_range,
-    share_runs,
+    Manifest, StudyEntry, Timings, document_changes, list_manifests, missing_runs, part_count,
+    part_range, share_runs,
 };
 use crate::output::{
     DEFAULT_ROWS_PER_PART, FoundPart, Outcome, OutputError, PartFooter, Row, StudyStamp,
@@ -171,11 +178,18 @@ pub struct RunOptions {
     /// Injected failures (testing only).
     #[doc(hidden)]
     pub faults: Faults,
-    /// Set to a signal number (non-zero) to stop: the runs under way finish, the part being
-    /// computed is dropped, the manifest of the committed parts is written and
+    /// Set to a signal number (non-zero) to stop: the runs under way finish, the finished runs
+    /// of the part being computed are committed as a piece, the manifest is written and
     /// [`RunReport::interrupted`] says so.
     pub stop: Option<Arc<AtomicUsize>>,
+    /// Commit the finished runs of the part under way as a piece when this much time has
+    /// passed since the last commit (default [`DEFAULT_COMMIT_EVERY`]), so that a kill loses
+    /// at most about this much computing.
+    pub commit_every: Duration,
 }
+
+/// Default of [`RunOptions::commit_every`]: 60 s.
+pub const DEFAULT_COMMIT_EVERY: Duration = Duration::from_secs(60);
 
 /// What a session did.
 #[derive(Debug, Clone)]
@@ -196,8 +210,10 @@ pub struct RunReport {
     pub ok: u64,
     /// Runs of the share that failed.
     pub failed: u64,
-    /// Parts written in this session.
+    /// Whole parts written in this session.
     pub parts_written: u64,
+    /// Pieces of parts committed in this session (by time or on a signal).
+    pub pieces_written: u64,
     /// Wall time of this session [s].
     pub wall_s: f64,
     /// Worker threads used.
@@ -240,11 +256,28 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
 
     let rows_per_part = plan.rows_per_part;
     let runs = study.run_count();
+    // This share's committed parts and pieces, by first run id.
     let mut committed: BTreeMap<u64, PartFooter> = BTreeMap::new();
     for p in &plan.parts {
         check_fits(p, runs, rows_per_part)?;
         if shard.owns(p.footer.index) {
-            committed.insert(p.footer.index, p.footer);
+            let before = committed
+                .range(..p.footer.first_run_id + p.footer.rows)
+                .next_back();
+            if let Some((_, q)) = before
+                && q.first_run_id + q.rows > p.footer.first_run_id
+            {
+                return Err(RunnerError::ForeignPart {
+                    path: p.path.clone(),
+                    reason: format!(
+                        "its runs {}..{} overlap those of {}",
+                        p.footer.first_run_id,
+                        p.footer.first_run_id + p.footer.rows,
+                        q.file_name()
+                    ),
+                });
+            }
+            committed.insert(p.footer.first_run_id, p.footer);
         }
     }
     for tmp in &plan.remove {
@@ -252,7 +285,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(source) => {
-                return Err(OutputError::Io {
+                return Err(OutputError::Fs {
+                    op: "delete the stale file",
                     path: tmp.clone(),
                     source,
                 }
@@ -260,7 +294,24 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
         }
     }
-    std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+    for d in &plan.remove_dirs {
+        match std::fs::remove_dir_all(d) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(OutputError::Fs {
+                    op: "delete the directory",
+                    path: d.clone(),
+                    source,
+                }
+                .into());
+            }
+        }
+    }
+    for lock in &plan.locks {
+        crate::lock::remove_if_free(lock)?;
+    }
+    std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
     let entry = study_entry(study);
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
@@ -280,8 +331,16 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             m.store(dir)
         };
 
-    let todo: Vec<u64> = (0..part_count(runs, rows_per_part))
-        .filter(|&p| shard.owns(p) && !committed.contains_key(&p))
+    // Blocks of this share with runs still missing, and those runs (the runs covered by the
+    // parts and pieces on disk are the truth).
+    let todo: Vec<(u64, Vec<std::ops::Range<u64>>)> = (0..part_count(runs, rows_per_part))
+        .filter(|&p| shard.owns(p))
+        .filter_map(|p| {
+            let block = part_range(p, runs, rows_per_part);
+            let covered = committed.range(block.clone()).map(|(_, f)| f.run_range());
+            let missing = missing_runs(block, covered);
+            (!missing.is_empty()).then_some((p, missing))
+        })
         .collect();
     if !todo.is_empty() && plan.resumed_manifest {
         timings.sessions += 1;
@@ -332,44 +391,85 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     // Runs are handed to the pool a few per thread at a time, so that a stop is seen within
     // about the time of a few runs.
     let chunk = (pool.current_num_threads() as u64 * 4).max(1);
+    let commit_every = opts.commit_every;
     let mut parts_written = 0;
+    let mut pieces_written = 0;
     let result = std::thread::scope(|s| -> Result<BTreeMap<u64, PartFooter>, RunnerError> {
-        // A rendezvous channel: the next part is computed while the writer commits this one.
-        let (tx, rx) = sync_channel::<(u64, Vec<Row>)>(0);
+        // A rendezvous channel: computing goes on while the writer commits.
+        let (tx, rx) = sync_channel::<Commit>(0);
         let mut committed = committed;
         let mut timings = timings;
         let writer = s.spawn(move || -> Result<BTreeMap<u64, PartFooter>, OutputError> {
-            for (index, rows) in rx {
-                let (_, footer) = writer.write_part(index, &rows)?;
-                committed.insert(index, footer);
+            for c in rx {
+                let footer = match c {
+                    Commit::Piece { index, rows } => writer.write_piece(index, &rows)?.1,
+                    Commit::Whole { index, rows } => {
+                        let block = part_range(index, runs, rows_per_part);
+                        let pieces: Vec<(PathBuf, PartFooter)> = committed
+                            .range(block)
+                            .map(|(_, f)| (writer.dir().join(f.file_name()), *f))
+                            .collect();
+                        let (_, footer) = writer.write_block(index, &pieces, &rows)?;
+                        for (_, f) in &pieces {
+                            committed.remove(&f.first_run_id);
+                        }
+                        footer
+                    }
+                };
+                committed.insert(footer.first_run_id, footer);
                 store(&committed, &mut timings)?;
             }
             Ok(committed)
         });
-        'parts: for &index in &todo {
-            let range = part_range(index, runs, rows_per_part);
-            let mut rows: Vec<Row> = Vec::with_capacity(range.clone().count());
-            let mut at = range.start;
-            while at < range.end {
-                if stopped() != 0 {
-                    break 'parts;
+        let mut last_commit = Instant::now();
+        'parts: for (index, missing) in &todo {
+            let index = *index;
+            let block_end = part_range(index, runs, rows_per_part).end;
+            let mut rows: Vec<Row> = Vec::new();
+            for (k, range) in missing.iter().enumerate() {
+                let mut at = range.start;
+                while at < range.end {
+                    if stopped() != 0 {
+                        // The finished runs of this block are kept, as a piece.
+                        if !rows.is_empty() {
+                            pieces_written += 1;
+                            let _ = tx.send(Commit::Piece { index, rows });
+                        }
+                        break 'parts;
+                    }
+                    let end = (at + chunk).min(range.end);
+                    let batch: Vec<Row> = pool.install(|| {
+                        (at..end)
+                            .into_par_iter()
+                            .map(|id| {
+                                let row = executor.execute(id);
+                                progress.run_finished(row.outcome.is_failed());
+                                row
+                            })
+                            .collect()
+                    });
+                    rows.extend(batch);
+                    at = end;
+                    let last = k + 1 == missing.len() && at == range.end;
+                    // By time: the finished prefix of the block becomes a piece. A piece also
+                    // ends where a gap of committed runs begins, so that it is consecutive.
+                    let gap = at == range.end && !last && range.end < block_end;
+                    if !last && !rows.is_empty() && (gap || last_commit.elapsed() >= commit_every) {
+                        pieces_written += 1;
+                        last_commit = Instant::now();
+                        let piece = Commit::Piece {
+                            index,
+                            rows: std::mem::take(&mut rows),
+                        };
+                        if tx.send(piece).is_err() {
+                            break 'parts; // the writer stopped on an error, which join reports
+                        }
+                    }
                 }
-                let end = (at + chunk).min(range.end);
-                let batch: Vec<Row> = pool.install(|| {
-                    (at..end)
-                        .into_par_iter()
-                        .map(|id| {
-                            let row = executor.execute(id);
-                            progress.run_finished(row.outcome.is_failed());
-                            row
-                        })
-                        .collect()
-                });
-                rows.extend(batch);
-                at = end;
             }
             parts_written += 1;
-            if tx.send((index, rows)).is_err() {
+            last_commit = Instant::now();
+            if tx.send(Commit::Whole { index, rows }).is_err() {
                 break; // the writer stopped on an error, which join reports
             }
         }
@@ -401,12 +501,21 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         ok,
         failed,
         parts_written,
+        pieces_written,
         wall_s: wall
             .as_secs_f64()
             .max(session_start.elapsed().as_secs_f64()),
         threads: pool.current_num_threads(),
         temps_removed: plan.temps_removed,
     })
+}
+
+/// What the computing thread hands to the writer.
+enum Commit {
+    /// Finished runs of block `index`, not completing it.
+    Piece { index: u64, rows: Vec<Row> },
+    /// The last runs of block `index`: with its pieces on disk they make the whole part.
+    Whole { index: u64, rows: Vec<Row> },
 }
 
 fn study_entry(study: &Study) -> StudyEntry {
@@ -446,7 +555,11 @@ fn check_fits(p: &FoundPart, runs: u64, rows_per_part: u64) -> Result<(), Runner
             "it was written with {} rows per part, not {rows_per_part}",
             f.rows_per_part
         ))
-    } else if f.first_run_id != range.start || f.rows != range.end - range.start {
+    } else if f.rows == 0
+        || f.first_run_id < range.start
+        || f.first_run_id + f.rows > range.end
+        || p.path.file_name().is_none_or(|n| *n != *f.file_name())
+    {
         Some(format!(
             "it holds runs {}..{} but part {} is runs {}..{}",
             f.first_run_id,
@@ -476,6 +589,8 @@ struct Existing {
     parts: Vec<FoundPart>,
     bad_parts: Vec<(u64, PathBuf, OutputError)>,
     part_temps: Vec<(u64, PathBuf)>,
+    /// Pieces whose runs are in a whole part (a kill during compaction).
+    shadowed: Vec<(u64, PathBuf)>,
     manifest_temps: Vec<PathBuf>,
 }
 
@@ -487,6 +602,10 @@ struct Plan {
     parts: Vec<FoundPart>,
     /// Files to delete before starting.
     remove: Vec<PathBuf>,
+    /// Directories to delete before starting (`--force`).
+    remove_dirs: Vec<PathBuf>,
+    /// Lock files of other shards to delete if no process holds them (`--force`).
+    locks: Vec<PathBuf>,
     temps_removed: usize,
     /// Timings carried over from this share's manifest.
     timings: Option<Timings>,
@@ -509,8 +628,11 @@ impl Existing {
         let mut parts = Vec::new();
         let mut bad_parts = Vec::new();
         for (index, path) in listing.parts {
+            let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
             match read_part(&path) {
-                Ok(p) if p.footer.index == index => parts.push(p),
+                Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
+                    parts.push(p)
+                }
                 Ok(_) => bad_parts.push((
                     index,
                     path.clone(),
@@ -519,7 +641,7 @@ impl Existing {
                         reason: "its name and its metadata disagree".into(),
                     },
                 )),
-                Err(e @ OutputError::Io { .. }) => return Err(e.into()),
+                Err(e) if e.is_io() => return Err(e.into()),
                 Err(e) => bad_parts.push((index, path, e)),
             }
         }
@@ -530,6 +652,7 @@ impl Existing {
             parts,
             bad_parts,
             part_temps: listing.temps,
+            shadowed: listing.shadowed,
             manifest_temps,
         })
     }
@@ -675,7 +798,7 @@ impl Existing {
                 temps_removed += 1;
             }
         }
-        for path in self.manifest_temps {
+        for path in self.manifest_temps.iter().cloned() {
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -685,15 +808,87 @@ impl Existing {
                 temps_removed += 1;
             }
         }
+        // Pieces already compacted into a whole part of this share: delete them.
+        for (index, path) in self.shadowed {
+            if mine(index) {
+                remove.push(path);
+            }
+        }
+        // --force removes everything the program wrote: all of it for the whole study, or for
+        // a shard when no other shard's results of this study are there; else this shard's
+        // share and what was drawn from the whole dataset.
+        let mut remove_dirs = Vec::new();
+        let mut locks = Vec::new();
+        if opts.force && !opts.resume {
+            // Results of this study's other shards are kept (they may be running).
+            let others_there = keep_parts.iter().any(|p| !mine(p.footer.index))
+                || manifests_of_study.iter().any(|m| m.shard() != shard);
+            let wipe = shard.is_all() || !others_there;
+            let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
+            remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
+            if wipe {
+                remove.extend(self.manifest_temps.iter().cloned());
+                let own_lock = crate::lock::lock_name(shard);
+                locks.extend(list_names(&dir)?.into_iter().filter_map(|name| {
+                    (crate::lock::is_lock_name(&name) && name != own_lock).then(|| dir.join(name))
+                }));
+            } else {
+                let critical = dir.join("critical");
+                for name in list_names(&critical)? {
+                    if crate::output::parse_part_name(&name).is_some_and(&mine) {
+                        remove.push(critical.join(name));
+                    }
+                }
+            }
+        }
         let resumed_manifest = carried.is_some();
         Ok(Plan {
             rows_per_part,
             parts: keep_parts,
             remove,
+            remove_dirs,
+            locks,
             temps_removed,
             timings: carried,
             resumed_manifest,
         })
+    }
+}
+
+/// The directories the program writes into an output directory (the summary, critical
+/// speeds, time series, plots, report, solver audit and sensitivity indices).
+pub const GENERATED_DIRS: &[&str] = &[
+    crate::output::SUMMARY_DIR,
+    "critical",
+    crate::timeseries::TIMESERIES_DIR,
+    crate::plot::PLOTS_DIR,
+    crate::report::REPORT_DIR,
+    "audit",
+    "sensitivity",
+];
+
+/// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.
+const DRAWN_DIRS: &[&str] = &[
+    crate::plot::PLOTS_DIR,
+    crate::report::REPORT_DIR,
+    "sensitivity",
+];
+
+/// The names of the entries of `dir` (none when it does not exist).
+fn list_names(dir: &Path) -> Result<Vec<String>, OutputError> {
+    match std::fs::read_dir(dir) {
+        Ok(entries) => entries
+            .map(|e| {
+                e.map(|e| e.file_name().to_string_lossy().into_owned())
+                    .map_err(OutputError::fs("list the directory", dir))
+            })
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(source) => Err(OutputError::Fs {
+            op: "list the directory",
+            path: dir.to_owned(),
+            source,
+        }),
     }
 }
 
@@ -1057,6 +1252,7 @@ mod tests {
             progress: ProgressMode::Quiet,
             faults: Faults::default(),
             stop: None,
+            commit_every: DEFAULT_COMMIT_EVERY,
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(

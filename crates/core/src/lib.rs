@@ -14,7 +14,6 @@
 // Index loops mirror the matrix equations they implement and fix the summation order.
 #![allow(clippy::needless_range_loop)]
 
-pub mod baseline;
 pub mod comfort;
 pub mod error;
 pub mod linalg;
@@ -24,10 +23,8 @@ pub mod modes;
 pub mod published;
 pub mod ride;
 pub mod road;
-pub mod series;
 pub mod solver;
 pub mod statics;
-mod taylor;
 pub mod vehicle;
 
 pub use error::{ParamError, SolveError};
@@ -41,7 +38,7 @@ pub use road::{
     Pothole, PotholeShape, Ramp, Step, Sum, TrackCorrelation,
 };
 pub use road::{Flat, ParabolicPulse, Profile, Road, Side, Sine, Tyre};
-pub use series::TimeSeries;
+pub use solver::series::{self, TimeSeries};
 pub use solver::{Method, RunInput, Settings, Solver};
 pub use vehicle::Vehicle;
 

@@ -6,30 +6,36 @@ use crate::error::SolveError;
 use crate::metrics::{RunResult, SolverStats};
 use crate::model::{self, ContactState, NQ, NX, axle_inputs};
 use crate::road::Side;
-use crate::solver::{Evaluator, Recorder, RunInput, Solver};
 
+use super::evaluate::Evaluator;
+use super::plant::Plant;
+use super::recorder::Recorder;
+use super::settings::RunInput;
+
+/// Runs the baseline at the step `dt` [s]; stops after `max_events` contact events.
 pub(crate) fn run(
-    solver: &mut Solver,
+    plant: &Plant,
+    max_events: usize,
     run: &RunInput<'_>,
     dt: f64,
 ) -> Result<RunResult, SolveError> {
     let mut stats = SolverStats::default();
-    let ev = Evaluator::new(solver, run);
-    let vehicle = *solver.vehicle();
-    let wp = *solver.wheel_params();
+    let ev = Evaluator::new(plant, run);
+    let vehicle = plant.vehicle;
+    let wp = plant.wp;
     let t_max = run.t_max_s;
-    let mut rec = Recorder::new(false, solver.static_wheel_loads_n(), None, None, false);
+    let mut rec = Recorder::new(false, plant.r_static, None, None, false);
     let mut s = ContactState::ALL;
-    let mut x = solver.initial_state();
+    let mut x = plant.x0;
     let mut t = 0.0;
     let mut v0 = ev.wheel_inputs(0.0, None, Side::After, &mut stats);
-    let mut pt = solver.point(s, &x, &v0, &[0.0; 4]);
+    let mut pt = plant.point(s, &x, &v0, &[0.0; 4]);
     rec.point(t, &pt, s, &vehicle);
     let n = (t_max / dt).ceil() as u64;
     for k in 0..n {
         let t1 = ((k + 1) as f64 * dt).min(t_max);
         let tau = t1 - t;
-        let sys = solver.system(s).clone();
+        let sys = plant.system(s).clone();
         let f = |tt: f64, xx: &[f64; NX], stats: &mut SolverStats| {
             let v = ev.wheel_inputs(tt, None, Side::After, stats);
             stats.rhs_evals += 1;
@@ -50,7 +56,7 @@ pub(crate) fn run(
             return Err(SolveError::NonFinite { t_s: t1 });
         }
         let v1 = ev.wheel_inputs(t1, None, Side::After, &mut stats);
-        let p1 = solver.point(s, &x1, &v1, &[0.0; 4]);
+        let p1 = plant.point(s, &x1, &v1, &[0.0; 4]);
         rec.interval(t, &pt, t1, tau, &p1, s, &vehicle);
         let mut s_new = s;
         for j in 0..4 {
@@ -78,16 +84,13 @@ pub(crate) fn run(
         t = t1;
         x = x1;
         v0 = v1;
-        pt = solver.point(s, &x, &v0, &[0.0; 4]);
+        pt = plant.point(s, &x, &v0, &[0.0; 4]);
         rec.point(t, &pt, s, &vehicle);
-        if stats.events as usize > solver.settings().max_events {
-            return Err(SolveError::TooManyEvents {
-                t_s: t,
-                max_events: solver.settings().max_events,
-            });
+        if stats.events as usize > max_events {
+            return Err(SolveError::TooManyEvents { t_s: t, max_events });
         }
     }
-    let mut r = rec.finish(t_max, &solver.static_wheel_loads_n());
+    let mut r = rec.finish(t_max, &plant.r_static);
     r.stats = stats;
     Ok(r)
 }

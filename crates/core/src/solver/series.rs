@@ -1,8 +1,10 @@
 //! Time series of one run sampled at a fixed step from the solver's dense output.
 
 use crate::model::{self, ContactState, NQ, NX, WheelParams};
-use crate::taylor::{MAX_NODES, Taylor};
 use crate::vehicle::Vehicle;
+
+use super::plant::Point;
+use super::taylor::{MAX_NODES, Taylor};
 
 /// Samples of one run at `t = k dt_s`, `k = 0, 1, ...` up to `t_max`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -77,7 +79,7 @@ impl TimeSeries {
     pub(crate) fn push(
         &mut self,
         t: f64,
-        p: &crate::solver::Point,
+        p: &Point,
         s: ContactState,
         v: &Vehicle,
         _wp: &WheelParams,

@@ -1,0 +1,770 @@
+//! The event-driven exponential integrator: the run loop of one run as a [`Run`] state.
+//!
+//! Between contact switches the model is `x' = A(s) x + B(s) u(t) + g` (see [`crate::model`]).
+//! Within a step of length `h` the road input `u` is replaced by its interpolating
+//! polynomial through `m` Gauss-Lobatto nodes; the step is then exact for that input:
+//!
+//! `x(t + h) = Φ x(t) + Σ_i W_i u(t + θ_i h) + g_h`,
+//!
+//! with `Φ = exp(A h)` and `W_i`, `g_h` read off one matrix exponential of the augmented
+//! matrix `[[A, B, 0..], [0, 0, I, ..], .., [0 ..]] h` per contact state (computed lazily,
+//! cached per [`Solver`]). There is no stability limit on `h`; it is set by accuracy alone
+//! (the interpolation error is `O(h^m)` in the road input).
+//!
+//! The integrator stops exactly at every kink of the road (start and end of a profile, for
+//! every wheel with its axle delay) and at `t_max`. After each step it checks every wheel: a
+//! sign change of `Rbar_j` (or a dip that a cubic Hermite model of `Rbar_j` predicts between
+//! the ends) is located on the Taylor expansion of the step ([`crate::taylor`]) to rounding,
+//! the step is cut there, the contact state flips, and integration restarts from the switch.
+//! `T_LC` is the sum of the located flight intervals.
+//!
+//! A run is a sequence of [`Run::cross_stop`] (at a road kink: right-hand limits, immediate
+//! switches) and [`Run::step`] (one step to the next stop or by `h`); a step either ends in a
+//! located switch ([`Run::locate_event`], [`Run::take_event`]) or is accepted
+//! ([`Run::accept_step`]).
+
+use crate::error::SolveError;
+use crate::metrics::{RunResult, SolverStats};
+use crate::model::{self, ContactState, LinearSystem, NQ, NU, NX};
+use crate::ride::RideRecorder;
+use crate::road::Side;
+
+use super::evaluate::{Evaluator, NodeInputs, poly_rate};
+use super::hermite::hermite_dips;
+use super::plant::{Plant, Point};
+use super::propagator::{Propagators, propagate};
+use super::recorder::{Recorder, mechanical_energy, peak_possible};
+use super::series::TimeSeries;
+use super::settings::{ContactModel, RunInput, Settings};
+use super::stops::{Stop, coincide_s, stops};
+use super::taylor::{MAX_NODES, Taylor};
+
+/// What one solver lends to a run of the exponential method.
+pub(crate) struct Parts<'a> {
+    /// The vehicle.
+    pub plant: &'a Plant,
+    /// The settings.
+    pub settings: &'a Settings,
+    /// The propagator cache.
+    pub props: &'a mut Propagators,
+    /// Largest `|λ|` of the in-contact state matrix [1/s].
+    pub spectral_radius_per_s: f64,
+    /// Whether the AVX2 build of the loop may be used.
+    pub allow_simd: bool,
+}
+
+/// Runs the exponential integrator with step `h` [s] and `nodes` interpolation nodes, on the
+/// AVX2 build of the loop where the CPU has it.
+///
+/// Both builds perform the same IEEE operations in the same order (Rust never contracts
+/// `a * b + c` into a fused multiply-add), so they give the same bits; only the width of
+/// the SIMD lanes differs. `tests/physics.rs` checks this.
+pub(crate) fn run(
+    parts: Parts<'_>,
+    run: &RunInput<'_>,
+    h: f64,
+    nodes: usize,
+) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    #[cfg(target_arch = "x86_64")]
+    if parts.allow_simd && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { run_avx2(parts, run, h, nodes) };
+    }
+    run_impl(parts, run, h, nodes)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2(
+    parts: Parts<'_>,
+    run: &RunInput<'_>,
+    h: f64,
+    nodes: usize,
+) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    run_impl(parts, run, h, nodes)
+}
+
+/// The run loop; every function it calls in the hot path is `#[inline(always)]` so that the
+/// AVX2 build above compiles all of it for AVX2.
+#[inline(always)]
+fn run_impl(
+    parts: Parts<'_>,
+    run: &RunInput<'_>,
+    h: f64,
+    nodes: usize,
+) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    let mut r = Run::new(parts, run, h, nodes);
+    while r.t < r.t_max {
+        if let Some(st) = r.stops.get(r.next_stop).copied()
+            && st.t_s <= r.t
+        {
+            r.next_stop += 1;
+            r.cross_stop(st);
+            continue;
+        }
+        if !r.step()? {
+            break;
+        }
+    }
+    r.finish()
+}
+
+/// The step `h` [s] refined for a run: halved until the Taylor dense output converges for
+/// the fastest mode and until `points_per_wavelength` steps cover the shortest wavelength.
+fn refined_step(
+    h: f64,
+    run: &RunInput<'_>,
+    settings: &Settings,
+    spectral_radius_per_s: f64,
+) -> f64 {
+    // The road input is interpolated within a step: keep at least `points_per_wavelength`
+    // steps per shortest wavelength, halving `h` (so that few step lengths, and so few
+    // propagators, occur across a sweep).
+    let lambda = run
+        .road
+        .left
+        .min_wavelength_m()
+        .min(run.road.right.min_wavelength_m());
+    let mut h = h;
+    // The dense output is a Taylor series: keep |λ h| <= 6 for the fastest mode so that it
+    // converges without cancellation (GAZ-66: 634 1/s, 8 ms steps stay).
+    while h * spectral_radius_per_s > 6.0 && h > 1e-6 {
+        h *= 0.5;
+    }
+    if lambda.is_finite() {
+        let need = lambda / (run.speed_m_s * settings.points_per_wavelength);
+        while h > need && h > 1e-6 {
+            h *= 0.5;
+        }
+    }
+    h
+}
+
+/// The step in progress: where it ends and what it lands on.
+#[derive(Clone, Copy)]
+struct Target {
+    /// Step length [s].
+    tau: f64,
+    /// Whether the step ends exactly at the next stop (or `t_max`).
+    lands: bool,
+    /// Time of the next stop, or `t_max` [s].
+    t_stop: f64,
+    /// The next stop, `None` for `t_max`.
+    stop: Option<Stop>,
+    /// Distance within which instants near `t_stop` coincide [s].
+    near: f64,
+}
+
+/// A located switch inside a step: at `θ`, of the wheels in `mask`, with the time
+/// uncertainty per wheel [s].
+struct Switch {
+    theta: f64,
+    mask: u8,
+    residual: [f64; 4],
+}
+
+/// The state of one run of the exponential method.
+struct Run<'a> {
+    plant: &'a Plant,
+    props: &'a mut Propagators,
+    ev: Evaluator<'a>,
+    stops: Vec<Stop>,
+    next_stop: usize,
+    theta: [f64; MAX_NODES],
+    vinv: [[f64; MAX_NODES]; MAX_NODES],
+    h: f64,
+    nodes: usize,
+    /// The always-in-contact model.
+    always: bool,
+    t_max: f64,
+    /// Event limit of the run: the setting plus two switches per wheel and kink.
+    max_events: usize,
+    t: f64,
+    x: [f64; NX],
+    /// Contact state of the dynamics.
+    s: ContactState,
+    /// Sign state of `Rbar_j` (equal to `s` in the unilateral model; in the always-in-contact
+    /// model `s` stays all-in-contact).
+    c: ContactState,
+    /// Wheel inputs at the start of the step: v_j [N].
+    v_start: [f64; 4],
+    /// Wheels whose Rbar may have a transient (start or kink).
+    fresh: u8,
+    /// Wheels that switched at the start of the step.
+    just_switched: u8,
+    pt: Point,
+    rec: Recorder,
+    series: Option<TimeSeries>,
+    tay: Box<Taylor>,
+    stats: SolverStats,
+}
+
+impl<'a> Run<'a> {
+    /// The run at `t = 0` (or where the first profile starts), its first point recorded.
+    #[inline(always)]
+    fn new(parts: Parts<'a>, run: &RunInput<'a>, h: f64, nodes: usize) -> Self {
+        let Parts {
+            plant,
+            settings,
+            props,
+            spectral_radius_per_s,
+            ..
+        } = parts;
+        let mut stats = SolverStats::default();
+        let h = refined_step(h, run, settings, spectral_radius_per_s);
+        let always = settings.contact == ContactModel::Always;
+        let stops = stops(&plant.vehicle, settings.ride, run);
+        let ev = Evaluator::new(plant, run);
+        let t_max = run.t_max_s;
+        let mut t = 0.0;
+        let x = plant.x0;
+        let s = ContactState::ALL;
+        let ride_rows: [[f64; NX]; 3] =
+            std::array::from_fn(|k| plant.system(ContactState(0)).a[NQ + k]);
+        let mut rec = Recorder::new(
+            settings.energy_audit,
+            plant.r_static,
+            settings.ride.map(|r| RideRecorder::new(r, h, ride_rows)),
+            settings.ride.and_then(|r| r.window),
+            always,
+        );
+        if let Some(e) = rec.energy.as_mut() {
+            let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);
+            let (ke, pe) = mechanical_energy(&plant.vehicle, &x, s, &z_road, &plant.wp);
+            e.kinetic_change_j = -ke;
+            e.potential_change_j = -pe;
+        }
+        let mut series = settings.series_dt_s.map(|dt| TimeSeries::new(dt, t_max));
+        let v_start = ev.wheel_inputs(t, None, Side::After, &mut stats);
+        let pt = plant.point(s, &x, &v_start, &[0.0; 4]);
+        rec.point(t, &pt, s, &plant.vehicle);
+        if let Some(ts) = series.as_mut() {
+            ts.push(t, &pt, s, &plant.vehicle, &plant.wp);
+        }
+        // A vehicle at rest on a road that is still flat under every wheel stays at rest
+        // (MODEL.md 10): jump to where the first profile starts.
+        if series.is_none() {
+            let da = plant.vehicle.wheelbase_m();
+            let quiet = (0..4)
+                .map(|j| {
+                    (run.road.track(j).zero_before_m() + if j < 2 { 0.0 } else { da })
+                        / run.speed_m_s
+                })
+                .fold(f64::INFINITY, f64::min);
+            if quiet > 0.0 {
+                t = quiet.min(t_max);
+            }
+        }
+        // Every kink may legitimately switch every wheel twice.
+        let max_events = settings.max_events + 8 * stops.len();
+        Self {
+            plant,
+            theta: props.theta,
+            vinv: props.vinv,
+            props,
+            ev,
+            stops,
+            next_stop: 0,
+            h,
+            nodes,
+            always,
+            t_max,
+            max_events,
+            t,
+            x,
+            s,
+            c: ContactState::ALL,
+            v_start,
+            fresh: 0b1111,
+            just_switched: 0,
+            pt,
+            rec,
+            series,
+            tay: Taylor::boxed(),
+            stats,
+        }
+    }
+
+    /// Past the kink `st` at `t`: right-hand limits of the road, immediate switches.
+    #[inline(always)]
+    fn cross_stop(&mut self, st: Stop) {
+        let (plant, t, x) = (self.plant, self.t, self.x);
+        let c = self.c;
+        self.v_start =
+            self.ev
+                .wheel_inputs(t, Some((st.mask, st.x_m)), Side::After, &mut self.stats);
+        let pt = plant.point(self.s, &x, &self.v_start, &[0.0; 4]);
+        let mut c_new = c;
+        for j in 0..4 {
+            let violated = if c.touches(j) {
+                pt.rbar[j] < 0.0
+            } else {
+                pt.rbar[j] >= 0.0
+            };
+            if violated {
+                c_new = c_new.flipped(j);
+                let delta = self.ev.road_at(t, j, None, Side::After).0
+                    - model::tyre_points(&plant.vehicle, &x[..NQ])[j];
+                let delta = if self.always { 0.0 } else { delta };
+                self.rec.event(t, j, c.touches(j), delta, 0.0, &plant.wp);
+                self.stats.events += 1;
+                self.just_switched |= 1 << j;
+            }
+        }
+        self.c = c_new;
+        self.s = if self.always {
+            ContactState::ALL
+        } else {
+            c_new
+        };
+        self.pt = plant.point(self.s, &x, &self.v_start, &[0.0; 4]);
+        self.rec.point(t, &self.pt, self.s, &plant.vehicle);
+        self.fresh = st.mask | 0b1111;
+    }
+
+    /// Where the next step ends; `None` when a stop lies within rounding of `t` (the run
+    /// then moves onto it).
+    #[inline(always)]
+    fn target(&mut self) -> Option<Target> {
+        let (t_stop, stop) = match self.stops.get(self.next_stop) {
+            Some(st) => (st.t_s, Some(*st)),
+            None => (self.t_max, None),
+        };
+        let remaining = t_stop - self.t;
+        let near = coincide_s(t_stop);
+        if remaining < near && stop.is_some() {
+            // A stop within rounding of where the last step or event ended (e.g. a wheel's
+            // second kink a few ulps after its first): move onto it; the state changes by
+            // O(1e-12 s) there.
+            self.t = t_stop;
+            return None;
+        }
+        // A step whose end would fall within rounding of the stop (a kink `k h` after
+        // another one, on either side of `t + h`) ends exactly at it, with the exact,
+        // before-the-kink road input at its last node. When the step length differs from
+        // `h` by rounding only, the cached propagator of `h` serves (an `O(1e-12 s)`
+        // change of the step, far below its accuracy).
+        let h = self.h;
+        let lands = remaining <= h + near;
+        let tau = if !lands || (remaining - h).abs() <= near {
+            h
+        } else {
+            remaining
+        };
+        Some(Target {
+            tau,
+            lands,
+            t_stop,
+            stop,
+            near,
+        })
+    }
+
+    /// Builds the Taylor expansion of the step from `x` unless `have` says it is built.
+    #[inline(always)]
+    fn ensure_taylor(
+        &mut self,
+        alpha: &[[f64; NU]; MAX_NODES],
+        tau: f64,
+        have: &mut bool,
+    ) -> Result<(), SolveError> {
+        if !*have {
+            let sys = self.plant.system(self.s);
+            build_taylor(
+                sys,
+                &self.x,
+                alpha,
+                self.nodes,
+                tau,
+                &mut self.tay,
+                &mut self.stats,
+            )?;
+            *have = true;
+        }
+        Ok(())
+    }
+
+    /// One step from `t`; `false` when the run has reached `t_max`.
+    #[inline(always)]
+    fn step(&mut self) -> Result<bool, SolveError> {
+        let Some(tg) = self.target() else {
+            return Ok(true);
+        };
+        let (plant, t, nodes, tau) = (self.plant, self.t, self.nodes, tg.tau);
+        // Road inputs at the nodes.
+        let end = if tg.lands {
+            (tg.stop.map(|st| (st.mask, st.x_m)), Side::Before)
+        } else {
+            (None, Side::After)
+        };
+        let inp = NodeInputs::new(
+            &self.ev,
+            &self.theta,
+            &self.vinv,
+            nodes,
+            t,
+            tau,
+            self.v_start,
+            end,
+            &mut self.stats,
+        );
+        let mut have_taylor = false;
+        let x_end = if tau == self.h {
+            let p = self
+                .props
+                .get(plant, self.s, self.h, nodes, &mut self.stats);
+            propagate(p, &self.x, &inp.un, nodes)
+        } else {
+            self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
+            self.tay.eval(1.0)
+        };
+        self.stats.steps += 1;
+        let vdot_start = poly_rate(&inp.vpoly, nodes, 0.0, tau);
+        let vdot_end = poly_rate(&inp.vpoly, nodes, 1.0, tau);
+        let pt_end = plant.point(self.s, &x_end, &inp.v_end, &vdot_end);
+        self.stats.rhs_evals += 1;
+        if !pt_end.x.iter().all(|v| v.is_finite()) {
+            return Err(SolveError::NonFinite { t_s: t + tau });
+        }
+        // Start-point rates with this step's input polynomial.
+        let rbar_dot_start = plant.rbar_rate(&self.pt.dx, &vdot_start);
+        let check = self.wheels_to_check(&pt_end, &rbar_dot_start, tau);
+        if check != 0 {
+            self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
+            if let Some(sw) = self.locate_event(check, &inp, tau) {
+                self.take_event(&tg, &inp, sw, rbar_dot_start)?;
+                return Ok(true);
+            }
+        }
+        self.accept_step(&tg, &inp, &pt_end, rbar_dot_start, have_taylor)?;
+        Ok(!(tg.lands && tg.stop.is_none()))
+    }
+
+    /// The wheels whose step needs the dense check: a violated end, a fresh start, or a dip
+    /// towards zero that the cubic Hermite model of `Rbar_j` predicts, bit j.
+    #[inline(always)]
+    fn wheels_to_check(&self, pt_end: &Point, rbar_dot_start: &[f64; 4], tau: f64) -> u8 {
+        let (c, pt) = (self.c, &self.pt);
+        let mut check = 0u8;
+        for j in 0..4 {
+            let sign = if c.touches(j) { 1.0 } else { -1.0 };
+            let g1 = sign * pt_end.rbar[j];
+            let violated = if c.touches(j) {
+                pt_end.rbar[j] < 0.0
+            } else {
+                pt_end.rbar[j] >= 0.0
+            };
+            let switched = self.just_switched & (1 << j) != 0;
+            let d0 = sign * rbar_dot_start[j] * tau;
+            // Right after a switch `g0` is zero by construction: what matters there is
+            // that `g` leaves zero in the consistent direction and does not come back.
+            let suspicious = self.fresh & (1 << j) != 0
+                || (switched && d0 <= 0.0)
+                || hermite_dips(
+                    (sign * pt.rbar[j]).max(0.0),
+                    d0,
+                    g1,
+                    sign * pt_end.rbar_dot[j] * tau,
+                    if switched { 0.0 } else { 0.25 },
+                );
+            if violated || suspicious {
+                check |= 1 << j;
+            }
+        }
+        check
+    }
+
+    /// The first switch inside the step among the wheels in `check`, located on the Taylor
+    /// expansion (built) to rounding.
+    #[inline(always)]
+    fn locate_event(&self, check: u8, inp: &NodeInputs, tau: f64) -> Option<Switch> {
+        let (c, tay, nodes) = (self.c, &*self.tay, self.nodes);
+        let mut first = f64::INFINITY;
+        let mut roots = [f64::INFINITY; 4];
+        let mut residual = [0.0; 4];
+        for j in 0..4 {
+            if check & (1 << j) == 0 {
+                continue;
+            }
+            let mut p = self.plant.rbar_poly(tay, j, &inp.vpoly[j][..nodes]);
+            if !c.touches(j) {
+                // Airborne: violation is Rbar >= 0, i.e. -Rbar <= 0. Shift by the
+                // smallest amount so that `first_negative` catches Rbar = 0 exactly.
+                for c in p.c.iter_mut().take(p.len) {
+                    *c = -*c;
+                }
+                p.c[0] -= f64::MIN_POSITIVE;
+            }
+            let start_bad = self.just_switched & (1 << j) == 0 && p.eval(0.0) < 0.0;
+            let root = if start_bad {
+                Some(0.0)
+            } else {
+                p.first_negative(0.0, 8)
+            };
+            if let Some(r) = root {
+                roots[j] = r;
+                first = first.min(r);
+                // Time uncertainty of the located root: |Rbar| / |dRbar/dt| there.
+                let (val, der) = p.eval2(r);
+                residual[j] = if der != 0.0 {
+                    (val / der).abs() * tau
+                } else {
+                    0.0
+                };
+            }
+        }
+        if !first.is_finite() {
+            return None;
+        }
+        let mut mask = 0u8;
+        for j in 0..4 {
+            if roots[j] <= first + 1e-12 {
+                mask |= 1 << j;
+                residual[j] += (roots[j] - first) * tau;
+            }
+        }
+        Some(Switch {
+            theta: first,
+            mask,
+            residual,
+        })
+    }
+
+    /// Cuts the step at the switch `sw`, records the interval up to it and flips the
+    /// switching wheels; integration restarts there.
+    #[inline(always)]
+    fn take_event(
+        &mut self,
+        tg: &Target,
+        inp: &NodeInputs,
+        sw: Switch,
+        rbar_dot_start: [f64; 4],
+    ) -> Result<(), SolveError> {
+        let (plant, t, nodes, tau) = (self.plant, self.t, self.nodes, tg.tau);
+        let (s, c) = (self.s, self.c);
+        let Switch {
+            theta: theta_e,
+            mask,
+            residual,
+        } = sw;
+        let tay = &*self.tay;
+        let x_e = tay.eval(theta_e);
+        let t_e = t + theta_e * tau;
+        // A switch within rounding of the stop this step lands on happens at the stop,
+        // with the road's exact limit before its kinks; the stop then follows at once.
+        let (t_e, v_e) = if tg.lands && tg.t_stop - t_e <= tg.near {
+            let exact = tg.stop.map(|st| (st.mask, st.x_m));
+            (
+                tg.t_stop,
+                self.ev
+                    .wheel_inputs(tg.t_stop, exact, Side::Before, &mut self.stats),
+            )
+        } else {
+            (
+                t_e,
+                self.ev
+                    .wheel_inputs(t_e, None, Side::After, &mut self.stats),
+            )
+        };
+        let vdot_e = poly_rate(&inp.vpoly, nodes, theta_e, tau);
+        let pt_e = plant.point(s, &x_e, &v_e, &vdot_e);
+        let p0 = Point {
+            rbar_dot: rbar_dot_start,
+            ..self.pt
+        };
+        self.rec
+            .interval(t, &p0, t_e, theta_e * tau, &pt_e, s, &plant.vehicle);
+        self.rec.track_peaks(
+            plant,
+            tay,
+            s,
+            &self.pt,
+            &pt_e,
+            theta_e,
+            &inp.vpoly,
+            nodes,
+            (t, t_e),
+        );
+        if self.rec.energy.is_some() {
+            self.rec.energy_segment(
+                tay,
+                theta_e,
+                &inp.vpoly,
+                nodes,
+                &plant.vehicle,
+                &plant.wp,
+                s,
+                &self.ev,
+                t,
+            );
+        }
+        if let Some(ts) = self.series.as_mut() {
+            ts.fill(
+                t,
+                tau,
+                t_e,
+                tay,
+                s,
+                &plant.vehicle,
+                &plant.wp,
+                &inp.vpoly,
+                nodes,
+            );
+        }
+        let mut c_new = c;
+        for j in 0..4 {
+            if mask & (1 << j) != 0 {
+                c_new = c_new.flipped(j);
+                let delta = self.ev.road_at(t_e, j, None, Side::After).0
+                    - model::tyre_points(&plant.vehicle, &x_e[..NQ])[j];
+                let delta = if self.always { 0.0 } else { delta };
+                self.rec
+                    .event(t_e, j, c.touches(j), delta, residual[j], &plant.wp);
+                self.stats.events += 1;
+            }
+        }
+        if self.stats.events as usize > self.max_events {
+            return Err(SolveError::TooManyEvents {
+                t_s: t_e,
+                max_events: self.max_events,
+            });
+        }
+        self.c = c_new;
+        self.s = if self.always {
+            ContactState::ALL
+        } else {
+            c_new
+        };
+        self.t = t_e;
+        self.x = x_e;
+        self.v_start = v_e;
+        self.pt = plant.point(self.s, &self.x, &self.v_start, &vdot_e);
+        self.rec.point(self.t, &self.pt, self.s, &plant.vehicle);
+        self.just_switched = mask;
+        self.fresh = 0;
+        Ok(())
+    }
+
+    /// Accepts the step without a switch: records its interval and end point, refines peaks
+    /// where they could exceed the recorded ones, and feeds the energy audit and the series.
+    #[inline(always)]
+    fn accept_step(
+        &mut self,
+        tg: &Target,
+        inp: &NodeInputs,
+        pt_end: &Point,
+        rbar_dot_start: [f64; 4],
+        mut have_taylor: bool,
+    ) -> Result<(), SolveError> {
+        let (plant, t, nodes, tau, s) = (self.plant, self.t, self.nodes, tg.tau, self.s);
+        let t_new = if tg.lands { tg.t_stop } else { t + tau };
+        let p0 = Point {
+            rbar_dot: rbar_dot_start,
+            ..self.pt
+        };
+        self.rec
+            .interval(t, &p0, t_new, tau, pt_end, s, &plant.vehicle);
+        self.rec.point(t_new, pt_end, s, &plant.vehicle);
+        let refine = have_taylor || {
+            peak_possible(
+                &self.rec,
+                s,
+                &self.pt,
+                pt_end,
+                &rbar_dot_start,
+                tau,
+                (t, t_new),
+            )
+        };
+        if refine {
+            self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
+            self.rec.track_peaks(
+                plant,
+                &self.tay,
+                s,
+                &self.pt,
+                pt_end,
+                1.0,
+                &inp.vpoly,
+                nodes,
+                (t, t_new),
+            );
+        }
+        if self.rec.energy.is_some() || self.series.is_some() {
+            self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
+            let tay = &*self.tay;
+            if self.rec.energy.is_some() {
+                self.rec.energy_segment(
+                    tay,
+                    1.0,
+                    &inp.vpoly,
+                    nodes,
+                    &plant.vehicle,
+                    &plant.wp,
+                    s,
+                    &self.ev,
+                    t,
+                );
+            }
+            if let Some(ts) = self.series.as_mut() {
+                ts.fill(
+                    t,
+                    tau,
+                    t_new,
+                    tay,
+                    s,
+                    &plant.vehicle,
+                    &plant.wp,
+                    &inp.vpoly,
+                    nodes,
+                );
+            }
+        }
+        self.t = t_new;
+        self.x = pt_end.x;
+        self.pt = *pt_end;
+        self.just_switched = 0;
+        self.fresh = 0;
+        self.v_start = inp.v_end;
+        Ok(())
+    }
+
+    /// The result of the run: the recorder's metrics, the energy balance at `t_max` and the
+    /// statistics.
+    fn finish(self) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+        let plant = self.plant;
+        let mut result = self.rec.finish(self.t_max, &plant.r_static);
+        if let Some(e) = result.energy.as_mut() {
+            let z_road: [f64; 4] =
+                std::array::from_fn(|j| self.ev.road_at(self.t_max, j, None, Side::Before).0);
+            let (ke, pe) = mechanical_energy(&plant.vehicle, &self.x, self.s, &z_road, &plant.wp);
+            e.kinetic_change_j += ke;
+            e.potential_change_j += pe;
+        }
+        result.stats = self.stats;
+        if !result.is_finite() {
+            return Err(SolveError::NonFinite { t_s: self.t_max });
+        }
+        Ok((result, self.series))
+    }
+}
+
+/// Expands the step of length `tau` from `x` into `out`.
+fn build_taylor(
+    sys: &LinearSystem,
+    x: &[f64; NX],
+    alpha: &[[f64; NU]; MAX_NODES],
+    nodes: usize,
+    tau: f64,
+    out: &mut Taylor,
+    stats: &mut SolverStats,
+) -> Result<(), SolveError> {
+    if !out.build(sys, x, alpha, nodes, tau) {
+        return Err(SolveError::Setup {
+            state: 0,
+            reason: "the Taylor series of a step did not converge; use a smaller step_s",
+        });
+    }
+    stats.rhs_evals += out.len as u64;
+    Ok(())
+}

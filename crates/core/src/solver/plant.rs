@@ -1,0 +1,106 @@
+//! The vehicle as the integrators see it: its linear system per contact state, the static
+//! start, and the state, derivative and tyre test quantities `Rbar_j` at one instant.
+
+use crate::model::{ContactState, LinearSystem, NQ, NX, WheelParams, axle_inputs};
+use crate::statics;
+use crate::vehicle::Vehicle;
+
+use super::taylor::{Poly, Taylor};
+
+/// State and derived quantities at one instant.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Point {
+    /// State `x = (q, q')`.
+    pub x: [f64; NX],
+    /// `x'`.
+    pub dx: [f64; NX],
+    /// `Rbar_j` [N].
+    pub rbar: [f64; 4],
+    /// `d Rbar_j / dt` [N/s].
+    pub rbar_dot: [f64; 4],
+}
+
+/// One vehicle prepared for integration.
+pub(crate) struct Plant {
+    /// The vehicle.
+    pub vehicle: Vehicle,
+    /// Per-wheel tyre and suspension parameters.
+    pub wp: WheelParams,
+    /// Static equilibrium, the initial state.
+    pub x0: [f64; NX],
+    /// Static reactions `R_Dj,static` [N].
+    pub r_static: [f64; 4],
+    /// `A(s)`, `B(s)`, `g` of all 16 contact states.
+    systems: Box<[LinearSystem; 16]>,
+}
+
+impl Plant {
+    /// Prepares a (validated) vehicle.
+    pub fn new(vehicle: &Vehicle) -> Self {
+        Self {
+            vehicle: *vehicle,
+            wp: WheelParams::of(vehicle),
+            x0: statics::initial_state(vehicle),
+            r_static: statics::static_wheel_loads(vehicle),
+            systems: Box::new(std::array::from_fn(|bits| {
+                LinearSystem::new(vehicle, ContactState(bits as u8))
+            })),
+        }
+    }
+
+    /// The linear system of contact state `s`.
+    pub fn system(&self, s: ContactState) -> &LinearSystem {
+        &self.systems[s.0 as usize]
+    }
+
+    /// State, derivative and tyre quantities at a point.
+    pub fn point(&self, s: ContactState, x: &[f64; NX], v: &[f64; 4], vdot: &[f64; 4]) -> Point {
+        let u = axle_inputs(v);
+        let dx = self.system(s).derivative(x, &u);
+        let rbar = self.rbar(x, v);
+        let rbar_dot = self.rbar_rate(&dx, vdot);
+        Point {
+            x: *x,
+            dx,
+            rbar,
+            rbar_dot,
+        }
+    }
+
+    /// `Rbar_j = v_j - (k_L z_j' + c_L z_j'')`.
+    pub fn rbar(&self, x: &[f64; NX], v: &[f64; 4]) -> [f64; 4] {
+        let b = self.vehicle.b;
+        let zt = [
+            x[3] + b * x[4],
+            x[3] - b * x[4],
+            x[5] + b * x[6],
+            x[5] - b * x[6],
+        ];
+        let vt = [
+            x[10] + b * x[11],
+            x[10] - b * x[11],
+            x[12] + b * x[13],
+            x[12] - b * x[13],
+        ];
+        std::array::from_fn(|j| v[j] - (self.wp.k_l[j] * zt[j] + self.wp.c_l[j] * vt[j]))
+    }
+
+    pub fn rbar_rate(&self, dx: &[f64; NX], vdot: &[f64; 4]) -> [f64; 4] {
+        self.rbar(dx, vdot)
+    }
+
+    /// θ-polynomial of `Rbar_j` over a step.
+    pub fn rbar_poly(&self, tay: &Taylor, j: usize, vpoly: &[f64]) -> Poly {
+        let b = self.vehicle.b;
+        let sgn = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let (iz, ipsi) = if j < 2 { (3, 4) } else { (5, 6) };
+        let (k, c) = (self.wp.k_l[j], self.wp.c_l[j]);
+        let w = [
+            (iz, k),
+            (ipsi, k * sgn * b),
+            (NQ + iz, c),
+            (NQ + ipsi, c * sgn * b),
+        ];
+        tay.scalar(&w, vpoly)
+    }
+}

@@ -1,0 +1,392 @@
+//! The recorder of a run's metrics: peaks and strokes at points and inside intervals (from
+//! cubic Hermite models and, where they could matter, the dense output), flights from the
+//! located events, the tyre-load and ride recorders, and the energy audit.
+
+use crate::metrics::{ContactEvent, EnergyAudit, RunResult, SolverStats};
+use crate::model::{self, ContactState, NQ, NX, WheelParams};
+use crate::ride::{RideRecorder, TyreLoadRecorder};
+use crate::road::Side;
+use crate::vehicle::Vehicle;
+
+use super::evaluate::Evaluator;
+use super::hermite::hermite_extrema;
+use super::plant::{Plant, Point};
+use super::taylor::{MAX_NODES, Taylor};
+
+/// One flight of a wheel: lift-off at `t0`, touch-down at `t1` (or the end of the run).
+#[derive(Debug, Clone, Copy)]
+struct Flight {
+    t0: f64,
+    u0: f64,
+    t1: f64,
+    u1: f64,
+    /// Whether it ended with a touch-down (else at `t_max`).
+    closed: bool,
+}
+
+/// Accumulates the metrics of a run from points, intervals and events.
+pub(crate) struct Recorder {
+    pub wheels: [crate::metrics::WheelMetrics; 4],
+    /// Start time and location uncertainty of the flight in progress, per wheel.
+    flight_start: [Option<(f64, f64)>; 4],
+    accel_sq_integral: f64,
+    pub body: crate::metrics::BodyMetrics,
+    pub energy: Option<EnergyAudit>,
+    events: Vec<ContactEvent>,
+    flights: [Vec<Flight>; 4],
+    pub tyre: TyreLoadRecorder,
+    ride: Option<RideRecorder>,
+    /// The always-in-contact model: `R_Dj = Rbar_j`, never clipped at zero.
+    bilateral: bool,
+}
+
+impl Recorder {
+    /// An empty record; `audit` switches on the energy audit.
+    pub fn new(
+        audit: bool,
+        r_static: [f64; 4],
+        ride: Option<RideRecorder>,
+        window: Option<(f64, f64, u32)>,
+        bilateral: bool,
+    ) -> Self {
+        let mut wheels = [crate::metrics::WheelMetrics::default(); 4];
+        for w in &mut wheels {
+            w.stroke_max_m = f64::NEG_INFINITY;
+            w.stroke_min_m = f64::INFINITY;
+        }
+        Self {
+            wheels,
+            flight_start: [None; 4],
+            accel_sq_integral: 0.0,
+            body: Default::default(),
+            energy: audit.then(EnergyAudit::default),
+            events: Vec::new(),
+            flights: Default::default(),
+            tyre: TyreLoadRecorder::new(r_static, window, bilateral),
+            ride,
+            bilateral,
+        }
+    }
+
+    /// A value `r` [N] of the road reaction of wheel `j` inside `[t0, t1]` [s].
+    pub fn r_peak(&mut self, j: usize, r: f64, t0: f64, t1: f64) {
+        if r > self.wheels[j].r_max_n {
+            self.wheels[j].r_max_n = r;
+        }
+        self.tyre.peak(j, r, t0, t1);
+    }
+
+    /// The metrics at one instant.
+    pub fn point(&mut self, t: f64, p: &Point, s: ContactState, v: &Vehicle) {
+        for j in 0..4 {
+            if s.touches(j) {
+                let r = if self.bilateral {
+                    p.rbar[j]
+                } else {
+                    p.rbar[j].max(0.0)
+                };
+                self.r_peak(j, r, t, t);
+            }
+        }
+        let st = model::strokes(v, &p.x[..NQ]);
+        for j in 0..4 {
+            let w = &mut self.wheels[j];
+            w.stroke_max_m = w.stroke_max_m.max(st[j]);
+            w.stroke_min_m = w.stroke_min_m.min(st[j]);
+        }
+        let b = &mut self.body;
+        b.accel_peak_m_per_s2 = b.accel_peak_m_per_s2.max(p.dx[NQ].abs());
+        b.pitch_peak_rad = b.pitch_peak_rad.max(p.x[1].abs());
+        b.roll_peak_rad = b.roll_peak_rad.max(p.x[2].abs());
+    }
+
+    /// Contributions of the interval `[t0, t1]` with end points `p0`, `p1`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn interval(
+        &mut self,
+        t0: f64,
+        p0: &Point,
+        t1: f64,
+        tau: f64,
+        p1: &Point,
+        s: ContactState,
+        v: &Vehicle,
+    ) {
+        let dt = t1 - t0;
+        let touches = std::array::from_fn(|j| s.touches(j));
+        self.tyre.interval(
+            t0,
+            t1,
+            tau,
+            &p0.rbar,
+            &p0.rbar_dot,
+            &p1.rbar,
+            &p1.rbar_dot,
+            touches,
+        );
+        if let Some(r) = self.ride.as_mut() {
+            r.interval(t0, t1, tau, &p0.dx, &p1.dx);
+        }
+        let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
+        self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
+        // Interior extrema of slow quantities from cubic Hermite models.
+        let st0 = model::strokes(v, &p0.x[..NQ]);
+        let st1 = model::strokes(v, &p1.x[..NQ]);
+        let sr0 = model::strokes(v, &p0.x[NQ..]);
+        let sr1 = model::strokes(v, &p1.x[NQ..]);
+        for j in 0..4 {
+            let (lo, hi) = hermite_extrema(st0[j], sr0[j] * dt, st1[j], sr1[j] * dt);
+            let w = &mut self.wheels[j];
+            w.stroke_max_m = w.stroke_max_m.max(hi);
+            w.stroke_min_m = w.stroke_min_m.min(lo);
+        }
+        for (k, slot) in [(1usize, 0usize), (2, 1)] {
+            let (lo, hi) = hermite_extrema(p0.x[k], p0.x[NQ + k] * dt, p1.x[k], p1.x[NQ + k] * dt);
+            let peak = lo.abs().max(hi.abs());
+            if slot == 0 {
+                self.body.pitch_peak_rad = self.body.pitch_peak_rad.max(peak);
+            } else {
+                self.body.roll_peak_rad = self.body.roll_peak_rad.max(peak);
+            }
+        }
+    }
+
+    /// A contact switch of wheel `j` at `t`; `delta_m` is the tyre deflection `z_D - z_j'`.
+    pub fn event(
+        &mut self,
+        t: f64,
+        j: usize,
+        lift_off: bool,
+        delta_m: f64,
+        uncertainty_s: f64,
+        wp: &WheelParams,
+    ) {
+        if lift_off {
+            self.flight_start[j] = Some((t, uncertainty_s));
+        } else if let Some((t0, u0)) = self.flight_start[j].take() {
+            self.flights[j].push(Flight {
+                t0,
+                u0,
+                t1: t,
+                u1: uncertainty_s,
+                closed: true,
+            });
+        }
+        if let Some(e) = self.energy.as_mut() {
+            // Tyre spring energy: released when the wheel leaves, taken up when it lands.
+            let pe = 0.5 * wp.k_l[j] * delta_m * delta_m;
+            e.switch_release_j += if lift_off { pe } else { -pe };
+        }
+    }
+
+    /// The metrics of the run that ends at `t_max` [s].
+    pub fn finish(mut self, t_max: f64, r_static: &[f64; 4]) -> RunResult {
+        let mut spans: [Vec<(f64, f64)>; 4] = Default::default();
+        for j in 0..4 {
+            if let Some((t0, u0)) = self.flight_start[j].take() {
+                self.flights[j].push(Flight {
+                    t0,
+                    u0,
+                    t1: t_max,
+                    u1: 0.0,
+                    closed: false,
+                });
+            }
+            // A flight of zero length (the wheel lifts and lands at one instant, e.g. a
+            // switch located at a road kink that the kink reverses) is no lift-off, and a
+            // contact of zero length does not end a flight.
+            let mut merged: Vec<Flight> = Vec::new();
+            for f in self.flights[j].drain(..) {
+                if f.t1 <= f.t0 && f.closed {
+                    continue;
+                }
+                match merged.last_mut() {
+                    Some(last) if last.t1 >= f.t0 => {
+                        last.t1 = f.t1;
+                        last.u1 = f.u1;
+                        last.closed = f.closed;
+                    }
+                    _ => merged.push(f),
+                }
+            }
+            let w = &mut self.wheels[j];
+            w.lift_offs = merged.len() as u32;
+            w.first_lift_off_s = merged.first().map(|f| f.t0);
+            w.t_lc_s = merged.iter().fold(0.0, |acc, f| acc + (f.t1 - f.t0));
+            w.longest_flight_s = merged.iter().map(|f| f.t1 - f.t0).fold(0.0, f64::max);
+            w.static_load_n = r_static[j];
+            w.peak_load_ratio = w.r_max_n / r_static[j];
+            for f in &merged {
+                self.events.push(ContactEvent {
+                    t_s: f.t0,
+                    wheel: j,
+                    lift_off: true,
+                    uncertainty_s: f.u0,
+                });
+                if f.closed {
+                    self.events.push(ContactEvent {
+                        t_s: f.t1,
+                        wheel: j,
+                        lift_off: false,
+                        uncertainty_s: f.u1,
+                    });
+                }
+            }
+            spans[j] = merged.iter().map(|f| (f.t0, f.t1)).collect();
+        }
+        self.events
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
+        self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
+        let t_lc = self.wheels.map(|w| w.t_lc_s);
+        let tyre = self.tyre.finish(t_max, &t_lc, &spans);
+        for (w, t) in self.wheels.iter_mut().zip(&tyre) {
+            w.dynamic_load_coefficient = t.dyn_load_rms_n / w.static_load_n;
+        }
+        RunResult {
+            tyre,
+            ride: self.ride.as_ref().map(|r| r.finish(t_max)),
+            wheels: self.wheels,
+            body: self.body,
+            stats: SolverStats::default(),
+            energy: self.energy,
+            events: self.events,
+        }
+    }
+
+    /// Refines the peak reaction force inside a step from its Taylor expansion.
+    #[allow(clippy::too_many_arguments)]
+    pub fn track_peaks(
+        &mut self,
+        plant: &Plant,
+        tay: &Taylor,
+        s: ContactState,
+        p0: &Point,
+        p1: &Point,
+        theta_end: f64,
+        vpoly: &[[f64; MAX_NODES]; 4],
+        nodes: usize,
+        (t0, t1): (f64, f64),
+    ) {
+        for j in 0..4 {
+            if !s.touches(j) {
+                continue;
+            }
+            if p0.rbar_dot[j] > 0.0 && p1.rbar_dot[j] < 0.0 {
+                let p = plant.rbar_poly(tay, j, &vpoly[j][..nodes]);
+                // Guess from the linear zero of the rate.
+                let g = theta_end * p0.rbar_dot[j] / (p0.rbar_dot[j] - p1.rbar_dot[j]);
+                if let Some(m) = p.stationary_max(g) {
+                    self.r_peak(j, m, t0, t1);
+                }
+            }
+        }
+    }
+
+    /// Integrates the power terms over `[t, t + θ_end τ]` with 8-point Gauss-Legendre on the
+    /// dense output.
+    #[allow(clippy::too_many_arguments)]
+    pub fn energy_segment(
+        &mut self,
+        tay: &Taylor,
+        theta_end: f64,
+        vpoly: &[[f64; MAX_NODES]; 4],
+        nodes: usize,
+        v: &Vehicle,
+        wp: &WheelParams,
+        s: ContactState,
+        ev: &Evaluator<'_>,
+        t0: f64,
+    ) {
+        let _ = v;
+        const GL_X: [f64; 4] = [
+            0.1834346424956498,
+            0.525532409916329,
+            0.7966664774136267,
+            0.9602898564975363,
+        ];
+        const GL_W: [f64; 4] = [
+            0.362683783378362,
+            0.3137066458778873,
+            0.2223810344533745,
+            0.1012285362903763,
+        ];
+        let len = theta_end * tay.tau;
+        let e = self.energy.as_mut().expect("audit on");
+        for (xi, wi) in GL_X.iter().zip(GL_W) {
+            for sgn in [-1.0, 1.0] {
+                let theta = theta_end * 0.5 * (1.0 + sgn * xi);
+                let x = tay.eval(theta);
+                let t = t0 + theta * tay.tau;
+                let weight = 0.5 * len * wi;
+                // Suspension damper dissipation.
+                let vr = model::strokes(v, &x[NQ..]);
+                for j in 0..4 {
+                    e.suspension_dissipation_j += weight * wp.c_t[j] * vr[j] * vr[j];
+                }
+                // Tyres: with the interpolated input v_j, R = v_j - k z' - c z'_dot.
+                let zt = model::tyre_points(v, &x[..NQ]);
+                let vt = model::tyre_points(v, &x[NQ..]);
+                for j in 0..4 {
+                    if !s.touches(j) {
+                        continue;
+                    }
+                    let mut vj = 0.0;
+                    for k in (0..nodes).rev() {
+                        vj = vj * theta + vpoly[j][k];
+                    }
+                    let r = vj - (wp.k_l[j] * zt[j] + wp.c_l[j] * vt[j]);
+                    let (_, zd_road) = ev.road_at(t, j, None, Side::After);
+                    e.road_work_j += weight * r * zd_road;
+                    let rel = zd_road - vt[j];
+                    e.tyre_dissipation_j += weight * wp.c_l[j] * rel * rel;
+                }
+            }
+        }
+    }
+}
+
+/// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn peak_possible(
+    rec: &Recorder,
+    s: ContactState,
+    p0: &Point,
+    p1: &Point,
+    d0: &[f64; 4],
+    tau: f64,
+    (t0, t1): (f64, f64),
+) -> bool {
+    (0..4).any(|j| {
+        s.touches(j) && d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
+            let est = p0.rbar[j].max(p1.rbar[j]) + 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
+            let ss = rec.tyre.ss_peak_in(j, t0, t1).unwrap_or(f64::INFINITY);
+            est > rec.wheels[j].r_max_n.min(ss)
+        }
+    })
+}
+
+/// Kinetic and potential energy [J]; tyre springs count only for wheels in contact.
+pub(crate) fn mechanical_energy(
+    v: &Vehicle,
+    x: &[f64; NX],
+    s: ContactState,
+    z_road: &[f64; 4],
+    wp: &WheelParams,
+) -> (f64, f64) {
+    let m = [v.m_b, v.j_by, v.j_bx, v.m_c1, v.j_c1, v.m_c2, v.j_c2];
+    let ke: f64 = (0..NQ).map(|i| 0.5 * m[i] * x[NQ + i] * x[NQ + i]).sum();
+    let g = model::G_M_PER_S2;
+    let mut pe = g * (v.m_b * x[0] + v.m_c1 * x[3] + v.m_c2 * x[5]);
+    let st = model::strokes(v, &x[..NQ]);
+    for j in 0..4 {
+        pe += 0.5 * wp.k_t[j] * st[j] * st[j];
+    }
+    let zt = model::tyre_points(v, &x[..NQ]);
+    for j in 0..4 {
+        if s.touches(j) {
+            let d = z_road[j] - zt[j];
+            pe += 0.5 * wp.k_l[j] * d * d;
+        }
+    }
+    (ke, pe)
+}

@@ -737,7 +737,11 @@ fn simulate(args: SimulateArgs) -> Result<Exit> {
 
 fn plot(dir: &std::path::Path) -> Result<Exit> {
     let summary = Summary::read(dir)?;
-    let plots = ridesweep_study::plot::sweep_plots(&summary)?;
+    let mut plots = ridesweep_study::plot::sweep_plots(&summary)?;
+    let sensitivity =
+        ridesweep_study::sensitivity_plots::sensitivity_plots(dir, &summary.study_name())?;
+    plots.files.extend(sensitivity.files);
+    plots.skipped.extend(sensitivity.skipped);
     let mut lines: Vec<String> = plots
         .files
         .iter()
@@ -834,8 +838,53 @@ fn analyze(dir: &std::path::Path, options: &ridesweep_study::sensitivity::Option
                 dir.display()
             ));
         }
+        Analysis::Centered { rows, steps } => centered_lines(&mut lines, rows, *steps, dir),
     }
     tables::print_lines(lines)
+}
+
+/// The table that `analyze` prints for a centered parameter study.
+fn centered_lines(
+    lines: &mut Vec<String>,
+    rows: &[ridesweep_study::centered::CenteredRow],
+    steps: u64,
+    dir: &std::path::Path,
+) {
+    lines.push(format!(
+        "centered parameter study, {steps} step(s) each side: central-difference slopes at one step"
+    ));
+    let width = rows
+        .iter()
+        .map(|r| r.parameter.len())
+        .max()
+        .unwrap_or(9)
+        .max(9);
+    let mut last = "";
+    for r in rows {
+        if r.output != last {
+            lines.push(format!(
+                "{} (at the centre {:.6e}):",
+                r.output, r.slopes.y_center
+            ));
+            lines.push(format!(
+                "  {:width$}  {:>12}  {:>12}  {:>12}  {:>12}  {:>10}",
+                "parameter", "center", "slope", "slope -", "slope +", "elasticity"
+            ));
+            last = &r.output;
+        }
+        let e = r
+            .slopes
+            .elasticity
+            .map_or_else(|| "-".to_owned(), |e| format!("{e:.4}"));
+        lines.push(format!(
+            "  {:width$}  {:>12.5e}  {:>12.5e}  {:>12.5e}  {:>12.5e}  {:>10}",
+            r.parameter, r.center, r.slopes.slope, r.slopes.slope_minus, r.slopes.slope_plus, e
+        ));
+    }
+    lines.push(format!(
+        "wrote {}/sensitivity/centered.parquet",
+        dir.display()
+    ));
 }
 
 fn report(dir: &std::path::Path) -> Result<Exit> {

@@ -271,7 +271,7 @@ pub enum Problem {
         scan: usize,
     },
     /// A sweep block with neither `grid`, `zip` nor `sample`.
-    #[error("empty sweep block: give `grid`, `zip` or `sample`")]
+    #[error("empty sweep block: give `grid`, `zip`, `sample` or `centered`")]
     EmptyBlock,
     /// A `grid`, `zip` or `sample.ranges` without any axis.
     #[error("no axes: give at least one axis path with its values, or leave `{section}` out")]
@@ -333,6 +333,39 @@ pub enum Problem {
         /// The method.
         method: &'static str,
     },
+    /// A `centered` block with a zero (or non-finite) centre, which has no relative step.
+    #[error(
+        "centre {value} of `{axis}` has no relative step (step = step_fraction * |center|): give a centre away from zero, or sweep `{axis}` with a grid"
+    )]
+    ZeroCenter {
+        /// The axis path.
+        axis: String,
+        /// The centre given.
+        value: f64,
+    },
+    /// A `centered` block with `steps` out of range.
+    #[error(
+        "centered steps must be 1 to {max}, got {steps}: give the steps on each side of the centre"
+    )]
+    BadCenteredSteps {
+        /// The steps given.
+        steps: u64,
+        /// The most allowed.
+        max: u64,
+    },
+    /// A `centered` block with a step fraction outside `(0, 1]`.
+    #[error(
+        "centered step_fraction must be in (0, 1], got {fraction}: give e.g. 0.05 for steps of 5 % of the centre"
+    )]
+    BadStepFraction {
+        /// The fraction given.
+        fraction: f64,
+    },
+    /// A `centered` block beside a grid, zip or sample.
+    #[error(
+        "a `centered` block is the whole block (its rows are the design): move `grid`, `zip` and `sample` to a block of their own"
+    )]
+    CenteredNotAlone,
     /// Morris levels that are odd or below 2.
     #[error("morris levels must be even and at least 2, got {levels}: use 4, 6 or 8")]
     BadLevels {

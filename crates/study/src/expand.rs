@@ -370,6 +370,7 @@ pub(crate) enum Section {
     Sample,
     Zip,
     Grid,
+    Centered,
 }
 
 impl Section {
@@ -378,6 +379,7 @@ impl Section {
             Section::Sample => "sample",
             Section::Zip => "zip",
             Section::Grid => "grid",
+            Section::Centered => "centered",
         }
     }
 }
@@ -436,7 +438,11 @@ impl Block {
             key,
             problem,
         };
-        if block.grid.is_none() && block.zip.is_none() && block.sample.is_none() {
+        if block.grid.is_none()
+            && block.zip.is_none()
+            && block.sample.is_none()
+            && block.centered.is_none()
+        {
             return Err(invalid(here, Problem::EmptyBlock));
         }
         // A path names a parameter of this study when it parses and this study's road has
@@ -475,6 +481,24 @@ impl Block {
                 }
                 swept.push((key, target, Section::Sample));
                 sample_dims.push((path.as_str(), [*lo, *hi]));
+            }
+        }
+
+        let mut centered_dims = Vec::new();
+        if let Some(c) = &block.centered {
+            if block.grid.is_some() || block.zip.is_some() || block.sample.is_some() {
+                return Err(invalid(
+                    format!("{here}.centered"),
+                    Problem::CenteredNotAlone,
+                ));
+            }
+            crate::centered::check(c)
+                .map_err(|(key, p)| invalid(format!("{here}.centered{key}"), p))?;
+            for (path, v) in &c.center.0 {
+                let key = format!("{here}.centered.center.{path}");
+                let target = target_of(&key, path)?;
+                swept.push((key, target, Section::Centered));
+                centered_dims.push((path.as_str(), [*v, *v]));
             }
         }
 
@@ -554,6 +578,23 @@ impl Block {
                 .map(|(path, _)| slot(Target::parse(path).expect("checked above"), Section::Sample))
                 .collect();
             (Design::of(s, &sample_dims), slots)
+        });
+        let sample = sample.or_else(|| {
+            let c = block.centered.as_ref()?;
+            let slots = centered_dims
+                .iter()
+                .map(|(path, _)| {
+                    slot(
+                        Target::parse(path).expect("checked above"),
+                        Section::Centered,
+                    )
+                })
+                .collect();
+            let design = crate::centered::Centered::of(c);
+            Some((
+                Design::structured(crate::sample::Structured::Centered(design), &centered_dims),
+                slots,
+            ))
         });
         let zip: Vec<(Slot, Vec<f64>)> = zip
             .into_iter()
@@ -784,6 +825,27 @@ mod tests {
         assert_eq!(b.section_of(Target::TMax), Some(Section::Sample));
         assert_eq!(b.section_of(Target::SpeedKmh), Some(Section::Grid));
         assert_eq!(b.section_of(Target::SpeedMS), None);
+    }
+
+    #[test]
+    fn a_centered_block_is_the_centre_then_one_parameter_at_a_time() {
+        let (b, c) = block(
+            r#"{"centered": {"center": {"t_max_s": 2, "speed_kmh": 40}, "steps": 1, "step_fraction": 0.25}}"#,
+        );
+        let b = b.unwrap();
+        assert_eq!(c.paths, ["t_max_s", "speed_kmh"]);
+        let rows: Vec<Vec<f64>> = (0..b.count()).map(|i| values_of(&b, &c, i)).collect();
+        let want = [[2., 40.], [1.5, 40.], [2.5, 40.], [2., 30.], [2., 50.]];
+        assert_eq!(rows, want.map(|r| r.to_vec()));
+        assert_eq!(b.section_of(Target::SpeedKmh), Some(Section::Centered));
+        let msg = |json: &str| block(json).0.unwrap_err().to_string();
+        let m = msg(
+            r#"{"centered": {"center": {"t_max_s": 2}, "steps": 1, "step_fraction": 0.1}, "grid": {"speed_kmh": [40]}}"#,
+        );
+        assert!(
+            m.contains("sweep[0].centered") && m.contains("is the whole block"),
+            "{m}"
+        );
     }
 
     #[test]

@@ -574,6 +574,9 @@ pub struct BlockFile {
     /// Random points in a box; each point is crossed with the zip and the grid.
     #[serde(default)]
     pub sample: Option<SampleFile>,
+    /// One parameter at a time around a centre (module `centered`); the whole block.
+    #[serde(default)]
+    pub centered: Option<crate::centered::CenteredFile>,
     /// Instead of runs: for every combination of this block's other axes, find the lowest
     /// speed at which each wheel first loses contact (written to `critical/`).
     #[serde(default)]

@@ -12,6 +12,7 @@
 //! [`plot`] draws runs and sweeps (SVG and PNG), [`report`] writes the HTML report.
 #![deny(missing_docs)]
 
+pub mod centered;
 pub mod critical;
 pub mod error;
 mod expand;
@@ -28,6 +29,7 @@ pub mod report;
 pub mod runner;
 pub mod sample;
 pub mod sensitivity;
+pub mod sensitivity_plots;
 pub mod shard;
 pub mod sobol;
 pub mod spec;

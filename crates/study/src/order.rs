@@ -55,6 +55,12 @@ pub fn axis_order(sweep: &[BlockFile]) -> Vec<SectionOrder> {
                 s.ranges.0.iter().map(|(k, _)| k.clone()).collect(),
             );
         }
+        if let Some(c) = &b.centered {
+            push(
+                "centered.center",
+                c.center.0.iter().map(|(k, _)| k.clone()).collect(),
+            );
+        }
     }
     out
 }
@@ -132,6 +138,7 @@ enum At<'a> {
     Sweep,
     Block(usize),
     Sample(usize),
+    Centered(usize),
     Section(&'a [String]),
     Other,
 }
@@ -165,6 +172,8 @@ impl<'a> Ordered<'a> {
             (At::Block(i), "grid" | "zip") => self.section(i, key),
             (At::Block(i), "sample") => At::Sample(i),
             (At::Sample(i), "ranges") => self.section(i, "sample.ranges"),
+            (At::Block(i), "centered") => At::Centered(i),
+            (At::Centered(i), "center") => self.section(i, "centered.center"),
             _ => At::Other,
         }
     }

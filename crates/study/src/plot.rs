@@ -75,10 +75,10 @@ pub enum PlotError {
     Output(#[from] OutputError),
 }
 
-type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
+pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 /// The legend of a panel: the series labels in a light box at `position`.
-fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     position: SeriesLabelPosition,
 ) -> DrawResult
@@ -96,7 +96,7 @@ where
 }
 
 /// A figure that can draw itself on any plotters backend.
-trait Figure {
+pub(crate) trait Figure {
     /// Size in pixels.
     fn size(&self) -> (u32, u32);
     /// Draws on `root` (already filled white).
@@ -120,7 +120,7 @@ fn register_fonts() {
 }
 
 /// Writes `fig` as `dir/stem.svg` and `dir/stem.png`; returns both paths.
-fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
     register_fonts();
     std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
     let (w, h) = fig.size();
@@ -197,7 +197,7 @@ const FLIGHT: RGBColor = RGBColor(255, 205, 150);
 /// Colour of cells without loss of contact in heat maps.
 const NO_FLIGHT: RGBColor = RGBColor(225, 225, 225);
 
-fn colour(i: usize) -> RGBColor {
+pub(crate) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
@@ -445,7 +445,7 @@ macro_rules! thick_dashed_line {
     }};
 }
 
-fn title_font(size: u32) -> TextStyle<'static> {
+pub(crate) fn title_font(size: u32) -> TextStyle<'static> {
     TextStyle::from(FontDesc::new(
         FontFamily::SansSerif,
         f64::from(size),
@@ -453,7 +453,7 @@ fn title_font(size: u32) -> TextStyle<'static> {
     ))
 }
 
-fn text_font(size: u32) -> TextStyle<'static> {
+pub(crate) fn text_font(size: u32) -> TextStyle<'static> {
     TextStyle::from(FontDesc::new(
         FontFamily::SansSerif,
         f64::from(size),
@@ -462,7 +462,7 @@ fn text_font(size: u32) -> TextStyle<'static> {
 }
 
 /// Splits `root` into a title band of `lines` lines and the rest; draws the lines.
-fn with_title<DB: DrawingBackend>(
+pub(crate) fn with_title<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     lines: &[String],
 ) -> Result<DrawingArea<DB, Shift>, Box<dyn std::error::Error + Send + Sync>>

@@ -376,6 +376,8 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     let plots = sweep_plots(&summary)?;
     let mut files = plots.files.clone();
     let name = summary.study_name();
+    let sensitivity = crate::sensitivity_plots::sensitivity_plots(dir, &name)?;
+    files.extend(sensitivity.files.iter().cloned());
     let road = summary.road_and_speed();
     let doc = summary.document.clone().unwrap_or(Value::Null);
     let description = doc
@@ -403,7 +405,15 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         env!("CARGO_PKG_VERSION"),
         escape(&dir.display().to_string())
     );
-    html.push_str("<nav><a href=\"#runs\">Runs</a><a href=\"#modes\">Modes</a><a href=\"#plots\">Plots</a><a href=\"#series\">Time series</a><a href=\"#longest\">Longest loss of contact</a><a href=\"#study\">Study file</a></nav></header>\n<main>\n");
+    let _ = write!(
+        html,
+        "<nav><a href=\"#runs\">Runs</a><a href=\"#modes\">Modes</a><a href=\"#plots\">Plots</a>{}<a href=\"#series\">Time series</a><a href=\"#longest\">Longest loss of contact</a><a href=\"#study\">Study file</a></nav></header>\n<main>\n",
+        if sensitivity.files.is_empty() {
+            ""
+        } else {
+            "<a href=\"#sensitivity\">Sensitivity</a>"
+        }
+    );
 
     runs_section(&mut html, &summary)?;
     modes_section(&mut html, &summary);
@@ -444,6 +454,21 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         html.push_str("</ul>\n");
     }
     html.push_str("</section>\n");
+
+    if !sensitivity.files.is_empty() {
+        html.push_str("<section id=\"sensitivity\"><h2>Sensitivity</h2>\n<p>From the tables of <code>ridesweep analyze</code> in <code>sensitivity/</code>.</p>\n");
+        for (png, alt, caption) in crate::sensitivity_plots::captions(&sensitivity.files) {
+            figure(&mut html, &png, alt, caption)?;
+        }
+        if !sensitivity.skipped.is_empty() {
+            html.push_str("<ul class=\"skipped\">\n");
+            for s in &sensitivity.skipped {
+                let _ = writeln!(html, "<li>Not drawn: {}</li>", escape(s));
+            }
+            html.push_str("</ul>\n");
+        }
+        html.push_str("</section>\n");
+    }
 
     html.push_str("<section id=\"series\"><h2>Time series</h2>\n");
     let partitions = list_partitions(dir)?;

@@ -70,6 +70,8 @@ pub(crate) enum Structured {
     Sobol(Saltelli),
     /// `morris`.
     Morris(Morris),
+    /// A `centered` block (not a `sample`, but a design of the same kind).
+    Centered(crate::centered::Centered),
 }
 
 /// The stream pair index `m` of an axis path (step 1 of the module doc).
@@ -211,6 +213,7 @@ impl Design {
             Structured::Random => unreachable!("random designs are made by `Design::new`"),
             Structured::Sobol(s) => (s.len(), SampleMethod::Sobol),
             Structured::Morris(m) => (m.len(), SampleMethod::Morris),
+            Structured::Centered(c) => (c.len(), SampleMethod::Uniform),
         };
         let mut design = Design::new(1, SampleMethod::Uniform, 0, dims);
         design.n = n;
@@ -263,6 +266,7 @@ impl Design {
             Structured::Random => {}
             Structured::Sobol(s) => return d.lo + s.unit(k, i) * (d.hi - d.lo),
             Structured::Morris(m) => return d.lo + m.unit(k, i) * (d.hi - d.lo),
+            Structured::Centered(c) => return c.value(k, i),
         }
         let mut rng = d.offsets.clone();
         rng.set_word_pos(2 * u128::from(i));

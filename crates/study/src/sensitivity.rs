@@ -24,6 +24,9 @@
 //! `mu_star = mean(|EE|)`, `sigma = sd(EE)` (`n - 1` denominator) and `mu_star_conf = z · sd`
 //! of `mu_star` over multinomial bootstrap resamples of the trajectories (ChaCha8, `seed`).
 //!
+//! **Centered.** A `centered` block's local slopes are those of `crate::centered`
+//! (`centered.parquet`).
+//!
 //! Memory: the parts are read one at a time with only `run_id`, `status` and the analysed
 //! columns; rows wait only until their base row (trajectory) is complete.
 
@@ -95,7 +98,7 @@ pub enum AnalyzeError {
     },
     /// The study has no sensitivity design.
     #[error(
-        "{dir}: the study has no `sobol` or `morris` sample block: analyze works on those designs"
+        "{dir}: the study has no `sobol` or `morris` sample block and no `centered` block: analyze works on those designs"
     )]
     NoDesign {
         /// The directory.
@@ -103,7 +106,7 @@ pub enum AnalyzeError {
     },
     /// The study has more than one sensitivity design.
     #[error(
-        "{dir}: the study has {count} sobol/morris sample blocks: analyze needs exactly one, split the study"
+        "{dir}: the study has {count} sobol/morris/centered blocks: analyze needs exactly one, split the study"
     )]
     SeveralDesigns {
         /// The directory.
@@ -290,6 +293,13 @@ pub enum Analysis {
         /// Trajectories `r`.
         trajectories: u64,
     },
+    /// A centered parameter study.
+    Centered {
+        /// Slopes per output and parameter.
+        rows: Vec<crate::centered::CenteredRow>,
+        /// Steps on each side of the centre.
+        steps: u64,
+    },
 }
 
 /// The sensitivity design of a study: its runs and parameters.
@@ -305,10 +315,11 @@ pub struct DesignInfo {
 }
 
 impl DesignInfo {
-    /// `sobol` or `morris`.
+    /// `sobol`, `morris` or `centered`.
     pub fn method(&self) -> &'static str {
         match self.kind {
             Structured::Sobol(_) => "sobol",
+            Structured::Centered(_) => "centered",
             _ => "morris",
         }
     }
@@ -624,7 +635,7 @@ fn manifest_of(dir: &Path) -> Result<Manifest, AnalyzeError> {
 
 /// Reads the summary of `dir` part by part and calls `f(local run, outputs)` for every run of
 /// the design, in part order; checks that no run failed or is missing and no value is null.
-fn scan(
+pub(crate) fn scan(
     dir: &Path,
     design: &DesignInfo,
     outputs: &[String],
@@ -841,7 +852,11 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
     let analysis = match &design.kind {
         Structured::Sobol(s) => sobol(dir, &design, s, &outputs, options, z)?,
         Structured::Morris(m) => morris(dir, &design, m, &outputs, options, z)?,
-        Structured::Random => unreachable!("designs() keeps sobol and morris"),
+        Structured::Centered(c) => Analysis::Centered {
+            rows: crate::centered::analyze(dir, &design, c, &outputs)?,
+            steps: c.steps(),
+        },
+        Structured::Random => unreachable!("designs() keeps sobol, morris and centered"),
     };
     write_tables(&out_dir, &analysis)?;
     Ok(analysis)
@@ -1058,10 +1073,10 @@ fn morris(
 }
 
 /// Writes one table of string and number columns.
-fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), AnalyzeError> {
+pub(crate) fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), AnalyzeError> {
     let fields: Vec<Field> = columns
         .iter()
-        .map(|(name, a)| Field::new(*name, a.data_type().clone(), false))
+        .map(|(name, a)| Field::new(*name, a.data_type().clone(), a.null_count() > 0))
         .collect();
     let schema = Arc::new(Schema::new(fields));
     let batch = RecordBatch::try_new(
@@ -1083,11 +1098,11 @@ fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), Analyz
     Ok(())
 }
 
-fn strings<T>(rows: &[T], f: impl Fn(&T) -> &str) -> ArrayRef {
+pub(crate) fn strings<T>(rows: &[T], f: impl Fn(&T) -> &str) -> ArrayRef {
     Arc::new(StringArray::from_iter_values(rows.iter().map(f)))
 }
 
-fn numbers<T>(rows: &[T], f: impl Fn(&T) -> f64) -> ArrayRef {
+pub(crate) fn numbers<T>(rows: &[T], f: impl Fn(&T) -> f64) -> ArrayRef {
     Arc::new(Float64Array::from_iter_values(rows.iter().map(f)))
 }
 
@@ -1140,6 +1155,9 @@ fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), AnalyzeError> {
                     ("st", numbers(convergence, |r| r.st)),
                 ],
             )
+        }
+        Analysis::Centered { rows, steps } => {
+            crate::centered::write(&out.join("centered.parquet"), rows, *steps)
         }
         Analysis::Morris { rows, .. } => write_table(
             &out.join("morris.parquet"),

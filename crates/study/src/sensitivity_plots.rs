@@ -251,11 +251,14 @@ impl Figure for BarsView {
     }
 }
 
+/// One parameter's indices at increasing base rows: `(base rows, s1, st)`.
+type ConvergenceCurve = Vec<(f64, f64, f64)>;
+
 /// `S1` (solid) and `ST` (dashed) against base rows.
 struct ConvergenceView {
     title: Vec<String>,
-    /// Per output: per parameter, `(base rows, s1, st)` in increasing base rows.
-    panels: Vec<(String, Vec<Vec<(f64, f64, f64)>>)>,
+    /// Per output: its name and one curve per parameter.
+    panels: Vec<(String, Vec<ConvergenceCurve>)>,
     parameters: Vec<String>,
 }
 

@@ -76,6 +76,10 @@ enum Command {
         /// Runs timed for the estimate
         #[arg(long, default_value_t = 20)]
         calibration_runs: usize,
+        /// Also simulate N sampled runs at their setting and at a tight one (as `run --audit
+        /// N` would) and print the worst T_LC difference; writes nothing
+        #[arg(long, value_name = "N")]
+        audit: Option<usize>,
     },
     /// Prints the expanded runs as a table: run_id and axis values
     List {
@@ -243,6 +247,12 @@ struct RunArgs {
     /// '{"runs": {"every": 10}}'; overrides the study's
     #[arg(long, value_name = "JSON")]
     time_series: Option<String>,
+    /// After the sweep, re-run N runs of this share (a seeded choice that holds the runs with
+    /// the most contact events) at a tight solver setting (step min(0.5 ms, step/2), 8 nodes,
+    /// 4x points per wavelength) into DIR/audit/, and record the worst T_LC difference in the
+    /// manifest
+    #[arg(long, value_name = "N")]
+    audit: Option<u64>,
 }
 
 /// The documented exit codes.
@@ -432,7 +442,8 @@ fn dispatch(command: Command) -> Result<Exit> {
             study,
             threads,
             calibration_runs,
-        } => check(&study, threads, calibration_runs),
+            audit,
+        } => check(&study, threads, calibration_runs, audit),
         Command::List { study, limit } => tables::list(&Study::load(&study)?, limit),
         Command::Schema => {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())?;
@@ -507,6 +518,7 @@ fn run(args: RunArgs) -> Result<Exit> {
         progress: ProgressMode::detect(args.quiet),
         faults,
         stop: Some(stop_on_signals()?),
+        audit: args.audit,
     };
     let r = run_study(&study, &opts)?;
     if let Some(signal) = r.interrupted {
@@ -555,8 +567,18 @@ fn run(args: RunArgs) -> Result<Exit> {
         } else {
             String::new()
         };
+        let audit = match &r.audit {
+            Some(a) => match (a.worst_t_lc_error_s, a.worst_run_id) {
+                (Some(e), Some(id)) => format!(
+                    "; audit: {} runs, worst T_LC error {e:.3e} s (run {id})",
+                    a.runs
+                ),
+                _ => format!("; audit: {} runs, none succeeded", a.runs),
+            },
+            None => String::new(),
+        };
         eprintln!(
-            "ridesweep: {} runs{share}: {} ok, {} failed; computed {} in {}, {rate:.1} runs/s on {} {threads}{resumed}; results in {}",
+            "ridesweep: {} runs{share}: {} ok, {} failed; computed {} in {}, {rate:.1} runs/s on {} {threads}{resumed}{audit}; results in {}",
             r.share_runs,
             r.ok,
             r.failed,
@@ -849,7 +871,12 @@ fn report(dir: &std::path::Path) -> Result<Exit> {
     tables::print_lines(lines)
 }
 
-fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize) -> Result<Exit> {
+fn check(
+    path: &std::path::Path,
+    threads: Option<usize>,
+    calibration_runs: usize,
+    audit: Option<usize>,
+) -> Result<Exit> {
     let study = Study::load(path)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
         eprintln!("{w}");
@@ -940,9 +967,30 @@ fn check(path: &std::path::Path, threads: Option<usize>, calibration_runs: usize
     for (id, why) in &cal.failures {
         lines.push(format!("calibration run {id} failed: {why}"));
     }
+    if let Some(n) = audit {
+        lines.push(audit_line(&ridesweep_study::audit::check_audit(
+            &study, &pool, n,
+        )));
+    }
     // A study whose calibration runs fail would give failed rows: exit 1, as `run` would.
     let code = tables::print_lines(lines)?;
     Ok(if cal.failed > 0 { Exit::Failed } else { code })
+}
+
+/// `check --audit N`'s line.
+fn audit_line(a: &ridesweep_study::audit::CheckAudit) -> String {
+    let failed = if a.failed > 0 {
+        format!(", {} failed at the tight setting", a.failed)
+    } else {
+        String::new()
+    };
+    match a.worst {
+        Some((id, e)) => format!(
+            "audit: {} runs at a tight setting: worst T_LC error {e:.3e} s (run {id}){failed}",
+            a.runs
+        ),
+        None => format!("audit: {} runs, none succeeded at both settings", a.runs),
+    }
 }
 
 /// The warnings of a study (costly or pointless values), with that of its time series.

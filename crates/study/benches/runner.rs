@@ -57,6 +57,7 @@ fn main() {
         faults: Faults::default(),
         stop: None,
         commit_every: ridesweep_study::runner::DEFAULT_COMMIT_EVERY,
+        audit: None,
     };
     let start = Instant::now();
     let report = run_study(&study, &opts).expect("run succeeds");

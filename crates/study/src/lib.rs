@@ -12,6 +12,7 @@
 //! [`plot`] draws runs and sweeps (SVG and PNG), [`report`] writes the HTML report.
 #![deny(missing_docs)]
 
+pub mod audit;
 pub mod critical;
 pub mod error;
 mod expand;

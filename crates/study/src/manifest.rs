@@ -41,6 +41,9 @@ pub struct Manifest {
     pub timings: Timings,
     /// Whether every part of the share is committed.
     pub complete: bool,
+    /// The share's solver audit (`run --audit N`), when one was made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub audit: Option<crate::audit::AuditEntry>,
 }
 
 /// Name and version of the writing program.
@@ -235,6 +238,7 @@ impl Manifest {
             parts,
             timings,
             complete,
+            audit: None,
         }
     }
 

@@ -342,7 +342,20 @@ impl SummaryWriter {
         stamp: StudyStamp,
         rows_per_part: u64,
     ) -> Result<Self, OutputError> {
-        let dir = out_dir.join(SUMMARY_DIR);
+        Self::new_in(out_dir, SUMMARY_DIR, axes, axis_units, stamp, rows_per_part)
+    }
+
+    /// [`SummaryWriter::new`] into `out_dir/sub_dir/` (the solver audit writes the summary's
+    /// schema into `audit/`).
+    pub fn new_in(
+        out_dir: &Path,
+        sub_dir: &str,
+        axes: &[String],
+        axis_units: &[&str],
+        stamp: StudyStamp,
+        rows_per_part: u64,
+    ) -> Result<Self, OutputError> {
+        let dir = out_dir.join(sub_dir);
         fs::create_dir_all(&dir).map_err(OutputError::io(&dir))?;
         let columns = RunResult::columns();
         let (schema, units) = schema(axes, axis_units, &columns);
@@ -523,8 +536,35 @@ impl SummaryWriter {
         footer: &PartFooter,
         batches: &[RecordBatch],
     ) -> Result<PathBuf, OutputError> {
-        let name = footer.file_name();
-        let path = self.dir.join(&name);
+        let part = (
+            KEY_PART,
+            serde_json::to_string(footer).expect("plain struct serialises"),
+        );
+        self.write_named(&footer.file_name(), part, batches)
+    }
+
+    /// Writes `rows` (any run ids, in order) as the file `name` of this writer's directory,
+    /// atomically, with the summary's metadata and `meta` (key, JSON) instead of a part footer.
+    pub fn write_rows(
+        &self,
+        name: &str,
+        meta: (&str, String),
+        rows: &[Row],
+    ) -> Result<PathBuf, OutputError> {
+        let batch = self.batch(rows).map_err(|source| OutputError::Arrow {
+            path: self.dir.join(name),
+            source,
+        })?;
+        self.write_named(name, meta, &[batch])
+    }
+
+    fn write_named(
+        &self,
+        name: &str,
+        meta: (&str, String),
+        batches: &[RecordBatch],
+    ) -> Result<PathBuf, OutputError> {
+        let path = self.dir.join(name);
         let tmp = self.dir.join(format!(".{name}.tmp"));
         let kv = vec![
             KeyValue::new(KEY_STUDY.to_owned(), self.stamp.document_json.clone()),
@@ -535,10 +575,7 @@ impl SummaryWriter {
             ),
             KeyValue::new(KEY_VERSION.to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
             KeyValue::new(KEY_UNITS.to_owned(), self.units_json.clone()),
-            KeyValue::new(
-                KEY_PART.to_owned(),
-                serde_json::to_string(footer).expect("plain struct serialises"),
-            ),
+            KeyValue::new(meta.0.to_owned(), meta.1),
         ];
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(

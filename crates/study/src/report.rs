@@ -216,6 +216,7 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
             "<p class=\"warn\">{missing} runs are not computed yet: finish them with <code>ridesweep run STUDY --out DIR --resume</code>. The plots show the runs that are done.</p>"
         );
     }
+    crate::audit::report_lines(html, &summary.dir)?;
     if let Some(c) = &summary.critical {
         let combos = c.rows.len() / 4;
         let bad: Vec<&str> = c

@@ -186,6 +186,9 @@ pub struct RunOptions {
     /// passed since the last commit (default [`DEFAULT_COMMIT_EVERY`]), so that a kill loses
     /// at most about this much computing.
     pub commit_every: Duration,
+    /// After the share is complete, audit this many of its runs at a tight solver setting
+    /// (see [`crate::audit`]); `None` keeps the audit parts on disk as they are.
+    pub audit: Option<u64>,
 }
 
 /// Default of [`RunOptions::commit_every`]: 60 s.
@@ -224,6 +227,8 @@ pub struct RunReport {
     pub critical: crate::critical::CriticalReport,
     /// The signal number that stopped the session, if one did (the share is then incomplete).
     pub interrupted: Option<usize>,
+    /// The share's solver audit: done in this session, or found on disk.
+    pub audit: Option<crate::audit::AuditEntry>,
 }
 
 /// Builds the worker pool: `threads` threads, or one per core.
@@ -314,6 +319,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
     let entry = study_entry(study);
+    let audit_on_disk = crate::audit::entry_on_disk(dir, shard, &study.hash)?;
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
     let previous_wall_s = timings.wall_s;
     let manifest_path = dir.join(shard.manifest_name());
@@ -327,6 +333,10 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
                 committed,
                 timings.clone(),
             );
+            let m = Manifest {
+                audit: audit_on_disk.clone(),
+                ..m
+            };
             *timings = m.timings.clone();
             m.store(dir)
         };
@@ -359,6 +369,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             );
             Manifest {
                 timings: old.timings.clone(),
+                audit: audit_on_disk.clone(),
                 ..new
             } == old
         });
@@ -489,7 +500,19 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         crate::critical::run_critical(study, dir, &pool, shard)?
     };
     let done: u64 = committed.values().map(|p| p.rows).sum();
+    let audit = match opts.audit {
+        Some(n) if interrupted.is_none() && done == share => Some(crate::audit::run_audit(
+            study,
+            dir,
+            shard,
+            rows_per_part,
+            n,
+            &pool,
+        )?),
+        _ => audit_on_disk,
+    };
     Ok(RunReport {
+        audit,
         critical,
         out_dir: dir.clone(),
         manifest_path,
@@ -531,7 +554,7 @@ fn study_entry(study: &Study) -> StudyEntry {
     }
 }
 
-fn stamp(study: &Study) -> StudyStamp {
+pub(crate) fn stamp(study: &Study) -> StudyStamp {
     StudyStamp {
         name: study.name.clone(),
         hash: study.hash.clone(),
@@ -833,10 +856,12 @@ impl Existing {
                     (crate::lock::is_lock_name(&name) && name != own_lock).then(|| dir.join(name))
                 }));
             } else {
-                let critical = dir.join("critical");
-                for name in list_names(&critical)? {
-                    if crate::output::parse_part_name(&name).is_some_and(&mine) {
-                        remove.push(critical.join(name));
+                for sub in ["critical", crate::audit::AUDIT_DIR] {
+                    let d = dir.join(sub);
+                    for name in list_names(&d)? {
+                        if crate::output::parse_part_name(&name).is_some_and(&mine) {
+                            remove.push(d.join(name));
+                        }
                     }
                 }
             }
@@ -986,7 +1011,7 @@ impl<'a> Executor<'a> {
         }
     }
 
-    fn simulate(&self, spec: &RunSpec) -> Outcome {
+    pub(crate) fn simulate(&self, spec: &RunSpec) -> Outcome {
         let slot = rayon::current_thread_index().and_then(|i| self.slots.get(i));
         let mut local = SolverCache::default();
         let mut guard = slot.map(|m| m.lock().unwrap_or_else(|e| e.into_inner()));
@@ -1253,6 +1278,7 @@ mod tests {
             faults: Faults::default(),
             stop: None,
             commit_every: DEFAULT_COMMIT_EVERY,
+            audit: None,
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(

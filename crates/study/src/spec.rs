@@ -2356,6 +2356,7 @@ mod tests {
             ("always-contact.json", 6),
             ("asymmetric.json", 18),
             ("bump-on-iso.json", 9),
+            ("centered.json", 1 + 2 * 3 * 4),
             ("critical-speed.json", 0),
             ("iso-class-c.json", 5),
             ("kerb.json", 9),

@@ -5,34 +5,27 @@
 //! gives random access to the runs by id ([`Study::run`]) without materialising them, so that
 //! a study of millions of runs takes little memory.
 //!
-//! Module map: [`file`] holds the serde/JSON Schema types of the file, [`values`] the forms of
-//! an axis's values, `expand` the axis paths and the block index arithmetic, [`sample`] the
-//! seeded sampling designs, [`spec`] the loaded [`Study`] and its [`RunSpec`]s, [`error`] the
-//! typed errors. After a run: [`timeseries`] samples single runs and writes them to Parquet,
-//! [`plot`] draws runs and sweeps (SVG and PNG), [`report`] writes the HTML report.
+//! The crate is in four role folders with a strict direction: [`definition`] (what a study is:
+//! the file types, axis paths, values, sampling designs, expansion, the loaded [`Study`] and its
+//! [`RunSpec`]s; pure) <- [`dataset`] (the on-disk contract: directory names, metadata keys,
+//! atomic writes, summary, time-series, manifest and lock readers and writers) <- [`execute`]
+//! (the sweep pipeline, the critical-speed pass, progress) and [`view`] (plots and the HTML
+//! report) and [`analyze`] (sensitivity estimators), which read through `dataset` and never use
+//! `execute`. The modules are re-exported here under their short names (`ridesweep_study::spec`,
+//! `ridesweep_study::runner`, ...), which is the public API the CLI and the tests use.
 #![deny(missing_docs)]
 
-pub mod critical;
-pub mod error;
-mod expand;
-pub mod file;
-mod joe_kuo;
-pub mod lock;
-pub mod manifest;
-pub mod morris;
-pub mod order;
-pub mod output;
-pub mod plot;
-pub mod progress;
-pub mod report;
-pub mod runner;
-pub mod sample;
-pub mod sensitivity;
-pub mod shard;
-pub mod sobol;
-pub mod spec;
-pub mod timeseries;
-pub mod values;
+pub mod analyze;
+pub mod dataset;
+pub mod definition;
+pub mod execute;
+pub mod view;
+
+pub use analyze::sensitivity;
+pub use dataset::{lock, manifest, output, timeseries};
+pub use definition::{error, file, morris, order, sample, shard, sobol, spec, values};
+pub use execute::{critical, progress, runner};
+pub use view::{plot, report};
 
 pub use error::{Problem, StudyError};
 pub use file::{RoadKind, SampleMethod, StudyFile, json_schema};

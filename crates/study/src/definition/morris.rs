@@ -7,7 +7,7 @@
 //! `ChaCha8Rng::seed_from_u64(seed)` on stream `t`, with `next_u64`, in this order: for every
 //! factor `j` its base level `l_j = (next_u64() * (p/2)) >> 64` (so `x*_j = l_j / (p - 1)` and
 //! `x*_j + Δ <= 1`) and its direction (`+Δ` when the next `next_u64()` is even, `-Δ`
-//! otherwise); then the factor order by Fisher-Yates as in `crate::sample`. The trajectory
+//! otherwise); then the factor order by Fisher-Yates as in `crate::definition::sample`. The trajectory
 //! starts at `x*_j` for factors going up and at `x*_j + Δ` for factors going down, and point
 //! `s` (`1..=D`) moves the `s`-th factor of the order by its step. Row `t (D + 1) + s` of the
 //! design is point `s` of trajectory `t`: the layout of SALib's Morris sampler.

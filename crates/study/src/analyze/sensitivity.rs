@@ -5,7 +5,7 @@
 //!
 //! **Sobol'.** Each output `Y` is centred by its mean over all rows of the design (SALib also
 //! divides by the standard deviation, which cancels in every ratio below). With `A`, `B`,
-//! `AB_j`, `BA_j` the outputs of the rows of base row `i` (see `crate::sobol`) and
+//! `AB_j`, `BA_j` the outputs of the rows of base row `i` (see `crate::definition::sobol`) and
 //! `V = var(A ∪ B)` (population variance over the `2n` values):
 //! `S1_j = mean(B (AB_j - A)) / V` (Saltelli 2010), `ST_j = mean((A - AB_j)^2) / (2 V)`
 //! (Jansen), `S2_jk = mean(BA_j AB_k - A B) / V - S1_j - S1_k` (Saltelli 2002). When `V`
@@ -46,13 +46,13 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 
-use crate::error::StudyError;
-use crate::manifest::{Manifest, list_manifests};
-use crate::morris::Morris;
-use crate::output::{OutputError, list_summary};
-use crate::sample::Structured;
-use crate::sobol::{Saltelli, SaltelliRow};
-use crate::spec::Study;
+use crate::dataset::manifest::{Manifest, list_manifests};
+use crate::dataset::output::{OutputError, list_summary};
+use crate::definition::error::StudyError;
+use crate::definition::morris::Morris;
+use crate::definition::sample::Structured;
+use crate::definition::sobol::{Saltelli, SaltelliRow};
+use crate::definition::spec::Study;
 
 /// Folder of the analysis tables inside a result directory.
 pub const SENSITIVITY_DIR: &str = "sensitivity";

@@ -23,7 +23,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use ridesweep_core::MeasuredError;
 use sha2::{Digest, Sha256};
 
-use crate::error::DataProblem;
+use crate::definition::error::DataProblem;
 
 /// The columns of a measured profile file, in the order they are stored here.
 pub const COLUMNS: [&str; 3] = ["x_m", "z_left_m", "z_right_m"];

@@ -1,86 +1,7 @@
-//! Critical-speed search: the lowest speed in a range at which each wheel first loses contact.
-//!
-//! The range `[lo, hi]` is scanned at `scan_points` evenly spaced speeds; for each wheel the
-//! first scanned speed with a lift-off brackets the onset together with the scanned speed
-//! before it, and bisection narrows the bracket until it is at most `tolerance_kmh` wide. The
-//! result is the upper end of the final bracket: a speed at which the wheel was seen to lift,
-//! at most `tolerance_kmh` above the onset. A wheel that lifts already at `lo` reports `lo`;
-//! one that never lifts in the scan reports `None`. Onsets narrower than the scan spacing
-//! (a wheel that lifts between two scanned speeds but at neither) are not seen: raise
-//! `scan_points` for such cases.
+//! The critical-speed pass of a sweep: a search per combination of a `critical_speed` block's other
+//! axes ([`CriticalSpeedSearch`]), written to `critical/` beside the summary.
 
-/// One critical-speed search.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CriticalSpeedSearch {
-    /// Lower end of the speed range [km/h].
-    pub lo_kmh: f64,
-    /// Upper end of the speed range [km/h].
-    pub hi_kmh: f64,
-    /// Width of the final bracket [km/h].
-    pub tolerance_kmh: f64,
-    /// Speeds of the initial scan, ends included (at least 2).
-    pub scan_points: usize,
-}
-
-/// What a search found.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CriticalSpeeds {
-    /// Per wheel, the critical speed [km/h], `None` when the wheel did not lift in the range.
-    pub speed_kmh: [Option<f64>; 4],
-    /// Simulations run.
-    pub simulations: u32,
-}
-
-impl CriticalSpeedSearch {
-    /// Runs the search with `lifts(speed_kmh)`, which simulates at a speed and says which
-    /// wheels lifted off at least once.
-    pub fn run<E>(
-        &self,
-        mut lifts: impl FnMut(f64) -> Result<[bool; 4], E>,
-    ) -> Result<CriticalSpeeds, E> {
-        let n = self.scan_points.max(2);
-        let mut seen: Vec<(f64, [bool; 4])> = Vec::new();
-        let mut eval = |v: f64, seen: &mut Vec<(f64, [bool; 4])>| -> Result<[bool; 4], E> {
-            if let Some((_, l)) = seen.iter().find(|(s, _)| s.to_bits() == v.to_bits()) {
-                return Ok(*l);
-            }
-            let l = lifts(v)?;
-            seen.push((v, l));
-            Ok(l)
-        };
-        let speeds: Vec<f64> = (0..n)
-            .map(|i| self.lo_kmh + (self.hi_kmh - self.lo_kmh) * i as f64 / (n - 1) as f64)
-            .collect();
-        let mut scan = Vec::with_capacity(n);
-        for &v in &speeds {
-            scan.push(eval(v, &mut seen)?);
-        }
-        let mut out = [None; 4];
-        for (j, slot) in out.iter_mut().enumerate() {
-            let Some(first) = scan.iter().position(|l| l[j]) else {
-                continue;
-            };
-            if first == 0 {
-                *slot = Some(speeds[0]);
-                continue;
-            }
-            let (mut a, mut b) = (speeds[first - 1], speeds[first]);
-            while b - a > self.tolerance_kmh {
-                let m = 0.5 * (a + b);
-                if eval(m, &mut seen)?[j] {
-                    b = m;
-                } else {
-                    a = m;
-                }
-            }
-            *slot = Some(b);
-        }
-        Ok(CriticalSpeeds {
-            speed_kmh: out,
-            simulations: seen.len() as u32,
-        })
-    }
-}
+pub use crate::definition::search::{CriticalSpeedSearch, CriticalSpeeds};
 
 /// Combinations per part file of the `critical/` table.
 pub const COMBINATIONS_PER_PART: u64 = 1000;
@@ -106,8 +27,8 @@ pub fn run_critical(
     study: &crate::Study,
     out_dir: &std::path::Path,
     pool: &rayon::ThreadPool,
-    shard: crate::shard::Shard,
-) -> Result<CriticalReport, crate::output::OutputError> {
+    shard: crate::definition::shard::Shard,
+) -> Result<CriticalReport, crate::dataset::output::OutputError> {
     use rayon::prelude::*;
     let blocks = study.critical_blocks();
     let mut report = CriticalReport::default();
@@ -115,7 +36,7 @@ pub fn run_critical(
         return Ok(report);
     }
     let dir = out_dir.join("critical");
-    std::fs::create_dir_all(&dir).map_err(crate::output::OutputError::io(&dir))?;
+    std::fs::create_dir_all(&dir).map_err(crate::dataset::output::OutputError::io(&dir))?;
     let axes = union_axes(blocks);
     let mut part_index = 0u64;
     for block in blocks {
@@ -127,7 +48,7 @@ pub fn run_critical(
                 continue;
             }
             let last = (first + COMBINATIONS_PER_PART).min(n);
-            let path = dir.join(crate::output::part_file_name(index));
+            let path = dir.join(crate::dataset::output::part_file_name(index));
             if path.exists() {
                 report.skipped += last - first;
                 continue;
@@ -144,19 +65,19 @@ pub fn run_critical(
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
             report.searched += rows.len() as u64;
             let bytes = part_bytes(study, block, &axes, &rows).map_err(|source| {
-                crate::output::OutputError::Parquet {
+                crate::dataset::output::OutputError::Parquet {
                     path: path.clone(),
                     source,
                 }
             })?;
-            crate::output::write_atomic(&path, &bytes)?;
+            crate::dataset::output::write_atomic(&path, &bytes)?;
             report.parts_written += 1;
         }
     }
     Ok(report)
 }
 
-fn union_axes(blocks: &[crate::spec::CriticalBlock]) -> Vec<String> {
+fn union_axes(blocks: &[crate::definition::spec::CriticalBlock]) -> Vec<String> {
     let mut axes: Vec<String> = Vec::new();
     for b in blocks {
         for a in b.axes() {
@@ -170,7 +91,7 @@ fn union_axes(blocks: &[crate::spec::CriticalBlock]) -> Vec<String> {
 
 /// Searches one combination; a failing run or a panic fails only this combination.
 fn search_one(
-    block: &crate::spec::CriticalBlock,
+    block: &crate::definition::spec::CriticalBlock,
     i: u64,
 ) -> (Vec<Option<f64>>, Result<CriticalSpeeds, String>) {
     use ridesweep_core::{RunInput, Solver};
@@ -209,7 +130,7 @@ type CriticalRow = (u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>);
 
 fn part_bytes(
     study: &crate::Study,
-    block: &crate::spec::CriticalBlock,
+    block: &crate::definition::spec::CriticalBlock,
     axes: &[String],
     rows: &[CriticalRow],
 ) -> Result<Vec<u8>, parquet::errors::ParquetError> {
@@ -372,7 +293,7 @@ mod tests {
             .build()
             .unwrap();
         let out = tmp.path().join("out");
-        let r = run_critical(&study, &out, &pool, crate::shard::Shard::ALL).unwrap();
+        let r = run_critical(&study, &out, &pool, crate::definition::shard::Shard::ALL).unwrap();
         assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 1));
         let file = std::fs::File::open(out.join("critical/part-00000.parquet")).unwrap();
         let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
@@ -399,7 +320,8 @@ mod tests {
         // A flat road: no lift-off in the range, null.
         assert!((4..8).all(|k| speed.is_null(k)));
         // A second pass finds the part and searches nothing.
-        let again = run_critical(&study, &out, &pool, crate::shard::Shard::ALL).unwrap();
+        let again =
+            run_critical(&study, &out, &pool, crate::definition::shard::Shard::ALL).unwrap();
         assert_eq!((again.searched, again.skipped), (0, 2));
     }
 

@@ -15,7 +15,7 @@ use std::fmt;
 use schemars::{JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 
-use crate::error::Problem;
+use crate::definition::error::Problem;
 
 /// Most values one axis may expand to.
 pub const MAX_AXIS_VALUES: u64 = 10_000_000;

@@ -3,7 +3,7 @@
 //! # The sequence
 //!
 //! Dimension `k` has 64-bit direction integers `v_k[0..64]` made from the Joe-Kuo table
-//! (`crate::joe_kuo`) by Bratley and Fox's recurrence, exactly as SciPy's `qmc.Sobol` makes
+//! (`crate::definition::joe_kuo`) by Bratley and Fox's recurrence, exactly as SciPy's `qmc.Sobol` makes
 //! them. Point `i` of dimension `k`, unscrambled, is the XOR of `v_k[b]` over the bits `b` set
 //! in the Gray code `i ^ (i >> 1)` (the order SciPy generates), read as a fraction of `2^64`.
 //!
@@ -25,7 +25,7 @@
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::joe_kuo;
+use crate::definition::joe_kuo;
 
 /// Most parameters of a Sobol' design (`2D` dimensions of the table).
 pub const MAX_PARAMETERS: usize = joe_kuo::DIMS / 2;

@@ -16,16 +16,15 @@ use ridesweep_core::model::{COORDINATES, WHEEL_NAMES};
 use serde_json::Value;
 
 use crate::Study;
-use crate::manifest::dir_status;
-use crate::output::{OutputError, write_atomic};
-use crate::plot::{
+use crate::dataset::manifest::dir_status;
+use crate::dataset::output::{OutputError, write_atomic};
+use crate::dataset::timeseries::{list_partitions, read_file};
+use crate::view::plot::{
     PLOTS_DIR, PlotError, ReactionView, Summary, SummaryRow, reaction_plot, road_description,
     short, sweep_plots,
 };
-use crate::timeseries::{list_partitions, read_file};
 
-/// Sub-directory of the output directory that holds the report.
-pub const REPORT_DIR: &str = "report";
+pub use crate::dataset::REPORT_DIR;
 /// Runs listed in the table of the longest loss of contact.
 const LONGEST_ROWS: usize = 15;
 /// Time series drawn in the report at most.

@@ -53,7 +53,7 @@ pub const KEY_VERSION: &str = "ridesweep.version";
 /// Key-value metadata key of the column-to-unit map (JSON object).
 pub const KEY_UNITS: &str = "ridesweep.units";
 /// Key-value metadata key of the file order of the study's axis maps (JSON list of
-/// [`crate::order::SectionOrder`]).
+/// [`crate::definition::order::SectionOrder`]).
 pub const KEY_AXIS_ORDER: &str = "ridesweep.axis_order";
 /// Key-value metadata key of the part description ([`PartFooter`] as JSON).
 pub const KEY_PART: &str = "ridesweep.part";
@@ -253,7 +253,7 @@ pub struct FoundPart {
     /// Study document recorded in the part.
     pub study_document: Option<serde_json::Value>,
     /// The file order of its axis maps recorded in the part.
-    pub axis_order: Vec<crate::order::SectionOrder>,
+    pub axis_order: Vec<crate::definition::order::SectionOrder>,
 }
 
 /// File name of part `index`: `part-NNNNN.parquet`.

@@ -26,11 +26,10 @@ use ridesweep_core::model::WHEEL_NAMES;
 use serde_json::Value;
 use thiserror::Error;
 
-use crate::output::{OutputError, list_summary, read_summary, write_atomic};
-use crate::timeseries::{SeriesFile, SimulatedRun};
+use crate::dataset::output::{OutputError, list_summary, read_summary, write_atomic};
+use crate::dataset::timeseries::{SeriesFile, SimulatedRun};
 
-/// Sub-directory of an output directory that holds the sweep plots.
-pub const PLOTS_DIR: &str = "plots";
+pub use crate::dataset::PLOTS_DIR;
 /// Most points drawn per line; longer series are reduced to the minimum and maximum of each
 /// of this many buckets, which keeps every peak.
 const MAX_LINE_POINTS: usize = 4000;
@@ -891,7 +890,7 @@ impl Critical {
         for entry in entries {
             let entry = entry.map_err(OutputError::io(&cdir))?;
             let name = entry.file_name().to_string_lossy().into_owned();
-            if let Some(i) = crate::output::parse_part_name(&name) {
+            if let Some(i) = crate::dataset::output::parse_part_name(&name) {
                 parts.push((i, entry.path()));
             }
         }
@@ -918,7 +917,10 @@ impl Critical {
                     .metadata()
                     .file_metadata()
                     .key_value_metadata()
-                    .and_then(|kv| kv.iter().find(|e| e.key == crate::output::KEY_STUDY))
+                    .and_then(|kv| {
+                        kv.iter()
+                            .find(|e| e.key == crate::dataset::output::KEY_STUDY)
+                    })
                     .and_then(|e| e.value.as_deref())
                     .and_then(|v| serde_json::from_str(v).ok());
             }
@@ -1013,7 +1015,7 @@ impl Summary {
         let listing = list_summary(dir)?;
         let critical = Critical::read(dir)?;
         let document = match (listing.parts.first(), &critical) {
-            (Some((_, first)), _) => crate::output::read_part(first)
+            (Some((_, first)), _) => crate::dataset::output::read_part(first)
                 .ok()
                 .and_then(|p| p.study_document),
             (None, Some(c)) => c.document.clone(),

@@ -8,7 +8,7 @@
 //!
 //! **Commits by count and by time:** a part is committed when complete; before that, when
 //! [`RunOptions::commit_every`] has passed since the last commit (and on SIGINT/SIGTERM), the
-//! finished runs of the part under way are committed as a piece (see [`crate::output`]); the
+//! finished runs of the part under way are committed as a piece (see [`crate::dataset::output`]); the
 //! pieces are compacted into the whole part when it completes. Shards still own whole parts,
 //! so which shard computes a run never depends on timing. On resume, the runs held by the
 //! parts and pieces on disk are the truth: only the missing ones are computed.
@@ -37,16 +37,16 @@ use rayon::prelude::*;
 use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
 use thiserror::Error;
 
-use crate::manifest::{
+use crate::dataset::manifest::{
     Manifest, StudyEntry, Timings, document_changes, list_manifests, missing_runs, part_count,
     part_range, share_runs,
 };
-use crate::output::{
+use crate::dataset::output::{
     DEFAULT_ROWS_PER_PART, FoundPart, Outcome, OutputError, PartFooter, Row, StudyStamp,
     SummaryWriter, list_summary, read_part,
 };
-use crate::progress::{Progress, ProgressMode};
-use crate::shard::Shard;
+use crate::definition::shard::Shard;
+use crate::execute::progress::{Progress, ProgressMode};
 use crate::{RunSpec, Study, StudyError};
 
 /// Why a sweep could not be run.
@@ -122,7 +122,7 @@ pub enum RunnerError {
     },
     /// Another process writes this shard, or its lock file cannot be used.
     #[error(transparent)]
-    Lock(#[from] crate::lock::LockError),
+    Lock(#[from] crate::dataset::lock::LockError),
     /// The worker threads could not be started.
     #[error("could not start the worker threads: {0}")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
@@ -221,7 +221,7 @@ pub struct RunReport {
     /// Stray temporary files deleted.
     pub temps_removed: usize,
     /// The critical-speed searches of this session.
-    pub critical: crate::critical::CriticalReport,
+    pub critical: crate::execute::critical::CriticalReport,
     /// The signal number that stopped the session, if one did (the share is then incomplete).
     pub interrupted: Option<usize>,
 }
@@ -250,7 +250,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let dir = &opts.out_dir;
     let shard = opts.shard;
     // Before anything is read or removed: a second writer of this shard stops here.
-    let _lock = crate::lock::ShardLock::acquire(dir, shard)?;
+    let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
     let existing = Existing::scan(dir)?;
     let plan = existing.decide(study, opts)?;
 
@@ -309,7 +309,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         }
     }
     for lock in &plan.locks {
-        crate::lock::remove_if_free(lock)?;
+        crate::dataset::lock::remove_if_free(lock)?;
     }
     std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
@@ -484,9 +484,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
     // The critical-speed searches, into `critical/`, after the summary runs.
     let critical = if interrupted.is_some() {
-        crate::critical::CriticalReport::default()
+        crate::execute::critical::CriticalReport::default()
     } else {
-        crate::critical::run_critical(study, dir, &pool, shard)?
+        crate::execute::critical::run_critical(study, dir, &pool, shard)?
     };
     let done: u64 = committed.values().map(|p| p.rows).sum();
     Ok(RunReport {
@@ -828,14 +828,15 @@ impl Existing {
             remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
             if wipe {
                 remove.extend(self.manifest_temps.iter().cloned());
-                let own_lock = crate::lock::lock_name(shard);
+                let own_lock = crate::dataset::lock::lock_name(shard);
                 locks.extend(list_names(&dir)?.into_iter().filter_map(|name| {
-                    (crate::lock::is_lock_name(&name) && name != own_lock).then(|| dir.join(name))
+                    (crate::dataset::lock::is_lock_name(&name) && name != own_lock)
+                        .then(|| dir.join(name))
                 }));
             } else {
                 let critical = dir.join("critical");
                 for name in list_names(&critical)? {
-                    if crate::output::parse_part_name(&name).is_some_and(&mine) {
+                    if crate::dataset::output::parse_part_name(&name).is_some_and(&mine) {
                         remove.push(critical.join(name));
                     }
                 }
@@ -858,19 +859,19 @@ impl Existing {
 /// The directories the program writes into an output directory (the summary, critical
 /// speeds, time series, plots, report, solver audit and sensitivity indices).
 pub const GENERATED_DIRS: &[&str] = &[
-    crate::output::SUMMARY_DIR,
+    crate::dataset::output::SUMMARY_DIR,
     "critical",
-    crate::timeseries::TIMESERIES_DIR,
-    crate::plot::PLOTS_DIR,
-    crate::report::REPORT_DIR,
+    crate::dataset::timeseries::TIMESERIES_DIR,
+    crate::dataset::PLOTS_DIR,
+    crate::dataset::REPORT_DIR,
     "audit",
     "sensitivity",
 ];
 
 /// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.
 const DRAWN_DIRS: &[&str] = &[
-    crate::plot::PLOTS_DIR,
-    crate::report::REPORT_DIR,
+    crate::dataset::PLOTS_DIR,
+    crate::dataset::REPORT_DIR,
     "sensitivity",
 ];
 
@@ -901,10 +902,10 @@ fn doc_name(doc: Option<&serde_json::Value>) -> String {
 
 fn describe_changes(
     old: &serde_json::Value,
-    old_order: &[crate::order::SectionOrder],
+    old_order: &[crate::definition::order::SectionOrder],
     new: &Study,
 ) -> String {
-    let mut changes = crate::order::order_changes(old_order, &new.axis_order);
+    let mut changes = crate::definition::order::order_changes(old_order, &new.axis_order);
     changes.extend(document_changes(old, &new.document));
     match changes.len() {
         0 => "the documents are equal but their hashes differ".to_owned(),

@@ -38,8 +38,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use thiserror::Error;
 
-use crate::output::{KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, write_atomic};
-use crate::shard::Shard;
+use crate::dataset::output::{KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, write_atomic};
+use crate::definition::shard::Shard;
 use crate::{RunSpec, Study, StudyError};
 
 /// Sub-directory of a sweep's output directory that holds the time-series dataset.

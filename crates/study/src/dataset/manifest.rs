@@ -13,8 +13,8 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
 
-use crate::output::{OutputError, PartFooter, SUMMARY_DIR, write_atomic};
-use crate::shard::Shard;
+use crate::dataset::output::{OutputError, PartFooter, SUMMARY_DIR, write_atomic};
+use crate::definition::shard::Shard;
 
 /// Format tag of the manifest.
 pub const FORMAT: &str = "ridesweep-manifest/1";
@@ -73,7 +73,7 @@ pub struct StudyEntry {
     pub document: serde_json::Value,
     /// The file order of its axis maps with two or more axes.
     #[serde(default)]
-    pub axis_order: Vec<crate::order::SectionOrder>,
+    pub axis_order: Vec<crate::definition::order::SectionOrder>,
 }
 
 impl Serialize for StudyEntry {
@@ -88,7 +88,7 @@ impl Serialize for StudyEntry {
         st.serialize_field("runs", &self.runs)?;
         st.serialize_field(
             "document",
-            &crate::order::OrderedDocument {
+            &crate::definition::order::OrderedDocument {
                 value: &self.document,
                 order: &self.axis_order,
             },
@@ -426,7 +426,7 @@ pub struct ShareStatus {
 
 /// Reads all manifests and parts in `dir`. `None` when it holds no ridesweep results.
 pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
-    use crate::output::{list_summary, read_part};
+    use crate::dataset::output::{list_summary, read_part};
     let (manifest_paths, manifest_temps) = list_manifests(dir)?;
     let listing = list_summary(dir)?;
     let mut st = DirStatus {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::shard::Shard;
+use crate::definition::shard::Shard;
 
 /// Why the shard's lock could not be taken.
 #[derive(Debug, Error)]
@@ -110,7 +110,7 @@ impl ShardLock {
             let text = format!(
                 "pid {}\nhost {host}\nsince {}\n",
                 std::process::id(),
-                crate::manifest::utc_now()
+                crate::dataset::manifest::utc_now()
             );
             file.set_len(0)
                 .and_then(|()| file.rewind())

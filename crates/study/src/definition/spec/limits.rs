@@ -9,6 +9,18 @@
 
 use ridesweep_core::ParamError;
 
+/// Most runs a study may expand to.
+pub const MAX_RUNS: u64 = 100_000_000;
+
+/// Finest bracket of a critical-speed search [km/h].
+pub const MIN_TOLERANCE_KMH: f64 = 1e-6;
+
+/// Most scan points of a critical-speed search.
+pub const MAX_SCAN_POINTS: usize = 10_000;
+
+/// Largest integer a seed may be: every integer up to it is exact as a sweep value.
+pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
+
 /// Highest speed [km/h].
 pub const MAX_SPEED_KMH: f64 = 500.0;
 
@@ -230,7 +242,7 @@ mod tests {
         for name in ridesweep_core::Vehicle::parameter_names() {
             assert!(vehicle_parameter(name).is_some(), "{name}");
         }
-        for f in crate::expand::Field::ALL {
+        for f in crate::definition::path::Field::ALL {
             let whole = matches!(f.name(), "harmonics" | "seed");
             assert_eq!(road_setting(f.name()).is_none(), whole, "{}", f.name());
         }

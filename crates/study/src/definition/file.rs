@@ -12,8 +12,8 @@ use schemars::{JsonSchema, Schema, SchemaGenerator};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 
-use crate::expand::Target;
-use crate::values::Values;
+use crate::definition::path::Target;
+use crate::definition::values::Values;
 
 /// A study file (STUDY.md): the base run and what to vary.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
@@ -59,7 +59,7 @@ pub struct StudyFile {
     #[serde(default)]
     pub solver: Option<SolverFile>,
     /// Extra outputs: `{"time_series": {"runs": [..] | {"every": k}, "sample_dt_s": ..}}`,
-    /// read and validated by the runner (`crate::timeseries`). Not part of the study hash:
+    /// read and validated by the runner (`crate::dataset::timeseries`). Not part of the study hash:
     /// asking for other time series does not change the results.
     #[serde(default)]
     #[schemars(with = "Option<serde_json::Map<String, serde_json::Value>>")]
@@ -700,7 +700,10 @@ impl<V: JsonSchema> JsonSchema for AxisMap<V> {
         let values = generator.subschema_for::<V>();
         let paths: Vec<String> = Target::all().iter().map(Target::path).collect();
         // Settings of the parts of a sum: road.parts[i](.parts[j]...)[.left|.right].<field>.
-        let fields: Vec<&str> = crate::expand::Field::ALL.iter().map(|f| f.name()).collect();
+        let fields: Vec<&str> = crate::definition::path::Field::ALL
+            .iter()
+            .map(|f| f.name())
+            .collect();
         let pattern = format!(
             "^road(\\.parts\\[[0-9]+\\])+\\.((left|right)\\.)?({})$",
             fields

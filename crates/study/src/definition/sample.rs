@@ -26,20 +26,20 @@
 //!
 //! Permutations are stored (`n` `u32` per dimension); offsets are recomputed on access.
 //!
-//! `sobol` and `morris` designs are those of [`crate::sobol`] and [`crate::morris`] over the
+//! `sobol` and `morris` designs are those of [`crate::definition::sobol`] and [`crate::definition::morris`] over the
 //! ranges in file order, scaled as `lo + u (hi - lo)`.
 
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
-use crate::error::Problem;
-use crate::file::{SampleFile, SampleMethod};
-use crate::morris::Morris;
-use crate::sobol::Saltelli;
+use crate::definition::error::Problem;
+use crate::definition::file::{SampleFile, SampleMethod};
+use crate::definition::morris::Morris;
+use crate::definition::sobol::Saltelli;
 
 /// Most points one sample block may have (also the most runs of a study).
-pub const MAX_SAMPLE_POINTS: u64 = crate::spec::MAX_RUNS;
+pub const MAX_SAMPLE_POINTS: u64 = crate::definition::spec::limits::MAX_RUNS;
 
 /// One sampled dimension: its interval and random streams.
 #[derive(Debug, Clone)]
@@ -137,10 +137,10 @@ pub(crate) fn check(s: &SampleFile, with_axes: bool) -> Result<(), (String, Prob
             } else {
                 d + 2
             };
-            if d as usize > crate::sobol::MAX_PARAMETERS {
+            if d as usize > crate::definition::sobol::MAX_PARAMETERS {
                 let problem = Problem::TooManyParameters {
                     count: d as usize,
-                    max: crate::sobol::MAX_PARAMETERS,
+                    max: crate::definition::sobol::MAX_PARAMETERS,
                 };
                 return Err((".ranges".into(), problem));
             }

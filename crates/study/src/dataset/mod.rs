@@ -1,0 +1,15 @@
+//! The on-disk contract of a sweep's output directory: directory names, metadata keys, atomic
+//! writes, and the readers and writers of the summary ([`output`]), time series
+//! ([`timeseries`]), manifests ([`manifest`]) and shard locks ([`lock`]). Uses `definition`
+//! only.
+
+pub mod lock;
+pub mod manifest;
+pub mod output;
+pub mod timeseries;
+
+/// Sub-directory of an output directory that holds the sweep plots.
+pub const PLOTS_DIR: &str = "plots";
+
+/// Sub-directory of the output directory that holds the report.
+pub const REPORT_DIR: &str = "report";

@@ -1,0 +1,671 @@
+//! A loaded, validated study and its runs, each built on demand from its run id.
+//!
+//! Loading parses the file twice from its text: once into a [`serde_json::Value`] (syntax
+//! errors, with line and column; this is [`Study::document`]) and once into the typed
+//! [`StudyFile`] through `serde_path_to_error` (shape errors, with the key path). The base run
+//! becomes a small typed parameter set; an axis value is applied to a copy of it by a typed
+//! setter, which is what the JSON document would say after setting the value at the axis path
+//! (setting `speed_kmh` replaces a base `speed_m_s` and vice versa; setting `road.start_s`
+//! replaces a `road.start_m` at the same level; setting `road.gd_n0_m3` replaces a
+//! `road.class`). Every run is then resolved and checked before [`Study::load`] returns.
+//!
+//! # Roads
+//!
+//! The road is a tree of road objects (a `sum` holds `parts`), stored flat with the parts of
+//! each sum side by side. Which keys each kind takes is [`RoadKind::keys`]; every number of
+//! a road object is sweepable at its path (`road.height_m`, `road.left.start_s`,
+//! `road.parts[1].seed`, `road.band_cycles_per_m[1]`, ...). The data of `measured` roads are
+//! read when the study loads ([`MeasuredData`]) and shared by its runs.
+//!
+//! **Random-road seeds.** An `iso8608` road object has a study seed `seed` (default 0, an
+//! integer from 0 to 2^53, sweepable). The core draws the road from the run's seed
+//!
+//! ```text
+//! run_seed = SplitMix64(key(path) XOR seed).next_u64()
+//! key(path) = first 8 bytes, little-endian, of SHA-256("ridesweep iso8608 road " + path)
+//! ```
+//!
+//! with `path` the road object's key path (`road`, `road.parts[0]`, ...). So a run's road
+//! depends on its seed and its place in the file only, never on the run id, thread or shard;
+//! two random parts of one sum differ; and every speed, vehicle, contact model and amplitude
+//! (`class`, `gd_n0_m3`) of a study meets the same realisation, which makes comparisons
+//! across a sweep free of road-to-road scatter (common random numbers). Independent
+//! realisations come from sweeping `road.seed`.
+
+use std::fmt::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+
+use crate::definition::error::{Problem, StudyError};
+use crate::definition::expand::{Block, Columns};
+use crate::definition::file::StudyFile;
+use crate::definition::path::Target;
+
+pub mod limits;
+mod loader;
+mod measured;
+mod params;
+mod road;
+mod run;
+mod warnings;
+
+use loader::*;
+use params::*;
+
+pub use measured::MeasuredData;
+pub use road::{RoadSpec, TrackSpec};
+pub use run::RunSpec;
+pub use warnings::Warning;
+
+pub use limits::{MAX_RUNS, MAX_SCAN_POINTS, MAX_SEED, MIN_TOLERANCE_KMH};
+
+/// A loaded study: the parsed document, its hash, and random access to its validated runs.
+#[derive(Debug, Clone)]
+pub struct Study {
+    /// Path of the study file, as given (used in messages).
+    pub path: PathBuf,
+    /// Name of the study.
+    pub name: String,
+    /// Free-text description, if any.
+    pub description: Option<String>,
+    /// The study file as parsed JSON, with the keys of every object sorted.
+    pub document: Value,
+    /// Lower-case hex SHA-256 of `serde_json::to_string(&document)` without its `outputs`
+    /// (which select extra outputs, not results), `description` and `$schema`, then, when
+    /// [`Study::axis_order`] is not empty, a zero byte, `axis_order` and its JSON, then, for
+    /// each data
+    /// file of a measured road in document order, by a zero byte and the file's SHA-256: the
+    /// same for two files that differ only in whitespace and key order, and different when a
+    /// data file changes.
+    pub hash: String,
+    /// The file order of the axis maps with two or more axes (in the hash; see
+    /// [`crate::definition::order`]).
+    pub axis_order: Vec<crate::definition::order::SectionOrder>,
+    text: String,
+    base: Params,
+    /// The samples of every measured road, by [`Node::data`].
+    data: Vec<Arc<MeasuredData>>,
+    blocks: Vec<Block>,
+    /// First run id of each block.
+    starts: Vec<u64>,
+    run_count: u64,
+    columns: Columns,
+    critical: Vec<CriticalBlock>,
+    warnings: Vec<Warning>,
+    /// Longest `t_max_s` of any run [s].
+    max_t_max_s: f64,
+}
+
+/// A `critical_speed` block: a search per combination of its other axes.
+#[derive(Debug, Clone)]
+pub struct CriticalBlock {
+    /// Index of the block in `sweep`.
+    pub block_index: usize,
+    /// The search.
+    pub search: crate::definition::search::CriticalSpeedSearch,
+    /// The study document with `sweep` reduced to this block's axes.
+    document: Value,
+    /// The file order of the block's axis maps, as block 0 of `document`.
+    order: Vec<crate::definition::order::SectionOrder>,
+    path: PathBuf,
+    /// The combinations at the lower speed, for counts and axes.
+    combos: Box<Study>,
+}
+
+impl CriticalBlock {
+    fn new(
+        index: usize,
+        block: &crate::definition::file::BlockFile,
+        c: crate::definition::file::CriticalSpeedFile,
+        document: &Value,
+        order: &[crate::definition::order::SectionOrder],
+        file: &Path,
+    ) -> Result<Self, StudyError> {
+        let key = format!("sweep[{index}].critical_speed");
+        let [lo, hi] = c.speed_kmh;
+        // A tolerance below the spacing of floating-point speeds would bisect for ever.
+        if !(lo > 0.0
+            && hi > lo
+            && hi <= limits::MAX_SPEED_KMH
+            && c.tolerance_kmh >= MIN_TOLERANCE_KMH
+            && c.tolerance_kmh.is_finite()
+            && (2..=MAX_SCAN_POINTS).contains(&c.scan_points))
+        {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key,
+                problem: Problem::CriticalSpeedRange {
+                    lo,
+                    hi,
+                    tolerance: c.tolerance_kmh,
+                    scan: c.scan_points,
+                },
+            });
+        }
+        let mut reduced = document["sweep"][index].clone();
+        if let Value::Object(m) = &mut reduced {
+            m.remove("critical_speed");
+        }
+        for section in ["grid", "zip"] {
+            if let Some(Value::Object(axes)) = reduced.get(section) {
+                for axis in ["speed_kmh", "speed_m_s"] {
+                    if axes.contains_key(axis) {
+                        return Err(StudyError::Invalid {
+                            file: file.to_owned(),
+                            key: format!("sweep[{index}].{section}.{axis}"),
+                            problem: Problem::CriticalSpeedSwept { axis: axis.into() },
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(Value::Object(ranges)) = reduced.get("sample").and_then(|s| s.get("ranges")) {
+            for axis in ["speed_kmh", "speed_m_s"] {
+                if ranges.contains_key(axis) {
+                    return Err(StudyError::Invalid {
+                        file: file.to_owned(),
+                        key: format!("sweep[{index}].sample.ranges.{axis}"),
+                        problem: Problem::CriticalSpeedSwept { axis: axis.into() },
+                    });
+                }
+            }
+        }
+        let mut doc = document.clone();
+        let has_axes = block.grid.is_some() || block.zip.is_some() || block.sample.is_some();
+        doc["sweep"] = if has_axes {
+            Value::Array(vec![reduced])
+        } else {
+            Value::Array(vec![])
+        };
+        let order = crate::definition::order::block_order(order, index, 0);
+        // Every combination must be valid at both ends of the range.
+        study_at_speed(&doc, &order, file, hi)?;
+        let combos = Box::new(study_at_speed(&doc, &order, file, lo)?);
+        Ok(Self {
+            block_index: index,
+            search: crate::definition::search::CriticalSpeedSearch {
+                lo_kmh: lo,
+                hi_kmh: hi,
+                tolerance_kmh: c.tolerance_kmh,
+                scan_points: c.scan_points,
+            },
+            document: doc,
+            order,
+            path: file.to_owned(),
+            combos,
+        })
+    }
+
+    /// Number of combinations searched.
+    pub fn combination_count(&self) -> u64 {
+        self.combos.run_count()
+    }
+
+    /// The axes of the combinations.
+    pub fn axes(&self) -> &[String] {
+        self.combos.axes()
+    }
+
+    /// Axis values of combination `i`.
+    pub fn combination(&self, i: u64) -> Result<RunSpec, StudyError> {
+        self.combos.run(i)
+    }
+
+    /// The combinations as a study at `speed_kmh`: `run(i)` is combination `i` at that speed.
+    pub fn study_at(&self, speed_kmh: f64) -> Result<Study, StudyError> {
+        study_at_speed(&self.document, &self.order, &self.path, speed_kmh)
+    }
+
+    /// Combination `i` alone at `speed_kmh`, as a one-run study (cheap to build).
+    pub fn combination_at(&self, i: u64, speed_kmh: f64) -> Result<RunSpec, StudyError> {
+        let spec = self.combos.run(i)?;
+        let mut doc = self.document.clone();
+        doc["sweep"] = Value::Array(vec![]);
+        for (path, value) in self.combos.axes().iter().zip(&spec.axis_values) {
+            if let Some(v) = value {
+                set_path(&mut doc, path, *v);
+            }
+        }
+        study_at_speed(&doc, &[], &self.path, speed_kmh)?.run(0)
+    }
+}
+
+/// Sets `value` at a dotted axis path (`road.left.start_s`, `road.parts[1].height_m`) of a
+/// study document, creating missing objects and replacing the alternative spelling of the
+/// same quantity (`start_s`/`start_m`, `speed_kmh`/`speed_m_s`) at that level.
+fn set_path(doc: &mut Value, path: &str, value: f64) {
+    let mut node = doc;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (k, part) in parts.iter().enumerate() {
+        let (name, indices) = match part.find('[') {
+            Some(at) => (&part[..at], &part[at..]),
+            None => (*part, ""),
+        };
+        let last = k + 1 == parts.len() && indices.is_empty();
+        if !node.is_object() {
+            *node = Value::Object(Default::default());
+        }
+        let map = node.as_object_mut().expect("made an object");
+        if last {
+            for (a, b) in [("start_s", "start_m"), ("speed_kmh", "speed_m_s")] {
+                if name == a {
+                    map.remove(b);
+                } else if name == b {
+                    map.remove(a);
+                }
+            }
+            map.insert(name.to_owned(), Value::from(value));
+            return;
+        }
+        node = map.entry(name.to_owned()).or_insert(Value::Null);
+        let mut rest = indices;
+        while let Some(close) = rest.find(']') {
+            let index: usize = rest[1..close].parse().unwrap_or(0);
+            rest = &rest[close + 1..];
+            let at_end = k + 1 == parts.len() && rest.is_empty();
+            let Some(items) = node.as_array_mut() else {
+                return;
+            };
+            let Some(slot) = items.get_mut(index) else {
+                return;
+            };
+            if at_end {
+                *slot = Value::from(value);
+                return;
+            }
+            node = slot;
+        }
+    }
+}
+
+/// `document` (with its axis maps in `order`) with its base speed set to `speed_kmh`, loaded as
+/// a study.
+fn study_at_speed(
+    document: &Value,
+    order: &[crate::definition::order::SectionOrder],
+    path: &Path,
+    speed_kmh: f64,
+) -> Result<Study, StudyError> {
+    let mut doc = document.clone();
+    if let Value::Object(m) = &mut doc {
+        m.remove("speed_m_s");
+        m.insert("speed_kmh".into(), Value::from(speed_kmh));
+    }
+    let text = crate::definition::order::ordered_json(&doc, order);
+    Study::from_json_str(&text, path)
+}
+
+/// The document with the keys of every object in sorted order, whatever serde_json's map type.
+fn canonical(value: Value) -> Value {
+    match value {
+        Value::Object(map) => {
+            let mut entries: Vec<(String, Value)> = map.into_iter().collect();
+            entries.sort_by(|a, b| a.0.cmp(&b.0));
+            Value::Object(
+                entries
+                    .into_iter()
+                    .map(|(k, v)| (k, canonical(v)))
+                    .collect(),
+            )
+        }
+        Value::Array(items) => Value::Array(items.into_iter().map(canonical).collect()),
+        other => other,
+    }
+}
+
+/// serde_json appends ` at line L column C`; the study error says it once, in its own words.
+fn without_position(message: String, line: usize, column: usize) -> String {
+    let suffix = format!(" at line {line} column {column}");
+    match message.strip_suffix(&suffix) {
+        Some(stripped) => stripped.to_owned(),
+        None => message,
+    }
+}
+
+impl Study {
+    /// Reads, parses and validates a study file, including every one of its runs.
+    pub fn load(path: &Path) -> Result<Study, StudyError> {
+        let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
+            file: path.to_owned(),
+            source,
+        })?;
+        Study::from_json_str(&text, path)
+    }
+
+    /// Parses and validates a study from its text; `path` is used in messages and to find the
+    /// data files of measured roads (relative to its directory).
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Study, StudyError> {
+        let file = path.to_owned();
+        let document: Value = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
+            file: file.clone(),
+            line: e.line(),
+            column: e.column(),
+            message: without_position(e.to_string(), e.line(), e.column()),
+        })?;
+        check_objects(&document, &file)?;
+        let mut de = serde_json::Deserializer::from_str(text);
+        let study: StudyFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let key = e.path().to_string();
+            StudyError::Shape {
+                file: file.clone(),
+                key: if key == "." { String::new() } else { key },
+                message: e.into_inner().to_string(),
+            }
+        })?;
+
+        let (base, data) = base_params(&study, &file)?;
+        let document = canonical(document);
+        let axis_order = crate::definition::order::axis_order(&study.sweep);
+        let mut hasher = Sha256::new();
+        let mut hashed = document.clone();
+        if let Value::Object(m) = &mut hashed {
+            // Neither selects nor changes results: editing them does not block `--resume`.
+            for key in ["outputs", "description", "$schema"] {
+                m.remove(key);
+            }
+        }
+        hasher.update(serde_json::to_string(&hashed).expect("a JSON value serialises"));
+        if !axis_order.is_empty() {
+            hasher.update([0u8]);
+            hasher.update("axis_order");
+            hasher.update(serde_json::to_string(&axis_order).expect("plain data serialises"));
+        }
+        for d in &data {
+            hasher.update([0u8]);
+            hasher.update(d.digest);
+        }
+        let mut hash = String::with_capacity(64);
+        for byte in hasher.finalize() {
+            write!(hash, "{byte:02x}").expect("writing to a string");
+        }
+
+        let valid = valid_targets(&base.road, base.tyre_length_m.is_some());
+        let mut columns = Columns::default();
+        let mut blocks = Vec::with_capacity(study.sweep.len());
+        let mut starts = Vec::with_capacity(study.sweep.len());
+        let mut run_count: u64 = if study.sweep.is_empty() { 1 } else { 0 };
+        let mut critical = Vec::new();
+        for (index, block) in study.sweep.iter().enumerate() {
+            if let Some(c) = block.critical_speed {
+                critical.push(CriticalBlock::new(
+                    index,
+                    block,
+                    c,
+                    &document,
+                    &axis_order,
+                    &file,
+                )?);
+                continue;
+            }
+            let built = Block::build(index, block, &file, &mut columns, &valid)?;
+            if let Some(sample) = &block.sample {
+                check_sample_ranges(index, &sample.ranges.0, &file)?;
+            }
+            let block = built;
+            starts.push(run_count);
+            run_count = run_count
+                .checked_add(block.count())
+                .filter(|&n| n <= MAX_RUNS)
+                .ok_or_else(|| StudyError::Invalid {
+                    file: file.clone(),
+                    key: "sweep".into(),
+                    problem: Problem::TooManyRuns { max: MAX_RUNS },
+                })?;
+            blocks.push(block);
+        }
+
+        let mut study = Study {
+            path: file,
+            name: study.name,
+            description: study.description,
+            document,
+            hash,
+            axis_order,
+            text: text.to_owned(),
+            base,
+            data,
+            blocks,
+            starts,
+            run_count,
+            columns,
+            critical,
+            warnings: Vec::new(),
+            max_t_max_s: 0.0,
+        };
+        let costs = study.validate_runs()?;
+        study.warnings = costs.warnings();
+        study.max_t_max_s = costs.max_t_max_s;
+        Ok(study)
+    }
+
+    /// Builds every run once, so that a study that loads has no invalid run, and estimates
+    /// what the runs will cost.
+    fn validate_runs(&self) -> Result<warnings::Costs, StudyError> {
+        let mut costs = warnings::Costs::default();
+        for run_id in 0..self.run_count {
+            costs.add(&self.build(run_id, false)?);
+        }
+        Ok(costs)
+    }
+
+    /// Legal values that will cost much or do nothing (module `warnings`), found when the
+    /// study loaded; `check` and `run` print them.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// A warning when time series of `runs` runs sampled every `sample_dt_s` [s] may exceed
+    /// [`warnings::LARGE_SERIES_BYTES`]: `runs (t_max / dt + 1)` samples of
+    /// `bytes_per_sample` bytes, with the longest `t_max_s` of the study.
+    pub fn time_series_warning(
+        &self,
+        runs: u64,
+        sample_dt_s: f64,
+        bytes_per_sample: usize,
+    ) -> Option<Warning> {
+        let samples = (self.max_t_max_s / sample_dt_s).floor() + 1.0;
+        let bytes = runs as f64 * samples * bytes_per_sample as f64;
+        (bytes > warnings::LARGE_SERIES_BYTES).then(|| Warning {
+            key: "outputs.time_series".into(),
+            message: format!(
+                "{runs} time series of up to {samples:.0} samples each (t_max_s / sample_dt_s + 1) come to up to {:.1} GB: select fewer runs or give a larger sample_dt_s",
+                bytes / 1e9
+            ),
+        })
+    }
+
+    /// The study document as JSON text with its axis maps in file order (what the outputs
+    /// store; parsing it gives [`Study::document`] back).
+    pub fn document_json(&self) -> String {
+        crate::definition::order::ordered_json(&self.document, &self.axis_order)
+    }
+
+    /// Number of runs.
+    pub fn run_count(&self) -> u64 {
+        self.run_count
+    }
+
+    /// The `critical_speed` blocks of the study, searched instead of run.
+    pub fn critical_blocks(&self) -> &[CriticalBlock] {
+        &self.critical
+    }
+
+    /// Paths of the swept axes in column order: the union over blocks, in first-appearance
+    /// order (within a block: sample, zip, then grid axes, each in file order).
+    pub fn axes(&self) -> &[String] {
+        &self.columns.paths
+    }
+
+    /// SI unit of each swept axis, aligned with [`Study::axes`] (`km/h`, `m`, `N/m`, ...).
+    pub fn axis_units(&self) -> Vec<&'static str> {
+        self.columns.targets.iter().map(Target::unit).collect()
+    }
+
+    /// The study file's text as read.
+    pub fn source_text(&self) -> &str {
+        &self.text
+    }
+
+    /// The sampled blocks: first run id, the design and its axis paths, in block order.
+    pub(crate) fn sample_blocks(
+        &self,
+    ) -> impl Iterator<Item = (u64, &crate::definition::sample::Design, Vec<String>)> + '_ {
+        self.blocks
+            .iter()
+            .zip(&self.starts)
+            .filter_map(|(b, &start)| b.design().map(|(d, paths)| (start, d, paths)))
+    }
+
+    /// Run `run_id` (`< run_count`), built in constant time from its index.
+    pub fn run(&self, run_id: u64) -> Result<RunSpec, StudyError> {
+        self.build(run_id, true)
+    }
+
+    /// The runs with ids in `ids`, in order.
+    pub fn runs(&self, ids: Range<u64>) -> impl Iterator<Item = Result<RunSpec, StudyError>> + '_ {
+        ids.map(|id| self.run(id))
+    }
+
+    fn build(&self, run_id: u64, with_values: bool) -> Result<RunSpec, StudyError> {
+        if run_id >= self.run_count {
+            return Err(StudyError::NoSuchRun {
+                file: self.path.clone(),
+                run_id,
+                run_count: self.run_count,
+            });
+        }
+        let mut params = self.base.clone();
+        let mut axis_values = if with_values {
+            vec![None; self.columns.paths.len()]
+        } else {
+            Vec::new()
+        };
+        let block = if self.blocks.is_empty() {
+            None
+        } else {
+            let b = self.starts.partition_point(|&s| s <= run_id) - 1;
+            let block = &self.blocks[b];
+            block.for_each_value(run_id - self.starts[b], |slot, value| {
+                params.apply(slot.target, value);
+                if with_values {
+                    axis_values[slot.column] = Some(value);
+                }
+            });
+            Some(block)
+        };
+        params
+            .resolve(run_id, axis_values, &self.data)
+            .map_err(|(target, source)| {
+                let origin = match block.and_then(|b| b.section_of(target).map(|s| (b.index, s))) {
+                    Some((index, section)) => format!("from sweep[{index}].{}", section.name()),
+                    None => "from the base study".to_owned(),
+                };
+                StudyError::InvalidRun {
+                    file: self.path.clone(),
+                    run_id,
+                    key: target.path(),
+                    origin,
+                    source: Box::new(source),
+                }
+            })
+    }
+}
+
+/// Refuses a sample range with an end outside the range of its axis ([`limits`]): the points
+/// between the ends are then all in range (the limits are intervals).
+fn check_sample_ranges(
+    index: usize,
+    ranges: &[(String, [f64; 2])],
+    file: &Path,
+) -> Result<(), StudyError> {
+    for (path, [lo, hi]) in ranges {
+        let (name, range) = match Target::parse(path) {
+            Some(Target::SpeedKmh) => ("speed_kmh", limits::run_setting("speed_kmh")),
+            Some(Target::SpeedMS) => ("speed_m_s", limits::run_setting("speed_m_s")),
+            Some(Target::TMax) => ("t_max_s", limits::run_setting("t_max_s")),
+            Some(Target::Road(at)) => (at.field.name(), limits::road_setting(at.field.name())),
+            Some(Target::Vehicle(name)) => (name, limits::vehicle_parameter(name).map(|(r, _)| r)),
+            // The contact length's range (0, 1] m and the solver settings' ranges are checked
+            // in every run (`Tyre::validate`, the solver keys' checks).
+            Some(Target::TyreLength | Target::Solver(_)) | None => continue,
+        };
+        let Some(range) = range else { continue };
+        if let Some(&value) = [lo, hi].into_iter().find(|v| !range.contains(**v)) {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key: format!("sweep[{index}].sample.ranges.{path}"),
+                problem: Problem::SampleRangeOutside {
+                    lo: *lo,
+                    hi: *hi,
+                    name,
+                    value,
+                    expected: range.expected,
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses an array where the file has an object: serde would read it as the fields in order.
+fn check_objects(document: &Value, file: &Path) -> Result<(), StudyError> {
+    let refuse = |key: String, found: &Value| StudyError::Shape {
+        file: file.to_owned(),
+        key,
+        message: format!("invalid type: {}, expected an object", kind_of(found)),
+    };
+    let object = |key: &str, v: &Value| match v {
+        Value::Array(_) => Err(refuse(key.to_owned(), v)),
+        _ => Ok(()),
+    };
+    if !document.is_object() {
+        let message = format!(
+            "invalid type: {}, expected a study: a JSON object with name, vehicle, road, speed_kmh or speed_m_s, t_max_s and optionally contact and sweep",
+            kind_of(document)
+        );
+        return Err(StudyError::Shape {
+            file: file.to_owned(),
+            key: String::new(),
+            message,
+        });
+    }
+    object("vehicle", &document["vehicle"])?;
+    // Road objects, with their tracks and parts, all the way down.
+    let mut roads = vec![("road".to_owned(), &document["road"])];
+    while let Some((key, road)) = roads.pop() {
+        object(&key, road)?;
+        for track in ["left", "right"] {
+            object(&format!("{key}.{track}"), &road[track])?;
+        }
+        if let Some(parts) = road["parts"].as_array() {
+            for (i, part) in parts.iter().enumerate() {
+                roads.push((format!("{key}.parts[{i}]"), part));
+            }
+        }
+    }
+    if let Some(blocks) = document["sweep"].as_array() {
+        for (i, block) in blocks.iter().enumerate() {
+            object(&format!("sweep[{i}]"), block)?;
+            object(&format!("sweep[{i}].sample"), &block["sample"])?;
+        }
+    }
+    Ok(())
+}
+
+fn kind_of(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "boolean",
+        Value::Number(_) => "number",
+        Value::String(_) => "string",
+        Value::Array(_) => "sequence",
+        Value::Object(_) => "map",
+    }
+}
+
+#[cfg(test)]
+mod tests;

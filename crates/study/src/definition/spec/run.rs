@@ -1,0 +1,97 @@
+//! One resolved, validated run of a study ([`RunSpec`]): everything the solver needs.
+
+use ridesweep_core::ride::RideSettings;
+use ridesweep_core::solver::ContactModel;
+use ridesweep_core::{Road, Settings, Tyre, Vehicle};
+
+use crate::definition::spec::road::*;
+
+/// One run of a study, resolved and validated: everything the solver needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Index of the run in expansion order.
+    pub run_id: u64,
+    /// Value of every swept axis, aligned with [`Study::axes`]; `None` where this run's block
+    /// does not sweep the axis.
+    pub axis_values: Vec<Option<f64>>,
+    /// The vehicle (validated).
+    pub vehicle: Vehicle,
+    /// The road, starts resolved to metres.
+    pub road: RoadSpec,
+    /// Vehicle speed `V` [m/s].
+    pub speed_m_s: f64,
+    /// Simulated duration [s].
+    pub t_max_s: f64,
+    /// How the tyres meet the road (the study's `contact`).
+    pub contact: ContactModel,
+    /// Ride metrics to compute (the study's `ride`), with this run's steady-state window.
+    pub ride: Option<RideSettings>,
+    /// How the wheels see the road (the study's `tyre`).
+    pub tyre: Tyre,
+    /// Step of the exponential integrator [s] (the study's `solver.step_s`, default 8 ms).
+    pub step_s: f64,
+    /// Road interpolation nodes per step (`solver.nodes`, default 5).
+    pub nodes: usize,
+    /// Least steps per shortest road wavelength (`solver.points_per_wavelength`, default 32).
+    pub points_per_wavelength: f64,
+    /// The speed in km/h when the study gave it so, to report it without rounding.
+    pub(super) given_kmh: Option<f64>,
+}
+
+impl RunSpec {
+    /// The road of this run as its tyres see it, ready for [`ridesweep_core::RunInput`]. A
+    /// random road is drawn and tabulated here (a few milliseconds).
+    pub fn build_road(&self) -> Road {
+        self.road.build_for(self.tyre)
+    }
+
+    /// Solver settings for this run: the defaults with this run's contact model, ride
+    /// metrics and `solver` keys.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            contact: self.contact,
+            ride: self.ride,
+            points_per_wavelength: self.points_per_wavelength,
+            ..Settings::exponential(self.step_s, self.nodes)
+        }
+    }
+
+    /// This run cut short at `t_max_s` [s] (no longer than its own): random roads tabulated
+    /// only as far as the shorter run needs, a steady-state window that no longer fits
+    /// dropped. `check` times such runs and scales them to the whole duration.
+    pub fn truncated(&self, t_max_s: f64) -> RunSpec {
+        fn shorten(road: &mut RoadSpec, speed_m_s: f64, t_max_s: f64) {
+            match road {
+                RoadSpec::Iso8608 { road, length_m, .. } => {
+                    *length_m = (speed_m_s * t_max_s - road.start_m).max(0.0) + TABLE_MARGIN_M;
+                }
+                RoadSpec::Sum(parts) => {
+                    for p in parts {
+                        shorten(p, speed_m_s, t_max_s);
+                    }
+                }
+                RoadSpec::Tracks { .. } | RoadSpec::Measured { .. } => {}
+            }
+        }
+        let mut run = self.clone();
+        if t_max_s >= self.t_max_s {
+            return run;
+        }
+        run.t_max_s = t_max_s;
+        shorten(&mut run.road, run.speed_m_s, t_max_s);
+        if let Some(r) = run.ride.as_mut()
+            && r.window.is_some_and(|(_, end, _)| end > t_max_s)
+        {
+            r.window = None;
+        }
+        run
+    }
+
+    /// The speed [km/h]: exactly the value of the study when it was given in km/h.
+    pub fn speed_kmh(&self) -> f64 {
+        match self.given_kmh {
+            Some(kmh) if kmh / 3.6 == self.speed_m_s => kmh,
+            _ => self.speed_m_s * 3.6,
+        }
+    }
+}

@@ -1,0 +1,7 @@
+//! Running a sweep: the pipeline ([`runner`]: summary parts, resume, shards, signals), the
+//! critical-speed pass ([`critical`]) and progress display ([`progress`]). Uses `definition`
+//! and `dataset`.
+
+pub mod critical;
+pub mod progress;
+pub mod runner;

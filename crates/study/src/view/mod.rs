@@ -1,0 +1,5 @@
+//! Pictures of a finished sweep: [`plot`] (SVG and PNG) and [`report`] (HTML), reading through
+//! `dataset`, never `execute`.
+
+pub mod plot;
+pub mod report;

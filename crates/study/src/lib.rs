@@ -22,12 +22,12 @@ pub mod execute;
 pub mod view;
 
 pub use analyze::sensitivity;
-pub use definition::centered;
-pub use execute::audit;
-pub use view::sensitivity_plots;
 pub use dataset::{lock, manifest, output, timeseries};
+pub use definition::centered;
 pub use definition::{error, file, morris, order, sample, shard, sobol, spec, values};
+pub use execute::audit;
 pub use execute::{critical, progress, runner};
+pub use view::sensitivity_plots;
 pub use view::{plot, report};
 
 pub use error::{Problem, StudyError};

@@ -501,14 +501,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     };
     let done: u64 = committed.values().map(|p| p.rows).sum();
     let audit = match opts.audit {
-        Some(n) if interrupted.is_none() && done == share => Some(crate::execute::audit::run_audit(
-            study,
-            dir,
-            shard,
-            rows_per_part,
-            n,
-            &pool,
-        )?),
+        Some(n) if interrupted.is_none() && done == share => Some(
+            crate::execute::audit::run_audit(study, dir, shard, rows_per_part, n, &pool)?,
+        ),
         _ => audit_on_disk,
     };
     Ok(RunReport {

@@ -171,6 +171,13 @@ def simulate(left, right, v, t_max, seg_eps=0.0):
 CASES = [
     # Issue 8, defect 1: right start 25 default steps after the left one (one rear lift-off).
     ("kink-on-grid", "sine", (0.065, 7.0, 0.5), (0.065, 7.0, 0.7), 55.0, 5.0),
+    # Parabolic pulse under the left wheels only (front and rear left lift once each).
+    ("pulse-left-20", "parabolic_pulse", (0.05, 0.6, 0.5), (0.0, 0.6, 0.5), 20.0, 2.0),
+    # Pulses of different heights and starts on the two tracks (the front left lifts twice).
+    ("pulse-asym-15", "parabolic_pulse", (0.05, 0.6, 0.5), (0.03, 0.6, 0.55), 15.0, 2.0),
+    # Sine tracks of different amplitudes, wavelengths and starts: eleven flights on three
+    # wheels, none at the same instant as another.
+    ("sine-asym-60", "sine", (0.065, 7.0, 0.5), (0.03, 5.0, 0.6), 60.0, 2.5),
 ]
 
 

@@ -773,6 +773,12 @@ fn plot(dir: &std::path::Path) -> Result<Exit> {
     tables::print_lines(lines)
 }
 
+/// Width of the parameter column of the `analyze` tables: the longest name, at least
+/// `"parameter"`.
+fn parameter_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
+    names.map(str::len).max().unwrap_or(9).max(9)
+}
+
 fn analyze(dir: &std::path::Path, options: &ridesweep_study::sensitivity::Options) -> Result<Exit> {
     use ridesweep_study::sensitivity::Analysis;
     let analysis = ridesweep_study::sensitivity::analyze(dir, options)?;
@@ -790,12 +796,7 @@ fn analyze(dir: &std::path::Path, options: &ridesweep_study::sensitivity::Option
                 "sobol indices, {base_rows} base rows, +- {pct} % half-widths ({} resamples)",
                 options.resamples
             ));
-            let width = indices
-                .iter()
-                .map(|r| r.parameter.len())
-                .max()
-                .unwrap_or(9)
-                .max(9);
+            let width = parameter_width(indices.iter().map(|r| r.parameter.as_str()));
             let mut last = "";
             for r in indices {
                 if r.output != last {
@@ -834,12 +835,7 @@ fn analyze(dir: &std::path::Path, options: &ridesweep_study::sensitivity::Option
             lines.push(format!(
                 "morris statistics, {trajectories} trajectories, mu* +- {pct} % half-width"
             ));
-            let width = rows
-                .iter()
-                .map(|r| r.parameter.len())
-                .max()
-                .unwrap_or(9)
-                .max(9);
+            let width = parameter_width(rows.iter().map(|r| r.parameter.as_str()));
             let mut last = "";
             for r in rows {
                 if r.output != last {
@@ -875,12 +871,7 @@ fn centered_lines(
     lines.push(format!(
         "centered parameter study, {steps} step(s) each side: central-difference slopes at one step"
     ));
-    let width = rows
-        .iter()
-        .map(|r| r.parameter.len())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let width = parameter_width(rows.iter().map(|r| r.parameter.as_str()));
     let mut last = "";
     for r in rows {
         if r.output != last {

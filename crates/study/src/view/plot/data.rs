@@ -1,0 +1,420 @@
+//! The data a sweep figure selects from: the summary dataset and the critical-speed table of an
+//! output directory, read from their Parquet parts.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, UInt32Type, UInt64Type};
+use arrow_array::{Array, RecordBatch};
+use serde_json::Value;
+
+use super::*;
+use crate::dataset::output::{OutputError, list_summary, read_summary};
+
+/// Most distinct values of the second axis drawn as separate curves.
+pub(crate) const MAX_CURVES: usize = 12;
+
+/// One row of the summary, as the plots and the report need it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryRow {
+    /// Run id.
+    pub run_id: u64,
+    /// Axis values, aligned with [`Summary::axes`].
+    pub axes: Vec<Option<f64>>,
+    /// `ok` or `failed: ...`.
+    pub status: String,
+    /// `T_LC` per wheel [s] (null for failed runs).
+    pub t_lc_s: [Option<f64>; 4],
+    /// Lift-offs per wheel.
+    pub lift_offs: [Option<u32>; 4],
+    /// Longest flight per wheel [s].
+    pub longest_flight_s: [Option<f64>; 4],
+    /// Peak road reaction per wheel [N].
+    pub r_max_n: [Option<f64>; 4],
+}
+
+impl SummaryRow {
+    /// The largest `T_LC` over the wheels [s].
+    pub fn t_lc_max_s(&self) -> Option<f64> {
+        self.t_lc_s.iter().flatten().copied().reduce(f64::max)
+    }
+}
+
+/// A swept axis of a summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryAxis {
+    /// Path, e.g. `speed_kmh`.
+    pub path: String,
+    /// Unit, e.g. `km/h`.
+    pub unit: String,
+}
+
+/// The summary dataset of an output directory, read from its parts.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// The output directory.
+    pub dir: PathBuf,
+    /// Swept axes in column order.
+    pub axes: Vec<SummaryAxis>,
+    /// Rows by run id.
+    pub rows: Vec<SummaryRow>,
+    /// The study document from the parts' metadata.
+    pub document: Option<Value>,
+    /// The critical-speed table (`critical/`), if the study has `critical_speed` blocks.
+    pub critical: Option<Critical>,
+}
+
+/// One row of the critical-speed table: one wheel of one combination of a block's axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CriticalRow {
+    /// Index of the `critical_speed` block in `sweep`.
+    pub block: u32,
+    /// Axis values, aligned with [`Critical::axes`] (null where the block does not set one).
+    pub axes: Vec<Option<f64>>,
+    /// Wheel, 0-based.
+    pub wheel: usize,
+    /// Lowest speed with a loss of contact [km/h]; `None` when none in the range.
+    pub speed_kmh: Option<f64>,
+    /// `ok`, or why the search failed.
+    pub status: String,
+}
+
+/// The critical-speed table of an output directory, read from `critical/part-*.parquet`.
+#[derive(Debug, Clone, Default)]
+pub struct Critical {
+    /// Axes of the blocks, the union over the parts in first-appearance order.
+    pub axes: Vec<SummaryAxis>,
+    /// Rows.
+    pub rows: Vec<CriticalRow>,
+    /// The study document from the parts' metadata.
+    pub document: Option<Value>,
+}
+
+impl Critical {
+    /// Reads `dir/critical/`; `None` when it holds no parts.
+    pub fn read(dir: &Path) -> Result<Option<Critical>, PlotError> {
+        let cdir = dir.join("critical");
+        let entries = match std::fs::read_dir(&cdir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(OutputError::Io { path: cdir, source }.into()),
+        };
+        let mut parts: Vec<(u64, PathBuf)> = Vec::new();
+        for entry in entries {
+            let entry = entry.map_err(OutputError::io(&cdir))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if let Some(i) = crate::dataset::output::parse_part_name(&name) {
+                parts.push((i, entry.path()));
+            }
+        }
+        parts.sort();
+        if parts.is_empty() {
+            return Ok(None);
+        }
+        let mut out = Critical::default();
+        let missing = |column: &str| PlotError::MissingColumn {
+            dir: cdir.clone(),
+            column: column.to_owned(),
+        };
+        for (_, path) in &parts {
+            let perr = |source| OutputError::Parquet {
+                path: path.clone(),
+                source,
+            };
+            let file = std::fs::File::open(path).map_err(OutputError::io(path))?;
+            let builder =
+                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+                    .map_err(perr)?;
+            if out.document.is_none() {
+                out.document = builder
+                    .metadata()
+                    .file_metadata()
+                    .key_value_metadata()
+                    .and_then(|kv| {
+                        kv.iter()
+                            .find(|e| e.key == crate::dataset::output::KEY_STUDY)
+                    })
+                    .and_then(|e| e.value.as_deref())
+                    .and_then(|v| serde_json::from_str(v).ok());
+            }
+            for batch in builder.build().map_err(perr)? {
+                let b = batch.map_err(|source| OutputError::Arrow {
+                    path: path.clone(),
+                    source,
+                })?;
+                let schema = b.schema();
+                let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+                let (Some(first), Some(wheel_at)) = (
+                    names.iter().position(|n| *n == "combination_id"),
+                    names.iter().position(|n| *n == "wheel"),
+                ) else {
+                    return Err(missing("combination_id` or `wheel"));
+                };
+                let mut cols: Vec<(usize, Vec<Option<f64>>)> = Vec::new();
+                for f in &schema.fields()[first + 1..wheel_at] {
+                    let k = match out.axes.iter().position(|a| &a.path == f.name()) {
+                        Some(k) => k,
+                        None => {
+                            // The unit from the metadata, else from the key's suffix.
+                            let unit = f
+                                .metadata()
+                                .get("unit")
+                                .filter(|u| !u.is_empty())
+                                .cloned()
+                                .unwrap_or_else(|| {
+                                    let key = f.name().rsplit('.').next().unwrap_or(f.name());
+                                    split_unit(key).1.to_owned()
+                                });
+                            out.axes.push(SummaryAxis {
+                                path: f.name().clone(),
+                                unit,
+                            });
+                            out.axes.len() - 1
+                        }
+                    };
+                    let a = b
+                        .column_by_name(f.name())
+                        .and_then(|c| c.as_primitive_opt::<Float64Type>())
+                        .ok_or_else(|| missing(f.name()))?;
+                    cols.push((
+                        k,
+                        (0..a.len())
+                            .map(|i| a.is_valid(i).then(|| a.value(i)))
+                            .collect(),
+                    ));
+                }
+                let u32_col = |name: &str| {
+                    b.column_by_name(name)
+                        .and_then(|c| c.as_primitive_opt::<UInt32Type>())
+                        .ok_or_else(|| missing(name))
+                };
+                let block = u32_col("block")?;
+                let wheel = u32_col("wheel")?;
+                let speed = b
+                    .column_by_name("critical_speed_kmh")
+                    .and_then(|c| c.as_primitive_opt::<Float64Type>())
+                    .ok_or_else(|| missing("critical_speed_kmh"))?;
+                let status = b
+                    .column_by_name("status")
+                    .and_then(|c| c.as_string_opt::<i32>())
+                    .ok_or_else(|| missing("status"))?;
+                for i in 0..b.num_rows() {
+                    let mut axes = vec![None; out.axes.len()];
+                    for (k, v) in &cols {
+                        axes[*k] = v[i];
+                    }
+                    out.rows.push(CriticalRow {
+                        block: block.value(i),
+                        axes,
+                        wheel: (wheel.value(i) as usize).clamp(1, 4) - 1,
+                        speed_kmh: speed.is_valid(i).then(|| speed.value(i)),
+                        status: status.value(i).to_owned(),
+                    });
+                }
+            }
+        }
+        let n = out.axes.len();
+        for r in &mut out.rows {
+            r.axes.resize(n, None);
+        }
+        Ok(Some(out))
+    }
+}
+
+impl Summary {
+    /// Reads every committed part of `dir/summary/`, and `dir/critical/` when there is one.
+    /// A study of critical-speed searches only has no summary parts; its summary is empty.
+    pub fn read(dir: &Path) -> Result<Summary, PlotError> {
+        let listing = list_summary(dir)?;
+        let critical = Critical::read(dir)?;
+        let document = match (listing.parts.first(), &critical) {
+            (Some((_, first)), _) => crate::dataset::output::read_part(first)
+                .ok()
+                .and_then(|p| p.study_document),
+            (None, Some(c)) => c.document.clone(),
+            (None, None) => {
+                return Err(PlotError::NoSummary {
+                    dir: dir.to_owned(),
+                });
+            }
+        };
+        let batches = read_summary(dir)?;
+        let mut out = Summary {
+            dir: dir.to_owned(),
+            axes: Vec::new(),
+            rows: Vec::new(),
+            document,
+            critical,
+        };
+        if let Some(b) = batches.first() {
+            let schema = b.schema();
+            let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+            let status_at = names.iter().position(|n| *n == "status").ok_or_else(|| {
+                PlotError::MissingColumn {
+                    dir: dir.to_owned(),
+                    column: "status".into(),
+                }
+            })?;
+            out.axes = schema.fields()[1..status_at]
+                .iter()
+                .map(|f| SummaryAxis {
+                    path: f.name().clone(),
+                    unit: f.metadata().get("unit").cloned().unwrap_or_default(),
+                })
+                .collect();
+        }
+        for b in &batches {
+            out.read_batch(b)?;
+        }
+        out.rows.sort_by_key(|r| r.run_id);
+        Ok(out)
+    }
+
+    fn read_batch(&mut self, b: &RecordBatch) -> Result<(), PlotError> {
+        let missing = |c: &str| PlotError::MissingColumn {
+            dir: self.dir.clone(),
+            column: c.to_owned(),
+        };
+        let col = |name: &str| b.column_by_name(name).ok_or_else(|| missing(name));
+        let f64s = |name: &str| -> Result<Vec<Option<f64>>, PlotError> {
+            let c = col(name)?;
+            let a = c
+                .as_primitive_opt::<Float64Type>()
+                .ok_or_else(|| missing(name))?;
+            Ok((0..a.len())
+                .map(|i| a.is_valid(i).then(|| a.value(i)))
+                .collect())
+        };
+        let u32s = |name: &str| -> Result<Vec<Option<u32>>, PlotError> {
+            let c = col(name)?;
+            let a = c
+                .as_primitive_opt::<UInt32Type>()
+                .ok_or_else(|| missing(name))?;
+            Ok((0..a.len())
+                .map(|i| a.is_valid(i).then(|| a.value(i)))
+                .collect())
+        };
+        let ids = col("run_id")?;
+        let ids = ids
+            .as_primitive_opt::<UInt64Type>()
+            .ok_or_else(|| missing("run_id"))?;
+        let status = col("status")?;
+        let status = status
+            .as_string_opt::<i32>()
+            .ok_or_else(|| missing("status"))?;
+        let axes: Vec<Vec<Option<f64>>> = self
+            .axes
+            .iter()
+            .map(|a| f64s(&a.path))
+            .collect::<Result<_, _>>()?;
+        let per_wheel_f = |pattern: &str| -> Result<[Vec<Option<f64>>; 4], PlotError> {
+            let v: Vec<Vec<Option<f64>>> = (1..=4)
+                .map(|j| f64s(&pattern.replace("{j}", &j.to_string())))
+                .collect::<Result<_, _>>()?;
+            Ok(v.try_into().expect("four wheels"))
+        };
+        let t_lc = per_wheel_f("t_lc_{j}_s")?;
+        let longest = per_wheel_f("longest_flight_{j}_s")?;
+        let r_max = per_wheel_f("r_max_{j}_n")?;
+        let lifts: Vec<Vec<Option<u32>>> = (1..=4)
+            .map(|j| u32s(&format!("lift_offs_{j}")))
+            .collect::<Result<_, _>>()?;
+        for i in 0..b.num_rows() {
+            self.rows.push(SummaryRow {
+                run_id: ids.value(i),
+                axes: axes.iter().map(|a| a[i]).collect(),
+                status: status.value(i).to_owned(),
+                t_lc_s: std::array::from_fn(|j| t_lc[j][i]),
+                lift_offs: std::array::from_fn(|j| lifts[j][i]),
+                longest_flight_s: std::array::from_fn(|j| longest[j][i]),
+                r_max_n: std::array::from_fn(|j| r_max[j][i]),
+            });
+        }
+        Ok(())
+    }
+
+    /// Study name from the document.
+    pub fn study_name(&self) -> String {
+        self.document
+            .as_ref()
+            .and_then(|d| d.get("name"))
+            .and_then(Value::as_str)
+            .unwrap_or("study")
+            .to_owned()
+    }
+
+    /// The second title line of sweep plots: the road and the speed, swept values marked.
+    pub fn road_and_speed(&self) -> String {
+        let Some(doc) = &self.document else {
+            return String::new();
+        };
+        let swept: BTreeMap<String, String> = self
+            .axes
+            .iter()
+            .map(|a| (a.path.clone(), "swept".to_owned()))
+            .collect();
+        let road = road_description(doc, &swept);
+        let speed_swept = self
+            .axes
+            .iter()
+            .any(|a| a.path == "speed_kmh" || a.path == "speed_m_s");
+        let speed = if speed_swept {
+            let (lo, hi) = self.axis_extent("speed_kmh", "speed_m_s");
+            format!("speed swept {lo} to {hi}")
+        } else if let Some(k) = doc.get("speed_kmh").and_then(Value::as_f64) {
+            format!("at {} km/h", short(k))
+        } else if let Some(v) = doc.get("speed_m_s").and_then(Value::as_f64) {
+            format!("at {} m/s ({} km/h)", short(v), short(v * 3.6))
+        } else {
+            String::new()
+        };
+        format!("{road}; {speed}")
+    }
+
+    fn axis_extent(&self, kmh: &str, m_s: &str) -> (String, String) {
+        for (path, unit) in [(kmh, "km/h"), (m_s, "m/s")] {
+            if let Some(k) = self.axes.iter().position(|a| a.path == path) {
+                let vals = self.rows.iter().filter_map(|r| r.axes[k]);
+                let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+                return (short(lo), format!("{} {unit}", short(hi)));
+            }
+        }
+        (String::new(), String::new())
+    }
+
+    /// Rows with `ok` status and `T_LC` for every wheel, restricted as the sweep plots do:
+    /// axes beyond the first two that take few values are held at the value of the first
+    /// such row. Returns the rows and a note saying what was held.
+    pub(crate) fn plotted_rows(&self) -> (Vec<&SummaryRow>, String) {
+        let mut rows: Vec<&SummaryRow> = self
+            .rows
+            .iter()
+            .filter(|r| r.status == "ok" && r.t_lc_s.iter().all(Option::is_some))
+            .filter(|r| r.axes.first().is_some_and(Option::is_some))
+            .collect();
+        let mut held = Vec::new();
+        for k in 2..self.axes.len() {
+            let distinct = distinct(rows.iter().filter_map(|r| r.axes[k]));
+            if distinct.len() > 1
+                && distinct.len() <= MAX_CURVES
+                && let Some(v) = rows.iter().find_map(|r| r.axes[k])
+            {
+                rows.retain(|r| r.axes[k] == Some(v));
+                held.push(format!(
+                    "{} = {}",
+                    self.axes[k].path,
+                    with_unit(v, &self.axes[k].unit)
+                ));
+            }
+        }
+        let note = if held.is_empty() {
+            String::new()
+        } else {
+            format!("runs with {}", held.join(", "))
+        };
+        (rows, note)
+    }
+}

@@ -1,0 +1,172 @@
+//! The page of a figure: the [`Figure`] trait, writing SVG and PNG ([`save`]), the bundled
+//! fonts, the title band, the legend box and the colours.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::PlotError;
+use crate::dataset::output::{OutputError, write_atomic};
+
+pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
+
+/// The legend of a panel: the series labels in a light box at `position`.
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(text_font(13))
+        .draw()?;
+    Ok(())
+}
+
+/// A figure that can draw itself on any plotters backend.
+pub(crate) trait Figure {
+    /// Size in pixels.
+    fn size(&self) -> (u32, u32);
+    /// Draws on `root` (already filled white).
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Registers the bundled font as plotters' `sans-serif`, once per process.
+fn register_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // Both are valid TrueType files shipped by the dejavu crate.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
+    });
+}
+
+/// Writes `fig` as `dir/stem.svg` and `dir/stem.png`; returns both paths.
+pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+    register_fonts();
+    std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+    let (w, h) = fig.size();
+    let svg_path = dir.join(format!("{stem}.svg"));
+    let png_path = dir.join(format!("{stem}.png"));
+    let draw_err = |path: &Path| {
+        let path = path.to_owned();
+        move |e: Box<dyn std::error::Error + Send + Sync>| PlotError::Draw {
+            path,
+            message: e.to_string(),
+        }
+    };
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        let r: DrawResult = (|| {
+            root.fill(&WHITE)?;
+            fig.draw(&root)?;
+            root.present()?;
+            Ok(())
+        })();
+        r.map_err(draw_err(&svg_path))?;
+    }
+    write_atomic(&svg_path, svg.as_bytes())?;
+
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        let r: DrawResult = (|| {
+            root.fill(&WHITE)?;
+            fig.draw(&root)?;
+            root.present()?;
+            Ok(())
+        })();
+        r.map_err(draw_err(&png_path))?;
+    }
+    let png_err = |e: png::EncodingError| PlotError::Png {
+        path: png_path.clone(),
+        message: e.to_string(),
+    };
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Best);
+        let mut writer = enc.write_header().map_err(png_err)?;
+        writer.write_image_data(&rgb).map_err(png_err)?;
+        writer.finish().map_err(png_err)?;
+    }
+    write_atomic(&png_path, &bytes)?;
+    Ok(vec![svg_path, png_path])
+}
+
+/// Colours of the four wheels and of curves (Tableau 10).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+/// Fill of flight intervals.
+pub(crate) const FLIGHT: RGBColor = RGBColor(255, 205, 150);
+/// Colour of cells without loss of contact in heat maps.
+pub(crate) const NO_FLIGHT: RGBColor = RGBColor(225, 225, 225);
+
+pub(crate) fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+pub(crate) fn title_font(size: u32) -> TextStyle<'static> {
+    TextStyle::from(FontDesc::new(
+        FontFamily::SansSerif,
+        f64::from(size),
+        FontStyle::Bold,
+    ))
+}
+
+pub(crate) fn text_font(size: u32) -> TextStyle<'static> {
+    TextStyle::from(FontDesc::new(
+        FontFamily::SansSerif,
+        f64::from(size),
+        FontStyle::Normal,
+    ))
+}
+
+/// Splits `root` into a title band of `lines` lines and the rest; draws the lines.
+pub(crate) fn with_title<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    lines: &[String],
+) -> Result<DrawingArea<DB, Shift>, Box<dyn std::error::Error + Send + Sync>>
+where
+    DB::ErrorType: 'static,
+{
+    let band = 14 + 26 * lines.len() as u32;
+    let (top, rest) = root.split_vertically(band);
+    for (i, line) in lines.iter().enumerate() {
+        let style = if i == 0 {
+            title_font(21)
+        } else {
+            text_font(16)
+        };
+        top.draw(&Text::new(line.clone(), (14, 10 + 26 * i as i32), style))?;
+    }
+    Ok(rest)
+}

@@ -1,0 +1,77 @@
+//! Plots of one run and of a sweep, drawn with plotters and written as SVG and PNG.
+//!
+//! One run ([`run_plots`]): the road reactions `R_Dj(t)` of chosen wheels with every flight
+//! (located lift-off to located touch-down) shaded, the body's bounce, pitch and roll, and the
+//! suspension strokes. A sweep ([`sweep_plots`], from the summary dataset): `T_LC` per wheel
+//! against the first swept axis with one curve per value of the second, and a heat map of
+//! `T_LC` over the first two axes. Every axis is labelled with its unit, wheels are named
+//! (front-left ...), and titles say the study, the road and the speed.
+//!
+//! Text is rendered with the DejaVu Sans font compiled into the program (the `dejavu` crate,
+//! through plotters' `ab_glyph` feature), so PNGs look the same on a machine without fonts.
+//! Every file is written under a temporary name and renamed.
+
+mod critical_view;
+mod curves;
+mod data;
+mod heat;
+mod labels;
+mod layout;
+mod lines;
+mod run_views;
+mod sweep;
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+use crate::dataset::output::OutputError;
+
+pub use crate::dataset::PLOTS_DIR;
+pub(crate) use critical_view::*;
+pub(crate) use curves::*;
+pub use data::*;
+pub(crate) use heat::*;
+pub use labels::*;
+pub(crate) use layout::*;
+pub(crate) use lines::*;
+pub use run_views::*;
+pub use sweep::*;
+
+/// Why a plot could not be drawn or written.
+#[derive(Debug, Error)]
+pub enum PlotError {
+    /// plotters failed to draw.
+    #[error("drawing {}: {message}", .path.display())]
+    Draw {
+        /// The plot file.
+        path: PathBuf,
+        /// What plotters said.
+        message: String,
+    },
+    /// The PNG encoder failed.
+    #[error("encoding {}: {message}", .path.display())]
+    Png {
+        /// The plot file.
+        path: PathBuf,
+        /// What the encoder said.
+        message: String,
+    },
+    /// A directory without summary (or critical-speed) parts.
+    #[error("{}: no summary parts; run `ridesweep run STUDY --out {}` first", .dir.display(), .dir.display())]
+    NoSummary {
+        /// The output directory.
+        dir: PathBuf,
+    },
+    /// The summary lacks a column this needs.
+    #[error("{}: the summary has no column `{column}`; is it a ridesweep result?", .dir.display())]
+    MissingColumn {
+        /// The output directory.
+        dir: PathBuf,
+        /// The column.
+        column: String,
+    },
+    /// Reading or writing a file failed.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}

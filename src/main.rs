@@ -3,6 +3,7 @@
 //! Errors are `anyhow` here only; [`exit_code`] maps them to the documented exit codes in one
 //! place.
 
+mod plot_cmd;
 mod tables;
 
 use std::path::PathBuf;
@@ -12,7 +13,7 @@ use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use ridesweep_study::manifest::Manifest;
 use ridesweep_study::output::OutputError;
-use ridesweep_study::plot::{PlotError, Summary, road_description, short};
+use ridesweep_study::plot::{PlotError, road_description, short};
 use ridesweep_study::progress::{ProgressMode, human_duration};
 use ridesweep_study::runner::{Faults, RunOptions, RunnerError, calibrate, run_study, thread_pool};
 use ridesweep_study::shard::{Shard, ShardError};
@@ -109,12 +110,10 @@ enum Command {
     /// Simulates one run of a study and writes its time series and plots
     #[command(after_long_help = SIMULATE_HELP)]
     Simulate(SimulateArgs),
-    /// Draws T_LC plots (and critical-speed curves) of a result directory into DIR/plots/
+    /// Draws plots of any summary metric (default T_LC, critical speeds, sensitivity) into
+    /// DIR/plots/
     #[command(after_long_help = PLOT_HELP)]
-    Plot {
-        /// The output directory of `ridesweep run`
-        dir: PathBuf,
-    },
+    Plot(plot_cmd::PlotArgs),
     /// Writes the HTML report of a result directory, DIR/report/index.html
     #[command(after_long_help = REPORT_HELP)]
     Report {
@@ -140,9 +139,14 @@ the run's row in the summary table (to rounding: a sampled run integrates the fl
 that a sweep skips).";
 
 const PLOT_HELP: &str = "\
-Output: DIR/plots/t_lc_curves.svg/.png (T_LC per wheel against the first swept axis, one
-curve per value of the second) and DIR/plots/t_lc_heatmap.svg/.png (T_LC over the first two
-axes). Further axes that take few values are held at the value of the first run. With
+Output: DIR/plots/METRIC_curves.svg/.png (METRIC per wheel against the x axis, one curve per
+value of the --by axis), DIR/plots/METRIC_heatmap.svg/.png (over x and --by) or, for a sampled
+design (lhs, sobol, morris), DIR/plots/METRIC_scatter.svg/.png (runs as points over two sampled
+axes coloured by the metric). Defaults from the design: x is the first grid axis, a zip is one
+dimension (one curve per zip entry, or drawn against its first axis), never a fake grid.
+Further dimensions are held at the value of the first run (named in the subtitle); --filter
+AXIS=VALUE picks the value instead. With --wheel J the file names end in _wheelJ, with --x
+and --by in _vs_X and _by_B. With
 critical_speed blocks: DIR/plots/critical_speed.svg/.png from DIR/critical/ (per wheel, against
 the block's first axis, one curve per value of its second).";
 
@@ -257,7 +261,7 @@ struct RunArgs {
 
 /// The documented exit codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Exit {
+pub(crate) enum Exit {
     Ok = 0,
     Failed = 1,
     Usage = 2,
@@ -325,7 +329,7 @@ fn exit_code(err: &anyhow::Error) -> Exit {
         }
         if let Some(e) = cause.downcast_ref::<PlotError>() {
             return match e {
-                PlotError::NoSummary { .. } => Exit::Usage,
+                PlotError::NoSummary { .. } | PlotError::Unknown { .. } => Exit::Usage,
                 PlotError::MissingColumn { .. } => Exit::Conflict,
                 PlotError::Draw { .. } | PlotError::Png { .. } => Exit::Io,
                 PlotError::Output(o) => output_exit(o),
@@ -453,7 +457,7 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => simulate(args),
-        Command::Plot { dir } => plot(&dir),
+        Command::Plot(args) => plot_cmd::plot(args),
         Command::Report { dir } => report(&dir),
     }
 }
@@ -754,22 +758,6 @@ fn simulate(args: SimulateArgs) -> Result<Exit> {
     for f in files {
         lines.push(format!("wrote {}", f.display()));
     }
-    tables::print_lines(lines)
-}
-
-fn plot(dir: &std::path::Path) -> Result<Exit> {
-    let summary = Summary::read(dir)?;
-    let mut plots = ridesweep_study::plot::sweep_plots(&summary)?;
-    let sensitivity =
-        ridesweep_study::sensitivity_plots::sensitivity_plots(dir, &summary.study_name())?;
-    plots.files.extend(sensitivity.files);
-    plots.skipped.extend(sensitivity.skipped);
-    let mut lines: Vec<String> = plots
-        .files
-        .iter()
-        .map(|f| format!("wrote {}", f.display()))
-        .collect();
-    lines.extend(plots.skipped.iter().map(|s| format!("skipped {s}")));
     tables::print_lines(lines)
 }
 

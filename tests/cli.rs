@@ -961,8 +961,8 @@ fn plot_and_report_draw_a_sweep_with_its_failures() {
     for text in [
         "wheel 3 (rear-left)",
         "speed [km/h]",
-        "T_LC1 [s]",
-        "road.amplitude_m = 0.02 m",
+        "total time of loss of contact [s]",
+        "road amplitude = 0.02 m",
         "sine road",
     ] {
         assert!(svg.contains(text), "t_lc_curves.svg lacks `{text}`");

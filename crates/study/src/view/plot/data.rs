@@ -32,6 +32,8 @@ pub struct SummaryRow {
     pub longest_flight_s: [Option<f64>; 4],
     /// Peak road reaction per wheel [N].
     pub r_max_n: [Option<f64>; 4],
+    /// Every numeric column, aligned with [`Summary::columns`] (integers as floats).
+    pub values: Vec<Option<f64>>,
 }
 
 impl SummaryRow {
@@ -63,6 +65,20 @@ pub struct Summary {
     pub document: Option<Value>,
     /// The critical-speed table (`critical/`), if the study has `critical_speed` blocks.
     pub critical: Option<Critical>,
+    /// Every numeric column after `status` (the metrics), in table order; each row's
+    /// [`SummaryRow::values`] is aligned with it.
+    pub columns: Vec<Column>,
+}
+
+/// A numeric column of the summary, as its Arrow field describes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// Name, e.g. `t_lc_1_s`.
+    pub name: String,
+    /// Unit from the field metadata, e.g. `s` (empty: none).
+    pub unit: String,
+    /// Description from the field metadata.
+    pub description: String,
 }
 
 /// One row of the critical-speed table: one wheel of one combination of a block's axes.
@@ -246,6 +262,7 @@ impl Summary {
             rows: Vec::new(),
             document,
             critical,
+            columns: Vec::new(),
         };
         if let Some(b) = batches.first() {
             let schema = b.schema();
@@ -261,6 +278,15 @@ impl Summary {
                 .map(|f| SummaryAxis {
                     path: f.name().clone(),
                     unit: f.metadata().get("unit").cloned().unwrap_or_default(),
+                })
+                .collect();
+            out.columns = schema.fields()[status_at + 1..]
+                .iter()
+                .filter(|f| f.data_type().is_numeric())
+                .map(|f| Column {
+                    name: f.name().clone(),
+                    unit: f.metadata().get("unit").cloned().unwrap_or_default(),
+                    description: f.metadata().get("description").cloned().unwrap_or_default(),
                 })
                 .collect();
         }
@@ -320,6 +346,8 @@ impl Summary {
         let lifts: Vec<Vec<Option<u32>>> = (1..=4)
             .map(|j| u32s(&format!("lift_offs_{j}")))
             .collect::<Result<_, _>>()?;
+        let values: Vec<Vec<Option<f64>>> =
+            self.columns.iter().map(|c| numbers(b, &c.name)).collect();
         for i in 0..b.num_rows() {
             self.rows.push(SummaryRow {
                 run_id: ids.value(i),
@@ -329,6 +357,7 @@ impl Summary {
                 lift_offs: std::array::from_fn(|j| lifts[j][i]),
                 longest_flight_s: std::array::from_fn(|j| longest[j][i]),
                 r_max_n: std::array::from_fn(|j| r_max[j][i]),
+                values: values.iter().map(|v| v.get(i).copied().flatten()).collect(),
             });
         }
         Ok(())
@@ -384,37 +413,28 @@ impl Summary {
         }
         (String::new(), String::new())
     }
+}
 
-    /// Rows with `ok` status and `T_LC` for every wheel, restricted as the sweep plots do:
-    /// axes beyond the first two that take few values are held at the value of the first
-    /// such row. Returns the rows and a note saying what was held.
-    pub(crate) fn plotted_rows(&self) -> (Vec<&SummaryRow>, String) {
-        let mut rows: Vec<&SummaryRow> = self
-            .rows
-            .iter()
-            .filter(|r| r.status == "ok" && r.t_lc_s.iter().all(Option::is_some))
-            .filter(|r| r.axes.first().is_some_and(Option::is_some))
-            .collect();
-        let mut held = Vec::new();
-        for k in 2..self.axes.len() {
-            let distinct = distinct(rows.iter().filter_map(|r| r.axes[k]));
-            if distinct.len() > 1
-                && distinct.len() <= MAX_CURVES
-                && let Some(v) = rows.iter().find_map(|r| r.axes[k])
-            {
-                rows.retain(|r| r.axes[k] == Some(v));
-                held.push(format!(
-                    "{} = {}",
-                    self.axes[k].path,
-                    with_unit(v, &self.axes[k].unit)
-                ));
+/// The values of a numeric column of `b` as floats (nulls and a missing column as `None`).
+fn numbers(b: &RecordBatch, name: &str) -> Vec<Option<f64>> {
+    let n = b.num_rows();
+    let Some(c) = b.column_by_name(name) else {
+        return vec![None; n];
+    };
+    macro_rules! of {
+        ($t:ty) => {
+            if let Some(a) = c.as_primitive_opt::<$t>() {
+                return (0..n)
+                    .map(|i| a.is_valid(i).then(|| a.value(i) as f64))
+                    .collect();
             }
-        }
-        let note = if held.is_empty() {
-            String::new()
-        } else {
-            format!("runs with {}", held.join(", "))
         };
-        (rows, note)
     }
+    of!(Float64Type);
+    of!(UInt32Type);
+    of!(UInt64Type);
+    of!(arrow_array::types::Int64Type);
+    of!(arrow_array::types::Int32Type);
+    of!(arrow_array::types::Float32Type);
+    vec![None; n]
 }

@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use super::PlotError;
+use super::text_boxes::{Recorder, TextBox};
 use crate::dataset::output::{OutputError, write_atomic};
 
 pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
@@ -55,6 +56,28 @@ fn register_fonts() {
     });
 }
 
+/// Draws `fig` into an RGB buffer (3 bytes a pixel, rows top to bottom) and returns it with
+/// every text box drawn.
+pub(crate) fn render_rgb(
+    fig: &impl Figure,
+) -> Result<(Vec<u8>, Vec<TextBox>), Box<dyn std::error::Error + Send + Sync>> {
+    register_fonts();
+    let (w, h) = fig.size();
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    let backend = std::rc::Rc::new(std::cell::RefCell::new(Recorder::new(
+        BitMapBackend::with_buffer(&mut rgb, (w, h)),
+    )));
+    {
+        let root = DrawingArea::from(&backend);
+        root.fill(&WHITE)?;
+        fig.draw(&root)?;
+        root.present()?;
+    }
+    let boxes = std::mem::take(&mut backend.borrow_mut().boxes);
+    drop(backend);
+    Ok((rgb, boxes))
+}
+
 /// Writes `fig` as `dir/stem.svg` and `dir/stem.png`; returns both paths.
 pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
     register_fonts();
@@ -83,17 +106,7 @@ pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<Path
     }
     write_atomic(&svg_path, svg.as_bytes())?;
 
-    let mut rgb = vec![255u8; w as usize * h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        let r: DrawResult = (|| {
-            root.fill(&WHITE)?;
-            fig.draw(&root)?;
-            root.present()?;
-            Ok(())
-        })();
-        r.map_err(draw_err(&png_path))?;
-    }
+    let (rgb, _) = render_rgb(fig).map_err(draw_err(&png_path))?;
     let png_err = |e: png::EncodingError| PlotError::Png {
         path: png_path.clone(),
         message: e.to_string(),
@@ -150,7 +163,54 @@ pub(crate) fn text_font(size: u32) -> TextStyle<'static> {
     ))
 }
 
-/// Splits `root` into a title band of `lines` lines and the rest; draws the lines.
+/// `text` broken at spaces into lines no wider than `max_px` in `style` (a word longer than
+/// the width stays whole on its own line).
+pub(crate) fn wrap(text: &str, style: &TextStyle, max_px: u32) -> Vec<String> {
+    let width = |s: &str| style.font.box_size(s).map_or(8 * s.len() as u32, |b| b.0);
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        let candidate = if line.is_empty() {
+            word.to_owned()
+        } else {
+            format!("{line} {word}")
+        };
+        if !line.is_empty() && width(&candidate) > max_px {
+            lines.push(std::mem::take(&mut line));
+            line = word.to_owned();
+        } else {
+            line = candidate;
+        }
+    }
+    if !line.is_empty() || lines.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+/// The title lines wrapped to a figure `width` px wide: the first in the title font, the
+/// others in the text font.
+fn wrapped_title(lines: &[String], width: u32) -> Vec<(String, bool)> {
+    let max = width.saturating_sub(28);
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let style = if i == 0 {
+            title_font(21)
+        } else {
+            text_font(16)
+        };
+        out.extend(wrap(line, &style, max).into_iter().map(|l| (l, i == 0)));
+    }
+    out
+}
+
+/// Height of the title band of `lines` on a figure `width` px wide [px].
+pub(crate) fn title_height(lines: &[String], width: u32) -> u32 {
+    14 + 26 * wrapped_title(lines, width).len() as u32
+}
+
+/// Splits `root` into a title band of `lines` (wrapped to the width) and the rest; draws
+/// the lines.
 pub(crate) fn with_title<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     lines: &[String],
@@ -158,10 +218,12 @@ pub(crate) fn with_title<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let band = 14 + 26 * lines.len() as u32;
+    let (w, _) = root.dim_in_pixel();
+    let wrapped = wrapped_title(lines, w);
+    let band = 14 + 26 * wrapped.len() as u32;
     let (top, rest) = root.split_vertically(band);
-    for (i, line) in lines.iter().enumerate() {
-        let style = if i == 0 {
+    for (i, (line, first)) in wrapped.iter().enumerate() {
+        let style = if *first {
             title_font(21)
         } else {
             text_font(16)

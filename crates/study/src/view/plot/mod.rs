@@ -12,14 +12,20 @@
 //! Every file is written under a temporary name and renamed.
 
 mod critical_view;
-mod curves;
 mod data;
-mod heat;
+mod design;
 mod labels;
 mod layout;
 mod lines;
+mod metric_curves;
+mod metric_heat;
+mod metric_scatter;
 mod run_views;
+mod select;
 mod sweep;
+pub mod text_boxes;
+mod ticks;
+mod words;
 
 use std::path::PathBuf;
 
@@ -29,14 +35,19 @@ use crate::dataset::output::OutputError;
 
 pub use crate::dataset::PLOTS_DIR;
 pub(crate) use critical_view::*;
-pub(crate) use curves::*;
 pub use data::*;
-pub(crate) use heat::*;
+pub use design::*;
 pub use labels::*;
 pub(crate) use layout::*;
 pub(crate) use lines::*;
+pub(crate) use metric_curves::*;
+pub(crate) use metric_heat::*;
+pub(crate) use metric_scatter::*;
 pub use run_views::*;
+pub use select::*;
 pub use sweep::*;
+pub(crate) use ticks::*;
+pub use words::*;
 
 /// Why a plot could not be drawn or written.
 #[derive(Debug, Error)]
@@ -71,7 +82,22 @@ pub enum PlotError {
         /// The column.
         column: String,
     },
+    /// `ridesweep plot` asked for a metric, axis, wheel or filter value the data does not have.
+    #[error("{}: no {what} `{name}`; there are: {known}", .dir.display())]
+    Unknown {
+        /// The output directory.
+        dir: PathBuf,
+        /// What was asked for (`metric`, `axis`, ...).
+        what: &'static str,
+        /// What the user wrote.
+        name: String,
+        /// What exists, comma-separated.
+        known: String,
+    },
     /// Reading or writing a file failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }
+
+#[cfg(test)]
+mod figure_test;

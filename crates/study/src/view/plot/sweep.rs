@@ -1,6 +1,6 @@
 //! The sweep figures of an output directory, chosen from what its datasets hold.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::*;
 
@@ -13,78 +13,112 @@ pub struct SweepPlots {
     pub skipped: Vec<String>,
 }
 
-/// Writes the sweep plots of `summary` into `summary.dir/plots/`: `t_lc_curves` (needs one
-/// axis) and `t_lc_heatmap` (needs two), each as `.svg` and `.png`.
-pub fn sweep_plots(summary: &Summary) -> Result<SweepPlots, PlotError> {
+/// The file stem of a figure: `t_lc_curves`, `r_max_heatmap_wheel1_vs_speed_kmh`.
+fn stem(metric: &str, kind: Kind, request: &PlotRequest) -> String {
+    let kind = match kind {
+        Kind::Curves => "curves",
+        Kind::Heat => "heatmap",
+        Kind::Scatter => "scatter",
+    };
+    let clean = |s: &str| -> String {
+        s.chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect()
+    };
+    let mut s = format!("{}_{kind}", clean(metric));
+    if let Some(w) = request.wheel {
+        s.push_str(&format!("_wheel{w}"));
+    }
+    if let Some(x) = &request.x {
+        s.push_str(&format!("_vs_{}", clean(x)));
+    }
+    if let Some(b) = &request.by {
+        s.push_str(&format!("_by_{}", clean(b)));
+    }
+    s
+}
+
+/// Writes the figure of `sel` as `dir/stem.{svg,png}`.
+fn save_selection(sel: &Selection, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
+    match sel.kind {
+        Kind::Curves => save(&CurvesFigure { sel }, dir, stem),
+        Kind::Heat => save(&HeatFigure { sel }, dir, stem),
+        Kind::Scatter => save(&ScatterFigure { sel }, dir, stem),
+    }
+}
+
+/// Writes the figures `request` asks for into `summary.dir/plots/`: per metric (default
+/// `t_lc`) its curves, heat map or scatter plot, chosen from the design unless `request` says;
+/// with no choice of axes, a heat map as well when there is a second grid dimension. The metric
+/// `critical_speed` draws the critical-speed table. Unknown names are errors that list what
+/// exists.
+pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlots, PlotError> {
     let dir = summary.dir.join(PLOTS_DIR);
     let mut out = SweepPlots::default();
-    let name = summary.study_name();
-    let road = summary.road_and_speed();
-    if summary.rows.is_empty() && summary.critical.is_some() {
-        out.skipped.push(
-            "T_LC curves and heat map: the study has no runs, only critical-speed searches".into(),
-        );
-    } else if summary.axes.is_empty() {
-        out.skipped.push(
-            "T_LC curves and heat map: the study sweeps no axis; `ridesweep simulate` plots its run"
-                .into(),
-        );
+    let defaults = vec!["t_lc".to_owned()];
+    let metrics = if request.metrics.is_empty() {
+        &defaults
     } else {
-        let (rows, held) = summary.plotted_rows();
-        if rows.is_empty() {
+        &request.metrics
+    };
+    for name in metrics {
+        if name.starts_with("critical_speed") {
+            critical_plots(summary, &dir, &mut out)?;
+            continue;
+        }
+        if summary.rows.is_empty() && summary.critical.is_some() {
+            out.skipped.push(format!(
+                "{name}: the study has no runs, only critical-speed searches (try --metric critical_speed)"
+            ));
+            continue;
+        }
+        if summary.axes.is_empty() && request.x.is_none() {
+            out.skipped.push(format!(
+                "{name}: the study sweeps no axis; `ridesweep simulate` plots its run"
+            ));
+            continue;
+        }
+        let metric = resolve_metric(summary, name, request.wheel)?;
+        let sel = Selection::new(summary, request, metric.clone())?;
+        if sel.rows.is_empty() {
             out.skipped
-                .push("T_LC curves and heat map: no run finished with status ok".into());
-        } else {
-            let ax0 = &summary.axes[0];
-            let mut t1 = format!(
-                "{name}: total time of loss of contact T_LC per wheel vs {}",
-                axis_label(&ax0.path, &ax0.unit)
-            );
-            if !held.is_empty() {
-                t1.push_str(&format!(" ({held})"));
-            }
-            let title = vec![t1, road.clone()];
-            out.files.extend(save(
-                &CurvesView {
-                    title,
-                    summary,
-                    rows: rows.clone(),
-                },
-                &dir,
-                "t_lc_curves",
-            )?);
-            if summary.axes.len() >= 2 {
-                let ax1 = &summary.axes[1];
-                let mut t1 = format!(
-                    "{name}: T_LC per wheel over {} and {}",
-                    axis_label(&ax0.path, &ax0.unit),
-                    axis_label(&ax1.path, &ax1.unit)
-                );
-                if !held.is_empty() {
-                    t1.push_str(&format!(" ({held})"));
-                }
-                let rows: Vec<&SummaryRow> =
-                    rows.into_iter().filter(|r| r.axes[1].is_some()).collect();
-                if rows.is_empty() {
-                    out.skipped
-                        .push("T_LC heat map: no run sets both of the first two axes".into());
-                } else {
-                    out.files.extend(save(
-                        &HeatView {
-                            title: vec![t1, road],
-                            summary,
-                            rows,
-                        },
-                        &dir,
-                        "t_lc_heatmap",
-                    )?);
-                }
+                .push(format!("{name}: no run finished with status ok"));
+            continue;
+        }
+        out.files
+            .extend(save_selection(&sel, &dir, &stem(name, sel.kind, request))?);
+        let chosen = request.x.is_some() || request.by.is_some() || request.heatmap;
+        if !chosen && sel.kind == Kind::Curves {
+            if sel.by.is_some() {
+                let heat = PlotRequest {
+                    heatmap: true,
+                    ..request.clone()
+                };
+                let sel = Selection::new(summary, &heat, metric)?;
+                out.files
+                    .extend(save_selection(&sel, &dir, &stem(name, sel.kind, request))?);
             } else {
-                out.skipped
-                    .push("T_LC heat map: needs two swept axes, the study sweeps one".into());
+                out.skipped.push(format!(
+                    "{name} heat map: needs two swept dimensions, the study sweeps one"
+                ));
             }
         }
     }
+    Ok(out)
+}
+
+/// Writes the default sweep plots of `summary` into `summary.dir/plots/`: `t_lc_curves` (or
+/// `t_lc_scatter` for a sampled design) and `t_lc_heatmap` (with two grid dimensions), and the
+/// critical-speed curves, each as `.svg` and `.png`.
+pub fn sweep_plots(summary: &Summary) -> Result<SweepPlots, PlotError> {
+    let dir = summary.dir.join(PLOTS_DIR);
+    let mut out = metric_plots(summary, &PlotRequest::default())?;
+    critical_plots(summary, &dir, &mut out)?;
+    Ok(out)
+}
+
+/// Draws the critical-speed figures of `summary` (one per block) into `dir`.
+fn critical_plots(summary: &Summary, dir: &Path, out: &mut SweepPlots) -> Result<(), PlotError> {
     match &summary.critical {
         Some(c) => {
             let mut blocks: Vec<u32> = c.rows.iter().map(|r| r.block).collect();
@@ -97,12 +131,12 @@ pub fn sweep_plots(summary: &Summary) -> Result<SweepPlots, PlotError> {
                     format!("critical_speed_block_{b}")
                 };
                 let view = CriticalView::new(summary, c, b);
-                out.files.extend(save(&view, &dir, &stem)?);
+                out.files.extend(save(&view, dir, &stem)?);
             }
         }
         None => out
             .skipped
             .push("critical-speed curves: no `critical/` dataset in this directory".into()),
     }
-    Ok(out)
+    Ok(())
 }

@@ -1,0 +1,258 @@
+//! The figure test: every kind of sweep figure (curves, heat map, scatter) for small sine,
+//! pulse, zip, LHS and ISO 8608 studies, rendered to a bitmap while every text box is
+//! recorded; no two boxes may overlap, every box lies inside the image, and the PNG has text
+//! pixels inside every box. The metric values are a smooth function of the axes: the test is
+//! about layout, the numbers only need realistic ranges.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use super::text_boxes::TextBox;
+use super::*;
+use crate::Study;
+
+fn summary_of(text: &str) -> Summary {
+    let study = Study::from_json_str(text, Path::new("figure-test.json")).expect("a valid study");
+    let axes: Vec<SummaryAxis> = study
+        .axes()
+        .iter()
+        .zip(study.axis_units())
+        .map(|(p, u)| SummaryAxis {
+            path: p.clone(),
+            unit: u.to_owned(),
+        })
+        .collect();
+    let document: Value = serde_json::from_str(&study.document_json()).expect("json");
+    let mut columns = Vec::new();
+    for (stem, unit, words) in [
+        ("t_lc", "s", "total time of loss of contact"),
+        ("r_max", "N", "peak road reaction force"),
+    ] {
+        for j in 1..=4 {
+            let suffix = if unit == "s" { "_s" } else { "_n" };
+            columns.push(Column {
+                name: format!("{stem}_{j}{suffix}"),
+                unit: unit.to_owned(),
+                description: format!("{words}, wheel {j} (x)"),
+            });
+        }
+    }
+    let rows = (0..study.run_count())
+        .map(|i| {
+            let spec = study.run(i).expect("a run");
+            let s: f64 = spec
+                .axis_values
+                .iter()
+                .flatten()
+                .map(|v| v.abs().ln_1p())
+                .sum();
+            let t_lc: [f64; 4] =
+                std::array::from_fn(|j| (0.2 * s + 0.1 * j as f64).sin().abs() * 1.7);
+            let mut values: Vec<Option<f64>> = t_lc.iter().map(|v| Some(*v)).collect();
+            values.extend((0..4).map(|j| Some(60_000.0 + 9_000.0 * (s + j as f64).cos())));
+            SummaryRow {
+                run_id: i,
+                axes: spec.axis_values.clone(),
+                status: "ok".to_owned(),
+                t_lc_s: t_lc.map(Some),
+                lift_offs: [Some(1); 4],
+                longest_flight_s: t_lc.map(Some),
+                r_max_n: [Some(70_000.0); 4],
+                values,
+            }
+        })
+        .collect();
+    Summary {
+        dir: PathBuf::from("figure-test"),
+        axes,
+        rows,
+        document: Some(document),
+        critical: None,
+        columns,
+    }
+}
+
+/// Checks the boxes of a rendered figure; returns what is wrong.
+fn problems(rgb: &[u8], (w, h): (u32, u32), boxes: &[TextBox]) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, a) in boxes.iter().enumerate() {
+        if a.x0 < 0 || a.y0 < 0 || a.x1 > w as i32 || a.y1 > h as i32 {
+            out.push(format!("`{}` leaves the image: {a:?}", a.text));
+        }
+        for b in &boxes[i + 1..] {
+            let (dx, dy) = a.overlap(b);
+            if dx > 1 && dy > 1 {
+                out.push(format!(
+                    "`{}` overlaps `{}` ({dx} x {dy} px)",
+                    a.text, b.text
+                ));
+            }
+        }
+        let mut dark = 0;
+        for y in a.y0.max(0)..a.y1.min(h as i32) {
+            for x in a.x0.max(0)..a.x1.min(w as i32) {
+                let k = 3 * (y as usize * w as usize + x as usize);
+                let luma = (u32::from(rgb[k]) + u32::from(rgb[k + 1]) + u32::from(rgb[k + 2])) / 3;
+                if luma < 140 {
+                    dark += 1;
+                }
+            }
+        }
+        if dark == 0 {
+            out.push(format!("no text pixels in the box of `{}`", a.text));
+        }
+    }
+    out
+}
+
+fn check(name: &str, summary: &Summary, request: &PlotRequest, want: Kind) -> usize {
+    let metric = resolve_metric(
+        summary,
+        request.metrics.first().map_or("t_lc", |m| m),
+        request.wheel,
+    )
+    .expect("metric");
+    let sel = Selection::new(summary, request, metric).expect("selection");
+    assert_eq!(sel.kind, want, "{name}");
+    let rendered = match sel.kind {
+        Kind::Curves => {
+            let f = CurvesFigure { sel: &sel };
+            (render_rgb(&f), f.size())
+        }
+        Kind::Heat => {
+            let f = HeatFigure { sel: &sel };
+            (render_rgb(&f), f.size())
+        }
+        Kind::Scatter => {
+            let f = ScatterFigure { sel: &sel };
+            (render_rgb(&f), f.size())
+        }
+    };
+    let ((rgb, boxes), size) = (rendered.0.expect("drawn"), rendered.1);
+    assert!(boxes.len() > 20, "{name}: only {} texts", boxes.len());
+    let p = problems(&rgb, size, &boxes);
+    assert!(p.is_empty(), "{name}:\n{}", p.join("\n"));
+    boxes.len()
+}
+
+const SINE: &str = r#"{"name": "sine", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"grid": {"speed_kmh": {"range": [40, 90, 5]},
+                      "road.amplitude_m": [0.02, 0.04, 0.065, 0.08]}}]}"#;
+const PULSE: &str = r#"{"name": "paper-pulse", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "parabolic_pulse", "amplitude_m": 0.05, "wavelength_m": 0.6, "start_s": 0.5},
+  "speed_kmh": 30, "t_max_s": 3.0,
+  "sweep": [{"grid": {"speed_kmh": {"range": [5, 50, 5]}}}]}"#;
+const ZIP: &str = r#"{"name": "vehicle-sweep", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"zip": {"vehicle.k_tf": [150000, 200000, 246000, 300000, 350000, 400000, 450000, 500000, 550000, 600000, 650000, 700000],
+                     "vehicle.c_tf": [1000, 1250, 1500, 2000, 2100, 2200, 2300, 2400, 2500, 2600, 2700, 2800]},
+             "grid": {"speed_kmh": {"range": [40, 90, 10]}}}]}"#;
+const LHS: &str = r#"{"name": "lhs", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"sample": {"n": 60, "method": "lhs", "seed": 7,
+     "ranges": {"speed_kmh": [20, 100], "road.amplitude_m": [0.02, 0.1], "vehicle.k_tf": [150000, 350000]}}}]}"#;
+const ISO: &str = r#"{"name": "iso-class-c", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "iso8608", "class": "C", "tracks": "correlated", "start_s": 0.2},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"grid": {"road.seed": [1, 2, 3, 4, 5], "speed_kmh": [40, 60, 80]}}]}"#;
+
+fn req(x: Option<&str>, by: Option<&str>, heatmap: bool) -> PlotRequest {
+    PlotRequest {
+        x: x.map(str::to_owned),
+        by: by.map(str::to_owned),
+        heatmap,
+        ..PlotRequest::default()
+    }
+}
+
+#[test]
+fn no_text_box_overlaps_another_in_any_kind_of_figure() {
+    let sine = summary_of(SINE);
+    check("sine curves", &sine, &req(None, None, false), Kind::Curves);
+    check("sine heat map", &sine, &req(None, None, true), Kind::Heat);
+    let one_wheel = PlotRequest {
+        metrics: vec!["r_max".into()],
+        wheel: Some(2),
+        ..req(None, None, false)
+    };
+    check("sine r_max wheel 2", &sine, &one_wheel, Kind::Curves);
+    let pulse = summary_of(PULSE);
+    check(
+        "pulse curves",
+        &pulse,
+        &req(None, None, false),
+        Kind::Curves,
+    );
+    let zip = summary_of(ZIP);
+    check("zip curves", &zip, &req(None, None, false), Kind::Curves);
+    // The zip's stiffness as x: the tick labels 150000 ... 700000 must not run together.
+    check(
+        "zip vs stiffness",
+        &zip,
+        &req(Some("vehicle.k_tf"), Some("speed_kmh"), false),
+        Kind::Curves,
+    );
+    check(
+        "zip heat map",
+        &zip,
+        &req(Some("vehicle.k_tf"), Some("speed_kmh"), true),
+        Kind::Heat,
+    );
+    let lhs = summary_of(LHS);
+    check("lhs scatter", &lhs, &req(None, None, false), Kind::Scatter);
+    check(
+        "lhs stiffness scatter",
+        &lhs,
+        &PlotRequest {
+            metrics: vec!["r_max".into()],
+            ..req(Some("vehicle.k_tf"), Some("road.amplitude_m"), false)
+        },
+        Kind::Scatter,
+    );
+    let iso = summary_of(ISO);
+    check("iso curves", &iso, &req(None, None, false), Kind::Curves);
+    check("iso heat map", &iso, &req(None, None, true), Kind::Heat);
+}
+
+#[test]
+fn zip_axes_default_to_curves_per_zip_entry_and_unknown_names_list_what_exists() {
+    let zip = summary_of(ZIP);
+    let m = resolve_metric(&zip, "t_lc", None).unwrap();
+    let sel = Selection::new(&zip, &PlotRequest::default(), m.clone()).unwrap();
+    assert_eq!(zip.axes[sel.x].path, "speed_kmh");
+    assert_eq!(
+        sel.by.as_ref().unwrap().axes,
+        vec![0, 1],
+        "the zip, both axes"
+    );
+    assert_eq!(
+        sel.group_label(150000.0),
+        "front suspension stiffness = 150000 N/m, front suspension damping = 1000 N s/m"
+    );
+    let e = resolve_metric(&zip, "tlc", None).unwrap_err().to_string();
+    assert!(
+        e.contains("no metric `tlc`") && e.contains("t_lc, r_max"),
+        "{e}"
+    );
+    let bad = req(Some("speed"), None, false);
+    let e = Selection::new(&zip, &bad, m.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("vehicle.k_tf, vehicle.c_tf, speed_kmh"), "{e}");
+    let bad = req(Some("vehicle.k_tf"), Some("vehicle.c_tf"), false);
+    assert!(
+        Selection::new(&zip, &bad, m.clone()).is_err(),
+        "zip axes move together"
+    );
+    let f = PlotRequest {
+        filters: vec!["speed_kmh=55".into()],
+        ..PlotRequest::default()
+    };
+    let e = Selection::new(&zip, &f, m).unwrap_err().to_string();
+    assert!(e.contains("40, 50, 60, 70, 80, 90"), "{e}");
+}

@@ -1,0 +1,305 @@
+//! The pieces every sweep figure of a metric shares (panels laid out in a grid, a band on the
+//! right for the legend or the colour bar, charts whose tick labels fit) and the curves figure:
+//! the metric against x, one curve per value of the second dimension, the legend outside the
+//! plots.
+
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+
+use super::DrawResult;
+use super::*;
+
+/// Error type of drawing helpers.
+pub(crate) type DrawError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Width of a panel [px] and its height.
+pub(crate) const PANEL_W: u32 = 560;
+/// Height of a panel [px].
+pub(crate) const PANEL_H: u32 = 380;
+/// Font size of legend entries [px].
+const LEGEND_FONT: u32 = 14;
+/// Widest legend band [px]; longer entries are wrapped.
+const LEGEND_MAX_W: u32 = 380;
+
+/// Columns and rows of the grid of `n` panels.
+pub(crate) fn grid_of(n: usize) -> (usize, usize) {
+    match n {
+        0 | 1 => (1, 1),
+        2 => (2, 1),
+        n => (2, n.div_ceil(2)),
+    }
+}
+
+/// The axes of one panel.
+pub(crate) struct PanelAxes<'s> {
+    /// x range.
+    pub x: (f64, f64),
+    /// y range.
+    pub y: (f64, f64),
+    /// x label candidates, preferred first; the first that fits is drawn.
+    pub x_desc: Vec<String>,
+    /// y label candidates, preferred first.
+    pub y_desc: Vec<String>,
+    /// Category values of x drawn at 0, 1, ... (heat maps).
+    pub x_cats: Option<&'s [f64]>,
+    /// Category values of y.
+    pub y_cats: Option<&'s [f64]>,
+}
+
+fn first_fitting(candidates: &[String], size: u32, px: u32) -> String {
+    candidates
+        .iter()
+        .find(|c| text_size(c, size).0 + 10 <= px)
+        .or(candidates.last())
+        .cloned()
+        .unwrap_or_default()
+}
+
+/// A chart on `area` with a caption, tick labels thinned to fit, and axis labels that fit.
+pub(crate) fn panel_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    axes: &PanelAxes,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, DrawError>
+where
+    DB::ErrorType: 'static,
+{
+    let (w, h) = area.dim_in_pixel();
+    let (margin, x_area, y_area, cap) = (10u32, 46u32, 74u32, 17u32);
+    let plot_w = w.saturating_sub(2 * margin + y_area + 14);
+    let plot_h = h.saturating_sub(2 * margin + x_area + cap + 14);
+    let caption = first_fitting(&[caption.to_owned()], cap, w);
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, text_font(cap))
+        .margin(margin)
+        .margin_right(margin + 14)
+        .x_label_area_size(x_area)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(axes.x.0..axes.x.1, axes.y.0..axes.y.1)?;
+    let x_desc = first_fitting(&axes.x_desc, 15, plot_w);
+    let y_desc = first_fitting(&axes.y_desc, 15, plot_h);
+    let (nx, fx) = fit_ticks(axes.x.0, axes.x.1, plot_w, true);
+    let (ny, fy) = fit_ticks(axes.y.0, axes.y.1, plot_h, false);
+    let cat_label = |cats: &[f64], v: f64, stride: usize| -> String {
+        let i = v.round();
+        if (v - i).abs() > 1e-6 || i < 0.0 || i as usize >= cats.len() || i as usize % stride != 0 {
+            return String::new();
+        }
+        let c = cats[i as usize];
+        let (lo, hi) = (cats[0], cats[cats.len() - 1]);
+        let step = cats
+            .windows(2)
+            .map(|p| p[1] - p[0])
+            .fold(f64::INFINITY, f64::min);
+        TickFormat::new(
+            lo.abs().max(hi.abs()),
+            if step.is_finite() { step } else { 1.0 },
+        )
+        .label(c)
+    };
+    let stride_of = |cats: &[f64], px: u32, horizontal: bool| {
+        let widest = (0..cats.len())
+            .map(|i| {
+                let (w, h) = text_size(&cat_label(cats, i as f64, 1), TICK_FONT);
+                if horizontal { w } else { h }
+            })
+            .max()
+            .unwrap_or(0);
+        category_stride(cats.len(), widest, px)
+    };
+    let sx = axes.x_cats.map_or(1, |c| stride_of(c, plot_w, true));
+    let sy = axes.y_cats.map_or(1, |c| stride_of(c, plot_h, false));
+    let x_fmt = |v: &f64| match axes.x_cats {
+        Some(c) => cat_label(c, *v, sx),
+        None => fx.label(*v),
+    };
+    let y_fmt = |v: &f64| match axes.y_cats {
+        Some(c) => cat_label(c, *v, sy),
+        None => fy.label(*v),
+    };
+    chart
+        .configure_mesh()
+        .x_labels(axes.x_cats.map_or(nx, |c| c.len().max(2)))
+        .y_labels(axes.y_cats.map_or(ny, |c| c.len().max(2)))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(text_font(TICK_FONT))
+        .axis_desc_style(text_font(15))
+        .light_line_style(RGBColor(238, 238, 238))
+        .draw()?;
+    Ok(chart)
+}
+
+/// One legend entry: a swatch and its text.
+pub(crate) struct LegendEntry {
+    /// The swatch colour.
+    pub colour: RGBColor,
+    /// The text.
+    pub text: String,
+}
+
+/// Width a legend of `entries` needs [px], at most [`LEGEND_MAX_W`].
+pub(crate) fn legend_width(entries: &[LegendEntry]) -> u32 {
+    let widest = entries
+        .iter()
+        .map(|e| text_size(&e.text, LEGEND_FONT).0)
+        .max()
+        .unwrap_or(0);
+    (widest + 50).min(LEGEND_MAX_W)
+}
+
+/// Draws `entries` top-down in `band` (outside every plot): a line swatch and the text,
+/// wrapped to the band's width.
+pub(crate) fn side_legend<DB: DrawingBackend>(
+    band: &DrawingArea<DB, Shift>,
+    heading: &str,
+    entries: &[LegendEntry],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (w, _) = band.dim_in_pixel();
+    let mut y = 40;
+    for line in wrap(heading, &text_font(LEGEND_FONT), w.saturating_sub(12)) {
+        band.draw(&Text::new(line, (6, y), title_font(LEGEND_FONT)))?;
+        y += 20;
+    }
+    y += 6;
+    for e in entries {
+        band.draw(&PathElement::new(
+            vec![(6, y + 8), (28, y + 8)],
+            e.colour.stroke_width(3),
+        ))?;
+        band.draw(&Circle::new((17, y + 8), 4, e.colour.filled()))?;
+        for line in wrap(&e.text, &text_font(LEGEND_FONT), w.saturating_sub(44)) {
+            band.draw(&Text::new(line, (36, y), text_font(LEGEND_FONT)))?;
+            y += 19;
+        }
+        y += 6;
+    }
+    Ok(())
+}
+
+/// The metric of a selection against x, one curve per value of its second dimension.
+pub(crate) struct CurvesFigure<'a> {
+    /// What to draw.
+    pub sel: &'a Selection<'a>,
+}
+
+impl CurvesFigure<'_> {
+    fn groups(&self) -> Vec<Option<f64>> {
+        match &self.sel.by {
+            Some(d) => distinct(self.sel.rows.iter().filter_map(|r| r.axes[d.axes[0]]))
+                .into_iter()
+                .map(Some)
+                .collect(),
+            None => vec![None],
+        }
+    }
+
+    fn entries(&self) -> Vec<LegendEntry> {
+        if self.sel.by.is_none() {
+            return Vec::new();
+        }
+        self.groups()
+            .iter()
+            .enumerate()
+            .map(|(g, v)| LegendEntry {
+                colour: colour(g),
+                text: v.map_or_else(String::new, |v| self.sel.group_label(v)),
+            })
+            .collect()
+    }
+}
+
+impl Figure for CurvesFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        let (c, r) = grid_of(self.sel.metric.panels.len());
+        let w = c as u32 * PANEL_W + legend_width(&self.entries());
+        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let sel = self.sel;
+        let body = with_title(root, &sel.title)?;
+        let entries = self.entries();
+        let (w, _) = body.dim_in_pixel();
+        let (plots, band) = body.split_horizontally(w - legend_width(&entries));
+        let (c, r) = grid_of(sel.metric.panels.len());
+        let panels = plots.split_evenly((r, c));
+        let ax = &sel.summary.axes[sel.x];
+        let x_of = |r: &SummaryRow| r.axes[sel.x];
+        let x = padded_range(sel.rows.iter().filter_map(|r| x_of(r)), false);
+        let all = (0..sel.metric.panels.len())
+            .flat_map(|p| sel.rows.iter().filter_map(move |r| sel.value(p, r)));
+        let y = padded_range(all, true);
+        let groups = self.groups();
+        for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
+            let axes = PanelAxes {
+                x,
+                y,
+                x_desc: vec![
+                    axis_words_unit(&ax.path, &ax.unit),
+                    axis_label(&ax.path, &ax.unit),
+                ],
+                y_desc: vec![
+                    format!(
+                        "{} {}",
+                        sel.metric_label(),
+                        short_symbol(&sel.metric_symbol(p))
+                    ),
+                    sel.metric_label(),
+                    sel.metric_symbol(p),
+                ],
+                x_cats: None,
+                y_cats: None,
+            };
+            let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
+            for (g, v) in groups.iter().enumerate() {
+                let mut pts: Vec<(f64, f64)> = sel
+                    .rows
+                    .iter()
+                    .filter(|r| match (&sel.by, v) {
+                        (Some(d), Some(v)) => r.axes[d.axes[0]] == Some(*v),
+                        _ => true,
+                    })
+                    .filter_map(|r| Some((x_of(r)?, sel.value(p, r)?)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let c = if sel.by.is_some() {
+                    colour(g)
+                } else {
+                    colour(p)
+                };
+                chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?;
+                chart.draw_series(pts.iter().map(|&q| Circle::new(q, 3, c.filled())))?;
+            }
+        }
+        if !entries.is_empty() {
+            let heading = sel
+                .by
+                .as_ref()
+                .map(|d| {
+                    format!(
+                        "one curve per {}",
+                        axis_words(&sel.summary.axes[d.axes[0]].path)
+                    )
+                })
+                .unwrap_or_default();
+            side_legend(&band, &heading, &entries)?;
+        }
+        Ok(())
+    }
+}
+
+/// `(t_lc_1_s [s])` -> `(t_lc_1)`: the column name as a symbol after the words.
+fn short_symbol(symbol: &str) -> String {
+    let name = symbol.split(' ').next().unwrap_or(symbol);
+    format!("({name})")
+}

@@ -1,0 +1,154 @@
+//! Heat maps of a metric over two grid dimensions (one equal cell per combination of values,
+//! ticks thinned to fit) and the colour bar they share with the scatter plots.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::DrawResult;
+use super::*;
+
+/// Width of the colour-bar band [px].
+pub(crate) const BAR_W: u32 = 150;
+
+/// The colour of `v` on `[lo, hi]`; exact zeros grey when `zero_grey` (no loss of contact).
+pub(crate) fn value_colour(v: f64, (lo, hi): (f64, f64), zero_grey: bool) -> RGBColor {
+    if zero_grey && v == 0.0 {
+        NO_FLIGHT
+    } else {
+        ViridisRGB::get_color_normalized(v, lo, hi)
+    }
+}
+
+/// The colour bar of `range` in `band`, labelled `label` (wrapped above it).
+pub(crate) fn colour_bar<DB: DrawingBackend>(
+    band: &DrawingArea<DB, Shift>,
+    label: &str,
+    range: (f64, f64),
+    zero_grey: bool,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (w, h) = band.dim_in_pixel();
+    let lines = wrap(label, &text_font(14), w.saturating_sub(12));
+    for (i, l) in lines.iter().enumerate() {
+        band.draw(&Text::new(
+            l.clone(),
+            (6, 30 + 19 * i as i32),
+            text_font(14),
+        ))?;
+    }
+    let top = 30 + 19 * lines.len() as u32 + 8;
+    let bar = band.margin(top, 50, 6, 6);
+    let (_, bh) = bar.dim_in_pixel();
+    let (n, f) = fit_ticks(range.0, range.1, bh.saturating_sub(20), false);
+    let y_fmt = |v: &f64| f.label(*v);
+    let mut chart = ChartBuilder::on(&bar)
+        .y_label_area_size(64)
+        .x_label_area_size(4)
+        .build_cartesian_2d(0.0..1.0, range.0..range.1)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(n)
+        .y_label_formatter(&y_fmt)
+        .label_style(text_font(TICK_FONT))
+        .draw()?;
+    let steps = 100;
+    chart.draw_series((0..steps).map(|i| {
+        let a = range.0 + (range.1 - range.0) * i as f64 / steps as f64;
+        let b = range.0 + (range.1 - range.0) * (i + 1) as f64 / steps as f64;
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            ViridisRGB::get_color_normalized(0.5 * (a + b), range.0, range.1).filled(),
+        )
+    }))?;
+    if zero_grey {
+        let y = h as i32 - 34;
+        band.draw(&Rectangle::new([(6, y), (24, y + 16)], NO_FLIGHT.filled()))?;
+        band.draw(&Text::new("0: none", (30, y), text_font(13)))?;
+    }
+    Ok(())
+}
+
+/// The range of the metric over every panel, for one colour scale.
+pub(crate) fn metric_range(sel: &Selection) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in 0..sel.metric.panels.len() {
+        for r in &sel.rows {
+            if let Some(v) = sel.value(p, r) {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo <= f64::EPSILON * hi.abs().max(1.0) {
+        return (lo - 0.5 * lo.abs().max(1e-3), hi + 0.5 * hi.abs().max(1e-3));
+    }
+    (lo.min(0.0).max(if lo >= 0.0 { 0.0 } else { lo }), hi)
+}
+
+/// The metric of a selection as colour over x and its second dimension.
+pub(crate) struct HeatFigure<'a> {
+    /// What to draw.
+    pub sel: &'a Selection<'a>,
+}
+
+impl Figure for HeatFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        let (c, r) = grid_of(self.sel.metric.panels.len());
+        let w = c as u32 * PANEL_W + BAR_W;
+        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let sel = self.sel;
+        let by = sel.by.as_ref().expect("a heat map has a second dimension");
+        let body = with_title(root, &sel.title)?;
+        let (w, _) = body.dim_in_pixel();
+        let (plots, band) = body.split_horizontally(w - BAR_W);
+        let (c, r) = grid_of(sel.metric.panels.len());
+        let panels = plots.split_evenly((r, c));
+        let (ax, ay) = (&sel.summary.axes[sel.x], &sel.summary.axes[by.axes[0]]);
+        let xs = distinct(sel.rows.iter().filter_map(|r| r.axes[sel.x]));
+        let ys = distinct(sel.rows.iter().filter_map(|r| r.axes[by.axes[0]]));
+        let range = metric_range(sel);
+        let zero_grey =
+            sel.metric.name.starts_with("t_lc") || sel.metric.name.starts_with("longest");
+        for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
+            let axes = PanelAxes {
+                x: (-0.5, xs.len() as f64 - 0.5),
+                y: (-0.5, ys.len() as f64 - 0.5),
+                x_desc: vec![
+                    axis_words_unit(&ax.path, &ax.unit),
+                    axis_label(&ax.path, &ax.unit),
+                ],
+                y_desc: vec![
+                    axis_words_unit(&ay.path, &ay.unit),
+                    axis_label(&ay.path, &ay.unit),
+                ],
+                x_cats: Some(&xs),
+                y_cats: Some(&ys),
+            };
+            let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
+            chart.draw_series(sel.rows.iter().filter_map(|r| {
+                let (x, y, v) = (r.axes[sel.x]?, r.axes[by.axes[0]]?, sel.value(p, r)?);
+                let i = xs.binary_search_by(|q| q.total_cmp(&x)).ok()? as f64;
+                let k = ys.binary_search_by(|q| q.total_cmp(&y)).ok()? as f64;
+                Some(Rectangle::new(
+                    [(i - 0.5, k - 0.5), (i + 0.5, k + 0.5)],
+                    value_colour(v, range, zero_grey).filled(),
+                ))
+            }))?;
+        }
+        colour_bar(&band, &sel.metric_label(), range, zero_grey)?;
+        Ok(())
+    }
+}

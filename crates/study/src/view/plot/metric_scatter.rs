@@ -1,0 +1,84 @@
+//! Scatter plots of sampled designs (LHS, uniform, Sobol', Morris): each run a point over two
+//! sampled axes coloured by the metric, or the metric against one axis.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::DrawResult;
+use super::*;
+
+/// The runs of a selection as points.
+pub(crate) struct ScatterFigure<'a> {
+    /// What to draw.
+    pub sel: &'a Selection<'a>,
+}
+
+impl Figure for ScatterFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        let (c, r) = grid_of(self.sel.metric.panels.len());
+        let w = c as u32 * PANEL_W + BAR_W;
+        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let sel = self.sel;
+        let body = with_title(root, &sel.title)?;
+        let (w, _) = body.dim_in_pixel();
+        let (plots, band) = body.split_horizontally(w - BAR_W);
+        let (c, r) = grid_of(sel.metric.panels.len());
+        let panels = plots.split_evenly((r, c));
+        let ax = &sel.summary.axes[sel.x];
+        let x = padded_range(sel.rows.iter().filter_map(|r| r.axes[sel.x]), false);
+        let range = metric_range(sel);
+        let zero_grey = sel.metric.name.starts_with("t_lc");
+        for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
+            let (y, y_desc, yk) = match &sel.by {
+                Some(d) => {
+                    let a = &sel.summary.axes[d.axes[0]];
+                    (
+                        padded_range(sel.rows.iter().filter_map(|r| r.axes[d.axes[0]]), false),
+                        vec![
+                            axis_words_unit(&a.path, &a.unit),
+                            axis_label(&a.path, &a.unit),
+                        ],
+                        Some(d.axes[0]),
+                    )
+                }
+                None => (
+                    padded_range(sel.rows.iter().filter_map(|r| sel.value(p, r)), true),
+                    vec![sel.metric_label(), sel.metric_symbol(p)],
+                    None,
+                ),
+            };
+            let axes = PanelAxes {
+                x,
+                y,
+                x_desc: vec![
+                    axis_words_unit(&ax.path, &ax.unit),
+                    axis_label(&ax.path, &ax.unit),
+                ],
+                y_desc,
+                x_cats: None,
+                y_cats: None,
+            };
+            let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
+            chart.draw_series(sel.rows.iter().filter_map(|r| {
+                let v = sel.value(p, r)?;
+                let yv = match yk {
+                    Some(k) => r.axes[k]?,
+                    None => v,
+                };
+                Some(Circle::new(
+                    (r.axes[sel.x]?, yv),
+                    3,
+                    value_colour(v, range, zero_grey).filled(),
+                ))
+            }))?;
+        }
+        colour_bar(&band, &sel.metric_label(), range, zero_grey)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,459 @@
+//! What a sweep figure shows: a metric (one summary column, or one column per wheel), an x
+//! axis, an optional second dimension (one curve per value, or the y axis of a heat map or a
+//! scatter plot), the rows after `--filter` and after holding the other dimensions, and the
+//! words for the title. Defaults come from the design (see [`super::design`]).
+
+use super::*;
+
+/// What the user asked `ridesweep plot` for; `None` and empty mean "from the design".
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlotRequest {
+    /// Metrics: a column (`t_lc_1_s`) or a per-wheel stem (`t_lc`, `r_max`, `dlc`).
+    pub metrics: Vec<String>,
+    /// The x axis path.
+    pub x: Option<String>,
+    /// The axis whose values give one curve each (or the y axis of a heat map).
+    pub by: Option<String>,
+    /// Only this wheel, 1-based.
+    pub wheel: Option<usize>,
+    /// `AXIS=VALUE` restrictions.
+    pub filters: Vec<String>,
+    /// A heat map of `x` and `by` instead of curves.
+    pub heatmap: bool,
+}
+
+/// One panel of a metric: one column of the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricPanel {
+    /// Index into [`Summary::columns`].
+    pub column: usize,
+    /// Caption, e.g. `wheel 1 (front-left)`, or the column name.
+    pub caption: String,
+}
+
+/// A metric resolved against the summary's columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Metric {
+    /// As the user wrote it, e.g. `t_lc`.
+    pub name: String,
+    /// In words, from the column description, e.g. `total time of loss of contact`.
+    pub words: String,
+    /// Unit from the column metadata.
+    pub unit: String,
+    /// The columns drawn, one panel each.
+    pub panels: Vec<MetricPanel>,
+}
+
+/// `t_lc_1_s` -> (`t_lc`, `_s`, 1): the column of a per-wheel metric split at its wheel.
+fn wheel_split(name: &str) -> Option<(&str, &str, usize)> {
+    for j in 1..=4 {
+        let tag = format!("_{j}");
+        let mut from = 0;
+        while let Some(i) = name[from..].find(&tag).map(|i| i + from) {
+            let rest = &name[i + tag.len()..];
+            if rest.is_empty() || rest.starts_with('_') {
+                return Some((&name[..i], rest, j));
+            }
+            from = i + 1;
+        }
+    }
+    None
+}
+
+/// Resolves `name` (a column or a per-wheel stem with or without its unit suffix) to panels;
+/// `wheel` (1-based) keeps one. Errors list the metrics there are.
+pub fn resolve_metric(
+    summary: &Summary,
+    name: &str,
+    wheel: Option<usize>,
+) -> Result<Metric, PlotError> {
+    let cols = &summary.columns;
+    let mut panels: Vec<(usize, Option<usize>)> = Vec::new();
+    if let Some(i) = cols.iter().position(|c| c.name == name) {
+        panels.push((i, wheel_split(name).map(|(_, _, j)| j)));
+    } else {
+        for (i, c) in cols.iter().enumerate() {
+            if let Some((stem, rest, j)) = wheel_split(&c.name)
+                && (stem == name || format!("{stem}{rest}") == name)
+            {
+                panels.push((i, Some(j)));
+            }
+        }
+    }
+    if panels.is_empty() {
+        return Err(PlotError::Unknown {
+            dir: summary.dir.clone(),
+            what: "metric",
+            name: name.to_owned(),
+            known: metric_names(summary).join(", "),
+        });
+    }
+    if let Some(w) = wheel {
+        panels.retain(|(_, j)| j.is_none_or(|j| j == w));
+        if panels.is_empty() {
+            return Err(PlotError::Unknown {
+                dir: summary.dir.clone(),
+                what: "wheel of the metric",
+                name: format!("{name} --wheel {w}"),
+                known: "1 front-left, 2 front-right, 3 rear-left, 4 rear-right".to_owned(),
+            });
+        }
+    }
+    let first = &cols[panels[0].0];
+    Ok(Metric {
+        name: name.to_owned(),
+        words: metric_words(&first.description, name),
+        unit: first.unit.clone(),
+        panels: panels
+            .iter()
+            .map(|&(i, j)| MetricPanel {
+                column: i,
+                caption: match j {
+                    Some(j) => format!("wheel {j} ({})", ridesweep_core::model::WHEEL_NAMES[j - 1]),
+                    None => cols[i].name.clone(),
+                },
+            })
+            .collect(),
+    })
+}
+
+/// The metric names a user may give: per-wheel stems once, other columns by name.
+pub fn metric_names(summary: &Summary) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for c in &summary.columns {
+        let n = match wheel_split(&c.name) {
+            Some((stem, _, _)) => stem.to_owned(),
+            None => c.name.clone(),
+        };
+        if !out.contains(&n) {
+            out.push(n);
+        }
+    }
+    out
+}
+
+/// How the rows are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// The metric against x, one curve per value of `by`.
+    Curves,
+    /// The metric as colour over x and `by`, one cell per combination.
+    Heat,
+    /// Sampled runs as points: over x and `by` coloured by the metric, or the metric against x.
+    Scatter,
+}
+
+/// A resolved figure: what is drawn from which rows.
+#[derive(Debug, Clone)]
+pub struct Selection<'a> {
+    /// The summary.
+    pub summary: &'a Summary,
+    /// The metric.
+    pub metric: Metric,
+    /// How.
+    pub kind: Kind,
+    /// The x axis (index into the summary's axes).
+    pub x: usize,
+    /// The second dimension (curves per value, or the y axis): its axes, the first names it.
+    pub by: Option<Dimension>,
+    /// The rows drawn: status `ok`, filtered and held.
+    pub rows: Vec<&'a SummaryRow>,
+    /// Title: the first line, then the subtitle lines (road and speed, held values).
+    pub title: Vec<String>,
+}
+
+fn axis_index(summary: &Summary, path: &str) -> Result<usize, PlotError> {
+    summary
+        .axes
+        .iter()
+        .position(|a| a.path == path)
+        .ok_or_else(|| PlotError::Unknown {
+            dir: summary.dir.clone(),
+            what: "axis",
+            name: path.to_owned(),
+            known: if summary.axes.is_empty() {
+                "none: the study sweeps no axis".to_owned()
+            } else {
+                summary
+                    .axes
+                    .iter()
+                    .map(|a| a.path.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
+        })
+}
+
+/// `front suspension stiffness = 150k N/m`: a value of an axis in words.
+pub fn axis_value_words(axis: &SummaryAxis, v: f64) -> String {
+    format!("{} = {}", axis_words(&axis.path), with_unit(v, &axis.unit))
+}
+
+/// `vehicle.k_tf=150000` -> the axis index and the value.
+fn parse_filter(summary: &Summary, f: &str) -> Result<(usize, f64), PlotError> {
+    let bad = || PlotError::Unknown {
+        dir: summary.dir.clone(),
+        what: "filter",
+        name: f.to_owned(),
+        known: "AXIS=VALUE with a swept axis and a number, e.g. speed_kmh=60".to_owned(),
+    };
+    let (a, v) = f.split_once('=').ok_or_else(bad)?;
+    let k = axis_index(summary, a.trim())?;
+    let v: f64 = v.trim().parse().map_err(|_| bad())?;
+    Ok((k, v))
+}
+
+fn same(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+impl<'a> Selection<'a> {
+    /// Resolves `request` for `metric` against `summary`.
+    pub fn new(
+        summary: &'a Summary,
+        request: &PlotRequest,
+        metric: Metric,
+    ) -> Result<Selection<'a>, PlotError> {
+        if summary.axes.is_empty() {
+            return Err(PlotError::Unknown {
+                dir: summary.dir.clone(),
+                what: "axis",
+                name: request.x.clone().unwrap_or_else(|| "(default)".to_owned()),
+                known: "none: the study sweeps no axis; `ridesweep simulate` plots its run"
+                    .to_owned(),
+            });
+        }
+        let dims = dimensions(summary.document.as_ref(), &summary.axes);
+        let dim_of = |k: usize| {
+            dims.iter()
+                .position(|d| d.axes.contains(&k))
+                .expect("every axis is in a dimension")
+        };
+        let mut rows: Vec<&SummaryRow> = summary.rows.iter().filter(|r| r.status == "ok").collect();
+        let mut notes: Vec<String> = Vec::new();
+        let mut fixed: Vec<usize> = Vec::new();
+        for f in &request.filters {
+            let (k, v) = parse_filter(summary, f)?;
+            let before: Vec<f64> = distinct(rows.iter().filter_map(|r| r.axes[k]));
+            rows.retain(|r| r.axes[k].is_some_and(|x| same(x, v)));
+            if rows.is_empty() {
+                return Err(PlotError::Unknown {
+                    dir: summary.dir.clone(),
+                    what: "value of the filter",
+                    name: f.clone(),
+                    known: before
+                        .iter()
+                        .map(|v| short(*v))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+            notes.push(axis_value_words(&summary.axes[k], v));
+            fixed.push(dim_of(k));
+        }
+        let varies = |rows: &[&SummaryRow], k: usize| {
+            distinct(rows.iter().filter_map(|r| r.axes[k])).len() > 1
+        };
+        let x = match &request.x {
+            Some(p) => axis_index(summary, p)?,
+            None => dims
+                .iter()
+                .filter(|d| !fixed.contains(&dims.iter().position(|e| e == *d).unwrap_or(0)))
+                .find(|d| d.role == Role::Grid && varies(&rows, d.axes[0]))
+                .or_else(|| dims.iter().find(|d| varies(&rows, d.axes[0])))
+                .map_or(0, |d| d.axes[0]),
+        };
+        let xd = dim_of(x);
+        let sampled = dims[xd].role == Role::Sample;
+        let by_dim = match &request.by {
+            Some(p) => {
+                let k = axis_index(summary, p)?;
+                if dim_of(k) == xd && k != x {
+                    return Err(PlotError::Unknown {
+                        dir: summary.dir.clone(),
+                        what: "--by axis (it moves together with the x axis in one zip)",
+                        name: p.clone(),
+                        known: dims
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| *i != xd)
+                            .map(|(_, d)| summary.axes[d.axes[0]].path.clone())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    });
+                }
+                let d = &dims[dim_of(k)];
+                let mut axes = vec![k];
+                axes.extend(d.axes.iter().copied().filter(|&a| a != k));
+                Some((dim_of(k), Dimension { axes, role: d.role }))
+            }
+            None => dims
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != xd && !fixed.contains(i))
+                .find(|(_, d)| {
+                    let n = distinct(rows.iter().filter_map(|r| r.axes[d.axes[0]])).len();
+                    if sampled {
+                        d.role == Role::Sample && n > 1
+                    } else {
+                        d.role != Role::Sample && n > 1 && (request.heatmap || n <= MAX_CURVES)
+                    }
+                })
+                .map(|(i, d)| (i, d.clone())),
+        };
+        let kind = if sampled || by_dim.as_ref().is_some_and(|(_, d)| d.role == Role::Sample) {
+            Kind::Scatter
+        } else if request.heatmap {
+            if by_dim.is_none() {
+                return Err(PlotError::Unknown {
+                    dir: summary.dir.clone(),
+                    what: "heat map (it needs a second axis: --by AXIS)",
+                    name: summary.axes[x].path.clone(),
+                    known: summary
+                        .axes
+                        .iter()
+                        .map(|a| a.path.clone())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+            Kind::Heat
+        } else {
+            Kind::Curves
+        };
+        // Hold every other dimension that still varies at its first value, unless sampled.
+        for (i, d) in dims.iter().enumerate() {
+            if i == xd || by_dim.as_ref().is_some_and(|(b, _)| *b == i) || fixed.contains(&i) {
+                continue;
+            }
+            let k = d.axes[0];
+            if !varies(&rows, k) {
+                continue;
+            }
+            if d.role == Role::Sample {
+                notes.push(format!("{} varies", axis_words(&summary.axes[k].path)));
+                continue;
+            }
+            if let Some(first) = rows.iter().find_map(|r| r.axes[k].map(|v| (v, *r))) {
+                let (v, row) = first;
+                rows.retain(|r| r.axes[k].is_some_and(|x| same(x, v)));
+                let words: Vec<String> = d
+                    .axes
+                    .iter()
+                    .filter_map(|&a| Some(axis_value_words(&summary.axes[a], row.axes[a]?)))
+                    .collect();
+                notes.push(words.join(", "));
+            }
+        }
+        rows.retain(|r| r.axes[x].is_some());
+        if let Some((_, d)) = &by_dim {
+            rows.retain(|r| r.axes[d.axes[0]].is_some());
+        }
+        let ax = &summary.axes[x];
+        let name = summary.study_name();
+        let per = if metric.panels.len() > 1 {
+            " per wheel"
+        } else {
+            ""
+        };
+        let over = match (&kind, &by_dim) {
+            (Kind::Curves, Some((_, d))) => format!(
+                " vs {}, one curve per {}",
+                axis_words(&ax.path),
+                axis_words(&summary.axes[d.axes[0]].path)
+            ),
+            (Kind::Curves, None) => format!(" vs {}", axis_words(&ax.path)),
+            (_, Some((_, d))) => format!(
+                " over {} and {}",
+                axis_words(&ax.path),
+                axis_words(&summary.axes[d.axes[0]].path)
+            ),
+            (_, None) => format!(" vs {}", axis_words(&ax.path)),
+        };
+        let mut title = vec![format!("{name}: {}{per}{over}", metric.words)];
+        let road = summary.road_and_speed();
+        if !road.is_empty() {
+            title.push(road);
+        }
+        if !notes.is_empty() {
+            title.push(format!("runs with {}", notes.join("; ")));
+        }
+        Ok(Selection {
+            summary,
+            metric,
+            kind,
+            x,
+            by: by_dim.map(|(_, d)| d),
+            rows,
+            title,
+        })
+    }
+
+    /// The value of panel `p` in `row`.
+    pub fn value(&self, p: usize, row: &SummaryRow) -> Option<f64> {
+        row.values
+            .get(self.metric.panels[p].column)
+            .copied()
+            .flatten()
+            .filter(|v| v.is_finite())
+    }
+
+    /// The label of the metric's axis or colour bar: words and unit.
+    pub fn metric_label(&self) -> String {
+        if self.metric.unit.is_empty() {
+            self.metric.words.clone()
+        } else {
+            format!("{} [{}]", self.metric.words, self.metric.unit)
+        }
+    }
+
+    /// The short label of the metric: the column name (or stem) and unit.
+    pub fn metric_symbol(&self, p: usize) -> String {
+        let c = &self.summary.columns[self.metric.panels[p].column];
+        if c.unit.is_empty() {
+            c.name.clone()
+        } else {
+            format!("{} [{}]", c.name, c.unit)
+        }
+    }
+
+    /// A value of the second dimension in words, all of its axes (a zip names each).
+    pub fn group_label(&self, v: f64) -> String {
+        let Some(d) = &self.by else {
+            return String::new();
+        };
+        let row = self
+            .rows
+            .iter()
+            .find(|r| r.axes[d.axes[0]].is_some_and(|x| same(x, v)));
+        d.axes
+            .iter()
+            .filter_map(|&a| {
+                let val = if a == d.axes[0] {
+                    Some(v)
+                } else {
+                    row?.axes[a]
+                };
+                Some(axis_value_words(&self.summary.axes[a], val?))
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wheel_columns_split_at_their_wheel() {
+        assert_eq!(wheel_split("t_lc_1_s"), Some(("t_lc", "_s", 1)));
+        assert_eq!(wheel_split("lift_offs_4"), Some(("lift_offs", "", 4)));
+        assert_eq!(
+            wheel_split("ss_t_lc_per_cycle_2_s"),
+            Some(("ss_t_lc_per_cycle", "_s", 2))
+        );
+        assert_eq!(wheel_split("vdv_seat_m_per_s1_75"), None);
+        assert_eq!(wheel_split("solver_steps"), None);
+    }
+}

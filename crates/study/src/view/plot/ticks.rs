@@ -1,0 +1,160 @@
+//! Tick labels that fit: engineering notation for large values (`600k`, not `600000.0`) with
+//! as many decimals as the tick step needs, and a tick count thinned until the widest label,
+//! measured with the figure's font, fits its slot with a gap.
+
+use plotters::style::TextStyle;
+
+use super::layout::text_font;
+
+/// Font size of tick labels [px].
+pub(crate) const TICK_FONT: u32 = 14;
+/// Least empty space between two tick labels [px].
+const TICK_GAP_PX: u32 = 18;
+
+/// How to write the ticks of one axis: a power of 1000 with its suffix and the decimals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TickFormat {
+    scale: f64,
+    suffix: &'static str,
+    decimals: usize,
+}
+
+impl TickFormat {
+    /// The format for ticks about `step` apart on an axis reaching `max_abs`.
+    pub(crate) fn new(max_abs: f64, step: f64) -> Self {
+        let (scale, suffix) = if max_abs >= 1e9 {
+            (1e9, "G")
+        } else if max_abs >= 1e6 {
+            (1e6, "M")
+        } else if max_abs >= 1e4 {
+            (1e3, "k")
+        } else {
+            (1.0, "")
+        };
+        let s = (step / scale).abs();
+        let decimals = if s > 0.0 && s.is_finite() {
+            (-s.log10().floor()).clamp(0.0, 6.0) as usize
+        } else {
+            0
+        };
+        Self {
+            scale,
+            suffix,
+            decimals,
+        }
+    }
+
+    /// The label of `v`: `600k`, `1.5M`, `0.065`, `40`; `-0` written `0`.
+    pub(crate) fn label(&self, v: f64) -> String {
+        let m = v / self.scale;
+        let mut s = format!("{m:.*}", self.decimals);
+        if s.contains('.') {
+            s = s.trim_end_matches('0').trim_end_matches('.').to_owned();
+        }
+        if s == "-0" {
+            s = "0".to_owned();
+        }
+        format!("{s}{}", self.suffix)
+    }
+}
+
+/// Width and height of `text` in the tick font [px].
+pub(crate) fn text_size(text: &str, size: u32) -> (u32, u32) {
+    let style: TextStyle = text_font(size);
+    style
+        .font
+        .box_size(text)
+        .unwrap_or((8 * text.len() as u32, size))
+}
+
+/// The finest step of 1, 2 or 5 times a power of ten that puts at most `n` ticks in
+/// `[lo, hi]` (what plotters chooses for `x_labels(n)`), and those ticks.
+pub(crate) fn nice_ticks(lo: f64, hi: f64, n: usize) -> (f64, Vec<f64>) {
+    let span = hi - lo;
+    if !(span > 0.0) || !span.is_finite() {
+        return (1.0, vec![lo]);
+    }
+    let n = n.max(1);
+    let mut p = 10f64.powf((span / n as f64).log10().floor() - 1.0);
+    loop {
+        for m in [1.0, 2.0, 5.0] {
+            let step = m * p;
+            let first = (lo / step - 1e-9).ceil();
+            let last = (hi / step + 1e-9).floor();
+            let count = (last - first + 1.0).max(0.0) as usize;
+            if count <= n {
+                let ticks = (0..count).map(|i| (first + i as f64) * step).collect();
+                return (step, ticks);
+            }
+        }
+        p *= 10.0;
+    }
+}
+
+/// Ticks of `[lo, hi]` and their format such that the labels fit `axis_px` pixels: along x
+/// (`horizontal`) the widest label plus a gap per tick, along y the label height plus a gap.
+/// Returns the tick count to ask plotters for and the format.
+pub(crate) fn fit_ticks(lo: f64, hi: f64, axis_px: u32, horizontal: bool) -> (usize, TickFormat) {
+    let max_abs = lo.abs().max(hi.abs());
+    let mut n = 11usize;
+    loop {
+        let (step, ticks) = nice_ticks(lo, hi, n);
+        let f = TickFormat::new(max_abs, step);
+        let widest = ticks
+            .iter()
+            .map(|&v| {
+                let (w, h) = text_size(&f.label(v), TICK_FONT);
+                if horizontal { w } else { h }
+            })
+            .max()
+            .unwrap_or(0);
+        let slot = axis_px / ticks.len().max(1) as u32;
+        if n <= 2 || widest + TICK_GAP_PX <= slot {
+            return (n, f);
+        }
+        n -= 1;
+    }
+}
+
+/// Keeps every `k`-th of `n` category ticks so that labels of width `widest` fit `axis_px`.
+pub(crate) fn category_stride(n: usize, widest: u32, axis_px: u32) -> usize {
+    let mut k = 1;
+    while k < n && (n.div_ceil(k) as u32) * (widest + TICK_GAP_PX) > axis_px {
+        k += 1;
+    }
+    k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn large_values_in_engineering_notation() {
+        let f = TickFormat::new(700_000.0, 50_000.0);
+        assert_eq!(f.label(650_000.0), "650k");
+        let f = TickFormat::new(700_000.0, 25_000.0);
+        assert_eq!(f.label(625_000.0), "625k");
+        let f = TickFormat::new(2.5e6, 5e5);
+        assert_eq!(f.label(1.5e6), "1.5M");
+        let f = TickFormat::new(0.1, 0.005);
+        assert_eq!(f.label(0.065), "0.065");
+        assert_eq!(f.label(-0.0), "0");
+        assert_eq!(TickFormat::new(90.0, 10.0).label(40.0), "40");
+    }
+
+    #[test]
+    fn steps_are_nice_and_ticks_thin_out() {
+        assert_eq!(
+            nice_ticks(0.0, 100.0, 11),
+            (10.0, (0..=10).map(|i| f64::from(i) * 10.0).collect())
+        );
+        assert_eq!(nice_ticks(0.0, 0.08, 10).1.len(), 9);
+        assert!((nice_ticks(150_000.0, 350_000.0, 6).0 - 50_000.0).abs() < 1e-6);
+        // Ten labels of 150k .. 350k do not fit 150 px; fewer do.
+        let (n, _) = fit_ticks(150_000.0, 350_000.0, 150, true);
+        assert!(n < 10, "{n}");
+        assert_eq!(category_stride(20, 40, 1200), 1);
+        assert_eq!(category_stride(20, 40, 300), 4);
+    }
+}

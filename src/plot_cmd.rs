@@ -1,0 +1,68 @@
+//! `ridesweep plot DIR [--metric COL ...] [--x AXIS] [--by AXIS] [--wheel J] [--filter
+//! AXIS=VALUE ...] [--heatmap]`: sweep figures of any summary metric.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use ridesweep_study::plot::{PlotRequest, Summary, metric_plots};
+
+use crate::{Exit, tables};
+
+/// The arguments of `ridesweep plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The output directory of `ridesweep run`
+    pub dir: PathBuf,
+    /// A summary column (`t_lc_1_s`, `dlc_2`, `wk_rms_seat_m_per_s2`) or a per-wheel metric
+    /// (`t_lc`, `r_max`, `dlc`, `lift_offs`: one panel per wheel), or `critical_speed`;
+    /// repeat for several figures (default: t_lc, the critical speeds and the sensitivity
+    /// tables)
+    #[arg(long, value_name = "COL")]
+    pub metric: Vec<String>,
+    /// The x axis (a swept axis path; default from the design)
+    #[arg(long, value_name = "AXIS")]
+    pub x: Option<String>,
+    /// One curve per value of this axis (the y axis of a heat map or scatter plot)
+    #[arg(long, value_name = "AXIS")]
+    pub by: Option<String>,
+    /// Only wheel J (1 front-left, 2 front-right, 3 rear-left, 4 rear-right)
+    #[arg(long, value_name = "J", value_parser = clap::value_parser!(u8).range(1..=4))]
+    pub wheel: Option<u8>,
+    /// Only runs with AXIS at VALUE; repeat for several axes
+    #[arg(long, value_name = "AXIS=VALUE")]
+    pub filter: Vec<String>,
+    /// A heat map of --x and --by instead of curves
+    #[arg(long)]
+    pub heatmap: bool,
+}
+
+/// Draws what `args` asks for; with no option, every default figure.
+pub fn plot(args: PlotArgs) -> Result<Exit> {
+    let dir = &args.dir;
+    let summary = Summary::read(dir)?;
+    let request = PlotRequest {
+        metrics: args.metric.clone(),
+        x: args.x.clone(),
+        by: args.by.clone(),
+        wheel: args.wheel.map(usize::from),
+        filters: args.filter.clone(),
+        heatmap: args.heatmap,
+    };
+    let mut plots = if request == PlotRequest::default() {
+        let mut p = ridesweep_study::plot::sweep_plots(&summary)?;
+        let s = ridesweep_study::sensitivity_plots::sensitivity_plots(dir, &summary.study_name())?;
+        p.files.extend(s.files);
+        p.skipped.extend(s.skipped);
+        p
+    } else {
+        metric_plots(&summary, &request)?
+    };
+    let mut lines: Vec<String> = plots
+        .files
+        .drain(..)
+        .map(|f| format!("wrote {}", f.display()))
+        .collect();
+    lines.extend(plots.skipped.iter().map(|s| format!("skipped {s}")));
+    tables::print_lines(lines)
+}

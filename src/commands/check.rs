@@ -1,0 +1,132 @@
+//! `ridesweep check`: what a study holds and what it will cost.
+
+use anyhow::Result;
+use ridesweep_study::Study;
+use ridesweep_study::plot::short;
+use ridesweep_study::progress::human_duration;
+use ridesweep_study::runner::{calibrate, thread_pool};
+
+use super::study_warnings;
+use crate::{Exit, tables};
+
+pub fn check(
+    path: &std::path::Path,
+    threads: Option<usize>,
+    calibration_runs: usize,
+    audit: Option<usize>,
+) -> Result<Exit> {
+    let study = Study::load(path)?;
+    for w in ridesweep_study::sensitivity::warnings(&study) {
+        eprintln!("{w}");
+    }
+    let pool = thread_pool(threads)?;
+    let mut lines = vec![format!("study: {} ({})", study.name, study.path.display())];
+    if let Some(d) = &study.description {
+        lines.push(format!("  {d}"));
+    }
+    lines.push(format!("hash: {}", study.hash));
+    lines.push(format!("runs: {}", study.run_count()));
+    let stats = ridesweep_study::runner::axis_stats(&study, &pool)?;
+    if stats.is_empty() && study.run_count() == 1 {
+        lines.push("axes: none (one run: the base)".to_owned());
+    } else if stats.is_empty() {
+        lines.push("axes: none".to_owned());
+    } else {
+        lines.push("axes:".to_owned());
+        let width = stats.iter().map(|s| s.path.len()).max().unwrap_or(0);
+        for (s, unit) in stats.iter().zip(study.axis_units()) {
+            let unit = if unit.is_empty() {
+                String::new()
+            } else {
+                format!(" [{unit}]")
+            };
+            let runs = if s.runs == study.run_count() {
+                String::new()
+            } else {
+                format!(", set in {} runs", s.runs)
+            };
+            lines.push(format!(
+                "  {:width$}  {} values from {} to {}{unit}{runs}",
+                s.path,
+                s.distinct,
+                tables::num(s.min),
+                tables::num(s.max)
+            ));
+        }
+    }
+    let series = ridesweep_study::timeseries::study_outputs(&study)?;
+    for w in study_warnings(&study, series.as_ref()) {
+        lines.push(format!("warning: {w}"));
+    }
+    if let Some(ts) = series {
+        lines.push(format!(
+            "time series: {} runs, sampled every {} s, into DIR/timeseries/",
+            ts.runs.ids(study.run_count()).len(),
+            short(ts.sample_dt_s)
+        ));
+    }
+    for b in study.critical_blocks() {
+        let s = &b.search;
+        lines.push(format!(
+            "critical speeds (sweep[{}]): {} combinations of {}, each searched over {} to {} km/h to {} km/h ({} scan points, then bisection)",
+            b.block_index,
+            b.combination_count(),
+            if b.axes().is_empty() { "no axes".to_owned() } else { b.axes().join(", ") },
+            short(s.lo_kmh),
+            short(s.hi_kmh),
+            short(s.tolerance_kmh),
+            s.scan_points
+        ));
+    }
+    if study.run_count() == 0 {
+        return tables::print_lines(lines);
+    }
+    let cal = calibrate(&study, &pool, calibration_runs);
+    let failed = if cal.failed > 0 {
+        format!(", {} of them failed", cal.failed)
+    } else {
+        String::new()
+    };
+    let scaled = if cal.simulated_fraction < 1.0 {
+        format!(
+            ", timed over {:.2} % of t_max_s and scaled",
+            100.0 * cal.simulated_fraction
+        )
+    } else {
+        String::new()
+    };
+    lines.push(format!(
+        "estimated wall time: {} on {} threads ({} calibration runs, {} per run{scaled}{failed})",
+        human_duration(cal.estimated_wall_s),
+        cal.threads,
+        cal.runs,
+        human_duration(cal.mean_run_s)
+    ));
+    for (id, why) in &cal.failures {
+        lines.push(format!("calibration run {id} failed: {why}"));
+    }
+    if let Some(n) = audit {
+        lines.push(audit_line(&ridesweep_study::audit::check_audit(
+            &study, &pool, n,
+        )));
+    }
+    // A study whose calibration runs fail would give failed rows: exit 1, as `run` would.
+    let code = tables::print_lines(lines)?;
+    Ok(if cal.failed > 0 { Exit::Failed } else { code })
+}
+
+/// `check --audit N`'s line.
+fn audit_line(a: &ridesweep_study::audit::CheckAudit) -> String {
+    let failed = if a.failed > 0 {
+        format!(", {} failed at the tight setting", a.failed)
+    } else {
+        String::new()
+    };
+    match a.worst {
+        Some((id, e)) => format!(
+            "audit: {} runs at a tight setting: worst T_LC error {e:.3e} s (run {id}){failed}",
+            a.runs
+        ),
+        None => format!("audit: {} runs, none succeeded at both settings", a.runs),
+    }
+}

@@ -1,0 +1,253 @@
+//! `ridesweep run`: a sweep, its time series, and the lines it prints.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use ridesweep_study::Study;
+use ridesweep_study::manifest::Manifest;
+use ridesweep_study::plot::short;
+use ridesweep_study::progress::{ProgressMode, human_duration};
+use ridesweep_study::runner::{Faults, RunOptions, run_study, thread_pool};
+use ridesweep_study::shard::Shard;
+use ridesweep_study::timeseries::TimeSeriesOutputs;
+
+use super::study_warnings;
+use crate::{Exit, RunArgs, UsageError};
+
+const SIGINT: usize = signal_hook::consts::SIGINT as usize;
+
+/// A flag that SIGINT and SIGTERM set to their number; a second signal ends the process at
+/// once (with 130 or 143), for a user who does not want to wait for the runs under way.
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    let stop = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for (signal, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+        signal_hook::flag::register_conditional_shutdown(signal, code, Arc::clone(&seen))?;
+        signal_hook::flag::register(signal, Arc::clone(&seen))?;
+        signal_hook::flag::register_usize(signal, Arc::clone(&stop), signal as usize)?;
+    }
+    Ok(stop)
+}
+
+/// `results/<name>` with anything but `[A-Za-z0-9._-]` in the name replaced by `_`.
+pub fn default_out_dir(name: &str) -> PathBuf {
+    let safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let safe = if safe.is_empty() || safe.chars().all(|c| c == '.') {
+        "unnamed".to_owned()
+    } else {
+        safe
+    };
+    PathBuf::from("results").join(safe)
+}
+
+pub fn run(args: RunArgs) -> Result<Exit> {
+    let study = Study::load(&args.study)?;
+    for w in ridesweep_study::sensitivity::warnings(&study) {
+        eprintln!("{w}");
+    }
+    let shard = match args.shard.as_deref() {
+        None => Shard::ALL,
+        Some("auto") => Shard::from_env()?,
+        Some(s) => s.parse()?,
+    };
+    let faults = match args.inject_faults.as_deref() {
+        None => Faults::default(),
+        Some(s) => Faults::parse(s).ok_or_else(|| {
+            UsageError(format!(
+                "invalid --inject-faults `{s}`: expected e.g. fail:3,panic:5"
+            ))
+        })?,
+    };
+    let series = time_series_outputs(&study, args.time_series.as_deref())?;
+    for w in study_warnings(&study, series.as_ref()) {
+        eprintln!("ridesweep: warning: {w}");
+    }
+    if !(args.commit_every_s.is_finite() && args.commit_every_s > 0.0) {
+        return Err(UsageError(format!(
+            "invalid --commit-every-s {}: expected a positive number of seconds, e.g. 60",
+            args.commit_every_s
+        ))
+        .into());
+    }
+    let opts = RunOptions {
+        commit_every: std::time::Duration::from_secs_f64(args.commit_every_s),
+        out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
+        threads: args.threads,
+        resume: args.resume,
+        force: args.force,
+        shard,
+        rows_per_part: args.rows_per_part,
+        progress: ProgressMode::detect(args.quiet),
+        faults,
+        stop: Some(stop_on_signals()?),
+        audit: args.audit,
+    };
+    let r = run_study(&study, &opts)?;
+    if let Some(signal) = r.interrupted {
+        let name = if signal == SIGINT {
+            "SIGINT"
+        } else {
+            "SIGTERM"
+        };
+        let shard = if r.shard.is_all() {
+            String::new()
+        } else {
+            format!(" --shard {}", r.shard)
+        };
+        eprintln!(
+            "ridesweep: stopped by {name}: {} of {} runs{} committed; continue with:\n  ridesweep run {} --out {}{shard} --resume",
+            r.skipped + r.computed,
+            r.share_runs,
+            if r.shard.is_all() {
+                String::new()
+            } else {
+                format!(" of shard {}", r.shard)
+            },
+            args.study.display(),
+            r.out_dir.display()
+        );
+        return Ok(if signal == SIGINT {
+            Exit::Interrupted
+        } else {
+            Exit::Terminated
+        });
+    }
+    if !args.quiet {
+        let share = if r.shard.is_all() {
+            String::new()
+        } else {
+            format!(" (shard {})", r.shard)
+        };
+        let rate = if r.wall_s > 0.0 {
+            r.computed as f64 / r.wall_s
+        } else {
+            0.0
+        };
+        let threads = if r.threads == 1 { "thread" } else { "threads" };
+        let resumed = if r.skipped > 0 {
+            format!(", {} already committed", r.skipped)
+        } else {
+            String::new()
+        };
+        let audit = match &r.audit {
+            Some(a) => match (a.worst_t_lc_error_s, a.worst_run_id) {
+                (Some(e), Some(id)) => format!(
+                    "; audit: {} runs, worst T_LC error {e:.3e} s (run {id})",
+                    a.runs
+                ),
+                _ => format!("; audit: {} runs, none succeeded", a.runs),
+            },
+            None => String::new(),
+        };
+        eprintln!(
+            "ridesweep: {} runs{share}: {} ok, {} failed; computed {} in {}, {rate:.1} runs/s on {} {threads}{resumed}{audit}; results in {}",
+            r.share_runs,
+            r.ok,
+            r.failed,
+            r.computed,
+            human_duration(r.wall_s),
+            r.threads,
+            r.out_dir.display()
+        );
+        if r.failed > 0 {
+            let runs = if r.failed == 1 { "run" } else { "runs" };
+            eprintln!(
+                "ridesweep: {} {runs} failed; their `status` column says why",
+                r.failed
+            );
+        }
+        let c = r.critical;
+        if c.searched + c.skipped > 0 {
+            eprintln!(
+                "ridesweep: critical speeds: {} combinations searched, {} already committed, {} failed; results in {}",
+                c.searched,
+                c.skipped,
+                c.failed,
+                r.out_dir.join("critical").display()
+            );
+        }
+    }
+    // After the summary is complete: runs are deterministic, so the selected ones are simply
+    // simulated again with sampling on.
+    let series_failed = match &series {
+        Some(ts) => sweep_series(&study, ts, &r, args.threads, args.quiet)?,
+        None => 0,
+    };
+    Ok(
+        if r.failed > 0 || series_failed > 0 || r.critical.failed > 0 {
+            Exit::Failed
+        } else {
+            Exit::Ok
+        },
+    )
+}
+
+/// The time series a sweep should write: `--time-series` if given, else the study's
+/// `outputs.time_series`.
+fn time_series_outputs(study: &Study, option: Option<&str>) -> Result<Option<TimeSeriesOutputs>> {
+    let Some(text) = option else {
+        return Ok(ridesweep_study::timeseries::study_outputs(study)?);
+    };
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        UsageError(format!(
+            "--time-series: invalid JSON ({e}); expected e.g. '{{\"runs\": [0, 5]}}'"
+        ))
+    })?;
+    Ok(Some(ridesweep_study::timeseries::parse_time_series(
+        &value,
+        std::path::Path::new("--time-series"),
+        "time_series",
+        study.run_count(),
+    )?))
+}
+
+/// Writes the time series of the selected runs of this share after the summary is complete;
+/// returns how many selected runs failed.
+fn sweep_series(
+    study: &Study,
+    ts: &TimeSeriesOutputs,
+    r: &ridesweep_study::runner::RunReport,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<usize> {
+    let rows_per_part = Manifest::load(&r.manifest_path)?.rows_per_part;
+    let pool = thread_pool(threads)?;
+    let rep = ridesweep_study::timeseries::write_sweep_series(
+        study,
+        ts,
+        &r.out_dir,
+        r.shard,
+        rows_per_part,
+        &pool,
+    )?;
+    for (id, why) in &rep.failed {
+        eprintln!("ridesweep: no time series for run {id}: {why}");
+    }
+    if !quiet {
+        let kept = if rep.kept > 0 {
+            format!(", {} already there", rep.kept)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "ridesweep: time series of {} runs in {} ({} written{kept}, every {} s)",
+            rep.written + rep.kept,
+            rep.dir.display(),
+            rep.written,
+            short(ts.sample_dt_s)
+        );
+    }
+    Ok(rep.failed.len())
+}

@@ -1,11 +1,6 @@
-//! The documented exit codes and the one place that maps an error to its code.
-
-use ridesweep_study::StudyError;
-use ridesweep_study::output::OutputError;
-use ridesweep_study::plot::PlotError;
-use ridesweep_study::runner::RunnerError;
-use ridesweep_study::shard::ShardError;
-use ridesweep_study::timeseries::TimeSeriesError;
+//! The documented exit codes, and why a command failed: an error of the study crate (which
+//! knows its exit class, [`ridesweep_study::Error::exit_class`]) or a usage error of the
+//! command line itself. No downcasting: the type says the class.
 
 /// The documented exit codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,81 +14,68 @@ pub enum Exit {
     Terminated = 143,
 }
 
-/// Maps an error to its exit code: the one place that does.
-pub fn exit_code(err: &anyhow::Error) -> Exit {
-    for cause in err.chain() {
-        if let Some(e) = cause.downcast_ref::<RunnerError>() {
-            return match e {
-                RunnerError::Study(_) | RunnerError::Zero { .. } => Exit::Usage,
-                RunnerError::Output(o) => output_exit(o),
-                RunnerError::ThreadPool(_) => Exit::Io,
-                RunnerError::Lock(ridesweep_study::lock::LockError::Held { .. }) => Exit::Conflict,
-                RunnerError::Lock(_) => Exit::Io,
-                RunnerError::AlreadyThere { .. }
-                | RunnerError::OtherStudy { .. }
-                | RunnerError::StudyChanged { .. }
-                | RunnerError::RowsPerPart { .. }
-                | RunnerError::ForeignPart { .. } => Exit::Conflict,
-            };
-        }
-        // A study file that cannot be read is an I/O error, as documented.
-        if let Some(StudyError::Read { .. }) = cause.downcast_ref::<StudyError>() {
-            return Exit::Io;
-        }
-        if cause.downcast_ref::<StudyError>().is_some()
-            || cause.downcast_ref::<ShardError>().is_some()
-        {
-            return Exit::Usage;
-        }
-        if cause.downcast_ref::<UsageError>().is_some() {
-            return Exit::Usage;
-        }
-        if let Some(e) = cause.downcast_ref::<TimeSeriesError>() {
-            return match e {
-                TimeSeriesError::Outputs { .. }
-                | TimeSeriesError::SampleStep { .. }
-                | TimeSeriesError::Study(_) => Exit::Usage,
-                TimeSeriesError::Solve { .. } => Exit::Failed,
-                TimeSeriesError::Output(o) => output_exit(o),
-            };
-        }
-        if let Some(e) = cause.downcast_ref::<PlotError>() {
-            return match e {
-                PlotError::NoSummary { .. } => Exit::Usage,
-                PlotError::MissingColumn { .. } => Exit::Conflict,
-                PlotError::Draw { .. } | PlotError::Png { .. } => Exit::Io,
-                PlotError::Output(o) => output_exit(o),
-            };
-        }
-        if let Some(e) = cause.downcast_ref::<ridesweep_study::sensitivity::AnalyzeError>() {
-            use ridesweep_study::sensitivity::AnalyzeError as A;
-            return match e {
-                A::Output(o) => output_exit(o),
-                A::Write { .. } | A::Read { .. } | A::Io { .. } => Exit::Io,
-                A::FailedRuns { .. } | A::MissingRuns { .. } | A::StudyChanged { .. } => {
-                    Exit::Conflict
-                }
-                _ => Exit::Usage,
-            };
-        }
-        if let Some(o) = cause.downcast_ref::<OutputError>() {
-            return output_exit(o);
-        }
-        if cause.downcast_ref::<std::io::Error>().is_some() {
-            return Exit::Io;
-        }
-    }
-    Exit::Io
+/// Why a command failed.
+#[derive(Debug)]
+pub enum Failure {
+    /// An error of the study crate, of the class it says (boxed: some carry whole paths and
+    /// messages, and every command returns this).
+    Study(Box<ridesweep_study::Error>),
+    /// A bad option of the command line (exit code 2).
+    Usage(UsageError),
 }
 
-fn output_exit(e: &OutputError) -> Exit {
-    match e {
-        OutputError::NotAPart { .. } | OutputError::NotAManifest { .. } => Exit::Conflict,
-        OutputError::Io { .. }
-        | OutputError::Fs { .. }
-        | OutputError::Rename { .. }
-        | OutputError::Parquet { .. }
-        | OutputError::Arrow { .. } => Exit::Io,
+/// The result of a command: its exit code, or why it failed.
+pub type Result<T, E = Failure> = std::result::Result<T, E>;
+
+impl<E: Into<ridesweep_study::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Study(Box::new(e.into()))
+    }
+}
+
+impl From<UsageError> for Failure {
+    fn from(e: UsageError) -> Self {
+        Failure::Usage(e)
+    }
+}
+
+impl Failure {
+    /// The documented exit code of this failure: the one place that maps errors to codes.
+    pub fn exit(&self) -> Exit {
+        match self {
+            Failure::Usage(_) => Exit::Usage,
+            Failure::Study(e) => match e.exit_class() {
+                ridesweep_study::ExitClass::Failed => Exit::Failed,
+                ridesweep_study::ExitClass::Usage => Exit::Usage,
+                ridesweep_study::ExitClass::Conflict => Exit::Conflict,
+                ridesweep_study::ExitClass::Io => Exit::Io,
+            },
+        }
+    }
+
+    /// Whether stdout was closed by its reader (`| head`): the output ends quietly.
+    pub fn is_broken_pipe(&self) -> bool {
+        matches!(self, Failure::Study(e) if e.is_broken_pipe())
+    }
+
+    /// The message: the error and each of its causes, each printed only once (the typed
+    /// errors already include most of their causes).
+    pub fn message(&self) -> String {
+        let top: &(dyn std::error::Error + 'static) = match self {
+            Failure::Study(e) => e.as_ref(),
+            Failure::Usage(e) => e,
+        };
+        let mut msg = top.to_string();
+        let mut cause = top.source();
+        while let Some(c) = cause {
+            let text = c.to_string();
+            if !msg.contains(&text) {
+                msg.push_str(": ");
+                msg.push_str(&text);
+            }
+            cause = c.source();
+        }
+        msg
     }
 }
 

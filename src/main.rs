@@ -1,7 +1,7 @@
 //! The `ridesweep` command line: run, check, list and inspect parameter studies.
 //!
-//! Errors are `anyhow` here only; [`exit::exit_code`] maps them to the documented exit codes in one
-//! place.
+//! A command returns its exit code or a [`exit::Failure`]; [`exit::Failure::exit`] maps failures
+//! to the documented exit codes in one place, from the exit class the study crate's error says.
 
 mod commands;
 mod exit;
@@ -10,11 +10,10 @@ mod tables;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use ridesweep_study::Study;
 
-pub use exit::{Exit, UsageError};
+pub use exit::{Exit, Result, UsageError};
 
 const EXIT_CODES: &str = "\
 Exit codes:
@@ -279,20 +278,11 @@ fn main() -> ExitCode {
     match dispatch(cli.command) {
         Ok(code) => ExitCode::from(code as u8),
         Err(err) => {
-            if tables::is_broken_pipe(&err) {
+            if err.is_broken_pipe() {
                 return ExitCode::SUCCESS;
             }
-            // The typed errors already include their causes; print each cause only once.
-            let mut msg = err.to_string();
-            for cause in err.chain().skip(1) {
-                let c = cause.to_string();
-                if !msg.contains(&c) {
-                    msg.push_str(": ");
-                    msg.push_str(&c);
-                }
-            }
-            eprintln!("error: {msg}");
-            ExitCode::from(exit::exit_code(&err) as u8)
+            eprintln!("error: {}", err.message());
+            ExitCode::from(err.exit() as u8)
         }
     }
 }
@@ -323,7 +313,8 @@ fn dispatch(command: Command) -> Result<Exit> {
         } => commands::check::check(&study, threads, calibration_runs, audit),
         Command::List { study, limit } => tables::list(&Study::load(&study)?, limit),
         Command::Schema => {
-            let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())?;
+            let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())
+                .map_err(std::io::Error::from)?;
             tables::print_lines(std::iter::once(text))
         }
         Command::Modes { study } => tables::modes(study.as_deref()),

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::exit::Result;
 use arrow_array::Array;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
@@ -26,13 +26,6 @@ pub fn print_lines(lines: impl IntoIterator<Item = String>) -> Result<Exit> {
     }
     out.flush()?;
     Ok(Exit::Ok)
-}
-
-/// Whether the error is stdout being closed by the reader.
-pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
-    err.chain()
-        .filter_map(|c| c.downcast_ref::<std::io::Error>())
-        .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
 /// A number for people: at most 10 significant digits, exact when it has fewer.

@@ -1,6 +1,6 @@
 //! `ridesweep analyze`: the sensitivity tables it prints.
 
-use anyhow::Result;
+use crate::exit::Result;
 
 use crate::{Exit, tables};
 

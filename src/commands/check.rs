@@ -1,6 +1,6 @@
 //! `ridesweep check`: what a study holds and what it will cost.
 
-use anyhow::Result;
+use crate::exit::Result;
 use ridesweep_study::Study;
 use ridesweep_study::plot::short;
 use ridesweep_study::progress::human_duration;

@@ -1,6 +1,6 @@
 //! `ridesweep plot` and `ridesweep report`: figures and the HTML page of a result directory.
 
-use anyhow::Result;
+use crate::exit::Result;
 use ridesweep_study::plot::Summary;
 
 use crate::{Exit, tables};

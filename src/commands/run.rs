@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use crate::exit::Result;
 use ridesweep_study::Study;
 use ridesweep_study::manifest::Manifest;
 use ridesweep_study::plot::short;

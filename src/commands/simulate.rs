@@ -1,6 +1,6 @@
 //! `ridesweep simulate`: one run's time series and plots.
 
-use anyhow::Result;
+use crate::exit::Result;
 use ridesweep_study::Study;
 use ridesweep_study::plot::{road_description, short};
 

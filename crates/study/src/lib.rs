@@ -19,7 +19,10 @@ pub mod analyze;
 pub mod dataset;
 pub mod definition;
 pub mod execute;
+mod failure;
 pub mod view;
+
+pub use failure::{Error, ExitClass};
 
 pub use analyze::sensitivity;
 pub use dataset::{lock, manifest, output, timeseries};

@@ -79,7 +79,7 @@
 //! profile is summed directly (correct, slow); the end of the table is declared as a kink so
 //! that the switch happens at a solver stop.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
 use crate::error::ParamError;
@@ -180,6 +180,19 @@ impl Coherence {
                 let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
                 matern(xi, 0.5 * exponent)
             }
+        }
+    }
+
+    /// `γ` as a function of the spatial frequency for waviness `w`, with what does not
+    /// depend on the frequency (`ln Γ(w / 2)`, some 800 exponentials) computed once: the
+    /// same bits as [`Coherence::gamma`], for a road's thousand harmonics.
+    fn gamma_fn(&self, exponent: f64) -> impl Fn(f64) -> f64 + use<> {
+        let nu = 0.5 * exponent;
+        let lg = ln_gamma(nu);
+        let Coherence::Isotropic { track_width_m } = *self;
+        move |n_cycles_per_m| {
+            let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
+            matern_lg(xi, nu, lg)
         }
     }
 }
@@ -326,6 +339,10 @@ impl Iso8608 {
         let mut left = Vec::with_capacity(n);
         let mut right = Vec::with_capacity(n);
         let tau = std::f64::consts::TAU;
+        let gamma_of = match self.tracks {
+            TrackCorrelation::Correlated(c) => Some(c.gamma_fn(self.exponent)),
+            _ => None,
+        };
         for k in 0..n {
             let (e0, e1) = (edge(k), edge(k + 1));
             let u = g.next_f64();
@@ -341,7 +358,7 @@ impl Iso8608 {
             let gamma = match self.tracks {
                 TrackCorrelation::Identical => continue,
                 TrackCorrelation::Independent => 0.0,
-                TrackCorrelation::Correlated(c) => c.gamma(f, self.exponent),
+                TrackCorrelation::Correlated(_) => gamma_of.as_ref().expect("correlated")(f),
             };
             // γ sin(θ + φ) + s sin(θ + ψ) = R sin(θ + χ).
             let s = (1.0 - gamma * gamma).max(0.0).sqrt();
@@ -374,6 +391,11 @@ impl Iso8608 {
 
 /// `2^(1-ν) / Γ(ν) ξ^ν K_ν(ξ)`: 1 at `ξ = 0`, decreasing to 0.
 fn matern(xi: f64, nu: f64) -> f64 {
+    matern_lg(xi, nu, ln_gamma(nu))
+}
+
+/// [`matern`] with `lg = ln Γ(ν)` given.
+fn matern_lg(xi: f64, nu: f64, lg: f64) -> f64 {
     if xi <= 0.0 {
         return 1.0;
     }
@@ -381,8 +403,8 @@ fn matern(xi: f64, nu: f64) -> f64 {
         return 0.0;
     }
     // ln of 2^(1-ν) ξ^ν K_ν(ξ) / Γ(ν), with K_ν(ξ) = e^-ξ ∫ exp(-ξ (cosh t - 1)) cosh(ν t) dt.
-    let ln = (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln()
-        - ln_gamma(nu);
+    let ln =
+        (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln() - lg;
     ln.exp().clamp(0.0, 1.0)
 }
 
@@ -517,7 +539,7 @@ impl Terms {
 /// A sum of harmonics from a start distance, tabulated for fast evaluation (see the module
 /// documentation): `z(x) = Σ A_k [sin(2π n_k (x - x0) + φ_k) - sin φ_k]` for `x >= x0`, 0
 /// before.
-#[derive(Clone, PartialEq)]
+#[derive(Clone)]
 pub struct HarmonicProfile {
     harmonics: Vec<Harmonic>,
     terms: Terms,
@@ -527,8 +549,12 @@ pub struct HarmonicProfile {
     /// Grid step `h` [m] and its inverse.
     grid_m: f64,
     inv_grid: f64,
-    /// `(z, z' h, z'' h²)` at the nodes `x0 + j h`, `z` with the offset subtracted.
-    table: Vec<[f64; 3]>,
+    /// Number of table nodes.
+    nodes: usize,
+    /// `(z, z' h, z'' h²)` at the nodes `x0 + j h`, `z` with the offset subtracted; built on
+    /// the first evaluation (an enveloped track reads only the harmonics of its point-contact
+    /// track, so that table is never built).
+    table: OnceLock<Vec<[f64; 3]>>,
     min_wavelength_m: f64,
 }
 
@@ -599,7 +625,6 @@ impl HarmonicProfile {
         } else {
             0
         };
-        let table = tabulate(&terms, grid_m, nodes, offset_m);
         Self {
             harmonics: harmonics.to_vec(),
             terms,
@@ -607,7 +632,8 @@ impl HarmonicProfile {
             offset_m,
             grid_m,
             inv_grid: 1.0 / grid_m,
-            table,
+            nodes,
+            table: OnceLock::new(),
             min_wavelength_m,
         }
     }
@@ -617,6 +643,12 @@ impl HarmonicProfile {
         &self.harmonics
     }
 
+    /// The table, built on first use.
+    fn table(&self) -> &[[f64; 3]] {
+        self.table
+            .get_or_init(|| tabulate(&self.terms, self.grid_m, self.nodes, self.offset_m))
+    }
+
     /// Step of the table [m].
     pub fn grid_m(&self) -> f64 {
         self.grid_m
@@ -624,7 +656,7 @@ impl HarmonicProfile {
 
     /// End of the table [m]: past it the profile is summed directly.
     pub fn table_end_m(&self) -> f64 {
-        self.start_m + self.table.len().saturating_sub(1) as f64 * self.grid_m
+        self.start_m + self.nodes.saturating_sub(1) as f64 * self.grid_m
     }
 
     /// `Σ A_k sin φ_k` [m]: the constant subtracted from the sum of the harmonics.
@@ -644,6 +676,17 @@ impl HarmonicProfile {
     }
 }
 
+/// Equal when the definition is: the table is a function of it, built or not.
+impl PartialEq for HarmonicProfile {
+    fn eq(&self, other: &Self) -> bool {
+        self.harmonics == other.harmonics
+            && self.start_m.to_bits() == other.start_m.to_bits()
+            && self.offset_m.to_bits() == other.offset_m.to_bits()
+            && self.grid_m.to_bits() == other.grid_m.to_bits()
+            && self.nodes == other.nodes
+    }
+}
+
 impl std::fmt::Debug for HarmonicProfile {
     // The table runs to megabytes: show its size, not its content.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -652,7 +695,7 @@ impl std::fmt::Debug for HarmonicProfile {
             .field("start_m", &self.start_m)
             .field("offset_m", &self.offset_m)
             .field("grid_m", &self.grid_m)
-            .field("table_nodes", &self.table.len())
+            .field("table_nodes", &self.nodes)
             .field("min_wavelength_m", &self.min_wavelength_m)
             .finish()
     }
@@ -739,7 +782,7 @@ impl Profile for HarmonicProfile {
             return (0.0, 0.0);
         }
         let u = (x_m - self.start_m) * self.inv_grid;
-        let last = self.table.len().saturating_sub(1);
+        let last = self.nodes.saturating_sub(1);
         let in_table = u < last as f64 || (u == last as f64 && side == Side::Before && last > 0);
         if !in_table {
             let (z, dz, _) = self.exact(x_m);
@@ -747,8 +790,9 @@ impl Profile for HarmonicProfile {
         }
         let i = (u as usize).min(last - 1);
         let t = u - i as f64;
-        let [p0, m0, a0] = self.table[i];
-        let [p1, m1, a1] = self.table[i + 1];
+        let table = self.table();
+        let [p0, m0, a0] = table[i];
+        let [p1, m1, a1] = table[i + 1];
         // Quintic Hermite in Taylor form on [0, 1]: values, slopes and curvatures match at
         // both ends.
         let d = p1 - p0;
@@ -763,7 +807,7 @@ impl Profile for HarmonicProfile {
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
         push_in(out, self.start_m, from_m, to_m);
-        if self.table.len() > 1 {
+        if self.nodes > 1 {
             push_in(out, self.table_end_m(), from_m, to_m);
         }
     }
@@ -1034,8 +1078,8 @@ mod tests {
             return;
         }
         let (p, _) = Iso8608::class(IsoClass::C).tracks(5, 30.0).unwrap();
-        let portable = tabulate_impl(&p.terms, p.grid_m, p.table.len(), p.offset_m);
-        assert_eq!(portable, p.table);
+        let portable = tabulate_impl(&p.terms, p.grid_m, p.nodes, p.offset_m);
+        assert_eq!(portable, p.table());
     }
 
     #[test]

@@ -1,12 +1,14 @@
+//! `ridesweep plot` and `ridesweep report`: figures and the HTML page of a result directory.
+//!
 //! `ridesweep plot DIR [--metric COL ...] [--x AXIS] [--by AXIS] [--wheel J] [--filter
 //! AXIS=VALUE ...] [--heatmap]`: sweep figures of any summary metric.
 
 use std::path::PathBuf;
 
-use anyhow::Result;
 use clap::Args;
 use ridesweep_study::plot::{PlotRequest, Summary, metric_plots};
 
+use crate::exit::Result;
 use crate::{Exit, tables};
 
 /// The arguments of `ridesweep plot`.
@@ -64,5 +66,16 @@ pub fn plot(args: PlotArgs) -> Result<Exit> {
         .map(|f| format!("wrote {}", f.display()))
         .collect();
     lines.extend(plots.skipped.iter().map(|s| format!("skipped {s}")));
+    tables::print_lines(lines)
+}
+
+pub fn report(dir: &std::path::Path) -> Result<Exit> {
+    let out = ridesweep_study::report::write_report(dir)?;
+    let mut lines: Vec<String> = out
+        .plots
+        .iter()
+        .map(|f| format!("wrote {}", f.display()))
+        .collect();
+    lines.push(format!("wrote {}", out.index.display()));
     tables::print_lines(lines)
 }

@@ -109,6 +109,8 @@ enum Command {
     /// DIR/plots/
     #[command(after_long_help = PLOT_HELP)]
     Plot(commands::plot::PlotArgs),
+    /// Writes the summary of a result directory as a long (tidy) per-wheel Parquet table
+    Export(commands::export::ExportArgs),
     /// Writes the HTML report of a result directory, DIR/report/index.html
     #[command(after_long_help = REPORT_HELP)]
     Report {
@@ -124,8 +126,10 @@ Output (default results/<name>/simulate/run-N/):
                             r_d_j_n, f_t_j_n, stroke_j_m and s_j for the wheels j = 1..4; units
                             in the Arrow field metadata, the located contact events in the
                             key-value metadata (ridesweep.events)
-  reaction_forces.svg/.png  road reactions R_Dj(t) of the chosen wheels, flights shaded from
-                            the located lift-off and touch-down times
+  reaction_forces.svg/.png  the road height under the chosen wheels (a panel of its own) and
+                            their road reactions R_Dj(t), flights shaded from the located
+                            lift-off and touch-down times; --window T0,T1 shows a stretch,
+                            --scale-from S (default 0.05 s) fits the y-scales from S on
   body.svg/.png             body bounce, pitch and roll
   strokes.svg/.png          suspension strokes of the four wheels
 
@@ -169,6 +173,14 @@ struct SimulateArgs {
     /// 4 rear-right
     #[arg(long, value_name = "LIST", default_value = "1,2,3,4")]
     wheels: String,
+    /// Show only T0 <= t <= T1 [s] in the plots (the time series keeps the whole run)
+    #[arg(long, value_name = "T0,T1")]
+    window: Option<String>,
+    /// Fit the plots' y-scales to the samples from S seconds on (default 0.05 s, so a start
+    /// transient does not set them; what lies outside is cut at the frame); 0 fits them to
+    /// every sample
+    #[arg(long, value_name = "S", default_value_t = 0.05)]
+    scale_from: f64,
 }
 
 const RUN_HELP: &str = "\
@@ -325,6 +337,7 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => commands::simulate::simulate(args),
         Command::Plot(args) => commands::plot::plot(args),
+        Command::Export(args) => commands::export::export(args),
         Command::Report { dir } => commands::plot::report(&dir),
     }
 }

@@ -989,8 +989,8 @@ fn plot_and_report_draw_a_sweep_with_its_failures() {
     );
     assert_eq!(
         html.matches("<img ").count(),
-        3,
-        "two sweep plots and one run"
+        7,
+        "curves and heat map of T_LC, r_max and dlc, and one run"
     );
 
     let empty = tmp.path().join("empty");

@@ -4,6 +4,7 @@
 
 pub mod analyze;
 pub mod check;
+pub mod export;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -31,11 +31,49 @@ fn parse_wheels(s: &str) -> Result<Vec<usize>> {
     Ok(wheels)
 }
 
+/// `--window 0.5,2` and `--scale-from S` as the plots' window of a run of `t_max_s`.
+fn parse_window(
+    window: Option<&str>,
+    scale_from_s: f64,
+    t_max_s: f64,
+) -> Result<ridesweep_study::plot::RunWindow> {
+    let bad = |s: &str| {
+        UsageError(format!(
+            "invalid --window `{s}`: expected T0,T1 in seconds with 0 <= T0 < T1 <= {} (the run's t_max_s), e.g. 0.5,2",
+            short(t_max_s)
+        ))
+    };
+    if !scale_from_s.is_finite() || scale_from_s < 0.0 {
+        return Err(UsageError(format!(
+            "invalid --scale-from `{scale_from_s}`: expected seconds >= 0, e.g. 0.05"
+        ))
+        .into());
+    }
+    let (t0, t1) = match window {
+        None => (0.0, t_max_s),
+        Some(s) => {
+            let (a, b) = s.split_once(',').ok_or_else(|| bad(s))?;
+            let t0: f64 = a.trim().parse().map_err(|_| bad(s))?;
+            let t1: f64 = b.trim().parse().map_err(|_| bad(s))?;
+            if t0.is_nan() || t1.is_nan() || t0 < 0.0 || t0 >= t1 || t1 > t_max_s {
+                return Err(bad(s).into());
+            }
+            (t0, t1)
+        }
+    };
+    Ok(ridesweep_study::plot::RunWindow {
+        t0_s: t0,
+        t1_s: t1,
+        scale_from_s: scale_from_s.min(t1),
+    })
+}
+
 pub fn simulate(args: SimulateArgs) -> Result<Exit> {
     use ridesweep_study::timeseries::{self, TIMESERIES_FILE};
     let wheels = parse_wheels(&args.wheels)?;
     let study = Study::load(&args.study)?;
     let spec = study.run(args.run)?;
+    let window = parse_window(args.window.as_deref(), args.scale_from, spec.t_max_s)?;
     let run = timeseries::simulate(&spec, args.sample_dt)?;
     let out = args.out.unwrap_or_else(|| {
         default_out_dir(&study.name)
@@ -56,7 +94,7 @@ pub fn simulate(args: SimulateArgs) -> Result<Exit> {
         short(spec.speed_kmh())
     );
     let title = format!("{}, run {}", study.name, args.run);
-    let files = ridesweep_study::plot::run_plots(&out, &run, &title, &road, &wheels)?;
+    let files = ridesweep_study::plot::run_plots(&out, &run, &title, &road, &wheels, window)?;
     let mut lines = vec![
         format!("{title}: {road}, {} s", short(spec.t_max_s)),
         format!(

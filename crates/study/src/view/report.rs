@@ -27,6 +27,8 @@ use crate::view::plot::{
 pub use crate::dataset::REPORT_DIR;
 /// Runs listed in the table of the longest loss of contact.
 const LONGEST_ROWS: usize = 15;
+/// Metrics drawn in the report beside `T_LC`.
+const MAIN_METRICS: [&str; 2] = ["r_max", "dlc"];
 /// Time series drawn in the report at most.
 const MAX_SERIES: usize = 6;
 
@@ -373,7 +375,18 @@ pre{background:#f7f7f7;border:1px solid #ddd;padding:1em;overflow:auto;font-size
 /// Writes `dir/report/index.html`, drawing the sweep plots into `dir/plots/` on the way.
 pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     let summary = Summary::read(dir)?;
-    let plots = sweep_plots(&summary)?;
+    let mut plots = sweep_plots(&summary)?;
+    // The main metrics beside T_LC: peak road reaction and dynamic load coefficient.
+    if !summary.axes.is_empty() && summary.rows.iter().any(|r| r.status == "ok") {
+        let request = crate::view::plot::PlotRequest {
+            metrics: MAIN_METRICS.iter().map(|m| (*m).to_owned()).collect(),
+            ..Default::default()
+        };
+        if let Ok(more) = crate::view::plot::metric_plots(&summary, &request) {
+            plots.files.extend(more.files);
+            plots.skipped.extend(more.skipped);
+        }
+    }
     let mut files = plots.files.clone();
     let name = summary.study_name();
     let sensitivity = crate::sensitivity_plots::sensitivity_plots(dir, &name)?;
@@ -407,7 +420,7 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     );
     let _ = write!(
         html,
-        "<nav><a href=\"#runs\">Runs</a><a href=\"#modes\">Modes</a><a href=\"#plots\">Plots</a>{}<a href=\"#series\">Time series</a><a href=\"#longest\">Longest loss of contact</a><a href=\"#study\">Study file</a></nav></header>\n<main>\n",
+        "<nav><a href=\"#findings\">Findings</a><a href=\"#tables\">Tables</a><a href=\"#runs\">Runs</a><a href=\"#modes\">Modes</a><a href=\"#plots\">Plots</a>{}<a href=\"#series\">Time series</a><a href=\"#longest\">Longest loss of contact</a><a href=\"#study\">Study file</a></nav></header>\n<main>\n",
         if sensitivity.files.is_empty() {
             ""
         } else {
@@ -415,6 +428,7 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         }
     );
 
+    findings_section(&mut html, &summary);
     runs_section(&mut html, &summary)?;
     modes_section(&mut html, &summary);
 
@@ -441,6 +455,18 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
             "t_lc_heatmap" => (
                 "T_LC per wheel over the first two swept axes",
                 "Total time of loss of contact per wheel over the first two swept axes; grey: the wheel never left the road.",
+            ),
+            "t_lc_scatter" => (
+                "T_LC per wheel of the sampled runs",
+                "Total time of loss of contact per wheel, each sampled run a point coloured by T_LC.",
+            ),
+            "r_max_curves" | "r_max_heatmap" | "r_max_scatter" => (
+                "peak road reaction per wheel",
+                "Peak road reaction force R_max per wheel (column r_max_j_n).",
+            ),
+            "dlc_curves" | "dlc_heatmap" | "dlc_scatter" => (
+                "dynamic load coefficient per wheel",
+                "Dynamic load coefficient per wheel: RMS dynamic tyre load over the static load (column dlc_j).",
             ),
             _ => ("plot", ""),
         };
@@ -522,6 +548,7 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     html.push_str("</section>\n");
 
     longest_section(&mut html, &summary);
+    tables_section(&mut html, &summary)?;
 
     let study_text = serde_json::to_string_pretty(&doc).expect("a JSON value serialises");
     let _ = writeln!(
@@ -540,6 +567,119 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         plots: files,
         skipped: plots.skipped,
     })
+}
+
+fn findings_section(html: &mut String, summary: &Summary) {
+    html.push_str("<section id=\"findings\"><h2>Findings</h2>\n<ul class=\"findings\">\n");
+    for f in crate::view::findings::findings(summary) {
+        let _ = writeln!(html, "<li>{}</li>", escape(&f));
+    }
+    html.push_str("</ul>\n</section>\n");
+}
+
+/// Columns of the first Parquet file under `dir/sub` (or the file `dir/sub` itself): name,
+/// type, unit and description from the Arrow field metadata.
+fn parquet_columns(path: &Path) -> Option<Vec<(String, String, String, String)>> {
+    let file = if path.is_dir() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+            .ok()?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .flat_map(|p| {
+                if p.is_dir() {
+                    std::fs::read_dir(&p)
+                        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                        .unwrap_or_default()
+                } else {
+                    vec![p]
+                }
+            })
+            .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+            .collect();
+        files.sort();
+        files.into_iter().next()?
+    } else {
+        path.to_owned()
+    };
+    let f = std::fs::File::open(&file).ok()?;
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()?;
+    Some(
+        b.schema()
+            .fields()
+            .iter()
+            .map(|f| {
+                let md = |k: &str| f.metadata().get(k).cloned().unwrap_or_default();
+                (
+                    f.name().clone(),
+                    f.data_type().to_string(),
+                    md("unit"),
+                    md("description"),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// Every table of the output directory with a link, its columns and their units.
+fn tables_section(html: &mut String, summary: &Summary) -> Result<(), OutputError> {
+    let dir = &summary.dir;
+    html.push_str("<section id=\"tables\"><h2>Tables</h2>\n<p>The datasets of this directory (read them with DuckDB, Polars or pyarrow; see the README), each with its columns; units from the Arrow field metadata.</p>\n");
+    let mut tables: Vec<(String, PathBuf)> = vec![
+        ("summary".into(), dir.join("summary")),
+        ("critical".into(), dir.join("critical")),
+        ("audit".into(), dir.join("audit")),
+        ("runs".into(), dir.join("runs")),
+        ("timeseries".into(), dir.join("timeseries")),
+    ];
+    if let Ok(entries) = std::fs::read_dir(dir.join("sensitivity")) {
+        let mut more: Vec<(String, PathBuf)> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+            .map(|p| {
+                let name = format!(
+                    "sensitivity/{}",
+                    p.file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                );
+                (name, p)
+            })
+            .collect();
+        more.sort();
+        tables.extend(more);
+    }
+    for (name, path) in tables {
+        if !path.exists() {
+            continue;
+        }
+        let Some(cols) = parquet_columns(&path) else {
+            continue;
+        };
+        let link = if path.is_dir() {
+            format!("../{name}/")
+        } else {
+            format!("../{name}")
+        };
+        let _ = writeln!(
+            html,
+            "<details><summary><a href=\"{}\"><code>{}</code></a>: {} columns</summary>\n<table class=\"columns\"><tr><th>column</th><th>type</th><th>unit</th><th>meaning</th></tr>",
+            escape(&link),
+            escape(&name),
+            cols.len()
+        );
+        for (c, t, u, d) in cols {
+            let _ = writeln!(
+                html,
+                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                escape(&c),
+                escape(&t),
+                escape(&u),
+                escape(&d)
+            );
+        }
+        html.push_str("</table></details>\n");
+    }
+    html.push_str("</section>\n");
+    Ok(())
 }
 
 #[cfg(test)]

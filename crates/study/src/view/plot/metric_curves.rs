@@ -83,7 +83,11 @@ where
     let (ny, fy) = fit_ticks(axes.y.0, axes.y.1, plot_h, false);
     let cat_label = |cats: &[f64], v: f64, stride: usize| -> String {
         let i = v.round();
-        if (v - i).abs() > 1e-6 || i < 0.0 || i as usize >= cats.len() || i as usize % stride != 0 {
+        if (v - i).abs() > 1e-6
+            || i < 0.0
+            || i as usize >= cats.len()
+            || !(i as usize).is_multiple_of(stride)
+        {
             return String::new();
         }
         let c = cats[i as usize];
@@ -163,7 +167,7 @@ where
 {
     let (w, _) = band.dim_in_pixel();
     let mut y = 40;
-    for line in wrap(heading, &text_font(LEGEND_FONT), w.saturating_sub(12)) {
+    for line in wrap(heading, &title_font(LEGEND_FONT), w.saturating_sub(12)) {
         band.draw(&Text::new(line, (6, y), title_font(LEGEND_FONT)))?;
         y += 20;
     }

@@ -11,6 +11,42 @@ use super::DrawResult;
 use super::*;
 use crate::dataset::timeseries::{SeriesFile, SimulatedRun};
 
+/// The stretch of a run its figures show.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunWindow {
+    /// Time axis from `t0_s` to `t1_s` [s] (default: the whole run).
+    pub t0_s: f64,
+    /// End of the time axis [s].
+    pub t1_s: f64,
+    /// The y-scales are fitted to the samples at `t >= scale_from_s` [s] only, so that a start
+    /// transient does not set them; what lies outside is cut at the frame.
+    pub scale_from_s: f64,
+}
+
+impl RunWindow {
+    /// The whole run `[0, t_max]`, scaled from `scale_from_s`.
+    pub fn whole(t_max_s: f64, scale_from_s: f64) -> Self {
+        Self {
+            t0_s: 0.0,
+            t1_s: t_max_s,
+            scale_from_s,
+        }
+    }
+
+    /// Whether a sample at `t` sets the y-scale.
+    fn scales(&self, t: f64) -> bool {
+        t >= self.t0_s.max(self.scale_from_s) && t <= self.t1_s
+    }
+
+    /// The values of `y` at the samples `t` that set the y-scale.
+    fn scaled<'a>(&'a self, t: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
+        t.iter()
+            .zip(y)
+            .filter(|(t, _)| self.scales(**t))
+            .map(|(_, y)| *y)
+    }
+}
+
 /// What the road-reaction plot needs of a run, from a simulation or from a file.
 #[derive(Debug, Clone)]
 pub struct ReactionView {
@@ -30,6 +66,10 @@ pub struct ReactionView {
     pub t_max_s: f64,
     /// Wheels to draw, 0-based.
     pub wheels: Vec<usize>,
+    /// Road height under each wheel at the sample times [m] (a simulated run only).
+    pub road_m: Option<[Vec<f64>; 4]>,
+    /// The stretch shown.
+    pub window: RunWindow,
 }
 
 impl ReactionView {
@@ -45,6 +85,8 @@ impl ReactionView {
             t_lc_s: std::array::from_fn(|j| run.result.wheels[j].t_lc_s),
             t_max_s: run.spec.t_max_s,
             wheels: wheels.to_vec(),
+            road_m: Some(road_under_wheels(run)),
+            window: RunWindow::whole(run.spec.t_max_s, 0.0),
         }
     }
 
@@ -59,15 +101,60 @@ impl ReactionView {
             t_lc_s: file.run.t_lc_s,
             t_max_s: file.run.t_max_s,
             wheels: wheels.to_vec(),
+            road_m: None,
+            window: RunWindow::whole(file.run.t_max_s, 0.0),
         }
     }
 }
 
+/// The road height under each wheel of `run` at its sample times [m]: the track of the wheel
+/// (left for 1 and 3) at `x = v t - d_j`, `d_j` the wheelbase for the rear wheels, as the
+/// solver evaluates it (after the tyre envelope, when the study has one).
+pub fn road_under_wheels(run: &SimulatedRun) -> [Vec<f64>; 4] {
+    let road = run.spec.build_road();
+    let v = run.spec.speed_kmh() / 3.6;
+    let wheelbase = run.spec.vehicle.wheelbase_m();
+    std::array::from_fn(|j| {
+        let off = if j < 2 { 0.0 } else { wheelbase };
+        run.series
+            .t_s
+            .iter()
+            .map(|t| {
+                road.track(j)
+                    .eval(v * t - off, ridesweep_core::road::Side::After)
+                    .0
+            })
+            .collect()
+    })
+}
+
+/// Width of the legend band of the run figures [px].
+const RUN_LEGEND_W: u32 = 250;
+/// Height of the road panel [px].
+const ROAD_PANEL_H: u32 = 210;
+
+/// `(t, y)` of the samples inside the window, `y` cut to `[lo, hi]` (drawn at the frame).
+fn windowed(t: &[f64], y: &[f64], w: &RunWindow, (lo, hi): (f64, f64)) -> Vec<(f64, f64)> {
+    let (tt, yy): (Vec<f64>, Vec<f64>) = t
+        .iter()
+        .zip(y)
+        .filter(|(t, _)| **t >= w.t0_s && **t <= w.t1_s)
+        .map(|(t, y)| (*t, y.clamp(lo, hi)))
+        .unzip();
+    decimate(&tt, &yy, MAX_LINE_POINTS)
+}
+
 impl Figure for ReactionView {
     fn size(&self) -> (u32, u32) {
+        let w = 1100 + RUN_LEGEND_W;
+        let road = if self.road_m.is_some() {
+            ROAD_PANEL_H
+        } else {
+            0
+        };
         (
-            1100,
-            90 + 26 * self.title.len() as u32 + 250 * self.wheels.len().max(1) as u32,
+            w,
+            title_height(&self.title, w) + road + 250 * self.wheels.len().max(1) as u32,
         )
     }
 
@@ -76,15 +163,58 @@ impl Figure for ReactionView {
         DB::ErrorType: 'static,
     {
         let body = with_title(root, &self.title)?;
-        let panels = body.split_evenly((self.wheels.len().max(1), 1));
+        let (w, _) = body.dim_in_pixel();
+        let (plots, band) = body.split_horizontally(w - RUN_LEGEND_W);
+        let win = self.window;
+        let plots = match &self.road_m {
+            Some(road) => {
+                let (top, rest) = plots.split_vertically(ROAD_PANEL_H);
+                let mm: Vec<Vec<f64>> = road
+                    .iter()
+                    .map(|r| r.iter().map(|z| z * 1000.0).collect())
+                    .collect();
+                let y = padded_range(
+                    self.wheels
+                        .iter()
+                        .flat_map(|&j| win.scaled(&self.t_s, &mm[j]).collect::<Vec<_>>()),
+                    true,
+                );
+                let axes = PanelAxes {
+                    x: (win.t0_s, win.t1_s),
+                    y,
+                    x_desc: vec!["time t [s]".to_owned()],
+                    y_desc: vec!["road height [mm]".to_owned(), "z_D [mm]".to_owned()],
+                    x_cats: None,
+                    y_cats: None,
+                };
+                let mut chart = panel_chart(&top, "road height under the wheels", &axes)?;
+                for &j in &self.wheels {
+                    let c = colour(j);
+                    let pts = windowed(&self.t_s, &mm[j], &win, y);
+                    if j % 2 == 0 {
+                        thick_line!(chart, pts, c.stroke_width(2));
+                    } else {
+                        thick_dashed_line!(chart, pts, c.stroke_width(2));
+                    }
+                }
+                rest
+            }
+            None => plots,
+        };
+        let panels = plots.split_evenly((self.wheels.len().max(1), 1));
         let kn = |v: f64| v / 1000.0;
-        let (y0, y1) = with_headroom(padded_range(
+        let y = with_headroom(padded_range(
             self.wheels
                 .iter()
-                .flat_map(|&j| self.r_d_n[j].iter().copied().map(kn))
+                .flat_map(|&j| {
+                    win.scaled(&self.t_s, &self.r_d_n[j])
+                        .map(kn)
+                        .collect::<Vec<_>>()
+                })
                 .chain(self.wheels.iter().map(|&j| kn(self.static_n[j]))),
             true,
         ));
+        let (y0, y1) = y;
         for (panel, &j) in panels.iter().zip(&self.wheels) {
             let flights = &self.flights[j];
             let caption = format!(
@@ -95,60 +225,74 @@ impl Figure for ReactionView {
                 flights.len(),
                 if flights.len() == 1 { "" } else { "s" }
             );
-            let mut chart = ChartBuilder::on(panel)
-                .caption(caption, text_font(17))
-                .margin(8)
-                .margin_right(24)
-                .x_label_area_size(42)
-                .y_label_area_size(72)
-                .build_cartesian_2d(0.0..self.t_max_s, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("time t [s]")
-                .y_desc(format!("R_D{} [kN]", j + 1))
-                .label_style(text_font(14))
-                .axis_desc_style(text_font(15))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()?;
-            if !flights.is_empty() {
-                chart
-                    .draw_series(
-                        flights
-                            .iter()
-                            .map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], FLIGHT.filled())),
-                    )?
-                    .label("flight: lift-off to touch-down (located events)")
-                    .legend(|(x, y)| {
-                        Rectangle::new([(x, y - 6), (x + 20, y + 6)], FLIGHT.filled())
-                    });
-            }
+            let axes = PanelAxes {
+                x: (win.t0_s, win.t1_s),
+                y,
+                x_desc: vec!["time t [s]".to_owned()],
+                y_desc: vec![
+                    format!("road reaction R_D{} [kN]", j + 1),
+                    format!("R_D{} [kN]", j + 1),
+                ],
+                x_cats: None,
+                y_cats: None,
+            };
+            let mut chart = panel_chart(panel, &caption, &axes)?;
+            chart.draw_series(
+                flights
+                    .iter()
+                    .filter(|(a, b)| *b >= win.t0_s && *a <= win.t1_s)
+                    .map(|&(a, b)| {
+                        Rectangle::new(
+                            [(a.max(win.t0_s), y0), (b.min(win.t1_s), y1)],
+                            FLIGHT.filled(),
+                        )
+                    }),
+            )?;
             let c = colour(j);
-            let points: Vec<(f64, f64)> = decimate(&self.t_s, &self.r_d_n[j], MAX_LINE_POINTS)
-                .into_iter()
-                .map(|(t, r)| (t, kn(r)))
-                .collect();
-            thick_line!(chart, points, c.stroke_width(2))
-                .label(format!("road reaction R_D{} ({})", j + 1, WHEEL_NAMES[j]))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
+            let r_kn: Vec<f64> = self.r_d_n[j].iter().map(|r| kn(*r)).collect();
+            let points = windowed(&self.t_s, &r_kn, &win, y);
+            thick_line!(chart, points, c.stroke_width(2));
             let st = kn(self.static_n[j]);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(0.0, st), (self.t_max_s, st)],
-                    8,
-                    5,
-                    BLACK.stroke_width(1),
-                ))?
-                .label(format!(
-                    "static load {} kN",
-                    short((st * 100.0).round() / 100.0)
-                ))
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
-                });
-            draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+            chart.draw_series(DashedLineSeries::new(
+                [(win.t0_s, st), (win.t1_s, st)],
+                8,
+                5,
+                BLACK.stroke_width(1),
+            ))?;
         }
+        let mut entries: Vec<LegendEntry> = self
+            .wheels
+            .iter()
+            .map(|&j| LegendEntry {
+                colour: colour(j),
+                text: format!(
+                    "wheel {} ({}): road reaction R_D{}, static load {} kN{}",
+                    j + 1,
+                    WHEEL_NAMES[j],
+                    j + 1,
+                    short((kn(self.static_n[j]) * 100.0).round() / 100.0),
+                    if self.road_m.is_some() && j % 2 == 1 {
+                        "; road dashed"
+                    } else {
+                        ""
+                    }
+                ),
+            })
+            .collect();
+        entries.push(LegendEntry {
+            colour: BLACK,
+            text: "static load (dashed)".to_owned(),
+        });
+        entries.push(LegendEntry {
+            colour: FLIGHT,
+            text: "flight: lift-off to touch-down (located events), shaded".to_owned(),
+        });
+        let heading = if win.scale_from_s > win.t0_s {
+            format!("y-scales from t = {} s", short(win.scale_from_s))
+        } else {
+            String::new()
+        };
+        side_legend(&band, &heading, &entries)?;
         Ok(())
     }
 }
@@ -157,6 +301,7 @@ impl Figure for ReactionView {
 struct BodyView<'a> {
     title: Vec<String>,
     run: &'a SimulatedRun,
+    window: RunWindow,
 }
 
 impl Figure for BodyView<'_> {
@@ -178,14 +323,20 @@ impl Figure for BodyView<'_> {
         ];
         for (panel, (i, caption, y_desc, scale)) in panels.iter().zip(specs) {
             let y: Vec<f64> = ts.q.iter().map(|q| q[i] * scale).collect();
-            let (y0, y1) = with_headroom(padded_range(y.iter().copied(), false));
+            let (y0, y1) = with_headroom(padded_range(
+                self.window
+                    .scaled(&ts.t_s, &y)
+                    .collect::<Vec<_>>()
+                    .into_iter(),
+                false,
+            ));
             let mut chart = ChartBuilder::on(panel)
                 .caption(caption, text_font(17))
                 .margin(8)
                 .margin_right(24)
                 .x_label_area_size(42)
                 .y_label_area_size(72)
-                .build_cartesian_2d(0.0..self.run.spec.t_max_s, y0..y1)?;
+                .build_cartesian_2d(self.window.t0_s..self.window.t1_s, y0..y1)?;
             chart
                 .configure_mesh()
                 .x_desc("time t [s]")
@@ -195,7 +346,7 @@ impl Figure for BodyView<'_> {
                 .light_line_style(RGBColor(238, 238, 238))
                 .draw()?;
             let c = colour(i + 4);
-            let points = decimate(&ts.t_s, &y, MAX_LINE_POINTS);
+            let points = windowed(&ts.t_s, &y, &self.window, (y0, y1));
             thick_line!(chart, points, c.stroke_width(2))
                 .label(y_desc.split(' ').next().unwrap_or(y_desc).to_owned())
                 .legend(move |(x, y)| {
@@ -211,6 +362,7 @@ impl Figure for BodyView<'_> {
 struct StrokeView<'a> {
     title: Vec<String>,
     run: &'a SimulatedRun,
+    window: RunWindow,
 }
 
 impl Figure for StrokeView<'_> {
@@ -231,7 +383,12 @@ impl Figure for StrokeView<'_> {
                 .collect();
         let per_wheel: [Vec<f64>; 4] =
             std::array::from_fn(|j| strokes.iter().map(|s| s[j] * 1000.0).collect());
-        let (y0, y1) = with_headroom(padded_range(per_wheel.iter().flatten().copied(), false));
+        let (y0, y1) = with_headroom(padded_range(
+            per_wheel
+                .iter()
+                .flat_map(|y| self.window.scaled(&ts.t_s, y).collect::<Vec<_>>()),
+            false,
+        ));
         let mut chart = ChartBuilder::on(&body)
             .caption(
                 "suspension strokes (axle relative to body, compression positive)",
@@ -241,7 +398,7 @@ impl Figure for StrokeView<'_> {
             .margin_right(24)
             .x_label_area_size(42)
             .y_label_area_size(72)
-            .build_cartesian_2d(0.0..self.run.spec.t_max_s, y0..y1)?;
+            .build_cartesian_2d(self.window.t0_s..self.window.t1_s, y0..y1)?;
         chart
             .configure_mesh()
             .x_desc("time t [s]")
@@ -253,7 +410,7 @@ impl Figure for StrokeView<'_> {
         // Right wheels dashed, so that both tracks show where a symmetric road makes them equal.
         for (j, y) in per_wheel.iter().enumerate() {
             let c = colour(j);
-            let points = decimate(&ts.t_s, y, MAX_LINE_POINTS);
+            let points = windowed(&ts.t_s, y, &self.window, (y0, y1));
             let label = format!(
                 "wheel {} ({}){}",
                 j + 1,
@@ -283,24 +440,24 @@ impl Figure for StrokeView<'_> {
 
 /// Writes the plots of one simulated run into `dir`: `reaction_forces`, `body` and `strokes`,
 /// each as `.svg` and `.png`. `title` is the first title line (study and run), `road` the
-/// second (road and speed); `wheels` are 0-based.
+/// second (road and speed); `wheels` are 0-based; `window` the stretch shown and scaled.
 pub fn run_plots(
     dir: &Path,
     run: &SimulatedRun,
     title: &str,
     road: &str,
     wheels: &[usize],
+    window: RunWindow,
 ) -> Result<Vec<PathBuf>, PlotError> {
     let lines = |what: &str| vec![format!("{title}: {what}"), road.to_owned()];
-    let mut files = save(
-        &ReactionView::of_run(run, lines("road reactions"), wheels),
-        dir,
-        "reaction_forces",
-    )?;
+    let mut reaction = ReactionView::of_run(run, lines("road height and road reactions"), wheels);
+    reaction.window = window;
+    let mut files = save(&reaction, dir, "reaction_forces")?;
     files.extend(save(
         &BodyView {
             title: lines("body motion"),
             run,
+            window,
         },
         dir,
         "body",
@@ -309,6 +466,7 @@ pub fn run_plots(
         &StrokeView {
             title: lines("suspension strokes"),
             run,
+            window,
         },
         dir,
         "strokes",

@@ -44,8 +44,9 @@ pub struct Metric {
     pub panels: Vec<MetricPanel>,
 }
 
-/// `t_lc_1_s` -> (`t_lc`, `_s`, 1): the column of a per-wheel metric split at its wheel.
-fn wheel_split(name: &str) -> Option<(&str, &str, usize)> {
+/// `t_lc_1_s` -> (`t_lc`, `_s`, 1): the column of a per-wheel metric split at its wheel
+/// (`None` for a column without a wheel).
+pub fn wheel_split(name: &str) -> Option<(&str, &str, usize)> {
     for j in 1..=4 {
         let tag = format!("_{j}");
         let mut from = 0;

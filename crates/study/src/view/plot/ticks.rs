@@ -51,8 +51,8 @@ impl TickFormat {
         if s.contains('.') {
             s = s.trim_end_matches('0').trim_end_matches('.').to_owned();
         }
-        if s == "-0" {
-            s = "0".to_owned();
+        if s == "-0" || s == "0" {
+            return "0".to_owned();
         }
         format!("{s}{}", self.suffix)
     }
@@ -71,7 +71,7 @@ pub(crate) fn text_size(text: &str, size: u32) -> (u32, u32) {
 /// `[lo, hi]` (what plotters chooses for `x_labels(n)`), and those ticks.
 pub(crate) fn nice_ticks(lo: f64, hi: f64, n: usize) -> (f64, Vec<f64>) {
     let span = hi - lo;
-    if !(span > 0.0) || !span.is_finite() {
+    if span.is_nan() || span <= 0.0 || !span.is_finite() {
         return (1.0, vec![lo]);
     }
     let n = n.max(1);
@@ -137,6 +137,7 @@ mod tests {
         assert_eq!(f.label(625_000.0), "625k");
         let f = TickFormat::new(2.5e6, 5e5);
         assert_eq!(f.label(1.5e6), "1.5M");
+        assert_eq!(f.label(0.0), "0", "no unit prefix on zero");
         let f = TickFormat::new(0.1, 0.005);
         assert_eq!(f.label(0.065), "0.065");
         assert_eq!(f.label(-0.0), "0");

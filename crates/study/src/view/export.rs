@@ -1,0 +1,130 @@
+//! `ridesweep export DIR --long`: the summary as a tidy long table, one row per run, wheel and
+//! per-wheel metric: `run_id`, the swept axes, `status`, `wheel` (1..4), `metric` (the
+//! column name without its wheel, e.g. `t_lc_s`, `r_max_n`, `dlc`, `lift_offs`), `unit` and
+//! `value` (float64; null where the run failed or the metric is undefined). Metrics without a
+//! wheel (ride metrics, solver statistics) stay in the summary.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt8Array, UInt64Array};
+use arrow_schema::{Field, Schema};
+use parquet::arrow::ArrowWriter;
+
+use crate::dataset::output::{OutputError, write_atomic};
+use crate::view::plot::{PlotError, Summary, wheel_split};
+
+/// Default file name of the long table, in the output directory.
+pub const LONG_FILE: &str = "summary_long.parquet";
+
+/// One row of the long table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LongRow {
+    /// Index into the summary's rows.
+    pub row: usize,
+    /// Wheel, 1-based.
+    pub wheel: u8,
+    /// Metric name without the wheel (`t_lc_s`).
+    pub metric: String,
+    /// Unit of the metric.
+    pub unit: String,
+    /// Value.
+    pub value: Option<f64>,
+}
+
+/// The long rows of `summary`, by run, then metric in column order, then wheel.
+pub fn long_rows(summary: &Summary) -> Vec<LongRow> {
+    // (column index, metric, wheel) of every per-wheel column.
+    let mut cols: Vec<(usize, String, u8)> = summary
+        .columns
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let (stem, rest, j) = wheel_split(&c.name)?;
+            Some((i, format!("{stem}{rest}"), j as u8))
+        })
+        .collect();
+    // Metric order: first appearance; wheels ascending.
+    let order: Vec<String> = {
+        let mut o: Vec<String> = Vec::new();
+        for (_, m, _) in &cols {
+            if !o.contains(m) {
+                o.push(m.clone());
+            }
+        }
+        o
+    };
+    cols.sort_by_key(|(_, m, j)| (order.iter().position(|o| o == m), *j));
+    let mut out = Vec::new();
+    for (r, row) in summary.rows.iter().enumerate() {
+        for (i, m, j) in &cols {
+            out.push(LongRow {
+                row: r,
+                wheel: *j,
+                metric: m.clone(),
+                unit: summary.columns[*i].unit.clone(),
+                value: row.values.get(*i).copied().flatten(),
+            });
+        }
+    }
+    out
+}
+
+/// Writes the long table of `summary` to `path` (Parquet, written atomically); returns the
+/// number of rows.
+pub fn write_long(summary: &Summary, path: &Path) -> Result<usize, PlotError> {
+    let rows = long_rows(summary);
+    let mut fields = vec![Field::new("run_id", arrow_schema::DataType::UInt64, false)];
+    let mut arrays: Vec<ArrayRef> = vec![Arc::new(UInt64Array::from_iter_values(
+        rows.iter().map(|l| summary.rows[l.row].run_id),
+    ))];
+    for (k, a) in summary.axes.iter().enumerate() {
+        let md: std::collections::HashMap<String, String> =
+            [("unit".to_owned(), a.unit.clone())].into_iter().collect();
+        fields.push(Field::new(&a.path, arrow_schema::DataType::Float64, true).with_metadata(md));
+        arrays.push(Arc::new(Float64Array::from_iter(
+            rows.iter().map(|l| summary.rows[l.row].axes[k]),
+        )));
+    }
+    fields.push(Field::new("status", arrow_schema::DataType::Utf8, false));
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| summary.rows[l.row].status.as_str()),
+    )));
+    fields.push(Field::new("wheel", arrow_schema::DataType::UInt8, false));
+    arrays.push(Arc::new(UInt8Array::from_iter_values(
+        rows.iter().map(|l| l.wheel),
+    )));
+    fields.push(Field::new("metric", arrow_schema::DataType::Utf8, false));
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| l.metric.as_str()),
+    )));
+    fields.push(Field::new("unit", arrow_schema::DataType::Utf8, false));
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| l.unit.as_str()),
+    )));
+    fields.push(Field::new("value", arrow_schema::DataType::Float64, true));
+    arrays.push(Arc::new(Float64Array::from_iter(
+        rows.iter().map(|l| l.value),
+    )));
+    let schema = Arc::new(Schema::new(fields));
+    let arrow_err = |source| OutputError::Arrow {
+        path: path.to_owned(),
+        source,
+    };
+    let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(arrow_err)?;
+    let perr = |source| OutputError::Parquet {
+        path: path.to_owned(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    {
+        let mut w = ArrowWriter::try_new(&mut bytes, schema, None).map_err(perr)?;
+        w.write(&batch).map_err(perr)?;
+        w.close().map_err(perr)?;
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(OutputError::io(parent))?;
+    }
+    write_atomic(path, &bytes)?;
+    Ok(rows.len())
+}

@@ -1,0 +1,42 @@
+//! `ridesweep export DIR --long [--out FILE]`: the summary as a tidy long Parquet table.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use ridesweep_study::plot::Summary;
+use ridesweep_study::view::export::{LONG_FILE, write_long};
+
+use crate::exit::Result;
+use crate::{Exit, UsageError, tables};
+
+/// The arguments of `ridesweep export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The output directory of `ridesweep run`
+    pub dir: PathBuf,
+    /// Write the long (tidy) table: one row per run, wheel and per-wheel metric (run_id, the
+    /// axes, status, wheel, metric, unit, value)
+    #[arg(long)]
+    pub long: bool,
+    /// The Parquet file to write (default DIR/summary_long.parquet)
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// Writes the long table.
+pub fn export(args: ExportArgs) -> Result<Exit> {
+    if !args.long {
+        return Err(UsageError(
+            "ridesweep export writes the long table: pass --long (the summary itself is already Parquet in DIR/summary/)".to_owned(),
+        )
+        .into());
+    }
+    let summary = Summary::read(&args.dir)?;
+    let out = args.out.unwrap_or_else(|| args.dir.join(LONG_FILE));
+    let n = write_long(&summary, &out)?;
+    tables::print_lines([format!(
+        "wrote {} ({n} rows: {} runs x per-wheel metrics x 4 wheels)",
+        out.display(),
+        summary.rows.len()
+    )])
+}

@@ -101,9 +101,14 @@ docs-images: build
 	$(BIN) simulate studies/paper-sine.json --run 2 --wheels 1,4 --out target/docs/sine-60
 	$(BIN) run studies/asymmetric.json --out target/docs/asymmetric --force --quiet
 	$(BIN) plot target/docs/asymmetric
+	$(BIN) run studies/vehicle-sweep.json --out target/docs/vehicle-sweep --force --quiet
+	$(BIN) plot target/docs/vehicle-sweep
+	$(BIN) plot target/docs/vehicle-sweep --metric r_max
 	mkdir -p docs
 	cp target/docs/sine-60/reaction_forces.png docs/reaction-forces-sine-60kmh.png
 	cp target/docs/asymmetric/plots/t_lc_curves.png docs/t-lc-asymmetric.png
+	cp target/docs/vehicle-sweep/plots/r_max_curves.png docs/r-max-vehicle-sweep.png
+	cp target/docs/vehicle-sweep/plots/t_lc_curves.png docs/t-lc-vehicle-sweep.png
 
 bench: bench-core bench-runner
 

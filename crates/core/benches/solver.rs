@@ -119,7 +119,7 @@ fn main() {
 
 /// ISO 8608 class C random road (default band 0.01..10 cycles/m), 60 km/h, 5 s: the step
 /// follows the shortest wavelength (0.1 m), so this is the expensive case. Accuracy against
-/// the same solver with four times the points per wavelength and 8 nodes.
+/// the same solver with 128 steps per shortest wavelength and 8 nodes.
 fn iso_class_c() {
     let speed = 60.0 / 3.6;
     let t_max = 5.0;
@@ -166,8 +166,8 @@ fn iso_class_c() {
         let (res, rate) = run_all(settings);
         let (err, _, _) = worst_error(&res, &reference);
         let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / res.len() as u64;
-        let name = if ppw == 32.0 {
-            "exponential, default (32 steps/wavelength)".to_owned()
+        let name = if ppw == Settings::default().points_per_wavelength {
+            format!("exponential, default ({ppw} steps/wavelength)")
         } else {
             format!("exponential, {ppw} steps/wavelength")
         };

@@ -258,3 +258,53 @@ fn randomized_cases_match_the_tight_setting() {
         "only {with_lift_off} cases lift a wheel"
     );
 }
+
+/// ISO 8608 class C random roads with correlated tracks, point contact and the moving-average
+/// envelope at 0.15 m (just long enough to take half the steps) and 0.3 m, at 60 and
+/// 90 km/h (at 90 km/h the default step holds exactly the least number of steps per shortest
+/// wavelength, the tightest case): the default setting stays within 1e-6 s of 8 nodes at
+/// twice its steps per wavelength. (At 16 steps per wavelength instead of the default 32 the
+/// point contact missed a 14 µs flight of wheel 3 at 90 km/h, seed 1: 1.4e-5 s.)
+#[test]
+fn random_roads_match_the_tight_setting() {
+    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
+    let vehicle = Vehicle::gaz66();
+    let tight = Settings {
+        points_per_wavelength: 2.0 * Settings::default().points_per_wavelength,
+        ..Settings::exponential(0.008, 8)
+    };
+    let mut worst = 0.0f64;
+    for kmh in [60.0, 90.0] {
+        let v: f64 = kmh / 3.6;
+        let t_max = 5.0;
+        let iso = Iso8608 {
+            tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+                track_width_m: 2.0 * vehicle.b,
+            }),
+            start_m: 0.2 * v,
+            ..Iso8608::class(IsoClass::C)
+        };
+        for seed in [1, 2] {
+            for tyre in [
+                Tyre::Point,
+                Tyre::MovingAverage { length_m: 0.15 },
+                Tyre::MovingAverage { length_m: 0.3 },
+            ] {
+                let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
+                let road = Road::new(
+                    Box::new(tyre.harmonic(l).unwrap()),
+                    Box::new(tyre.harmonic(r.unwrap()).unwrap()),
+                );
+                let a = simulate(Settings::default(), &road, v, t_max);
+                let b = simulate(tight, &road, v, t_max);
+                let err = (0..4)
+                    .map(|j| (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs())
+                    .fold(0.0, f64::max);
+                eprintln!("{kmh} km/h, seed {seed}, {tyre:?}: worst T_LC error {err:e} s");
+                assert!(b.wheels[0].t_lc_s > 0.0, "the case has flights");
+                worst = worst.max(err);
+            }
+        }
+    }
+    assert!(worst < 1e-6, "worst T_LC error {worst:e} s");
+}

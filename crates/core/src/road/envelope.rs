@@ -248,7 +248,7 @@ impl<P: Profile> Profile for MovingAverage<P> {
 /// start.
 #[derive(Debug, Clone)]
 pub struct EnvelopedHarmonic {
-    /// The point-contact track without a table (summed term by term): for the start.
+    /// The point-contact track tabulated over the contact length: for the start.
     raw: HarmonicProfile,
     /// `Σ E(n_k) A_k sin(2π n_k (x - x0) + φ_k) - Σ A_k sin φ_k`, tabulated as the original.
     smooth: HarmonicProfile,
@@ -272,7 +272,13 @@ impl EnvelopedHarmonic {
         let x0 = track.start_m();
         let table_m = track.table_end_m() - x0;
         Ok(Self {
-            raw: HarmonicProfile::tabulated(track.harmonics(), x0, 0.0, None),
+            // Tabulated over the contact length (some thirty nodes, built on first use).
+            raw: HarmonicProfile::tabulated(
+                track.harmonics(),
+                x0,
+                length_m + 2.0 * track.grid_m(),
+                None,
+            ),
             smooth: HarmonicProfile::tabulated(&scaled, x0, table_m, Some(track.offset_m())),
             length_m,
         })
@@ -300,9 +306,12 @@ impl Profile for EnvelopedHarmonic {
         if before(x_m, x0 + h, side) {
             // The patch straddles the start: the part behind x0 is level at zero, and the
             // track's height is continuous there.
+            // The exact mean of the table's interpolant (the profile the wheel sees once
+            // the patch is past the start is the table of the scaled harmonics).
             let f = self
                 .raw
-                .integral_m2(x_m + h)
+                .table_integral_m2(x_m + h)
+                .or_else(|| self.raw.integral_m2(x_m + h))
                 .expect("harmonic profiles have one");
             let (z_ahead, _) = self.raw.eval(x_m + h, Side::After);
             return (f / l, z_ahead / l);
@@ -330,10 +339,28 @@ impl Profile for EnvelopedHarmonic {
         self.raw.start_m() - 0.5 * self.length_m
     }
 
+    /// The shortest wavelength for the solver's step: twice the shortest harmonic's when the
+    /// envelope attenuates it to a quarter or less (`|E(n)| <= 1 / (π n L) <= 1/4`, e.g.
+    /// `L >= 0.13 m` at 10 cycles/m), so that the enveloped road takes half the steps of a
+    /// point contact; `tests/accuracy.rs` holds it within 1e-6 s of a tight setting (four
+    /// times, tried, gave 2e-5 s on one of 20 class C seeds at 60 km/h).
     fn min_wavelength_m(&self) -> f64 {
-        self.smooth.min_wavelength_m()
+        let lambda = self.smooth.min_wavelength_m();
+        if lambda / (std::f64::consts::PI * self.length_m) <= ATTENUATED {
+            STRETCH * lambda
+        } else {
+            lambda
+        }
     }
 }
+
+/// Bound of the envelope's transfer at the shortest harmonic under which that harmonic no
+/// longer sets the step at full resolution (see [`EnvelopedHarmonic`]'s `min_wavelength_m`).
+const ATTENUATED: f64 = 0.25;
+
+/// How much longer than its shortest harmonic an attenuated enveloped track's shortest
+/// wavelength counts for the step.
+const STRETCH: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {

@@ -649,6 +649,27 @@ impl HarmonicProfile {
             .get_or_init(|| tabulate(&self.terms, self.grid_m, self.nodes, self.offset_m))
     }
 
+    /// `∫_{x0}^{x} z dx` [m²] of the table's interpolant (what [`Profile::eval`] returns),
+    /// integrated exactly cell by cell from the start, for `x_m` from `x0` to the end of the
+    /// table; `None` elsewhere. Costs a dozen operations per cell between `x0` and `x_m`: for
+    /// the first metre of a profile (the tyre envelope's start), where summing the harmonics
+    /// ([`Profile::integral_m2`]) would cost thousands of sines per call.
+    pub(crate) fn table_integral_m2(&self, x_m: f64) -> Option<f64> {
+        let u = (x_m - self.start_m) * self.inv_grid;
+        let last = self.nodes.saturating_sub(1);
+        if !(u >= 0.0 && u <= last as f64 && last > 0) {
+            return None;
+        }
+        let table = self.table();
+        let i = (u as usize).min(last - 1);
+        let mut sum = 0.0;
+        for k in 0..i {
+            sum += cell_integral(&cell(table, k), 1.0);
+        }
+        sum += cell_integral(&cell(table, i), u - i as f64);
+        Some(sum * self.grid_m)
+    }
+
     /// Step of the table [m].
     pub fn grid_m(&self) -> f64 {
         self.grid_m
@@ -703,6 +724,8 @@ impl std::fmt::Debug for HarmonicProfile {
 
 /// Harmonics summed together in the table, in independent lanes.
 const LANES: usize = 8;
+/// Half of [`LANES`]: one AVX2 register.
+const HALF: usize = LANES / 2;
 
 /// The table `(z - offset, z' h, z'' h²)` at `nodes` nodes `j h`, and the raw height sum at
 /// node 0 (the offset, when `offset_m` is `None`).
@@ -751,14 +774,30 @@ fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64
             for l in 0..LANES {
                 (s[l], c[l]) = sin_cos(terms.kappa[g + l] * u0 + terms.phase[g + l]);
             }
-            for node in acc.iter_mut() {
-                for l in 0..LANES {
-                    node[0][l] += a[l] * s[l];
-                    node[1][l] += ak[l] * c[l];
-                    node[2][l] += akk[l] * s[l];
-                    let (s0, c0) = (s[l], c[l]);
-                    s[l] = s0 * cd[l] + c0 * sd[l];
-                    c[l] = c0 * cd[l] - s0 * sd[l];
+            // Lanes are independent: half a group at a time keeps its rotation state and
+            // coefficients in registers (all eight spill), with every lane's operations in
+            // the same order, so the same bits.
+            for half in [0, HALF] {
+                let lanes = half..half + HALF;
+                let sub =
+                    |v: &[f64; LANES]| -> [f64; HALF] { std::array::from_fn(|l| v[half + l]) };
+                let (a, ak, akk, sd, cd) = (sub(&a), sub(&ak), sub(&akk), sub(&sd), sub(&cd));
+                let (mut s, mut c) = (sub(&s), sub(&c));
+                for node in acc.iter_mut() {
+                    let [z, dz, ddz] = node;
+                    let (z, dz, ddz) = (
+                        &mut z[lanes.clone()],
+                        &mut dz[lanes.clone()],
+                        &mut ddz[lanes.clone()],
+                    );
+                    for l in 0..HALF {
+                        z[l] += a[l] * s[l];
+                        dz[l] += ak[l] * c[l];
+                        ddz[l] += akk[l] * s[l];
+                        let (s0, c0) = (s[l], c[l]);
+                        s[l] = s0 * cd[l] + c0 * sd[l];
+                        c[l] = c0 * cd[l] - s0 * sd[l];
+                    }
                 }
             }
         }
@@ -768,6 +807,28 @@ fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64
         }
     }
     table
+}
+
+/// The quintic Hermite of table cell `i` in Taylor form on `[0, 1]`, `[p0, m0, c2, c3, c4, c5]`:
+/// values, slopes and curvatures match the nodes at both ends.
+#[inline(always)]
+fn cell(table: &[[f64; 3]], i: usize) -> [f64; 6] {
+    let [p0, m0, a0] = table[i];
+    let [p1, m1, a1] = table[i + 1];
+    let d = p1 - p0;
+    let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
+    let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
+    let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
+    let c2 = 0.5 * a0;
+    [p0, m0, c2, c3, c4, c5]
+}
+
+/// `∫_0^t` of the cell polynomial `c` (Taylor form on `[0, 1]`).
+#[inline(always)]
+fn cell_integral(c: &[f64; 6], t: f64) -> f64 {
+    t * (c[0]
+        + t * (c[1] / 2.0
+            + t * (c[2] / 3.0 + t * (c[3] / 4.0 + t * (c[4] / 5.0 + t * c[5] / 6.0)))))
 }
 
 /// The sum of the lanes in a fixed pairwise order.
@@ -790,16 +851,7 @@ impl Profile for HarmonicProfile {
         }
         let i = (u as usize).min(last - 1);
         let t = u - i as f64;
-        let table = self.table();
-        let [p0, m0, a0] = table[i];
-        let [p1, m1, a1] = table[i + 1];
-        // Quintic Hermite in Taylor form on [0, 1]: values, slopes and curvatures match at
-        // both ends.
-        let d = p1 - p0;
-        let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
-        let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
-        let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
-        let c2 = 0.5 * a0;
+        let [p0, m0, c2, c3, c4, c5] = cell(self.table(), i);
         let z = p0 + t * (m0 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
         let dz = m0 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)));
         (z, dz * self.inv_grid)
@@ -1120,6 +1172,30 @@ mod tests {
 
     /// Accuracy of the table against the exact sum, in units of the profile's RMS height
     /// and slope; printed for the record.
+    /// The integral of the table's interpolant (the tyre envelope's start) against the
+    /// harmonics' exact antiderivative, over the first metre; `None` outside the table.
+    #[test]
+    fn table_integral_matches_the_exact_antiderivative() {
+        let road = Iso8608 {
+            start_m: 2.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (p, _) = road.tracks(3, 1.2).unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..=997 {
+            let x = 2.0 + i as f64 * 0.001_003;
+            let a = p.table_integral_m2(x).unwrap();
+            let b = p.integral_m2(x).unwrap();
+            worst = worst.max((a - b).abs());
+        }
+        // The height is some 1e-2 m here: its integral over a metre within 1e-9 m².
+        assert!(worst < 1e-9, "{worst:e}");
+        assert!(worst > 0.0, "the table is an interpolant, not the sum");
+        assert_eq!(p.table_integral_m2(1.9), None);
+        assert_eq!(p.table_integral_m2(p.table_end_m() + 0.01), None);
+        assert_eq!(p.table_integral_m2(2.0), Some(0.0));
+    }
+
     #[test]
     fn table_matches_the_exact_sum() {
         let road = Iso8608::class(IsoClass::C);

@@ -1,0 +1,135 @@
+//! Times the parts of an ISO 8608 class C run (harmonics, tables, solver) and measures the
+//! `T_LC` error of solver settings against a tight one, for profilers and for choosing
+//! defaults: `cargo run --release -p ridesweep-core --example profile_iso -- [SEEDS]`.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use ridesweep_core::{
+    Coherence, Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Side, Solver,
+    TrackCorrelation, Tyre, Vehicle,
+};
+
+fn roads(seeds: &[u64], tyre: Tyre, length_m: f64) -> Vec<Road> {
+    let vehicle = Vehicle::gaz66();
+    let iso = Iso8608 {
+        tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+            track_width_m: 2.0 * vehicle.b,
+        }),
+        start_m: 0.2 * 60.0 / 3.6,
+        ..Iso8608::class(IsoClass::C)
+    };
+    seeds
+        .iter()
+        .map(|&s| {
+            let (l, r) = iso.tracks(s, length_m).expect("road");
+            let l: Arc<dyn ridesweep_core::Profile> = tyre.harmonic(l).expect("tyre");
+            let r = tyre.harmonic(r.expect("two tracks")).expect("tyre");
+            Road::new(Box::new(l), Box::new(r))
+        })
+        .collect()
+}
+
+fn run_all(roads: &[Road], settings: Settings) -> (Vec<RunResult>, f64) {
+    let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("settings");
+    let start = Instant::now();
+    let out: Vec<RunResult> = roads
+        .iter()
+        .map(|road| {
+            solver
+                .simulate(&RunInput {
+                    road,
+                    speed_m_s: 60.0 / 3.6,
+                    t_max_s: 5.0,
+                })
+                .expect("run")
+        })
+        .collect();
+    (out, start.elapsed().as_secs_f64() / roads.len() as f64)
+}
+
+fn worst(a: &[RunResult], b: &[RunResult]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| (0..4).map(move |j| (x.wheels[j].t_lc_s - y.wheels[j].t_lc_s).abs()))
+        .fold(0.0, f64::max)
+}
+
+fn main() {
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("numbers"))
+        .collect();
+    let n = args.first().copied().unwrap_or(5.0) as u64;
+    let seeds: Vec<u64> = (1..=n).collect();
+    let length_m = 60.0 / 3.6 * 5.0 - 0.2 * 60.0 / 3.6 + 1.0;
+    if let [_, ppw, nodes, envelope_m] = args[..] {
+        // One setting, for callgrind: set-up and solver of every seed.
+        let tyre = if envelope_m > 0.0 {
+            Tyre::MovingAverage {
+                length_m: envelope_m,
+            }
+        } else {
+            Tyre::Point
+        };
+        let rs = roads(&seeds, tyre, length_m);
+        let s = Settings {
+            points_per_wavelength: ppw,
+            ..Settings::exponential(0.008, nodes as usize)
+        };
+        let (res, dt) = run_all(&rs, s);
+        let sum: f64 = res.iter().map(|r| r.wheels[0].t_lc_s).sum();
+        println!("{:.2} ms/run (checksum {sum:.9})", dt * 1e3);
+        return;
+    }
+    for (name, tyre) in [
+        ("point", Tyre::Point),
+        ("envelope 0.3 m", Tyre::MovingAverage { length_m: 0.3 }),
+    ] {
+        let t = Instant::now();
+        let _ = roads(&seeds, Tyre::Point, 0.0);
+        let draw = t.elapsed().as_secs_f64() / n as f64;
+        let t = Instant::now();
+        let rs = roads(&seeds, tyre, length_m);
+        for r in &rs {
+            // Tables are built on first use.
+            let _ = (
+                r.left.eval(10.0, Side::After),
+                r.right.eval(10.0, Side::After),
+            );
+        }
+        let setup = t.elapsed().as_secs_f64() / n as f64;
+        println!(
+            "{name}: harmonics {:.2} ms, set-up incl. tables {:.2} ms per run",
+            draw * 1e3,
+            setup * 1e3
+        );
+        let tight = Settings {
+            points_per_wavelength: 128.0,
+            ..Settings::exponential(0.008, 8)
+        };
+        let (reference, _) = run_all(&rs, tight);
+        for (ppw, nodes) in [
+            (32.0, 5),
+            (8.0, 5),
+            (6.0, 5),
+            (4.0, 5),
+            (4.0, 6),
+            (3.0, 6),
+            (2.0, 6),
+            (2.0, 7),
+        ] {
+            let s = Settings {
+                points_per_wavelength: ppw,
+                ..Settings::exponential(0.008, nodes)
+            };
+            let (res, dt) = run_all(&rs, s);
+            let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / n;
+            println!(
+                "  ppw {ppw:>4} nodes {nodes}: solver {:.2} ms/run, {steps} steps, worst T_LC err {:.3e} s",
+                dt * 1e3,
+                worst(&res, &reference)
+            );
+        }
+    }
+}

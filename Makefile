@@ -5,7 +5,9 @@
 #   make test     what CI runs: format, lints, all tests, Python interop of the Parquet output,
 #                 the time-series dataset in pyarrow/DuckDB/Polars, the report in headless Chromium,
 #                 a real one-node Slurm cluster (cluster-test; as root)
-#   make bench    work-precision table of the solver and the runner's throughput and memory
+#   make bench    work-precision table of the solver, the yardstick (a lean RK4 loop) against
+#                 `ridesweep run` end to end on the sine sweep and on ISO 8608 random roads, and
+#                 the runner's throughput and memory
 #   make profile  where the solver's time goes (instruction counts from callgrind)
 
 CARGO ?= cargo
@@ -15,7 +17,7 @@ BIN   := target/release/ridesweep
 # The tests use the debug build (already built by `cargo test`) so CI compiles once.
 TEST_BIN := target/debug/ridesweep
 
-.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-yardstick bench-runner profile venv clean-results build
 
 build:
 	$(CARGO) build --release --bin ridesweep
@@ -105,18 +107,27 @@ docs-images: build
 	cp target/docs/sine-60/reaction_forces.png docs/reaction-forces-sine-60kmh.png
 	cp target/docs/asymmetric/plots/t_lc_curves.png docs/t-lc-asymmetric.png
 
-bench: bench-core bench-runner
+bench: bench-core bench-yardstick bench-runner
 
 bench-core:
 	$(CARGO) bench -p ridesweep-core --bench solver
 
+# The lean RK4 loop and `ridesweep run` end to end in one run (sine sweep, ISO class C).
+bench-yardstick:
+	$(CARGO) bench --bench yardstick
+
 bench-runner: build
 	bash bench/runner.sh
 
+# PPW: the ISO profile's points per wavelength (the default's).
+PPW ?= 8
 profile:
 	$(CARGO) build --release -p ridesweep-core --example profile_sine
 	valgrind --tool=callgrind --callgrind-out-file=target/callgrind.out target/release/examples/profile_sine 0.008 5 1
 	callgrind_annotate target/callgrind.out | head -40
+	$(CARGO) build --release -p ridesweep-core --example profile_iso
+	valgrind --tool=callgrind --callgrind-out-file=target/callgrind-iso.out target/release/examples/profile_iso 2 $(PPW) 5 0
+	callgrind_annotate target/callgrind-iso.out | head -30
 
 clean-results:
 	rm -rf results/*/

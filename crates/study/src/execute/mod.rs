@@ -3,6 +3,9 @@
 //! and `dataset`.
 
 pub mod audit;
+mod calibration;
 pub mod critical;
+mod executor;
+mod existing;
 pub mod progress;
 pub mod runner;

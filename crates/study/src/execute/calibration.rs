@@ -1,0 +1,173 @@
+//! Estimates of a study's cost before it runs: the calibration of `ridesweep check` (a few
+//! runs timed, scaled to the whole study) and the statistics of its axes.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::dataset::output::Outcome;
+use crate::{Study, StudyError};
+
+use crate::execute::executor::Executor;
+use crate::execute::runner::Faults;
+
+/// Wall-time budget of [`calibrate`] [s]: `check` answers in about this long.
+pub const CALIBRATION_BUDGET_S: f64 = 1.0;
+
+/// Simulated time [s] of a calibration run's first, warm-up pass (at most `t_max_s`).
+const CALIBRATION_FIRST_S: f64 = 0.02;
+
+/// Timing of a few runs, to size a study.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// Runs timed.
+    pub runs: usize,
+    /// Of which failed (an error, a non-finite result or a panic).
+    pub failed: usize,
+    /// The first failures: run id and reason.
+    pub failures: Vec<(u64, String)>,
+    /// Estimated mean wall time of one whole run on one thread [s].
+    pub mean_run_s: f64,
+    /// Mean share of `t_max_s` the timed runs simulated (1 when they ran whole).
+    pub simulated_fraction: f64,
+    /// Threads the estimate assumes.
+    pub threads: usize,
+    /// Estimated wall time of the whole study [s].
+    pub estimated_wall_s: f64,
+}
+
+/// [`calibrate_within`] with the budget of `check`, [`CALIBRATION_BUDGET_S`].
+pub fn calibrate(study: &Study, pool: &rayon::ThreadPool, n: usize) -> Calibration {
+    calibrate_within(study, pool, n, CALIBRATION_BUDGET_S)
+}
+
+/// Times `n` runs sampled evenly across the study on all threads of `pool` and extrapolates
+/// to the whole study, in about `budget_s` of wall time whatever `t_max_s` is.
+///
+/// Each run is simulated first over `min(t_max_s, 0.02 s)` (which also builds its solver),
+/// then again over a duration grown by up to 8 times per pass while its share of the budget
+/// (`budget_s threads / n`) allows; the last pass, scaled by `t_max_s` over its duration, is
+/// the run's estimate. A run that fails in any pass counts as failed.
+pub fn calibrate_within(
+    study: &Study,
+    pool: &rayon::ThreadPool,
+    n: usize,
+    budget_s: f64,
+) -> Calibration {
+    let total = study.run_count();
+    let n = (n as u64).min(total).max(1);
+    let ids: Vec<u64> = (0..n).map(|i| i * total / n).collect();
+    let faults = Faults::default();
+    let threads = pool.current_num_threads();
+    let exec = Executor::new(study, threads, &faults);
+    let per_run_s = budget_s * threads as f64 / ids.len() as f64;
+    let timed: Vec<Result<(f64, f64), String>> = pool.install(|| {
+        ids.par_iter()
+            .map(|&id| {
+                let spec = study.run(id).map_err(|e| e.to_string())?;
+                let mut t = spec.t_max_s.min(CALIBRATION_FIRST_S);
+                let mut spent = 0.0;
+                loop {
+                    let start = Instant::now();
+                    if let Outcome::Failed(why) = exec.simulate(&spec.truncated(t)) {
+                        return Err(why);
+                    }
+                    let el = start.elapsed().as_secs_f64();
+                    spent += el;
+                    let remaining = per_run_s - spent;
+                    if t >= spec.t_max_s || remaining < 2.0 * el {
+                        return Ok((el * spec.t_max_s / t, t / spec.t_max_s));
+                    }
+                    // At least doubles, so a day of simulated time takes some 22 passes.
+                    t = spec.t_max_s.min(t * (remaining / el.max(1e-9)).min(8.0));
+                }
+            })
+            .collect()
+    });
+    let ok: Vec<(f64, f64)> = timed
+        .iter()
+        .filter_map(|r| r.as_ref().ok().copied())
+        .collect();
+    let failures: Vec<(u64, String)> = ids
+        .iter()
+        .zip(&timed)
+        .filter_map(|(&id, r)| r.as_ref().err().map(|why| (id, why.clone())))
+        .collect();
+    let mean = |f: fn(&(f64, f64)) -> f64| {
+        if ok.is_empty() {
+            0.0
+        } else {
+            ok.iter().map(f).sum::<f64>() / ok.len() as f64
+        }
+    };
+    let mean_run_s = mean(|r| r.0);
+    Calibration {
+        runs: timed.len(),
+        failed: failures.len(),
+        failures: failures.into_iter().take(5).collect(),
+        mean_run_s,
+        simulated_fraction: mean(|r| r.1),
+        threads,
+        estimated_wall_s: mean_run_s * total as f64 / threads as f64,
+    }
+}
+
+/// Range and count of the values of one axis over all runs.
+#[derive(Debug, Clone)]
+pub struct AxisStats {
+    /// Axis path.
+    pub path: String,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Number of distinct values.
+    pub distinct: usize,
+    /// Runs in which the axis is set.
+    pub runs: u64,
+}
+
+/// Statistics of every axis over all runs of the study (in parallel on `pool`).
+pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisStats>, StudyError> {
+    use std::collections::HashSet;
+    let axes = study.axes();
+    type Acc = Vec<(f64, f64, HashSet<u64>, u64)>;
+    let empty =
+        || -> Acc { vec![(f64::INFINITY, f64::NEG_INFINITY, HashSet::new(), 0); axes.len()] };
+    let merged: Acc = pool.install(|| {
+        (0..study.run_count())
+            .into_par_iter()
+            .try_fold(empty, |mut acc, id| {
+                let spec = study.run(id)?;
+                for (a, v) in acc.iter_mut().zip(&spec.axis_values) {
+                    if let Some(v) = *v {
+                        a.0 = a.0.min(v);
+                        a.1 = a.1.max(v);
+                        a.2.insert(v.to_bits());
+                        a.3 += 1;
+                    }
+                }
+                Ok::<_, StudyError>(acc)
+            })
+            .try_reduce(empty, |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    x.0 = x.0.min(y.0);
+                    x.1 = x.1.max(y.1);
+                    x.2.extend(y.2);
+                    x.3 += y.3;
+                }
+                Ok(a)
+            })
+    })?;
+    Ok(axes
+        .iter()
+        .zip(merged)
+        .map(|(path, (min, max, set, runs))| AxisStats {
+            path: path.clone(),
+            min,
+            max,
+            distinct: set.len(),
+            runs,
+        })
+        .collect())
+}

@@ -1,0 +1,166 @@
+//! Runs one [`RunSpec`] at a time: a per-thread cache of solvers by vehicle (bit for bit),
+//! injected faults for the tests, and the failure isolation that turns a solver error, a
+//! non-finite value or a panic into a failed row.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Mutex;
+
+use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
+
+use crate::dataset::output::{Outcome, Row};
+use crate::{RunSpec, Study};
+
+use crate::execute::runner::Faults;
+
+/// Solvers of one worker thread, by vehicle; a handful, since most studies vary few vehicles.
+#[derive(Default)]
+struct SolverCache {
+    solvers: Vec<(([u64; 19], Settings), Solver)>,
+}
+
+const SOLVER_CACHE_SIZE: usize = 8;
+
+fn vehicle_key(v: &Vehicle) -> [u64; 19] {
+    let mut key = [0u64; 19];
+    for (slot, name) in key.iter_mut().zip(Vehicle::parameter_names()) {
+        *slot = v.get(name).map_or(0, f64::to_bits);
+    }
+    key
+}
+
+impl SolverCache {
+    fn get(
+        &mut self,
+        v: &Vehicle,
+        settings: &Settings,
+    ) -> Result<&mut Solver, ridesweep_core::SolveError> {
+        let key = (vehicle_key(v), *settings);
+        let at = match self.solvers.iter().position(|(k, _)| *k == key) {
+            Some(i) => i,
+            None => {
+                if self.solvers.len() >= SOLVER_CACHE_SIZE {
+                    self.solvers.remove(0);
+                }
+                self.solvers.push((key, Solver::new(v, *settings)?));
+                self.solvers.len() - 1
+            }
+        };
+        Ok(&mut self.solvers[at].1)
+    }
+}
+
+/// Executes single runs of a study on the threads of a pool, one solver cache per thread.
+pub struct Executor<'a> {
+    study: &'a Study,
+    slots: Vec<Mutex<SolverCache>>,
+    faults: &'a Faults,
+}
+
+impl<'a> Executor<'a> {
+    /// An executor for a pool of `threads` threads.
+    pub fn new(study: &'a Study, threads: usize, faults: &'a Faults) -> Self {
+        Self {
+            study,
+            slots: (0..threads).map(|_| Mutex::default()).collect(),
+            faults,
+        }
+    }
+
+    /// Runs `run_id` and returns its row; never panics because of the run.
+    pub fn execute(&self, run_id: u64) -> Row {
+        match self.study.run(run_id) {
+            Ok(spec) => {
+                let outcome = self.simulate(&spec);
+                Row {
+                    run_id,
+                    axis_values: spec.axis_values,
+                    outcome,
+                }
+            }
+            Err(e) => Row {
+                run_id,
+                axis_values: vec![None; self.study.axes().len()],
+                outcome: Outcome::Failed(format!("could not expand the run: {e}")),
+            },
+        }
+    }
+
+    pub(crate) fn simulate(&self, spec: &RunSpec) -> Outcome {
+        let slot = rayon::current_thread_index().and_then(|i| self.slots.get(i));
+        let mut local = SolverCache::default();
+        let mut guard = slot.map(|m| m.lock().unwrap_or_else(|e| e.into_inner()));
+        let cache: &mut SolverCache = match guard.as_deref_mut() {
+            Some(c) => c,
+            None => &mut local,
+        };
+        let run_id = spec.run_id;
+        let result = catch_unwind(AssertUnwindSafe(|| -> Result<RunResult, String> {
+            if self.faults.delay_ms > 0 {
+                std::thread::sleep(std::time::Duration::from_millis(self.faults.delay_ms));
+            }
+            if self.faults.panic.contains(&run_id) {
+                panic!("injected panic in run {run_id}");
+            }
+            if self.faults.fail.contains(&run_id) {
+                return Err(format!("injected failure in run {run_id}"));
+            }
+            // Propagators depend on the vehicle and the integration settings only; the ride
+            // window changes from run to run and is set per run.
+            let settings = spec.settings();
+            let solver = cache
+                .get(
+                    &spec.vehicle,
+                    &Settings {
+                        ride: None,
+                        ..settings
+                    },
+                )
+                .map_err(|e| e.to_string())?;
+            solver.set_ride(settings.ride);
+            let road = spec.build_road();
+            let input = RunInput {
+                road: &road,
+                speed_m_s: spec.speed_m_s,
+                t_max_s: spec.t_max_s,
+            };
+            solver.simulate(&input).map_err(|e| e.to_string())
+        }));
+        match result {
+            Ok(Ok(r)) if r.is_finite() => Outcome::Ok(r.values()),
+            Ok(Ok(r)) => Outcome::Failed(non_finite_reason(&r)),
+            Ok(Err(why)) => Outcome::Failed(why),
+            Err(payload) => {
+                cache.solvers.clear(); // a solver that panicked may be inconsistent
+                let msg = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "no message".to_owned());
+                Outcome::Failed(format!("panicked: {msg}"))
+            }
+        }
+    }
+}
+
+fn non_finite_reason(r: &RunResult) -> String {
+    let cols = RunResult::columns();
+    let bad = cols.iter().zip(r.values()).find_map(|(c, v)| match v {
+        Value::F64(Some(x)) if !x.is_finite() => Some(format!("{} = {x}", c.name)),
+        _ => None,
+    });
+    format!("non-finite result ({})", bad.unwrap_or_default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vehicle_keys_tell_vehicles_apart_by_bits() {
+        let a = Vehicle::gaz66();
+        let mut b = a;
+        b.c_tf = 1_500.000_000_000_001;
+        assert_eq!(vehicle_key(&a), vehicle_key(&Vehicle::gaz66()));
+        assert_ne!(vehicle_key(&a), vehicle_key(&b));
+    }
+}

@@ -1,0 +1,388 @@
+//! What an output directory already holds, and what a sweep does about it: the committed
+//! parts and pieces of this study (all shards), stray temporary files, manifests, and the
+//! resume / force / conflict rules of [`crate::execute::runner`] (see its module doc).
+
+use std::path::{Path, PathBuf};
+
+use crate::Study;
+use crate::dataset::manifest::{Manifest, Timings, document_changes, list_manifests, part_range};
+use crate::dataset::output::{
+    DEFAULT_ROWS_PER_PART, FoundPart, OutputError, list_summary, read_part,
+};
+
+use crate::execute::runner::{RunOptions, RunnerError};
+
+/// Checks that a part of this study on disk has the layout the runner would write.
+pub(crate) fn check_fits(p: &FoundPart, runs: u64, rows_per_part: u64) -> Result<(), RunnerError> {
+    let f = &p.footer;
+    let range = part_range(f.index, runs, rows_per_part);
+    let reason = if f.study_runs != runs {
+        Some(format!(
+            "it belongs to a study of {} runs, this one has {runs}",
+            f.study_runs
+        ))
+    } else if f.rows_per_part != rows_per_part {
+        Some(format!(
+            "it was written with {} rows per part, not {rows_per_part}",
+            f.rows_per_part
+        ))
+    } else if f.rows == 0
+        || f.first_run_id < range.start
+        || f.first_run_id + f.rows > range.end
+        || p.path.file_name().is_none_or(|n| *n != *f.file_name())
+    {
+        Some(format!(
+            "it holds runs {}..{} but part {} is runs {}..{}",
+            f.first_run_id,
+            f.first_run_id + f.rows,
+            f.index,
+            range.start,
+            range.end
+        ))
+    } else {
+        None
+    };
+    match reason {
+        Some(reason) => Err(RunnerError::ForeignPart {
+            path: p.path.clone(),
+            reason,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// What an output directory holds.
+#[derive(Debug)]
+pub(crate) struct Existing {
+    dir: PathBuf,
+    manifests: Vec<(PathBuf, Manifest)>,
+    bad_manifests: Vec<(PathBuf, OutputError)>,
+    parts: Vec<FoundPart>,
+    bad_parts: Vec<(u64, PathBuf, OutputError)>,
+    part_temps: Vec<(u64, PathBuf)>,
+    /// Pieces whose runs are in a whole part (a kill during compaction).
+    shadowed: Vec<(u64, PathBuf)>,
+    manifest_temps: Vec<PathBuf>,
+}
+
+/// The outcome of [`Existing::decide`].
+#[derive(Debug)]
+pub(crate) struct Plan {
+    pub(crate) rows_per_part: u64,
+    /// Committed parts of this study (all shards).
+    pub(crate) parts: Vec<FoundPart>,
+    /// Files to delete before starting.
+    pub(crate) remove: Vec<PathBuf>,
+    /// Directories to delete before starting (`--force`).
+    pub(crate) remove_dirs: Vec<PathBuf>,
+    /// Lock files of other shards to delete if no process holds them (`--force`).
+    pub(crate) locks: Vec<PathBuf>,
+    pub(crate) temps_removed: usize,
+    /// Timings carried over from this share's manifest.
+    pub(crate) timings: Option<Timings>,
+    pub(crate) resumed_manifest: bool,
+}
+
+impl Existing {
+    pub(crate) fn scan(dir: &Path) -> Result<Self, RunnerError> {
+        let (manifest_paths, manifest_temps) = list_manifests(dir)?;
+        let mut manifests = Vec::new();
+        let mut bad_manifests = Vec::new();
+        for path in manifest_paths {
+            match Manifest::load(&path) {
+                Ok(m) => manifests.push((path, m)),
+                Err(e @ OutputError::NotAManifest { .. }) => bad_manifests.push((path, e)),
+                Err(e) => return Err(e.into()),
+            }
+        }
+        let listing = list_summary(dir)?;
+        let mut parts = Vec::new();
+        let mut bad_parts = Vec::new();
+        for (index, path) in listing.parts {
+            let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            match read_part(&path) {
+                Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
+                    parts.push(p)
+                }
+                Ok(_) => bad_parts.push((
+                    index,
+                    path.clone(),
+                    OutputError::NotAPart {
+                        path,
+                        reason: "its name and its metadata disagree".into(),
+                    },
+                )),
+                Err(e) if e.is_io() => return Err(e.into()),
+                Err(e) => bad_parts.push((index, path, e)),
+            }
+        }
+        Ok(Self {
+            dir: dir.to_owned(),
+            manifests,
+            bad_manifests,
+            parts,
+            bad_parts,
+            part_temps: listing.temps,
+            shadowed: listing.shadowed,
+            manifest_temps,
+        })
+    }
+
+    /// Applies the rules of `--resume` and `--force` (see `ridesweep run --help`).
+    pub(crate) fn decide(self, study: &Study, opts: &RunOptions) -> Result<Plan, RunnerError> {
+        let shard = opts.shard;
+        let hash = &study.hash;
+        let dir = self.dir.clone();
+        let mut remove: Vec<PathBuf> = Vec::new();
+
+        // Results of another study (or of another version of this one), and unreadable files.
+        let other_doc = self
+            .manifests
+            .iter()
+            .find(|(_, m)| &m.study.hash != hash)
+            .map(|(_, m)| {
+                (
+                    m.study.name.clone(),
+                    Some(m.study.document.clone()),
+                    m.study.axis_order.clone(),
+                )
+            })
+            .or_else(|| {
+                self.parts.iter().find(|p| &p.study_hash != hash).map(|p| {
+                    (
+                        doc_name(p.study_document.as_ref()),
+                        p.study_document.clone(),
+                        p.axis_order.clone(),
+                    )
+                })
+            });
+        let unreadable = self.bad_manifests.len() + self.bad_parts.len();
+        if other_doc.is_some() || unreadable > 0 {
+            let changes = match &other_doc {
+                Some((_, Some(doc), order)) => describe_changes(doc, order, study),
+                Some((_, None, _)) => "its study document is not recorded".to_owned(),
+                None => format!("{unreadable} unreadable result files"),
+            };
+            if opts.resume && !opts.force {
+                if other_doc.is_none() {
+                    let first = self.bad_manifests.into_iter().map(|(_, e)| e);
+                    let err = first
+                        .chain(self.bad_parts.into_iter().map(|(_, _, e)| e))
+                        .next();
+                    return Err(err.expect("something is unreadable").into());
+                }
+                return Err(RunnerError::StudyChanged { dir, changes });
+            }
+            if !opts.force {
+                let other = match &other_doc {
+                    Some((name, _, _)) if name == &study.name => {
+                        "an earlier version of this study".to_owned()
+                    }
+                    Some((name, _, _)) => format!("another study, `{name}`"),
+                    None => "files that are not readable results".to_owned(),
+                };
+                return Err(RunnerError::OtherStudy {
+                    dir,
+                    other,
+                    changes,
+                });
+            }
+        }
+
+        let mine = |index: u64| shard.is_all() || shard.owns(index);
+        let own_manifest = shard.manifest_name();
+        let mut keep_parts = Vec::new();
+        let mut carried: Option<Timings> = None;
+        let mut found_mine = Vec::new();
+        // This study's files: parts of this share and the manifests this run replaces.
+        for p in self.parts {
+            if &p.study_hash != hash {
+                remove.push(p.path); // only reachable with --force
+            } else if mine(p.footer.index) && opts.force && !opts.resume {
+                remove.push(p.path);
+            } else {
+                if mine(p.footer.index) {
+                    found_mine.push(p.path.clone());
+                }
+                keep_parts.push(p);
+            }
+        }
+        remove.extend(self.bad_parts.into_iter().map(|(_, p, _)| p));
+        remove.extend(self.bad_manifests.into_iter().map(|(p, _)| p));
+        let mut manifests_of_study = Vec::new();
+        for (path, m) in self.manifests {
+            let is_own = path.file_name().is_some_and(|n| n == own_manifest.as_str());
+            let replaced =
+                &m.study.hash != hash || (opts.force && !opts.resume && (is_own || shard.is_all()));
+            if replaced {
+                remove.push(path);
+            } else {
+                if is_own {
+                    found_mine.push(path.clone());
+                    carried = Some(m.timings.clone());
+                }
+                manifests_of_study.push(m);
+            }
+        }
+        if !opts.resume && !opts.force && !found_mine.is_empty() {
+            let n_parts = found_mine
+                .iter()
+                .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+                .count();
+            let parts = match n_parts {
+                1 => "1 part".to_owned(),
+                n => format!("{n} parts"),
+            };
+            let found = if n_parts == found_mine.len() {
+                parts
+            } else if n_parts == 0 {
+                own_manifest.clone()
+            } else {
+                format!("{parts} and {own_manifest}")
+            };
+            return Err(RunnerError::AlreadyThere { dir, found });
+        }
+
+        // Part size: that of the results kept, else as asked.
+        let existing = keep_parts
+            .iter()
+            .map(|p| p.footer.rows_per_part)
+            .chain(manifests_of_study.iter().map(|m| m.rows_per_part))
+            .next();
+        let rows_per_part = match (existing, opts.rows_per_part) {
+            (Some(e), Some(r)) if e != r => {
+                return Err(RunnerError::RowsPerPart {
+                    dir,
+                    existing: e,
+                    requested: r,
+                });
+            }
+            (Some(e), _) => e,
+            (None, r) => r.unwrap_or(DEFAULT_ROWS_PER_PART),
+        };
+
+        // Temporary files of this share were left by an interrupted writer: delete them.
+        let mut temps_removed = 0;
+        for (index, path) in self.part_temps {
+            if mine(index) {
+                remove.push(path);
+                temps_removed += 1;
+            }
+        }
+        for path in self.manifest_temps.iter().cloned() {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if shard.is_all() || name == format!(".{own_manifest}.tmp") {
+                remove.push(path);
+                temps_removed += 1;
+            }
+        }
+        // Pieces already compacted into a whole part of this share: delete them.
+        for (index, path) in self.shadowed {
+            if mine(index) {
+                remove.push(path);
+            }
+        }
+        // --force removes everything the program wrote: all of it for the whole study, or for
+        // a shard when no other shard's results of this study are there; else this shard's
+        // share and what was drawn from the whole dataset.
+        let mut remove_dirs = Vec::new();
+        let mut locks = Vec::new();
+        if opts.force && !opts.resume {
+            // Results of this study's other shards are kept (they may be running).
+            let others_there = keep_parts.iter().any(|p| !mine(p.footer.index))
+                || manifests_of_study.iter().any(|m| m.shard() != shard);
+            let wipe = shard.is_all() || !others_there;
+            let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
+            remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
+            if wipe {
+                remove.extend(self.manifest_temps.iter().cloned());
+                let own_lock = crate::dataset::lock::lock_name(shard);
+                locks.extend(list_names(&dir)?.into_iter().filter_map(|name| {
+                    (crate::dataset::lock::is_lock_name(&name) && name != own_lock)
+                        .then(|| dir.join(name))
+                }));
+            } else {
+                for sub in ["critical", crate::execute::audit::AUDIT_DIR] {
+                    let d = dir.join(sub);
+                    for name in list_names(&d)? {
+                        if crate::dataset::output::parse_part_name(&name).is_some_and(&mine) {
+                            remove.push(d.join(name));
+                        }
+                    }
+                }
+            }
+        }
+        let resumed_manifest = carried.is_some();
+        Ok(Plan {
+            rows_per_part,
+            parts: keep_parts,
+            remove,
+            remove_dirs,
+            locks,
+            temps_removed,
+            timings: carried,
+            resumed_manifest,
+        })
+    }
+}
+
+/// The directories the program writes into an output directory (the summary, critical
+/// speeds, time series, plots, report, solver audit and sensitivity indices).
+pub const GENERATED_DIRS: &[&str] = &[
+    crate::dataset::output::SUMMARY_DIR,
+    "critical",
+    crate::dataset::timeseries::TIMESERIES_DIR,
+    crate::dataset::PLOTS_DIR,
+    crate::dataset::REPORT_DIR,
+    "audit",
+    "sensitivity",
+];
+
+/// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.
+const DRAWN_DIRS: &[&str] = &[
+    crate::dataset::PLOTS_DIR,
+    crate::dataset::REPORT_DIR,
+    "sensitivity",
+];
+
+/// The names of the entries of `dir` (none when it does not exist).
+fn list_names(dir: &Path) -> Result<Vec<String>, OutputError> {
+    match std::fs::read_dir(dir) {
+        Ok(entries) => entries
+            .map(|e| {
+                e.map(|e| e.file_name().to_string_lossy().into_owned())
+                    .map_err(OutputError::fs("list the directory", dir))
+            })
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(source) => Err(OutputError::Fs {
+            op: "list the directory",
+            path: dir.to_owned(),
+            source,
+        }),
+    }
+}
+
+fn doc_name(doc: Option<&serde_json::Value>) -> String {
+    doc.and_then(|d| d.get("name"))
+        .and_then(|n| n.as_str())
+        .unwrap_or("unnamed")
+        .to_owned()
+}
+
+fn describe_changes(
+    old: &serde_json::Value,
+    old_order: &[crate::definition::order::SectionOrder],
+    new: &Study,
+) -> String {
+    let mut changes = crate::definition::order::order_changes(old_order, &new.axis_order);
+    changes.extend(document_changes(old, &new.document));
+    match changes.len() {
+        0 => "the documents are equal but their hashes differ".to_owned(),
+        n if n <= 6 => changes.join(", "),
+        n => format!("{}, and {} more", changes[..6].join(", "), n - 6),
+    }
+}

@@ -105,12 +105,10 @@ enum Command {
     /// Simulates one run of a study and writes its time series and plots
     #[command(after_long_help = SIMULATE_HELP)]
     Simulate(SimulateArgs),
-    /// Draws T_LC plots (and critical-speed curves) of a result directory into DIR/plots/
+    /// Draws plots of any summary metric (default T_LC, critical speeds, sensitivity) into
+    /// DIR/plots/
     #[command(after_long_help = PLOT_HELP)]
-    Plot {
-        /// The output directory of `ridesweep run`
-        dir: PathBuf,
-    },
+    Plot(commands::plot::PlotArgs),
     /// Writes the HTML report of a result directory, DIR/report/index.html
     #[command(after_long_help = REPORT_HELP)]
     Report {
@@ -136,9 +134,14 @@ the run's row in the summary table (to rounding: a sampled run integrates the fl
 that a sweep skips).";
 
 const PLOT_HELP: &str = "\
-Output: DIR/plots/t_lc_curves.svg/.png (T_LC per wheel against the first swept axis, one
-curve per value of the second) and DIR/plots/t_lc_heatmap.svg/.png (T_LC over the first two
-axes). Further axes that take few values are held at the value of the first run. With
+Output: DIR/plots/METRIC_curves.svg/.png (METRIC per wheel against the x axis, one curve per
+value of the --by axis), DIR/plots/METRIC_heatmap.svg/.png (over x and --by) or, for a sampled
+design (lhs, sobol, morris), DIR/plots/METRIC_scatter.svg/.png (runs as points over two sampled
+axes coloured by the metric). Defaults from the design: x is the first grid axis, a zip is one
+dimension (one curve per zip entry, or drawn against its first axis), never a fake grid.
+Further dimensions are held at the value of the first run (named in the subtitle); --filter
+AXIS=VALUE picks the value instead. With --wheel J the file names end in _wheelJ, with --x
+and --by in _vs_X and _by_B. With
 critical_speed blocks: DIR/plots/critical_speed.svg/.png from DIR/critical/ (per wheel, against
 the block's first axis, one curve per value of its second).";
 
@@ -321,7 +324,7 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => commands::simulate::simulate(args),
-        Command::Plot { dir } => commands::plot::plot(&dir),
+        Command::Plot(args) => commands::plot::plot(args),
         Command::Report { dir } => commands::plot::report(&dir),
     }
 }

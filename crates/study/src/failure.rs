@@ -131,7 +131,7 @@ fn time_series_class(e: &TimeSeriesError) -> ExitClass {
 
 fn plot_class(e: &PlotError) -> ExitClass {
     match e {
-        PlotError::NoSummary { .. } => ExitClass::Usage,
+        PlotError::NoSummary { .. } | PlotError::Unknown { .. } => ExitClass::Usage,
         PlotError::MissingColumn { .. } => ExitClass::Conflict,
         PlotError::Draw { .. } | PlotError::Png { .. } => ExitClass::Io,
         PlotError::Output(o) => output_class(o),

@@ -3,6 +3,7 @@
 //! Errors are `anyhow` here only; [`exit_code`] maps them to the documented exit codes in one
 //! place.
 
+mod overrides;
 mod tables;
 
 use std::path::PathBuf;
@@ -70,6 +71,8 @@ enum Command {
     Check {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Worker threads for the calibration (default: all cores)
         #[arg(long)]
         threads: Option<usize>,
@@ -85,6 +88,8 @@ enum Command {
     List {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Print at most N runs (0: all)
         #[arg(long, default_value_t = 100)]
         limit: u64,
@@ -156,6 +161,8 @@ and the study file. Draws DIR/plots/ on the way.";
 struct SimulateArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// The run to simulate (see `ridesweep list`); 0 is the first run, the base when the
     /// study sweeps nothing
     #[arg(long, default_value_t = 0)]
@@ -213,6 +220,8 @@ Indexed Job (JOB_COMPLETION_INDEX, with RIDESWEEP_SHARD_COUNT set to the complet
 struct RunArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// Output directory (default: results/<name>/)
     #[arg(long)]
     out: Option<PathBuf>,
@@ -440,11 +449,12 @@ fn dispatch(command: Command) -> Result<Exit> {
         ),
         Command::Check {
             study,
+            set,
             threads,
             calibration_runs,
             audit,
-        } => check(&study, threads, calibration_runs, audit),
-        Command::List { study, limit } => tables::list(&Study::load(&study)?, limit),
+        } => check(set.load(&study)?, threads, calibration_runs, audit),
+        Command::List { study, set, limit } => tables::list(&set.load(&study)?, limit),
         Command::Schema => {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())?;
             tables::print_lines(std::iter::once(text))
@@ -479,7 +489,7 @@ fn default_out_dir(name: &str) -> PathBuf {
 }
 
 fn run(args: RunArgs) -> Result<Exit> {
-    let study = Study::load(&args.study)?;
+    let study = args.set.load(&args.study)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
         eprintln!("{w}");
     }
@@ -705,7 +715,7 @@ fn parse_wheels(s: &str) -> Result<Vec<usize>> {
 fn simulate(args: SimulateArgs) -> Result<Exit> {
     use ridesweep_study::timeseries::{self, TIMESERIES_FILE};
     let wheels = parse_wheels(&args.wheels)?;
-    let study = Study::load(&args.study)?;
+    let study = args.set.load(&args.study)?;
     let spec = study.run(args.run)?;
     let run = timeseries::simulate(&spec, args.sample_dt)?;
     let out = args.out.unwrap_or_else(|| {
@@ -912,12 +922,11 @@ fn report(dir: &std::path::Path) -> Result<Exit> {
 }
 
 fn check(
-    path: &std::path::Path,
+    study: Study,
     threads: Option<usize>,
     calibration_runs: usize,
     audit: Option<usize>,
 ) -> Result<Exit> {
-    let study = Study::load(path)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
         eprintln!("{w}");
     }

@@ -24,7 +24,7 @@ pub mod view;
 pub use analyze::sensitivity;
 pub use dataset::{lock, manifest, output, timeseries};
 pub use definition::centered;
-pub use definition::{error, file, morris, order, sample, shard, sobol, spec, values};
+pub use definition::{error, file, morris, order, sample, shard, sobol, source, spec, values};
 pub use execute::audit;
 pub use execute::{critical, progress, runner};
 pub use view::sensitivity_plots;
@@ -32,5 +32,6 @@ pub use view::{plot, report};
 
 pub use error::{Problem, StudyError};
 pub use file::{RoadKind, SampleMethod, StudyFile, json_schema};
+pub use source::Override;
 pub use spec::{RoadSpec, RunSpec, Study, TrackSpec};
 pub use values::Values;

@@ -19,11 +19,13 @@ pub enum StudyError {
         /// What the operating system said.
         source: std::io::Error,
     },
-    /// The file is not valid JSON.
-    #[error("{}: invalid JSON at line {line} column {column}: {message}; fix the JSON syntax", .file.display())]
+    /// The file is not valid JSON or TOML.
+    #[error("{}: invalid {format} at line {line} column {column}: {message}; fix the {format} syntax", .file.display())]
     Syntax {
         /// The study file.
         file: PathBuf,
+        /// `JSON` or `TOML` (by the file's extension).
+        format: &'static str,
         /// 1-based line of the error.
         line: usize,
         /// 1-based column of the error.
@@ -127,6 +129,41 @@ pub enum StudyError {
         /// Number of runs of the study.
         run_count: u64,
     },
+    /// A `--set PATH=VALUE` option cannot be applied to the study document.
+    #[error("{}: --set {option}: {message}", .file.display())]
+    BadOverride {
+        /// The study file.
+        file: PathBuf,
+        /// The option as given, `PATH=VALUE`.
+        option: String,
+        /// What is wrong and what to do.
+        message: String,
+    },
+    /// The study is invalid at a key that a `--set` option gave.
+    #[error("{source} (the value comes from the option --set {option})")]
+    FromOverride {
+        /// The option as given, `PATH=VALUE`.
+        option: String,
+        /// The error at the key it set.
+        source: Box<StudyError>,
+    },
+}
+
+impl StudyError {
+    /// The dotted key path the error is about, if it names one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            StudyError::Shape { key, .. }
+            | StudyError::Invalid { key, .. }
+            | StudyError::UnknownAxis { key, .. }
+            | StudyError::ZipLengths { key, .. }
+            | StudyError::InvalidRun { key, .. }
+            | StudyError::Data { key, .. } => Some(key),
+            StudyError::UnknownPreset { .. } => Some("vehicle.preset"),
+            StudyError::FromOverride { source, .. } => source.key(),
+            _ => None,
+        }
+    }
 }
 
 fn key_prefix(key: &str) -> String {

@@ -67,6 +67,10 @@ pub struct StudyFile {
     /// Blocks of runs, expanded in order. No sweep (or an empty list) means one run: the base.
     #[serde(default)]
     pub sweep: Vec<BlockFile>,
+    /// The JSON Schema of the file, for editors (`ridesweep schema` writes it); ignored, and
+    /// not part of the study hash.
+    #[serde(rename = "$schema", default)]
+    pub schema: Option<String>,
 }
 
 macro_rules! vehicle_file {

@@ -19,5 +19,6 @@ pub mod sample;
 pub mod search;
 pub mod shard;
 pub mod sobol;
+pub mod source;
 pub mod spec;
 pub mod values;

@@ -44,6 +44,7 @@ use crate::definition::error::{Problem, StudyError};
 use crate::definition::expand::{Block, Columns};
 use crate::definition::file::StudyFile;
 use crate::definition::path::Target;
+use crate::definition::source::{self, Override};
 
 pub mod limits;
 mod loader;
@@ -317,34 +318,72 @@ fn canonical(value: Value) -> Value {
     }
 }
 
-/// serde_json appends ` at line L column C`; the study error says it once, in its own words.
-fn without_position(message: String, line: usize, column: usize) -> String {
-    let suffix = format!(" at line {line} column {column}");
-    match message.strip_suffix(&suffix) {
-        Some(stripped) => stripped.to_owned(),
-        None => message,
-    }
-}
-
 impl Study {
     /// Reads, parses and validates a study file, including every one of its runs.
+    ///
+    /// A `.toml` file is read as TOML, any other as JSON ([`crate::definition::source`]).
     pub fn load(path: &Path) -> Result<Study, StudyError> {
+        Study::load_with(path, &[])
+    }
+
+    /// [`Study::load`] with `--set` overrides applied to the document, in order.
+    pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
         let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
             file: path.to_owned(),
             source,
         })?;
-        Study::from_json_str(&text, path)
+        Study::from_text(&text, path, overrides)
     }
 
-    /// Parses and validates a study from its text; `path` is used in messages and to find the
-    /// data files of measured roads (relative to its directory).
+    /// Parses and validates a study from its text in the format of `path`'s extension, with
+    /// `overrides` applied; `path` is used in messages and to find the data files of measured
+    /// roads (relative to its directory).
+    pub fn from_text(text: &str, path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
+        let text = source::without_bom(text);
+        let format = source::Format::of(path);
+        if format == source::Format::Json && overrides.is_empty() {
+            return Study::from_json_str(text, path);
+        }
+        let mut tree = source::parse(text, format, path)?;
+        for o in overrides {
+            o.apply(&mut tree)
+                .map_err(|message| StudyError::BadOverride {
+                    file: path.to_owned(),
+                    option: o.given.clone(),
+                    message,
+                })?;
+        }
+        let mut study = Study::from_json_str(&tree.to_json(), path).map_err(|mut e| {
+            // A position in the JSON made from the tree would mislead: the key path says where.
+            if let StudyError::Shape { message, .. } = &mut e {
+                *message = source::without_any_position(message);
+            }
+            let by = e
+                .key()
+                .and_then(|key| overrides.iter().rev().find(|o| o.covers(key)));
+            match by {
+                Some(o) => StudyError::FromOverride {
+                    option: o.given.clone(),
+                    source: Box::new(e),
+                },
+                None => e,
+            }
+        })?;
+        study.text = text.to_owned();
+        Ok(study)
+    }
+
+    /// Parses and validates a study from its JSON text; `path` is used in messages and to find
+    /// the data files of measured roads (relative to its directory).
     pub fn from_json_str(text: &str, path: &Path) -> Result<Study, StudyError> {
+        let text = source::without_bom(text);
         let file = path.to_owned();
         let document: Value = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
             file: file.clone(),
+            format: "JSON",
             line: e.line(),
             column: e.column(),
-            message: without_position(e.to_string(), e.line(), e.column()),
+            message: source::without_position(e.to_string(), e.line(), e.column()),
         })?;
         check_objects(&document, &file)?;
         let mut de = serde_json::Deserializer::from_str(text);
@@ -505,7 +544,7 @@ impl Study {
         self.columns.targets.iter().map(Target::unit).collect()
     }
 
-    /// The study file's text as read.
+    /// The study file's text as read (without a byte-order mark; TOML for a TOML file).
     pub fn source_text(&self) -> &str {
         &self.text
     }

@@ -1270,3 +1270,143 @@ fn a_million_runs_expand_in_microseconds_each() {
         (0.01 + 0.09 / 99.0, 1.0 + 9.0 / 99.0)
     );
 }
+
+#[test]
+fn a_schema_key_and_a_byte_order_mark_are_accepted_and_change_nothing() {
+    let plain = study("").unwrap();
+    let text =
+        format!("\u{feff}{{\"$schema\": \"https://example.org/ridesweep.schema.json\", {BASE}}}");
+    let marked = Study::from_json_str(&text, Path::new("studies/t.json")).unwrap();
+    assert_eq!(marked.hash, plain.hash);
+    assert_eq!(marked.run(0).unwrap(), plain.run(0).unwrap());
+    let toml = "\u{feff}\"$schema\" = \"x\"\nname = \"t\"\nspeed_kmh = 60\nt_max_s = 5.0\n\
+                [vehicle]\npreset = \"gaz66\"\n\
+                [road]\nkind = \"sine\"\namplitude_m = 0.065\nwavelength_m = 7.0\nstart_s = 0.5\n";
+    let t = Study::from_text(toml, Path::new("studies/t.toml"), &[]).unwrap();
+    assert_eq!(t.hash, plain.hash);
+    assert_eq!(t.source_text(), &toml['\u{feff}'.len_utf8()..]);
+}
+
+/// A grid whose axes are not in sorted order, so that the axis order is in the hash.
+const TWIN_JSON: &str = r#"{"name": "twin", "vehicle": {"preset": "gaz66", "c_tf": 2000},
+    "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+    "speed_kmh": 60, "t_max_s": 2.0,
+    "sweep": [{"grid": {"vehicle.k_tf": [300000, 400000], "speed_kmh": {"linspace": [40, 80, 3]}}},
+              {"zip": {"speed_kmh": [50, 70], "road.amplitude_m": [0.05, 0.06]}}]}"#;
+
+const TWIN_TOML: &str = r#"# The same study as TWIN_JSON, with comments.
+name = "twin"
+speed_kmh = 60
+t_max_s = 2.0
+
+[vehicle]
+preset = "gaz66"
+c_tf = 2000 # N s/m
+
+[road]
+kind = "sine"
+amplitude_m = 0.065
+wavelength_m = 7.0
+start_s = 0.5
+
+[[sweep]]
+grid."vehicle.k_tf" = [300000, 400000]
+grid.speed_kmh = { linspace = [40, 80, 3] }
+
+[[sweep]]
+[sweep.zip]
+speed_kmh = [50, 70]
+"road.amplitude_m" = [0.05, 0.06]
+"#;
+
+#[test]
+fn a_toml_study_equals_its_json_twin_in_hash_and_runs() {
+    let json = Study::from_json_str(TWIN_JSON, Path::new("studies/twin.json")).unwrap();
+    let toml = Study::from_text(TWIN_TOML, Path::new("studies/twin.toml"), &[]).unwrap();
+    assert!(!json.axis_order.is_empty());
+    assert_eq!(toml.hash, json.hash);
+    assert_eq!(toml.axis_order, json.axis_order);
+    assert_eq!(toml.document, json.document);
+    assert_eq!(
+        toml.axes(),
+        ["vehicle.k_tf", "speed_kmh", "road.amplitude_m"]
+    );
+    assert_eq!(toml.run_count(), 8);
+    for id in 0..json.run_count() {
+        assert_eq!(toml.run(id).unwrap(), json.run(id).unwrap());
+    }
+    // The grid's last axis varies fastest, as written.
+    assert_eq!(
+        toml.run(1).unwrap().axis_values[..2],
+        [Some(300000.0), Some(60.0)]
+    );
+    // Another axis order is another study.
+    let swapped = TWIN_TOML.replace(
+        "grid.\"vehicle.k_tf\" = [300000, 400000]\ngrid.speed_kmh = { linspace = [40, 80, 3] }",
+        "grid.speed_kmh = { linspace = [40, 80, 3] }\ngrid.\"vehicle.k_tf\" = [300000, 400000]",
+    );
+    let swapped = Study::from_text(&swapped, Path::new("studies/twin.toml"), &[]).unwrap();
+    assert_ne!(swapped.hash, json.hash);
+}
+
+#[test]
+fn toml_errors_name_the_line_column_and_key_path() {
+    let m = Study::from_text("name = \"t\"\nt_max_s = [1,\n", Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with("s.toml: invalid TOML at line 2 column"),
+        "{m}"
+    );
+    let bad = TWIN_TOML.replace("c_tf = 2000", "c_tf = \"soft\"");
+    let m = Study::from_text(&bad, Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with("s.toml: vehicle.c_tf: invalid type: string \"soft\", expected f64"),
+        "{m}"
+    );
+    let bad = TWIN_TOML.replace("amplitude_m = 0.065", "amplitude_m = 5.0");
+    let m = Study::from_text(&bad, Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("road.amplitude_m"), "{m}");
+}
+
+#[test]
+fn overrides_are_typed_checked_and_hashed_like_the_file() {
+    let path = Path::new("studies/twin.json");
+    let plain = Study::from_text(TWIN_JSON, path, &[]).unwrap();
+    let set = |given: &[&str]| {
+        let o: Vec<Override> = given.iter().map(|g| Override::parse(g).unwrap()).collect();
+        Study::from_text(TWIN_JSON, path, &o)
+    };
+    let same = set(&["vehicle.c_tf=2000"]).unwrap();
+    assert_eq!(same.hash, plain.hash);
+    let softer = set(&["vehicle.c_tf=1500", "t_max_s=3"]).unwrap();
+    assert_ne!(softer.hash, plain.hash);
+    assert_eq!(softer.document["vehicle"]["c_tf"], 1500);
+    let run = softer.run(0).unwrap();
+    assert_eq!(run.vehicle.c_tf, 1500.0);
+    assert_eq!(run.t_max_s, 3.0);
+    assert!(softer.document_json().contains("\"c_tf\":1500"));
+    // A sweep can be replaced too.
+    let fewer = set(&["sweep[0].grid.speed_kmh=[45]"]).unwrap();
+    assert_eq!(fewer.run_count(), 4);
+    let m = set(&["vehicle.c_tf=soft"]).unwrap_err().to_string();
+    assert_eq!(
+        m,
+        "studies/twin.json: vehicle.c_tf: invalid type: string \"soft\", expected f64 (the value comes from the option --set vehicle.c_tf=soft)"
+    );
+    let m = set(&["vehicle.c_tf=-1"]).unwrap_err().to_string();
+    assert!(m.contains("--set vehicle.c_tf=-1"), "{m}");
+    let m = set(&["sweep[5].grid.speed_kmh=[45]"])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with(
+            "studies/twin.json: --set sweep[5].grid.speed_kmh=[45]: `sweep` has 2 entries"
+        ),
+        "{m}"
+    );
+}

@@ -273,9 +273,15 @@ fn mutated_studies_are_valid_or_refused_never_a_panic_or_a_hang() {
     let mut sources: Vec<(PathBuf, Value)> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
         .map(|p| {
-            let v = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            let text = std::fs::read_to_string(&p).unwrap();
+            // A TOML example is mutated as the JSON document it stands for.
+            let v = if p.extension().is_some_and(|e| e == "toml") {
+                toml::from_str(&text).unwrap()
+            } else {
+                serde_json::from_str(&text).unwrap()
+            };
             (p, v)
         })
         .collect();

@@ -516,38 +516,36 @@ fn every_example_study_loads_and_expands() {
     let counts = [
         ("always-contact.json", 6),
         ("asymmetric.json", 18),
-        ("bump-on-iso.json", 9),
+        ("bump-on-iso.toml", 9),
         ("centered.json", 1 + 2 * 3 * 4),
         ("critical-speed.json", 0),
         ("iso-class-c.json", 5),
-        ("kerb.json", 9),
+        ("kerb.toml", 9),
         ("lhs.json", 1000),
         ("measured.json", 3),
         ("morris.json", 40 * 9),
         ("overnight.json", 1_000_000),
         ("paper-pulse.json", 10),
         ("paper-sine.json", 6),
-        ("pothole.json", 9),
+        ("pothole.toml", 9),
         ("ride-comfort.json", 7),
         ("sobol.json", 256 * 10),
         ("tyre-envelope.json", 81),
-        ("vehicle-sweep.json", 24),
+        ("vehicle-sweep.toml", 24),
     ];
     let mut files: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .filter(|n| n.ends_with(".json"))
+        .filter(|n| n.ends_with(".json") || n.ends_with(".toml"))
         .collect();
     files.sort();
-    assert_eq!(
-        files,
-        counts.map(|(n, _)| n),
-        "every example needs a run count here"
-    );
+    let mut listed = counts.map(|(n, _)| n);
+    listed.sort();
+    assert_eq!(files, listed, "every example needs a run count here");
     for (name, count) in counts {
         let s = Study::load(&dir.join(name)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(s.run_count(), count, "{name}");
-        assert_eq!(s.name, name.trim_end_matches(".json"));
+        assert_eq!(s.name, name.rsplit_once('.').unwrap().0);
         if count == 0 {
             // Searches only: nine combinations of amplitude and wavelength.
             assert_eq!(s.critical_blocks()[0].combination_count(), 9, "{name}");
@@ -588,7 +586,7 @@ fn every_example_study_loads_and_expands() {
     assert_eq!((amplitude(left(&r)), amplitude(right(&r))), (0.065, 0.03));
     assert!((right(&r).start_m() - 0.6 * 40.0 / 3.6).abs() < 1e-12);
 
-    let vs = Study::load(&dir.join("vehicle-sweep.json")).unwrap();
+    let vs = Study::load(&dir.join("vehicle-sweep.toml")).unwrap();
     assert_eq!(vs.axes(), ["vehicle.k_tf", "vehicle.c_tf", "speed_kmh"]);
     let r = vs.run(7).unwrap();
     assert_eq!(
@@ -650,7 +648,7 @@ fn every_example_study_loads_and_expands() {
     let (z, dz) = road.left.eval(2.0, ridesweep_core::Side::After);
     assert!(z.abs() < 1e-15 && dz.abs() < 1e-15, "{z} {dz}");
 
-    let sum = Study::load(&dir.join("bump-on-iso.json")).unwrap();
+    let sum = Study::load(&dir.join("bump-on-iso.toml")).unwrap();
     assert_eq!(sum.axes(), ["road.parts[1].height_m", "speed_kmh"]);
     let r = sum.run(4).unwrap();
     let RoadSpec::Sum(parts) = &r.road else {
@@ -672,7 +670,7 @@ fn every_example_study_loads_and_expands() {
     };
     assert_eq!(seed_of(&sum.run(0).unwrap()), seed_of(&sum.run(8).unwrap()));
 
-    let kerb = Study::load(&dir.join("kerb.json")).unwrap();
+    let kerb = Study::load(&dir.join("kerb.toml")).unwrap();
     let r = kerb.run(3).unwrap();
     assert_eq!(
         r.road.tracks().unwrap(),
@@ -681,7 +679,7 @@ fn every_example_study_loads_and_expands() {
             &TrackSpec::Step(Step::new(0.0, 2.0).unwrap())
         )
     );
-    let pothole = Study::load(&dir.join("pothole.json")).unwrap();
+    let pothole = Study::load(&dir.join("pothole.toml")).unwrap();
     let r = pothole.run(8).unwrap();
     let (TrackSpec::Pothole(l), TrackSpec::Pothole(p)) = r.road.tracks().unwrap() else {
         panic!()

@@ -53,7 +53,7 @@ pub fn default_out_dir(name: &str) -> PathBuf {
 }
 
 pub fn run(args: RunArgs) -> Result<Exit> {
-    let study = Study::load(&args.study)?;
+    let study = args.set.load(&args.study)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
         eprintln!("{w}");
     }

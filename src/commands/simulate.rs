@@ -1,7 +1,6 @@
 //! `ridesweep simulate`: one run's time series and plots.
 
 use crate::exit::Result;
-use ridesweep_study::Study;
 use ridesweep_study::plot::{road_description, short};
 
 use super::run::default_out_dir;
@@ -34,7 +33,7 @@ fn parse_wheels(s: &str) -> Result<Vec<usize>> {
 pub fn simulate(args: SimulateArgs) -> Result<Exit> {
     use ridesweep_study::timeseries::{self, TIMESERIES_FILE};
     let wheels = parse_wheels(&args.wheels)?;
-    let study = Study::load(&args.study)?;
+    let study = args.set.load(&args.study)?;
     let spec = study.run(args.run)?;
     let run = timeseries::simulate(&spec, args.sample_dt)?;
     let out = args.out.unwrap_or_else(|| {

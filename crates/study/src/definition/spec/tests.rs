@@ -516,38 +516,36 @@ fn every_example_study_loads_and_expands() {
     let counts = [
         ("always-contact.json", 6),
         ("asymmetric.json", 18),
-        ("bump-on-iso.json", 9),
+        ("bump-on-iso.toml", 9),
         ("centered.json", 1 + 2 * 3 * 4),
         ("critical-speed.json", 0),
         ("iso-class-c.json", 5),
-        ("kerb.json", 9),
+        ("kerb.toml", 9),
         ("lhs.json", 1000),
         ("measured.json", 3),
         ("morris.json", 40 * 9),
         ("overnight.json", 1_000_000),
         ("paper-pulse.json", 10),
         ("paper-sine.json", 6),
-        ("pothole.json", 9),
+        ("pothole.toml", 9),
         ("ride-comfort.json", 7),
         ("sobol.json", 256 * 10),
         ("tyre-envelope.json", 81),
-        ("vehicle-sweep.json", 24),
+        ("vehicle-sweep.toml", 24),
     ];
     let mut files: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .filter(|n| n.ends_with(".json"))
+        .filter(|n| n.ends_with(".json") || n.ends_with(".toml"))
         .collect();
     files.sort();
-    assert_eq!(
-        files,
-        counts.map(|(n, _)| n),
-        "every example needs a run count here"
-    );
+    let mut listed = counts.map(|(n, _)| n);
+    listed.sort();
+    assert_eq!(files, listed, "every example needs a run count here");
     for (name, count) in counts {
         let s = Study::load(&dir.join(name)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(s.run_count(), count, "{name}");
-        assert_eq!(s.name, name.trim_end_matches(".json"));
+        assert_eq!(s.name, name.rsplit_once('.').unwrap().0);
         if count == 0 {
             // Searches only: nine combinations of amplitude and wavelength.
             assert_eq!(s.critical_blocks()[0].combination_count(), 9, "{name}");
@@ -588,7 +586,7 @@ fn every_example_study_loads_and_expands() {
     assert_eq!((amplitude(left(&r)), amplitude(right(&r))), (0.065, 0.03));
     assert!((right(&r).start_m() - 0.6 * 40.0 / 3.6).abs() < 1e-12);
 
-    let vs = Study::load(&dir.join("vehicle-sweep.json")).unwrap();
+    let vs = Study::load(&dir.join("vehicle-sweep.toml")).unwrap();
     assert_eq!(vs.axes(), ["vehicle.k_tf", "vehicle.c_tf", "speed_kmh"]);
     let r = vs.run(7).unwrap();
     assert_eq!(
@@ -650,7 +648,7 @@ fn every_example_study_loads_and_expands() {
     let (z, dz) = road.left.eval(2.0, ridesweep_core::Side::After);
     assert!(z.abs() < 1e-15 && dz.abs() < 1e-15, "{z} {dz}");
 
-    let sum = Study::load(&dir.join("bump-on-iso.json")).unwrap();
+    let sum = Study::load(&dir.join("bump-on-iso.toml")).unwrap();
     assert_eq!(sum.axes(), ["road.parts[1].height_m", "speed_kmh"]);
     let r = sum.run(4).unwrap();
     let RoadSpec::Sum(parts) = &r.road else {
@@ -672,7 +670,7 @@ fn every_example_study_loads_and_expands() {
     };
     assert_eq!(seed_of(&sum.run(0).unwrap()), seed_of(&sum.run(8).unwrap()));
 
-    let kerb = Study::load(&dir.join("kerb.json")).unwrap();
+    let kerb = Study::load(&dir.join("kerb.toml")).unwrap();
     let r = kerb.run(3).unwrap();
     assert_eq!(
         r.road.tracks().unwrap(),
@@ -681,7 +679,7 @@ fn every_example_study_loads_and_expands() {
             &TrackSpec::Step(Step::new(0.0, 2.0).unwrap())
         )
     );
-    let pothole = Study::load(&dir.join("pothole.json")).unwrap();
+    let pothole = Study::load(&dir.join("pothole.toml")).unwrap();
     let r = pothole.run(8).unwrap();
     let (TrackSpec::Pothole(l), TrackSpec::Pothole(p)) = r.road.tracks().unwrap() else {
         panic!()
@@ -1268,5 +1266,145 @@ fn a_million_runs_expand_in_microseconds_each() {
     assert_eq!(
         (amplitude(left(&r)), wavelength(right(&r))),
         (0.01 + 0.09 / 99.0, 1.0 + 9.0 / 99.0)
+    );
+}
+
+#[test]
+fn a_schema_key_and_a_byte_order_mark_are_accepted_and_change_nothing() {
+    let plain = study("").unwrap();
+    let text =
+        format!("\u{feff}{{\"$schema\": \"https://example.org/ridesweep.schema.json\", {BASE}}}");
+    let marked = Study::from_json_str(&text, Path::new("studies/t.json")).unwrap();
+    assert_eq!(marked.hash, plain.hash);
+    assert_eq!(marked.run(0).unwrap(), plain.run(0).unwrap());
+    let toml = "\u{feff}\"$schema\" = \"x\"\nname = \"t\"\nspeed_kmh = 60\nt_max_s = 5.0\n\
+                [vehicle]\npreset = \"gaz66\"\n\
+                [road]\nkind = \"sine\"\namplitude_m = 0.065\nwavelength_m = 7.0\nstart_s = 0.5\n";
+    let t = Study::from_text(toml, Path::new("studies/t.toml"), &[]).unwrap();
+    assert_eq!(t.hash, plain.hash);
+    assert_eq!(t.source_text(), &toml['\u{feff}'.len_utf8()..]);
+}
+
+/// A grid whose axes are not in sorted order, so that the axis order is in the hash.
+const TWIN_JSON: &str = r#"{"name": "twin", "vehicle": {"preset": "gaz66", "c_tf": 2000},
+    "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+    "speed_kmh": 60, "t_max_s": 2.0,
+    "sweep": [{"grid": {"vehicle.k_tf": [300000, 400000], "speed_kmh": {"linspace": [40, 80, 3]}}},
+              {"zip": {"speed_kmh": [50, 70], "road.amplitude_m": [0.05, 0.06]}}]}"#;
+
+const TWIN_TOML: &str = r#"# The same study as TWIN_JSON, with comments.
+name = "twin"
+speed_kmh = 60
+t_max_s = 2.0
+
+[vehicle]
+preset = "gaz66"
+c_tf = 2000 # N s/m
+
+[road]
+kind = "sine"
+amplitude_m = 0.065
+wavelength_m = 7.0
+start_s = 0.5
+
+[[sweep]]
+grid."vehicle.k_tf" = [300000, 400000]
+grid.speed_kmh = { linspace = [40, 80, 3] }
+
+[[sweep]]
+[sweep.zip]
+speed_kmh = [50, 70]
+"road.amplitude_m" = [0.05, 0.06]
+"#;
+
+#[test]
+fn a_toml_study_equals_its_json_twin_in_hash_and_runs() {
+    let json = Study::from_json_str(TWIN_JSON, Path::new("studies/twin.json")).unwrap();
+    let toml = Study::from_text(TWIN_TOML, Path::new("studies/twin.toml"), &[]).unwrap();
+    assert!(!json.axis_order.is_empty());
+    assert_eq!(toml.hash, json.hash);
+    assert_eq!(toml.axis_order, json.axis_order);
+    assert_eq!(toml.document, json.document);
+    assert_eq!(
+        toml.axes(),
+        ["vehicle.k_tf", "speed_kmh", "road.amplitude_m"]
+    );
+    assert_eq!(toml.run_count(), 8);
+    for id in 0..json.run_count() {
+        assert_eq!(toml.run(id).unwrap(), json.run(id).unwrap());
+    }
+    // The grid's last axis varies fastest, as written.
+    assert_eq!(
+        toml.run(1).unwrap().axis_values[..2],
+        [Some(300000.0), Some(60.0)]
+    );
+    // Another axis order is another study.
+    let swapped = TWIN_TOML.replace(
+        "grid.\"vehicle.k_tf\" = [300000, 400000]\ngrid.speed_kmh = { linspace = [40, 80, 3] }",
+        "grid.speed_kmh = { linspace = [40, 80, 3] }\ngrid.\"vehicle.k_tf\" = [300000, 400000]",
+    );
+    let swapped = Study::from_text(&swapped, Path::new("studies/twin.toml"), &[]).unwrap();
+    assert_ne!(swapped.hash, json.hash);
+}
+
+#[test]
+fn toml_errors_name_the_line_column_and_key_path() {
+    let m = Study::from_text("name = \"t\"\nt_max_s = [1,\n", Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with("s.toml: invalid TOML at line 2 column"),
+        "{m}"
+    );
+    let bad = TWIN_TOML.replace("c_tf = 2000", "c_tf = \"soft\"");
+    let m = Study::from_text(&bad, Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with("s.toml: vehicle.c_tf: invalid type: string \"soft\", expected f64"),
+        "{m}"
+    );
+    let bad = TWIN_TOML.replace("amplitude_m = 0.065", "amplitude_m = 5.0");
+    let m = Study::from_text(&bad, Path::new("s.toml"), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("road.amplitude_m"), "{m}");
+}
+
+#[test]
+fn overrides_are_typed_checked_and_hashed_like_the_file() {
+    let path = Path::new("studies/twin.json");
+    let plain = Study::from_text(TWIN_JSON, path, &[]).unwrap();
+    let set = |given: &[&str]| {
+        let o: Vec<Override> = given.iter().map(|g| Override::parse(g).unwrap()).collect();
+        Study::from_text(TWIN_JSON, path, &o)
+    };
+    let same = set(&["vehicle.c_tf=2000"]).unwrap();
+    assert_eq!(same.hash, plain.hash);
+    let softer = set(&["vehicle.c_tf=1500", "t_max_s=3"]).unwrap();
+    assert_ne!(softer.hash, plain.hash);
+    assert_eq!(softer.document["vehicle"]["c_tf"], 1500);
+    let run = softer.run(0).unwrap();
+    assert_eq!(run.vehicle.c_tf, 1500.0);
+    assert_eq!(run.t_max_s, 3.0);
+    assert!(softer.document_json().contains("\"c_tf\":1500"));
+    // A sweep can be replaced too.
+    let fewer = set(&["sweep[0].grid.speed_kmh=[45]"]).unwrap();
+    assert_eq!(fewer.run_count(), 4);
+    let m = set(&["vehicle.c_tf=soft"]).unwrap_err().to_string();
+    assert_eq!(
+        m,
+        "studies/twin.json: vehicle.c_tf: invalid type: string \"soft\", expected f64 (the value comes from the option --set vehicle.c_tf=soft)"
+    );
+    let m = set(&["vehicle.c_tf=-1"]).unwrap_err().to_string();
+    assert!(m.contains("--set vehicle.c_tf=-1"), "{m}");
+    let m = set(&["sweep[5].grid.speed_kmh=[45]"])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with(
+            "studies/twin.json: --set sweep[5].grid.speed_kmh=[45]: `sweep` has 2 entries"
+        ),
+        "{m}"
     );
 }

@@ -119,8 +119,8 @@ bench-yardstick:
 bench-runner: build
 	bash bench/runner.sh
 
-# PPW: the ISO profile's points per wavelength (the default's).
-PPW ?= 8
+# PPW: the ISO profile's points per wavelength (32, the default).
+PPW ?= 32
 profile:
 	$(CARGO) build --release -p ridesweep-core --example profile_sine
 	valgrind --tool=callgrind --callgrind-out-file=target/callgrind.out target/release/examples/profile_sine 0.008 5 1

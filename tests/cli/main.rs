@@ -1,0 +1,16 @@
+//! End-to-end tests of the `ridesweep` command line: bad study files, determinism over threads
+//! and shards, kill -9 and resume, refusals, failure isolation, `compare` and `status`.
+//!
+//! Every test builds its studies in a temporary directory and keeps them small (short `t_max_s`,
+//! few runs) so that the whole binary runs in seconds.
+
+mod common;
+
+mod analyze;
+mod audit;
+mod inspect;
+mod plot_report;
+mod resume;
+mod run;
+mod study_files;
+mod timeseries;

@@ -1,0 +1,140 @@
+//! `plot` and `report`: the figures and the HTML page of sweeps, critical speeds and
+//! sensitivity designs.
+
+use std::fs;
+
+use crate::common::*;
+
+#[test]
+fn plot_and_report_draw_a_sweep_with_its_failures() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "rep", 3, 2, 1.0);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        d,
+        "-q",
+        "--inject-faults",
+        "fail:1",
+        "--time-series",
+        r#"{"runs": [5]}"#,
+    ]);
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for f in ["t_lc_curves", "t_lc_heatmap"] {
+        assert!(is_png(&out.join(format!("plots/{f}.png"))), "{f}.png");
+        assert!(stdout(&o).contains(&format!("{f}.svg")), "{}", stdout(&o));
+    }
+    let svg = fs::read_to_string(out.join("plots/t_lc_curves.svg")).unwrap();
+    for text in [
+        "wheel 3 (rear-left)",
+        "speed [km/h]",
+        "T_LC1 [s]",
+        "road.amplitude_m = 0.02 m",
+        "sine road",
+    ] {
+        assert!(svg.contains(text), "t_lc_curves.svg lacks `{text}`");
+    }
+    let o = run(&["report", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let html = fs::read_to_string(out.join("report/index.html")).unwrap();
+    for text in [
+        "<h1>rep</h1>",
+        "injected failure in run 1",
+        "Modal frequencies",
+        "frequency [Hz]",
+        "data:image/png;base64,",
+        "../plots/t_lc_heatmap.svg",
+        "Road reactions R_Dj of run 5",
+        "longest loss of contact",
+        "&quot;preset&quot;: &quot;gaz66&quot;",
+    ] {
+        assert!(html.contains(text), "the report lacks `{text}`");
+    }
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "nothing fetched"
+    );
+    assert_eq!(
+        html.matches("<img ").count(),
+        3,
+        "two sweep plots and one run"
+    );
+
+    let empty = tmp.path().join("empty");
+    fs::create_dir_all(&empty).unwrap();
+    for cmd in ["plot", "report"] {
+        let o = run(&[cmd, empty.to_str().unwrap()]);
+        assert_eq!(code(&o), 2, "{cmd}: {}", stderr(&o));
+        assert!(stderr(&o).contains("no summary parts"), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("crit.json");
+    fs::write(
+        &study,
+        r#"{ "name": "crit", "vehicle": { "preset": "gaz66" },
+             "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2 },
+             "speed_kmh": 60, "t_max_s": 1.5,
+             "sweep": [ { "critical_speed": { "speed_kmh": [20, 90], "tolerance_kmh": 2, "scan_points": 5 },
+                          "grid": { "road.amplitude_m": [0.05, 0.08] } } ] }"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&["run", study.to_str().unwrap(), "--out", d, "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(is_png(&out.join("plots/critical_speed.png")));
+    let svg = fs::read_to_string(out.join("plots/critical_speed.svg")).unwrap();
+    for text in [
+        "critical speed, wheel 1 [km/h]",
+        "road.amplitude_m [m]",
+        "wheel 4 (rear-right)",
+    ] {
+        assert!(svg.contains(text), "critical_speed.svg lacks `{text}`");
+    }
+    let o = run(&["report", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let html = fs::read_to_string(out.join("report/index.html")).unwrap();
+    assert!(
+        html.contains("Critical-speed searches: 2 combinations"),
+        "{html}"
+    );
+    assert!(html.contains("Vehicle of the first critical-speed search"));
+}
+
+#[test]
+fn plot_draws_the_sobol_and_morris_figures_from_sensitivity() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = repo().join("studies/morris.json");
+    let out = tmp.path().join("m");
+    sweep_ok(&study, &out);
+    let o = run(&["plot", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        !out.join("plots/morris.png").exists(),
+        "no sensitivity/ yet"
+    );
+    let o = run(&["analyze", out.to_str().unwrap(), "--resamples", "50"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["plot", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(stdout(&o).contains("morris.png"), "{}", stdout(&o));
+    for f in ["morris.png", "morris.svg"] {
+        assert!(std::fs::metadata(out.join("plots").join(f)).unwrap().len() > 1000);
+    }
+    let svg = std::fs::read_to_string(out.join("plots/morris.svg")).unwrap();
+    assert!(
+        svg.contains("k_tf") && svg.contains("sigma"),
+        "labels in the figure"
+    );
+}

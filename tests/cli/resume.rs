@@ -1,0 +1,609 @@
+//! Never mix, never lose: kill -9 and `--resume`, commits by time, SIGINT/SIGTERM, the shard
+//! lock, `--force` and the axis order in the study hash.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::common::*;
+
+/// Starts `ridesweep run ... --resume` and kills it with SIGKILL after `after`; true if the
+/// kill landed before the sweep finished.
+fn run_and_kill(study: &str, out: &str, after: Duration) -> bool {
+    let mut child = ridesweep()
+        .args([
+            "run",
+            study,
+            "--out",
+            out,
+            "--rows-per-part",
+            "6",
+            "--resume",
+            "-q",
+            "--inject-faults",
+            "delay_ms:2",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while start.elapsed() < after {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "resumed run failed: {status}");
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    status.code().is_none()
+}
+
+/// The issue's study A (speed, then amplitude) or B (the same axes in the other order).
+fn ab_study(dir: &Path, name: &str, speed_first: bool, description: &str) -> PathBuf {
+    let speed = r#""speed_kmh": {"linspace": [40, 90, 10]}"#;
+    let amp = r#""road.amplitude_m": [0.03, 0.05, 0.065, 0.08]"#;
+    let (a, b) = if speed_first {
+        (speed, amp)
+    } else {
+        (amp, speed)
+    };
+    let path = dir.join(format!("{name}.json"));
+    fs::write(
+        &path,
+        format!(
+            r#"{{"name": "ab", "description": "{description}", "vehicle": {{"preset": "gaz66"}},
+  "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2}},
+  "speed_kmh": 60, "t_max_s": 0.3,
+  "sweep": [{{"grid": {{{a}, {b}}}}}]}}"#
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// Starts a slow run (50 ms a run on one thread, parts of 5 runs) of `study` into `out`.
+fn slow_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--rows-per-part", "5", "--threads", "1", "-q"])
+        .args(["--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until `out/summary` holds at least `n` committed parts.
+fn wait_for_parts(out: &Path, n: usize) {
+    let start = Instant::now();
+    while parts(out).len() < n {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no parts appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn files_named_tmp(out: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for d in [out.to_owned(), out.join("summary")] {
+        for e in fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.to_string_lossy().ends_with(".tmp") {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+/// The summary files of `out` that are pieces of parts (`part-NNNNN-r...-n....parquet`).
+fn pieces(out: &Path) -> Vec<PathBuf> {
+    parts(out)
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().contains("-r"))
+        .collect()
+}
+
+/// Starts a slow run of `study` into `out` at the default part size (one part of all runs):
+/// 50 ms a run on one thread.
+fn slow_default_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--threads", "1", "-q", "--inject-faults", "delay_ms:50"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The committed rows of `out` are rows of `reference`, bit for bit; returns how many.
+fn committed_rows_match(out: &Path, reference: &Table) -> usize {
+    let t = read_table(out);
+    assert_eq!(t.fields, reference.fields);
+    for (id, row) in &t.rows {
+        assert_eq!(Some(row), reference.rows.get(id), "run {id}");
+    }
+    t.rows.len()
+}
+
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut n: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    n.sort();
+    n
+}
+
+#[test]
+fn kill_9_at_any_moment_then_resume_gives_the_rows_of_an_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "kill", 20, 12, 1.0);
+    let s = study.to_str().unwrap();
+    let reference = tmp.path().join("reference");
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        reference.to_str().unwrap(),
+        "--rows-per-part",
+        "6",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let out = tmp.path().join("killed");
+    let d = out.to_str().unwrap();
+    let mut kills = 0;
+    let mut mid_sweep = 0;
+    for attempt in 0..60 {
+        let after = Duration::from_millis(30 + 17 * attempt);
+        if !run_and_kill(s, d, after) {
+            break;
+        }
+        kills += 1;
+        let done = parts(&out).len();
+        if done > 0 && done < 40 {
+            mid_sweep += 1;
+        }
+    }
+    eprintln!("kill test: {kills} kills, {mid_sweep} with the sweep part-way");
+    assert!(
+        kills >= 2 && mid_sweep >= 1,
+        "the kills landed mid-sweep ({kills} kills, {mid_sweep} mid-sweep)"
+    );
+    assert_eq!(read_table(&out), read_table(&reference));
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], 240);
+    assert_eq!(m["parts"].as_array().unwrap().len(), 40);
+    assert!(m["timings"]["sessions"].as_u64().unwrap() >= 2);
+    let stray: Vec<_> = fs::read_dir(out.join("summary"))
+        .unwrap()
+        .filter(|e| {
+            let name = e.as_ref().unwrap().file_name();
+            name.to_string_lossy().starts_with('.')
+        })
+        .collect();
+    assert!(stray.is_empty(), "no temporary files remain");
+}
+
+#[test]
+fn resume_trusts_the_parts_over_a_lagging_manifest_and_removes_stray_temps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "lag", 5, 5, 1.0);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&["run", s, "--out", d, "--rows-per-part", "5", "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let reference = read_table(&out);
+    // As if killed: one part lost, a half-written part, a manifest that lags, one that is gone.
+    fs::remove_file(out.join("summary/part-00002.parquet")).unwrap();
+    fs::write(out.join("summary/.part-00002.parquet.tmp"), b"half a part").unwrap();
+    fs::write(out.join(".manifest.json.tmp"), b"{").unwrap();
+    fs::remove_file(out.join("manifest.json")).unwrap();
+    let st = run(&["status", d]);
+    assert_eq!(code(&st), 1);
+    assert!(stdout(&st).contains("missing 5"), "{}", stdout(&st));
+    assert!(
+        stdout(&st).contains("missing run ids: 10..15"),
+        "{}",
+        stdout(&st)
+    );
+    let o = run(&["run", s, "--out", d, "--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("20 runs already committed"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), reference);
+    assert!(!out.join("summary/.part-00002.parquet.tmp").exists());
+    assert!(!out.join(".manifest.json.tmp").exists());
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], 25);
+    assert_eq!(m["parts"].as_array().unwrap().len(), 5);
+    // A different part size on resume is refused rather than mixed in.
+    let o = run(&["run", s, "--out", d, "--resume", "--rows-per-part", "7"]);
+    assert_eq!(code(&o), 3);
+    assert!(stderr(&o).contains("--rows-per-part 5"), "{}", stderr(&o));
+}
+
+#[test]
+fn resume_with_the_grid_axes_in_another_order_is_refused_naming_the_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = ab_study(tmp.path(), "a", true, "first");
+    let b = ab_study(tmp.path(), "b", false, "first");
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let r = run(&[
+        "run",
+        a.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--rows-per-part",
+        "10",
+        "--shard",
+        "0/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let r = run(&[
+        "run",
+        b.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 3, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(
+            "grid axis order changed in sweep[0]: was [speed_kmh, road.amplitude_m], now [road.amplitude_m, speed_kmh]"
+        ),
+        "{}",
+        stderr(&r)
+    );
+    // The stored study keeps the file order: in the manifest and in the Parquet metadata.
+    let m = fs::read_to_string(out.join("manifest-shard-0-of-2.json")).unwrap();
+    let (s, amp) = (
+        m.find("\"speed_kmh\": {").unwrap(),
+        m.find("\"road.amplitude_m\": [").unwrap(),
+    );
+    assert!(s < amp, "{m}");
+    let kv = kv_metadata(&parts(&out)[0]);
+    let doc = &kv["ridesweep.study"];
+    assert!(doc.find("\"speed_kmh\":{").unwrap() < doc.find("\"road.amplitude_m\":[").unwrap());
+    // Editing the description is no change of the study: resume goes on.
+    let a2 = ab_study(tmp.path(), "a2", true, "edited");
+    let r = run(&[
+        "run",
+        a2.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+        "--resume",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    // 40 rows of 40 distinct points, speed the outer loop as in A.
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 40);
+    let points: std::collections::BTreeSet<_> = t
+        .rows
+        .values()
+        .map(|r| (r[1].clone(), r[2].clone()))
+        .collect();
+    assert_eq!(points.len(), 40);
+    assert_eq!(t.fields[1], "speed_kmh:Float64");
+    assert_eq!(t.rows[&1][1], Cell::F64(40f64.to_bits()));
+    assert_eq!(t.rows[&1][2], Cell::F64(0.05f64.to_bits()));
+}
+
+#[test]
+fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "sig", 8, 5, 0.3); // 40 runs, 2 s
+    let reference = tmp.path().join("reference");
+    sweep_ok(&study, &reference);
+    for (signal, exit) in [("TERM", 143), ("INT", 130)] {
+        let out = tmp.path().join(format!("out-{signal}"));
+        let child = slow_run(&study, &out, &[]);
+        wait_for_parts(&out, 1);
+        let sent = Instant::now();
+        let k = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let waited = sent.elapsed();
+        assert_eq!(o.status.code(), Some(exit), "{}", stderr(&o));
+        assert!(waited < Duration::from_secs(3), "took {waited:?} to stop");
+        let e = stderr(&o);
+        assert!(e.contains(&format!("stopped by SIG{signal}")), "{e}");
+        assert!(e.contains("--resume"), "{e}");
+        assert!(files_named_tmp(&out).is_empty());
+        // The manifest lists exactly the parts on disk, and the share is not complete.
+        let m = manifest(&out, "manifest.json");
+        let on_disk = parts(&out).len();
+        assert_eq!(m["parts"].as_array().unwrap().len(), on_disk);
+        assert!(on_disk < 8 && !m["complete"].as_bool().unwrap());
+        let r = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+            "--resume",
+        ]);
+        assert_eq!(code(&r), 0, "{}", stderr(&r));
+        assert_eq!(read_table(&out), read_table(&reference));
+    }
+}
+
+#[test]
+fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_blocks_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "lock", 8, 5, 0.3);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let mut first = slow_run(&study, &out, &["--shard", "0/2"]);
+    wait_for_parts(&out, 1);
+    let second = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&second), 3, "{}", stderr(&second));
+    let e = stderr(&second);
+    assert!(
+        e.contains(&format!("pid {}", first.id())) && e.contains(".lock-shard-0-of-2"),
+        "{e}"
+    );
+    // The other shard is free meanwhile.
+    let other = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "1/2",
+    ]);
+    assert_eq!(code(&other), 0, "{}", stderr(&other));
+    first.kill().unwrap(); // SIGKILL: the kernel releases the lock
+    first.wait().unwrap();
+    let again = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "0/2",
+        "--resume",
+    ]);
+    assert_eq!(code(&again), 0, "{}", stderr(&again));
+    assert_eq!(read_table(&out).rows.len(), 40);
+}
+
+#[test]
+fn a_finished_resume_rewrites_nothing() {
+    use std::os::unix::fs::MetadataExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "done", 3, 2, 0.3);
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--rows-per-part",
+        "2",
+    ];
+    assert_eq!(code(&run(&args)), 0);
+    let before = fs::metadata(out.join("manifest.json")).unwrap();
+    let text = fs::read_to_string(out.join("manifest.json")).unwrap();
+    std::thread::sleep(Duration::from_millis(1100)); // a rewrite would change `updated_utc`
+    let r = run(&[&args[..], &["--resume"]].concat());
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    let after = fs::metadata(out.join("manifest.json")).unwrap();
+    assert_eq!(
+        (before.ino(), before.mtime_nsec()),
+        (after.ino(), after.mtime_nsec())
+    );
+    assert_eq!(fs::read_to_string(out.join("manifest.json")).unwrap(), text);
+}
+
+#[test]
+fn a_kill_9_keeps_the_runs_committed_by_time_and_resume_computes_only_the_missing_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "timed", 10, 8, 0.3); // 80 runs, 4 s at 50 ms a run
+    let reference = tmp.path().join("reference");
+    sweep_ok(&study, &reference);
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let mut child = slow_default_run(&study, &out, &["--commit-every-s", "1"]);
+    let start = Instant::now();
+    while pieces(&out).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no piece was committed by time"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    // Nothing but pieces of part 0: the part of 80 runs was never complete.
+    assert!(parts(&out).iter().all(|p| pieces(&out).contains(p)));
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    let st = run(&["status", out.to_str().unwrap()]);
+    let text = stdout(&st);
+    assert!(
+        text.contains(&format!("done {kept} ")) && text.contains(&format!("missing {}", 80 - kept)),
+        "{text}"
+    );
+    assert!(text.contains("piece"), "{text}");
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains(&format!("resuming: {kept} runs already committed")),
+        "{}",
+        stderr(&r)
+    );
+    assert!(
+        stderr(&r).contains(&format!("computed {} in", 80 - kept)),
+        "{}",
+        stderr(&r)
+    );
+    // Every column, every run once, bit for bit; the pieces compacted into one part.
+    assert_eq!(read_table(&out), reference);
+    assert_eq!(
+        parts(&out),
+        vec![out.join("summary").join("part-00000.parquet")]
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["parts"].as_array().unwrap().len(), 1);
+    assert_eq!(m["runs"]["done"], 80);
+    assert!(m["complete"].as_bool().unwrap());
+}
+
+#[test]
+fn sigint_commits_the_finished_runs_of_the_part_under_way() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "partial", 10, 8, 0.3); // 80 runs, one part
+    let reference = tmp.path().join("reference");
+    sweep_ok(&study, &reference);
+    let reference = read_table(&reference);
+    let out = tmp.path().join("out");
+    let child = slow_default_run(&study, &out, &[]);
+    // The manifest is written before the first run starts; then a few chunks of runs finish.
+    let start = Instant::now();
+    while !out.join("manifest.json").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    let sent = Instant::now();
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(sent.elapsed() < Duration::from_secs(3));
+    assert!(files_named_tmp(&out).is_empty());
+    let kept = committed_rows_match(&out, &reference);
+    assert!(kept > 0 && kept < 80, "{kept} runs kept");
+    assert!(
+        stderr(&o).contains(&format!("{kept} of 80 runs committed")),
+        "{}",
+        stderr(&o)
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(m["runs"]["done"], kept);
+    assert_eq!(m["parts"].as_array().unwrap().len(), pieces(&out).len());
+    let r = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--resume",
+    ]);
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert_eq!(read_table(&out), reference);
+}
+
+#[test]
+fn force_removes_everything_the_program_wrote_and_nothing_else() {
+    let tmp = tempfile::tempdir().unwrap();
+    let old = grid_study(tmp.path(), "old", 3, 2, 0.5);
+    let new = grid_study(tmp.path(), "new", 2, 2, 0.3);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        old.to_str().unwrap(),
+        "--out",
+        d,
+        "-q",
+        "--rows-per-part",
+        "2",
+        "--time-series",
+        r#"{"runs": [5]}"#,
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for cmd in ["plot", "report"] {
+        let o = run(&[cmd, d]);
+        assert_eq!(code(&o), 0, "{cmd}: {}", stderr(&o));
+    }
+    // What other commands write (solver audit, sensitivity indices), a free lock of a shard,
+    // and the user's own files.
+    for sub in ["audit", "sensitivity", "critical"] {
+        fs::create_dir_all(out.join(sub)).unwrap();
+        fs::write(out.join(sub).join("part-00000.parquet"), "old").unwrap();
+    }
+    fs::write(out.join(".lock-shard-1-of-2"), "pid 1\n").unwrap();
+    fs::write(out.join("notes.txt"), "my notes").unwrap();
+    fs::create_dir_all(out.join("mine")).unwrap();
+    fs::write(out.join("mine/keep.csv"), "1,2").unwrap();
+    assert!(names_in(&out).contains(&"timeseries".to_owned()));
+    let o = run(&["run", new.to_str().unwrap(), "--out", d, "-q", "--force"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(
+        names_in(&out),
+        [
+            ".lock-shard-0-of-1",
+            "manifest.json",
+            "mine",
+            "notes.txt",
+            "summary"
+        ]
+    );
+    assert_eq!(names_in(&out.join("summary")), ["part-00000.parquet"]);
+    assert_eq!(read_table(&out).rows.len(), 4);
+    assert_eq!(
+        fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "my notes"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("mine/keep.csv")).unwrap(),
+        "1,2"
+    );
+}

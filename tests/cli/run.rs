@@ -1,0 +1,336 @@
+//! `run`: the contracted table, determinism over threads and shards, failed rows, refusals and
+//! I/O errors.
+
+use std::collections::BTreeMap;
+use std::fs;
+
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+use crate::common::*;
+
+#[test]
+fn table_has_the_contracted_columns_types_units_and_metadata() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "cols", 3, 2, 1.0);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("6 runs: 6 ok, 0 failed"),
+        "{}",
+        stderr(&o)
+    );
+    let batches = read_batches(&out.join("summary/part-00000.parquet"));
+    let schema = batches[0].schema();
+    let ty = |n: &str| schema.field_with_name(n).unwrap().data_type().to_string();
+    assert_eq!(schema.field(0).name(), "run_id");
+    assert_eq!(ty("run_id"), "UInt64");
+    assert!(!schema.field(0).is_nullable());
+    assert_eq!(ty("speed_kmh"), "Float64");
+    assert_eq!(ty("road.amplitude_m"), "Float64");
+    assert_eq!(ty("status"), "Utf8");
+    for j in 1..=4 {
+        assert_eq!(ty(&format!("t_lc_{j}_s")), "Float64");
+        assert_eq!(ty(&format!("lift_offs_{j}")), "UInt32");
+        assert_eq!(ty(&format!("r_max_{j}_n")), "Float64");
+    }
+    assert_eq!(ty("solver_steps"), "UInt64");
+    let unit = |n: &str| {
+        schema
+            .field_with_name(n)
+            .unwrap()
+            .metadata()
+            .get("unit")
+            .cloned()
+    };
+    assert_eq!(unit("r_max_1_n").as_deref(), Some("N"));
+    assert_eq!(unit("t_lc_2_s").as_deref(), Some("s"));
+    assert_eq!(unit("speed_kmh").as_deref(), Some("km/h"));
+    assert!(
+        schema
+            .field_with_name("t_lc_1_s")
+            .unwrap()
+            .metadata()
+            .contains_key("description")
+    );
+
+    let f = fs::File::open(out.join("summary/part-00000.parquet")).unwrap();
+    let builder = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let kv: BTreeMap<String, String> = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|e| (e.key.clone(), e.value.clone().unwrap_or_default()))
+        .collect();
+    let doc: serde_json::Value = serde_json::from_str(&kv["ridesweep.study"]).unwrap();
+    assert_eq!(doc["name"], "cols");
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(
+        kv["ridesweep.study_hash"],
+        m["study"]["hash"].as_str().unwrap()
+    );
+    assert_eq!(kv["ridesweep.version"], env!("CARGO_PKG_VERSION"));
+    let units: serde_json::Value = serde_json::from_str(&kv["ridesweep.units"]).unwrap();
+    assert_eq!(units["r_max_3_n"], "N");
+    assert_eq!(m["runs"]["total"], 6);
+    assert_eq!(m["runs"]["ok"], 6);
+    assert_eq!(m["complete"], true);
+    assert_eq!(m["parts"][0]["last_run_id"], 5);
+}
+
+#[test]
+fn one_and_two_threads_give_identical_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "threads", 8, 5, 1.5);
+    let mut tables = Vec::new();
+    for threads in ["1", "2"] {
+        let out = tmp.path().join(format!("t{threads}"));
+        let o = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--rows-per-part",
+            "7",
+            "-q",
+        ]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        assert!(
+            stderr(&o).is_empty(),
+            "--quiet prints nothing: {}",
+            stderr(&o)
+        );
+        tables.push(read_table(&out));
+    }
+    assert_eq!(tables[0].rows.len(), 40);
+    assert!(
+        column(&tables[0], "lift_offs_1").any(|c| *c != Cell::U32(0)),
+        "some runs lift off"
+    );
+    assert_eq!(tables[0], tables[1]);
+}
+
+#[test]
+fn shards_merged_equal_one_unsharded_run_and_status_counts_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "shards", 7, 5, 1.0);
+    let s = study.to_str().unwrap();
+    let whole = tmp.path().join("whole");
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        whole.to_str().unwrap(),
+        "--rows-per-part",
+        "4",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let sharded = tmp.path().join("sharded");
+    let d = sharded.to_str().unwrap();
+    for k in 0..3 {
+        if k == 2 {
+            // Two of three shards done: status sees the missing runs.
+            let st = run(&["status", d]);
+            assert_eq!(code(&st), 1, "{}", stdout(&st));
+            let text = stdout(&st);
+            assert!(text.contains("total 35"), "{text}");
+            assert!(text.contains("missing 11"), "{text}");
+            assert!(text.contains("manifest-shard-0-of-3.json"), "{text}");
+        }
+        let shard = format!("{k}/3");
+        let o = run(&[
+            "run",
+            s,
+            "--out",
+            d,
+            "--rows-per-part",
+            "4",
+            "--shard",
+            &shard,
+            "-q",
+        ]);
+        assert_eq!(code(&o), 0, "shard {shard}: {}", stderr(&o));
+    }
+    for k in 0..3 {
+        let m = manifest(&sharded, &format!("manifest-shard-{k}-of-3.json"));
+        assert_eq!(m["complete"], true);
+        assert_eq!(m["shard"]["index"], k);
+    }
+    assert_eq!(read_table(&sharded), read_table(&whole));
+    let st = run(&["status", d]);
+    assert_eq!(code(&st), 0, "{}", stdout(&st));
+    assert!(
+        stdout(&st).contains("done 35  ok 35  failed 0  missing 0"),
+        "{}",
+        stdout(&st)
+    );
+    // `--shard auto` from a Kubernetes Indexed Job environment.
+    let auto = tmp.path().join("auto");
+    let o = ridesweep()
+        .args([
+            "run",
+            s,
+            "--out",
+            auto.to_str().unwrap(),
+            "--rows-per-part",
+            "4",
+            "--shard",
+            "auto",
+            "-q",
+        ])
+        .env("JOB_COMPLETION_INDEX", "1")
+        .env("RIDESWEEP_SHARD_COUNT", "3")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(auto.join("manifest-shard-1-of-3.json").exists());
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        auto.to_str().unwrap(),
+        "--shard",
+        "auto",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 2, "no shard in the environment is a usage error");
+}
+
+#[test]
+fn failed_runs_become_rows_and_the_sweep_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "faults", 4, 2, 1.0);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        d,
+        "--rows-per-part",
+        "3",
+        "--inject-faults",
+        "fail:2,panic:5",
+    ]);
+    assert_eq!(code(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("6 ok, 2 failed"), "{}", stderr(&o));
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 8);
+    let status: Vec<&Cell> = column(&t, "status").collect();
+    assert_eq!(*status[0], Cell::Str("ok".into()));
+    assert_eq!(
+        *status[2],
+        Cell::Str("failed: injected failure in run 2".into())
+    );
+    assert_eq!(
+        *status[5],
+        Cell::Str("failed: panicked: injected panic in run 5".into())
+    );
+    let t_lc: Vec<&Cell> = column(&t, "t_lc_1_s").collect();
+    assert_eq!((t_lc[2], t_lc[5]), (&Cell::Null, &Cell::Null));
+    assert!(matches!(t_lc[4], Cell::F64(_)));
+    assert!(
+        column(&t, "speed_kmh").all(|c| matches!(c, Cell::F64(_))),
+        "axis values stay for failed runs"
+    );
+    let m = manifest(&out, "manifest.json");
+    assert_eq!(
+        (m["runs"]["ok"].as_u64(), m["runs"]["failed"].as_u64()),
+        (Some(6), Some(2))
+    );
+    let st = run(&["status", d]);
+    assert!(
+        stdout(&st).contains("ok 6  failed 2  missing 0"),
+        "{}",
+        stdout(&st)
+    );
+}
+
+#[test]
+fn output_directory_conflicts_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "mine", 3, 2, 1.0);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    assert_eq!(code(&run(&["run", s, "--out", d, "-q"])), 0);
+    let before = read_table(&out);
+
+    // The same study again without --resume.
+    let o = run(&["run", s, "--out", d, "-q"]);
+    assert_eq!(code(&o), 3);
+    assert!(
+        stderr(&o).contains("--resume") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+
+    // A changed study with --resume: refused, naming the change.
+    let text = fs::read_to_string(&study)
+        .unwrap()
+        .replace("\"t_max_s\": 1", "\"t_max_s\": 1.5");
+    let changed = tmp.path().join("changed.json");
+    fs::write(&changed, text).unwrap();
+    let o = run(&[
+        "run",
+        changed.to_str().unwrap(),
+        "--out",
+        d,
+        "--resume",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 3);
+    assert!(stderr(&o).contains("changed `t_max_s`"), "{}", stderr(&o));
+
+    // Another study: refused without --force, and nothing touched.
+    let other = grid_study(tmp.path(), "other", 2, 2, 1.0);
+    let o = run(&["run", other.to_str().unwrap(), "--out", d, "-q"]);
+    assert_eq!(code(&o), 3);
+    assert!(
+        stderr(&o).contains("another study, `mine`") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), before);
+
+    // --force replaces it.
+    let o = run(&["run", other.to_str().unwrap(), "--out", d, "--force", "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(read_table(&out).rows.len(), 4);
+    assert_eq!(manifest(&out, "manifest.json")["study"]["name"], "other");
+}
+
+#[test]
+fn io_errors_name_the_operation_and_the_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "io", 2, 2, 0.3);
+    let file = tmp.path().join("a-file");
+    fs::write(&file, "not a directory").unwrap();
+    let out = file.join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&o), 4, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "could not create the output directory {}",
+            out.display()
+        )) && e.contains("Not a directory"),
+        "{e}"
+    );
+}

@@ -43,7 +43,7 @@ pub struct Manifest {
     pub complete: bool,
     /// The share's solver audit (`run --audit N`), when one was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub audit: Option<crate::audit::AuditEntry>,
+    pub audit: Option<AuditEntry>,
 }
 
 /// Name and version of the writing program.
@@ -589,6 +589,19 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
     let mut out = Vec::new();
     walk("", old, new, &mut out);
     out
+}
+
+/// What `manifest.json` says about the audit of its share.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuditEntry {
+    /// Runs audited.
+    pub runs: u64,
+    /// Worst `|T_LC default - T_LC tight|` over the audited runs and their four wheels [s]
+    /// (`None` when no audited run succeeded at both settings).
+    pub worst_t_lc_error_s: Option<f64>,
+    /// The run with that error.
+    pub worst_run_id: Option<u64>,
 }
 
 #[cfg(test)]

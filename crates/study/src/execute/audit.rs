@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use ridesweep_core::{RunResult, Value};
 use serde::{Deserialize, Serialize};
 
+pub use crate::dataset::manifest::AuditEntry;
 use crate::manifest::Manifest;
 use crate::output::{KEY_STUDY_HASH, Outcome, OutputError, Row, SummaryWriter, part_file_name};
 use crate::runner::{Executor, Faults, RunnerError};
@@ -47,19 +48,6 @@ pub const TIGHT_NODES: usize = 8;
 
 /// The tight setting's points per wavelength, as a multiple of the run's.
 pub const TIGHT_POINTS_FACTOR: f64 = 4.0;
-
-/// What `manifest.json` says about the audit of its share.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AuditEntry {
-    /// Runs audited.
-    pub runs: u64,
-    /// Worst `|T_LC default - T_LC tight|` over the audited runs and their four wheels [s]
-    /// (`None` when no audited run succeeded at both settings).
-    pub worst_t_lc_error_s: Option<f64>,
-    /// The run with that error.
-    pub worst_run_id: Option<u64>,
-}
 
 /// What an audit part records about itself (key [`KEY_AUDIT`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

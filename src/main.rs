@@ -5,13 +5,13 @@
 
 mod commands;
 mod exit;
+mod overrides;
 mod tables;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use ridesweep_study::Study;
 
 pub use exit::{Exit, Result, UsageError};
 
@@ -66,6 +66,8 @@ enum Command {
     Check {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Worker threads for the calibration (default: all cores)
         #[arg(long)]
         threads: Option<usize>,
@@ -81,6 +83,8 @@ enum Command {
     List {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Print at most N runs (0: all)
         #[arg(long, default_value_t = 100)]
         limit: u64,
@@ -159,6 +163,8 @@ and the study file. Draws DIR/plots/ on the way.";
 struct SimulateArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// The run to simulate (see `ridesweep list`); 0 is the first run, the base when the
     /// study sweeps nothing
     #[arg(long, default_value_t = 0)]
@@ -224,6 +230,8 @@ Indexed Job (JOB_COMPLETION_INDEX, with RIDESWEEP_SHARD_COUNT set to the complet
 struct RunArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// Output directory (default: results/<name>/)
     #[arg(long)]
     out: Option<PathBuf>,
@@ -322,11 +330,12 @@ fn dispatch(command: Command) -> Result<Exit> {
         ),
         Command::Check {
             study,
+            set,
             threads,
             calibration_runs,
             audit,
-        } => commands::check::check(&study, threads, calibration_runs, audit),
-        Command::List { study, limit } => tables::list(&Study::load(&study)?, limit),
+        } => commands::check::check(set.load(&study)?, threads, calibration_runs, audit),
+        Command::List { study, set, limit } => tables::list(&set.load(&study)?, limit),
         Command::Schema => {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())
                 .map_err(std::io::Error::from)?;

@@ -260,7 +260,7 @@ fn randomized_cases_match_the_tight_setting() {
 }
 
 /// ISO 8608 class C random roads with correlated tracks, point contact and the moving-average
-/// envelope at 0.15 m (just long enough to take half the steps) and 0.3 m, at 60 and
+/// envelope at 0.15 m and 0.3 m, at 60 and
 /// 90 km/h (at 90 km/h the default step holds exactly the least number of steps per shortest
 /// wavelength, the tightest case): the default setting stays within 1e-6 s of 8 nodes at
 /// twice its steps per wavelength. (At 16 steps per wavelength instead of the default 32 the

@@ -339,28 +339,14 @@ impl Profile for EnvelopedHarmonic {
         self.raw.start_m() - 0.5 * self.length_m
     }
 
-    /// The shortest wavelength for the solver's step: twice the shortest harmonic's when the
-    /// envelope attenuates it to a quarter or less (`|E(n)| <= 1 / (π n L) <= 1/4`, e.g.
-    /// `L >= 0.13 m` at 10 cycles/m), so that the enveloped road takes half the steps of a
-    /// point contact; `tests/accuracy.rs` holds it within 1e-6 s of a tight setting (four
-    /// times, tried, gave 2e-5 s on one of 20 class C seeds at 60 km/h).
+    /// The shortest harmonic's wavelength. (Counting it twice for the step when the envelope
+    /// attenuates it to a quarter or less was tried: 6.2e-9 s on 20 class C seeds drawn one
+    /// way, 1.7e-5 s on one of 20 drawn by a study; so the enveloped road keeps the step of
+    /// the point contact.)
     fn min_wavelength_m(&self) -> f64 {
-        let lambda = self.smooth.min_wavelength_m();
-        if lambda / (std::f64::consts::PI * self.length_m) <= ATTENUATED {
-            STRETCH * lambda
-        } else {
-            lambda
-        }
+        self.smooth.min_wavelength_m()
     }
 }
-
-/// Bound of the envelope's transfer at the shortest harmonic under which that harmonic no
-/// longer sets the step at full resolution (see [`EnvelopedHarmonic`]'s `min_wavelength_m`).
-const ATTENUATED: f64 = 0.25;
-
-/// How much longer than its shortest harmonic an attenuated enveloped track's shortest
-/// wavelength counts for the step.
-const STRETCH: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {

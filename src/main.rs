@@ -5,13 +5,13 @@
 
 mod commands;
 mod exit;
+mod overrides;
 mod tables;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use ridesweep_study::Study;
 
 pub use exit::{Exit, Result, UsageError};
 
@@ -66,6 +66,8 @@ enum Command {
     Check {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Worker threads for the calibration (default: all cores)
         #[arg(long)]
         threads: Option<usize>,
@@ -81,6 +83,8 @@ enum Command {
     List {
         /// The study file
         study: PathBuf,
+        #[command(flatten)]
+        set: overrides::SetArgs,
         /// Print at most N runs (0: all)
         #[arg(long, default_value_t = 100)]
         limit: u64,
@@ -105,12 +109,10 @@ enum Command {
     /// Simulates one run of a study and writes its time series and plots
     #[command(after_long_help = SIMULATE_HELP)]
     Simulate(SimulateArgs),
-    /// Draws T_LC plots (and critical-speed curves) of a result directory into DIR/plots/
+    /// Draws plots of any summary metric (default T_LC, critical speeds, sensitivity) into
+    /// DIR/plots/
     #[command(after_long_help = PLOT_HELP)]
-    Plot {
-        /// The output directory of `ridesweep run`
-        dir: PathBuf,
-    },
+    Plot(commands::plot::PlotArgs),
     /// Writes the HTML report of a result directory, DIR/report/index.html
     #[command(after_long_help = REPORT_HELP)]
     Report {
@@ -136,9 +138,14 @@ the run's row in the summary table (to rounding: a sampled run integrates the fl
 that a sweep skips).";
 
 const PLOT_HELP: &str = "\
-Output: DIR/plots/t_lc_curves.svg/.png (T_LC per wheel against the first swept axis, one
-curve per value of the second) and DIR/plots/t_lc_heatmap.svg/.png (T_LC over the first two
-axes). Further axes that take few values are held at the value of the first run. With
+Output: DIR/plots/METRIC_curves.svg/.png (METRIC per wheel against the x axis, one curve per
+value of the --by axis), DIR/plots/METRIC_heatmap.svg/.png (over x and --by) or, for a sampled
+design (lhs, sobol, morris), DIR/plots/METRIC_scatter.svg/.png (runs as points over two sampled
+axes coloured by the metric). Defaults from the design: x is the first grid axis, a zip is one
+dimension (one curve per zip entry, or drawn against its first axis), never a fake grid.
+Further dimensions are held at the value of the first run (named in the subtitle); --filter
+AXIS=VALUE picks the value instead. With --wheel J the file names end in _wheelJ, with --x
+and --by in _vs_X and _by_B. With
 critical_speed blocks: DIR/plots/critical_speed.svg/.png from DIR/critical/ (per wheel, against
 the block's first axis, one curve per value of its second).";
 
@@ -152,6 +159,8 @@ and the study file. Draws DIR/plots/ on the way.";
 struct SimulateArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// The run to simulate (see `ridesweep list`); 0 is the first run, the base when the
     /// study sweeps nothing
     #[arg(long, default_value_t = 0)]
@@ -209,6 +218,8 @@ Indexed Job (JOB_COMPLETION_INDEX, with RIDESWEEP_SHARD_COUNT set to the complet
 struct RunArgs {
     /// The study file
     study: PathBuf,
+    #[command(flatten)]
+    set: overrides::SetArgs,
     /// Output directory (default: results/<name>/)
     #[arg(long)]
     out: Option<PathBuf>,
@@ -307,11 +318,12 @@ fn dispatch(command: Command) -> Result<Exit> {
         ),
         Command::Check {
             study,
+            set,
             threads,
             calibration_runs,
             audit,
-        } => commands::check::check(&study, threads, calibration_runs, audit),
-        Command::List { study, limit } => tables::list(&Study::load(&study)?, limit),
+        } => commands::check::check(set.load(&study)?, threads, calibration_runs, audit),
+        Command::List { study, set, limit } => tables::list(&set.load(&study)?, limit),
         Command::Schema => {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())
                 .map_err(std::io::Error::from)?;
@@ -321,7 +333,7 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => commands::simulate::simulate(args),
-        Command::Plot { dir } => commands::plot::plot(&dir),
+        Command::Plot(args) => commands::plot::plot(args),
         Command::Report { dir } => commands::plot::report(&dir),
     }
 }

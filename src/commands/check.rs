@@ -10,12 +10,11 @@ use super::study_warnings;
 use crate::{Exit, tables};
 
 pub fn check(
-    path: &std::path::Path,
+    study: Study,
     threads: Option<usize>,
     calibration_runs: usize,
     audit: Option<usize>,
 ) -> Result<Exit> {
-    let study = Study::load(path)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
         eprintln!("{w}");
     }

@@ -1,4 +1,7 @@
 //! `ridesweep plot` and `ridesweep report`: figures and the HTML page of a result directory.
+//!
+//! `ridesweep plot DIR [--metric COL ...] [--x AXIS] [--by AXIS] [--wheel J] [--filter
+//! AXIS=VALUE ...] [--heatmap]`: sweep figures of any summary metric.
 
 use std::path::PathBuf;
 
@@ -6,7 +9,6 @@ use clap::Args;
 use ridesweep_study::plot::{PlotRequest, Summary, metric_plots};
 
 use crate::exit::Result;
-
 use crate::{Exit, tables};
 
 /// The arguments of `ridesweep plot`.

@@ -11,13 +11,19 @@
 CARGO ?= cargo
 VENV  ?= .venv
 PY    := $(VENV)/bin/python
-BIN   := target/release/ridesweep
-# The tests use the debug build (already built by `cargo test`) so CI compiles once.
+# `make run` and the tests share one build: the test profile's binary (`cargo test` builds it;
+# the solver crate and faer are optimised in it, see Cargo.toml), so a fresh machine compiles
+# the dependency tree once. `make release` builds the optimised binary (benchmarks use it).
+BIN   := target/debug/ridesweep
 TEST_BIN := target/debug/ridesweep
+RELEASE_BIN := target/release/ridesweep
 
-.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-runner profile venv clean-results build
+.PHONY: run test fmt-check lint unit interop sensitivity-interop reference viz timeseries-interop report-check cluster-test docs-images bench bench-core bench-runner profile venv clean-results build release
 
 build:
+	$(CARGO) build --bin ridesweep
+
+release:
 	$(CARGO) build --release --bin ridesweep
 
 run: build
@@ -110,7 +116,7 @@ bench: bench-core bench-runner
 bench-core:
 	$(CARGO) bench -p ridesweep-core --bench solver
 
-bench-runner: build
+bench-runner: release
 	bash bench/runner.sh
 
 profile:

@@ -5,6 +5,7 @@
 
 mod overrides;
 mod tables;
+mod vehicle;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -96,6 +97,11 @@ enum Command {
     },
     /// Prints the JSON Schema of study files
     Schema,
+    /// Shows vehicles: `vehicle show [FILE|PRESET]` prints the parameters with units
+    Vehicle {
+        #[command(subcommand)]
+        command: vehicle::VehicleCommand,
+    },
     /// Prints the modes of a vehicle: the GAZ-66, or the base vehicle of a study
     Modes {
         /// A study file whose vehicle (that of run 0) to analyse
@@ -312,7 +318,9 @@ fn exit_code(err: &anyhow::Error) -> Exit {
             };
         }
         // A study file that cannot be read is an I/O error, as documented.
-        if let Some(StudyError::Read { .. }) = cause.downcast_ref::<StudyError>() {
+        if let Some(StudyError::Read { .. } | StudyError::VehicleRead { .. }) =
+            cause.downcast_ref::<StudyError>()
+        {
             return Exit::Io;
         }
         if cause.downcast_ref::<StudyError>().is_some()
@@ -459,6 +467,7 @@ fn dispatch(command: Command) -> Result<Exit> {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())?;
             tables::print_lines(std::iter::once(text))
         }
+        Command::Vehicle { command } => vehicle::run(command),
         Command::Modes { study } => tables::modes(study.as_deref()),
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),

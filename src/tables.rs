@@ -317,11 +317,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
         }
     ));
     if !st.missing_ranges.is_empty() {
-        let ranges: Vec<String> = st
-            .missing_ranges
-            .iter()
-            .map(|r| format!("{}..{}", r.start, r.end))
-            .collect();
+        let ranges: Vec<String> = st.missing_ranges.iter().map(inclusive).collect();
         let more = if st.missing_ranges.len() >= 5 {
             ", ..."
         } else {
@@ -376,4 +372,25 @@ pub fn status(dir: &Path) -> Result<Exit> {
     } else {
         Exit::Failed
     })
+}
+
+/// A range of run ids as people count them, both ends included: `10-14`, or `7` alone.
+fn inclusive(ids: &std::ops::Range<u64>) -> String {
+    match ids.end.saturating_sub(ids.start) {
+        0 => String::new(),
+        1 => ids.start.to_string(),
+        _ => format!("{}-{}", ids.start, ids.end - 1),
+    }
+}
+
+#[cfg(test)]
+mod run_range_tests {
+    use super::inclusive;
+
+    #[test]
+    fn run_ranges_are_printed_with_both_ends_included() {
+        assert_eq!(inclusive(&(10..15)), "10-14");
+        assert_eq!(inclusive(&(7..8)), "7");
+        assert_eq!(inclusive(&(0..2)), "0-1");
+    }
 }

@@ -521,7 +521,7 @@ fn resume_trusts_the_parts_over_a_lagging_manifest_and_removes_stray_temps() {
     assert_eq!(code(&st), 1);
     assert!(stdout(&st).contains("missing 5"), "{}", stdout(&st));
     assert!(
-        stdout(&st).contains("missing run ids: 10..15"),
+        stdout(&st).contains("missing run ids: 10-14"),
         "{}",
         stdout(&st)
     );

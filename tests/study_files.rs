@@ -247,3 +247,69 @@ fn a_schema_key_and_a_byte_order_mark_are_accepted() {
     let o = ridesweep(&["list", json.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
 }
+
+#[test]
+fn a_vehicle_file_round_trips_through_vehicle_show_and_runs_like_its_values() {
+    let tmp = tempfile::tempdir().unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // The example lists the preset's values: showing both prints the same parameters.
+    let shown = |what: &str| {
+        let o = ridesweep(&["vehicle", "show", what]);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+        text(&o.stdout)
+    };
+    let body = |t: &str| t.lines().skip(1).collect::<Vec<_>>().join("\n");
+    let example = repo.join("studies/trucks/gaz66.toml");
+    assert_eq!(
+        body(&shown(example.to_str().unwrap())),
+        body(&shown("gaz66"))
+    );
+    // A changed truck: written by `vehicle show`, read back, shown again identically.
+    let truck = tmp.path().join("trucks");
+    fs::create_dir(&truck).unwrap();
+    let mine = truck.join("mine.toml");
+    let edited = shown("gaz66").replace("c_tf = 1500.0", "c_tf = 1234.5");
+    assert!(edited.contains("c_tf = 1234.5"));
+    assert!(edited.contains("k_tf = 246000.0") && edited.contains("[N/m]"));
+    fs::write(&mine, &edited).unwrap();
+    assert_eq!(body(&shown(mine.to_str().unwrap())), body(&edited));
+    // A study on the file runs as the same study with the values written out.
+    let with_file = tmp.path().join("file.toml");
+    fs::write(
+        &with_file,
+        TOML_TWIN.replace(
+            "preset = \"gaz66\"\nc_tf = 2000      # front damping [N s/m]",
+            "file = \"trucks/mine.toml\"\nk_lf = 850000.0",
+        ),
+    )
+    .unwrap();
+    let inline = tmp.path().join("inline.json");
+    fs::write(
+        &inline,
+        JSON_TWIN.replace("\"c_tf\": 2000", "\"c_tf\": 1234.5, \"k_lf\": 850000.0"),
+    )
+    .unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let o = run_into(&with_file, &a, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert_eq!(run_into(&inline, &b, &[]).status.code(), Some(0));
+    let (rows_a, _) = summary(&a);
+    let (rows_b, _) = summary(&b);
+    assert_eq!(rows_a, rows_b);
+    // The stored study holds the file's values and names the file.
+    let manifest = fs::read_to_string(a.join("manifest.json")).unwrap();
+    assert!(
+        manifest.contains("trucks/mine.toml") && manifest.contains("1234.5"),
+        "{manifest}"
+    );
+    // Editing the file makes it another study.
+    fs::write(&mine, edited.replace("c_tf = 1234.5", "c_tf = 1300.0")).unwrap();
+    let o = run_into(&with_file, &a, &["--resume"]);
+    assert_ne!(o.status.code(), Some(0));
+    let o = ridesweep(&[
+        "vehicle",
+        "show",
+        tmp.path().join("none.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+}

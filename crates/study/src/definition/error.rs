@@ -129,6 +129,16 @@ pub enum StudyError {
         /// Number of runs of the study.
         run_count: u64,
     },
+    /// The vehicle file named by `vehicle.file` cannot be read.
+    #[error("{}: vehicle.file: cannot read the vehicle file {}: {source}; give a path relative to the study file", .file.display(), .vehicle.display())]
+    VehicleRead {
+        /// The study file.
+        file: PathBuf,
+        /// The vehicle file, as resolved against the study file's directory.
+        vehicle: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
     /// A `--set PATH=VALUE` option cannot be applied to the study document.
     #[error("{}: --set {option}: {message}", .file.display())]
     BadOverride {
@@ -177,6 +187,19 @@ fn key_prefix(key: &str) -> String {
 /// What is wrong with a value that has the right type.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum Problem {
+    /// A vehicle without a preset lacks parameters.
+    #[error(
+        "no `preset` and no value for {missing}: give a preset (one of {presets}) or every parameter"
+    )]
+    IncompleteVehicle {
+        /// The missing symbols, comma separated.
+        missing: String,
+        /// The presets that exist, comma separated.
+        presets: String,
+    },
+    /// A vehicle file names another vehicle file.
+    #[error("a vehicle file cannot name another one: put its keys here")]
+    NestedVehicleFile,
     /// Two keys that say the same thing are both given.
     #[error("both `{first}` and `{second}` are given: keep only one of them")]
     BothGiven {

@@ -75,12 +75,19 @@ pub struct StudyFile {
 
 macro_rules! vehicle_file {
     ($($name:ident: $doc:literal,)*) => {
-        /// `vehicle`: a preset plus overrides of any parameter by its MODEL.md symbol, SI units.
+        /// `vehicle`: a preset or a vehicle file, plus overrides of any parameter by its
+        /// MODEL.md symbol, SI units. Without a preset, every parameter must be given.
         #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
         #[serde(deny_unknown_fields)]
         pub struct VehicleFile {
             /// Name of the preset the overrides apply to (`gaz66`).
-            pub preset: String,
+            #[serde(default)]
+            pub preset: Option<String>,
+            /// A vehicle file (JSON or TOML, by extension) holding this object's keys, path
+            /// relative to the study file; the keys given here apply on top of it. Its content
+            /// replaces this key's place in the stored study document (and so its hash).
+            #[serde(default)]
+            pub file: Option<String>,
             $(
                 #[doc = $doc]
                 #[serde(default)]
@@ -91,6 +98,9 @@ macro_rules! vehicle_file {
         impl VehicleFile {
             /// Symbols of all parameters that can be overridden, in MODEL.md order.
             pub const PARAMETERS: &'static [&'static str] = &[$(stringify!($name)),*];
+
+            /// What each parameter is, with its unit, aligned with [`Self::PARAMETERS`].
+            pub const DESCRIPTIONS: &'static [&'static str] = &[$($doc),*];
 
             /// The overrides that are given, as `(symbol, value)` in MODEL.md order.
             pub fn overrides(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {

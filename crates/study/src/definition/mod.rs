@@ -22,3 +22,4 @@ pub mod sobol;
 pub mod source;
 pub mod spec;
 pub mod values;
+pub mod vehicle;

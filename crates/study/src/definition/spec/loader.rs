@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use ridesweep_core::solver::ContactModel;
-use ridesweep_core::{Interpolation, IsoClass, PotholeShape, Vehicle};
+use ridesweep_core::{Interpolation, IsoClass, PotholeShape};
 
 use crate::definition::error::{Problem, StudyError};
 use crate::definition::file::{
@@ -29,17 +29,7 @@ pub(super) fn base_params(
         problem,
     };
 
-    let mut vehicle =
-        Vehicle::preset(&study.vehicle.preset).ok_or_else(|| StudyError::UnknownPreset {
-            file: file.to_owned(),
-            preset: study.vehicle.preset.clone(),
-            valid: Vehicle::PRESETS.join(", "),
-        })?;
-    for (name, value) in study.vehicle.overrides() {
-        vehicle
-            .set(name, value)
-            .expect("the file type lists the core's parameters");
-    }
+    let vehicle = crate::definition::vehicle::build(&study.vehicle, file, "vehicle")?;
 
     let speed = match (study.speed_kmh, study.speed_m_s) {
         (Some(v), None) => Speed::Kmh(v),

@@ -341,10 +341,17 @@ impl Study {
     pub fn from_text(text: &str, path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
         let text = source::without_bom(text);
         let format = source::Format::of(path);
-        if format == source::Format::Json && overrides.is_empty() {
+        let mut tree = match source::parse(text, format, path) {
+            Ok(tree) => tree,
+            // JSON reports its syntax errors as it always did.
+            Err(_) if format == source::Format::Json => return Study::from_json_str(text, path),
+            Err(e) => return Err(e),
+        };
+        let vehicle_file = tree.get("vehicle").and_then(|v| v.get("file")).is_some();
+        if format == source::Format::Json && overrides.is_empty() && !vehicle_file {
+            // A plain JSON study is read from its own text, exactly as before.
             return Study::from_json_str(text, path);
         }
-        let mut tree = source::parse(text, format, path)?;
         for o in overrides {
             o.apply(&mut tree)
                 .map_err(|message| StudyError::BadOverride {
@@ -353,6 +360,7 @@ impl Study {
                     message,
                 })?;
         }
+        crate::definition::vehicle::resolve_file(&mut tree, path)?;
         let mut study = Study::from_json_str(&tree.to_json(), path).map_err(|mut e| {
             // A position in the JSON made from the tree would mislead: the key path says where.
             if let StudyError::Shape { message, .. } = &mut e {

@@ -314,7 +314,7 @@ fn shape_errors_name_the_key_path() {
         )
     ));
     assert!(
-        m.contains("vehicle.k_tx: unknown field `k_tx`, expected one of `preset`, `m_b`"),
+        m.contains("vehicle.k_tx: unknown field `k_tx`, expected one of `preset`, `file`, `m_b`"),
         "{m}"
     );
     let m = err(&format!("{{{}}}", BASE.replace("sine", "square")));

@@ -115,6 +115,11 @@ enum Command {
     Plot(commands::plot::PlotArgs),
     /// Writes the summary of a result directory as a long (tidy) per-wheel Parquet table
     Export(commands::export::ExportArgs),
+    /// Shows vehicles: `vehicle show [FILE|PRESET]` prints the parameters with units
+    Vehicle {
+        #[command(subcommand)]
+        command: commands::vehicle::VehicleCommand,
+    },
     /// Writes the HTML report of a result directory, DIR/report/index.html
     #[command(after_long_help = REPORT_HELP)]
     Report {
@@ -346,6 +351,7 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => commands::simulate::simulate(args),
         Command::Plot(args) => commands::plot::plot(args),
+        Command::Vehicle { command } => commands::vehicle::run(command),
         Command::Export(args) => commands::export::export(args),
         Command::Report { dir } => commands::plot::report(&dir),
     }

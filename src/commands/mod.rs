@@ -8,6 +8,7 @@ pub mod export;
 pub mod plot;
 pub mod run;
 pub mod simulate;
+pub mod vehicle;
 
 use ridesweep_study::Study;
 use ridesweep_study::timeseries::TimeSeriesOutputs;

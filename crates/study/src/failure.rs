@@ -99,7 +99,7 @@ impl Error {
 /// A study file that cannot be read is an I/O error; anything else wrong with it is usage.
 fn study_class(e: &StudyError) -> ExitClass {
     match e {
-        StudyError::Read { .. } => ExitClass::Io,
+        StudyError::Read { .. } | StudyError::VehicleRead { .. } => ExitClass::Io,
         _ => ExitClass::Usage,
     }
 }

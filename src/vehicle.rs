@@ -1,6 +1,6 @@
 //! `ridesweep vehicle show [FILE|PRESET]`: the parameters of a vehicle with their units.
 
-use anyhow::Result;
+use crate::Result;
 use clap::Subcommand;
 use ridesweep_study::definition::vehicle;
 

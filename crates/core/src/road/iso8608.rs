@@ -79,7 +79,7 @@
 //! profile is summed directly (correct, slow); the end of the table is declared as a kink so
 //! that the switch happens at a solver stop.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
 use crate::error::ParamError;
@@ -180,6 +180,19 @@ impl Coherence {
                 let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
                 matern(xi, 0.5 * exponent)
             }
+        }
+    }
+
+    /// `γ` as a function of the spatial frequency for waviness `w`, with what does not
+    /// depend on the frequency (`ln Γ(w / 2)`, some 800 exponentials) computed once: the
+    /// same bits as [`Coherence::gamma`], for a road's thousand harmonics.
+    fn gamma_fn(&self, exponent: f64) -> impl Fn(f64) -> f64 + use<> {
+        let nu = 0.5 * exponent;
+        let lg = ln_gamma(nu);
+        let Coherence::Isotropic { track_width_m } = *self;
+        move |n_cycles_per_m| {
+            let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
+            matern_lg(xi, nu, lg)
         }
     }
 }
@@ -326,6 +339,10 @@ impl Iso8608 {
         let mut left = Vec::with_capacity(n);
         let mut right = Vec::with_capacity(n);
         let tau = std::f64::consts::TAU;
+        let gamma_of = match self.tracks {
+            TrackCorrelation::Correlated(c) => Some(c.gamma_fn(self.exponent)),
+            _ => None,
+        };
         for k in 0..n {
             let (e0, e1) = (edge(k), edge(k + 1));
             let u = g.next_f64();
@@ -341,7 +358,7 @@ impl Iso8608 {
             let gamma = match self.tracks {
                 TrackCorrelation::Identical => continue,
                 TrackCorrelation::Independent => 0.0,
-                TrackCorrelation::Correlated(c) => c.gamma(f, self.exponent),
+                TrackCorrelation::Correlated(_) => gamma_of.as_ref().expect("correlated")(f),
             };
             // γ sin(θ + φ) + s sin(θ + ψ) = R sin(θ + χ).
             let s = (1.0 - gamma * gamma).max(0.0).sqrt();
@@ -374,6 +391,11 @@ impl Iso8608 {
 
 /// `2^(1-ν) / Γ(ν) ξ^ν K_ν(ξ)`: 1 at `ξ = 0`, decreasing to 0.
 fn matern(xi: f64, nu: f64) -> f64 {
+    matern_lg(xi, nu, ln_gamma(nu))
+}
+
+/// [`matern`] with `lg = ln Γ(ν)` given.
+fn matern_lg(xi: f64, nu: f64, lg: f64) -> f64 {
     if xi <= 0.0 {
         return 1.0;
     }
@@ -381,8 +403,8 @@ fn matern(xi: f64, nu: f64) -> f64 {
         return 0.0;
     }
     // ln of 2^(1-ν) ξ^ν K_ν(ξ) / Γ(ν), with K_ν(ξ) = e^-ξ ∫ exp(-ξ (cosh t - 1)) cosh(ν t) dt.
-    let ln = (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln()
-        - ln_gamma(nu);
+    let ln =
+        (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln() - lg;
     ln.exp().clamp(0.0, 1.0)
 }
 
@@ -517,7 +539,7 @@ impl Terms {
 /// A sum of harmonics from a start distance, tabulated for fast evaluation (see the module
 /// documentation): `z(x) = Σ A_k [sin(2π n_k (x - x0) + φ_k) - sin φ_k]` for `x >= x0`, 0
 /// before.
-#[derive(Clone, PartialEq)]
+#[derive(Clone)]
 pub struct HarmonicProfile {
     harmonics: Vec<Harmonic>,
     terms: Terms,
@@ -527,8 +549,12 @@ pub struct HarmonicProfile {
     /// Grid step `h` [m] and its inverse.
     grid_m: f64,
     inv_grid: f64,
-    /// `(z, z' h, z'' h²)` at the nodes `x0 + j h`, `z` with the offset subtracted.
-    table: Vec<[f64; 3]>,
+    /// Number of table nodes.
+    nodes: usize,
+    /// `(z, z' h, z'' h²)` at the nodes `x0 + j h`, `z` with the offset subtracted; built on
+    /// the first evaluation (an enveloped track reads only the harmonics of its point-contact
+    /// track, so that table is never built).
+    table: OnceLock<Vec<[f64; 3]>>,
     min_wavelength_m: f64,
 }
 
@@ -599,7 +625,6 @@ impl HarmonicProfile {
         } else {
             0
         };
-        let table = tabulate(&terms, grid_m, nodes, offset_m);
         Self {
             harmonics: harmonics.to_vec(),
             terms,
@@ -607,7 +632,8 @@ impl HarmonicProfile {
             offset_m,
             grid_m,
             inv_grid: 1.0 / grid_m,
-            table,
+            nodes,
+            table: OnceLock::new(),
             min_wavelength_m,
         }
     }
@@ -617,6 +643,33 @@ impl HarmonicProfile {
         &self.harmonics
     }
 
+    /// The table, built on first use.
+    fn table(&self) -> &[[f64; 3]] {
+        self.table
+            .get_or_init(|| tabulate(&self.terms, self.grid_m, self.nodes, self.offset_m))
+    }
+
+    /// `∫_{x0}^{x} z dx` [m²] of the table's interpolant (what [`Profile::eval`] returns),
+    /// integrated exactly cell by cell from the start, for `x_m` from `x0` to the end of the
+    /// table; `None` elsewhere. Costs a dozen operations per cell between `x0` and `x_m`: for
+    /// the first metre of a profile (the tyre envelope's start), where summing the harmonics
+    /// ([`Profile::integral_m2`]) would cost thousands of sines per call.
+    pub(crate) fn table_integral_m2(&self, x_m: f64) -> Option<f64> {
+        let u = (x_m - self.start_m) * self.inv_grid;
+        let last = self.nodes.saturating_sub(1);
+        if !(u >= 0.0 && u <= last as f64 && last > 0) {
+            return None;
+        }
+        let table = self.table();
+        let i = (u as usize).min(last - 1);
+        let mut sum = 0.0;
+        for k in 0..i {
+            sum += cell_integral(&cell(table, k), 1.0);
+        }
+        sum += cell_integral(&cell(table, i), u - i as f64);
+        Some(sum * self.grid_m)
+    }
+
     /// Step of the table [m].
     pub fn grid_m(&self) -> f64 {
         self.grid_m
@@ -624,7 +677,7 @@ impl HarmonicProfile {
 
     /// End of the table [m]: past it the profile is summed directly.
     pub fn table_end_m(&self) -> f64 {
-        self.start_m + self.table.len().saturating_sub(1) as f64 * self.grid_m
+        self.start_m + self.nodes.saturating_sub(1) as f64 * self.grid_m
     }
 
     /// `Σ A_k sin φ_k` [m]: the constant subtracted from the sum of the harmonics.
@@ -644,6 +697,17 @@ impl HarmonicProfile {
     }
 }
 
+/// Equal when the definition is: the table is a function of it, built or not.
+impl PartialEq for HarmonicProfile {
+    fn eq(&self, other: &Self) -> bool {
+        self.harmonics == other.harmonics
+            && self.start_m.to_bits() == other.start_m.to_bits()
+            && self.offset_m.to_bits() == other.offset_m.to_bits()
+            && self.grid_m.to_bits() == other.grid_m.to_bits()
+            && self.nodes == other.nodes
+    }
+}
+
 impl std::fmt::Debug for HarmonicProfile {
     // The table runs to megabytes: show its size, not its content.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -652,7 +716,7 @@ impl std::fmt::Debug for HarmonicProfile {
             .field("start_m", &self.start_m)
             .field("offset_m", &self.offset_m)
             .field("grid_m", &self.grid_m)
-            .field("table_nodes", &self.table.len())
+            .field("table_nodes", &self.nodes)
             .field("min_wavelength_m", &self.min_wavelength_m)
             .finish()
     }
@@ -660,6 +724,8 @@ impl std::fmt::Debug for HarmonicProfile {
 
 /// Harmonics summed together in the table, in independent lanes.
 const LANES: usize = 8;
+/// Half of [`LANES`]: one AVX2 register.
+const HALF: usize = LANES / 2;
 
 /// The table `(z - offset, z' h, z'' h²)` at `nodes` nodes `j h`, and the raw height sum at
 /// node 0 (the offset, when `offset_m` is `None`).
@@ -708,14 +774,30 @@ fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64
             for l in 0..LANES {
                 (s[l], c[l]) = sin_cos(terms.kappa[g + l] * u0 + terms.phase[g + l]);
             }
-            for node in acc.iter_mut() {
-                for l in 0..LANES {
-                    node[0][l] += a[l] * s[l];
-                    node[1][l] += ak[l] * c[l];
-                    node[2][l] += akk[l] * s[l];
-                    let (s0, c0) = (s[l], c[l]);
-                    s[l] = s0 * cd[l] + c0 * sd[l];
-                    c[l] = c0 * cd[l] - s0 * sd[l];
+            // Lanes are independent: half a group at a time keeps its rotation state and
+            // coefficients in registers (all eight spill), with every lane's operations in
+            // the same order, so the same bits.
+            for half in [0, HALF] {
+                let lanes = half..half + HALF;
+                let sub =
+                    |v: &[f64; LANES]| -> [f64; HALF] { std::array::from_fn(|l| v[half + l]) };
+                let (a, ak, akk, sd, cd) = (sub(&a), sub(&ak), sub(&akk), sub(&sd), sub(&cd));
+                let (mut s, mut c) = (sub(&s), sub(&c));
+                for node in acc.iter_mut() {
+                    let [z, dz, ddz] = node;
+                    let (z, dz, ddz) = (
+                        &mut z[lanes.clone()],
+                        &mut dz[lanes.clone()],
+                        &mut ddz[lanes.clone()],
+                    );
+                    for l in 0..HALF {
+                        z[l] += a[l] * s[l];
+                        dz[l] += ak[l] * c[l];
+                        ddz[l] += akk[l] * s[l];
+                        let (s0, c0) = (s[l], c[l]);
+                        s[l] = s0 * cd[l] + c0 * sd[l];
+                        c[l] = c0 * cd[l] - s0 * sd[l];
+                    }
                 }
             }
         }
@@ -725,6 +807,28 @@ fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64
         }
     }
     table
+}
+
+/// The quintic Hermite of table cell `i` in Taylor form on `[0, 1]`, `[p0, m0, c2, c3, c4, c5]`:
+/// values, slopes and curvatures match the nodes at both ends.
+#[inline(always)]
+fn cell(table: &[[f64; 3]], i: usize) -> [f64; 6] {
+    let [p0, m0, a0] = table[i];
+    let [p1, m1, a1] = table[i + 1];
+    let d = p1 - p0;
+    let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
+    let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
+    let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
+    let c2 = 0.5 * a0;
+    [p0, m0, c2, c3, c4, c5]
+}
+
+/// `∫_0^t` of the cell polynomial `c` (Taylor form on `[0, 1]`).
+#[inline(always)]
+fn cell_integral(c: &[f64; 6], t: f64) -> f64 {
+    t * (c[0]
+        + t * (c[1] / 2.0
+            + t * (c[2] / 3.0 + t * (c[3] / 4.0 + t * (c[4] / 5.0 + t * c[5] / 6.0)))))
 }
 
 /// The sum of the lanes in a fixed pairwise order.
@@ -739,7 +843,7 @@ impl Profile for HarmonicProfile {
             return (0.0, 0.0);
         }
         let u = (x_m - self.start_m) * self.inv_grid;
-        let last = self.table.len().saturating_sub(1);
+        let last = self.nodes.saturating_sub(1);
         let in_table = u < last as f64 || (u == last as f64 && side == Side::Before && last > 0);
         if !in_table {
             let (z, dz, _) = self.exact(x_m);
@@ -747,15 +851,7 @@ impl Profile for HarmonicProfile {
         }
         let i = (u as usize).min(last - 1);
         let t = u - i as f64;
-        let [p0, m0, a0] = self.table[i];
-        let [p1, m1, a1] = self.table[i + 1];
-        // Quintic Hermite in Taylor form on [0, 1]: values, slopes and curvatures match at
-        // both ends.
-        let d = p1 - p0;
-        let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
-        let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
-        let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
-        let c2 = 0.5 * a0;
+        let [p0, m0, c2, c3, c4, c5] = cell(self.table(), i);
         let z = p0 + t * (m0 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
         let dz = m0 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)));
         (z, dz * self.inv_grid)
@@ -763,7 +859,7 @@ impl Profile for HarmonicProfile {
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
         push_in(out, self.start_m, from_m, to_m);
-        if self.table.len() > 1 {
+        if self.nodes > 1 {
             push_in(out, self.table_end_m(), from_m, to_m);
         }
     }
@@ -1034,8 +1130,8 @@ mod tests {
             return;
         }
         let (p, _) = Iso8608::class(IsoClass::C).tracks(5, 30.0).unwrap();
-        let portable = tabulate_impl(&p.terms, p.grid_m, p.table.len(), p.offset_m);
-        assert_eq!(portable, p.table);
+        let portable = tabulate_impl(&p.terms, p.grid_m, p.nodes, p.offset_m);
+        assert_eq!(portable, p.table());
     }
 
     #[test]
@@ -1076,6 +1172,30 @@ mod tests {
 
     /// Accuracy of the table against the exact sum, in units of the profile's RMS height
     /// and slope; printed for the record.
+    /// The integral of the table's interpolant (the tyre envelope's start) against the
+    /// harmonics' exact antiderivative, over the first metre; `None` outside the table.
+    #[test]
+    fn table_integral_matches_the_exact_antiderivative() {
+        let road = Iso8608 {
+            start_m: 2.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (p, _) = road.tracks(3, 1.2).unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..=997 {
+            let x = 2.0 + i as f64 * 0.001_003;
+            let a = p.table_integral_m2(x).unwrap();
+            let b = p.integral_m2(x).unwrap();
+            worst = worst.max((a - b).abs());
+        }
+        // The height is some 1e-2 m here: its integral over a metre within 1e-9 m².
+        assert!(worst < 1e-9, "{worst:e}");
+        assert!(worst > 0.0, "the table is an interpolant, not the sum");
+        assert_eq!(p.table_integral_m2(1.9), None);
+        assert_eq!(p.table_integral_m2(p.table_end_m() + 0.01), None);
+        assert_eq!(p.table_integral_m2(2.0), Some(0.0));
+    }
+
     #[test]
     fn table_matches_the_exact_sum() {
         let road = Iso8608::class(IsoClass::C);

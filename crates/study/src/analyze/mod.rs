@@ -1,6 +1,7 @@
 //! Analysis of a finished sweep: the sensitivity estimators of [`sensitivity`], reading the
 //! summary through `dataset` (kept apart from `view`: it writes its own tables).
 
+mod analysis;
 mod estimators;
 pub mod sensitivity;
 mod summary_scan;

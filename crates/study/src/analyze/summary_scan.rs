@@ -12,7 +12,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use crate::dataset::manifest::{Manifest, list_manifests};
 use crate::dataset::output::list_summary;
 
-use crate::analyze::sensitivity::{AnalyzeError, DesignInfo};
+use crate::analyze::analysis::{AnalyzeError, DesignInfo};
 
 /// The manifest of a result directory (the first one, for sharded results).
 pub(crate) fn manifest_of(dir: &Path) -> Result<Manifest, AnalyzeError> {

@@ -8,7 +8,7 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt6
 use arrow_schema::{Field, Schema};
 use parquet::arrow::ArrowWriter;
 
-use crate::analyze::sensitivity::{Analysis, AnalyzeError};
+use crate::analyze::analysis::{Analysis, AnalyzeError};
 
 /// Writes one table of string and number columns.
 pub(crate) fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), AnalyzeError> {

@@ -10,7 +10,7 @@ use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
 use crate::dataset::output::{Outcome, Row};
 use crate::{RunSpec, Study};
 
-use crate::execute::runner::Faults;
+use crate::execute::options::Faults;
 
 /// Solvers of one worker thread, by vehicle; a handful, since most studies vary few vehicles.
 #[derive(Default)]

@@ -10,7 +10,7 @@ use crate::dataset::output::{
     DEFAULT_ROWS_PER_PART, FoundPart, OutputError, list_summary, read_part,
 };
 
-use crate::execute::runner::{RunOptions, RunnerError};
+use crate::execute::options::{RunOptions, RunnerError};
 
 /// Checks that a part of this study on disk has the layout the runner would write.
 pub(crate) fn check_fits(p: &FoundPart, runs: u64, rows_per_part: u64) -> Result<(), RunnerError> {

@@ -7,5 +7,6 @@ mod calibration;
 pub mod critical;
 mod executor;
 mod existing;
+mod options;
 pub mod progress;
 pub mod runner;

@@ -27,21 +27,19 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use rayon::prelude::*;
-use thiserror::Error;
 
+use crate::Study;
 use crate::dataset::manifest::{
     Manifest, StudyEntry, Timings, missing_runs, part_count, part_range, share_runs,
 };
 use crate::dataset::output::{OutputError, PartFooter, Row, StudyStamp, SummaryWriter};
 use crate::definition::shard::Shard;
-use crate::execute::progress::{Progress, ProgressMode};
-use crate::{Study, StudyError};
+use crate::execute::progress::Progress;
 
 pub use crate::execute::calibration::{
     AxisStats, CALIBRATION_BUDGET_S, Calibration, axis_stats, calibrate, calibrate_within,
@@ -50,150 +48,7 @@ pub use crate::execute::executor::Executor;
 pub use crate::execute::existing::GENERATED_DIRS;
 use crate::execute::existing::{Existing, check_fits};
 
-/// Why a sweep could not be run.
-#[derive(Debug, Error)]
-pub enum RunnerError {
-    /// The study is not usable.
-    #[error(transparent)]
-    Study(#[from] StudyError),
-    /// Writing or reading the output failed.
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    /// The directory already holds results of this study.
-    #[error(
-        "{}: already holds results of this study ({found}); pass --resume to finish them, or --force to delete them and start over",
-        dir.display()
-    )]
-    AlreadyThere {
-        /// The output directory.
-        dir: PathBuf,
-        /// What was found, e.g. `3 parts and manifest.json`.
-        found: String,
-    },
-    /// The directory holds results of another study (or of another version of this one).
-    #[error(
-        "{}: holds results of {other} ({changes}); choose another --out, or pass --force to delete them and start over",
-        dir.display()
-    )]
-    OtherStudy {
-        /// The output directory.
-        dir: PathBuf,
-        /// `study `x`` or `an earlier version of this study`.
-        other: String,
-        /// What differs between the documents.
-        changes: String,
-    },
-    /// `--resume` with a study that differs from the one the results were written for.
-    #[error(
-        "{}: cannot resume: the study changed since these results were written ({changes}); restore the study file, or pass --force instead of --resume to start over",
-        dir.display()
-    )]
-    StudyChanged {
-        /// The output directory.
-        dir: PathBuf,
-        /// What differs between the documents.
-        changes: String,
-    },
-    /// The existing results use another part size.
-    #[error(
-        "{}: the results there were written with --rows-per-part {existing}, not {requested}; leave --rows-per-part out to continue with {existing}",
-        dir.display()
-    )]
-    RowsPerPart {
-        /// The output directory.
-        dir: PathBuf,
-        /// Part size found.
-        existing: u64,
-        /// Part size asked for.
-        requested: u64,
-    },
-    /// A part on disk does not fit the study (a different part size or run count).
-    #[error("{}: this part does not fit the study ({reason}); move it away, or pass --force to start over", path.display())]
-    ForeignPart {
-        /// The part file.
-        path: PathBuf,
-        /// What does not fit.
-        reason: String,
-    },
-    /// `--rows-per-part 0` or `--threads 0`.
-    #[error("{what} must be at least 1")]
-    Zero {
-        /// The option.
-        what: &'static str,
-    },
-    /// Another process writes this shard, or its lock file cannot be used.
-    #[error(transparent)]
-    Lock(#[from] crate::dataset::lock::LockError),
-    /// The worker threads could not be started.
-    #[error("could not start the worker threads: {0}")]
-    ThreadPool(#[from] rayon::ThreadPoolBuildError),
-}
-
-/// Failures to inject into chosen runs, for testing failure isolation end to end.
-#[doc(hidden)]
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Faults {
-    /// Runs whose solver "fails".
-    pub fail: Vec<u64>,
-    /// Runs that panic.
-    pub panic: Vec<u64>,
-    /// Sleep this long in every run [ms] (to make a sweep slow enough to interrupt).
-    pub delay_ms: u64,
-}
-
-impl Faults {
-    /// Parses `fail:3,panic:5,delay_ms:2`.
-    pub fn parse(s: &str) -> Option<Self> {
-        let mut f = Self::default();
-        for item in s.split(',').filter(|i| !i.is_empty()) {
-            let (kind, id) = item.split_once(':')?;
-            let id = id.parse().ok()?;
-            match kind {
-                "fail" => f.fail.push(id),
-                "panic" => f.panic.push(id),
-                "delay_ms" => f.delay_ms = id,
-                _ => return None,
-            }
-        }
-        Some(f)
-    }
-}
-
-/// How to run a study.
-#[derive(Debug, Clone)]
-pub struct RunOptions {
-    /// Output directory.
-    pub out_dir: PathBuf,
-    /// Worker threads; `None` for all cores.
-    pub threads: Option<usize>,
-    /// Finish the results already in `out_dir`.
-    pub resume: bool,
-    /// Delete conflicting results in `out_dir` first.
-    pub force: bool,
-    /// Which share of the parts to run.
-    pub shard: Shard,
-    /// Runs per part; `None` for the existing part size, else [`DEFAULT_ROWS_PER_PART`].
-    pub rows_per_part: Option<u64>,
-    /// How to show progress.
-    pub progress: ProgressMode,
-    /// Injected failures (testing only).
-    #[doc(hidden)]
-    pub faults: Faults,
-    /// Set to a signal number (non-zero) to stop: the runs under way finish, the finished runs
-    /// of the part being computed are committed as a piece, the manifest is written and
-    /// [`RunReport::interrupted`] says so.
-    pub stop: Option<Arc<AtomicUsize>>,
-    /// Commit the finished runs of the part under way as a piece when this much time has
-    /// passed since the last commit (default [`DEFAULT_COMMIT_EVERY`]), so that a kill loses
-    /// at most about this much computing.
-    pub commit_every: Duration,
-    /// After the share is complete, audit this many of its runs at a tight solver setting
-    /// (see [`crate::audit`]); `None` keeps the audit parts on disk as they are.
-    pub audit: Option<u64>,
-}
-
-/// Default of [`RunOptions::commit_every`]: 60 s.
-pub const DEFAULT_COMMIT_EVERY: Duration = Duration::from_secs(60);
+pub use crate::execute::options::{DEFAULT_COMMIT_EVERY, Faults, RunOptions, RunnerError};
 
 /// What a session did.
 #[derive(Debug, Clone)]
@@ -563,6 +418,7 @@ pub(crate) fn stamp(study: &Study) -> StudyStamp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::execute::progress::ProgressMode;
     use std::path::Path;
 
     #[test]

@@ -98,7 +98,7 @@ pub fn analyze(
 /// The table that `analyze` prints for a centered parameter study.
 fn centered_lines(
     lines: &mut Vec<String>,
-    rows: &[ridesweep_study::centered::CenteredRow],
+    rows: &[ridesweep_study::sensitivity::CenteredRow],
     steps: u64,
     dir: &std::path::Path,
 ) {

@@ -249,7 +249,7 @@ pub enum Analysis {
     /// A centered parameter study.
     Centered {
         /// Slopes per output and parameter.
-        rows: Vec<crate::centered::CenteredRow>,
+        rows: Vec<crate::analyze::centered_slopes::CenteredRow>,
         /// Steps on each side of the centre.
         steps: u64,
     },

@@ -2,6 +2,7 @@
 //! summary through `dataset` (kept apart from `view`: it writes its own tables).
 
 mod analysis;
+mod centered_slopes;
 mod estimators;
 pub mod sensitivity;
 mod summary_scan;

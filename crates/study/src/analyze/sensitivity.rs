@@ -49,10 +49,10 @@ pub use crate::analyze::estimators::{
 pub(crate) use crate::analyze::summary_scan::scan;
 use crate::analyze::summary_scan::{manifest_of, numeric_columns};
 use crate::analyze::tables::write_tables;
-pub(crate) use crate::analyze::tables::{numbers, strings, write_table};
 use crate::definition::spec::Study;
 
 pub use crate::analyze::analysis::*;
+pub use crate::analyze::centered_slopes::CenteredRow;
 
 /// The sensitivity designs of a study, in block order.
 pub fn designs(study: &Study) -> Vec<DesignInfo> {
@@ -161,7 +161,7 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
         Structured::Sobol(s) => sobol(dir, &design, s, &outputs, options, z)?,
         Structured::Morris(m) => morris(dir, &design, m, &outputs, options, z)?,
         Structured::Centered(c) => Analysis::Centered {
-            rows: crate::centered::analyze(dir, &design, c, &outputs)?,
+            rows: crate::analyze::centered_slopes::analyze(dir, &design, c, &outputs)?,
             steps: c.steps(),
         },
         Structured::Random => unreachable!("designs() keeps sobol, morris and centered"),

@@ -95,7 +95,7 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
             )
         }
         Analysis::Centered { rows, steps } => {
-            crate::centered::write(&out.join("centered.parquet"), rows, *steps)
+            crate::analyze::centered_slopes::write(&out.join("centered.parquet"), rows, *steps)
         }
         Analysis::Morris { rows, .. } => write_table(
             &out.join("morris.parquet"),

@@ -1,5 +1,6 @@
 //! Centered parameter studies (Dakota's `centered_parameter_study`): one parameter at a time
-//! around a centre, and the local slopes that `ridesweep analyze` reports.
+//! around a centre, and the local slopes that `ridesweep analyze` reports (computed here from
+//! the outputs; reading the summary and writing `centered.parquet` is `analyze`'s).
 //!
 //! # The block and its runs
 //!
@@ -26,16 +27,11 @@
 //! slope · c_j` (the change of `y` per unit relative change of `x_j`) and `elasticity =
 //! slope · c_j / y_0` (null when `y_0 = 0`), the percent change of `y` per percent of `x_j`.
 
-use std::path::Path;
-use std::sync::Arc;
-
-use arrow_array::{ArrayRef, Float64Array, UInt64Array};
 use schemars::JsonSchema;
 use serde::Deserialize;
 
-use crate::error::Problem;
-use crate::file::AxisMap;
-use crate::sensitivity::{AnalyzeError, DesignInfo, numbers, scan, strings, write_table};
+use crate::definition::error::Problem;
+use crate::definition::file::AxisMap;
 
 /// Most steps on each side of the centre.
 pub const MAX_STEPS: u64 = 1000;
@@ -208,80 +204,6 @@ pub struct Slopes {
     pub elasticity: Option<f64>,
     /// The output at the centre.
     pub y_center: f64,
-}
-
-/// One row of `centered.parquet`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CenteredRow {
-    /// Output column.
-    pub output: String,
-    /// Parameter (axis path).
-    pub parameter: String,
-    /// Its centre value.
-    pub center: f64,
-    /// Its step `h`.
-    pub step: f64,
-    /// The slopes.
-    pub slopes: Slopes,
-}
-
-/// Analyses a centered design: reads the outputs of its runs and gives the slopes per output
-/// and parameter (outputs in the order given, parameters in file order).
-pub(crate) fn analyze(
-    dir: &Path,
-    design: &DesignInfo,
-    c: &Centered,
-    outputs: &[String],
-) -> Result<Vec<CenteredRow>, AnalyzeError> {
-    let runs = c.len() as usize;
-    let mut y = vec![vec![0.0; runs]; outputs.len()];
-    scan(dir, design, outputs, |local, values| {
-        for (k, v) in values.iter().enumerate() {
-            y[k][local as usize] = *v;
-        }
-    })?;
-    let mut rows = Vec::new();
-    for (k, output) in outputs.iter().enumerate() {
-        for (j, s) in c.slopes(&y[k]).into_iter().enumerate() {
-            rows.push(CenteredRow {
-                output: output.clone(),
-                parameter: design.parameters[j].clone(),
-                center: c.center(j),
-                step: c.step(j),
-                slopes: s,
-            });
-        }
-    }
-    Ok(rows)
-}
-
-/// Writes `centered.parquet`.
-pub(crate) fn write(path: &Path, rows: &[CenteredRow], steps: u64) -> Result<(), AnalyzeError> {
-    let elasticity: ArrayRef = Arc::new(Float64Array::from_iter(
-        rows.iter().map(|r| r.slopes.elasticity),
-    ));
-    write_table(
-        path,
-        vec![
-            ("output", strings(rows, |r| &r.output)),
-            ("parameter", strings(rows, |r| &r.parameter)),
-            ("center", numbers(rows, |r| r.center)),
-            ("step", numbers(rows, |r| r.step)),
-            (
-                "steps",
-                Arc::new(UInt64Array::from_iter_values(rows.iter().map(|_| steps))),
-            ),
-            ("y_center", numbers(rows, |r| r.slopes.y_center)),
-            ("slope", numbers(rows, |r| r.slopes.slope)),
-            ("slope_minus", numbers(rows, |r| r.slopes.slope_minus)),
-            ("slope_plus", numbers(rows, |r| r.slopes.slope_plus)),
-            (
-                "slope_per_unit_fraction",
-                numbers(rows, |r| r.slopes.slope_per_unit_fraction),
-            ),
-            ("elasticity", elasticity),
-        ],
-    )
 }
 
 #[cfg(test)]

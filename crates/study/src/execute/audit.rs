@@ -398,32 +398,6 @@ pub fn run_audit(
     Ok(entry)
 }
 
-/// The report's lines on the audits of the manifests of `dir` (none without an audit).
-pub(crate) fn report_lines(html: &mut String, dir: &Path) -> Result<(), OutputError> {
-    use std::fmt::Write as _;
-    let (paths, _) = crate::manifest::list_manifests(dir)?;
-    for path in paths {
-        let Ok(m) = Manifest::load(&path) else {
-            continue;
-        };
-        let Some(a) = m.audit else { continue };
-        let shard = match m.shard {
-            Some(s) => format!(" of shard {}/{}", s.index, s.count),
-            None => String::new(),
-        };
-        let worst = match (a.worst_t_lc_error_s, a.worst_run_id) {
-            (Some(e), Some(id)) => format!("worst T_LC difference {e:.3e} s (run {id})"),
-            _ => "no run succeeded at both settings".to_owned(),
-        };
-        let _ = writeln!(
-            html,
-            "<p id=\"audit\">Solver audit{shard}: {} runs re-run at a tight setting (step min(0.5 ms, step/2), 8 nodes, 4x points per wavelength) in <code>audit/</code>: {worst}.</p>",
-            a.runs
-        );
-    }
-    Ok(())
-}
-
 /// `T_LC` of the four wheels [s] and the contact events of a run.
 type Wheels = ([f64; 4], u64);
 

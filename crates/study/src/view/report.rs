@@ -217,7 +217,7 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
             "<p class=\"warn\">{missing} runs are not computed yet: finish them with <code>ridesweep run STUDY --out DIR --resume</code>. The plots show the runs that are done.</p>"
         );
     }
-    crate::audit::report_lines(html, &summary.dir)?;
+    audit_lines(html, &summary.dir)?;
     if let Some(c) = &summary.critical {
         let combos = c.rows.len() / 4;
         let bad: Vec<&str> = c
@@ -679,6 +679,32 @@ fn tables_section(html: &mut String, summary: &Summary) -> Result<(), OutputErro
         html.push_str("</table></details>\n");
     }
     html.push_str("</section>\n");
+    Ok(())
+}
+
+/// The report's lines on the audits of the manifests of `dir` (none without an audit).
+fn audit_lines(html: &mut String, dir: &Path) -> Result<(), OutputError> {
+    use std::fmt::Write as _;
+    let (paths, _) = crate::dataset::manifest::list_manifests(dir)?;
+    for path in paths {
+        let Ok(m) = crate::dataset::manifest::Manifest::load(&path) else {
+            continue;
+        };
+        let Some(a) = m.audit else { continue };
+        let shard = match m.shard {
+            Some(s) => format!(" of shard {}/{}", s.index, s.count),
+            None => String::new(),
+        };
+        let worst = match (a.worst_t_lc_error_s, a.worst_run_id) {
+            (Some(e), Some(id)) => format!("worst T_LC difference {e:.3e} s (run {id})"),
+            _ => "no run succeeded at both settings".to_owned(),
+        };
+        let _ = writeln!(
+            html,
+            "<p id=\"audit\">Solver audit{shard}: {} runs re-run at a tight setting (step min(0.5 ms, step/2), 8 nodes, 4x points per wavelength) in <code>audit/</code>: {worst}.</p>",
+            a.runs
+        );
+    }
     Ok(())
 }
 

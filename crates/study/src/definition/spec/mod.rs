@@ -108,13 +108,21 @@ pub struct CriticalBlock {
     pub block_index: usize,
     /// The search.
     pub search: crate::definition::search::CriticalSpeedSearch,
-    /// The study document with `sweep` reduced to this block's axes.
-    document: Value,
-    /// The file order of the block's axis maps, as block 0 of `document`.
-    order: Vec<crate::definition::order::SectionOrder>,
-    path: PathBuf,
-    /// The combinations at the lower speed, for counts and axes.
+    /// The combinations at the lower speed: the study with `sweep` reduced to this block's
+    /// axes (its document says so too), built from the typed parameters and block.
     combos: Box<Study>,
+}
+
+/// What the combinations of a critical block take from the study they belong to.
+struct Parent<'a> {
+    file: &'a Path,
+    name: &'a str,
+    description: Option<&'a String>,
+    document: &'a Value,
+    order: &'a [crate::definition::order::SectionOrder],
+    base: &'a Params,
+    data: &'a [Arc<MeasuredData>],
+    valid: &'a [Target],
 }
 
 impl CriticalBlock {
@@ -122,10 +130,9 @@ impl CriticalBlock {
         index: usize,
         block: &crate::definition::file::BlockFile,
         c: crate::definition::file::CriticalSpeedFile,
-        document: &Value,
-        order: &[crate::definition::order::SectionOrder],
-        file: &Path,
+        parent: &Parent<'_>,
     ) -> Result<Self, StudyError> {
+        let (document, file) = (parent.document, parent.file);
         let key = format!("sweep[{index}].critical_speed");
         let [lo, hi] = c.speed_kmh;
         // A tolerance below the spacing of floating-point speeds would bisect for ever.
@@ -182,10 +189,40 @@ impl CriticalBlock {
         } else {
             Value::Array(vec![])
         };
-        let order = crate::definition::order::block_order(order, index, 0);
+        let order = crate::definition::order::block_order(parent.order, index, 0);
+        // The block's axes expanded from its typed file, as the study expands a block.
+        let mut columns = Columns::default();
+        let blocks = if has_axes {
+            let built = Block::build(index, block, file, &mut columns, parent.valid)?;
+            if let Some(sample) = &block.sample {
+                check_sample_ranges(index, &sample.ranges.0, file)?;
+            }
+            vec![built]
+        } else {
+            Vec::new()
+        };
+        let run_count = blocks.first().map_or(1, Block::count);
+        let template = Study {
+            path: file.to_owned(),
+            name: parent.name.to_owned(),
+            description: parent.description.cloned(),
+            document: doc,
+            hash: String::new(),
+            axis_order: order,
+            text: String::new(),
+            base: parent.base.clone(),
+            data: parent.data.to_vec(),
+            blocks,
+            starts: vec![0],
+            run_count,
+            columns,
+            critical: Vec::new(),
+            warnings: Vec::new(),
+            max_t_max_s: 0.0,
+        };
         // Every combination must be valid at both ends of the range.
-        study_at_speed(&doc, &order, file, hi)?;
-        let combos = Box::new(study_at_speed(&doc, &order, file, lo)?);
+        template.at_speed(hi)?;
+        let combos = Box::new(template.at_speed(lo)?);
         Ok(Self {
             block_index: index,
             search: crate::definition::search::CriticalSpeedSearch {
@@ -194,9 +231,6 @@ impl CriticalBlock {
                 tolerance_kmh: c.tolerance_kmh,
                 scan_points: c.scan_points,
             },
-            document: doc,
-            order,
-            path: file.to_owned(),
             combos,
         })
     }
@@ -218,86 +252,15 @@ impl CriticalBlock {
 
     /// The combinations as a study at `speed_kmh`: `run(i)` is combination `i` at that speed.
     pub fn study_at(&self, speed_kmh: f64) -> Result<Study, StudyError> {
-        study_at_speed(&self.document, &self.order, &self.path, speed_kmh)
+        self.combos.at_speed(speed_kmh)
     }
 
-    /// Combination `i` alone at `speed_kmh`, as a one-run study (cheap to build).
+    /// Combination `i` at `speed_kmh` (its `run_id` is `i`, the combination's index): the
+    /// typed parameters of the combination with the speed set, resolved and checked as any
+    /// run.
     pub fn combination_at(&self, i: u64, speed_kmh: f64) -> Result<RunSpec, StudyError> {
-        let spec = self.combos.run(i)?;
-        let mut doc = self.document.clone();
-        doc["sweep"] = Value::Array(vec![]);
-        for (path, value) in self.combos.axes().iter().zip(&spec.axis_values) {
-            if let Some(v) = value {
-                set_path(&mut doc, path, *v);
-            }
-        }
-        study_at_speed(&doc, &[], &self.path, speed_kmh)?.run(0)
+        self.combos.build_at(i, true, Some(Speed::Kmh(speed_kmh)))
     }
-}
-
-/// Sets `value` at a dotted axis path (`road.left.start_s`, `road.parts[1].height_m`) of a
-/// study document, creating missing objects and replacing the alternative spelling of the
-/// same quantity (`start_s`/`start_m`, `speed_kmh`/`speed_m_s`) at that level.
-fn set_path(doc: &mut Value, path: &str, value: f64) {
-    let mut node = doc;
-    let parts: Vec<&str> = path.split('.').collect();
-    for (k, part) in parts.iter().enumerate() {
-        let (name, indices) = match part.find('[') {
-            Some(at) => (&part[..at], &part[at..]),
-            None => (*part, ""),
-        };
-        let last = k + 1 == parts.len() && indices.is_empty();
-        if !node.is_object() {
-            *node = Value::Object(Default::default());
-        }
-        let map = node.as_object_mut().expect("made an object");
-        if last {
-            for (a, b) in [("start_s", "start_m"), ("speed_kmh", "speed_m_s")] {
-                if name == a {
-                    map.remove(b);
-                } else if name == b {
-                    map.remove(a);
-                }
-            }
-            map.insert(name.to_owned(), Value::from(value));
-            return;
-        }
-        node = map.entry(name.to_owned()).or_insert(Value::Null);
-        let mut rest = indices;
-        while let Some(close) = rest.find(']') {
-            let index: usize = rest[1..close].parse().unwrap_or(0);
-            rest = &rest[close + 1..];
-            let at_end = k + 1 == parts.len() && rest.is_empty();
-            let Some(items) = node.as_array_mut() else {
-                return;
-            };
-            let Some(slot) = items.get_mut(index) else {
-                return;
-            };
-            if at_end {
-                *slot = Value::from(value);
-                return;
-            }
-            node = slot;
-        }
-    }
-}
-
-/// `document` (with its axis maps in `order`) with its base speed set to `speed_kmh`, loaded as
-/// a study.
-fn study_at_speed(
-    document: &Value,
-    order: &[crate::definition::order::SectionOrder],
-    path: &Path,
-    speed_kmh: f64,
-) -> Result<Study, StudyError> {
-    let mut doc = document.clone();
-    if let Value::Object(m) = &mut doc {
-        m.remove("speed_m_s");
-        m.insert("speed_kmh".into(), Value::from(speed_kmh));
-    }
-    let text = crate::definition::order::ordered_json(&doc, order);
-    Study::from_json_str(&text, path)
 }
 
 /// The document with the keys of every object in sorted order, whatever serde_json's map type.
@@ -407,28 +370,7 @@ impl Study {
         let (base, data) = base_params(&study, &file)?;
         let document = canonical(document);
         let axis_order = crate::definition::order::axis_order(&study.sweep);
-        let mut hasher = Sha256::new();
-        let mut hashed = document.clone();
-        if let Value::Object(m) = &mut hashed {
-            // Neither selects nor changes results: editing them does not block `--resume`.
-            for key in ["outputs", "description", "$schema"] {
-                m.remove(key);
-            }
-        }
-        hasher.update(serde_json::to_string(&hashed).expect("a JSON value serialises"));
-        if !axis_order.is_empty() {
-            hasher.update([0u8]);
-            hasher.update("axis_order");
-            hasher.update(serde_json::to_string(&axis_order).expect("plain data serialises"));
-        }
-        for d in &data {
-            hasher.update([0u8]);
-            hasher.update(d.digest);
-        }
-        let mut hash = String::with_capacity(64);
-        for byte in hasher.finalize() {
-            write!(hash, "{byte:02x}").expect("writing to a string");
-        }
+        let hash = study_hash(&document, &axis_order, &data);
 
         let valid = valid_targets(&base.road, base.tyre_length_m.is_some());
         let mut columns = Columns::default();
@@ -436,16 +378,19 @@ impl Study {
         let mut starts = Vec::with_capacity(study.sweep.len());
         let mut run_count: u64 = if study.sweep.is_empty() { 1 } else { 0 };
         let mut critical = Vec::new();
+        let parent = Parent {
+            file: &file,
+            name: &study.name,
+            description: study.description.as_ref(),
+            document: &document,
+            order: &axis_order,
+            base: &base,
+            data: &data,
+            valid: &valid,
+        };
         for (index, block) in study.sweep.iter().enumerate() {
             if let Some(c) = block.critical_speed {
-                critical.push(CriticalBlock::new(
-                    index,
-                    block,
-                    c,
-                    &document,
-                    &axis_order,
-                    &file,
-                )?);
+                critical.push(CriticalBlock::new(index, block, c, &parent)?);
                 continue;
             }
             let built = Block::build(index, block, &file, &mut columns, &valid)?;
@@ -577,7 +522,34 @@ impl Study {
         ids.map(|id| self.run(id))
     }
 
+    /// This study with its base speed set to `speed_kmh` (in the typed parameters and in the
+    /// document, whose hash it then has), every run checked again.
+    fn at_speed(&self, speed_kmh: f64) -> Result<Study, StudyError> {
+        let mut study = self.clone();
+        study.base.speed = Speed::Kmh(speed_kmh);
+        if let Value::Object(m) = &mut study.document {
+            m.remove("speed_m_s");
+            m.insert("speed_kmh".into(), Value::from(speed_kmh));
+        }
+        study.text = study.document_json();
+        study.hash = study_hash(&study.document, &study.axis_order, &study.data);
+        let costs = study.validate_runs()?;
+        study.warnings = costs.warnings();
+        study.max_t_max_s = costs.max_t_max_s;
+        Ok(study)
+    }
+
     fn build(&self, run_id: u64, with_values: bool) -> Result<RunSpec, StudyError> {
+        self.build_at(run_id, with_values, None)
+    }
+
+    /// Run `run_id`, at `speed` instead of the base speed when given.
+    fn build_at(
+        &self,
+        run_id: u64,
+        with_values: bool,
+        speed: Option<Speed>,
+    ) -> Result<RunSpec, StudyError> {
         if run_id >= self.run_count {
             return Err(StudyError::NoSuchRun {
                 file: self.path.clone(),
@@ -586,6 +558,9 @@ impl Study {
             });
         }
         let mut params = self.base.clone();
+        if let Some(speed) = speed {
+            params.speed = speed;
+        }
         let mut axis_values = if with_values {
             vec![None; self.columns.paths.len()]
         } else {
@@ -620,6 +595,38 @@ impl Study {
                 }
             })
     }
+}
+
+/// The study hash of [`Study::hash`]: the document without its free text and outputs, the
+/// axis order, the digests of the data files.
+fn study_hash(
+    document: &Value,
+    axis_order: &[crate::definition::order::SectionOrder],
+    data: &[Arc<MeasuredData>],
+) -> String {
+    let mut hasher = Sha256::new();
+    let mut hashed = document.clone();
+    if let Value::Object(m) = &mut hashed {
+        // Neither selects nor changes results: editing them does not block `--resume`.
+        for key in ["outputs", "description", "$schema"] {
+            m.remove(key);
+        }
+    }
+    hasher.update(serde_json::to_string(&hashed).expect("a JSON value serialises"));
+    if !axis_order.is_empty() {
+        hasher.update([0u8]);
+        hasher.update("axis_order");
+        hasher.update(serde_json::to_string(&axis_order).expect("plain data serialises"));
+    }
+    for d in data {
+        hasher.update([0u8]);
+        hasher.update(d.digest);
+    }
+    let mut hash = String::with_capacity(64);
+    for byte in hasher.finalize() {
+        write!(hash, "{byte:02x}").expect("writing to a string");
+    }
+    hash
 }
 
 /// Refuses a sample range with an end outside the range of its axis ([`limits`]): the points

@@ -7,7 +7,9 @@ Reads RESULT_DIR/summary/*.parquet with pyarrow.dataset, DuckDB's read_parquet a
 polars.scan_parquet, and checks against RESULT_DIR/manifest.json (or the shard manifests):
 row counts, the contracted column names (run_id, the axis columns, status, t_lc_1_s..t_lc_4_s,
 lift_offs_1..4, r_max_1_n..4), units in the Arrow field metadata, and the study embedded in the
-Parquet key-value metadata. Prints "interop: N passed, M failed" and exits non-zero on failure.
+Parquet key-value metadata; and RESULT_DIR/runs/*.parquet, every run's resolved parameters:
+run_id uint64 in both tables, one row per run, the swept values equal to the summary's axis
+columns (joined on run_id in DuckDB and Polars), speed_m_s = speed_kmh / 3.6. Prints "interop: N passed, M failed" and exits non-zero on failure.
 Needs pyarrow, duckdb and polars (pip install pyarrow duckdb polars, in a virtual environment).
 """
 
@@ -127,6 +129,40 @@ def main():
         assert df["status"].dtype == pl.Utf8 or df["status"].dtype == pl.String
         assert df["lift_offs_1"].dtype == pl.UInt32
         assert df["t_lc_1_s"].dtype == pl.Float64
+
+    runs_pattern = os.path.join(result_dir, "runs", "*.parquet")
+
+    @check("runs table: pyarrow, DuckDB and Polars join it to the summary on run_id")
+    def _runs():
+        import duckdb
+        import polars as pl
+        import pyarrow.dataset as ds
+
+        runs = ds.dataset(os.path.join(result_dir, "runs"), format="parquet")
+        assert str(runs.schema.field("run_id").type) == "uint64", runs.schema.field("run_id")
+        table = runs.to_table()
+        assert sorted(table.column("run_id").to_pylist()) == list(range(total))
+        for col, unit in {"vehicle.k_tf": b"N/m", "vehicle.m_b": b"kg", "speed_kmh": b"km/h",
+                          "t_max_s": b"s", "solver.step_s": b"s"}.items():
+            assert runs.schema.field(col).metadata[b"unit"] == unit, col
+        con = duckdb.connect()
+        joined = [a for a in study["axes"] if a in table.column_names]
+        assert joined, f"no axis of {study['axes']} in the runs table"
+        for axis in joined:
+            (bad,) = con.execute(f"""
+                SELECT count(*) FROM read_parquet('{pattern}') s
+                JOIN read_parquet('{runs_pattern}') r USING (run_id)
+                WHERE s."{axis}" IS NOT NULL AND s."{axis}" <> r."{axis}"
+            """).fetchone()
+            assert bad == 0, f"{axis}: {bad} runs differ between summary and runs"
+        (n,) = con.execute(f"""SELECT count(*) FROM read_parquet('{pattern}')
+            JOIN read_parquet('{runs_pattern}') USING (run_id)""").fetchone()
+        assert n == total, f"join gives {n} rows"
+        df = pl.scan_parquet(runs_pattern).collect()
+        assert df["run_id"].dtype == pl.UInt64
+        assert pl.scan_parquet(pattern).collect()["run_id"].dtype == pl.UInt64
+        assert (df["speed_m_s"] - df["speed_kmh"] / 3.6).abs().max() < 1e-12
+        assert df["vehicle.m_b"].n_unique() >= 1 and df["road"].dtype in (pl.Utf8, pl.String)
 
     passed = failed = 0
     for name, fn in checks:

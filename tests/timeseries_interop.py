@@ -10,7 +10,11 @@ with units in the Arrow field metadata, samples every sample_dt_s, and, against 
 of each run: T_LC recomputed from s_j (the time of the samples in flight) agrees with t_lc_j_s
 to the sampling step (one step per flight), and T_LC summed from the exact events in the
 file's metadata equals t_lc_j_s to 1e-9 s (the sampled run integrates the flat lead-in that a
-sweep skips, so the two agree to rounding, not bit for bit). Prints "timeseries_interop: N passed, M failed".
+sweep skips, so the two agree to rounding, not bit for bit); run_id read as uint64 (the type
+of every other table) when the readers are told the partition type; the road height under
+each wheel z_d_j_m equal to the study's sine road recomputed at x = V t (the rear wheels the
+wheelbase behind), and the seat acceleration equal to z_B'' + x phi_B'' + y psi_B'' at the seat
+point recorded in the metadata. Prints "timeseries_interop: N passed, M failed".
 Needs pyarrow, duckdb and polars.
 """
 
@@ -35,6 +39,8 @@ def contracted_columns():
         cols[f"r_d_{j}_n"] = "N"
         cols[f"f_t_{j}_n"] = "N"
         cols[f"s_{j}"] = ""
+        cols[f"z_d_{j}_m"] = "m"
+    cols["a_seat_m_per_s2"] = "m/s^2"
     return cols
 
 
@@ -138,6 +144,71 @@ def main():
                     total += run["t_max_s"] - start
                 assert abs(total - t_lc) <= 1e-9, (run_id, j, total, t_lc)
                 assert abs(run["t_lc_s"][j - 1] - t_lc) <= 1e-9, (run_id, j)
+
+    @check("run_id as uint64 in pyarrow, DuckDB and Polars, as in the summary")
+    def _uint64():
+        import duckdb
+        import polars as pl
+        import pyarrow as pa
+        import pyarrow.dataset as ds
+        part = ds.partitioning(pa.schema([("run_id", pa.uint64())]), flavor="hive")
+        t = ds.dataset(ts_dir, format="parquet", partitioning=part).to_table()
+        assert t.schema.field("run_id").type == pa.uint64(), t.schema.field("run_id")
+        summary_type = ds.dataset(os.path.join(result_dir, "summary"), format="parquet") \
+            .schema.field("run_id").type
+        assert summary_type == pa.uint64(), summary_type
+        (ty,) = duckdb.sql(f"""select typeof(run_id) from read_parquet('{pattern}',
+            hive_partitioning = true, hive_types = {{'run_id': UBIGINT}}) limit 1""").fetchone()
+        assert ty == "UBIGINT", ty
+        df = pl.scan_parquet(pattern, hive_partitioning=True,
+                             hive_schema={"run_id": pl.UInt64}).select("run_id").collect()
+        assert df["run_id"].dtype == pl.UInt64, df.schema
+
+    @check("road height under each wheel from the study's sine road, seat acceleration from q''")
+    def _road_and_seat():
+        import math
+        import pyarrow.dataset as ds
+        import pyarrow.parquet as pq
+        runs = ds.dataset(os.path.join(result_dir, "runs"), format="parquet").to_table() \
+            .to_pylist()
+        wheelbase = {r["run_id"]: r["vehicle.a1"] + r["vehicle.a2"] for r in runs}
+        checked = 0
+        for f in files:
+            table = pq.read_table(f)
+            meta = table.schema.metadata
+            doc = json.loads(meta[b"ridesweep.study"])
+            run = json.loads(meta[b"ridesweep.run"])
+            road = doc["road"]
+            v = run["speed_kmh"] / 3.6
+            axes = {a: x for a, x in run["axes"] if x is not None}
+            if road.get("kind") == "sine" and "tyre" not in doc:
+                t = table.column("t_s").to_pylist()
+                for track, wheels in (("left", (1, 3)), ("right", (2, 4))):
+                    p = {k: road[k] for k in ("amplitude_m", "wavelength_m", "start_s", "start_m")
+                         if k in road}
+                    p.update(road.get(track, {}))
+                    for key in list(p) + ["amplitude_m", "wavelength_m", "start_s", "start_m"]:
+                        for axis in (f"road.{key}", f"road.{track}.{key}"):
+                            if axis in axes:
+                                p[key] = axes[axis]
+                    x0 = p["start_m"] if "start_m" in p else v * p["start_s"]
+                    for j, behind in zip(wheels, (0.0, wheelbase[run["run_id"]])):
+                        z = table.column(f"z_d_{j}_m").to_pylist()
+                        for k in range(0, len(t), 5):
+                            x = v * t[k] - behind
+                            want = 0.0 if x < x0 else \
+                                p["amplitude_m"] * math.sin(2 * math.pi * (x - x0) / p["wavelength_m"])
+                            assert abs(z[k] - want) <= 1e-9, (f, j, k, z[k], want)
+                checked += 1
+            seat_x, seat_y = run["seat_m"]
+            zb = table.column("z_b_m_per_s2").to_pylist()
+            phi = table.column("phi_b_rad_per_s2").to_pylist()
+            psi = table.column("psi_b_rad_per_s2").to_pylist()
+            seat = table.column("a_seat_m_per_s2").to_pylist()
+            for k in range(len(seat)):
+                want = zb[k] + seat_x * phi[k] + seat_y * psi[k]
+                assert abs(seat[k] - want) <= 1e-9 * max(1.0, abs(want)), (f, k)
+        assert checked, "no sine-road run to check the road height against"
 
     passed = failed = 0
     for name, fn in checks:

@@ -593,10 +593,13 @@ fn force_removes_everything_the_program_wrote_and_nothing_else() {
             "manifest.json",
             "mine",
             "notes.txt",
+            "runs",
             "summary"
         ]
     );
     assert_eq!(names_in(&out.join("summary")), ["part-00000.parquet"]);
+    // The old study's runs table (three parts of two runs) is gone; the new one has one part.
+    assert_eq!(names_in(&out.join("runs")), ["part-00000.parquet"]);
     assert_eq!(read_table(&out).rows.len(), 4);
     assert_eq!(
         fs::read_to_string(out.join("notes.txt")).unwrap(),

@@ -9,10 +9,11 @@
 use crate::analyze::sensitivity::AnalyzeError;
 use crate::dataset::lock::LockError;
 use crate::dataset::output::OutputError;
-use crate::dataset::timeseries::TimeSeriesError;
 use crate::definition::error::StudyError;
+use crate::definition::series_selection::SelectionError;
 use crate::definition::shard::ShardError;
 use crate::execute::runner::RunnerError;
+use crate::execute::series::TimeSeriesError;
 use crate::view::plot::PlotError;
 
 /// The class of a failure, as documented in the README's exit-code table; the discriminant is
@@ -119,9 +120,15 @@ fn runner_class(e: &RunnerError) -> ExitClass {
     }
 }
 
+impl From<SelectionError> for Error {
+    fn from(e: SelectionError) -> Self {
+        Error::TimeSeries(e.into())
+    }
+}
+
 fn time_series_class(e: &TimeSeriesError) -> ExitClass {
     match e {
-        TimeSeriesError::Outputs { .. }
+        TimeSeriesError::Outputs(_)
         | TimeSeriesError::SampleStep { .. }
         | TimeSeriesError::Study(_) => ExitClass::Usage,
         TimeSeriesError::Solve { .. } => ExitClass::Failed,

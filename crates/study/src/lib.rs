@@ -25,13 +25,22 @@ pub mod view;
 pub use failure::{Error, ExitClass};
 
 pub use analyze::sensitivity;
-pub use dataset::{lock, manifest, output, timeseries};
+pub use dataset::{lock, manifest, output};
 pub use definition::centered;
 pub use definition::{error, file, morris, order, sample, shard, sobol, source, spec, values};
 pub use execute::audit;
 pub use execute::{critical, progress, runner};
 pub use view::sensitivity_plots;
 pub use view::{plot, report};
+
+/// Time series of single runs, from the three folders that hold their parts: the selection
+/// (`definition::series_selection`), the file format (`dataset::timeseries`) and the
+/// simulation and sweep pass (`execute::series`).
+pub mod timeseries {
+    pub use crate::dataset::timeseries::*;
+    pub use crate::definition::series_selection::*;
+    pub use crate::execute::series::*;
+}
 
 pub use error::{Problem, StudyError};
 pub use file::{RoadKind, SampleMethod, StudyFile, json_schema};

@@ -6,6 +6,8 @@
 pub mod lock;
 pub mod manifest;
 pub mod output;
+pub mod props;
+pub mod runs;
 pub mod timeseries;
 
 /// Sub-directory of an output directory that holds the sweep plots.

@@ -30,13 +30,12 @@ use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::basic::{Compression, ZstdLevel};
 use parquet::errors::ParquetError;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
 use ridesweep_core::{Column, ColumnKind, RunResult, Value};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+use crate::dataset::props::{SUMMARY_ZSTD_LEVEL, writer_properties};
 
 /// Sub-directory of the output directory that holds the parts.
 pub const SUMMARY_DIR: &str = "summary";
@@ -566,23 +565,17 @@ impl SummaryWriter {
     ) -> Result<PathBuf, OutputError> {
         let path = self.dir.join(name);
         let tmp = self.dir.join(format!(".{name}.tmp"));
-        let kv = vec![
-            KeyValue::new(KEY_STUDY.to_owned(), self.stamp.document_json.clone()),
-            KeyValue::new(KEY_STUDY_HASH.to_owned(), self.stamp.hash.clone()),
-            KeyValue::new(
-                KEY_AXIS_ORDER.to_owned(),
-                self.stamp.axis_order_json.clone(),
-            ),
-            KeyValue::new(KEY_VERSION.to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
-            KeyValue::new(KEY_UNITS.to_owned(), self.units_json.clone()),
-            KeyValue::new(meta.0.to_owned(), meta.1),
-        ];
-        let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(1).expect("1 is a valid zstd level"),
-            ))
-            .set_key_value_metadata(Some(kv))
-            .build();
+        let props = writer_properties(
+            SUMMARY_ZSTD_LEVEL,
+            &[
+                (KEY_STUDY, &self.stamp.document_json),
+                (KEY_STUDY_HASH, &self.stamp.hash),
+                (KEY_AXIS_ORDER, &self.stamp.axis_order_json),
+                (KEY_VERSION, env!("CARGO_PKG_VERSION")),
+                (KEY_UNITS, &self.units_json),
+                (meta.0, &meta.1),
+            ],
+        );
         let file =
             File::create(&tmp).map_err(OutputError::fs("create the temporary part file", &tmp))?;
         let parquet_err = |source| OutputError::Parquet {

@@ -1,21 +1,28 @@
-//! Time series of single runs: simulation at a fixed sampling step, the Parquet file that holds
-//! it, and the `outputs.time_series` selection that asks a sweep for them.
+//! The on-disk format of a run's time series: the Parquet file's schema (one row per sample,
+//! units in the field metadata), its key-value metadata, its writer and reader, and the
+//! Hive-partitioned `timeseries/` dataset of a sweep. Simulating the runs is `execute`'s
+//! (`execute::series`), choosing them is `definition`'s (`definition::series_selection`).
 //!
 //! A time-series file has one row per sample `t = k dt` (`k = 0, 1, ...` up to `t_max`):
 //! `t_s`, every coordinate of [`COORDINATES`] with its unit as suffix (`z_b_m`, `phi_b_rad`),
 //! its rate (`z_b_m_per_s`) and acceleration (`z_b_m_per_s2`), then per wheel `j = 1..4` the
 //! tyre test quantity `rbar_j_n`, the road reaction `r_d_j_n = s_j rbar_j_n`, the suspension
-//! force `f_t_j_n`, the suspension stroke `stroke_j_m` (compression positive) and the contact
-//! state `s_j` (uint8, 1 = in contact). Every field carries `unit` and `description` in its
-//! Arrow metadata; the key-value metadata holds the study, its hash, the run
-//! (`ridesweep.run`: id, axis values, speed, sampling step) and the exact contact events
-//! (`ridesweep.events`), so that a plot can shade flights from the located switch times rather
-//! than from the samples.
+//! force `f_t_j_n`, the suspension stroke `stroke_j_m` (compression positive), the contact
+//! state `s_j` (uint8, 1 = in contact) and the road height under the wheel `z_d_j_m` (MODEL.md
+//! `z_Dj`, as the solver sees it: after the tyre envelope), and last the vertical acceleration
+//! of the seat point `a_seat_m_per_s2` (`z_B'' + x phi_B'' + y psi_B''` with the point `(x, y)`
+//! of the study's `ride` block, or, without one, the driver's position on the body above the
+//! front axle, `(a1, c)`: MODEL.md has no seat point, and the driver of a left-hand-drive
+//! cab-over truck sits over the front axle on the left). Every field carries `unit` and
+//! `description` in its Arrow metadata; the key-value metadata holds the study, its hash, the
+//! run (`ridesweep.run`: id, axis values, speed, sampling step, seat point) and the exact contact
+//! events (`ridesweep.events`), so that a plot can shade flights from the located switch times
+//! rather than from the samples.
 //!
 //! In a sweep the selected runs are written as a Hive-partitioned dataset
-//! `DIR/timeseries/run_id=N/part-00000.parquet` (the run id is in the path, not in the file).
-//! Runs are deterministic, so the runs are simply simulated again after the summary is written;
-//! each file is written under a temporary name and renamed.
+//! `DIR/timeseries/run_id=N/part-00000.parquet`: the run id is in the path, not in the file
+//! (read it as uint64, the type of `run_id` in every other table: README "Output"). Each file
+//! is written under a temporary name and renamed.
 
 use std::fs::{self, File};
 use std::io;
@@ -28,19 +35,13 @@ use arrow_array::{ArrayRef, Float64Array, RecordBatch, UInt8Array};
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::basic::{Compression, ZstdLevel};
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
-use rayon::prelude::*;
 use ridesweep_core::model::{COORDINATES, WHEEL_NAMES, strokes};
-use ridesweep_core::{ContactEvent, RunInput, RunResult, Settings, SolveError, Solver, TimeSeries};
+use ridesweep_core::{ContactEvent, RunResult, TimeSeries};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
-use thiserror::Error;
 
 use crate::dataset::output::{KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, write_atomic};
-use crate::definition::shard::Shard;
-use crate::{RunSpec, Study, StudyError};
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, writer_properties};
+use crate::{RunSpec, Study};
 
 /// Sub-directory of a sweep's output directory that holds the time-series dataset.
 pub const TIMESERIES_DIR: &str = "timeseries";
@@ -48,226 +49,10 @@ pub const TIMESERIES_DIR: &str = "timeseries";
 pub const TIMESERIES_FILE: &str = "timeseries.parquet";
 /// File name inside each `run_id=N/` partition.
 pub const PARTITION_FILE: &str = "part-00000.parquet";
-/// Sampling step when none is given [s].
-pub const DEFAULT_SAMPLE_DT_S: f64 = 0.001;
 /// Key-value metadata key of the run description ([`RunStamp`] as JSON).
 pub const KEY_RUN: &str = "ridesweep.run";
 /// Key-value metadata key of the contact events ([`EventStamp`]s as a JSON array).
 pub const KEY_EVENTS: &str = "ridesweep.events";
-/// Fewest samples a time series may have.
-const MIN_SAMPLES: f64 = 2.0;
-/// Most samples a time series may have (about 0.5 GB of columns).
-const MAX_SAMPLES: f64 = 1e7;
-
-/// Why a time series could not be made, selected or written.
-#[derive(Debug, Error)]
-pub enum TimeSeriesError {
-    /// `outputs` of the study (or `--time-series`) is not a valid selection.
-    #[error("{}: {key}: {expected}", .file.display())]
-    Outputs {
-        /// The study file, or the option that gave the selection.
-        file: PathBuf,
-        /// Dotted key path, e.g. `outputs.time_series.runs[2]`.
-        key: String,
-        /// What is wrong and what was expected.
-        expected: String,
-    },
-    /// The sampling step does not fit the run.
-    #[error("sampling step {dt_s} s: {expected}")]
-    SampleStep {
-        /// The step [s].
-        dt_s: f64,
-        /// What was expected.
-        expected: String,
-    },
-    /// The study cannot give the run.
-    #[error(transparent)]
-    Study(#[from] StudyError),
-    /// The solver refused the run.
-    #[error("run {run_id}: {source}")]
-    Solve {
-        /// The run.
-        run_id: u64,
-        /// The cause.
-        source: SolveError,
-    },
-    /// Writing or reading a file failed.
-    #[error(transparent)]
-    Output(#[from] OutputError),
-}
-
-/// Which runs of a sweep get a time series.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum RunSelection {
-    /// These run ids.
-    List(Vec<u64>),
-    /// Run ids `0, k, 2k, ...`.
-    Every(u64),
-}
-
-impl RunSelection {
-    /// The selected run ids below `run_count`, ascending and without repeats.
-    pub fn ids(&self, run_count: u64) -> Vec<u64> {
-        match self {
-            RunSelection::List(ids) => {
-                let mut v: Vec<u64> = ids.iter().copied().filter(|&i| i < run_count).collect();
-                v.sort_unstable();
-                v.dedup();
-                v
-            }
-            RunSelection::Every(k) => (0..run_count).step_by((*k).max(1) as usize).collect(),
-        }
-    }
-}
-
-/// `outputs.time_series` of a study: which runs, at what sampling step.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TimeSeriesOutputs {
-    /// The selected runs.
-    pub runs: RunSelection,
-    /// Sampling step [s].
-    pub sample_dt_s: f64,
-}
-
-/// The `outputs.time_series` of a loaded study, if it asks for one.
-///
-/// Reads `study.document["outputs"]`; see [`parse_outputs`].
-pub fn study_outputs(study: &Study) -> Result<Option<TimeSeriesOutputs>, TimeSeriesError> {
-    match study.document.get("outputs") {
-        None | Some(Value::Null) => Ok(None),
-        Some(outputs) => parse_outputs(outputs, &study.path, "outputs", study.run_count()),
-    }
-}
-
-/// Validates an `outputs` object, `{"time_series": {"runs": [0, 5] | {"every": k},
-/// "sample_dt_s": 0.001}}`, naming `file` and the key path (from `key`) in errors.
-pub fn parse_outputs(
-    outputs: &Value,
-    file: &Path,
-    key: &str,
-    run_count: u64,
-) -> Result<Option<TimeSeriesOutputs>, TimeSeriesError> {
-    let err = |key: String, expected: &str| TimeSeriesError::Outputs {
-        file: file.to_owned(),
-        key,
-        expected: expected.to_owned(),
-    };
-    let obj = outputs.as_object().ok_or_else(|| {
-        err(
-            key.to_owned(),
-            "expected an object like {\"time_series\": {...}}",
-        )
-    })?;
-    for k in obj.keys() {
-        if k != "time_series" {
-            return Err(err(
-                format!("{key}.{k}"),
-                "unknown key: the only output is `time_series`",
-            ));
-        }
-    }
-    match obj.get("time_series") {
-        None | Some(Value::Null) => Ok(None),
-        Some(ts) => parse_time_series(ts, file, &format!("{key}.time_series"), run_count).map(Some),
-    }
-}
-
-/// Validates a `time_series` object: `runs` (a list of run ids or `{"every": k}`) and an
-/// optional `sample_dt_s` (default [`DEFAULT_SAMPLE_DT_S`]).
-pub fn parse_time_series(
-    ts: &Value,
-    file: &Path,
-    key: &str,
-    run_count: u64,
-) -> Result<TimeSeriesOutputs, TimeSeriesError> {
-    let err = |key: String, expected: String| TimeSeriesError::Outputs {
-        file: file.to_owned(),
-        key,
-        expected,
-    };
-    let obj = ts.as_object().ok_or_else(|| {
-        err(
-            key.to_owned(),
-            "expected an object with `runs` and optionally `sample_dt_s`".into(),
-        )
-    })?;
-    for k in obj.keys() {
-        if k != "runs" && k != "sample_dt_s" {
-            return Err(err(
-                format!("{key}.{k}"),
-                "unknown key: expected `runs` or `sample_dt_s`".into(),
-            ));
-        }
-    }
-    let runs_key = format!("{key}.runs");
-    let as_id = |v: &Value, key: String| -> Result<u64, TimeSeriesError> {
-        v.as_u64()
-            .ok_or_else(|| err(key, "expected a run id: an integer 0 or greater".into()))
-    };
-    let runs = match obj.get("runs") {
-        None => {
-            return Err(err(
-                runs_key,
-                "missing: give a list of run ids, e.g. [0, 5], or {\"every\": 10}".into(),
-            ));
-        }
-        Some(Value::Array(items)) => {
-            let mut ids = Vec::with_capacity(items.len());
-            for (i, v) in items.iter().enumerate() {
-                let id = as_id(v, format!("{runs_key}[{i}]"))?;
-                if id >= run_count {
-                    return Err(err(
-                        format!("{runs_key}[{i}]"),
-                        format!(
-                            "run {id} does not exist: the study has {run_count} runs (0 to {})",
-                            run_count.saturating_sub(1)
-                        ),
-                    ));
-                }
-                ids.push(id);
-            }
-            RunSelection::List(ids)
-        }
-        Some(Value::Object(every)) => {
-            for k in every.keys() {
-                if k != "every" {
-                    return Err(err(
-                        format!("{runs_key}.{k}"),
-                        "unknown key: expected `every`".into(),
-                    ));
-                }
-            }
-            let key = format!("{runs_key}.every");
-            let k = every
-                .get("every")
-                .ok_or_else(|| err(key.clone(), "missing: give a step of at least 1".into()))?;
-            let k = as_id(k, key.clone())?;
-            if k == 0 {
-                return Err(err(key, "expected a step of at least 1".into()));
-            }
-            RunSelection::Every(k)
-        }
-        Some(_) => {
-            return Err(err(
-                runs_key,
-                "expected a list of run ids, e.g. [0, 5], or {\"every\": 10}".into(),
-            ));
-        }
-    };
-    let sample_dt_s = match obj.get("sample_dt_s") {
-        None => DEFAULT_SAMPLE_DT_S,
-        Some(v) => v
-            .as_f64()
-            .filter(|d| d.is_finite() && *d > 0.0)
-            .ok_or_else(|| {
-                err(
-                    format!("{key}.sample_dt_s"),
-                    "expected a sampling step in seconds greater than zero, e.g. 0.001".into(),
-                )
-            })?,
-    };
-    Ok(TimeSeriesOutputs { runs, sample_dt_s })
-}
 
 /// One run simulated with its time series.
 #[derive(Debug, Clone)]
@@ -282,6 +67,13 @@ pub struct SimulatedRun {
     pub series: TimeSeries,
     /// Static road reactions per wheel [N].
     pub static_loads_n: [f64; 4],
+    /// Road height under each wheel at the sample times [m] (MODEL.md `z_Dj`: the wheel's
+    /// track at `x = V t`, `V t - d_a` for the rear wheels, after the tyre envelope).
+    pub road_m: [Vec<f64>; 4],
+    /// The seat point `(x ahead of, y left of)` the body centre of mass [m] (module doc).
+    pub seat_m: (f64, f64),
+    /// Vertical acceleration of the seat point at the sample times [m/s^2].
+    pub seat_accel_m_per_s2: Vec<f64>,
 }
 
 impl SimulatedRun {
@@ -315,61 +107,6 @@ pub fn flights(events: &[ContactEvent], j: usize, t_max_s: f64) -> Vec<(f64, f64
     out
 }
 
-/// Checks that `dt_s` gives between 2 and 10^7 samples over `t_max_s`.
-pub fn check_sample_dt(dt_s: f64, t_max_s: f64) -> Result<(), TimeSeriesError> {
-    if !(dt_s.is_finite() && dt_s > 0.0) {
-        return Err(TimeSeriesError::SampleStep {
-            dt_s,
-            expected: "give a step greater than zero, e.g. 0.001".into(),
-        });
-    }
-    let n = t_max_s / dt_s + 1.0;
-    if n < MIN_SAMPLES {
-        return Err(TimeSeriesError::SampleStep {
-            dt_s,
-            expected: format!("longer than the run (t_max_s = {t_max_s} s); give a smaller step"),
-        });
-    }
-    if n > MAX_SAMPLES {
-        return Err(TimeSeriesError::SampleStep {
-            dt_s,
-            expected: format!(
-                "gives {n:.0} samples over {t_max_s} s, more than {MAX_SAMPLES:.0}; give a larger step"
-            ),
-        });
-    }
-    Ok(())
-}
-
-/// Simulates one run with the solver settings a sweep uses for it ([`RunSpec::settings`]:
-/// contact model, ride metrics), sampled every `sample_dt_s`.
-pub fn simulate(spec: &RunSpec, sample_dt_s: f64) -> Result<SimulatedRun, TimeSeriesError> {
-    check_sample_dt(sample_dt_s, spec.t_max_s)?;
-    let solve = |source| TimeSeriesError::Solve {
-        run_id: spec.run_id,
-        source,
-    };
-    let settings = Settings {
-        series_dt_s: Some(sample_dt_s),
-        ..spec.settings()
-    };
-    let mut solver = Solver::new(&spec.vehicle, settings).map_err(solve)?;
-    let road = spec.build_road();
-    let input = RunInput {
-        road: &road,
-        speed_m_s: spec.speed_m_s,
-        t_max_s: spec.t_max_s,
-    };
-    let (result, series) = solver.simulate_with_series(&input).map_err(solve)?;
-    let series = series.expect("the exponential method records the requested series");
-    Ok(SimulatedRun {
-        spec: spec.clone(),
-        result,
-        series,
-        static_loads_n: solver.static_wheel_loads_n(),
-    })
-}
-
 /// The run as recorded in a time-series file's `ridesweep.run` metadata.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunStamp {
@@ -387,6 +124,10 @@ pub struct RunStamp {
     pub t_lc_s: [f64; 4],
     /// Static road reactions per wheel [N].
     pub static_loads_n: [f64; 4],
+    /// The seat point of `a_seat_m_per_s2`, `[x ahead of, y left of]` the body centre of mass
+    /// [m] (absent in files written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seat_m: Option<[f64; 2]>,
 }
 
 /// A contact event as recorded in a time-series file's `ridesweep.events` metadata.
@@ -430,7 +171,7 @@ pub fn columns() -> Vec<(String, String, String)> {
             format!("acceleration of {name}"),
         ));
     }
-    let per_wheel: [(&str, &str, &str); 5] = [
+    let per_wheel: [(&str, &str, &str); 6] = [
         (
             "rbar_{j}_n",
             "N",
@@ -444,6 +185,11 @@ pub fn columns() -> Vec<(String, String, String)> {
             "suspension stroke, compression positive",
         ),
         ("s_{j}", "", "contact state s_j: 1 in contact, 0 in flight"),
+        (
+            "z_d_{j}_m",
+            "m",
+            "road height z_Dj under the wheel, as the solver sees it (after the tyre envelope)",
+        ),
     ];
     for (pattern, unit, doc) in per_wheel {
         for j in 1..=4 {
@@ -454,6 +200,11 @@ pub fn columns() -> Vec<(String, String, String)> {
             ));
         }
     }
+    out.push((
+        "a_seat_m_per_s2".to_owned(),
+        "m/s^2".to_owned(),
+        "vertical acceleration of the seat point z_B'' + x phi_B'' + y psi_B'' (the study's ride.seat_x_m, seat_y_m; without a ride block the driver's position above the front axle, x = a1, y = c; the point is in ridesweep.run)".to_owned(),
+    ));
     out
 }
 
@@ -497,6 +248,14 @@ pub fn batch(run: &SimulatedRun) -> RecordBatch {
         .extend((0..4).map(|j| {
             Arc::new(UInt8Array::from_iter_values(ts.s.iter().map(|s| s[j]))) as ArrayRef
         }));
+    arrays.extend(
+        run.road_m
+            .iter()
+            .map(|z| Arc::new(Float64Array::from(z.clone())) as ArrayRef),
+    );
+    arrays.push(Arc::new(Float64Array::from(
+        run.seat_accel_m_per_s2.clone(),
+    )));
     RecordBatch::try_new(Arc::new(schema()), arrays)
         .expect("the columns are built to match the schema")
 }
@@ -515,6 +274,7 @@ fn run_stamp(study: &Study, run: &SimulatedRun) -> RunStamp {
         sample_dt_s: run.series.dt_s,
         t_lc_s: std::array::from_fn(|j| run.result.wheels[j].t_lc_s),
         static_loads_n: run.static_loads_n,
+        seat_m: Some([run.seat_m.0, run.seat_m.1]),
     }
 }
 
@@ -551,17 +311,7 @@ pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), 
             path: path.to_owned(),
             source,
         })?;
-    let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(
-            ZstdLevel::try_new(3).expect("3 is a valid zstd level"),
-        ))
-        .set_key_value_metadata(Some(
-            entries
-                .iter()
-                .map(|(k, v)| KeyValue::new((*k).to_owned(), (*v).to_owned()))
-                .collect(),
-        ))
-        .build();
+    let props = writer_properties(TABLE_ZSTD_LEVEL, &entries);
     let parquet_err = |source| OutputError::Parquet {
         path: path.to_owned(),
         source,
@@ -677,6 +427,17 @@ pub fn partition_path(out_dir: &Path, run_id: u64) -> PathBuf {
         .join(PARTITION_FILE)
 }
 
+/// The study hash and run of a time-series file, from its footer only (`None` when it is not
+/// a readable time-series file).
+pub fn read_stamp(path: &Path) -> Option<(String, RunStamp)> {
+    let file = File::open(path).ok()?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).ok()?;
+    let kv = builder.metadata().file_metadata().key_value_metadata()?;
+    let get = |key: &str| kv.iter().find(|e| e.key == key)?.value.clone();
+    let run = serde_json::from_str(&get(KEY_RUN)?).ok()?;
+    Some((get(KEY_STUDY_HASH)?, run))
+}
+
 /// Run ids of the partitions in `out_dir/timeseries/`, ascending.
 pub fn list_partitions(out_dir: &Path) -> Result<Vec<(u64, PathBuf)>, OutputError> {
     let dir = out_dir.join(TIMESERIES_DIR);
@@ -703,170 +464,9 @@ pub fn list_partitions(out_dir: &Path) -> Result<Vec<(u64, PathBuf)>, OutputErro
     Ok(out)
 }
 
-/// What the time-series pass of a sweep did.
-#[derive(Debug, Clone, Default)]
-pub struct SweepSeriesReport {
-    /// Partitions written.
-    pub written: u64,
-    /// Partitions of this study already there, kept.
-    pub kept: u64,
-    /// Partitions of another study removed.
-    pub removed: u64,
-    /// Selected runs that failed, with the reason (their summary rows say so too).
-    pub failed: Vec<(u64, String)>,
-    /// The dataset directory.
-    pub dir: PathBuf,
-}
-
-/// The study hash and run of a time-series file, from its footer only.
-fn read_stamp(path: &Path) -> Option<(String, RunStamp)> {
-    let file = File::open(path).ok()?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).ok()?;
-    let kv = builder.metadata().file_metadata().key_value_metadata()?;
-    let get = |key: &str| kv.iter().find(|e| e.key == key)?.value.clone();
-    let run = serde_json::from_str(&get(KEY_RUN)?).ok()?;
-    Some((get(KEY_STUDY_HASH)?, run))
-}
-
-/// Whether an existing partition is this study's run `run_id`, at this sampling step.
-fn is_current(path: &Path, study: &Study, run_id: u64, sample_dt_s: f64) -> bool {
-    read_stamp(path).is_some_and(|(hash, run)| {
-        hash == study.hash && run.run_id == run_id && run.sample_dt_s == sample_dt_s
-    })
-}
-
-/// Writes the time series of the selected runs of this shard's share into
-/// `out_dir/timeseries/run_id=N/part-00000.parquet`.
-///
-/// Run `N` belongs to the share when its part (`N / rows_per_part`) does. Partitions already
-/// written for this study at this step are kept; those of another study (left by `--force`)
-/// are replaced or removed. A run that fails is reported and skipped.
-pub fn write_sweep_series(
-    study: &Study,
-    outputs: &TimeSeriesOutputs,
-    out_dir: &Path,
-    shard: Shard,
-    rows_per_part: u64,
-    pool: &rayon::ThreadPool,
-) -> Result<SweepSeriesReport, TimeSeriesError> {
-    let rows_per_part = rows_per_part.max(1);
-    let mine = |id: u64| shard.owns(id / rows_per_part);
-    let selected: Vec<u64> = outputs
-        .runs
-        .ids(study.run_count())
-        .into_iter()
-        .filter(|&id| mine(id))
-        .collect();
-    let mut report = SweepSeriesReport {
-        dir: out_dir.join(TIMESERIES_DIR),
-        ..SweepSeriesReport::default()
-    };
-    for (id, path) in list_partitions(out_dir)? {
-        if mine(id)
-            && selected.binary_search(&id).is_err()
-            && !is_current(&path, study, id, outputs.sample_dt_s)
-        {
-            fs::remove_file(&path).map_err(OutputError::io(&path))?;
-            if let Some(dir) = path.parent() {
-                let _ = fs::remove_dir(dir); // only when empty
-            }
-            report.removed += 1;
-        }
-    }
-    let outcomes: Vec<(u64, Result<bool, TimeSeriesError>)> = pool.install(|| {
-        selected
-            .par_iter()
-            .map(|&id| {
-                let path = partition_path(out_dir, id);
-                if path.is_file() && is_current(&path, study, id, outputs.sample_dt_s) {
-                    return (id, Ok(false));
-                }
-                let r = study
-                    .run(id)
-                    .map_err(TimeSeriesError::from)
-                    .and_then(|spec| simulate(&spec, outputs.sample_dt_s))
-                    .and_then(|run| Ok(write_file(&path, study, &run)?))
-                    .map(|()| true);
-                (id, r)
-            })
-            .collect()
-    });
-    for (id, r) in outcomes {
-        match r {
-            Ok(true) => report.written += 1,
-            Ok(false) => report.kept += 1,
-            Err(TimeSeriesError::Output(e)) => return Err(e.into()),
-            Err(e) => report.failed.push((id, e.to_string())),
-        }
-    }
-    Ok(report)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
-
-    fn parse(v: Value, runs: u64) -> Result<Option<TimeSeriesOutputs>, TimeSeriesError> {
-        parse_outputs(&v, Path::new("s.json"), "outputs", runs)
-    }
-
-    #[test]
-    fn selections_parse_and_bad_ones_name_the_key() {
-        let ok = parse(json!({"time_series": {"runs": [5, 0, 5]}}), 6)
-            .unwrap()
-            .unwrap();
-        assert_eq!(ok.runs.ids(6), vec![0, 5]);
-        assert_eq!(ok.sample_dt_s, DEFAULT_SAMPLE_DT_S);
-        let every = parse(
-            json!({"time_series": {"runs": {"every": 4}, "sample_dt_s": 0.002}}),
-            10,
-        )
-        .unwrap()
-        .unwrap();
-        assert_eq!(every.runs.ids(10), vec![0, 4, 8]);
-        assert_eq!(every.sample_dt_s, 0.002);
-        assert!(parse(json!({}), 3).unwrap().is_none());
-        let cases = [
-            (
-                json!({"time_serie": {}}),
-                "s.json: outputs.time_serie: unknown key",
-            ),
-            (
-                json!({"time_series": {"runs": [0, 7]}}),
-                "outputs.time_series.runs[1]: run 7 does not exist",
-            ),
-            (
-                json!({"time_series": {"runs": [-1]}}),
-                "outputs.time_series.runs[0]: expected a run id",
-            ),
-            (
-                json!({"time_series": {"runs": {"every": 0}}}),
-                "outputs.time_series.runs.every: expected a step",
-            ),
-            (
-                json!({"time_series": {"runs": "all"}}),
-                "outputs.time_series.runs: expected a list",
-            ),
-            (
-                json!({"time_series": {}}),
-                "outputs.time_series.runs: missing",
-            ),
-            (
-                json!({"time_series": {"runs": [0], "sample_dt_s": 0}}),
-                "outputs.time_series.sample_dt_s: expected a sampling step",
-            ),
-            (
-                json!({"time_series": {"runs": [0], "dt": 1}}),
-                "outputs.time_series.dt: unknown key",
-            ),
-            (json!([1]), "outputs: expected an object"),
-        ];
-        for (v, want) in cases {
-            let e = parse(v.clone(), 3).unwrap_err().to_string();
-            assert!(e.contains(want), "{v}: got `{e}`, want `{want}`");
-        }
-    }
 
     #[test]
     fn flights_pair_lift_offs_with_touch_downs_and_close_at_t_max() {

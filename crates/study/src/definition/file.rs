@@ -59,7 +59,7 @@ pub struct StudyFile {
     #[serde(default)]
     pub solver: Option<SolverFile>,
     /// Extra outputs: `{"time_series": {"runs": [..] | {"every": k}, "sample_dt_s": ..}}`,
-    /// read and validated by the runner (`crate::dataset::timeseries`). Not part of the study hash:
+    /// typed and validated by `crate::definition::series_selection`. Not part of the study hash:
     /// asking for other time series does not change the results.
     #[serde(default)]
     #[schemars(with = "Option<serde_json::Map<String, serde_json::Value>>")]

@@ -17,6 +17,7 @@ pub mod order;
 pub(crate) mod path;
 pub mod sample;
 pub mod search;
+pub mod series_selection;
 pub mod shard;
 pub mod sobol;
 pub mod source;

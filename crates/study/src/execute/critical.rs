@@ -138,9 +138,6 @@ fn part_bytes(
     use arrow_array::{ArrayRef, RecordBatch};
     use arrow_schema::{DataType, Field, Schema};
     use parquet::arrow::ArrowWriter;
-    use parquet::basic::{Compression, ZstdLevel};
-    use parquet::file::metadata::KeyValue;
-    use parquet::file::properties::WriterProperties;
     use std::collections::HashMap;
     use std::sync::Arc;
 
@@ -235,20 +232,18 @@ fn part_bytes(
     columns.push(Arc::new(b_status.finish()));
     columns.push(Arc::new(b_sims.finish()));
     let batch = RecordBatch::try_new(schema.clone(), columns)?;
-    let kv = vec![
-        KeyValue::new("ridesweep.study".to_owned(), study.document_json()),
-        KeyValue::new("ridesweep.study_hash".to_owned(), study.hash.clone()),
-        KeyValue::new(
-            "ridesweep.version".to_owned(),
-            env!("CARGO_PKG_VERSION").to_owned(),
-        ),
-    ];
-    let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(
-            ZstdLevel::try_new(3).expect("valid level"),
-        ))
-        .set_key_value_metadata(Some(kv))
-        .build();
+    let document = study.document_json();
+    let props = crate::dataset::props::writer_properties(
+        crate::dataset::props::TABLE_ZSTD_LEVEL,
+        &[
+            (crate::dataset::output::KEY_STUDY, &document),
+            (crate::dataset::output::KEY_STUDY_HASH, &study.hash),
+            (
+                crate::dataset::output::KEY_VERSION,
+                env!("CARGO_PKG_VERSION"),
+            ),
+        ],
+    );
     let mut buf = Vec::new();
     let mut w = ArrowWriter::try_new(&mut buf, schema, Some(props))?;
     w.write(&batch)?;

@@ -305,7 +305,11 @@ impl Existing {
                         .then(|| dir.join(name))
                 }));
             } else {
-                for sub in ["critical", crate::execute::audit::AUDIT_DIR] {
+                for sub in [
+                    "critical",
+                    crate::execute::audit::AUDIT_DIR,
+                    crate::dataset::runs::RUNS_DIR,
+                ] {
                     let d = dir.join(sub);
                     for name in list_names(&d)? {
                         if crate::dataset::output::parse_part_name(&name).is_some_and(&mine) {
@@ -330,11 +334,12 @@ impl Existing {
 }
 
 /// The directories the program writes into an output directory (the summary, critical
-/// speeds, time series, plots, report, solver audit and sensitivity indices).
+/// speeds, time series, runs table, plots, report, solver audit and sensitivity indices).
 pub const GENERATED_DIRS: &[&str] = &[
     crate::dataset::output::SUMMARY_DIR,
     "critical",
     crate::dataset::timeseries::TIMESERIES_DIR,
+    crate::dataset::runs::RUNS_DIR,
     crate::dataset::PLOTS_DIR,
     crate::dataset::REPORT_DIR,
     "audit",

@@ -10,3 +10,5 @@ mod existing;
 mod options;
 pub mod progress;
 pub mod runner;
+pub mod runs_table;
+pub mod series;

@@ -174,6 +174,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     }
     std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
+    // The resolved parameters of this share's runs, into `runs/` (no simulation needed).
+    crate::execute::runs_table::write_runs(study, dir, shard, rows_per_part, &pool)?;
+
     let entry = study_entry(study);
     let audit_on_disk = crate::execute::audit::entry_on_disk(dir, shard, &study.hash)?;
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);

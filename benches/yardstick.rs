@@ -252,9 +252,17 @@ fn describe(a: &[[f64; 4]], b: &[[f64; 4]], kmh: &[f64]) -> String {
         .enumerate()
         .fold((0, 0.0), |m, (i, x)| if x > m.1 { (i, x) } else { m });
     let over = |lim: f64| e.iter().filter(|&&x| x > lim).count();
+    // The worst error of a fixed-step loop sits at one grazing speed (a flight that barely
+    // opens, where `T_LC` moves with the square root of any error), so the median and the
+    // 99th percentile say more about the bulk of the sweep.
+    let mut sorted = e.clone();
+    sorted.sort_by(f64::total_cmp);
+    let pct = |p: f64| sorted[((sorted.len() - 1) as f64 * p).round() as usize];
     format!(
-        "{w:>12.3e} at {:.4} km/h; runs above 1e-6 s: {}, above 1e-4 s: {} of {}",
+        "{w:>12.3e} at {:.4} km/h; median {:.1e}, 99th pct {:.1e}; runs above 1e-6 s: {}, above 1e-4 s: {} of {}",
         kmh[i],
+        pct(0.5),
+        pct(0.99),
         over(1e-6),
         over(1e-4),
         e.len()

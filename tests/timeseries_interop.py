@@ -158,7 +158,7 @@ def main():
             .schema.field("run_id").type
         assert summary_type == pa.uint64(), summary_type
         (ty,) = duckdb.sql(f"""select typeof(run_id) from read_parquet('{pattern}',
-            hive_partitioning = true, hive_types = {{'run_id': UBIGINT}}) limit 1""").fetchone()
+            hive_partitioning = true, hive_types = {{'run_id': UBIGINT}}) limit 1""").fetchall()[0]
         assert ty == "UBIGINT", ty
         df = pl.scan_parquet(pattern, hive_partitioning=True,
                              hive_schema={"run_id": pl.UInt64}).select("run_id").collect()

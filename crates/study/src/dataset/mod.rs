@@ -3,6 +3,7 @@
 //! ([`timeseries`]), manifests ([`manifest`]) and shard locks ([`lock`]). Uses `definition`
 //! only.
 
+pub mod critical;
 pub mod lock;
 pub mod manifest;
 pub mod output;

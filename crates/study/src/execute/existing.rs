@@ -306,7 +306,7 @@ impl Existing {
                 }));
             } else {
                 for sub in [
-                    "critical",
+                    crate::dataset::critical::CRITICAL_DIR,
                     crate::execute::audit::AUDIT_DIR,
                     crate::dataset::runs::RUNS_DIR,
                 ] {
@@ -337,7 +337,7 @@ impl Existing {
 /// speeds, time series, runs table, plots, report, solver audit and sensitivity indices).
 pub const GENERATED_DIRS: &[&str] = &[
     crate::dataset::output::SUMMARY_DIR,
-    "critical",
+    crate::dataset::critical::CRITICAL_DIR,
     crate::dataset::timeseries::TIMESERIES_DIR,
     crate::dataset::runs::RUNS_DIR,
     crate::dataset::PLOTS_DIR,

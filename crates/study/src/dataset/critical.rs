@@ -1,0 +1,137 @@
+//! The `critical/` table of a sweep: one row per combination of a `critical_speed` block and
+//! wheel (`block`, `combination_id` uint64, the blocks' axes, `wheel`, `critical_speed_kmh`,
+//! null when no speed of the range lifts the wheel, `status`, `simulations`), units and
+//! descriptions in the field metadata, the study in the key-value metadata. The searches are
+//! `execute::critical`'s.
+
+use crate::definition::search::CriticalSpeeds;
+
+/// Sub-directory of an output directory that holds the critical-speed table.
+pub const CRITICAL_DIR: &str = "critical";
+
+/// One searched combination: its index, axis values and the speeds (or why it failed).
+pub type CriticalRow = (u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>);
+
+/// The bytes of one `critical/` part: one row per combination and wheel.
+pub fn part_bytes(
+    study: &crate::Study,
+    block: &crate::definition::spec::CriticalBlock,
+    axes: &[String],
+    rows: &[CriticalRow],
+) -> Result<Vec<u8>, parquet::errors::ParquetError> {
+    use arrow_array::builder::{Float64Builder, StringBuilder, UInt32Builder, UInt64Builder};
+    use arrow_array::{ArrayRef, RecordBatch};
+    use arrow_schema::{DataType, Field, Schema};
+    use parquet::arrow::ArrowWriter;
+    use std::collections::HashMap;
+    use std::sync::Arc;
+
+    let meta = |unit: &str, doc: &str| {
+        HashMap::from([
+            ("unit".to_owned(), unit.to_owned()),
+            ("description".to_owned(), doc.to_owned()),
+        ])
+    };
+    let units = study.axis_units();
+    let mut fields = vec![
+        Field::new("block", DataType::UInt32, false)
+            .with_metadata(meta("", "index of the critical_speed block in sweep")),
+        Field::new("combination_id", DataType::UInt64, false)
+            .with_metadata(meta("", "index of the combination of the block's axes")),
+    ];
+    for a in axes {
+        let unit = study
+            .axes()
+            .iter()
+            .position(|x| x == a)
+            .map_or("", |k| units[k]);
+        fields.push(
+            Field::new(a, DataType::Float64, true).with_metadata(meta(unit, "value of this axis")),
+        );
+    }
+    fields.push(
+        Field::new("wheel", DataType::UInt32, false).with_metadata(meta(
+            "",
+            "1 front-left, 2 front-right, 3 rear-left, 4 rear-right",
+        )),
+    );
+    fields.push(
+        Field::new("critical_speed_kmh", DataType::Float64, true).with_metadata(meta(
+            "km/h",
+            "lowest speed in the range at which the wheel loses contact (null: none in the range)",
+        )),
+    );
+    fields.push(
+        Field::new("status", DataType::Utf8, false)
+            .with_metadata(meta("", "ok, or why the search failed")),
+    );
+    fields.push(
+        Field::new("simulations", DataType::UInt32, false)
+            .with_metadata(meta("", "simulations the search ran")),
+    );
+    let schema = Arc::new(Schema::new(fields));
+    let n = rows.len() * 4;
+    let mut b_block = UInt32Builder::with_capacity(n);
+    let mut b_combo = UInt64Builder::with_capacity(n);
+    let mut b_axes: Vec<Float64Builder> = axes
+        .iter()
+        .map(|_| Float64Builder::with_capacity(n))
+        .collect();
+    let mut b_wheel = UInt32Builder::with_capacity(n);
+    let mut b_speed = Float64Builder::with_capacity(n);
+    let mut b_status = StringBuilder::with_capacity(n, 4 * n);
+    let mut b_sims = UInt32Builder::with_capacity(n);
+    for (i, values, result) in rows {
+        for j in 0..4 {
+            b_block.append_value(block.block_index as u32);
+            b_combo.append_value(*i);
+            for (k, a) in axes.iter().enumerate() {
+                let v = block
+                    .axes()
+                    .iter()
+                    .position(|x| x == a)
+                    .and_then(|p| values.get(p).copied().flatten());
+                b_axes[k].append_option(v);
+            }
+            b_wheel.append_value(j as u32 + 1);
+            match result {
+                Ok(r) => {
+                    b_speed.append_option(r.speed_kmh[j]);
+                    b_status.append_value("ok");
+                    b_sims.append_value(r.simulations);
+                }
+                Err(e) => {
+                    b_speed.append_null();
+                    b_status.append_value(format!("failed: {e}"));
+                    b_sims.append_value(0);
+                }
+            }
+        }
+    }
+    let mut columns: Vec<ArrayRef> = vec![Arc::new(b_block.finish()), Arc::new(b_combo.finish())];
+    for mut b in b_axes {
+        columns.push(Arc::new(b.finish()));
+    }
+    columns.push(Arc::new(b_wheel.finish()));
+    columns.push(Arc::new(b_speed.finish()));
+    columns.push(Arc::new(b_status.finish()));
+    columns.push(Arc::new(b_sims.finish()));
+    let batch = RecordBatch::try_new(schema.clone(), columns)?;
+    let document = study.document_json();
+    let props = crate::dataset::props::writer_properties(
+        crate::dataset::props::TABLE_ZSTD_LEVEL,
+        &[
+            (crate::dataset::output::KEY_STUDY, &document),
+            (crate::dataset::output::KEY_STUDY_HASH, &study.hash),
+            (
+                crate::dataset::output::KEY_VERSION,
+                env!("CARGO_PKG_VERSION"),
+            ),
+        ],
+    );
+    let mut buf = Vec::new();
+    let mut w = ArrowWriter::try_new(&mut buf, schema, Some(props))?;
+    w.write(&batch)?;
+    w.close()?;
+    Ok(buf)
+}

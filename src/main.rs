@@ -95,6 +95,8 @@ enum Command {
     Modes {
         /// A study file whose vehicle (that of run 0) to analyse
         study: Option<PathBuf>,
+        #[command(flatten)]
+        set: overrides::SetArgs,
     },
     /// Compares a result of the published sine study with the published T_LC table
     Compare {
@@ -346,7 +348,7 @@ fn dispatch(command: Command) -> Result<Exit> {
                 .map_err(std::io::Error::from)?;
             tables::print_lines(std::iter::once(text))
         }
-        Command::Modes { study } => tables::modes(study.as_deref()),
+        Command::Modes { study, set } => tables::modes(study.as_deref(), &set),
         Command::Compare { dir } => tables::compare(&dir),
         Command::Status { dir } => tables::status(&dir),
         Command::Simulate(args) => commands::simulate::simulate(args),

@@ -96,11 +96,17 @@ pub fn list(study: &Study, limit: u64) -> Result<Exit> {
 }
 
 /// `ridesweep modes`: undamped and damped modes of the GAZ-66 or of a study's run 0.
-pub fn modes(study: Option<&Path>) -> Result<Exit> {
+pub fn modes(study: Option<&Path>, set: &crate::overrides::SetArgs) -> Result<Exit> {
     let (vehicle, what) = match study {
+        None if !set.set.is_empty() => {
+            return Err(UsageError(
+                "--set changes a study: give the study file, e.g. `ridesweep modes studies/vehicle-sweep.toml --set vehicle.m_b=2400`".into(),
+            )
+            .into());
+        }
         None => (Vehicle::gaz66(), "GAZ-66 preset".to_owned()),
         Some(path) => {
-            let study = Study::load(path)?;
+            let study = set.load(path)?;
             let vehicle = study.run(0)?.vehicle;
             let swept = study.axes().iter().any(|a| a.starts_with("vehicle."));
             let note = if swept {

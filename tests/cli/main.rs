@@ -12,5 +12,6 @@ mod inspect;
 mod plot_report;
 mod resume;
 mod run;
+mod stored_study;
 mod study_files;
 mod timeseries;

@@ -102,9 +102,13 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
         });
     }
     let manifest = manifest_of(dir)?;
-    // The study file itself, not the recorded document: that one is canonical (keys sorted),
-    // and the order of the ranges is the order of the design's dimensions.
-    let study = Study::load(&manifest.study.path)?;
+    // The recorded document (with any `--set` overrides the run had) in the recorded file
+    // order of its axis maps: the order of the ranges is the order of the design's dimensions.
+    let study = Study::from_stored(
+        &manifest.study.document,
+        &manifest.study.axis_order,
+        &manifest.study.path,
+    )?;
     if study.hash != manifest.study.hash {
         return Err(AnalyzeError::StudyChanged {
             dir: dir.to_owned(),

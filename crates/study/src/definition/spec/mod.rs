@@ -381,6 +381,19 @@ impl Study {
         Ok(study)
     }
 
+    /// The study a run stored: its `document` (as in the manifest or the summary's metadata,
+    /// any `--set` overrides and vehicle file already in it) with its axis maps in `axis_order`.
+    /// `path` is the study file the run read, for messages and the data files of measured
+    /// roads. The hash is that of the run when neither the document nor a data file changed.
+    pub fn from_stored(
+        document: &Value,
+        axis_order: &[crate::definition::order::SectionOrder],
+        path: &Path,
+    ) -> Result<Study, StudyError> {
+        let text = crate::definition::order::ordered_json(document, axis_order);
+        Study::from_json_str(&text, path)
+    }
+
     /// Parses and validates a study from its JSON text; `path` is used in messages and to find
     /// the data files of measured roads (relative to its directory).
     pub fn from_json_str(text: &str, path: &Path) -> Result<Study, StudyError> {

@@ -73,8 +73,10 @@ pub fn list(study: &Study, limit: u64) -> Result<Exit> {
     let rows = (0..n).map(|id| -> Result<String> {
         let spec = study.run(id)?;
         let mut line = format!("{id:>id_width$}");
-        for (v, w) in spec.axis_values.iter().zip(&widths) {
-            line.push_str(&format!("  {:>w$}", cell(*v)));
+        for (k, (v, w)) in spec.axis_values.iter().zip(&widths).enumerate() {
+            let text = spec.axis_texts.get(k).copied().flatten();
+            let value = text.map_or_else(|| cell(*v), str::to_owned);
+            line.push_str(&format!("  {value:>w$}"));
         }
         Ok(line)
     });

@@ -44,6 +44,15 @@ pub fn check(
             } else {
                 format!(", set in {} runs", s.runs)
             };
+            if !s.texts.is_empty() {
+                lines.push(format!(
+                    "  {:width$}  {} values: {}{runs}",
+                    s.path,
+                    s.distinct,
+                    s.texts.join(", ")
+                ));
+                continue;
+            }
             lines.push(format!(
                 "  {:width$}  {} values from {} to {}{unit}{runs}",
                 s.path,

@@ -14,4 +14,5 @@ mod resume;
 mod run;
 mod stored_study;
 mod study_files;
+mod text_axes;
 mod timeseries;

@@ -168,8 +168,12 @@ impl Outcome {
 pub struct Row {
     /// Index of the run in expansion order.
     pub run_id: u64,
-    /// Axis values, aligned with the study's axes (`None` where a block lacks the axis).
+    /// Numeric axis values, aligned with the study's axes (`None` where a block lacks the
+    /// axis, and for text-valued axes).
     pub axis_values: Vec<Option<f64>>,
+    /// Text axis values, aligned with the study's axes (`None` for numeric axes; may be
+    /// empty when the study has none).
+    pub axis_texts: Vec<Option<&'static str>>,
     /// Result or failure.
     pub outcome: Outcome,
 }
@@ -239,6 +243,9 @@ pub struct StudyStamp {
     pub axis_order_json: String,
     /// Runs in the study.
     pub runs: u64,
+    /// Which axes take text (`road.class`, `contact`, ...: Utf8 columns filled from
+    /// [`Row::axis_texts`]), aligned with the axes; an axis past its end is numeric.
+    pub text_axes: Vec<bool>,
 }
 
 /// A part file as found on disk.
@@ -327,6 +334,8 @@ pub struct SummaryWriter {
     schema: SchemaRef,
     columns: Vec<Column>,
     n_axes: usize,
+    /// Whether each axis column holds text.
+    text_axes: Vec<bool>,
     stamp: StudyStamp,
     units_json: String,
     rows_per_part: u64,
@@ -358,7 +367,7 @@ impl SummaryWriter {
         let dir = out_dir.join(sub_dir);
         fs::create_dir_all(&dir).map_err(OutputError::io(&dir))?;
         let columns = RunResult::columns();
-        let (schema, units) = schema(axes, axis_units, &columns);
+        let (schema, units) = schema(axes, axis_units, &stamp.text_axes, &columns);
         let units_json = serde_json::to_string(&units).expect("a map of strings serialises");
         // The same entries as schema metadata: pyarrow shows the schema stored in
         // `ARROW:schema` and not the file's other key-value entries.
@@ -378,6 +387,9 @@ impl SummaryWriter {
             schema: Arc::new(schema),
             columns,
             n_axes: axes.len(),
+            text_axes: (0..axes.len())
+                .map(|i| stamp.text_axes.get(i).copied().unwrap_or(false))
+                .collect(),
             stamp,
             units_json,
             rows_per_part,
@@ -610,9 +622,15 @@ impl SummaryWriter {
     fn batch(&self, rows: &[Row]) -> Result<RecordBatch, ArrowError> {
         let n = rows.len();
         let mut run_id = UInt64Builder::with_capacity(n);
-        let mut axes: Vec<Float64Builder> = (0..self.n_axes)
-            .map(|_| Float64Builder::with_capacity(n))
+        let mut axes: Vec<AxisBuilder> = self
+            .text_axes
+            .iter()
+            .map(|&text| match text {
+                true => AxisBuilder::Text(StringBuilder::with_capacity(n, 4 * n)),
+                false => AxisBuilder::Number(Float64Builder::with_capacity(n)),
+            })
             .collect();
+        debug_assert_eq!(axes.len(), self.n_axes);
         let mut status = StringBuilder::with_capacity(n, 4 * n);
         let mut metrics: Vec<MetricBuilder> = self
             .columns
@@ -621,8 +639,15 @@ impl SummaryWriter {
             .collect();
         for row in rows {
             run_id.append_value(row.run_id);
-            for (b, v) in axes.iter_mut().zip(&row.axis_values) {
-                b.append_option(*v);
+            for (k, b) in axes.iter_mut().enumerate() {
+                match b {
+                    AxisBuilder::Number(b) => {
+                        b.append_option(row.axis_values.get(k).copied().flatten())
+                    }
+                    AxisBuilder::Text(b) => {
+                        b.append_option(row.axis_texts.get(k).copied().flatten())
+                    }
+                }
             }
             status.append_value(row.status());
             match &row.outcome {
@@ -635,11 +660,20 @@ impl SummaryWriter {
             }
         }
         let mut arrays: Vec<ArrayRef> = vec![Arc::new(run_id.finish())];
-        arrays.extend(axes.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+        arrays.extend(axes.iter_mut().map(|b| match b {
+            AxisBuilder::Number(b) => Arc::new(b.finish()) as ArrayRef,
+            AxisBuilder::Text(b) => Arc::new(b.finish()) as ArrayRef,
+        }));
         arrays.push(Arc::new(status.finish()));
         arrays.extend(metrics.iter_mut().map(MetricBuilder::finish));
         RecordBatch::try_new(self.schema.clone(), arrays)
     }
+}
+
+/// Builder of one axis column: numbers, or the texts of a text-valued axis.
+enum AxisBuilder {
+    Number(Float64Builder),
+    Text(StringBuilder),
 }
 
 /// Builder of one metric column.
@@ -684,6 +718,7 @@ impl MetricBuilder {
 fn schema(
     axes: &[String],
     axis_units: &[&str],
+    text_axes: &[bool],
     columns: &[Column],
 ) -> (Schema, serde_json::Map<String, serde_json::Value>) {
     let mut fields = Vec::new();
@@ -702,10 +737,18 @@ fn schema(
         "index of the run in expansion order",
     );
     for (i, axis) in axes.iter().enumerate() {
-        let doc = format!("swept axis `{axis}`");
+        let text = text_axes.get(i).copied().unwrap_or(false);
+        let doc = match text {
+            true => format!("swept axis `{axis}` (text)"),
+            false => format!("swept axis `{axis}`"),
+        };
         field(
             axis,
-            DataType::Float64,
+            if text {
+                DataType::Utf8
+            } else {
+                DataType::Float64
+            },
             true,
             axis_units.get(i).copied().unwrap_or(""),
             &doc,
@@ -926,6 +969,7 @@ mod tests {
         ids.map(|run_id| Row {
             run_id,
             axis_values: vec![Some(run_id as f64 * 0.1)],
+            axis_texts: Vec::new(),
             outcome: if run_id % 3 == 0 {
                 Outcome::Failed(format!("r{run_id}"))
             } else {
@@ -943,6 +987,7 @@ mod tests {
             document_json: r#"{"name":"t"}"#.into(),
             axis_order_json: "[]".into(),
             runs: 25,
+            text_axes: Vec::new(),
         };
         let axes = vec!["speed_kmh".to_owned()];
         let whole = tempfile::tempdir().unwrap();
@@ -994,6 +1039,7 @@ mod tests {
             document_json: r#"{"name":"t"}"#.into(),
             axis_order_json: "[]".into(),
             runs: 3,
+            text_axes: Vec::new(),
         };
         let axes = vec!["speed_kmh".to_owned()];
         let w = SummaryWriter::new(dir.path(), &axes, &["km/h"], stamp, 2).unwrap();
@@ -1001,6 +1047,7 @@ mod tests {
         let rows = vec![Row {
             run_id: 2,
             axis_values: vec![Some(60.0)],
+            axis_texts: Vec::new(),
             outcome: Outcome::Ok(ok),
         }];
         let (path, footer) = w.write_part(1, &rows).unwrap();
@@ -1015,11 +1062,13 @@ mod tests {
                 Row {
                     run_id: 0,
                     axis_values: vec![None],
+                    axis_texts: Vec::new(),
                     outcome: Outcome::Failed("x".into()),
                 },
                 Row {
                     run_id: 1,
                     axis_values: vec![Some(50.0)],
+                    axis_texts: Vec::new(),
                     outcome: Outcome::Ok(RunResult::default().values()),
                 },
             ],

@@ -55,7 +55,7 @@ pub enum StudyError {
         problem: Problem,
     },
     /// A sweep names an axis that is not a numeric parameter of the study.
-    #[error("{}: {key}: `{axis}` is not a parameter that can be swept: use one of {valid}", .file.display())]
+    #[error("{}: {key}: `{axis}` is not a parameter that can be swept: {valid}", .file.display())]
     UnknownAxis {
         /// The study file.
         file: PathBuf,
@@ -63,7 +63,8 @@ pub enum StudyError {
         key: String,
         /// The axis path as written.
         axis: String,
-        /// The axis paths that would have been accepted, comma separated.
+        /// What to use instead: `did you mean ...? Otherwise use one of ...` or `use one of ...`,
+        /// the axis paths of this study most relevant to `axis` ([`crate::definition::path`]).
         valid: String,
     },
     /// The axes of a `zip` do not all have the same number of values.
@@ -264,6 +265,50 @@ pub enum Problem {
     /// An axis has an empty list of values.
     #[error("no values: give at least one")]
     NoValues,
+    /// Texts for a numeric axis.
+    #[error(
+        "\"{text}\" is text, but this axis takes numbers: give a list of numbers or a linspace, range or logspace"
+    )]
+    TextForNumber {
+        /// The first text of the list.
+        text: String,
+    },
+    /// Numbers for a text-valued axis.
+    #[error("`{axis}` takes text, not numbers: give a list of {choices}")]
+    NumberForText {
+        /// The axis path.
+        axis: String,
+        /// The values it takes, e.g. `"A", "B", ...`.
+        choices: String,
+    },
+    /// A text that is not one of the values of a text-valued axis.
+    #[error("\"{text}\" is not a value of `{axis}`: use one of {choices}")]
+    UnknownText {
+        /// The text given.
+        text: String,
+        /// The axis path.
+        axis: String,
+        /// The values it takes.
+        choices: String,
+    },
+    /// A text-valued axis in a sampled or centered design.
+    #[error(
+        "`{axis}` takes text: sample and centered designs vary numbers only, sweep it in a grid or zip"
+    )]
+    TextInDesign {
+        /// The axis path.
+        axis: String,
+    },
+    /// A linked axis mixing text-valued and numeric paths.
+    #[error("`{axis}` takes {kind} and `{other}` does not: link paths of the same kind")]
+    MixedLink {
+        /// The first path.
+        axis: String,
+        /// `text` or `numbers`.
+        kind: &'static str,
+        /// The path of the other kind.
+        other: String,
+    },
     /// `linspace` or `logspace` with `n = 0`.
     #[error("`{form}` needs n >= 1 values, got {n}")]
     ZeroCount {

@@ -12,7 +12,7 @@ use crate::definition::file::BlockFile;
 use crate::definition::path::Target;
 use crate::definition::sample::Design;
 use crate::definition::spec::limits::MAX_RUNS;
-use crate::definition::values::Values;
+use crate::definition::values::AxisValues;
 
 /// Section of a block that sweeps an axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,6 +42,38 @@ pub(crate) struct Slot {
     pub(crate) section: Section,
 }
 
+/// The value of one axis in one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Cell {
+    /// A numeric axis.
+    Number(f64),
+    /// A text-valued axis: one of its target's choices.
+    Text(&'static str),
+}
+
+/// The values of one grid or zip axis (all numbers or all texts).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Cells {
+    Numbers(Vec<f64>),
+    Texts(Vec<&'static str>),
+}
+
+impl Cells {
+    fn len(&self) -> usize {
+        match self {
+            Cells::Numbers(v) => v.len(),
+            Cells::Texts(v) => v.len(),
+        }
+    }
+
+    fn get(&self, i: usize) -> Cell {
+        match self {
+            Cells::Numbers(v) => Cell::Number(v[i]),
+            Cells::Texts(v) => Cell::Text(v[i]),
+        }
+    }
+}
+
 /// The output columns: swept axes over all blocks, in first-appearance order.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Columns {
@@ -66,8 +98,9 @@ pub(crate) struct Block {
     /// Position of the block in `sweep`.
     pub(crate) index: usize,
     sample: Option<(Design, Vec<Slot>)>,
-    zip: Vec<(Slot, Vec<f64>)>,
-    grid: Vec<(Slot, Vec<f64>)>,
+    /// Each zip or grid axis: the slots it sets (more than one when linked) and its values.
+    zip: Vec<(Vec<Slot>, Cells)>,
+    grid: Vec<(Vec<Slot>, Cells)>,
     zip_len: u64,
     grid_count: u64,
     count: u64,
@@ -126,6 +159,9 @@ impl Block {
             for (path, [lo, hi]) in &s.ranges.0 {
                 let key = format!("{here}.sample.ranges.{path}");
                 let target = target_of(&key, path)?;
+                if target.is_text() {
+                    return Err(invalid(key, Problem::TextInDesign { axis: path.clone() }));
+                }
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                     return Err(invalid(key, Problem::BadSampleRange { lo: *lo, hi: *hi }));
                 }
@@ -147,13 +183,16 @@ impl Block {
             for (path, v) in &c.center.0 {
                 let key = format!("{here}.centered.center.{path}");
                 let target = target_of(&key, path)?;
+                if target.is_text() {
+                    return Err(invalid(key, Problem::TextInDesign { axis: path.clone() }));
+                }
                 swept.push((key, target, Section::Centered));
                 centered_dims.push((path.as_str(), [*v, *v]));
             }
         }
 
         let expand_axes = |section: Section,
-                           axes: &[(String, Values)],
+                           axes: &[(String, AxisValues)],
                            swept: &mut Vec<(String, Target, Section)>| {
             let mut out = Vec::with_capacity(axes.len());
             if axes.is_empty() {
@@ -164,12 +203,37 @@ impl Block {
                     },
                 ));
             }
-            for (path, values) in axes {
+            for (path, axis) in axes {
                 let key = format!("{here}.{}.{path}", section.name());
-                let target = target_of(&key, path)?;
-                let values = values.expand().map_err(|p| invalid(key.clone(), p))?;
-                swept.push((key, target, section));
-                out.push((target, values));
+                let mut targets = vec![target_of(&key, path)?];
+                for (i, other) in axis.link.iter().enumerate() {
+                    targets.push(target_of(&format!("{key}.link[{i}]"), other)?);
+                }
+                let first = targets[0];
+                if let Some(other) = targets.iter().find(|t| t.is_text() != first.is_text()) {
+                    let kind = if first.is_text() { "text" } else { "numbers" };
+                    let problem = Problem::MixedLink {
+                        axis: first.path(),
+                        kind,
+                        other: other.path(),
+                    };
+                    return Err(invalid(format!("{key}.link"), problem));
+                }
+                let cells = if first.is_text() {
+                    Cells::Texts(
+                        text_values(&targets, &axis.values).map_err(|p| invalid(key.clone(), p))?,
+                    )
+                } else {
+                    Cells::Numbers(axis.values.expand().map_err(|p| invalid(key.clone(), p))?)
+                };
+                for (i, t) in targets.iter().enumerate() {
+                    let at = match i {
+                        0 => key.clone(),
+                        _ => format!("{key}.link[{}]", i - 1),
+                    };
+                    swept.push((at, *t, section));
+                }
+                out.push((targets, cells));
             }
             Ok(out)
         };
@@ -208,7 +272,7 @@ impl Block {
                     return Err(StudyError::ZipLengths {
                         file: file.to_owned(),
                         key: format!("{here}.zip"),
-                        first: first.path(),
+                        first: first[0].path(),
                         first_len: first_values.len(),
                         other: path.clone(),
                         other_len: values.len(),
@@ -246,13 +310,13 @@ impl Block {
                 slots,
             ))
         });
-        let zip: Vec<(Slot, Vec<f64>)> = zip
+        let zip: Vec<(Vec<Slot>, Cells)> = zip
             .into_iter()
-            .map(|(t, v)| (slot(t, Section::Zip), v))
+            .map(|(ts, v)| (ts.into_iter().map(|t| slot(t, Section::Zip)).collect(), v))
             .collect();
-        let grid: Vec<(Slot, Vec<f64>)> = grid
+        let grid: Vec<(Vec<Slot>, Cells)> = grid
             .into_iter()
-            .map(|(t, v)| (slot(t, Section::Grid), v))
+            .map(|(ts, v)| (ts.into_iter().map(|t| slot(t, Section::Grid)).collect(), v))
             .collect();
 
         let zip_len = zip.first().map_or(1, |(_, v)| v.len() as u64);
@@ -286,24 +350,36 @@ impl Block {
         self.count
     }
 
-    /// Calls `f` with every swept axis of run `local` (`< count`) of the block and its value.
-    pub(crate) fn for_each_value(&self, local: u64, mut f: impl FnMut(&Slot, f64)) {
+    /// Calls `f` with every swept axis of run `local` (`< count`) of the block and its value:
+    /// the text-valued axes first (a `vehicle.preset` resets the vehicle under the numbers),
+    /// then the numeric ones.
+    pub(crate) fn for_each_value(&self, local: u64, mut f: impl FnMut(&Slot, Cell)) {
         debug_assert!(local < self.count);
         let mut g = local % self.grid_count;
         let rest = local / self.grid_count;
-        for (slot, values) in self.grid.iter().rev() {
+        let z = (rest % self.zip_len) as usize;
+        let mut picks: Vec<(&[Slot], Cell)> = Vec::with_capacity(self.grid.len() + self.zip.len());
+        for (slots, values) in self.grid.iter().rev() {
             let len = values.len() as u64;
-            f(slot, values[(g % len) as usize]);
+            picks.push((slots, values.get((g % len) as usize)));
             g /= len;
         }
-        let z = (rest % self.zip_len) as usize;
-        for (slot, values) in &self.zip {
-            f(slot, values[z]);
+        for (slots, values) in &self.zip {
+            picks.push((slots, values.get(z)));
+        }
+        for text in [true, false] {
+            for (slots, cell) in &picks {
+                if matches!(cell, Cell::Text(_)) == text {
+                    for slot in slots.iter() {
+                        f(slot, *cell);
+                    }
+                }
+            }
         }
         if let Some((design, slots)) = &self.sample {
             let s = rest / self.zip_len;
             for (k, slot) in slots.iter().enumerate() {
-                f(slot, design.value(k, s));
+                f(slot, Cell::Number(design.value(k, s)));
             }
         }
     }
@@ -318,12 +394,54 @@ impl Block {
     /// The section of this block that sweeps `target`, if any.
     pub(crate) fn section_of(&self, target: Target) -> Option<Section> {
         let sample = self.sample.iter().flat_map(|(_, slots)| slots.iter());
-        let fixed = self.zip.iter().chain(&self.grid).map(|(s, _)| s);
+        let fixed = self.zip.iter().chain(&self.grid).flat_map(|(s, _)| s);
         sample
             .chain(fixed)
             .find(|s| s.target == target)
             .map(|s| s.section)
     }
+}
+
+/// The values of a text-valued axis setting `targets` (all text-valued): texts that are
+/// choices of every target.
+fn text_values(
+    targets: &[Target],
+    values: &crate::definition::values::Values,
+) -> Result<Vec<&'static str>, Problem> {
+    use crate::definition::values::Values;
+    let Target::Text(first) = targets[0] else {
+        unreachable!("called for text-valued targets")
+    };
+    let Values::Text(texts) = values else {
+        return Err(match values.len() {
+            Err(p) => p,
+            Ok(_) => Problem::NumberForText {
+                axis: targets[0].path(),
+                choices: first.choices_text(),
+            },
+        });
+    };
+    if texts.is_empty() {
+        return Err(Problem::NoValues);
+    }
+    texts
+        .iter()
+        .map(|text| {
+            for t in targets {
+                let Target::Text(tt) = *t else {
+                    unreachable!("checked: all text-valued")
+                };
+                if tt.choice(text).is_none() {
+                    return Err(Problem::UnknownText {
+                        text: text.clone(),
+                        axis: t.path(),
+                        choices: tt.choices_text(),
+                    });
+                }
+            }
+            Ok(first.choice(text).expect("checked above"))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -333,16 +451,125 @@ mod tests {
     fn block(json: &str) -> (Result<Block, StudyError>, Columns) {
         let file: BlockFile = serde_json::from_str(json).unwrap();
         let mut columns = Columns::default();
+        let mut valid = Target::all();
+        valid.push(Target::parse("road.parts[0].class").unwrap());
         (
-            Block::build(0, &file, Path::new("x.json"), &mut columns, &Target::all()),
+            Block::build(0, &file, Path::new("x.json"), &mut columns, &valid),
             columns,
         )
     }
 
     fn values_of(b: &Block, columns: &Columns, local: u64) -> Vec<f64> {
         let mut out = vec![f64::NAN; columns.paths.len()];
-        b.for_each_value(local, |slot, v| out[slot.column] = v);
+        b.for_each_value(local, |slot, v| match v {
+            Cell::Number(v) => out[slot.column] = v,
+            Cell::Text(t) => panic!("text {t} in a numeric test"),
+        });
         out
+    }
+
+    fn cells_of(b: &Block, columns: &Columns, local: u64) -> Vec<String> {
+        let mut out = vec![String::new(); columns.paths.len()];
+        b.for_each_value(local, |slot, v| {
+            out[slot.column] = match v {
+                Cell::Number(v) => v.to_string(),
+                Cell::Text(t) => t.to_owned(),
+            }
+        });
+        out
+    }
+
+    #[test]
+    fn text_axes_expand_in_grids_and_zips() {
+        let (b, c) = block(r#"{"grid": {"road.class": ["C", "D"], "speed_kmh": [40, 60]}}"#);
+        let b = b.unwrap();
+        assert_eq!(c.paths, ["road.class", "speed_kmh"]);
+        assert!(c.targets[0].is_text() && !c.targets[1].is_text());
+        let rows: Vec<Vec<String>> = (0..b.count()).map(|i| cells_of(&b, &c, i)).collect();
+        let want = [["C", "40"], ["C", "60"], ["D", "40"], ["D", "60"]];
+        assert_eq!(rows, want.map(|r| r.map(String::from).to_vec()));
+        let (b, c) = block(r#"{"zip": {"contact": ["always", "unilateral"], "t_max_s": [1, 2]}}"#);
+        let b = b.unwrap();
+        assert_eq!(b.count(), 2);
+        assert_eq!(cells_of(&b, &c, 1), ["unilateral", "2"]);
+    }
+
+    #[test]
+    fn linked_axes_are_one_factor_with_a_column_per_path() {
+        let (b, c) = block(
+            r#"{"grid": {"vehicle.k_lf": {"values": [1, 2, 3], "link": ["vehicle.k_lr"]}, "speed_kmh": [40, 60]}}"#,
+        );
+        let b = b.unwrap();
+        assert_eq!(c.paths, ["vehicle.k_lf", "vehicle.k_lr", "speed_kmh"]);
+        assert_eq!(b.count(), 6);
+        let rows: Vec<Vec<f64>> = (0..6).map(|i| values_of(&b, &c, i)).collect();
+        let want = [
+            [1., 1., 40.],
+            [1., 1., 60.],
+            [2., 2., 40.],
+            [2., 2., 60.],
+            [3., 3., 40.],
+            [3., 3., 60.],
+        ];
+        assert_eq!(rows, want.map(|r| r.to_vec()));
+        // In a zip: one row per value, the length checked against the other zip axes.
+        let (b, c) = block(
+            r#"{"zip": {"vehicle.k_tf": {"values": {"linspace": [1, 3, 3]}, "link": ["vehicle.k_tr", "vehicle.c_tf"]}, "t_max_s": [4, 5, 6]}}"#,
+        );
+        let b = b.unwrap();
+        assert_eq!(
+            c.paths,
+            ["vehicle.k_tf", "vehicle.k_tr", "vehicle.c_tf", "t_max_s"]
+        );
+        assert_eq!(b.count(), 3);
+        assert_eq!(values_of(&b, &c, 2), [3., 3., 3., 6.]);
+        // Text axes link too.
+        let (b, c) = block(
+            r#"{"grid": {"road.class": {"values": ["A", "B"], "link": ["road.parts[0].class"]}}}"#,
+        );
+        let b = b.unwrap();
+        assert_eq!(cells_of(&b, &c, 1), ["B", "B"]);
+    }
+
+    #[test]
+    fn text_and_linked_axes_refuse_what_they_cannot_set() {
+        let msg = |json: &str| block(json).0.unwrap_err().to_string();
+        assert_eq!(
+            msg(r#"{"grid": {"road.class": ["C", "Z"]}}"#),
+            "x.json: sweep[0].grid.road.class: \"Z\" is not a value of `road.class`: use one of \"A\", \"B\", \"C\", \"D\", \"E\", \"F\", \"G\", \"H\""
+        );
+        assert_eq!(
+            msg(r#"{"grid": {"contact": [1, 2]}}"#),
+            "x.json: sweep[0].grid.contact: `contact` takes text, not numbers: give a list of \"unilateral\", \"always\""
+        );
+        assert_eq!(
+            msg(r#"{"grid": {"speed_kmh": ["fast"]}}"#),
+            "x.json: sweep[0].grid.speed_kmh: \"fast\" is text, but this axis takes numbers: give a list of numbers or a linspace, range or logspace"
+        );
+        assert_eq!(
+            msg(
+                r#"{"sample": {"n": 3, "method": "lhs", "seed": 1, "ranges": {"road.class": [1, 2]}}}"#
+            ),
+            "x.json: sweep[0].sample.ranges.road.class: `road.class` takes text: sample and centered designs vary numbers only, sweep it in a grid or zip"
+        );
+        assert_eq!(
+            msg(r#"{"grid": {"vehicle.k_lf": {"values": [1], "link": ["contact"]}}}"#),
+            "x.json: sweep[0].grid.vehicle.k_lf.link: `vehicle.k_lf` takes numbers and `contact` does not: link paths of the same kind"
+        );
+        let m = msg(
+            r#"{"grid": {"vehicle.k_lf": {"values": [1], "link": ["vehicle.k_lr"]}, "vehicle.k_lr": [2]}}"#,
+        );
+        assert!(
+            m.contains("sweep[0].grid.vehicle.k_lr") && m.contains("swept twice"),
+            "{m}"
+        );
+        let m = msg(r#"{"grid": {"vehicle.k_lf": {"values": [1], "link": ["vehicle.k_lrr"]}}}"#);
+        assert!(
+            m.starts_with("x.json: sweep[0].grid.vehicle.k_lf.link[0]: `vehicle.k_lrr` is not a parameter that can be swept: did you mean `vehicle.k_lr`?"),
+            "{m}"
+        );
+        let m = msg(r#"{"grid": {"road.class": ["C"], "road.gd_n0_m3": [1e-4]}}"#);
+        assert!(m.contains("set the same quantity"), "{m}");
     }
 
     #[test]

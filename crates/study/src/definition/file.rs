@@ -13,7 +13,7 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 
 use crate::definition::path::Target;
-use crate::definition::values::Values;
+use crate::definition::values::AxisValues;
 
 /// A study file (STUDY.md): the base run and what to vary.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
@@ -581,10 +581,10 @@ fn kind_rules(schema: &mut Schema) {
 pub struct BlockFile {
     /// Axes crossed as a Cartesian product, the last axis varying fastest.
     #[serde(default)]
-    pub grid: Option<AxisMap<Values>>,
+    pub grid: Option<AxisMap<AxisValues>>,
     /// Axes of equal length taken element by element; each row is crossed with the grid.
     #[serde(default)]
-    pub zip: Option<AxisMap<Values>>,
+    pub zip: Option<AxisMap<AxisValues>>,
     /// Random points in a box; each point is crossed with the zip and the grid.
     #[serde(default)]
     pub sample: Option<SampleFile>,
@@ -721,17 +721,22 @@ impl<V: JsonSchema> JsonSchema for AxisMap<V> {
             .iter()
             .map(|f| f.name())
             .collect();
+        let texts: Vec<&str> = crate::definition::path::TextField::ALL
+            .iter()
+            .map(|f| f.key())
+            .collect();
         let pattern = format!(
-            "^road(\\.parts\\[[0-9]+\\])+\\.((left|right)\\.)?({})$",
+            "^road(\\.parts\\[[0-9]+\\])+\\.(((left|right)\\.)?({})|{})$",
             fields
                 .iter()
                 .map(|f| f.replace('[', "\\[").replace(']', "\\]"))
                 .collect::<Vec<_>>()
-                .join("|")
+                .join("|"),
+            texts.join("|")
         );
         schemars::json_schema!({
             "type": "object",
-            "description": "Axis path (speed_kmh, speed_m_s, t_max_s, road.amplitude_m, road.left.start_s, road.parts[1].height_m, vehicle.k_tf, ...) mapped to its values, in order. A road path must name a setting that the study's road has.",
+            "description": "Axis path (speed_kmh, speed_m_s, t_max_s, road.amplitude_m, road.left.start_s, road.parts[1].height_m, vehicle.k_tf, and the text-valued road.class, road.tracks, contact, tyre.envelope, vehicle.preset, ...) mapped to its values, in order. A road path must name a setting that the study's road has.",
             "propertyNames": { "anyOf": [{ "enum": paths }, { "pattern": pattern }] },
             "additionalProperties": values,
         })
@@ -816,10 +821,11 @@ mod tests {
             .unwrap();
         assert!(iso_keys.iter().any(|k| k == "seed") && !iso_keys.iter().any(|k| k == "left"));
         assert!(road_props["parts"].to_string().contains("RoadFile"));
-        let pattern = schema["$defs"]["AxisMap_of_Values"]["propertyNames"]["anyOf"][1]["pattern"]
-            .as_str()
-            .unwrap()
-            .to_owned();
+        let pattern =
+            schema["$defs"]["AxisMap_of_AxisValues"]["propertyNames"]["anyOf"][1]["pattern"]
+                .as_str()
+                .unwrap()
+                .to_owned();
         assert!(
             pattern.contains("parts") && pattern.contains("band_cycles_per_m\\[0\\]"),
             "{pattern}"
@@ -875,10 +881,12 @@ mod tests {
 
     #[test]
     fn axis_maps_keep_file_order_and_refuse_repeats() {
-        let m: AxisMap<Values> = serde_json::from_str(r#"{"b": [1], "a": [2], "c": [3]}"#).unwrap();
+        let m: AxisMap<AxisValues> =
+            serde_json::from_str(r#"{"b": [1], "a": [2], "c": [3]}"#).unwrap();
         let keys: Vec<&str> = m.0.iter().map(|(k, _)| k.as_str()).collect();
         assert_eq!(keys, ["b", "a", "c"]);
-        let err = serde_json::from_str::<AxisMap<Values>>(r#"{"a": [1], "a": [2]}"#).unwrap_err();
+        let err =
+            serde_json::from_str::<AxisMap<AxisValues>>(r#"{"a": [1], "a": [2]}"#).unwrap_err();
         assert!(err.to_string().contains("axis `a` is given twice"), "{err}");
     }
 }

@@ -175,6 +175,82 @@ pub(crate) fn road_path(chain: &[u8]) -> String {
     path
 }
 
+/// A text-valued setting of a road object (its level is always both tracks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum TextField {
+    /// `iso8608`: `class`, `A` to `H`.
+    Class,
+    /// `iso8608`: `tracks`.
+    Tracks,
+    /// `iso8608`: `coherence`.
+    Coherence,
+    /// `pothole`: `shape`.
+    Shape,
+    /// `measured`: `interpolation`.
+    Interpolation,
+}
+
+impl TextField {
+    pub(crate) const ALL: [TextField; 5] = [
+        TextField::Class,
+        TextField::Tracks,
+        TextField::Coherence,
+        TextField::Shape,
+        TextField::Interpolation,
+    ];
+
+    /// The key of the road object.
+    pub(crate) fn key(self) -> &'static str {
+        match self {
+            TextField::Class => "class",
+            TextField::Tracks => "tracks",
+            TextField::Coherence => "coherence",
+            TextField::Shape => "shape",
+            TextField::Interpolation => "interpolation",
+        }
+    }
+}
+
+/// What a text-valued axis path sets: a setting named by one of a fixed set of texts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum TextTarget {
+    /// `contact`: `unilateral` or `always`.
+    Contact,
+    /// `tyre.envelope`: `point` or `moving_average` (the study's `tyre.length_m` is the length).
+    TyreEnvelope,
+    /// `vehicle.preset`: the preset under the study's vehicle overrides.
+    VehiclePreset,
+    /// A text setting of the road object at `at` (whose level and field are unused).
+    Road(RoadAt, TextField),
+}
+
+impl TextTarget {
+    /// The texts this setting takes, as the study file spells them.
+    pub(crate) fn choices(self) -> &'static [&'static str] {
+        match self {
+            TextTarget::Contact => &["unilateral", "always"],
+            TextTarget::TyreEnvelope => &["point", "moving_average"],
+            TextTarget::VehiclePreset => Vehicle::PRESETS,
+            TextTarget::Road(_, TextField::Class) => &["A", "B", "C", "D", "E", "F", "G", "H"],
+            TextTarget::Road(_, TextField::Tracks) => &["identical", "independent", "correlated"],
+            TextTarget::Road(_, TextField::Coherence) => &["isotropic"],
+            TextTarget::Road(_, TextField::Shape) => &["rectangular", "cosine"],
+            TextTarget::Road(_, TextField::Interpolation) => &["linear", "cubic"],
+        }
+    }
+
+    /// The choices quoted and comma separated: `"A", "B", ...`.
+    pub(crate) fn choices_text(self) -> String {
+        let quoted: Vec<String> = self.choices().iter().map(|c| format!("\"{c}\"")).collect();
+        quoted.join(", ")
+    }
+
+    /// The static spelling of `text` if it is one of [`Self::choices`].
+    pub(crate) fn choice(self, text: &str) -> Option<&'static str> {
+        self.choices().iter().copied().find(|c| *c == text)
+    }
+}
+
 /// What an axis path sets in the study document.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Target {
@@ -188,6 +264,8 @@ pub(crate) enum Target {
     TyreLength,
     /// A solver setting (`solver.step_s`, ...).
     Solver(SolverKey),
+    /// A text-valued setting (`road.class`, `contact`, ...).
+    Text(TextTarget),
 }
 
 /// A key of the study's `solver` object.
@@ -223,6 +301,9 @@ impl Target {
             "speed_m_s" => return Some(Target::SpeedMS),
             "t_max_s" => return Some(Target::TMax),
             "tyre.length_m" => return Some(Target::TyreLength),
+            "contact" => return Some(Target::Text(TextTarget::Contact)),
+            "tyre.envelope" => return Some(Target::Text(TextTarget::TyreEnvelope)),
+            "vehicle.preset" => return Some(Target::Text(TextTarget::VehiclePreset)),
             _ => {}
         }
         if let Some(name) = path.strip_prefix("vehicle.") {
@@ -245,6 +326,10 @@ impl Target {
             }
             chain.push(index.parse::<usize>().ok()?);
             rest = tail;
+        }
+        if let Some(text) = TextField::ALL.into_iter().find(|f| f.key() == rest) {
+            return RoadAt::at(&chain, Level::Both, Field::Amplitude)
+                .map(|at| Target::Text(TextTarget::Road(at, text)));
         }
         let (level, field) = if let Some(f) = rest.strip_prefix("left.") {
             (Level::Left, f)
@@ -269,25 +354,45 @@ impl Target {
                     .map(|f| Target::Road(RoadAt::top(level, f))),
             );
         }
+        let top = RoadAt::top(Level::Both, Field::Amplitude);
+        all.extend(TextField::ALL.map(|f| Target::Text(TextTarget::Road(top, f))));
         all.extend(Vehicle::parameter_names().map(Target::Vehicle));
+        all.push(Target::Text(TextTarget::VehiclePreset));
         all.push(Target::TyreLength);
+        all.push(Target::Text(TextTarget::TyreEnvelope));
+        all.push(Target::Text(TextTarget::Contact));
         all.extend(SolverKey::ALL.map(Target::Solver));
         all
     }
 
+    /// Whether the axis takes text rather than numbers.
+    pub(crate) fn is_text(&self) -> bool {
+        matches!(self, Target::Text(_))
+    }
+
     /// The paths in `valid` most relevant to a misspelt `path`, comma separated: vehicle
-    /// paths for `vehicle.*`, road paths for `road.*`, all of them otherwise.
+    /// paths for `vehicle.*`, road paths for `road.*`, all of them otherwise; led by `did you
+    /// mean ...?` when one is close ([`did_you_mean`]).
     pub(crate) fn suggestions(path: &str, valid: &[Target]) -> String {
         let wanted: Vec<String> = valid
             .iter()
             .filter(|t| match t {
-                Target::Vehicle(_) => !path.starts_with("road."),
-                Target::Road(..) => !path.starts_with("vehicle."),
+                Target::Vehicle(_) | Target::Text(TextTarget::VehiclePreset) => {
+                    !path.starts_with("road.")
+                }
+                Target::Road(..) | Target::Text(TextTarget::Road(..)) => {
+                    !path.starts_with("vehicle.")
+                }
                 _ => !path.starts_with("road.") && !path.starts_with("vehicle."),
             })
             .map(Target::path)
             .collect();
-        wanted.join(", ")
+        let all: Vec<String> = valid.iter().map(Target::path).collect();
+        let list = wanted.join(", ");
+        match did_you_mean(path, all.iter().map(String::as_str)) {
+            Some(near) => format!("did you mean `{near}`? Otherwise use one of {list}"),
+            None => format!("use one of {list}"),
+        }
     }
 
     /// The axis path, e.g. `road.left.amplitude_m` or `road.parts[1].height_m`.
@@ -305,6 +410,12 @@ impl Target {
             Target::Vehicle(name) => format!("vehicle.{name}"),
             Target::TyreLength => "tyre.length_m".into(),
             Target::Solver(key) => format!("solver.{}", key.key()),
+            Target::Text(TextTarget::Contact) => "contact".into(),
+            Target::Text(TextTarget::TyreEnvelope) => "tyre.envelope".into(),
+            Target::Text(TextTarget::VehiclePreset) => "vehicle.preset".into(),
+            Target::Text(TextTarget::Road(at, f)) => {
+                format!("{}.{}", road_path(at.chain()), f.key())
+            }
         }
     }
 
@@ -318,7 +429,7 @@ impl Target {
             Target::Vehicle(name) => Vehicle::unit_of(name).unwrap_or(""),
             Target::TyreLength => "m",
             Target::Solver(SolverKey::StepS) => "s",
-            Target::Solver(_) => "",
+            Target::Solver(_) | Target::Text(_) => "",
         }
     }
 
@@ -331,6 +442,11 @@ impl Target {
                 matches!((a.field, b.field), (StartS, StartM) | (StartM, StartS))
                     && a.chain() == b.chain()
                     && a.level == b.level
+            }
+            // `class` and `gd_n0_m3` both set the spectrum level.
+            (Target::Road(a), Target::Text(TextTarget::Road(b, TextField::Class)))
+            | (Target::Text(TextTarget::Road(b, TextField::Class)), Target::Road(a)) => {
+                a.field == Field::GdN0 && a.chain() == b.chain()
             }
             _ => false,
         }
@@ -353,22 +469,99 @@ impl Field {
     }
 }
 
+/// Edit distance (Levenshtein: insertions, deletions and substitutions, each counting 1)
+/// between `a` and `b`, by character.
+pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let above = row[j + 1];
+            row[j + 1] = (above + 1)
+                .min(row[j] + 1)
+                .min(diagonal + usize::from(ca != *cb));
+            diagonal = above;
+        }
+    }
+    row[b.len()]
+}
+
+/// The candidate nearest to a misspelt `given`, when it is near enough to be meant: an edit
+/// distance of at most a third of the longer name (at least 1); the first of equals.
+pub(crate) fn did_you_mean<'a>(
+    given: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        let d = edit_distance(given, c);
+        let limit = (given.chars().count().max(c.chars().count()) / 3).max(1);
+        if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edit_distances_and_near_names() {
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("amplitud_m", "amplitude_m"), 1);
+        assert_eq!(edit_distance("k_tx", "k_tf"), 1);
+        assert_eq!(edit_distance("same", "same"), 0);
+        let keys = ["amplitude_m", "wavelength_m", "start_s", "start_m"];
+        assert_eq!(did_you_mean("amplitud_m", keys), Some("amplitude_m"));
+        assert_eq!(did_you_mean("start_x", keys), Some("start_s"));
+        assert_eq!(did_you_mean("height_m", keys), None);
+    }
+
+    #[test]
+    fn text_paths_parse_and_print() {
+        for path in [
+            "contact",
+            "tyre.envelope",
+            "vehicle.preset",
+            "road.class",
+            "road.tracks",
+            "road.parts[1].shape",
+            "road.parts[0].interpolation",
+        ] {
+            let t = Target::parse(path).unwrap();
+            assert!(t.is_text(), "{path}");
+            assert_eq!(t.path(), path);
+        }
+        assert_eq!(Target::parse("road.left.class"), None);
+        let Some(Target::Text(class)) = Target::parse("road.class") else {
+            panic!()
+        };
+        assert_eq!(class.choice("D"), Some("D"));
+        assert_eq!(class.choice("Z"), None);
+        assert!(
+            Target::parse("road.gd_n0_m3")
+                .unwrap()
+                .same_quantity(Target::parse("road.class").unwrap())
+        );
+    }
 
     #[test]
     fn every_target_round_trips_through_its_path() {
         for t in Target::all() {
             assert_eq!(Target::parse(&t.path()), Some(t), "{}", t.path());
         }
-        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 19 + 1 + 3);
+        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 5 + 19 + 1 + 1 + 2 + 3);
         for bad in [
             "vehicle.k_tx",
             "road.kind",
             "road.middle.amplitude_m",
             "speed",
-            "vehicle.preset",
+            "vehicle.file",
             "name",
             "",
             "road.parts[].height_m",

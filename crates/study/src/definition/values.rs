@@ -8,6 +8,10 @@
 //! | `{"logspace": [a, b, n]}` | `exp(ln a + (ln b - ln a) i / (n - 1))`, `a, b > 0` (values, not exponents); exactly `a` and `b` at the ends |
 //!
 //! `n = 1` gives `[a]` for `linspace` and `logspace`.
+//!
+//! A text-valued axis (`road.class`, `contact`, ...) takes a list of texts, `["C", "D"]`.
+//! An axis of a grid or zip may also set several paths to the same values, `{"values": V,
+//! "link": ["vehicle.k_lr"]}` ([`AxisValues`]).
 
 use std::borrow::Cow;
 use std::fmt;
@@ -28,6 +32,8 @@ pub const RANGE_TOLERANCE: f64 = 1e-9;
 pub enum Values {
     /// An explicit list.
     List(Vec<f64>),
+    /// An explicit list of texts, for a text-valued axis (`road.class`, `contact`, ...).
+    Text(Vec<String>),
     /// `{"linspace": [start, stop, n]}`: `n` evenly spaced values, both ends included.
     Linspace(f64, f64, u64),
     /// `{"range": [start, stop, step]}`: `start, start + step, ...`, and `stop` when it falls on
@@ -42,6 +48,7 @@ impl Values {
     pub fn len(&self) -> Result<u64, Problem> {
         let n = match *self {
             Values::List(ref v) => v.len() as u64,
+            Values::Text(ref v) => v.len() as u64,
             Values::Linspace(_, _, n) | Values::Logspace(_, _, n) => n,
             Values::Range(start, stop, step) => range_count(start, stop, step)?,
         };
@@ -75,11 +82,16 @@ impl Values {
         )
     }
 
-    /// The values, in order.
+    /// The values, in order (numbers: a list of texts is refused, naming its first text).
     pub fn expand(&self) -> Result<Vec<f64>, Problem> {
         let n = self.len()?;
         Ok(match *self {
             Values::List(ref v) => v.clone(),
+            Values::Text(ref v) => {
+                return Err(Problem::TextForNumber {
+                    text: v.first().cloned().unwrap_or_default(),
+                });
+            }
             Values::Linspace(a, b, _) => spaced(n, |t| a + (b - a) * t, a, b),
             Values::Logspace(a, b, _) => {
                 if !(a > 0.0 && b > 0.0) {
@@ -152,12 +164,27 @@ impl<'de> Visitor<'de> for ValuesVisitor {
         )
     }
 
+    /// A list of numbers, or of texts when its first element is a text: the type of the
+    /// first element is expected of every other (and an error names the element).
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Values, A::Error> {
-        let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0));
-        while let Some(x) = seq.next_element::<f64>()? {
-            v.push(x);
+        match seq.next_element::<Item>()? {
+            None => Ok(Values::List(Vec::new())),
+            Some(Item::Number(x)) => {
+                let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0) + 1);
+                v.push(x);
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Values::List(v))
+            }
+            Some(Item::Text(t)) => {
+                let mut v = vec![t];
+                while let Some(t) = seq.next_element::<String>()? {
+                    v.push(t);
+                }
+                Ok(Values::Text(v))
+            }
         }
-        Ok(Values::List(v))
     }
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Values, A::Error> {
@@ -166,27 +193,141 @@ impl<'de> Visitor<'de> for ValuesVisitor {
                 "empty object: give one of linspace, range or logspace",
             ));
         };
-        let values = match key.as_str() {
-            "linspace" => {
-                let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
-                Values::Linspace(a, b, n)
+        form(key, map)
+    }
+}
+
+/// One element of a list of values: a number or a text.
+enum Item {
+    Number(f64),
+    Text(String),
+}
+
+impl<'de> Deserialize<'de> for Item {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ItemVisitor;
+        impl Visitor<'_> for ItemVisitor {
+            type Value = Item;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or a text")
             }
-            "logspace" => {
-                let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
-                Values::Logspace(a, b, n)
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Item, E> {
+                Ok(Item::Number(v))
             }
-            "range" => {
-                let (a, b, s) = map.next_value::<(f64, f64, f64)>()?;
-                Values::Range(a, b, s)
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Item, E> {
+                Ok(Item::Number(v as f64))
             }
-            other => return Err(de::Error::unknown_field(other, FORMS)),
-        };
-        if let Some(extra) = map.next_key::<String>()? {
-            return Err(de::Error::custom(format_args!(
-                "`{extra}` next to `{key}`: give exactly one of linspace, range or logspace"
-            )));
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Item, E> {
+                Ok(Item::Number(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Item, E> {
+                Ok(Item::Text(v.to_owned()))
+            }
         }
-        Ok(values)
+        deserializer.deserialize_any(ItemVisitor)
+    }
+}
+
+/// The `linspace`, `range` or `logspace` form whose key `key` was just read from `map`.
+fn form<'de, A: MapAccess<'de>>(key: String, mut map: A) -> Result<Values, A::Error> {
+    let values = match key.as_str() {
+        "linspace" => {
+            let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+            Values::Linspace(a, b, n)
+        }
+        "logspace" => {
+            let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+            Values::Logspace(a, b, n)
+        }
+        "range" => {
+            let (a, b, s) = map.next_value::<(f64, f64, f64)>()?;
+            Values::Range(a, b, s)
+        }
+        other => return Err(de::Error::unknown_field(other, FORMS)),
+    };
+    if let Some(extra) = map.next_key::<String>()? {
+        return Err(de::Error::custom(format_args!(
+            "`{extra}` next to `{key}`: give exactly one of linspace, range or logspace"
+        )));
+    }
+    Ok(values)
+}
+
+/// An axis of a grid or zip as written: its values, and the other paths set to the same
+/// values (`{"values": V, "link": ["vehicle.k_lr"]}`; empty for a plain list or form).
+///
+/// A linked axis is one factor of a grid (one row of a zip per value) that sets every one of
+/// its paths; each path keeps its own column in the tables, all holding the same values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisValues {
+    /// The values.
+    pub values: Values,
+    /// The other axis paths set to the same values, in order.
+    pub link: Vec<String>,
+}
+
+impl<'de> Deserialize<'de> for AxisValues {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(AxisValuesVisitor)
+    }
+}
+
+struct AxisValuesVisitor;
+
+impl<'de> Visitor<'de> for AxisValuesVisitor {
+    type Value = AxisValues;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(
+            "a list of numbers or texts, {\"linspace\": [start, stop, n]}, {\"range\": [start, stop, step]}, \
+             {\"logspace\": [start, stop, n]} or {\"values\": ..., \"link\": [paths]}",
+        )
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<AxisValues, A::Error> {
+        Ok(AxisValues {
+            values: ValuesVisitor.visit_seq(seq)?,
+            link: Vec::new(),
+        })
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<AxisValues, A::Error> {
+        let Some(key) = map.next_key::<String>()? else {
+            return Err(de::Error::custom(
+                "empty object: give one of linspace, range or logspace, or values and link",
+            ));
+        };
+        if key != "values" && key != "link" {
+            return Ok(AxisValues {
+                values: form(key, map)?,
+                link: Vec::new(),
+            });
+        }
+        let (mut values, mut link) = (None, None);
+        let mut next = Some(key);
+        while let Some(key) = next {
+            match key.as_str() {
+                "values" if values.is_none() => values = Some(map.next_value::<Values>()?),
+                "link" if link.is_none() => link = Some(map.next_value::<Vec<String>>()?),
+                "values" | "link" => {
+                    return Err(de::Error::custom(format_args!(
+                        "`{key}` is given twice: give it once"
+                    )));
+                }
+                other => return Err(de::Error::unknown_field(other, &["values", "link"])),
+            }
+            next = map.next_key::<String>()?;
+        }
+        let Some(values) = values else {
+            return Err(de::Error::missing_field("values"));
+        };
+        let link = link.unwrap_or_default();
+        if link.is_empty() {
+            return Err(de::Error::custom(
+                "`link` is empty: name the other paths that take these values, e.g. \"link\": [\"vehicle.k_lr\"]",
+            ));
+        }
+        Ok(AxisValues { values, link })
     }
 }
 
@@ -198,6 +339,8 @@ impl<'de> Visitor<'de> for ValuesVisitor {
 enum ValuesShape {
     /// An explicit list of values.
     List(Vec<f64>),
+    /// An explicit list of texts, for a text-valued axis (`road.class`, `contact`, ...).
+    Text(Vec<String>),
     /// `n` evenly spaced values from start to stop, both included.
     Linspace {
         /// `[start, stop, n]`.
@@ -224,6 +367,42 @@ impl JsonSchema for Values {
     fn json_schema(generator: &mut SchemaGenerator) -> Schema {
         let mut schema = ValuesShape::json_schema(generator);
         // Each object form has exactly its one key.
+        if let Some(any_of) = schema.get_mut("anyOf").and_then(|v| v.as_array_mut()) {
+            for alt in any_of {
+                if alt.get("type").and_then(|t| t.as_str()) == Some("object") {
+                    alt["additionalProperties"] = serde_json::Value::Bool(false);
+                }
+            }
+        }
+        schema
+    }
+}
+
+/// Values of one axis, or `{"values": ..., "link": [paths]}` to set several paths to them.
+// Schema-only mirror of `AxisValues`.
+#[allow(dead_code)]
+#[derive(JsonSchema)]
+#[serde(untagged)]
+enum AxisValuesShape {
+    /// The values of this path.
+    Values(Values),
+    /// These values set this path and every path in `link` (one column each, equal values).
+    Linked {
+        /// The values.
+        values: Values,
+        /// The other axis paths set to the same values, at least one.
+        #[schemars(length(min = 1))]
+        link: Vec<String>,
+    },
+}
+
+impl JsonSchema for AxisValues {
+    fn schema_name() -> Cow<'static, str> {
+        "AxisValues".into()
+    }
+
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        let mut schema = AxisValuesShape::json_schema(generator);
         if let Some(any_of) = schema.get_mut("anyOf").and_then(|v| v.as_array_mut()) {
             for alt in any_of {
                 if alt.get("type").and_then(|t| t.as_str()) == Some("object") {

@@ -354,10 +354,12 @@ pub fn run_audit(
                         run_id: id,
                         outcome: exec.simulate(&tight(&spec)),
                         axis_values: spec.axis_values,
+                        axis_texts: spec.axis_texts,
                     },
                     Err(e) => Row {
                         run_id: id,
                         axis_values: vec![None; study.axes().len()],
+                        axis_texts: Vec::new(),
                         outcome: Outcome::Failed(format!("could not expand the run: {e}")),
                     },
                 })

@@ -123,17 +123,30 @@ pub struct AxisStats {
     pub max: f64,
     /// Number of distinct values.
     pub distinct: usize,
+    /// A text-valued axis: its distinct texts, sorted (empty for a numeric axis; `min` and
+    /// `max` are then infinite).
+    pub texts: Vec<&'static str>,
     /// Runs in which the axis is set.
     pub runs: u64,
 }
 
 /// Statistics of every axis over all runs of the study (in parallel on `pool`).
 pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisStats>, StudyError> {
-    use std::collections::HashSet;
+    use std::collections::{BTreeSet, HashSet};
     let axes = study.axes();
-    type Acc = Vec<(f64, f64, HashSet<u64>, u64)>;
-    let empty =
-        || -> Acc { vec![(f64::INFINITY, f64::NEG_INFINITY, HashSet::new(), 0); axes.len()] };
+    type Acc = Vec<(f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>)>;
+    let empty = || -> Acc {
+        vec![
+            (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                HashSet::new(),
+                0,
+                BTreeSet::new()
+            );
+            axes.len()
+        ]
+    };
     let merged: Acc = pool.install(|| {
         (0..study.run_count())
             .into_par_iter()
@@ -147,6 +160,12 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
                         a.3 += 1;
                     }
                 }
+                for (a, t) in acc.iter_mut().zip(&spec.axis_texts) {
+                    if let Some(t) = *t {
+                        a.4.insert(t);
+                        a.3 += 1;
+                    }
+                }
                 Ok::<_, StudyError>(acc)
             })
             .try_reduce(empty, |mut a, b| {
@@ -155,6 +174,7 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
                     x.1 = x.1.max(y.1);
                     x.2.extend(y.2);
                     x.3 += y.3;
+                    x.4.extend(y.4);
                 }
                 Ok(a)
             })
@@ -162,12 +182,13 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
     Ok(axes
         .iter()
         .zip(merged)
-        .map(|(path, (min, max, set, runs))| AxisStats {
+        .map(|(path, (min, max, set, runs, texts))| AxisStats {
             path: path.clone(),
             min,
             max,
-            distinct: set.len(),
+            distinct: set.len() + texts.len(),
             runs,
+            texts: texts.into_iter().collect(),
         })
         .collect())
 }

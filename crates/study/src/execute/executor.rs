@@ -74,12 +74,14 @@ impl<'a> Executor<'a> {
                 Row {
                     run_id,
                     axis_values: spec.axis_values,
+                    axis_texts: spec.axis_texts,
                     outcome,
                 }
             }
             Err(e) => Row {
                 run_id,
                 axis_values: vec![None; self.study.axes().len()],
+                axis_texts: Vec::new(),
                 outcome: Outcome::Failed(format!("could not expand the run: {e}")),
             },
         }

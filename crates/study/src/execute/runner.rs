@@ -412,6 +412,7 @@ pub(crate) fn stamp(study: &Study) -> StudyStamp {
         document_json: study.document_json(),
         axis_order_json: serde_json::to_string(&study.axis_order).expect("plain data serialises"),
         runs: study.run_count(),
+        text_axes: study.text_axes(),
     }
 }
 

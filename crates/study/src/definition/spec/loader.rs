@@ -93,6 +93,8 @@ pub(super) fn base_params(
             TyreFile::Point {} => None,
             TyreFile::MovingAverage { length_m } => Some(length_m),
         },
+        point_contact: false,
+        vehicle_overrides: study.vehicle.overrides().collect(),
         solver: study
             .solver
             .map(|s| [s.step_s, s.nodes, s.points_per_wavelength])

@@ -41,7 +41,7 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 use crate::definition::error::{Problem, StudyError};
-use crate::definition::expand::{Block, Columns};
+use crate::definition::expand::{Block, Cell, Columns};
 use crate::definition::file::StudyFile;
 use crate::definition::path::Target;
 use crate::definition::source::{self, Override};
@@ -49,6 +49,7 @@ use crate::definition::source::{self, Override};
 pub mod limits;
 mod loader;
 mod measured;
+mod misspelt;
 mod params;
 mod road;
 mod run;
@@ -226,9 +227,18 @@ impl CriticalBlock {
         let spec = self.combos.run(i)?;
         let mut doc = self.document.clone();
         doc["sweep"] = Value::Array(vec![]);
-        for (path, value) in self.combos.axes().iter().zip(&spec.axis_values) {
+        for ((path, value), text) in self
+            .combos
+            .axes()
+            .iter()
+            .zip(&spec.axis_values)
+            .zip(&spec.axis_texts)
+        {
             if let Some(v) = value {
-                set_path(&mut doc, path, *v);
+                set_path(&mut doc, path, Value::from(*v));
+            }
+            if let Some(t) = text {
+                set_path(&mut doc, path, Value::from(*t));
             }
         }
         study_at_speed(&doc, &[], &self.path, speed_kmh)?.run(0)
@@ -238,7 +248,7 @@ impl CriticalBlock {
 /// Sets `value` at a dotted axis path (`road.left.start_s`, `road.parts[1].height_m`) of a
 /// study document, creating missing objects and replacing the alternative spelling of the
 /// same quantity (`start_s`/`start_m`, `speed_kmh`/`speed_m_s`) at that level.
-fn set_path(doc: &mut Value, path: &str, value: f64) {
+fn set_path(doc: &mut Value, path: &str, value: Value) {
     let mut node = doc;
     let parts: Vec<&str> = path.split('.').collect();
     for (k, part) in parts.iter().enumerate() {
@@ -252,14 +262,22 @@ fn set_path(doc: &mut Value, path: &str, value: f64) {
         }
         let map = node.as_object_mut().expect("made an object");
         if last {
-            for (a, b) in [("start_s", "start_m"), ("speed_kmh", "speed_m_s")] {
+            for (a, b) in [
+                ("start_s", "start_m"),
+                ("speed_kmh", "speed_m_s"),
+                ("class", "gd_n0_m3"),
+            ] {
                 if name == a {
                     map.remove(b);
                 } else if name == b {
                     map.remove(a);
                 }
             }
-            map.insert(name.to_owned(), Value::from(value));
+            if name == "envelope" && value == "point" {
+                // A point contact has no length.
+                map.remove("length_m");
+            }
+            map.insert(name.to_owned(), value);
             return;
         }
         node = map.entry(name.to_owned()).or_insert(Value::Null);
@@ -275,7 +293,7 @@ fn set_path(doc: &mut Value, path: &str, value: f64) {
                 return;
             };
             if at_end {
-                *slot = Value::from(value);
+                *slot = value;
                 return;
             }
             node = slot;
@@ -410,10 +428,11 @@ impl Study {
         let mut de = serde_json::Deserializer::from_str(text);
         let study: StudyFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let key = e.path().to_string();
+            let message = misspelt::with_suggestion(&document, &key, &e.into_inner().to_string());
             StudyError::Shape {
                 file: file.clone(),
                 key: if key == "." { String::new() } else { key },
-                message: e.into_inner().to_string(),
+                message,
             }
         })?;
 
@@ -560,9 +579,16 @@ impl Study {
         &self.columns.paths
     }
 
-    /// SI unit of each swept axis, aligned with [`Study::axes`] (`km/h`, `m`, `N/m`, ...).
+    /// SI unit of each swept axis, aligned with [`Study::axes`] (`km/h`, `m`, `N/m`, ...; empty
+    /// for a text-valued axis).
     pub fn axis_units(&self) -> Vec<&'static str> {
         self.columns.targets.iter().map(Target::unit).collect()
+    }
+
+    /// Whether each swept axis takes text (`road.class`, `contact`, ...: its values are in
+    /// [`RunSpec::axis_texts`] and its column is Utf8), aligned with [`Study::axes`].
+    pub fn text_axes(&self) -> Vec<bool> {
+        self.columns.targets.iter().map(Target::is_text).collect()
     }
 
     /// The study file's text as read (without a byte-order mark; TOML for a TOML file).
@@ -599,26 +625,38 @@ impl Study {
             });
         }
         let mut params = self.base.clone();
-        let mut axis_values = if with_values {
-            vec![None; self.columns.paths.len()]
+        let n = if with_values {
+            self.columns.paths.len()
         } else {
-            Vec::new()
+            0
         };
+        let (mut axis_values, mut axis_texts) = (vec![None; n], vec![None; n]);
         let block = if self.blocks.is_empty() {
             None
         } else {
             let b = self.starts.partition_point(|&s| s <= run_id) - 1;
             let block = &self.blocks[b];
-            block.for_each_value(run_id - self.starts[b], |slot, value| {
-                params.apply(slot.target, value);
-                if with_values {
-                    axis_values[slot.column] = Some(value);
+            block.for_each_value(run_id - self.starts[b], |slot, value| match value {
+                Cell::Number(v) => {
+                    params.apply(slot.target, v);
+                    if with_values {
+                        axis_values[slot.column] = Some(v);
+                    }
+                }
+                Cell::Text(t) => {
+                    let Target::Text(target) = slot.target else {
+                        unreachable!("text cells are built for text-valued targets")
+                    };
+                    params.apply_text(target, t);
+                    if with_values {
+                        axis_texts[slot.column] = Some(t);
+                    }
                 }
             });
             Some(block)
         };
         params
-            .resolve(run_id, axis_values, &self.data)
+            .resolve(run_id, (axis_values, axis_texts), &self.data)
             .map_err(|(target, source)| {
                 let origin = match block.and_then(|b| b.section_of(target).map(|s| (b.index, s))) {
                     Some((index, section)) => format!("from sweep[{index}].{}", section.name()),
@@ -651,7 +689,7 @@ fn check_sample_ranges(
             Some(Target::Vehicle(name)) => (name, limits::vehicle_parameter(name).map(|(r, _)| r)),
             // The contact length's range (0, 1] m and the solver settings' ranges are checked
             // in every run (`Tyre::validate`, the solver keys' checks).
-            Some(Target::TyreLength | Target::Solver(_)) | None => continue,
+            Some(Target::TyreLength | Target::Solver(_) | Target::Text(_)) | None => continue,
         };
         let Some(range) = range else { continue };
         if let Some(&value) = [lo, hi].into_iter().find(|v| !range.contains(**v)) {

@@ -14,7 +14,7 @@ use ridesweep_core::{
 use sha2::{Digest, Sha256};
 
 use crate::definition::file::{CoherenceFile, RoadKind, TracksFile};
-use crate::definition::path::{Field, Level, RoadAt, SolverKey, Target};
+use crate::definition::path::{Field, Level, RoadAt, SolverKey, Target, TextField, TextTarget};
 use crate::definition::spec::limits;
 use crate::definition::spec::limits::MAX_SEED;
 use crate::definition::spec::measured::MeasuredData;
@@ -100,6 +100,11 @@ pub(super) struct Params {
     pub(super) ride: Option<crate::definition::file::RideFile>,
     /// The contact length [m] of a `moving_average` tyre envelope; `None` for a point contact.
     pub(super) tyre_length_m: Option<f64>,
+    /// A `tyre.envelope` axis set `point`: the run has a point contact whatever the length.
+    pub(super) point_contact: bool,
+    /// The parameters the study's `vehicle` object gives (a vehicle file's included), applied
+    /// again over the preset a `vehicle.preset` axis sets.
+    pub(super) vehicle_overrides: Arc<[(&'static str, f64)]>,
     /// `solver`: step_s, nodes, points_per_wavelength, as given.
     pub(super) solver: [Option<f64>; 3],
 }
@@ -170,6 +175,11 @@ pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
     }
     for (i, at) in roads {
         let kind = road[i].kind;
+        for f in TextField::ALL {
+            if kind.keys().contains(&f.key()) {
+                out.push(Target::Text(TextTarget::Road(at, f)));
+            }
+        }
         for level in [Level::Both, Level::Left, Level::Right] {
             let keys = if level == Level::Both {
                 kind.keys()
@@ -184,9 +194,13 @@ pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
         }
     }
     out.extend(Vehicle::parameter_names().map(Target::Vehicle));
+    out.push(Target::Text(TextTarget::VehiclePreset));
     if tyre_envelope {
+        // The moving-average runs of an envelope axis take the study's contact length.
         out.push(Target::TyreLength);
+        out.push(Target::Text(TextTarget::TyreEnvelope));
     }
+    out.push(Target::Text(TextTarget::Contact));
     out.extend(SolverKey::ALL.map(Target::Solver));
     out
 }
@@ -261,6 +275,89 @@ impl Params {
                     .expect("a solver key");
                 self.solver[i] = Some(value);
             }
+            Target::Text(_) => unreachable!("text-valued axes are set by apply_text"),
+        }
+    }
+
+    /// Sets the text `value` (one of `target`'s choices, checked at load) at a text-valued
+    /// axis path, as setting it into the JSON document would: `road.class` replaces a
+    /// `gd_n0_m3`; `vehicle.preset` takes the preset with the study's vehicle parameters on
+    /// top (so apply it before numeric vehicle axes); settings meant for other values (a
+    /// `track_width_m` for correlated tracks, the length of a moving-average envelope) are
+    /// kept but unused by a run whose value does not need them.
+    pub(super) fn apply_text(&mut self, target: TextTarget, value: &'static str) {
+        let bad = || -> ! { unreachable!("`{value}` is checked at load against the choices") };
+        match target {
+            TextTarget::Contact => {
+                self.contact = match value {
+                    "unilateral" => ContactModel::Unilateral,
+                    "always" => ContactModel::Always,
+                    _ => bad(),
+                }
+            }
+            TextTarget::TyreEnvelope => {
+                self.point_contact = match value {
+                    "point" => true,
+                    "moving_average" => false,
+                    _ => bad(),
+                }
+            }
+            TextTarget::VehiclePreset => {
+                let mut vehicle = Vehicle::preset(value).unwrap_or_else(|| bad());
+                for (name, v) in self.vehicle_overrides.iter() {
+                    vehicle.set(name, *v).expect("a parameter of the file type");
+                }
+                self.vehicle = vehicle;
+            }
+            TextTarget::Road(at, field) => {
+                let i = node_at(&self.road, at.chain()).expect("axis targets are checked at load");
+                let node = &mut self.road[i];
+                match field {
+                    TextField::Class => {
+                        let class = match value {
+                            "A" => IsoClass::A,
+                            "B" => IsoClass::B,
+                            "C" => IsoClass::C,
+                            "D" => IsoClass::D,
+                            "E" => IsoClass::E,
+                            "F" => IsoClass::F,
+                            "G" => IsoClass::G,
+                            "H" => IsoClass::H,
+                            _ => bad(),
+                        };
+                        node.class = Some(class);
+                        node.levels[Level::Both as usize][Field::GdN0 as usize] = None;
+                    }
+                    TextField::Tracks => {
+                        node.tracks = match value {
+                            "identical" => TracksFile::Identical,
+                            "independent" => TracksFile::Independent,
+                            "correlated" => TracksFile::Correlated,
+                            _ => bad(),
+                        }
+                    }
+                    TextField::Coherence => {
+                        node.coherence = match value {
+                            "isotropic" => CoherenceFile::Isotropic,
+                            _ => bad(),
+                        }
+                    }
+                    TextField::Shape => {
+                        node.shape = match value {
+                            "rectangular" => PotholeShape::Rectangular,
+                            "cosine" => PotholeShape::Cosine,
+                            _ => bad(),
+                        }
+                    }
+                    TextField::Interpolation => {
+                        node.interpolation = match value {
+                            "linear" => Interpolation::Linear,
+                            "cubic" => Interpolation::Cubic,
+                            _ => bad(),
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -268,7 +365,7 @@ impl Params {
     pub(super) fn resolve(
         &self,
         run_id: u64,
-        axis_values: Vec<Option<f64>>,
+        (axis_values, axis_texts): (Vec<Option<f64>>, Vec<Option<&'static str>>),
         data: &[Arc<MeasuredData>],
     ) -> Result<RunSpec, Rejection> {
         let (speed_m_s, given_kmh) = match self.speed {
@@ -289,8 +386,8 @@ impl Params {
             limits::check_vehicle(name, value).map_err(|e| (Target::Vehicle(name), e))?;
         }
         let tyre = match self.tyre_length_m {
-            None => Tyre::Point,
-            Some(length_m) => Tyre::MovingAverage { length_m },
+            Some(length_m) if !self.point_contact => Tyre::MovingAverage { length_m },
+            _ => Tyre::Point,
         };
         tyre.validate().map_err(|e| (Target::TyreLength, e))?;
         let run = RunContext {
@@ -315,6 +412,7 @@ impl Params {
         Ok(RunSpec {
             run_id,
             axis_values,
+            axis_texts,
             vehicle: self.vehicle,
             road,
             speed_m_s,

@@ -11,9 +11,13 @@ use crate::definition::spec::road::*;
 pub struct RunSpec {
     /// Index of the run in expansion order.
     pub run_id: u64,
-    /// Value of every swept axis, aligned with [`Study::axes`]; `None` where this run's block
-    /// does not sweep the axis.
+    /// Value of every swept numeric axis, aligned with [`Study::axes`]; `None` where this
+    /// run's block does not sweep the axis, and for text-valued axes.
     pub axis_values: Vec<Option<f64>>,
+    /// Value of every swept text-valued axis (`road.class`, `contact`, ...), aligned with
+    /// [`Study::axes`]; `None` where this run's block does not sweep the axis, and for numeric
+    /// axes ([`Study::text_axes`] says which are which).
+    pub axis_texts: Vec<Option<&'static str>>,
     /// The vehicle (validated).
     pub vehicle: Vehicle,
     /// The road, starts resolved to metres.

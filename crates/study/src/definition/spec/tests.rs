@@ -314,7 +314,7 @@ fn shape_errors_name_the_key_path() {
         )
     ));
     assert!(
-        m.contains("vehicle.k_tx: unknown field `k_tx`, expected one of `preset`, `file`, `m_b`"),
+        m.contains("vehicle.k_tx: unknown field `k_tx` (did you mean `k_tf`?), expected one of `preset`, `file`, `m_b`"),
         "{m}"
     );
     let m = err(&format!("{{{}}}", BASE.replace("sine", "square")));
@@ -395,7 +395,66 @@ fn semantic_errors_say_what_to_do() {
         "{{{}, \"sweep\": [{{\"grid\": {{\"vehicle.k_tx\": [1]}}}}]}}",
         BASE
     ));
-    assert!(m.contains("studies/x.json: sweep[0].grid.vehicle.k_tx: `vehicle.k_tx` is not a parameter that can be swept: use one of vehicle.m_b"), "{m}");
+    assert_eq!(
+        m,
+        "studies/x.json: sweep[0].grid.vehicle.k_tx: `vehicle.k_tx` is not a parameter that can be swept: did you mean `vehicle.k_tf`? Otherwise use one of vehicle.m_b, vehicle.m_c1, vehicle.m_c2, vehicle.j_bx, vehicle.j_by, vehicle.j_c1, vehicle.j_c2, vehicle.k_tf, vehicle.k_tr, vehicle.c_tf, vehicle.c_tr, vehicle.k_lf, vehicle.k_lr, vehicle.c_lf, vehicle.c_lr, vehicle.a1, vehicle.a2, vehicle.b, vehicle.c, vehicle.preset"
+    );
+    // Road paths: those of the road in use (a sine road here), not of every kind.
+    let m = err(&format!(
+        "{{{}, \"sweep\": [{{\"grid\": {{\"road.amplitud_m\": [1]}}}}]}}",
+        BASE
+    ));
+    assert_eq!(
+        m,
+        "studies/x.json: sweep[0].grid.road.amplitud_m: `road.amplitud_m` is not a parameter that can be swept: did you mean `road.amplitude_m`? Otherwise use one of road.amplitude_m, road.wavelength_m, road.start_s, road.start_m, road.left.amplitude_m, road.left.wavelength_m, road.left.start_s, road.left.start_m, road.right.amplitude_m, road.right.wavelength_m, road.right.start_s, road.right.start_m"
+    );
+    // Nothing near: the list alone.
+    let m = err(&format!(
+        "{{{}, \"sweep\": [{{\"grid\": {{\"road.height_m\": [1]}}}}]}}",
+        BASE
+    ));
+    assert!(
+        m.ends_with("`road.height_m` is not a parameter that can be swept: use one of road.amplitude_m, road.wavelength_m, road.start_s, road.start_m, road.left.amplitude_m, road.left.wavelength_m, road.left.start_s, road.left.start_m, road.right.amplitude_m, road.right.wavelength_m, road.right.start_s, road.right.start_m"),
+        "{m}"
+    );
+    // A misspelt key of a road object: the keys of its kind.
+    let m = err(&format!(
+        "{{{}}}",
+        BASE.replace("amplitude_m", "amplitud_m")
+    ));
+    assert_eq!(
+        m.split(" at line ").next().unwrap(),
+        "studies/x.json: road.amplitud_m: unknown field `amplitud_m` of a `sine` road (did you mean `amplitude_m`?): a `sine` road takes kind, amplitude_m, wavelength_m, start_s, start_m, left, right"
+    );
+    assert!(m.contains(" at line 2 column "), "{m}");
+    // Of a part of a sum, and of a track.
+    let sum = BASE.replace(
+        r#"{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5}"#,
+        r#"{"kind": "sum", "parts": [{"kind": "bump", "height_m": 0.1, "length_m": 0.5, "left": {"hieght_m": 0.2}}]}"#,
+    );
+    let m = err(&format!("{{{sum}}}"));
+    assert_eq!(
+        m.split(" at line ").next().unwrap(),
+        "studies/x.json: road.parts[0].left.hieght_m: unknown field `hieght_m` of the track of a `bump` road (did you mean `height_m`?): the track of a `bump` road takes height_m, length_m, start_s, start_m"
+    );
+    let m = err(&format!(
+        "{{{}}}",
+        BASE.replace("\"t_max_s\"", "\"t_maxs\"")
+    ));
+    assert!(
+        m.starts_with("studies/x.json: t_maxs: unknown field `t_maxs` (did you mean `t_max_s`?), expected one of `name`, "),
+        "{m}"
+    );
+    let m = err(&format!(
+        "{{{}}}",
+        BASE.replace("\"preset\"", "\"preset_name\"")
+    ));
+    assert!(
+        m.starts_with(
+            "studies/x.json: vehicle.preset_name: unknown field `preset_name`, expected one of"
+        ),
+        "nothing near: {m}"
+    );
 }
 
 #[test]
@@ -530,6 +589,7 @@ fn every_example_study_loads_and_expands() {
         ("pothole.toml", 9),
         ("ride-comfort.json", 7),
         ("sobol.json", 256 * 10),
+        ("tyre-and-class.toml", 2 * 3),
         ("tyre-envelope.json", 81),
         ("vehicle-sweep.toml", 24),
     ];
@@ -554,7 +614,12 @@ fn every_example_study_loads_and_expands() {
         let last = s.run(count - 1).unwrap();
         assert_eq!(last.run_id, count - 1);
         assert_eq!(last.axis_values.len(), s.axes().len());
-        assert!(last.axis_values.iter().all(Option::is_some), "{name}");
+        assert_eq!(last.axis_texts.len(), s.axes().len());
+        assert!(
+            (0..s.axes().len())
+                .all(|k| last.axis_values[k].is_some() != last.axis_texts[k].is_some()),
+            "{name}"
+        );
     }
 
     let sine = Study::load(&dir.join("paper-sine.json")).unwrap();
@@ -1407,4 +1472,65 @@ fn overrides_are_typed_checked_and_hashed_like_the_file() {
         ),
         "{m}"
     );
+}
+
+#[test]
+fn text_axes_set_what_the_document_would_say() {
+    let study = |sweep: &str| {
+        let road = r#""road": {"kind": "iso8608", "gd_n0_m3": 1e-4, "tracks": "identical"}"#;
+        let text = format!(
+            r#"{{"name": "t", "vehicle": {{"preset": "gaz66", "k_tf": 250000}}, {road}, "speed_kmh": 60, "t_max_s": 2,
+               "tyre": {{"envelope": "moving_average", "length_m": 0.3}}, "sweep": [{sweep}]}}"#
+        );
+        Study::from_json_str(&text, Path::new("studies/t.json")).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let s = study(
+        r#"{"grid": {"road.class": ["C", "D"], "road.tracks": ["independent"], "contact": ["always"], "tyre.envelope": ["point", "moving_average"], "vehicle.preset": ["gaz66"]}}"#,
+    );
+    assert_eq!(
+        s.axes(),
+        [
+            "road.class",
+            "road.tracks",
+            "contact",
+            "tyre.envelope",
+            "vehicle.preset"
+        ]
+    );
+    assert_eq!(s.text_axes(), [true; 5]);
+    assert_eq!(s.run_count(), 4);
+    let r = s.run(3).unwrap();
+    assert_eq!(
+        r.axis_texts,
+        [
+            Some("D"),
+            Some("independent"),
+            Some("always"),
+            Some("moving_average"),
+            Some("gaz66")
+        ]
+    );
+    assert_eq!(r.axis_values, [None; 5]);
+    let RoadSpec::Iso8608 { road, .. } = &r.road else {
+        panic!("{:?}", r.road)
+    };
+    // Class D replaces the base gd_n0_m3.
+    assert_eq!(road.gd_n0_m3, 1024e-6);
+    assert_eq!(road.tracks, ridesweep_core::TrackCorrelation::Independent);
+    assert_eq!(r.contact, ridesweep_core::solver::ContactModel::Always);
+    assert_eq!(
+        r.tyre,
+        ridesweep_core::Tyre::MovingAverage { length_m: 0.3 }
+    );
+    assert_eq!(s.run(2).unwrap().tyre, ridesweep_core::Tyre::Point);
+    // The preset keeps the study's overrides on top.
+    assert_eq!(r.vehicle.k_tf, 250000.0);
+    // The values are part of the hash.
+    let other = study(
+        r#"{"grid": {"road.class": ["C", "E"], "road.tracks": ["independent"], "contact": ["always"], "tyre.envelope": ["point", "moving_average"], "vehicle.preset": ["gaz66"]}}"#,
+    );
+    assert_ne!(s.hash, other.hash);
+    // A numeric vehicle axis is applied over the preset.
+    let s = study(r#"{"grid": {"vehicle.k_tf": [111111], "vehicle.preset": ["gaz66"]}}"#);
+    assert_eq!(s.run(0).unwrap().vehicle.k_tf, 111111.0);
 }

@@ -1,0 +1,81 @@
+//! "Did you mean" for a misspelt key of a study file: serde's `unknown field` message gains the
+//! nearest known key (edit distance, [`crate::definition::path::did_you_mean`]); for a road
+//! object, the keys of its kind replace serde's list of every road key.
+
+use serde_json::Value;
+
+use crate::definition::file::RoadKind;
+use crate::definition::path::did_you_mean;
+
+/// `message`, serde's error at key path `key` of `document`, with a suggestion when it is an
+/// `unknown field` error; any other message unchanged.
+pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return message.to_owned();
+    };
+    let Some((field, tail)) = rest.split_once('`') else {
+        return message.to_owned();
+    };
+    // serde_json ends its messages with the position; keep it last.
+    let (tail, position) = match tail.rfind(" at line ") {
+        Some(at) => tail.split_at(at),
+        None => (tail, ""),
+    };
+    let parent = key
+        .strip_suffix(field)
+        .map(|p| p.strip_suffix('.').unwrap_or(p))
+        .unwrap_or("");
+    if let Some((kind, keys)) = road_keys(document, parent) {
+        let near = did_you_mean(field, keys.iter().copied())
+            .map(|k| format!(" (did you mean `{k}`?)"))
+            .unwrap_or_default();
+        let whose = if parent.ends_with(".left") || parent.ends_with(".right") {
+            format!("the track of a `{kind}` road")
+        } else {
+            format!("a `{kind}` road")
+        };
+        return format!(
+            "unknown field `{field}` of {whose}{near}: {whose} takes {}{position}",
+            keys.join(", ")
+        );
+    }
+    let known = backticked(tail);
+    match did_you_mean(field, known.iter().copied()) {
+        Some(k) => format!("unknown field `{field}` (did you mean `{k}`?){tail}{position}"),
+        None => message.to_owned(),
+    }
+}
+
+/// The names in backticks in `text` (serde's `expected one of `a`, `b``).
+fn backticked(text: &str) -> Vec<&str> {
+    text.split('`').skip(1).step_by(2).collect()
+}
+
+/// The kind of the road object at key path `parent` (`road`, `road.parts[1]`, `road.left`)
+/// and the keys it takes (`kind` first; a track's keys for `left` and `right`).
+fn road_keys(document: &Value, parent: &str) -> Option<(RoadKind, Vec<&'static str>)> {
+    let (object, track) = match parent.rsplit_once('.') {
+        Some((object, "left" | "right")) => (object, true),
+        _ => (parent, false),
+    };
+    if object != "road" && !object.starts_with("road.parts[") {
+        return None;
+    }
+    let mut node = document;
+    for part in object.split('.') {
+        let (name, indices) = part.split_once('[').unwrap_or((part, ""));
+        node = node.get(name)?;
+        for index in indices.split('[').filter(|i| !i.is_empty()) {
+            let i: usize = index.trim_end_matches(']').parse().ok()?;
+            node = node.get(i)?;
+        }
+    }
+    let kind: RoadKind = serde_json::from_value(node.get("kind")?.clone()).ok()?;
+    Some(if track {
+        (kind, kind.track_keys().to_vec())
+    } else {
+        let mut keys = vec!["kind"];
+        keys.extend_from_slice(kind.keys());
+        (kind, keys)
+    })
+}

@@ -158,3 +158,45 @@ fn misspelt_axes_and_keys_say_what_was_meant() {
         "{e}"
     );
 }
+
+#[test]
+fn analyze_ignores_a_text_axis_beside_the_design() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("m.json");
+    fs::write(
+        &study,
+        r#"{
+  "name": "morris-and-contact",
+  "vehicle": { "preset": "gaz66" },
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2 },
+  "speed_kmh": 60,
+  "t_max_s": 1.2,
+  "sweep": [
+    { "grid": { "contact": ["always", "unilateral"] } },
+    { "sample": { "method": "morris", "trajectories": 4, "levels": 4, "seed": 5,
+      "ranges": { "speed_kmh": [40, 80], "vehicle.k_tf": [180000, 320000] } } }
+  ]
+}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let t = read_table(&out);
+    assert_eq!(t.rows.len(), 2 + 4 * 3);
+    assert!(
+        t.fields.contains(&"contact:Utf8".to_owned()),
+        "{:?}",
+        t.fields
+    );
+    let o = run(&["analyze", out.to_str().unwrap(), "--resamples", "20"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("morris statistics, 4 trajectories"), "{text}");
+    assert!(
+        !text
+            .lines()
+            .any(|l| l.split_whitespace().next() == Some("contact")),
+        "the text axis is neither an output nor a parameter: {text}"
+    );
+    assert!(text.contains("vehicle.k_tf"), "{text}");
+}

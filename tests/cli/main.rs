@@ -13,5 +13,7 @@ mod plot_report;
 mod resume;
 mod run;
 mod runs_table;
+mod stored_study;
 mod study_files;
+mod text_axes;
 mod timeseries;

@@ -7,6 +7,7 @@ pub mod critical;
 pub mod lock;
 pub mod manifest;
 pub mod output;
+pub mod part_names;
 pub mod props;
 pub mod runs;
 pub mod timeseries;

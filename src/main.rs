@@ -138,7 +138,9 @@ Output (default results/<name>/simulate/run-N/):
   reaction_forces.svg/.png  the road height under the chosen wheels (a panel of its own) and
                             their road reactions R_Dj(t), flights shaded from the located
                             lift-off and touch-down times; --window T0,T1 shows a stretch,
-                            --scale-from S (default 0.05 s) fits the y-scales from S on
+                            by default spikes shorter than 10 ms (the road-start
+                            transient) do not set the y-scales; --scale-from S fits
+                            them to every sample from S on
   body.svg/.png             body bounce, pitch and roll
   strokes.svg/.png          suspension strokes of the four wheels
 
@@ -187,11 +189,11 @@ struct SimulateArgs {
     /// Show only T0 <= t <= T1 [s] in the plots (the time series keeps the whole run)
     #[arg(long, value_name = "T0,T1")]
     window: Option<String>,
-    /// Fit the plots' y-scales to the samples from S seconds on (default 0.05 s, so a start
-    /// transient does not set them; what lies outside is cut at the frame); 0 fits them to
-    /// every sample
-    #[arg(long, value_name = "S", default_value_t = 0.05)]
-    scale_from: f64,
+    /// Fit the plots' y-scales to every sample from S seconds on (what lies outside is cut at
+    /// the frame); 0 fits them to every sample. Default: the levels held for at least 10 ms,
+    /// so that the spike when an axle reaches the road start does not set them
+    #[arg(long, value_name = "S")]
+    scale_from: Option<f64>,
 }
 
 const RUN_HELP: &str = "\

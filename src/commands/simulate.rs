@@ -30,12 +30,18 @@ fn parse_wheels(s: &str) -> Result<Vec<usize>> {
     Ok(wheels)
 }
 
-/// `--window 0.5,2` and `--scale-from S` as the plots' window of a run of `t_max_s`.
+/// `--window 0.5,2` and `--scale-from S` as the plots' window of a run of `t_max_s`: without
+/// `--scale-from`, the y-scales leave out spikes shorter than
+/// [`SPIKE_S`](ridesweep_study::plot::SPIKE_S); with it, they fit every sample from `S` on.
 fn parse_window(
     window: Option<&str>,
-    scale_from_s: f64,
+    scale_from: Option<f64>,
     t_max_s: f64,
 ) -> Result<ridesweep_study::plot::RunWindow> {
+    let (scale_from_s, spike_s) = match scale_from {
+        Some(s) => (s, 0.0),
+        None => (0.0, ridesweep_study::plot::SPIKE_S),
+    };
     let bad = |s: &str| {
         UsageError(format!(
             "invalid --window `{s}`: expected T0,T1 in seconds with 0 <= T0 < T1 <= {} (the run's t_max_s), e.g. 0.5,2",
@@ -64,6 +70,7 @@ fn parse_window(
         t0_s: t0,
         t1_s: t1,
         scale_from_s: scale_from_s.min(t1),
+        spike_s,
     })
 }
 

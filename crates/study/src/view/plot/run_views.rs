@@ -11,6 +11,17 @@ use super::DrawResult;
 use super::*;
 use crate::dataset::timeseries::{SeriesFile, SimulatedRun};
 
+/// Shortest excursion that sets the y-scales of the run figures by default [s]: a peak or dip
+/// held for less time is a spike and is cut at the frame.
+///
+/// **Why:** where a road starts with a step in its slope (a sine from zero, a parabolic
+/// pulse), the tyre damping turns the step into a road-reaction spike a few milliseconds wide
+/// when each axle reaches the road start (59.5 kN for 5 ms at 0.5 s and 63.4 kN at 0.7 s on
+/// paper-sine at 60 km/h, against 25.8 kN in the steady response). A rule of time ("from the
+/// rear axle's road start plus a settling time") would also drop a single bump's whole
+/// response; a rule of duration drops only the spikes, wherever they are.
+pub const SPIKE_S: f64 = 0.01;
+
 /// The stretch of a run its figures show.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunWindow {
@@ -21,15 +32,20 @@ pub struct RunWindow {
     /// The y-scales are fitted to the samples at `t >= scale_from_s` [s] only, so that a start
     /// transient does not set them; what lies outside is cut at the frame.
     pub scale_from_s: f64,
+    /// The y-scales are fitted to the levels held for at least `spike_s` [s] (the largest
+    /// minimum and the smallest maximum over any stretch that long), so that spikes shorter
+    /// than that do not set them; 0 fits them to every sample.
+    pub spike_s: f64,
 }
 
 impl RunWindow {
-    /// The whole run `[0, t_max]`, scaled from `scale_from_s`.
+    /// The whole run `[0, t_max]`, scaled from `scale_from_s`, every sample.
     pub fn whole(t_max_s: f64, scale_from_s: f64) -> Self {
         Self {
             t0_s: 0.0,
             t1_s: t_max_s,
             scale_from_s,
+            spike_s: 0.0,
         }
     }
 
@@ -38,12 +54,45 @@ impl RunWindow {
         t >= self.t0_s.max(self.scale_from_s) && t <= self.t1_s
     }
 
-    /// The values of `y` at the samples `t` that set the y-scale.
-    fn scaled<'a>(&'a self, t: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
-        t.iter()
+    /// The lowest and the highest value of `y` at the samples `t` that set the y-scale: over
+    /// every sample, or (with `spike_s > 0`) the levels held for `spike_s` (see [`SPIKE_S`]).
+    pub fn scaled(&self, t: &[f64], y: &[f64]) -> impl Iterator<Item = f64> + use<> {
+        let (tt, yy): (Vec<f64>, Vec<f64>) = t
+            .iter()
             .zip(y)
-            .filter(|(t, _)| self.scales(**t))
-            .map(|(_, y)| *y)
+            .filter(|(t, y)| self.scales(**t) && y.is_finite())
+            .map(|(t, y)| (*t, *y))
+            .unzip();
+        let held = |k: usize| -> Option<(f64, f64)> {
+            // k + 1 samples span k sample steps; the largest minimum and the smallest maximum
+            // over every stretch of k + 1 consecutive samples.
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for w in yy.windows(k + 1) {
+                let (mn, mx) = w
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(*v), b.max(*v))
+                    });
+                hi = hi.max(mn);
+                lo = lo.min(mx);
+            }
+            lo.is_finite().then_some((lo, hi))
+        };
+        let dt = match tt.as_slice() {
+            [a, .., b] => (b - a) / (tt.len() - 1) as f64,
+            _ => 0.0,
+        };
+        let k = if self.spike_s > 0.0 && dt > 0.0 {
+            (self.spike_s / dt).round() as usize
+        } else {
+            0
+        };
+        let range = if k >= 1 && k < yy.len() {
+            held(k)
+        } else {
+            held(0)
+        };
+        range.map(|(lo, hi)| [lo, hi]).into_iter().flatten()
     }
 }
 
@@ -104,6 +153,26 @@ impl ReactionView {
             road_m: None,
             window: RunWindow::whole(file.run.t_max_s, 0.0),
         }
+    }
+}
+
+impl ReactionView {
+    /// The y range of the road-reaction panels [kN]: the scaled samples of the drawn wheels
+    /// (see [`RunWindow::scaled`]) and their static loads, padded, with headroom.
+    pub fn reaction_range_kn(&self) -> (f64, f64) {
+        let kn = |v: f64| v / 1000.0;
+        with_headroom(padded_range(
+            self.wheels
+                .iter()
+                .flat_map(|&j| {
+                    self.window
+                        .scaled(&self.t_s, &self.r_d_n[j])
+                        .map(kn)
+                        .collect::<Vec<_>>()
+                })
+                .chain(self.wheels.iter().map(|&j| kn(self.static_n[j]))),
+            true,
+        ))
     }
 }
 
@@ -174,9 +243,14 @@ impl Figure for ReactionView {
                     .map(|r| r.iter().map(|z| z * 1000.0).collect())
                     .collect();
                 let y = padded_range(
-                    self.wheels
-                        .iter()
-                        .flat_map(|&j| win.scaled(&self.t_s, &mm[j]).collect::<Vec<_>>()),
+                    self.wheels.iter().flat_map(|&j| {
+                        // The road is the input, never a transient: every sample.
+                        let all = RunWindow {
+                            spike_s: 0.0,
+                            ..win
+                        };
+                        all.scaled(&self.t_s, &mm[j]).collect::<Vec<_>>()
+                    }),
                     true,
                 );
                 let axes = PanelAxes {
@@ -203,17 +277,7 @@ impl Figure for ReactionView {
         };
         let panels = plots.split_evenly((self.wheels.len().max(1), 1));
         let kn = |v: f64| v / 1000.0;
-        let y = with_headroom(padded_range(
-            self.wheels
-                .iter()
-                .flat_map(|&j| {
-                    win.scaled(&self.t_s, &self.r_d_n[j])
-                        .map(kn)
-                        .collect::<Vec<_>>()
-                })
-                .chain(self.wheels.iter().map(|&j| kn(self.static_n[j]))),
-            true,
-        ));
+        let y = self.reaction_range_kn();
         let (y0, y1) = y;
         for (panel, &j) in panels.iter().zip(&self.wheels) {
             let flights = &self.flights[j];
@@ -287,10 +351,13 @@ impl Figure for ReactionView {
             colour: FLIGHT,
             text: "flight: lift-off to touch-down (located events), shaded".to_owned(),
         });
-        let heading = if win.scale_from_s > win.t0_s {
-            format!("y-scales from t = {} s", short(win.scale_from_s))
-        } else {
-            String::new()
+        let heading = match (win.scale_from_s > win.t0_s, win.spike_s > 0.0) {
+            (true, _) => format!("y-scales from t = {} s", short(win.scale_from_s)),
+            (false, true) => format!(
+                "y-scales leave out spikes shorter than {} ms (cut at the frame)",
+                short(win.spike_s * 1000.0)
+            ),
+            (false, false) => String::new(),
         };
         side_legend(&band, &heading, &entries)?;
         Ok(())
@@ -481,4 +548,72 @@ pub fn reaction_plot(
     view: &ReactionView,
 ) -> Result<Vec<PathBuf>, PlotError> {
     save(view, dir, stem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Study;
+    use crate::dataset::timeseries::{DEFAULT_SAMPLE_DT_S, simulate};
+
+    /// paper-sine at 60 km/h: the road starts with a step in its slope at 0.5 s, which gives
+    /// a road-reaction spike of about 60 kN a few milliseconds wide at each axle's road start.
+    const SINE_60: &str = r#"{"name": "paper-sine", "vehicle": {"preset": "gaz66"},
+      "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+      "speed_kmh": 60, "t_max_s": 5.0}"#;
+
+    #[test]
+    fn the_default_scale_leaves_out_the_road_start_spike() {
+        let study = Study::from_json_str(SINE_60, Path::new("sine.json")).expect("study");
+        let run = simulate(&study.run(0).expect("run"), DEFAULT_SAMPLE_DT_S).expect("run");
+        let mut view = ReactionView::of_run(&run, vec!["t".into()], &[0, 2]);
+        // The spike and the steady response, computed here from the samples directly.
+        let (t, r1) = (&view.t_s, &view.r_d_n[0]);
+        let peak = |a: f64, b: f64, r: &[f64]| {
+            t.iter()
+                .zip(r)
+                .filter(|(t, _)| **t >= a && **t < b)
+                .map(|(_, r)| *r)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let spike = peak(0.45, 0.55, r1).max(peak(0.65, 0.75, &view.r_d_n[2]));
+        let steady = peak(1.0, 5.0, r1).max(peak(1.0, 5.0, &view.r_d_n[2]));
+        assert!(spike > 2.0 * steady, "spike {spike} N, steady {steady} N");
+        // The old default (every sample from 0.05 s on) lets the spike set the scale.
+        view.window = RunWindow::whole(5.0, 0.05);
+        let old = view.reaction_range_kn().1;
+        assert!(old > spike / 1000.0, "{old} kN");
+        // The new default: the top of the frame is the steady peak plus padding and the
+        // legend's headroom (1.05 * 1.2), well under the spike.
+        view.window.scale_from_s = 0.0;
+        view.window.spike_s = SPIKE_S;
+        let (lo, hi) = view.reaction_range_kn();
+        let want = steady / 1000.0 * (1.05 * 1.2 + 0.05 * 0.2);
+        assert!(
+            (hi - want).abs() < 0.03 * want,
+            "top {hi} kN, steady peak {steady} N -> {want} kN"
+        );
+        assert!(lo <= 0.0, "flights reach zero: {lo}");
+    }
+
+    #[test]
+    fn spikes_shorter_than_the_rule_do_not_set_the_scale() {
+        let t: Vec<f64> = (0..=2000).map(|i| f64::from(i) * 0.001).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| (6.0 * t).sin()).collect();
+        for v in &mut y[500..505] {
+            *v = 10.0; // 5 ms spike
+        }
+        for v in &mut y[1500..1530] {
+            *v = -3.0; // 30 ms dip: held, kept
+        }
+        let w = RunWindow {
+            spike_s: SPIKE_S,
+            ..RunWindow::whole(2.0, 0.0)
+        };
+        let r: Vec<f64> = w.scaled(&t, &y).collect();
+        assert!((r[0] + 3.0).abs() < 1e-12, "{r:?}");
+        assert!((r[1] - 1.0).abs() < 1e-3, "{r:?}");
+        let all: Vec<f64> = RunWindow::whole(2.0, 0.0).scaled(&t, &y).collect();
+        assert_eq!(all, vec![-3.0, 10.0]);
+    }
 }

@@ -6,10 +6,10 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use ridesweep_study::plot::{PlotRequest, Summary, metric_plots};
+use ridesweep_study::plot::{PlotRequest, Summary, Table, metric_plots};
 
 use crate::exit::Result;
-use crate::{Exit, tables};
+use crate::{Exit, UsageError, tables};
 
 /// The arguments of `ridesweep plot`.
 #[derive(Debug, Args)]
@@ -37,12 +37,26 @@ pub struct PlotArgs {
     /// A heat map of --x and --by instead of curves
     #[arg(long)]
     pub heatmap: bool,
+    /// The table the metrics come from: summary (default), critical (critical_speed per
+    /// wheel against the block's axes), audit (tight setting minus run, per audited run) or
+    /// sensitivity (st, s1, mu_star, sigma, elasticity ... over the text axes parameter and
+    /// output); `--metric TABLE.COL` picks the table for one metric
+    #[arg(long, value_name = "TABLE")]
+    pub table: Option<String>,
 }
 
 /// Draws what `args` asks for; with no option, every default figure.
 pub fn plot(args: PlotArgs) -> Result<Exit> {
     let dir = &args.dir;
     let summary = Summary::read(dir)?;
+    let table = match args.table.as_deref() {
+        None => None,
+        Some(t) => Some(Table::parse(t).ok_or_else(|| {
+            UsageError(format!(
+                "invalid --table `{t}`: expected summary, critical, audit or sensitivity"
+            ))
+        })?),
+    };
     let request = PlotRequest {
         metrics: args.metric.clone(),
         x: args.x.clone(),
@@ -50,6 +64,7 @@ pub fn plot(args: PlotArgs) -> Result<Exit> {
         wheel: args.wheel.map(usize::from),
         filters: args.filter.clone(),
         heatmap: args.heatmap,
+        table,
     };
     let mut plots = if request == PlotRequest::default() {
         let mut p = ridesweep_study::plot::sweep_plots(&summary)?;

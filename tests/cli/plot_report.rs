@@ -96,8 +96,8 @@ fn plot_and_report_draw_critical_speed_curves_of_a_search_only_study() {
     assert!(is_png(&out.join("plots/critical_speed.png")));
     let svg = fs::read_to_string(out.join("plots/critical_speed.svg")).unwrap();
     for text in [
-        "critical speed, wheel 1 [km/h]",
-        "road.amplitude_m [m]",
+        "critical speed [km/h]",
+        "road amplitude [m]",
         "wheel 4 (rear-right)",
     ] {
         assert!(svg.contains(text), "critical_speed.svg lacks `{text}`");

@@ -81,6 +81,15 @@ pub fn write_long(summary: &Summary, path: &Path) -> Result<usize, PlotError> {
     for (k, a) in summary.axes.iter().enumerate() {
         let md: std::collections::HashMap<String, String> =
             [("unit".to_owned(), a.unit.clone())].into_iter().collect();
+        if a.is_text() {
+            // A text axis stays text: its values, not their category indices.
+            fields.push(Field::new(&a.path, arrow_schema::DataType::Utf8, true).with_metadata(md));
+            arrays.push(Arc::new(StringArray::from_iter(
+                rows.iter()
+                    .map(|l| summary.rows[l.row].axes[k].map(|v| a.text(v))),
+            )));
+            continue;
+        }
         fields.push(Field::new(&a.path, arrow_schema::DataType::Float64, true).with_metadata(md));
         arrays.push(Arc::new(Float64Array::from_iter(
             rows.iter().map(|l| summary.rows[l.row].axes[k]),

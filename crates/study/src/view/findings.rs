@@ -17,15 +17,10 @@ fn where_(summary: &Summary, row: &SummaryRow) -> String {
         .zip(&row.axes)
         .filter_map(|(a, v)| {
             let v = (*v)?;
-            let unit = if a.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", a.unit)
-            };
             Some(if a.path == "speed_kmh" || a.path == "speed_m_s" {
-                format!("at {}{unit}", short(v))
+                format!("at {}", a.text_with_unit(v))
             } else {
-                format!("{} = {}{unit}", axis_words(&a.path), short(v))
+                format!("{} = {}", axis_words(&a.path), a.text_with_unit(v))
             })
         })
         .collect();
@@ -99,15 +94,10 @@ pub fn findings(summary: &Summary) -> Vec<String> {
                         .iter()
                         .filter_map(|r| r.axes[k])
                         .fold(f64::INFINITY, f64::min);
-                    let unit = if a.unit.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" {}", a.unit)
-                    };
                     let what = if a.path.starts_with("speed") {
-                        format!("at {}{unit}", short(first))
+                        format!("at {}", a.text_with_unit(first))
                     } else {
-                        format!("at {} = {}{unit}", axis_words(&a.path), short(first))
+                        format!("at {} = {}", axis_words(&a.path), a.text_with_unit(first))
                     };
                     out.push(format!(
                         "{name} first leaves the road {what} (in {} of {} runs).",
@@ -215,10 +205,7 @@ mod tests {
     fn findings_say_where_each_wheel_first_lifts_and_what_failed() {
         let summary = Summary {
             dir: PathBuf::from("x"),
-            axes: vec![SummaryAxis {
-                path: "speed_kmh".into(),
-                unit: "km/h".into(),
-            }],
+            axes: vec![SummaryAxis::numeric("speed_kmh", "km/h")],
             rows: vec![
                 row(0, 30.0, [0.0; 4], "ok"),
                 row(1, 40.6, [0.1, 0.0, 0.0, 0.0], "ok"),
@@ -233,6 +220,7 @@ mod tests {
             document: None,
             critical: None,
             columns: Vec::new(),
+            source: crate::view::plot::Source::Summary,
         };
         let f = findings(&summary);
         assert_eq!(

@@ -333,11 +333,11 @@ fn longest_section(html: &mut String, summary: &Summary) {
     html.push_str("<th>longest flight [s]</th><th>lift-offs</th></tr>\n");
     for r in rows.iter().take(LONGEST_ROWS) {
         let _ = write!(html, "<tr><td class=\"num\">{}</td>", r.run_id);
-        for v in &r.axes {
+        for (a, v) in summary.axes.iter().zip(&r.axes) {
             let _ = write!(
                 html,
                 "<td class=\"num\">{}</td>",
-                v.map_or_else(|| "-".to_owned(), short)
+                escape(&v.map_or_else(|| "-".to_owned(), |v| a.text(v)))
             );
         }
         for v in &r.t_lc_s {

@@ -535,3 +535,98 @@ pub fn captions(files: &[PathBuf]) -> Vec<(PathBuf, &'static str, &'static str)>
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::view::plot::figure_test::check_figure;
+
+    const PARAMETERS: [&str; 4] = [
+        "vehicle.k_tf",
+        "vehicle.c_tf",
+        "vehicle.k_lf",
+        "road.amplitude_m",
+    ];
+
+    fn panels(f: impl Fn(usize, usize) -> Vec<f64>) -> Vec<Panel> {
+        ["t_lc_1_s", "t_lc_3_s", "r_max_1_n"]
+            .iter()
+            .enumerate()
+            .map(|(o, name)| Panel {
+                output: (*name).to_owned(),
+                values: (0..PARAMETERS.len()).map(|j| f(o, j)).collect(),
+            })
+            .collect()
+    }
+
+    fn parameters() -> Vec<String> {
+        PARAMETERS.iter().map(|p| (*p).to_owned()).collect()
+    }
+
+    #[test]
+    fn sensitivity_figures_have_no_overlapping_text() {
+        let sobol = BarsView {
+            title: vec![
+                "sobol: Sobol' indices per output".into(),
+                "first order S1 and total order ST, bars: confidence half-widths (bootstrap)"
+                    .into(),
+            ],
+            panels: panels(|o, j| {
+                let s1 = 0.1 + 0.15 * ((o + 2 * j) % 5) as f64;
+                vec![s1, 0.04, s1 + 0.08, 0.05]
+            }),
+            parameters: parameters(),
+            series: vec!["S1 (first order)", "ST (total order)"],
+            y_desc: "index",
+        };
+        check_figure("sobol indices", &sobol);
+        let convergence = ConvergenceView {
+            title: vec![
+                "sobol: convergence of the Sobol' indices".into(),
+                "S1 solid, ST dashed, at n/4, n/2 and n base rows".into(),
+            ],
+            panels: ["t_lc_1_s", "t_lc_3_s"]
+                .iter()
+                .map(|o| {
+                    let per = (0..PARAMETERS.len())
+                        .map(|j| {
+                            [64.0, 128.0, 256.0]
+                                .iter()
+                                .map(|n| {
+                                    let s1 = 0.1 * j as f64 + 2.0 / n;
+                                    (*n, s1, s1 + 0.1)
+                                })
+                                .collect()
+                        })
+                        .collect();
+                    ((*o).to_owned(), per)
+                })
+                .collect(),
+            parameters: parameters(),
+        };
+        check_figure("sobol convergence", &convergence);
+        let morris = MorrisView {
+            title: vec![
+                "morris: Morris screening, sigma against mu*".into(),
+                "far right: influential; above the dashed line sigma = mu*: non-linear or interacting; bars: mu* half-widths".into(),
+            ],
+            panels: panels(|o, j| {
+                let mu = 0.05 + 0.3 * j as f64 + 0.02 * o as f64;
+                vec![mu, 0.03, 0.6 * mu + 0.1 * ((j + o) % 2) as f64]
+            }),
+            parameters: parameters(),
+        };
+        check_figure("morris", &morris);
+        let centered = BarsView {
+            title: vec![
+                "centered: local elasticities around the centre".into(),
+                "slope * center / y(center): percent change of the output per percent of the parameter".into(),
+            ],
+            panels: panels(|o, j| vec![0.8 - 0.5 * j as f64 + 0.1 * o as f64, 0.0]),
+            parameters: parameters(),
+            series: vec!["elasticity"],
+            y_desc: "elasticity",
+        };
+        check_figure("centered", &centered);
+    }
+}

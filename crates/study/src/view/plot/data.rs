@@ -44,12 +44,116 @@ impl SummaryRow {
 }
 
 /// A swept axis of a summary.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SummaryAxis {
     /// Path, e.g. `speed_kmh`.
     pub path: String,
     /// Unit, e.g. `km/h`.
     pub unit: String,
+    /// The values of a text axis (an Arrow Utf8 column, e.g. `road.class`), in the order of
+    /// the runs; a row then holds the index of its value here (0, 1, ...). Empty for a
+    /// numeric axis.
+    pub categories: Vec<String>,
+}
+
+impl SummaryAxis {
+    /// A numeric axis.
+    pub fn numeric(path: &str, unit: &str) -> Self {
+        Self {
+            path: path.to_owned(),
+            unit: unit.to_owned(),
+            categories: Vec::new(),
+        }
+    }
+
+    /// Whether the axis holds text (categories).
+    pub fn is_text(&self) -> bool {
+        !self.categories.is_empty()
+    }
+
+    /// A value as written: the category of a text axis, else the number (`C`, `150000`).
+    pub fn text(&self, v: f64) -> String {
+        if self.is_text() {
+            self.categories
+                .get(v as usize)
+                .cloned()
+                .unwrap_or_else(|| short(v))
+        } else {
+            short(v)
+        }
+    }
+
+    /// A value with its unit: `C`, `150000 N/m`.
+    pub fn text_with_unit(&self, v: f64) -> String {
+        if self.is_text() {
+            self.text(v)
+        } else {
+            with_unit(v, &self.unit)
+        }
+    }
+
+    /// The value `s` a user wrote for this axis (`C` for a text axis, a number otherwise).
+    pub fn parse(&self, s: &str) -> Option<f64> {
+        if self.is_text() {
+            self.categories
+                .iter()
+                .position(|c| c == s)
+                .map(|i| i as f64)
+        } else {
+            s.parse().ok()
+        }
+    }
+
+    /// The values of the column `c` for this axis: numbers as floats, text as the index of
+    /// its category (new categories appended). `None` when the column is neither.
+    pub(crate) fn values_of(&mut self, c: &dyn Array) -> Option<Vec<Option<f64>>> {
+        if let Some(a) = c.as_string_opt::<i32>() {
+            return Some(
+                (0..a.len())
+                    .map(|i| a.is_valid(i).then(|| self.category(a.value(i))))
+                    .collect(),
+            );
+        }
+        if let Some(a) = c.as_string_opt::<i64>() {
+            return Some(
+                (0..a.len())
+                    .map(|i| a.is_valid(i).then(|| self.category(a.value(i))))
+                    .collect(),
+            );
+        }
+        c.data_type().is_numeric().then(|| numbers_of(c))
+    }
+
+    /// The index of the category `s`, added when new.
+    pub(crate) fn category(&mut self, s: &str) -> f64 {
+        match self.categories.iter().position(|c| c == s) {
+            Some(i) => i as f64,
+            None => {
+                self.categories.push(s.to_owned());
+                (self.categories.len() - 1) as f64
+            }
+        }
+    }
+}
+
+/// Where the rows of a [`Summary`] come from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Source {
+    /// The summary table: one row per run.
+    #[default]
+    Summary,
+    /// The critical-speed table of one `critical_speed` block: one row per combination of its
+    /// axes, the critical speed of each wheel a column.
+    Critical {
+        /// Index of the block in `sweep`.
+        block: u32,
+        /// The searched speed range [km/h].
+        range_kmh: (f64, f64),
+    },
+    /// The audit: the audited runs, each column the tight setting's value minus the run's.
+    Audit,
+    /// The sensitivity tables of `ridesweep analyze`: one row per output and parameter.
+    Sensitivity,
 }
 
 /// The summary dataset of an output directory, read from its parts.
@@ -68,6 +172,8 @@ pub struct Summary {
     /// Every numeric column after `status` (the metrics), in table order; each row's
     /// [`SummaryRow::values`] is aligned with it.
     pub columns: Vec<Column>,
+    /// Which table the rows are.
+    pub source: Source,
 }
 
 /// A numeric column of the summary, as its Arrow field describes it.
@@ -182,23 +288,17 @@ impl Critical {
                                     let key = f.name().rsplit('.').next().unwrap_or(f.name());
                                     split_unit(key).1.to_owned()
                                 });
-                            out.axes.push(SummaryAxis {
-                                path: f.name().clone(),
-                                unit,
-                            });
+                            out.axes.push(SummaryAxis::numeric(f.name(), &unit));
                             out.axes.len() - 1
                         }
                     };
-                    let a = b
+                    let c = b
                         .column_by_name(f.name())
-                        .and_then(|c| c.as_primitive_opt::<Float64Type>())
                         .ok_or_else(|| missing(f.name()))?;
-                    cols.push((
-                        k,
-                        (0..a.len())
-                            .map(|i| a.is_valid(i).then(|| a.value(i)))
-                            .collect(),
-                    ));
+                    let v = out.axes[k]
+                        .values_of(c.as_ref())
+                        .ok_or_else(|| missing(f.name()))?;
+                    cols.push((k, v));
                 }
                 let u32_col = |name: &str| {
                     b.column_by_name(name)
@@ -256,6 +356,17 @@ impl Summary {
             }
         };
         let batches = read_summary(dir)?;
+        Summary::of_batches(dir, document, critical, &batches)
+    }
+
+    /// The summary of `batches` (tables with the summary's schema: `run_id`, the axes,
+    /// `status`, the metrics).
+    pub(crate) fn of_batches(
+        dir: &Path,
+        document: Option<Value>,
+        critical: Option<Critical>,
+        batches: &[RecordBatch],
+    ) -> Result<Summary, PlotError> {
         let mut out = Summary {
             dir: dir.to_owned(),
             axes: Vec::new(),
@@ -263,6 +374,7 @@ impl Summary {
             document,
             critical,
             columns: Vec::new(),
+            source: Source::Summary,
         };
         if let Some(b) = batches.first() {
             let schema = b.schema();
@@ -275,9 +387,11 @@ impl Summary {
             })?;
             out.axes = schema.fields()[1..status_at]
                 .iter()
-                .map(|f| SummaryAxis {
-                    path: f.name().clone(),
-                    unit: f.metadata().get("unit").cloned().unwrap_or_default(),
+                .map(|f| {
+                    SummaryAxis::numeric(
+                        f.name(),
+                        f.metadata().get("unit").map_or("", String::as_str),
+                    )
                 })
                 .collect();
             out.columns = schema.fields()[status_at + 1..]
@@ -290,16 +404,51 @@ impl Summary {
                 })
                 .collect();
         }
-        for b in &batches {
+        for b in batches {
             out.read_batch(b)?;
         }
         out.rows.sort_by_key(|r| r.run_id);
+        out.order_categories();
         Ok(out)
     }
 
+    /// Renumbers the categories of every text axis in the order of first appearance along
+    /// the rows (run order), so that curves, legends and ticks follow the study file.
+    pub(crate) fn order_categories(&mut self) {
+        for k in 0..self.axes.len() {
+            if !self.axes[k].is_text() {
+                continue;
+            }
+            let mut order: Vec<usize> = Vec::new();
+            for r in &self.rows {
+                if let Some(v) = r.axes[k]
+                    && !order.contains(&(v as usize))
+                {
+                    order.push(v as usize);
+                }
+            }
+            for i in 0..self.axes[k].categories.len() {
+                if !order.contains(&i) {
+                    order.push(i);
+                }
+            }
+            let old = std::mem::take(&mut self.axes[k].categories);
+            self.axes[k].categories = order.iter().map(|&i| old[i].clone()).collect();
+            for r in &mut self.rows {
+                if let Some(v) = r.axes[k] {
+                    r.axes[k] = order
+                        .iter()
+                        .position(|&i| i == v as usize)
+                        .map(|i| i as f64);
+                }
+            }
+        }
+    }
+
     fn read_batch(&mut self, b: &RecordBatch) -> Result<(), PlotError> {
+        let dir = self.dir.clone();
         let missing = |c: &str| PlotError::MissingColumn {
-            dir: self.dir.clone(),
+            dir: dir.clone(),
             column: c.to_owned(),
         };
         let col = |name: &str| b.column_by_name(name).ok_or_else(|| missing(name));
@@ -329,11 +478,16 @@ impl Summary {
         let status = status
             .as_string_opt::<i32>()
             .ok_or_else(|| missing("status"))?;
-        let axes: Vec<Vec<Option<f64>>> = self
-            .axes
-            .iter()
-            .map(|a| f64s(&a.path))
-            .collect::<Result<_, _>>()?;
+        let mut axes: Vec<Vec<Option<f64>>> = Vec::new();
+        for k in 0..self.axes.len() {
+            let path = self.axes[k].path.clone();
+            let c = col(&path)?;
+            axes.push(
+                self.axes[k]
+                    .values_of(c.as_ref())
+                    .ok_or_else(|| missing(&path))?,
+            );
+        }
         let per_wheel_f = |pattern: &str| -> Result<[Vec<Option<f64>>; 4], PlotError> {
             let v: Vec<Vec<Option<f64>>> = (1..=4)
                 .map(|j| f64s(&pattern.replace("{j}", &j.to_string())))
@@ -384,6 +538,13 @@ impl Summary {
             .map(|a| (a.path.clone(), "swept".to_owned()))
             .collect();
         let road = road_description(doc, &swept);
+        if let Source::Critical { range_kmh, .. } = &self.source {
+            return format!(
+                "{road}; critical speed: the lowest with a loss of contact, searched from {} to {} km/h; no point: none in the range",
+                short(range_kmh.0),
+                short(range_kmh.1)
+            );
+        }
         let speed_swept = self
             .axes
             .iter()
@@ -417,10 +578,15 @@ impl Summary {
 
 /// The values of a numeric column of `b` as floats (nulls and a missing column as `None`).
 fn numbers(b: &RecordBatch, name: &str) -> Vec<Option<f64>> {
-    let n = b.num_rows();
-    let Some(c) = b.column_by_name(name) else {
-        return vec![None; n];
-    };
+    match b.column_by_name(name) {
+        Some(c) => numbers_of(c.as_ref()),
+        None => vec![None; b.num_rows()],
+    }
+}
+
+/// The values of a numeric array as floats (nulls, and every value of another type, `None`).
+pub(crate) fn numbers_of(c: &dyn Array) -> Vec<Option<f64>> {
+    let n = c.len();
     macro_rules! of {
         ($t:ty) => {
             if let Some(a) = c.as_primitive_opt::<$t>() {
@@ -436,5 +602,6 @@ fn numbers(b: &RecordBatch, name: &str) -> Vec<Option<f64>> {
     of!(arrow_array::types::Int64Type);
     of!(arrow_array::types::Int32Type);
     of!(arrow_array::types::Float32Type);
+    of!(arrow_array::types::UInt8Type);
     vec![None; n]
 }

@@ -92,13 +92,7 @@ mod tests {
     use serde_json::json;
 
     fn axes(paths: &[&str]) -> Vec<SummaryAxis> {
-        paths
-            .iter()
-            .map(|p| SummaryAxis {
-                path: (*p).to_owned(),
-                unit: String::new(),
-            })
-            .collect()
+        paths.iter().map(|p| SummaryAxis::numeric(p, "")).collect()
     }
 
     #[test]

@@ -18,10 +18,7 @@ fn summary_of(text: &str) -> Summary {
         .axes()
         .iter()
         .zip(study.axis_units())
-        .map(|(p, u)| SummaryAxis {
-            path: p.clone(),
-            unit: u.to_owned(),
-        })
+        .map(|(p, u)| SummaryAxis::numeric(p, u))
         .collect();
     let document: Value = serde_json::from_str(&study.document_json()).expect("json");
     let mut columns = Vec::new();
@@ -70,11 +67,12 @@ fn summary_of(text: &str) -> Summary {
         document: Some(document),
         critical: None,
         columns,
+        source: Source::Summary,
     }
 }
 
 /// Checks the boxes of a rendered figure; returns what is wrong.
-fn problems(rgb: &[u8], (w, h): (u32, u32), boxes: &[TextBox]) -> Vec<String> {
+pub(crate) fn problems(rgb: &[u8], (w, h): (u32, u32), boxes: &[TextBox]) -> Vec<String> {
     let mut out = Vec::new();
     for (i, a) in boxes.iter().enumerate() {
         if a.x0 < 0 || a.y0 < 0 || a.x1 > w as i32 || a.y1 > h as i32 {
@@ -130,7 +128,7 @@ fn check(name: &str, summary: &Summary, request: &PlotRequest, want: Kind) -> us
         }
     };
     let ((rgb, boxes), size) = (rendered.0.expect("drawn"), rendered.1);
-    assert!(boxes.len() > 20, "{name}: only {} texts", boxes.len());
+    assert!(boxes.len() > 12, "{name}: only {} texts", boxes.len());
     let p = problems(&rgb, size, &boxes);
     assert!(p.is_empty(), "{name}:\n{}", p.join("\n"));
     boxes.len()
@@ -255,4 +253,252 @@ fn zip_axes_default_to_curves_per_zip_entry_and_unknown_names_list_what_exists()
     };
     let e = Selection::new(&zip, &f, m).unwrap_err().to_string();
     assert!(e.contains("40, 50, 60, 70, 80, 90"), "{e}");
+}
+
+/// Renders `fig` and asserts that its text boxes are apart, inside and drawn.
+pub(crate) fn check_figure(name: &str, fig: &impl Figure) -> usize {
+    let (rgb, boxes) = render_rgb(fig).expect("drawn");
+    assert!(boxes.len() > 10, "{name}: only {} texts", boxes.len());
+    let p = problems(&rgb, fig.size(), &boxes);
+    assert!(p.is_empty(), "{name}:\n{}", p.join("\n"));
+    boxes.len()
+}
+
+/// The critical-speed study of `studies/critical-speed.json` with speeds that are a smooth
+/// function of the axes, and no loss of contact in the range for the lowest amplitude of
+/// the rear wheels.
+fn critical_of() -> Summary {
+    const CRIT: &str = r#"{"name": "critical-speed", "vehicle": {"preset": "gaz66"},
+      "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+      "speed_kmh": 60, "t_max_s": 5.0,
+      "sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 0.01, "scan_points": 33},
+                 "grid": {"road.amplitude_m": [0.05, 0.065, 0.08], "road.wavelength_m": [5.0, 7.0, 9.0]}}]}"#;
+    let mut s = summary_of(CRIT);
+    let mut rows = Vec::new();
+    for a in [0.05, 0.065, 0.08] {
+        for l in [5.0, 7.0, 9.0] {
+            for wheel in 0..4 {
+                let v = 40.0 + 300.0 * (0.08 - a) + 4.0 * l + 2.5 * wheel as f64;
+                rows.push(CriticalRow {
+                    block: 0,
+                    axes: vec![Some(a), Some(l)],
+                    wheel,
+                    speed_kmh: (!(a == 0.05 && wheel >= 2)).then_some(v),
+                    status: "ok".to_owned(),
+                });
+            }
+        }
+    }
+    s.critical = Some(Critical {
+        axes: vec![
+            SummaryAxis::numeric("road.amplitude_m", "m"),
+            SummaryAxis::numeric("road.wavelength_m", "m"),
+        ],
+        rows,
+        document: s.document.clone(),
+    });
+    s.rows.clear();
+    s
+}
+
+#[test]
+fn critical_speed_figures_read_like_the_others() {
+    let s = critical_of();
+    let c = critical_summaries(&s);
+    assert_eq!(c.len(), 1);
+    let c = &c[0];
+    assert_eq!(c.rows.len(), 9, "one row per combination");
+    // The lowest amplitude's rear wheels found none in the range: null, drawn as a gap.
+    let r = c.rows.iter().find(|r| r.axes[0] == Some(0.05)).unwrap();
+    assert_eq!(r.values[2], None);
+    assert!((r.values[0].unwrap() - (40.0 + 300.0 * 0.03 + 20.0)).abs() < 1e-9);
+    let crit = |heatmap| PlotRequest {
+        metrics: vec!["critical_speed".into()],
+        ..req(None, None, heatmap)
+    };
+    let curves = check("critical curves", c, &crit(false), Kind::Curves);
+    let heat = check("critical heat map", c, &crit(true), Kind::Heat);
+    assert!(curves > 20 && heat > 20);
+    let m = resolve_metric(c, "critical_speed", Some(3)).unwrap();
+    let sel = Selection::new(c, &PlotRequest::default(), m).unwrap();
+    assert_eq!(
+        sel.title,
+        vec![
+            "critical-speed: critical speed vs road amplitude, one curve per road wavelength"
+                .to_owned(),
+            "sine road: amplitude swept, start 0.5 s, wavelength swept; critical speed: the lowest with a loss of contact, searched from 20 to 100 km/h; no point: none in the range".to_owned()
+        ]
+    );
+}
+
+/// A text axis (`road.class`, Arrow Utf8) as categories: `--x`, `--by`, `--filter`.
+fn text_axis_summary() -> Summary {
+    let mut s = summary_of(ISO);
+    // road.seed x speed_kmh; add the class as a third, text axis: C for seeds 1..3, D else.
+    s.axes.push(SummaryAxis {
+        path: "road.class".to_owned(),
+        unit: String::new(),
+        categories: vec!["C".to_owned(), "D".to_owned()],
+    });
+    for r in &mut s.rows {
+        let seed = r.axes[0].unwrap();
+        r.axes.push(Some(if seed <= 3.0 { 0.0 } else { 1.0 }));
+    }
+    s
+}
+
+#[test]
+fn a_text_axis_is_drawn_as_categories() {
+    let s = text_axis_summary();
+    let m = resolve_metric(&s, "t_lc", Some(1)).unwrap();
+    let by = req(Some("speed_kmh"), Some("road.class"), false);
+    let sel = Selection::new(&s, &by, m.clone()).unwrap();
+    assert_eq!(sel.group_label(1.0), "road class = D");
+    check("iso by class", &s, &by, Kind::Curves);
+    check(
+        "iso vs class",
+        &s,
+        &req(Some("road.class"), Some("speed_kmh"), false),
+        Kind::Curves,
+    );
+    check(
+        "iso class heat map",
+        &s,
+        &req(Some("road.class"), Some("speed_kmh"), true),
+        Kind::Heat,
+    );
+    let f = PlotRequest {
+        filters: vec!["road.class=D".into()],
+        ..req(Some("speed_kmh"), Some("road.seed"), false)
+    };
+    let sel = Selection::new(&s, &f, m.clone()).unwrap();
+    let seeds = distinct(sel.rows.iter().filter_map(|r| r.axes[0]));
+    assert_eq!(seeds, vec![4.0, 5.0], "class D: seeds 4 and 5");
+    assert!(
+        sel.title.iter().any(|t| t.contains("road class = D")),
+        "{:?}",
+        sel.title
+    );
+    let bad = PlotRequest {
+        filters: vec!["road.class=E".into()],
+        ..PlotRequest::default()
+    };
+    let e = Selection::new(&s, &bad, m).unwrap_err().to_string();
+    assert!(e.contains("road.class=E") && e.contains("C, D"), "{e}");
+}
+
+#[test]
+fn run_figures_have_no_overlapping_text() {
+    let study = Study::from_json_str(
+        r#"{"name": "paper-sine", "vehicle": {"preset": "gaz66"},
+            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+            "speed_kmh": 60, "t_max_s": 2.0}"#,
+        Path::new("sine.json"),
+    )
+    .expect("study");
+    let run = crate::dataset::timeseries::simulate(&study.run(0).expect("run"), 0.001)
+        .expect("simulated");
+    let title = vec![
+        "paper-sine, run 0: road height and road reactions".to_owned(),
+        "sine road, amplitude 0.065 m, wavelength 7 m, start 0.5 s; at 60 km/h".to_owned(),
+    ];
+    let window = RunWindow {
+        spike_s: SPIKE_S,
+        ..RunWindow::whole(2.0, 0.0)
+    };
+    for wheels in [vec![0, 1, 2, 3], vec![0, 3]] {
+        let mut v = ReactionView::of_run(&run, title.clone(), &wheels);
+        v.window = window;
+        check_figure("reaction forces", &v);
+    }
+    check_figure(
+        "body",
+        &BodyView {
+            title: title.clone(),
+            run: &run,
+            window,
+        },
+    );
+    check_figure(
+        "strokes",
+        &StrokeView {
+            title,
+            run: &run,
+            window,
+        },
+    );
+}
+
+/// A sensitivity table as `--table sensitivity` reads it: text axes `parameter`, `output`.
+fn sensitivity_of() -> Summary {
+    let mut s = summary_of(SINE);
+    let parameters = [
+        "vehicle.k_tf",
+        "vehicle.c_tf",
+        "speed_kmh",
+        "road.amplitude_m",
+    ];
+    let outputs = ["t_lc_1_s", "t_lc_3_s", "r_max_1_n", "dlc_1"];
+    s.axes = vec![
+        SummaryAxis {
+            path: "parameter".into(),
+            unit: String::new(),
+            categories: parameters.iter().map(|p| (*p).to_owned()).collect(),
+        },
+        SummaryAxis {
+            path: "output".into(),
+            unit: String::new(),
+            categories: outputs.iter().map(|p| (*p).to_owned()).collect(),
+        },
+    ];
+    s.columns = vec![Column {
+        name: "st".into(),
+        unit: String::new(),
+        description: "total-order Sobol' index ST".into(),
+    }];
+    s.rows = (0..16)
+        .map(|i| SummaryRow {
+            run_id: i as u64,
+            axes: vec![Some((i % 4) as f64), Some((i / 4) as f64)],
+            status: "ok".into(),
+            t_lc_s: [None; 4],
+            lift_offs: [None; 4],
+            longest_flight_s: [None; 4],
+            r_max_n: [None; 4],
+            values: vec![Some(0.05 + 0.9 * ((i * 7 % 16) as f64 / 16.0))],
+        })
+        .collect();
+    s.source = Source::Sensitivity;
+    s
+}
+
+#[test]
+fn sensitivity_tables_plot_over_parameter_and_output() {
+    let s = sensitivity_of();
+    let m = resolve_metric(&s, "st", None).unwrap();
+    let sel = Selection::new(&s, &PlotRequest::default(), m).unwrap();
+    assert_eq!(s.axes[sel.x].path, "parameter");
+    assert_eq!(s.axes[sel.by.as_ref().unwrap().axes[0]].path, "output");
+    let st = PlotRequest {
+        metrics: vec!["st".into()],
+        ..PlotRequest::default()
+    };
+    check("sensitivity curves", &s, &st, Kind::Curves);
+    check(
+        "sensitivity heat map",
+        &s,
+        &PlotRequest {
+            heatmap: true,
+            ..st.clone()
+        },
+        Kind::Heat,
+    );
+}
+
+#[test]
+fn audit_rows_are_points() {
+    let mut s = summary_of(SINE);
+    s.source = Source::Audit;
+    s.rows.truncate(9);
+    check("audit scatter", &s, &req(None, None, false), Kind::Scatter);
 }

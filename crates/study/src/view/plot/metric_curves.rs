@@ -41,10 +41,43 @@ pub(crate) struct PanelAxes<'s> {
     pub x_desc: Vec<String>,
     /// y label candidates, preferred first.
     pub y_desc: Vec<String>,
-    /// Category values of x drawn at 0, 1, ... (heat maps).
-    pub x_cats: Option<&'s [f64]>,
-    /// Category values of y.
-    pub y_cats: Option<&'s [f64]>,
+    /// Labels of x categories drawn at 0, 1, ... (heat maps, text axes).
+    pub x_cats: Option<&'s [String]>,
+    /// Labels of y categories.
+    pub y_cats: Option<&'s [String]>,
+}
+
+/// The tick labels of the categories `values` of `axis` drawn at 0, 1, ...: the text of a
+/// text axis, else the numbers in one format fitted to their step (`150k`, `0.065`).
+pub(crate) fn category_labels(values: &[f64], axis: &SummaryAxis) -> Vec<String> {
+    if axis.is_text() {
+        return values.iter().map(|v| axis.text(*v)).collect();
+    }
+    let (lo, hi) = match values {
+        [] => return Vec::new(),
+        [a, .., b] => (*a, *b),
+        [a] => (*a, *a),
+    };
+    let step = values
+        .windows(2)
+        .map(|p| p[1] - p[0])
+        .fold(f64::INFINITY, f64::min);
+    let f = TickFormat::new(
+        lo.abs().max(hi.abs()),
+        if step.is_finite() { step } else { 1.0 },
+    );
+    values.iter().map(|v| f.label(*v)).collect()
+}
+
+/// The positions of the values of a text axis: every category at its index, the range
+/// `(-0.5, n - 0.5)`; `None` for a numeric axis.
+pub(crate) fn text_positions(axis: &SummaryAxis) -> Option<((f64, f64), Vec<String>)> {
+    axis.is_text().then(|| {
+        (
+            (-0.5, axis.categories.len() as f64 - 0.5),
+            axis.categories.clone(),
+        )
+    })
 }
 
 fn first_fitting(candidates: &[String], size: u32, px: u32) -> String {
@@ -81,7 +114,7 @@ where
     let y_desc = first_fitting(&axes.y_desc, 15, plot_h);
     let (nx, fx) = fit_ticks(axes.x.0, axes.x.1, plot_w, true);
     let (ny, fy) = fit_ticks(axes.y.0, axes.y.1, plot_h, false);
-    let cat_label = |cats: &[f64], v: f64, stride: usize| -> String {
+    let cat_label = |cats: &[String], v: f64, stride: usize| -> String {
         let i = v.round();
         if (v - i).abs() > 1e-6
             || i < 0.0
@@ -90,22 +123,13 @@ where
         {
             return String::new();
         }
-        let c = cats[i as usize];
-        let (lo, hi) = (cats[0], cats[cats.len() - 1]);
-        let step = cats
-            .windows(2)
-            .map(|p| p[1] - p[0])
-            .fold(f64::INFINITY, f64::min);
-        TickFormat::new(
-            lo.abs().max(hi.abs()),
-            if step.is_finite() { step } else { 1.0 },
-        )
-        .label(c)
+        cats[i as usize].clone()
     };
-    let stride_of = |cats: &[f64], px: u32, horizontal: bool| {
-        let widest = (0..cats.len())
-            .map(|i| {
-                let (w, h) = text_size(&cat_label(cats, i as f64, 1), TICK_FONT);
+    let stride_of = |cats: &[String], px: u32, horizontal: bool| {
+        let widest = cats
+            .iter()
+            .map(|c| {
+                let (w, h) = text_size(c, TICK_FONT);
                 if horizontal { w } else { h }
             })
             .max()
@@ -239,7 +263,12 @@ impl Figure for CurvesFigure<'_> {
         let panels = plots.split_evenly((r, c));
         let ax = &sel.summary.axes[sel.x];
         let x_of = |r: &SummaryRow| r.axes[sel.x];
-        let x = padded_range(sel.rows.iter().filter_map(|r| x_of(r)), false);
+        // A text axis: its categories at 0, 1, ..., points without joining lines.
+        let text_x = text_positions(ax);
+        let x = match &text_x {
+            Some((range, _)) => *range,
+            None => padded_range(sel.rows.iter().filter_map(|r| x_of(r)), false),
+        };
         let all = (0..sel.metric.panels.len())
             .flat_map(|p| sel.rows.iter().filter_map(move |r| sel.value(p, r)));
         let y = padded_range(all, true);
@@ -261,7 +290,7 @@ impl Figure for CurvesFigure<'_> {
                     sel.metric_label(),
                     sel.metric_symbol(p),
                 ],
-                x_cats: None,
+                x_cats: text_x.as_ref().map(|(_, l)| l.as_slice()),
                 y_cats: None,
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
@@ -273,7 +302,7 @@ impl Figure for CurvesFigure<'_> {
                         (Some(d), Some(v)) => r.axes[d.axes[0]] == Some(*v),
                         _ => true,
                     })
-                    .filter_map(|r| Some((x_of(r)?, sel.value(p, r)?)))
+                    .filter_map(|r| Some((x_of(r)?, sel.value(p, r).unwrap_or(f64::NAN))))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let c = if sel.by.is_some() {
@@ -281,8 +310,19 @@ impl Figure for CurvesFigure<'_> {
                 } else {
                     colour(p)
                 };
-                chart.draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?;
-                chart.draw_series(pts.iter().map(|&q| Circle::new(q, 3, c.filled())))?;
+                // Lines join neighbouring points where both have a value (a row without one,
+                // e.g. no critical speed in the range, leaves a gap); never across categories.
+                if text_x.is_none() {
+                    for run in pts.split(|q| q.1.is_nan()).filter(|r| r.len() > 1) {
+                        chart.draw_series(LineSeries::new(run.to_vec(), c.stroke_width(2)))?;
+                    }
+                }
+                let radius = if text_x.is_some() { 5 } else { 3 };
+                chart.draw_series(
+                    pts.iter()
+                        .filter(|q| !q.1.is_nan())
+                        .map(|&q| Circle::new(q, radius, c.filled())),
+                )?;
             }
         }
         if !entries.is_empty() {

@@ -119,6 +119,7 @@ impl Figure for HeatFigure<'_> {
         let (ax, ay) = (&sel.summary.axes[sel.x], &sel.summary.axes[by.axes[0]]);
         let xs = distinct(sel.rows.iter().filter_map(|r| r.axes[sel.x]));
         let ys = distinct(sel.rows.iter().filter_map(|r| r.axes[by.axes[0]]));
+        let (x_labels, y_labels) = (category_labels(&xs, ax), category_labels(&ys, ay));
         let range = metric_range(sel);
         let zero_grey =
             sel.metric.name.starts_with("t_lc") || sel.metric.name.starts_with("longest");
@@ -134,8 +135,8 @@ impl Figure for HeatFigure<'_> {
                     axis_words_unit(&ay.path, &ay.unit),
                     axis_label(&ay.path, &ay.unit),
                 ],
-                x_cats: Some(&xs),
-                y_cats: Some(&ys),
+                x_cats: Some(&x_labels),
+                y_cats: Some(&y_labels),
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
             chart.draw_series(sel.rows.iter().filter_map(|r| {

@@ -31,7 +31,15 @@ impl Figure for ScatterFigure<'_> {
         let (c, r) = grid_of(sel.metric.panels.len());
         let panels = plots.split_evenly((r, c));
         let ax = &sel.summary.axes[sel.x];
-        let x = padded_range(sel.rows.iter().filter_map(|r| r.axes[sel.x]), false);
+        let text_x = text_positions(ax);
+        let x = match &text_x {
+            Some((range, _)) => *range,
+            None => padded_range(sel.rows.iter().filter_map(|r| r.axes[sel.x]), false),
+        };
+        let text_y = sel
+            .by
+            .as_ref()
+            .and_then(|d| text_positions(&sel.summary.axes[d.axes[0]]));
         let range = metric_range(sel);
         let zero_grey = sel.metric.name.starts_with("t_lc");
         for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
@@ -39,7 +47,13 @@ impl Figure for ScatterFigure<'_> {
                 Some(d) => {
                     let a = &sel.summary.axes[d.axes[0]];
                     (
-                        padded_range(sel.rows.iter().filter_map(|r| r.axes[d.axes[0]]), false),
+                        match &text_y {
+                            Some((range, _)) => *range,
+                            None => padded_range(
+                                sel.rows.iter().filter_map(|r| r.axes[d.axes[0]]),
+                                false,
+                            ),
+                        },
                         vec![
                             axis_words_unit(&a.path, &a.unit),
                             axis_label(&a.path, &a.unit),
@@ -61,8 +75,8 @@ impl Figure for ScatterFigure<'_> {
                     axis_label(&ax.path, &ax.unit),
                 ],
                 y_desc,
-                x_cats: None,
-                y_cats: None,
+                x_cats: text_x.as_ref().map(|(_, l)| l.as_slice()),
+                y_cats: text_y.as_ref().map(|(_, l)| l.as_slice()),
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
             chart.draw_series(sel.rows.iter().filter_map(|r| {

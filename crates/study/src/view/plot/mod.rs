@@ -11,7 +11,6 @@
 //! through plotters' `ab_glyph` feature), so PNGs look the same on a machine without fonts.
 //! Every file is written under a temporary name and renamed.
 
-mod critical_view;
 mod data;
 mod design;
 mod labels;
@@ -23,6 +22,7 @@ mod metric_scatter;
 mod run_views;
 mod select;
 mod sweep;
+mod tables;
 pub mod text_boxes;
 mod ticks;
 mod words;
@@ -34,7 +34,6 @@ use thiserror::Error;
 use crate::dataset::output::OutputError;
 
 pub use crate::dataset::PLOTS_DIR;
-pub(crate) use critical_view::*;
 pub use data::*;
 pub use design::*;
 pub use labels::*;
@@ -46,6 +45,7 @@ pub(crate) use metric_scatter::*;
 pub use run_views::*;
 pub use select::*;
 pub use sweep::*;
+pub use tables::*;
 pub(crate) use ticks::*;
 pub use words::*;
 
@@ -100,4 +100,4 @@ pub enum PlotError {
 }
 
 #[cfg(test)]
-mod figure_test;
+pub(crate) mod figure_test;

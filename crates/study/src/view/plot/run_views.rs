@@ -365,10 +365,10 @@ impl Figure for ReactionView {
 }
 
 /// Body bounce, pitch and roll of a run.
-struct BodyView<'a> {
-    title: Vec<String>,
-    run: &'a SimulatedRun,
-    window: RunWindow,
+pub(crate) struct BodyView<'a> {
+    pub(crate) title: Vec<String>,
+    pub(crate) run: &'a SimulatedRun,
+    pub(crate) window: RunWindow,
 }
 
 impl Figure for BodyView<'_> {
@@ -426,10 +426,10 @@ impl Figure for BodyView<'_> {
 }
 
 /// Suspension strokes of the four wheels of a run.
-struct StrokeView<'a> {
-    title: Vec<String>,
-    run: &'a SimulatedRun,
-    window: RunWindow,
+pub(crate) struct StrokeView<'a> {
+    pub(crate) title: Vec<String>,
+    pub(crate) run: &'a SimulatedRun,
+    pub(crate) window: RunWindow,
 }
 
 impl Figure for StrokeView<'_> {

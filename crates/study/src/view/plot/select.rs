@@ -20,6 +20,8 @@ pub struct PlotRequest {
     pub filters: Vec<String>,
     /// A heat map of `x` and `by` instead of curves.
     pub heatmap: bool,
+    /// The table the metrics without a `TABLE.` prefix come from (default: the summary).
+    pub table: Option<Table>,
 }
 
 /// One panel of a metric: one column of the summary.
@@ -187,20 +189,29 @@ fn axis_index(summary: &Summary, path: &str) -> Result<usize, PlotError> {
 
 /// `front suspension stiffness = 150k N/m`: a value of an axis in words.
 pub fn axis_value_words(axis: &SummaryAxis, v: f64) -> String {
-    format!("{} = {}", axis_words(&axis.path), with_unit(v, &axis.unit))
+    format!("{} = {}", axis_words(&axis.path), axis.text_with_unit(v))
 }
 
-/// `vehicle.k_tf=150000` -> the axis index and the value.
+/// `vehicle.k_tf=150000` (or `road.class=C` on a text axis) -> the axis index and the value.
 fn parse_filter(summary: &Summary, f: &str) -> Result<(usize, f64), PlotError> {
-    let bad = || PlotError::Unknown {
+    let (a, v) = f.split_once('=').ok_or_else(|| PlotError::Unknown {
         dir: summary.dir.clone(),
         what: "filter",
         name: f.to_owned(),
-        known: "AXIS=VALUE with a swept axis and a number, e.g. speed_kmh=60".to_owned(),
-    };
-    let (a, v) = f.split_once('=').ok_or_else(bad)?;
+        known: "AXIS=VALUE with a swept axis and one of its values, e.g. speed_kmh=60".to_owned(),
+    })?;
     let k = axis_index(summary, a.trim())?;
-    let v: f64 = v.trim().parse().map_err(|_| bad())?;
+    let axis = &summary.axes[k];
+    let v = axis.parse(v.trim()).ok_or_else(|| PlotError::Unknown {
+        dir: summary.dir.clone(),
+        what: "value of the filter",
+        name: f.to_owned(),
+        known: if axis.is_text() {
+            axis.categories.join(", ")
+        } else {
+            format!("a number for {}", axis.path)
+        },
+    })?;
     Ok((k, v))
 }
 
@@ -224,7 +235,13 @@ impl<'a> Selection<'a> {
                     .to_owned(),
             });
         }
-        let dims = dimensions(summary.document.as_ref(), &summary.axes);
+        let mut dims = dimensions(summary.document.as_ref(), &summary.axes);
+        if summary.source == Source::Audit {
+            // The audited runs are a scattered choice of the runs: points, never curves.
+            for d in &mut dims {
+                d.role = Role::Sample;
+            }
+        }
         let dim_of = |k: usize| {
             dims.iter()
                 .position(|d| d.axes.contains(&k))
@@ -244,7 +261,7 @@ impl<'a> Selection<'a> {
                     name: f.clone(),
                     known: before
                         .iter()
-                        .map(|v| short(*v))
+                        .map(|v| summary.axes[k].text(*v))
                         .collect::<Vec<_>>()
                         .join(", "),
                 });

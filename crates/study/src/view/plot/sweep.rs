@@ -49,62 +49,105 @@ fn save_selection(sel: &Selection, dir: &Path, stem: &str) -> Result<Vec<PathBuf
 
 /// Writes the figures `request` asks for into `summary.dir/plots/`: per metric (default
 /// `t_lc`) its curves, heat map or scatter plot, chosen from the design unless `request` says;
-/// with no choice of axes, a heat map as well when there is a second grid dimension. The metric
-/// `critical_speed` draws the critical-speed table. Unknown names are errors that list what
-/// exists.
+/// with no choice of axes, a heat map as well when there is a second grid dimension. A metric
+/// `TABLE.COLUMN` (or `request.table`) draws from another table ([`Table`]: `critical`,
+/// `audit`, `sensitivity`); `critical_speed` names the critical table. Unknown names are
+/// errors that list what exists.
 pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlots, PlotError> {
     let dir = summary.dir.join(PLOTS_DIR);
     let mut out = SweepPlots::default();
-    let defaults = vec!["t_lc".to_owned()];
+    let table = request.table.unwrap_or(Table::Summary);
+    let defaults = vec![table.default_metric().to_owned()];
     let metrics = if request.metrics.is_empty() {
         &defaults
     } else {
         &request.metrics
     };
-    for name in metrics {
-        if name.starts_with("critical_speed") {
-            critical_plots(summary, &dir, &mut out)?;
-            continue;
-        }
-        if summary.rows.is_empty() && summary.critical.is_some() {
-            out.skipped.push(format!(
-                "{name}: the study has no runs, only critical-speed searches (try --metric critical_speed)"
-            ));
-            continue;
-        }
-        if summary.axes.is_empty() && request.x.is_none() {
-            out.skipped.push(format!(
-                "{name}: the study sweeps no axis; `ridesweep simulate` plots its run"
-            ));
-            continue;
-        }
-        let metric = resolve_metric(summary, name, request.wheel)?;
-        let sel = Selection::new(summary, request, metric.clone())?;
-        if sel.rows.is_empty() {
-            out.skipped
-                .push(format!("{name}: no run finished with status ok"));
-            continue;
-        }
-        out.files
-            .extend(save_selection(&sel, &dir, &stem(name, sel.kind, request))?);
-        let chosen = request.x.is_some() || request.by.is_some() || request.heatmap;
-        if !chosen && sel.kind == Kind::Curves {
-            if sel.by.is_some() {
-                let heat = PlotRequest {
-                    heatmap: true,
-                    ..request.clone()
-                };
-                let sel = Selection::new(summary, &heat, metric)?;
-                out.files
-                    .extend(save_selection(&sel, &dir, &stem(name, sel.kind, request))?);
-            } else {
+    for full in metrics {
+        let (table, name) = split_table(full, table);
+        if table == Table::Summary {
+            if summary.rows.is_empty() && summary.critical.is_some() {
                 out.skipped.push(format!(
-                    "{name} heat map: needs two swept dimensions, the study sweeps one"
+                    "{name}: the study has no runs, only critical-speed searches (try --metric critical_speed)"
                 ));
+                continue;
+            }
+            if summary.axes.is_empty() && request.x.is_none() {
+                out.skipped.push(format!(
+                    "{name}: the study sweeps no axis; `ridesweep simulate` plots its run"
+                ));
+                continue;
+            }
+        }
+        let sources = table_summaries(summary, table)?;
+        let first_block = sources.first().map(block_of);
+        for source in &sources {
+            let name = if name.is_empty() {
+                // The sensitivity tables: the first of ST, mu*, elasticity there is.
+                ["st", "mu_star", "elasticity"]
+                    .into_iter()
+                    .find(|m| source.columns.iter().any(|c| c.name == *m))
+                    .or(source.columns.first().map(|c| c.name.as_str()))
+                    .unwrap_or("st")
+            } else {
+                name
+            };
+            let prefix = match table {
+                Table::Summary | Table::Critical => String::new(),
+                t => format!("{}_", t.name()),
+            };
+            let stem_of = |kind: Kind, request: &PlotRequest| {
+                let mut s = format!("{prefix}{}", stem(name, kind, request));
+                if let Some(b) = block_of(source).filter(|b| Some(Some(*b)) != first_block) {
+                    s.push_str(&format!("_block_{b}"));
+                }
+                s
+            };
+            let metric = resolve_metric(source, name, request.wheel)?;
+            if source.axes.is_empty() {
+                out.skipped.push(format!(
+                    "{name} of the {} table: no axis to draw it against",
+                    table.name()
+                ));
+                continue;
+            }
+            let sel = Selection::new(source, request, metric.clone())?;
+            if sel.rows.is_empty() {
+                out.skipped.push(format!(
+                    "{name}: no row of the {} table with status ok",
+                    table.name()
+                ));
+                continue;
+            }
+            out.files
+                .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?);
+            let chosen = request.x.is_some() || request.by.is_some() || request.heatmap;
+            if !chosen && sel.kind == Kind::Curves {
+                if sel.by.is_some() {
+                    let heat = PlotRequest {
+                        heatmap: true,
+                        ..request.clone()
+                    };
+                    let sel = Selection::new(source, &heat, metric)?;
+                    out.files
+                        .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?);
+                } else {
+                    out.skipped.push(format!(
+                        "{name} heat map: needs two swept dimensions, the table has one"
+                    ));
+                }
             }
         }
     }
     Ok(out)
+}
+
+/// The block of a critical-speed summary.
+fn block_of(s: &Summary) -> Option<u32> {
+    match s.source {
+        Source::Critical { block, .. } => Some(block),
+        _ => None,
+    }
 }
 
 /// Writes the default sweep plots of `summary` into `summary.dir/plots/`: `t_lc_curves` (or
@@ -117,26 +160,35 @@ pub fn sweep_plots(summary: &Summary) -> Result<SweepPlots, PlotError> {
     Ok(out)
 }
 
-/// Draws the critical-speed figures of `summary` (one per block) into `dir`.
+/// Draws the default critical-speed figures of `summary` into `dir`: per block the critical
+/// speed of each wheel against the block's first axis, one curve per value of its second
+/// (`critical_speed`, `critical_speed_block_N`).
 fn critical_plots(summary: &Summary, dir: &Path, out: &mut SweepPlots) -> Result<(), PlotError> {
-    match &summary.critical {
-        Some(c) => {
-            let mut blocks: Vec<u32> = c.rows.iter().map(|r| r.block).collect();
-            blocks.sort_unstable();
-            blocks.dedup();
-            for b in blocks {
-                let stem = if b == blocks_first(c) {
-                    "critical_speed".to_owned()
-                } else {
-                    format!("critical_speed_block_{b}")
-                };
-                let view = CriticalView::new(summary, c, b);
-                out.files.extend(save(&view, dir, &stem)?);
-            }
+    let sources = critical_summaries(summary);
+    if sources.is_empty() {
+        out.skipped
+            .push("critical-speed curves: no `critical/` dataset in this directory".into());
+    }
+    let first = sources.first().and_then(block_of);
+    for source in &sources {
+        let stem = match block_of(source) {
+            Some(b) if Some(b) != first => format!("critical_speed_block_{b}"),
+            _ => "critical_speed".to_owned(),
+        };
+        if source.axes.is_empty() {
+            out.skipped.push(format!(
+                "{stem}: the block sets no axis, its speeds are in critical/"
+            ));
+            continue;
         }
-        None => out
-            .skipped
-            .push("critical-speed curves: no `critical/` dataset in this directory".into()),
+        let metric = resolve_metric(source, "critical_speed", None)?;
+        let sel = Selection::new(source, &PlotRequest::default(), metric)?;
+        if sel.rows.is_empty() {
+            out.skipped
+                .push(format!("{stem}: no search finished with status ok"));
+            continue;
+        }
+        out.files.extend(save_selection(&sel, dir, &stem)?);
     }
     Ok(())
 }

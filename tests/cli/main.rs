@@ -10,6 +10,7 @@ mod analyze;
 mod audit;
 mod inspect;
 mod plot_report;
+mod plot_tables;
 mod resume;
 mod run;
 mod study_files;

@@ -112,11 +112,16 @@ docs-images: build
 	$(BIN) run studies/vehicle-sweep.toml --out target/docs/vehicle-sweep --force --quiet
 	$(BIN) plot target/docs/vehicle-sweep
 	$(BIN) plot target/docs/vehicle-sweep --metric r_max
+	$(BIN) plot target/docs/vehicle-sweep --metric dlc
+	$(BIN) run studies/critical-speed.json --out target/docs/critical-speed --force --quiet
+	$(BIN) plot target/docs/critical-speed
 	mkdir -p docs
 	cp target/docs/sine-60/reaction_forces.png docs/reaction-forces-sine-60kmh.png
 	cp target/docs/asymmetric/plots/t_lc_curves.png docs/t-lc-asymmetric.png
 	cp target/docs/vehicle-sweep/plots/r_max_curves.png docs/r-max-vehicle-sweep.png
 	cp target/docs/vehicle-sweep/plots/t_lc_curves.png docs/t-lc-vehicle-sweep.png
+	cp target/docs/critical-speed/plots/critical_speed.png docs/critical-speed.png
+	cp target/docs/vehicle-sweep/plots/dlc_curves.png docs/dlc-vehicle-sweep.png
 
 bench: bench-core bench-yardstick bench-runner
 

@@ -158,7 +158,11 @@ Further dimensions are held at the value of the first run (named in the subtitle
 AXIS=VALUE picks the value instead. With --wheel J the file names end in _wheelJ, with --x
 and --by in _vs_X and _by_B. With
 critical_speed blocks: DIR/plots/critical_speed.svg/.png from DIR/critical/ (per wheel, against
-the block's first axis, one curve per value of its second).";
+the block's first axis, one curve per value of its second). --table critical|audit|sensitivity
+(or --metric TABLE.COL) draws from DIR/critical/, DIR/audit/ (tight setting minus run, per
+audited run) or DIR/sensitivity/ (over the text axes parameter and output) with the same
+options; files of the audit and sensitivity tables start with audit_ and sensitivity_. A text
+axis (e.g. road.class) is drawn as categories; --filter road.class=C picks one.";
 
 const REPORT_HELP: &str = "\
 Output: DIR/report/index.html, one self-contained page (plots inlined, no script, nothing

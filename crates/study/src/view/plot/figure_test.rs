@@ -438,7 +438,13 @@ fn sensitivity_of() -> Summary {
         "speed_kmh",
         "road.amplitude_m",
     ];
-    let outputs = ["t_lc_1_s", "t_lc_3_s", "r_max_1_n", "dlc_1"];
+    let outputs = [
+        "t_lc_1_s",
+        "t_lc_3_s",
+        "r_max_1_n",
+        "dyn_load_rms_3_n",
+        "body_accel_rms_m_per_s2",
+    ];
     s.axes = vec![
         SummaryAxis {
             path: "parameter".into(),
@@ -456,7 +462,7 @@ fn sensitivity_of() -> Summary {
         unit: String::new(),
         description: "total-order Sobol' index ST".into(),
     }];
-    s.rows = (0..16)
+    s.rows = (0..20)
         .map(|i| SummaryRow {
             run_id: i as u64,
             axes: vec![Some((i % 4) as f64), Some((i / 4) as f64)],
@@ -500,5 +506,19 @@ fn audit_rows_are_points() {
     let mut s = summary_of(SINE);
     s.source = Source::Audit;
     s.rows.truncate(9);
+    // Audit errors are a few 1e-7 s: the ticks must still differ.
+    for (i, r) in s.rows.iter_mut().enumerate() {
+        for v in &mut r.values {
+            *v = Some((i as f64 - 4.0) * 1.3e-7);
+        }
+    }
     check("audit scatter", &s, &req(None, None, false), Kind::Scatter);
+    let m = resolve_metric(&s, "t_lc", None).unwrap();
+    let sel = Selection::new(&s, &req(None, None, false), m).unwrap();
+    let (_, boxes) = render_rgb(&ScatterFigure { sel: &sel }).unwrap();
+    let ticks: Vec<&str> = boxes.iter().map(|b| b.text.as_str()).collect();
+    assert!(
+        ticks.iter().any(|t| t.ends_with("e-7")) && ticks.iter().any(|t| t.starts_with('-')),
+        "{ticks:?}"
+    );
 }

@@ -99,7 +99,15 @@ where
     DB::ErrorType: 'static,
 {
     let (w, h) = area.dim_in_pixel();
-    let (margin, x_area, y_area, cap) = (10u32, 46u32, 74u32, 17u32);
+    // Room left of the plot for the widest category label (e.g. an output's name) beside
+    // the axis label.
+    let widest_y_cat = axes.y_cats.map_or(0, |c| {
+        c.iter()
+            .map(|l| text_size(l, TICK_FONT).0)
+            .max()
+            .unwrap_or(0)
+    });
+    let (margin, x_area, y_area, cap) = (10u32, 46u32, 74u32.max(widest_y_cat + 40), 17u32);
     let plot_w = w.saturating_sub(2 * margin + y_area + 14);
     let plot_h = h.saturating_sub(2 * margin + x_area + cap + 14);
     let caption = first_fitting(&[caption.to_owned()], cap, w);

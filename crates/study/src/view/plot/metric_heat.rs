@@ -121,8 +121,9 @@ impl Figure for HeatFigure<'_> {
         let ys = distinct(sel.rows.iter().filter_map(|r| r.axes[by.axes[0]]));
         let (x_labels, y_labels) = (category_labels(&xs, ax), category_labels(&ys, ay));
         let range = metric_range(sel);
-        let zero_grey =
-            sel.metric.name.starts_with("t_lc") || sel.metric.name.starts_with("longest");
+        let zero_grey = (sel.metric.name.starts_with("t_lc")
+            || sel.metric.name.starts_with("longest"))
+            && sel.summary.source != Source::Audit;
         for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
             let axes = PanelAxes {
                 x: (-0.5, xs.len() as f64 - 0.5),

@@ -41,7 +41,8 @@ impl Figure for ScatterFigure<'_> {
             .as_ref()
             .and_then(|d| text_positions(&sel.summary.axes[d.axes[0]]));
         let range = metric_range(sel);
-        let zero_grey = sel.metric.name.starts_with("t_lc");
+        // Grey zeros mean "never left the road"; an audit's zero is no error, coloured.
+        let zero_grey = sel.metric.name.starts_with("t_lc") && sel.summary.source != Source::Audit;
         for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
             let (y, y_desc, yk) = match &sel.by {
                 Some(d) => {

@@ -123,18 +123,20 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                 .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?);
             let chosen = request.x.is_some() || request.by.is_some() || request.heatmap;
             if !chosen && sel.kind == Kind::Curves {
-                if sel.by.is_some() {
-                    let heat = PlotRequest {
-                        heatmap: true,
-                        ..request.clone()
-                    };
-                    let sel = Selection::new(source, &heat, metric)?;
-                    out.files
-                        .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?);
-                } else {
-                    out.skipped.push(format!(
+                // A heat map of x and the next dimension, also when that has too many values
+                // for one curve each (e.g. the 13 outputs of a sensitivity table).
+                let heat = PlotRequest {
+                    heatmap: true,
+                    ..request.clone()
+                };
+                match Selection::new(source, &heat, metric) {
+                    Ok(sel) if sel.kind == Kind::Heat => {
+                        out.files
+                            .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?)
+                    }
+                    _ => out.skipped.push(format!(
                         "{name} heat map: needs two swept dimensions, the table has one"
-                    ));
+                    )),
                 }
             }
         }

@@ -284,7 +284,7 @@ fn sensitivity_words(column: &str) -> &'static str {
 }
 
 /// The sensitivity tables of `summary.dir` as one summary: rows keyed by the text axes
-/// `parameter` and `output`, the numeric columns of `sobol`, `morris` and `centered` (in that
+/// `parameter` (without `vehicle.`) and `output`, the numeric columns of `sobol`, `morris` and `centered` (in that
 /// order); `None` when `ridesweep analyze` wrote none of them.
 pub fn sensitivity_summary(summary: &Summary) -> Result<Option<Summary>, PlotError> {
     let dir = summary.dir.join(SENSITIVITY_DIR);
@@ -347,6 +347,8 @@ pub fn sensitivity_summary(summary: &Summary) -> Result<Option<Summary>, PlotErr
                 })
                 .collect();
             for (i, (p, o)) in parameters.iter().zip(&outputs).enumerate() {
+                // Parameters without `vehicle.`, as the sensitivity figures name them.
+                let p = p.strip_prefix("vehicle.").unwrap_or(p);
                 let key = [out.axes[0].category(p), out.axes[1].category(o)];
                 let at = match out
                     .rows

@@ -33,7 +33,7 @@ impl TickFormat {
         };
         let s = (step / scale).abs();
         let decimals = if s > 0.0 && s.is_finite() {
-            (-s.log10().floor()).clamp(0.0, 6.0) as usize
+            (-s.log10().floor()).clamp(0.0, 15.0) as usize
         } else {
             0
         };
@@ -44,8 +44,25 @@ impl TickFormat {
         }
     }
 
-    /// The label of `v`: `600k`, `1.5M`, `0.065`, `40`; `-0` written `0`.
+    /// The label of `v`: `600k`, `1.5M`, `0.065`, `40`, `-2.5e-7` (steps below 0.0001); `-0`
+    /// written `0`.
     pub(crate) fn label(&self, v: f64) -> String {
+        if self.decimals > 4 && self.scale == 1.0 {
+            if v.abs() < 1e-300 || (v.abs() < 1e-9 * 10f64.powi(-(self.decimals as i32))) {
+                return "0".to_owned();
+            }
+            // As many mantissa digits as the step needs below the value's own power of ten.
+            let p = v.abs().log10().floor() as i32;
+            let digits = (p + self.decimals as i32).clamp(0, 6) as usize;
+            let s = format!("{v:.digits$e}");
+            let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
+            let mantissa = if mantissa.contains('.') {
+                mantissa.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                mantissa
+            };
+            return format!("{mantissa}e{exp}");
+        }
         let m = v / self.scale;
         let mut s = format!("{m:.*}", self.decimals);
         if s.contains('.') {
@@ -142,6 +159,15 @@ mod tests {
         assert_eq!(f.label(0.065), "0.065");
         assert_eq!(f.label(-0.0), "0");
         assert_eq!(TickFormat::new(90.0, 10.0).label(40.0), "40");
+        // Audit errors of a few 1e-7 s: exponents, not a column of zeros.
+        let f = TickFormat::new(6e-7, 1e-7);
+        assert_eq!(f.label(5e-7), "5e-7");
+        assert_eq!(f.label(-2e-7), "-2e-7");
+        assert_eq!(f.label(0.0), "0");
+        let f = TickFormat::new(3e-5, 5e-6);
+        assert_eq!(f.label(2.5e-5), "2.5e-5");
+        assert_eq!(TickFormat::new(0.01, 0.0005).label(0.0015), "0.0015");
+        assert_eq!(TickFormat::new(3e-4, 5e-5).label(2.5e-4), "2.5e-4");
     }
 
     #[test]

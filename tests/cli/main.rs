@@ -13,5 +13,7 @@ mod plot_report;
 mod plot_tables;
 mod resume;
 mod run;
+mod stored_study;
 mod study_files;
+mod text_axes;
 mod timeseries;

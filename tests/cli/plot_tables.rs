@@ -207,3 +207,35 @@ fn plot_table_critical_draws_a_heat_map_of_two_block_axes() {
         assert!(svg.contains(text), "lacks `{text}`");
     }
 }
+
+#[test]
+fn the_text_and_linked_axes_of_tyre_and_class_are_categories_and_one_dimension() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(repo().join("studies/tyre-and-class.toml"))
+        .unwrap()
+        .replace("t_max_s = 3.0", "t_max_s = 0.6");
+    let study = tmp.path().join("tc.toml");
+    fs::write(&study, text).unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let d = out.to_str().unwrap();
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let svg = fs::read_to_string(out.join("plots/t_lc_curves.svg")).unwrap();
+    // x: the classes; one curve per linked pair (front and rear tyre stiffness together),
+    // never a rear stiffness held at its first value.
+    assert!(svg.contains(">\nC\n</text>") && svg.contains(">\nD\n</text>"));
+    for k in ["600000", "800000", "1000000"] {
+        // (the legend wraps the entry after the second axis' name)
+        let entry = format!("front tyre stiffness = {k} N/m, rear tyre stiffness");
+        assert!(svg.contains(&entry), "lacks `{entry}`");
+    }
+    assert!(
+        !svg.contains("runs with rear tyre stiffness"),
+        "a linked axis held"
+    );
+    let o = run(&["plot", d, "--filter", "road.class=D", "--x", "vehicle.k_lf"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let svg = fs::read_to_string(out.join("plots/t_lc_curves_vs_vehicle_k_lf.svg")).unwrap();
+    assert!(svg.contains("road class = D"));
+}

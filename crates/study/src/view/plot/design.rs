@@ -30,21 +30,23 @@ pub struct Dimension {
 /// The dimensions of a summary's axes, in axis order. Axes the document does not mention (or
 /// a summary without document) count as grid axes.
 pub fn dimensions(document: Option<&Value>, axes: &[SummaryAxis]) -> Vec<Dimension> {
-    // (axis path, role, zip id) from the sweep blocks, first mention wins.
-    let mut known: Vec<(String, Role, usize)> = Vec::new();
+    // (axis path, role, group) from the sweep blocks, first mention wins. Axes of one group
+    // are one dimension: the axes of a zip, and a grid or zip axis with the paths it links
+    // (`{"values": [...], "link": ["vehicle.k_lr"]}`), which take its values.
+    let mut known: Vec<(String, Role, String)> = Vec::new();
     let blocks = document
         .and_then(|d| d.get("sweep"))
         .and_then(Value::as_array)
         .cloned()
         .unwrap_or_default();
     for (b, block) in blocks.iter().enumerate() {
-        let keys = |section: &str| -> Vec<String> {
+        let entries = |section: &str| -> Vec<(String, Value)> {
             let obj = match section {
                 "sample" => block.get("sample").and_then(|s| s.get("ranges")),
                 s => block.get(s),
             };
             obj.and_then(Value::as_object)
-                .map(|o| o.keys().cloned().collect())
+                .map(|o| o.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
                 .unwrap_or_default()
         };
         for (section, role) in [
@@ -52,31 +54,42 @@ pub fn dimensions(document: Option<&Value>, axes: &[SummaryAxis]) -> Vec<Dimensi
             ("zip", Role::Zip),
             ("sample", Role::Sample),
         ] {
-            for k in keys(section) {
-                if !known.iter().any(|(p, _, _)| *p == k) {
-                    known.push((k, role, b));
+            for (k, v) in entries(section) {
+                let group = match role {
+                    Role::Zip => format!("zip {b}"),
+                    _ => format!("{section} {b} {k}"),
+                };
+                let linked: Vec<String> = v
+                    .get("link")
+                    .and_then(Value::as_array)
+                    .map(|a| {
+                        a.iter()
+                            .filter_map(|p| p.as_str().map(str::to_owned))
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                for p in std::iter::once(k).chain(linked) {
+                    if !known.iter().any(|(q, _, _)| *q == p) {
+                        known.push((p, role, group.clone()));
+                    }
                 }
             }
         }
     }
     let mut dims: Vec<Dimension> = Vec::new();
-    let mut zip_of: Vec<(usize, usize)> = Vec::new(); // (block, dim index)
+    let mut group_of: Vec<(String, usize)> = Vec::new(); // (group, dim index)
     for (i, a) in axes.iter().enumerate() {
         match known.iter().find(|(p, _, _)| *p == a.path) {
-            Some((_, Role::Zip, b)) => match zip_of.iter().find(|(zb, _)| zb == b) {
+            Some((_, role, g)) => match group_of.iter().find(|(h, _)| h == g) {
                 Some(&(_, d)) => dims[d].axes.push(i),
                 None => {
-                    zip_of.push((*b, dims.len()));
+                    group_of.push((g.clone(), dims.len()));
                     dims.push(Dimension {
                         axes: vec![i],
-                        role: Role::Zip,
+                        role: *role,
                     });
                 }
             },
-            Some((_, role, _)) => dims.push(Dimension {
-                axes: vec![i],
-                role: *role,
-            }),
             None => dims.push(Dimension {
                 axes: vec![i],
                 role: Role::Grid,
@@ -121,5 +134,25 @@ mod tests {
         let d = dimensions(Some(&doc), &axes(&["speed_kmh", "road.amplitude_m"]));
         assert!(d.iter().all(|d| d.role == Role::Sample) && d.len() == 2);
         assert_eq!(dimensions(None, &axes(&["x"]))[0].role, Role::Grid);
+        // A linked path moves with its axis: one dimension, never a fake grid.
+        let doc = json!({"sweep": [{"grid": {"road.class": ["C", "D"],
+            "vehicle.k_lf": {"values": [6e5, 8e5], "link": ["vehicle.k_lr"]}}}]});
+        let d = dimensions(
+            Some(&doc),
+            &axes(&["road.class", "vehicle.k_lf", "vehicle.k_lr"]),
+        );
+        assert_eq!(
+            d,
+            vec![
+                Dimension {
+                    axes: vec![0],
+                    role: Role::Grid
+                },
+                Dimension {
+                    axes: vec![1, 2],
+                    role: Role::Grid
+                },
+            ]
+        );
     }
 }

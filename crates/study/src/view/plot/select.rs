@@ -289,7 +289,7 @@ impl<'a> Selection<'a> {
                 if dim_of(k) == xd && k != x {
                     return Err(PlotError::Unknown {
                         dir: summary.dir.clone(),
-                        what: "--by axis (it moves together with the x axis in one zip)",
+                        what: "--by axis (it moves together with the x axis, in one zip or linked to it)",
                         name: p.clone(),
                         known: dims
                             .iter()

@@ -249,7 +249,7 @@ pub enum Analysis {
     /// A centered parameter study.
     Centered {
         /// Slopes per output and parameter.
-        rows: Vec<crate::analyze::centered_slopes::CenteredRow>,
+        rows: Vec<CenteredRow>,
         /// Steps on each side of the centre.
         steps: u64,
     },
@@ -284,4 +284,19 @@ impl DesignInfo {
             _ => None,
         }
     }
+}
+
+/// One row of `centered.parquet`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CenteredRow {
+    /// Output column.
+    pub output: String,
+    /// Parameter (axis path).
+    pub parameter: String,
+    /// Its centre value.
+    pub center: f64,
+    /// Its step `h`.
+    pub step: f64,
+    /// The slopes.
+    pub slopes: crate::definition::centered::Slopes,
 }

@@ -51,8 +51,8 @@ use crate::analyze::summary_scan::{manifest_of, numeric_columns};
 use crate::analyze::tables::write_tables;
 use crate::definition::spec::Study;
 
+pub use crate::analyze::analysis::CenteredRow;
 pub use crate::analyze::analysis::*;
-pub use crate::analyze::centered_slopes::CenteredRow;
 
 /// The sensitivity designs of a study, in block order.
 pub fn designs(study: &Study) -> Vec<DesignInfo> {

@@ -8,7 +8,7 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt6
 use arrow_schema::{Field, Schema};
 use parquet::arrow::ArrowWriter;
 
-use crate::analyze::analysis::{Analysis, AnalyzeError};
+use crate::analyze::analysis::{Analysis, AnalyzeError, CenteredRow};
 
 /// Writes one table of string and number columns.
 pub(crate) fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), AnalyzeError> {
@@ -95,7 +95,7 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
             )
         }
         Analysis::Centered { rows, steps } => {
-            crate::analyze::centered_slopes::write(&out.join("centered.parquet"), rows, *steps)
+            write_centered(&out.join("centered.parquet"), rows, *steps)
         }
         Analysis::Morris { rows, .. } => write_table(
             &out.join("morris.parquet"),
@@ -109,4 +109,33 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
             ],
         ),
     }
+}
+
+/// Writes `centered.parquet`.
+fn write_centered(path: &Path, rows: &[CenteredRow], steps: u64) -> Result<(), AnalyzeError> {
+    let elasticity: ArrayRef = Arc::new(Float64Array::from_iter(
+        rows.iter().map(|r| r.slopes.elasticity),
+    ));
+    write_table(
+        path,
+        vec![
+            ("output", strings(rows, |r| &r.output)),
+            ("parameter", strings(rows, |r| &r.parameter)),
+            ("center", numbers(rows, |r| r.center)),
+            ("step", numbers(rows, |r| r.step)),
+            (
+                "steps",
+                Arc::new(UInt64Array::from_iter_values(rows.iter().map(|_| steps))),
+            ),
+            ("y_center", numbers(rows, |r| r.slopes.y_center)),
+            ("slope", numbers(rows, |r| r.slopes.slope)),
+            ("slope_minus", numbers(rows, |r| r.slopes.slope_minus)),
+            ("slope_plus", numbers(rows, |r| r.slopes.slope_plus)),
+            (
+                "slope_per_unit_fraction",
+                numbers(rows, |r| r.slopes.slope_per_unit_fraction),
+            ),
+            ("elasticity", elasticity),
+        ],
+    )
 }

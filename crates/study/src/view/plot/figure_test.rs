@@ -396,8 +396,7 @@ fn run_figures_have_no_overlapping_text() {
         Path::new("sine.json"),
     )
     .expect("study");
-    let run = crate::dataset::timeseries::simulate(&study.run(0).expect("run"), 0.001)
-        .expect("simulated");
+    let run = crate::timeseries::simulate(&study.run(0).expect("run"), 0.001).expect("simulated");
     let title = vec![
         "paper-sine, run 0: road height and road reactions".to_owned(),
         "sine road, amplitude 0.065 m, wavelength 7 m, start 0.5 s; at 60 km/h".to_owned(),

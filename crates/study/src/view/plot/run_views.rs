@@ -554,7 +554,7 @@ pub fn reaction_plot(
 mod tests {
     use super::*;
     use crate::Study;
-    use crate::dataset::timeseries::{DEFAULT_SAMPLE_DT_S, simulate};
+    use crate::timeseries::{DEFAULT_SAMPLE_DT_S, simulate};
 
     /// paper-sine at 60 km/h: the road starts with a step in its slope at 0.5 s, which gives
     /// a road-reaction spike of about 60 kN a few milliseconds wide at each axle's road start.

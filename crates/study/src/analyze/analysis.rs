@@ -10,8 +10,7 @@ use crate::dataset::output::OutputError;
 use crate::definition::error::StudyError;
 use crate::definition::sample::Structured;
 
-/// Folder of the analysis tables inside a result directory.
-pub const SENSITIVITY_DIR: &str = "sensitivity";
+pub use crate::dataset::SENSITIVITY_DIR;
 
 /// Prefixes of the columns analysed by default (when present and never null).
 pub(crate) const DEFAULT_PREFIXES: [&str; 7] = [

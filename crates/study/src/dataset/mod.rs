@@ -15,5 +15,8 @@ pub mod timeseries;
 /// Sub-directory of an output directory that holds the sweep plots.
 pub const PLOTS_DIR: &str = "plots";
 
+/// Sub-directory of the output directory that holds the tables of `ridesweep analyze`.
+pub const SENSITIVITY_DIR: &str = "sensitivity";
+
 /// Sub-directory of the output directory that holds the report.
 pub const REPORT_DIR: &str = "report";

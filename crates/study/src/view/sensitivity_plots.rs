@@ -19,11 +19,11 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::dataset::SENSITIVITY_DIR;
 use crate::output::OutputError;
 use crate::plot::{
     DrawResult, Figure, PLOTS_DIR, PlotError, SweepPlots, colour, save, text_font, with_title,
 };
-use crate::sensitivity::SENSITIVITY_DIR;
 
 /// Most outputs drawn in one figure (one panel each); the others are named as skipped.
 pub const MAX_PANELS: usize = 8;

@@ -19,8 +19,8 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
 use super::*;
+use crate::dataset::SENSITIVITY_DIR;
 use crate::dataset::output::{OutputError, parse_part_name};
-use crate::sensitivity::SENSITIVITY_DIR;
 
 /// The audit's folder in an output directory (as `ridesweep run --audit N` writes it).
 const AUDIT_DIR: &str = "audit";

@@ -296,6 +296,12 @@ impl Figure for CurvesFigure<'_> {
                         short_symbol(&sel.metric_symbol(p))
                     ),
                     sel.metric_label(),
+                    format!(
+                        "{} {}",
+                        sel.metric_short_label(),
+                        short_symbol(&sel.metric_symbol(p))
+                    ),
+                    sel.metric_short_label(),
                     sel.metric_symbol(p),
                 ],
                 x_cats: text_x.as_ref().map(|(_, l)| l.as_slice()),

@@ -425,6 +425,22 @@ impl<'a> Selection<'a> {
         }
     }
 
+    /// The metric's words up to the first comma or colon, with the unit: "dynamic load
+    /// coefficient" for "dynamic load coefficient, RMS dynamic tyre load over static load",
+    /// for panels too short for the whole description.
+    pub fn metric_short_label(&self) -> String {
+        let words = &self.metric.words;
+        let short = words
+            .find([',', ':'])
+            .map_or(words.as_str(), |i| &words[..i])
+            .trim();
+        if self.metric.unit.is_empty() {
+            short.to_owned()
+        } else {
+            format!("{short} [{}]", self.metric.unit)
+        }
+    }
+
     /// The short label of the metric: the column name (or stem) and unit.
     pub fn metric_symbol(&self, p: usize) -> String {
         let c = &self.summary.columns[self.metric.panels[p].column];

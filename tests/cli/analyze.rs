@@ -41,15 +41,7 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
     let tmp = tempfile::tempdir().unwrap();
     let study = repo().join("studies/morris.json");
     let out = tmp.path().join("m");
-    let o = run(&[
-        "run",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--inject-faults",
-        "fail:3",
-    ]);
+    let o = sweep(&study, &out, &["--inject-faults", "fail:3"]);
     assert_eq!(code(&o), 1, "{}", stderr(&o));
     let o = run(&["analyze", out.to_str().unwrap()]);
     assert_eq!(code(&o), 3, "{}", stderr(&o));

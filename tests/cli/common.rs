@@ -23,16 +23,22 @@ pub fn run(args: &[&str]) -> Output {
     ridesweep().args(args).output().expect("ridesweep starts")
 }
 
-/// Runs `ridesweep run STUDY --out OUT --quiet` and asserts that it succeeded: the set-up of
-/// most tests.
-pub fn sweep_ok(study: &Path, out: &Path) {
-    let o = run(&[
+/// Runs `ridesweep run STUDY --out OUT --quiet EXTRA..`: the set-up of most tests.
+pub fn sweep(study: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "run",
         study.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// [`sweep`] without extra options, asserting that it succeeded.
+pub fn sweep_ok(study: &Path, out: &Path) {
+    let o = sweep(study, out, &[]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
 }
 

@@ -11,17 +11,16 @@ fn plot_and_report_draw_a_sweep_with_its_failures() {
     let study = grid_study(tmp.path(), "rep", 3, 2, 1.0);
     let out = tmp.path().join("out");
     let d = out.to_str().unwrap();
-    let o = run(&[
-        "run",
-        study.to_str().unwrap(),
-        "--out",
-        d,
-        "-q",
-        "--inject-faults",
-        "fail:1",
-        "--time-series",
-        r#"{"runs": [5]}"#,
-    ]);
+    let o = sweep(
+        &study,
+        &out,
+        &[
+            "--inject-faults",
+            "fail:1",
+            "--time-series",
+            r#"{"runs": [5]}"#,
+        ],
+    );
     assert_eq!(code(&o), 1, "{}", stderr(&o));
     let o = run(&["plot", d]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));

@@ -139,15 +139,7 @@ fn plot_table_audit_draws_the_audited_runs_and_names_missing_tables() {
     let study = grid_study(tmp.path(), "audited", 3, 2, 0.6);
     let out = tmp.path().join("out");
     let d = out.to_str().unwrap();
-    let o = run(&[
-        "run",
-        study.to_str().unwrap(),
-        "--out",
-        d,
-        "--quiet",
-        "--audit",
-        "4",
-    ]);
+    let o = sweep(&study, &out, &["--audit", "4"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let o = run(&["plot", d, "--table", "audit"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));

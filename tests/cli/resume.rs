@@ -66,20 +66,9 @@ fn ab_study(dir: &Path, name: &str, speed_first: bool, description: &str) -> Pat
 
 /// Starts a slow run (50 ms a run on one thread, parts of 5 runs) of `study` into `out`.
 fn slow_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
-    ridesweep()
-        .args([
-            "run",
-            study.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(["--rows-per-part", "5", "--threads", "1", "-q"])
-        .args(["--inject-faults", "delay_ms:50"])
-        .args(extra)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    let mut args = vec!["--rows-per-part", "5"];
+    args.extend_from_slice(extra);
+    slow_default_run(study, out, &args)
 }
 
 /// Waits until `out/summary` holds at least `n` committed parts.

@@ -109,9 +109,28 @@ pub fn read_batches(path: &Path) -> Vec<RecordBatch> {
 }
 
 pub fn read_table(out: &Path) -> Table {
+    table_of(parts(out))
+}
+
+/// The `runs/` table of `out` (every run's resolved parameters), read like [`read_table`].
+pub fn read_runs_table(out: &Path) -> Table {
+    table_of(runs_part_files(out))
+}
+
+/// The committed parts of `out/runs`, in order.
+pub fn runs_part_files(out: &Path) -> Vec<PathBuf> {
+    let mut p: Vec<PathBuf> = fs::read_dir(out.join("runs"))
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    p.retain(|p| p.extension().is_some_and(|e| e == "parquet"));
+    p.sort();
+    p
+}
+
+fn table_of(files: Vec<PathBuf>) -> Table {
     let mut fields = None;
     let mut rows = BTreeMap::new();
-    for part in parts(out) {
+    for part in files {
         for b in read_batches(&part) {
             let schema = b.schema();
             let names: Vec<String> = schema

@@ -335,6 +335,18 @@ fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
         let on_disk = parts(&out).len();
         assert_eq!(m["parts"].as_array().unwrap().len(), on_disk);
         assert!(on_disk < 8 && !m["complete"].as_bool().unwrap());
+        // `runs/` holds the parts of the blocks completed, as `summary/` does.
+        let names = |files: Vec<PathBuf>| -> Vec<_> {
+            files
+                .iter()
+                .map(|p| p.file_name().unwrap().to_owned())
+                .collect()
+        };
+        let whole: Vec<PathBuf> = parts(&out)
+            .into_iter()
+            .filter(|p| !pieces(&out).contains(p))
+            .collect();
+        assert_eq!(names(runs_part_files(&out)), names(whole));
         let r = run(&[
             "run",
             study.to_str().unwrap(),
@@ -345,6 +357,8 @@ fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
         ]);
         assert_eq!(code(&r), 0, "{}", stderr(&r));
         assert_eq!(read_table(&out), read_table(&reference));
+        assert_eq!(read_runs_table(&out), read_runs_table(&reference));
+        assert_eq!(runs_part_files(&out).len(), 8);
     }
 }
 
@@ -432,9 +446,9 @@ fn a_finished_resume_rewrites_nothing() {
 fn a_kill_9_keeps_the_runs_committed_by_time_and_resume_computes_only_the_missing_ones() {
     let tmp = tempfile::tempdir().unwrap();
     let study = grid_study(tmp.path(), "timed", 10, 8, 0.3); // 80 runs, 4 s at 50 ms a run
-    let reference = tmp.path().join("reference");
-    sweep_ok(&study, &reference);
-    let reference = read_table(&reference);
+    let reference_dir = tmp.path().join("reference");
+    sweep_ok(&study, &reference_dir);
+    let reference = read_table(&reference_dir);
     let out = tmp.path().join("out");
     let mut child = slow_default_run(&study, &out, &["--commit-every-s", "1"]);
     let start = Instant::now();
@@ -478,6 +492,9 @@ fn a_kill_9_keeps_the_runs_committed_by_time_and_resume_computes_only_the_missin
     );
     // Every column, every run once, bit for bit; the pieces compacted into one part.
     assert_eq!(read_table(&out), reference);
+    // The runs part of the block: the runs of the pieces of the killed session resolved again,
+    // the others from the specs they were simulated with.
+    assert_eq!(read_runs_table(&out), read_runs_table(&reference_dir));
     assert_eq!(
         parts(&out),
         vec![out.join("summary").join("part-00000.parquet")]

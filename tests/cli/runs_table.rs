@@ -134,6 +134,13 @@ fn the_runs_table_holds_every_runs_resolved_parameters_in_the_summarys_blocks() 
     let before = fs::metadata(&parts[0]).unwrap().modified().unwrap();
     sweep(&study, &out, &["--resume"]);
     assert_eq!(fs::metadata(&parts[0]).unwrap().modified().unwrap(), before);
+    // A finished sweep without its runs table (written before the table existed) gets it on
+    // resume, the same bits.
+    let kept: Vec<Vec<RecordBatch>> = parts.iter().map(|p| read_batches(p)).collect();
+    fs::remove_dir_all(out.join("runs")).unwrap();
+    sweep(&study, &out, &["--resume"]);
+    let again: Vec<Vec<RecordBatch>> = runs_parts(&out).iter().map(|p| read_batches(p)).collect();
+    assert_eq!(again, kept);
     let sharded = tmp.path().join("sharded");
     sweep(&study, &sharded, &["--shard", "1/2"]);
     assert_eq!(

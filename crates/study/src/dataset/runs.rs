@@ -3,10 +3,12 @@
 //!
 //! `DIR/runs/part-NNNNN.parquet` holds the runs of summary block `NNNNN` (`rows_per_part` runs
 //! from `NNNNN * rows_per_part`, the same blocks as `summary/`), one row per run, written by
-//! the shard that owns the block when the sweep starts (the parameters need no simulation),
-//! under a temporary name, synced and renamed. A part whose footer carries this study's hash
-//! and the block's run count is kept on `--resume`; `--force` removes the directory with the
-//! others. Columns, every one with `unit` and `description` in its field metadata:
+//! the shard that owns the block when the block completes, just before its summary part (from
+//! the specs its runs were simulated with; a block found complete without its runs part gets
+//! it when a session starts), under a temporary name, synced and renamed. A part whose footer
+//! carries this study's hash and the block's run count is kept on `--resume`; `--force`
+//! removes the directory with the others. Columns, every one with `unit` and `description` in
+//! its field metadata:
 //!
 //! - `run_id` (uint64, as in `summary/`);
 //! - `speed_kmh`, `speed_m_s`, `t_max_s`;

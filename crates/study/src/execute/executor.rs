@@ -68,22 +68,33 @@ impl<'a> Executor<'a> {
 
     /// Runs `run_id` and returns its row; never panics because of the run.
     pub fn execute(&self, run_id: u64) -> Row {
+        self.execute_keeping_spec(run_id).0
+    }
+
+    /// Runs `run_id` and returns its row and the spec it ran (`None` when the run could not be
+    /// expanded), whose axis vectors have moved into the row (they are left empty); never
+    /// panics because of the run.
+    pub fn execute_keeping_spec(&self, run_id: u64) -> (Row, Option<RunSpec>) {
         match self.study.run(run_id) {
-            Ok(spec) => {
+            Ok(mut spec) => {
                 let outcome = self.simulate(&spec);
-                Row {
+                let row = Row {
                     run_id,
-                    axis_values: spec.axis_values,
-                    axis_texts: spec.axis_texts,
+                    axis_values: std::mem::take(&mut spec.axis_values),
+                    axis_texts: std::mem::take(&mut spec.axis_texts),
                     outcome,
-                }
+                };
+                (row, Some(spec))
             }
-            Err(e) => Row {
-                run_id,
-                axis_values: vec![None; self.study.axes().len()],
-                axis_texts: Vec::new(),
-                outcome: Outcome::Failed(format!("could not expand the run: {e}")),
-            },
+            Err(e) => {
+                let row = Row {
+                    run_id,
+                    axis_values: vec![None; self.study.axes().len()],
+                    axis_texts: Vec::new(),
+                    outcome: Outcome::Failed(format!("could not expand the run: {e}")),
+                };
+                (row, None)
+            }
         }
     }
 

@@ -14,7 +14,13 @@
 //! parts and pieces on disk are the truth: only the missing ones are computed.
 //!
 //! **Memory** is flat in the number of runs: at most about three parts of rows exist at once
-//! (one being computed, one being written, and the pieces of it read back for compaction).
+//! (one being computed, one being written, and the pieces of it read back for compaction),
+//! with the specs of the runs of the blocks being computed and written (for `runs/`).
+//!
+//! **Batches:** runs are handed to the pool in batches in run order, each at least a few runs
+//! per thread and, when runs are fast, as many as take about a tenth of a second, so that the
+//! wait for a batch's slowest run stays a few per mille of the sweep; a stop or a commit by
+//! time is seen between batches.
 //!
 //! **Output directory rules:** results of another study (another hash) are refused unless
 //! `force`, which deletes them; results of this study in this share are refused unless
@@ -33,13 +39,13 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::Study;
 use crate::dataset::manifest::{
     Manifest, StudyEntry, Timings, missing_runs, part_count, part_range, share_runs,
 };
 use crate::dataset::output::{OutputError, PartFooter, Row, StudyStamp, SummaryWriter};
 use crate::definition::shard::Shard;
 use crate::execute::progress::Progress;
+use crate::{RunSpec, Study};
 
 pub use crate::execute::calibration::{
     AxisStats, CALIBRATION_BUDGET_S, Calibration, axis_stats, calibrate, calibrate_within,
@@ -174,9 +180,6 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     }
     std::fs::create_dir_all(dir).map_err(OutputError::fs("create the output directory", dir))?;
 
-    // The resolved parameters of this share's runs, into `runs/` (no simulation needed).
-    crate::execute::runs_table::write_runs(study, dir, shard, rows_per_part, &pool)?;
-
     let entry = study_entry(study);
     let audit_on_disk = crate::execute::audit::entry_on_disk(dir, shard, &study.hash)?;
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
@@ -211,6 +214,17 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             (!missing.is_empty()).then_some((p, missing))
         })
         .collect();
+    // The resolved parameters of the runs, into `runs/`: here for the blocks already complete
+    // on disk that lack their part, the others as they complete (runs_table).
+    crate::execute::runs_table::write_complete(
+        study,
+        dir,
+        (0..part_count(runs, rows_per_part))
+            .filter(|&p| shard.owns(p))
+            .filter(|p| todo.binary_search_by_key(p, |(q, _)| *q).is_err()),
+        rows_per_part,
+        &pool,
+    )?;
     if !todo.is_empty() && plan.resumed_manifest {
         timings.sessions += 1;
         timings.end_utc = None;
@@ -258,9 +272,11 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     }
 
     let stopped = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
-    // Runs are handed to the pool a few per thread at a time, so that a stop is seen within
-    // about the time of a few runs.
-    let chunk = (pool.current_num_threads() as u64 * 4).max(1);
+    // Runs are handed to the pool in batches: at least a few per thread, so that a stop is seen
+    // within about the time of a few runs, and as many as take about `BATCH_S` when runs are
+    // fast (see `next_batch`).
+    let min_batch = (pool.current_num_threads() as u64 * 4).max(1);
+    let mut batch_len = min_batch;
     let commit_every = opts.commit_every;
     let mut parts_written = 0;
     let mut pieces_written = 0;
@@ -269,11 +285,20 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         let (tx, rx) = sync_channel::<Commit>(0);
         let mut committed = committed;
         let mut timings = timings;
-        let writer = s.spawn(move || -> Result<BTreeMap<u64, PartFooter>, OutputError> {
+        let writer = s.spawn(move || -> Result<BTreeMap<u64, PartFooter>, RunnerError> {
             for c in rx {
                 let footer = match c {
                     Commit::Piece { index, rows } => writer.write_piece(index, &rows)?.1,
-                    Commit::Whole { index, rows } => {
+                    Commit::Whole { index, rows, specs } => {
+                        // The runs part first: a block committed in `summary/` has its runs
+                        // part (a kill between the two leaves a runs part that is kept).
+                        crate::execute::runs_table::write_block(
+                            study,
+                            dir,
+                            index,
+                            rows_per_part,
+                            specs,
+                        )?;
                         let block = part_range(index, runs, rows_per_part);
                         let pieces: Vec<(PathBuf, PartFooter)> = committed
                             .range(block)
@@ -296,6 +321,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             let index = *index;
             let block_end = part_range(index, runs, rows_per_part).end;
             let mut rows: Vec<Row> = Vec::new();
+            // The specs of this block's runs, for its runs part when it completes.
+            let mut specs: Vec<RunSpec> = Vec::new();
             for (k, range) in missing.iter().enumerate() {
                 let mut at = range.start;
                 while at < range.end {
@@ -307,18 +334,28 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
                         }
                         break 'parts;
                     }
-                    let end = (at + chunk).min(range.end);
-                    let batch: Vec<Row> = pool.install(|| {
+                    let end = (at + batch_len).min(range.end);
+                    let started = Instant::now();
+                    let batch: Vec<(Row, Option<RunSpec>)> = pool.install(|| {
                         (at..end)
                             .into_par_iter()
                             .map(|id| {
-                                let row = executor.execute(id);
-                                progress.run_finished(row.outcome.is_failed());
-                                row
+                                let done = executor.execute_keeping_spec(id);
+                                progress.run_finished(done.0.outcome.is_failed());
+                                done
                             })
                             .collect()
                     });
-                    rows.extend(batch);
+                    // A batch cut short by the end of a range says little about the rate.
+                    if end - at == batch_len {
+                        batch_len =
+                            next_batch(batch_len, started.elapsed().as_secs_f64(), min_batch);
+                    }
+                    rows.reserve(batch.len());
+                    for (row, spec) in batch {
+                        rows.push(row);
+                        specs.extend(spec);
+                    }
                     at = end;
                     let last = k + 1 == missing.len() && at == range.end;
                     // By time: the finished prefix of the block becomes a piece. A piece also
@@ -339,7 +376,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
             parts_written += 1;
             last_commit = Instant::now();
-            if tx.send(Commit::Whole { index, rows }).is_err() {
+            if tx.send(Commit::Whole { index, rows, specs }).is_err() {
                 break; // the writer stopped on an error, which join reports
             }
         }
@@ -392,7 +429,34 @@ enum Commit {
     /// Finished runs of block `index`, not completing it.
     Piece { index: u64, rows: Vec<Row> },
     /// The last runs of block `index`: with its pieces on disk they make the whole part.
-    Whole { index: u64, rows: Vec<Row> },
+    /// `specs` are the specs of the block's runs computed in this session, for its runs part.
+    Whole {
+        index: u64,
+        rows: Vec<Row>,
+        specs: Vec<RunSpec>,
+    },
+}
+
+/// About how long a batch of runs handed to the pool should take [s] when runs are fast: each
+/// batch ends with the threads waiting for its slowest run, which costs a few per mille of
+/// batches of this length at a millisecond a run, and a stop or a commit by time waits for
+/// the batch under way.
+const BATCH_S: f64 = 0.1;
+
+/// Largest growth of the batch length from one batch to the next, so that runs that turn
+/// slower do not make one batch much longer than [`BATCH_S`] from the rate of faster ones.
+const BATCH_GROWTH: u64 = 2;
+
+/// The length of the next batch after one of `len` runs took `secs`: as many runs as take
+/// about [`BATCH_S`] at that rate, no more than [`BATCH_GROWTH`] times `len`, at least
+/// `min_batch`.
+fn next_batch(len: u64, secs: f64, min_batch: u64) -> u64 {
+    let cap = len.saturating_mul(BATCH_GROWTH).max(min_batch);
+    if secs <= 0.0 {
+        return cap;
+    }
+    let at_rate = (len as f64 * BATCH_S / secs).min(cap as f64) as u64;
+    at_rate.clamp(min_batch, cap)
 }
 
 fn study_entry(study: &Study) -> StudyEntry {
@@ -424,6 +488,20 @@ mod tests {
     use super::*;
     use crate::execute::progress::ProgressMode;
     use std::path::Path;
+
+    #[test]
+    fn batches_last_about_a_tenth_of_a_second_and_grow_at_most_twofold() {
+        // 8 runs in 4 ms (2000 runs/s): 200 would take 0.1 s, but growth stops at 16.
+        assert_eq!(next_batch(8, 0.004, 8), 16);
+        // 128 runs in 32 ms (4000 runs/s): 400 take 0.1 s, within 256 only 256.
+        assert_eq!(next_batch(128, 0.032, 8), 256);
+        // 256 runs in 128 ms (2000 runs/s): 200.
+        assert_eq!(next_batch(256, 0.128, 8), 200);
+        // Slow runs (50 ms each): never below the minimum of a few per thread.
+        assert_eq!(next_batch(8, 0.4, 8), 8);
+        // A batch that took no measurable time grows by the factor.
+        assert_eq!(next_batch(10, 0.0, 8), 20);
+    }
 
     #[test]
     fn faults_parse() {

@@ -381,7 +381,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             }
         }
         drop(tx);
-        Ok(writer.join().expect("the writer thread does not panic")?)
+        writer.join().expect("the writer thread does not panic")
     });
     let wall = progress.finish();
     let committed = result?;

@@ -263,14 +263,13 @@ fn randomized_cases_match_the_tight_setting() {
 /// envelope at 0.15 m and 0.3 m, at 60 and
 /// 90 km/h (at 90 km/h the default step holds exactly the least number of steps per shortest
 /// wavelength, the tightest case): the default setting stays within 1e-6 s of 8 nodes at
-/// twice its steps per wavelength. (At 16 steps per wavelength instead of the default 32 the
-/// point contact missed a 14 µs flight of wheel 3 at 90 km/h, seed 1: 1.4e-5 s.)
+/// 128 steps per wavelength.
 #[test]
 fn random_roads_match_the_tight_setting() {
     use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
     let vehicle = Vehicle::gaz66();
     let tight = Settings {
-        points_per_wavelength: 2.0 * Settings::default().points_per_wavelength,
+        points_per_wavelength: 128.0,
         ..Settings::exponential(0.008, 8)
     };
     let mut worst = 0.0f64;
@@ -307,4 +306,54 @@ fn random_roads_match_the_tight_setting() {
         }
     }
     assert!(worst < 1e-6, "worst T_LC error {worst:e} s");
+}
+
+/// Steps much longer than a grazing flight or contact, on ISO 8608 class C (point contact,
+/// correlated tracks, 60 km/h, 5 s): 1 ms steps (4 per shortest wavelength) and 2 ms steps
+/// (3 per wavelength, 8 nodes) against 8 nodes at 128 steps per wavelength. Before the fix,
+/// the root search sampled a step's `Rbar` at 8 points and missed a 28 µs flight of wheel 4
+/// (seed 4) between two samples (2.8e-5 s), and the screen, a cubic Hermite of `Rbar` from
+/// the step's ends, missed a 0.66 ms contact of wheel 3 (seed 3) that the road input's quartic
+/// part made (6.6e-4 s).
+#[test]
+fn long_steps_still_catch_grazing_flights() {
+    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation};
+    let vehicle = Vehicle::gaz66();
+    let v: f64 = 60.0 / 3.6;
+    let t_max = 5.0;
+    let iso = Iso8608 {
+        tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+            track_width_m: 2.0 * vehicle.b,
+        }),
+        start_m: 0.2 * v,
+        ..Iso8608::class(IsoClass::C)
+    };
+    let tight = Settings {
+        points_per_wavelength: 128.0,
+        ..Settings::exponential(0.008, 8)
+    };
+    for (seed, ppw, nodes) in [(4, 4.0, 5), (3, 3.0, 8)] {
+        let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
+        let road = Road::new(Box::new(l), Box::new(r.unwrap()));
+        let coarse = Settings {
+            points_per_wavelength: ppw,
+            ..Settings::exponential(0.008, nodes)
+        };
+        let a = simulate(coarse, &road, v, t_max);
+        let b = simulate(tight, &road, v, t_max);
+        for j in 0..4 {
+            let err = (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs();
+            assert_eq!(
+                a.wheels[j].lift_offs,
+                b.wheels[j].lift_offs,
+                "seed {seed}, {ppw} steps per wavelength, {nodes} nodes, wheel {}",
+                j + 1
+            );
+            assert!(
+                err < 1e-6,
+                "seed {seed}, {ppw} steps per wavelength, {nodes} nodes, wheel {}: {err:e} s",
+                j + 1
+            );
+        }
+    }
 }

@@ -30,7 +30,7 @@ use crate::ride::RideRecorder;
 use crate::road::Side;
 
 use super::evaluate::{Evaluator, NodeInputs, poly_rate};
-use super::hermite::hermite_dips;
+use super::hermite::{dips_with_input, input_residual};
 use super::plant::{Plant, Point};
 use super::propagator::{Propagators, propagate};
 use super::recorder::{Recorder, mechanical_energy, peak_possible};
@@ -428,7 +428,7 @@ impl<'a> Run<'a> {
         }
         // Start-point rates with this step's input polynomial.
         let rbar_dot_start = plant.rbar_rate(&self.pt.dx, &vdot_start);
-        let check = self.wheels_to_check(&pt_end, &rbar_dot_start, tau);
+        let check = self.wheels_to_check(&pt_end, &rbar_dot_start, &inp, tau);
         if check != 0 {
             self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
             if let Some(sw) = self.locate_event(check, &inp, tau) {
@@ -441,9 +441,16 @@ impl<'a> Run<'a> {
     }
 
     /// The wheels whose step needs the dense check: a violated end, a fresh start, or a dip
-    /// towards zero that the cubic Hermite model of `Rbar_j` predicts, bit j.
+    /// towards zero that the model of `Rbar_j` predicts (a cubic Hermite from the ends plus the
+    /// part of the road input that a cubic misses, which is known exactly), bit j.
     #[inline(always)]
-    fn wheels_to_check(&self, pt_end: &Point, rbar_dot_start: &[f64; 4], tau: f64) -> u8 {
+    fn wheels_to_check(
+        &self,
+        pt_end: &Point,
+        rbar_dot_start: &[f64; 4],
+        inp: &NodeInputs,
+        tau: f64,
+    ) -> u8 {
         let (c, pt) = (self.c, &self.pt);
         let mut check = 0u8;
         for j in 0..4 {
@@ -458,15 +465,19 @@ impl<'a> Run<'a> {
             let d0 = sign * rbar_dot_start[j] * tau;
             // Right after a switch `g0` is zero by construction: what matters there is
             // that `g` leaves zero in the consistent direction and does not come back.
-            let suspicious = self.fresh & (1 << j) != 0
-                || (switched && d0 <= 0.0)
-                || hermite_dips(
+            let suspicious = self.fresh & (1 << j) != 0 || (switched && d0 <= 0.0) || {
+                let (e, bound) = input_residual(&inp.vpoly[j], self.nodes);
+                dips_with_input(
                     (sign * pt.rbar[j]).max(0.0),
                     d0,
                     g1,
                     sign * pt_end.rbar_dot[j] * tau,
                     if switched { 0.0 } else { 0.25 },
-                );
+                    &e,
+                    bound,
+                    sign,
+                )
+            };
             if violated || suspicious {
                 check |= 1 << j;
             }

@@ -59,3 +59,129 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
     }
     (lo, hi)
 }
+
+/// The part of a step's input polynomial that its cubic Hermite misses: the power-basis
+/// coefficients of `V(θ) - H_V(θ)`, where `V = Σ_k p_k θ^k` (`p` the input's θ-coefficients)
+/// and `H_V` the cubic Hermite of `V` from its end values and slopes, with a bound on its
+/// size: `|V - H_V| <= bound θ²(1-θ)²` on `[0, 1]` (the difference has double roots at both
+/// ends). Zero for inputs of degree three or less.
+pub(crate) fn input_residual<const N: usize>(p: &[f64; N], n: usize) -> ([f64; N], f64) {
+    let mut e = [0.0; N];
+    if n <= 4 {
+        return (e, 0.0);
+    }
+    let v0 = p[0];
+    let d0 = p[1];
+    let v1: f64 = p[..n].iter().sum();
+    let d1: f64 = p[..n].iter().enumerate().map(|(k, c)| k as f64 * c).sum();
+    let h = [
+        v0,
+        d0,
+        3.0 * (v1 - v0) - 2.0 * d0 - d1,
+        2.0 * (v0 - v1) + d0 + d1,
+    ];
+    for k in 0..n {
+        e[k] = p[k] - if k < 4 { h[k] } else { 0.0 };
+    }
+    // Q = E / (θ² (1 - θ)²) by division of E / θ² by θ² - 2θ + 1.
+    let mut rem = [0.0; N];
+    rem[..n - 2].copy_from_slice(&e[2..n]);
+    let mut bound = 0.0;
+    for k in (2..n - 2).rev() {
+        let q = rem[k];
+        rem[k - 1] += 2.0 * q;
+        rem[k - 2] -= q;
+        bound += q.abs();
+    }
+    (e, bound)
+}
+
+/// Whether `g(θ) = H(θ) + σ E(θ)` comes within `margin_fraction` of its larger end value of
+/// zero inside `(0, 1)`, where `H` is the cubic Hermite from `g0, d0, g1, d1` and `E` the
+/// input residual of [`input_residual`] with `bound`, `σ = ±1`: the screen of a step whose
+/// road input has more shape than a cubic (short waves under a point contact). The residual
+/// is known exactly, so it is added to the Hermite model rather than guessed from the ends;
+/// when it is negligible this is [`hermite_dips`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dips_with_input<const N: usize>(
+    g0: f64,
+    d0: f64,
+    g1: f64,
+    d1: f64,
+    margin_fraction: f64,
+    e: &[f64; N],
+    bound: f64,
+    sigma: f64,
+) -> bool {
+    if hermite_dips(g0, d0, g1, d1, margin_fraction) {
+        return true;
+    }
+    let scale = g0.max(g1);
+    if bound / 16.0 <= 1e-3 * scale {
+        return false;
+    }
+    let margin = margin_fraction * scale;
+    let c = [
+        g0,
+        d0,
+        3.0 * (g1 - g0) - 2.0 * d0 - d1,
+        2.0 * (g0 - g1) + d0 + d1,
+    ];
+    let mut poly = [0.0; N];
+    for k in 0..N {
+        poly[k] = sigma * e[k] + if k < 4 { c[k] } else { 0.0 };
+    }
+    (1..16).any(|i| {
+        let th = i as f64 / 16.0;
+        let mut v = 0.0;
+        for k in (0..N).rev() {
+            v = v * th + poly[k];
+        }
+        v < margin
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A quartic input `1 + 2θ + 3θ² + 4θ³ + 5θ⁴` differs from its cubic Hermite by exactly
+    /// `5 θ² (1 - θ)²`.
+    #[test]
+    fn the_residual_of_a_quartic_is_its_leading_term_times_the_double_roots() {
+        let (e, bound) = input_residual(&[1.0, 2.0, 3.0, 4.0, 5.0, 0.0, 0.0, 0.0], 5);
+        assert_eq!(e[..5], [0.0, 0.0, 5.0, -10.0, 5.0]);
+        assert_eq!(bound, 5.0);
+        // Degree three or less: nothing is missed.
+        assert_eq!(input_residual(&[1.0, 2.0, 3.0, 4.0, 0.0, 0.0], 4).1, 0.0);
+    }
+
+    /// Degree 7 (8 nodes): the bound holds at every point of the step.
+    #[test]
+    fn the_residual_bound_holds_for_eight_nodes() {
+        let p = [0.3, -1.0, 2.0, 5.0, -7.0, 3.0, 1.5, -0.5];
+        let (e, bound) = input_residual(&p, 8);
+        for i in 0..=100 {
+            let t = i as f64 / 100.0;
+            let v: f64 = e.iter().rev().fold(0.0, |acc, c| acc * t + c);
+            assert!(
+                v.abs() <= bound * t * t * (1.0 - t) * (1.0 - t) + 1e-12,
+                "θ {t}"
+            );
+        }
+    }
+
+    /// `Rbar` level at both ends with level slopes (the Hermite sees a constant 10), and a road
+    /// input whose quartic part pulls it down by 16 in the middle: only the screen with the
+    /// input's residual sees the dip.
+    #[test]
+    fn a_dip_made_by_the_road_input_is_seen() {
+        let (e, bound) = input_residual(&[0.0, 0.0, 0.0, 0.0, -256.0, 0.0, 0.0, 0.0], 5);
+        assert!(!hermite_dips(10.0, 0.0, 10.0, 0.0, 0.25));
+        assert!(dips_with_input(10.0, 0.0, 10.0, 0.0, 0.25, &e, bound, 1.0));
+        // In flight the sign flips: the same input lifts `-Rbar`, no dip.
+        assert!(!dips_with_input(
+            10.0, 0.0, 10.0, 0.0, 0.25, &e, bound, -1.0
+        ));
+    }
+}

@@ -70,7 +70,7 @@ impl Default for Settings {
                 nodes: DEFAULT_NODES,
             },
             contact: ContactModel::Unilateral,
-            points_per_wavelength: 32.0,
+            points_per_wavelength: 16.0,
             max_events: 100_000,
             energy_audit: false,
             series_dt_s: None,

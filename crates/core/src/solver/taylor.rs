@@ -166,17 +166,45 @@ impl Poly {
 
     /// The first `θ` in `(lo, 1]` at which the polynomial becomes negative, given that it is
     /// non-negative at `lo`, searched on `samples` subintervals and refined by safeguarded
-    /// Newton iteration to rounding. `None` if no sample is negative.
+    /// Newton iteration to rounding. `None` if it stays non-negative.
+    ///
+    /// A dip narrower than a subinterval (a wheel that grazes the road for a few microseconds
+    /// inside a millisecond step) leaves both ends non-negative; it is found from the slope:
+    /// where the polynomial falls at the left end of a subinterval and rises at the right
+    /// end, its minimum in between is located and tested.
     pub fn first_negative(&self, lo: f64, samples: usize) -> Option<f64> {
         let mut a = lo;
+        let (_, mut da) = self.eval2(lo);
         for k in 1..=samples {
             let b = lo + (1.0 - lo) * k as f64 / samples as f64;
-            if self.eval(b) < 0.0 {
+            let (vb, db) = self.eval2(b);
+            if vb < 0.0 {
                 return Some(self.refine_root(a, b));
             }
+            if da < 0.0 && db > 0.0 {
+                let m = self.local_min(a, b);
+                if self.eval(m) < 0.0 {
+                    return Some(self.refine_root(a, m));
+                }
+            }
             a = b;
+            da = db;
         }
         None
+    }
+
+    /// The point of `[a, b]` where the slope, negative at `a` and positive at `b`, changes
+    /// sign: bisection on the sign of the slope, to rounding.
+    fn local_min(&self, a0: f64, b0: f64) -> f64 {
+        let (mut a, mut b) = (a0, b0);
+        while b - a > 4.0 * f64::EPSILON * b.abs().max(1e-3) {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if self.eval2(m).1 < 0.0 { a = m } else { b = m }
+        }
+        0.5 * (a + b)
     }
 
     /// Root in `[a, b]` with `p(a) >= 0 > p(b)`: Newton from the middle, checked by a bracket
@@ -243,5 +271,52 @@ impl Poly {
             x = next;
         }
         Some(self.eval(x))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn poly(c: &[f64]) -> Poly {
+        let mut p = Poly {
+            c: [0.0; MAX_TERMS],
+            len: c.len(),
+        };
+        p.c[..c.len()].copy_from_slice(c);
+        p
+    }
+
+    /// `(θ - 0.3)² - 1e-6`: negative only on `(0.299, 0.301)`, between the samples at 0.25 and
+    /// 0.375 (a wheel grazing the road for 2 µs of a millisecond step). Sampling alone found
+    /// no root.
+    #[test]
+    fn a_dip_between_two_samples_is_found() {
+        let p = poly(&[0.09 - 1e-6, -0.6, 1.0]);
+        let r = p.first_negative(0.0, 8).expect("the dip is found");
+        assert!((r - 0.299).abs() < 1e-12, "root {r}");
+        assert!(p.eval(r) < 0.0);
+        // A minimum that stays above zero is no root.
+        let q = poly(&[0.09 + 1e-6, -0.6, 1.0]);
+        assert_eq!(q.first_negative(0.0, 8), None);
+    }
+
+    /// The dip after a start inside the interval: the search from `lo` finds the first root.
+    #[test]
+    fn the_first_of_two_dips_is_found_from_lo() {
+        // (θ - 0.3)² (θ - 0.7)² - 1e-8: dips at 0.3 and 0.7, each 1e-4 / 0.16 wide.
+        let (a, b) = (0.3f64, 0.7f64);
+        let c = [
+            a * a * b * b - 1e-8,
+            -2.0 * a * b * (a + b),
+            a * a + b * b + 4.0 * a * b,
+            -2.0 * (a + b),
+            1.0,
+        ];
+        let p = poly(&c);
+        let r = p.first_negative(0.0, 8).expect("first dip");
+        assert!((r - 0.3).abs() < 1e-3 && r < 0.3, "root {r}");
+        let r2 = p.first_negative(0.5, 8).expect("second dip");
+        assert!((r2 - 0.7).abs() < 1e-3 && r2 < 0.7, "root {r2}");
     }
 }

@@ -311,7 +311,7 @@ pub struct SolverFile {
     /// `O(h^nodes)`).
     #[serde(default)]
     pub nodes: Option<f64>,
-    /// Least steps per shortest road wavelength, from 1 to 4096 (default 32): the step is
+    /// Least steps per shortest road wavelength, from 1 to 4096 (default 16): the step is
     /// halved until it holds.
     #[serde(default)]
     pub points_per_wavelength: Option<f64>,

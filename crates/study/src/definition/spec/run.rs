@@ -36,7 +36,7 @@ pub struct RunSpec {
     pub step_s: f64,
     /// Road interpolation nodes per step (`solver.nodes`, default 5).
     pub nodes: usize,
-    /// Least steps per shortest road wavelength (`solver.points_per_wavelength`, default 32).
+    /// Least steps per shortest road wavelength (`solver.points_per_wavelength`, default 16).
     pub points_per_wavelength: f64,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     pub(super) given_kmh: Option<f64>,

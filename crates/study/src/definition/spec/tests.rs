@@ -1100,7 +1100,7 @@ fn solver_keys_set_the_settings_are_hashed_swept_and_checked() {
     assert_eq!(
         s.run(0).unwrap().settings(),
         Settings {
-            points_per_wavelength: 32.0,
+            points_per_wavelength: 16.0,
             ..Settings::exponential(0.004, 6)
         }
     );

@@ -172,6 +172,14 @@ fn kill_9_at_any_moment_then_resume_gives_the_rows_of_an_uninterrupted_run() {
             mid_sweep += 1;
         }
     }
+    // On a loaded machine the 60th kill can still land mid-sweep: the rows must then come
+    // from one more resume that is left to finish (the kills above are the test).
+    if parts(&out).len() < 40 {
+        assert!(
+            !run_and_kill(s, d, Duration::from_secs(600)),
+            "the last resume finishes"
+        );
+    }
     eprintln!("kill test: {kills} kills, {mid_sweep} with the sweep part-way");
     assert!(
         kills >= 2 && mid_sweep >= 1,

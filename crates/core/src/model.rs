@@ -109,6 +109,7 @@ pub fn axle_points(v: &Vehicle, q: &[f64]) -> [f64; 4] {
 }
 
 /// Vertical positions of the tyre points 1'-4' on the axles [m] (or their velocities).
+#[inline(always)]
 pub fn tyre_points(v: &Vehicle, q: &[f64]) -> [f64; 4] {
     [
         q[3] + v.b * q[4],
@@ -127,6 +128,7 @@ pub fn suspension_forces(v: &Vehicle, q: &[f64], qd: &[f64]) -> [f64; 4] {
 }
 
 /// Suspension strokes `z_{j+4} - z_j` [m] (positive when compressed from the natural length).
+#[inline(always)]
 pub fn strokes(v: &Vehicle, q: &[f64]) -> [f64; 4] {
     let (zb, za) = (body_points(v, q), axle_points(v, q));
     std::array::from_fn(|j| za[j] - zb[j])
@@ -397,7 +399,7 @@ impl LinearSystem {
     }
 
     /// `x' = A x + B u + g`.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(&self, x: &[f64; NX], u: &[f64; NU]) -> [f64; NX] {
         let mut dx = [0.0; NX];
         dx[..NQ].copy_from_slice(&x[NQ..]);

@@ -130,6 +130,7 @@ impl RideRecorder {
 
     /// One interval `[t0, t1]` of length `tau` (`t1 - t0` up to rounding) with state rates
     /// at its ends.
+    #[inline(always)]
     pub fn interval(&mut self, t0: f64, t1: f64, tau: f64, dx0: &[f64; NX], dx1: &[f64; NX]) {
         if tau <= 0.0 {
             return;
@@ -225,6 +226,7 @@ impl TyreLoadRecorder {
 
     /// A value `r` [N] of the road reaction of wheel `j` inside `[t0, t1]`: counts towards
     /// the steady-state peak when the interval lies in the window.
+    #[inline(always)]
     pub fn peak(&mut self, j: usize, r: f64, t0: f64, t1: f64) {
         if self.in_window(t0, t1) && r > self.ss_max[j] {
             self.ss_max[j] = r;
@@ -239,6 +241,7 @@ impl TyreLoadRecorder {
     /// One interval `[t0, t1]` of length `tau` with tyre test forces `rbar` and rates at its
     /// ends; `touches[j]` whether wheel `j` pushes on the road during it.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub fn interval(
         &mut self,
         t0: f64,

@@ -74,12 +74,20 @@ pub trait Profile: Debug + Send + Sync {
     fn integral_m2(&self, _x_m: f64) -> Option<f64> {
         None
     }
+
+    /// The profile as one [`Sine`] when it is exactly one (the same heights and slopes, bit
+    /// for bit), so that the solver can evaluate it inline instead of through the trait
+    /// object; `None` for every other profile.
+    fn as_sine(&self) -> Option<Sine> {
+        None
+    }
 }
 
 /// `(sin x, cos x)` to about one ulp, faster than the C library for the arguments of road
 /// profiles (`|x| < 1e6`): Cody-Waite reduction by `π/2` with a three-part constant, then the
 /// fdlibm minimax kernels on `[-π/4, π/4]`. Falls back to `f64::sin_cos` beyond that range.
 #[allow(clippy::excessive_precision)]
+#[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() >= 1e6 {
         return x.sin_cos();
@@ -189,6 +197,9 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
     }
     fn integral_m2(&self, x_m: f64) -> Option<f64> {
         (**self).integral_m2(x_m)
+    }
+    fn as_sine(&self) -> Option<Sine> {
+        (**self).as_sine()
     }
 }
 
@@ -305,14 +316,26 @@ fn check_profile(amplitude_m: f64, length_m: f64, start_m: f64) -> Result<(), Pa
     Ok(())
 }
 
-impl Profile for Sine {
-    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+impl Sine {
+    /// Height [m] and slope [m/m] at `x_m` ([`Profile::eval`]), inline.
+    #[inline(always)]
+    pub fn height_slope(&self, x_m: f64, side: Side) -> (f64, f64) {
         if before(x_m, self.start_m, side) {
             return (0.0, 0.0);
         }
         let k = std::f64::consts::TAU / self.wavelength_m;
         let (s, c) = sin_cos(k * (x_m - self.start_m));
         (self.amplitude_m * s, self.amplitude_m * k * c)
+    }
+}
+
+impl Profile for Sine {
+    fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
+        self.height_slope(x_m, side)
+    }
+
+    fn as_sine(&self) -> Option<Sine> {
+        Some(*self)
     }
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {

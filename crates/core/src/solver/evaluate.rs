@@ -4,7 +4,7 @@
 
 use crate::metrics::SolverStats;
 use crate::model::{NU, axle_inputs};
-use crate::road::{Road, Side};
+use crate::road::{Road, Side, Sine};
 
 use super::plant::Plant;
 use super::settings::RunInput;
@@ -18,6 +18,9 @@ pub(crate) struct Evaluator<'a> {
     k_l: [f64; 4],
     c_l: [f64; 4],
     identical: bool,
+    /// The track under every wheel when both tracks are one sine each (the published road):
+    /// evaluated inline, with the same bits as through [`crate::road::Profile::eval`].
+    sines: Option<[Sine; 4]>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -31,10 +34,15 @@ impl<'a> Evaluator<'a> {
             k_l: plant.wp.k_l,
             c_l: plant.wp.c_l,
             identical: run.road.tracks_identical(),
+            sines: match (run.road.left.as_sine(), run.road.right.as_sine()) {
+                (Some(l), Some(r)) => Some([l, r, l, r]),
+                _ => None,
+            },
         }
     }
 
     /// Road height [m] and vertical velocity [m/s] under wheel `j` at time `t`.
+    #[inline(always)]
     pub fn road_at(
         &self,
         t: f64,
@@ -46,11 +54,15 @@ impl<'a> Evaluator<'a> {
             Some((mask, xs)) if mask & (1 << j) != 0 => xs[j],
             _ => self.speed * t - self.off[j],
         };
-        let (z, dz) = self.road.track(j).eval(x, side);
+        let (z, dz) = match &self.sines {
+            Some(s) => s[j].height_slope(x, side),
+            None => self.road.track(j).eval(x, side),
+        };
         (z, self.speed * dz)
     }
 
     /// Wheel input forces `v_j = k_L z_D + c_L z_D'` [N].
+    #[inline(always)]
     pub fn wheel_inputs(
         &self,
         t: f64,

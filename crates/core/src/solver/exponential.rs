@@ -30,7 +30,7 @@ use crate::ride::RideRecorder;
 use crate::road::Side;
 
 use super::evaluate::{Evaluator, NodeInputs, poly_rate};
-use super::hermite::{dips_with_input, input_residual};
+use super::hermite::dips_with_input;
 use super::plant::{Plant, Point};
 use super::propagator::{Propagators, propagate};
 use super::recorder::{Recorder, mechanical_energy, peak_possible};
@@ -465,19 +465,18 @@ impl<'a> Run<'a> {
             let d0 = sign * rbar_dot_start[j] * tau;
             // Right after a switch `g0` is zero by construction: what matters there is
             // that `g` leaves zero in the consistent direction and does not come back.
-            let suspicious = self.fresh & (1 << j) != 0 || (switched && d0 <= 0.0) || {
-                let (e, bound) = input_residual(&inp.vpoly[j], self.nodes);
-                dips_with_input(
+            let suspicious = self.fresh & (1 << j) != 0
+                || (switched && d0 <= 0.0)
+                || dips_with_input(
                     (sign * pt.rbar[j]).max(0.0),
                     d0,
                     g1,
                     sign * pt_end.rbar_dot[j] * tau,
                     if switched { 0.0 } else { 0.25 },
-                    &e,
-                    bound,
+                    &inp.vpoly[j],
+                    self.nodes,
                     sign,
-                )
-            };
+                );
             if violated || suspicious {
                 check |= 1 << j;
             }
@@ -761,6 +760,7 @@ impl<'a> Run<'a> {
 }
 
 /// Expands the step of length `tau` from `x` into `out`.
+#[inline(always)]
 fn build_taylor(
     sys: &LinearSystem,
     x: &[f64; NX],

@@ -4,6 +4,7 @@
 
 /// Whether a cubic with values `g0, g1 >= 0` and scaled slopes `d0, d1` (`dg/dθ`) comes
 /// within `margin_fraction` of its larger end value of zero inside `(0, 1)`.
+#[inline(always)]
 pub(crate) fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64, margin_fraction: f64) -> bool {
     if g0 < 0.0 || g1 < 0.0 {
         return true;
@@ -16,6 +17,7 @@ pub(crate) fn hermite_dips(g0: f64, d0: f64, g1: f64, d1: f64, margin_fraction: 
 
 /// Values of the cubic Hermite interpolant (values `y0, y1`, scaled slopes `d0, d1`) at its
 /// stationary points inside `(0, 1)`; NaN where there is none.
+#[inline(always)]
 pub(crate) fn hermite_stationary_values(y0: f64, d0: f64, y1: f64, d1: f64) -> [f64; 2] {
     // p(θ) = h00 y0 + h10 d0 + h01 y1 + h11 d1; p'(θ) = aθ² + bθ + c.
     let a = 6.0 * y0 + 3.0 * d0 - 6.0 * y1 + 3.0 * d1;
@@ -45,6 +47,7 @@ pub(crate) fn hermite_stationary_values(y0: f64, d0: f64, y1: f64, d1: f64) -> [
 
 /// Minimum and maximum of the cubic Hermite interpolant with values `y0, y1` and scaled
 /// slopes `d0, d1` (`dy/dθ`) on `[0, 1]`, ends included.
+#[inline(always)]
 pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
     if d0 * d1 > 0.0 {
@@ -61,14 +64,21 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
 }
 
 /// The part of a step's input polynomial that its cubic Hermite misses: the power-basis
-/// coefficients of `V(θ) - H_V(θ)`, where `V = Σ_k p_k θ^k` (`p` the input's θ-coefficients)
-/// and `H_V` the cubic Hermite of `V` from its end values and slopes, with a bound on its
-/// size: `|V - H_V| <= bound θ²(1-θ)²` on `[0, 1]` (the difference has double roots at both
-/// ends). Zero for inputs of degree three or less.
+/// coefficients of `V(θ) - H_V(θ)`, where `V = Σ_k p_k θ^k` (`p` the input's θ-coefficients,
+/// `n` of them) and `H_V` the cubic Hermite of `V` from its end values and slopes, with a
+/// bound on its size: `|V - H_V| <= bound θ²(1-θ)²` on `[0, 1]` (the difference has double
+/// roots at both ends). Zero for inputs of degree three or less.
 pub(crate) fn input_residual<const N: usize>(p: &[f64; N], n: usize) -> ([f64; N], f64) {
     let mut e = [0.0; N];
     if n <= 4 {
         return (e, 0.0);
+    }
+    if n == 5 {
+        // V - H_V = p_4 θ² (1 - θ)².
+        e[2] = p[4];
+        e[3] = -2.0 * p[4];
+        e[4] = p[4];
+        return (e, p[4].abs());
     }
     let v0 = p[0];
     let d0 = p[1];
@@ -83,7 +93,11 @@ pub(crate) fn input_residual<const N: usize>(p: &[f64; N], n: usize) -> ([f64; N
     for k in 0..n {
         e[k] = p[k] - if k < 4 { h[k] } else { 0.0 };
     }
-    // Q = E / (θ² (1 - θ)²) by division of E / θ² by θ² - 2θ + 1.
+    (e, residual_bound(&e, n))
+}
+
+/// `Σ |q_k|` of `Q = E / (θ² (1 - θ)²)`, by division of `E / θ²` by `θ² - 2θ + 1`.
+fn residual_bound<const N: usize>(e: &[f64; N], n: usize) -> f64 {
     let mut rem = [0.0; N];
     rem[..n - 2].copy_from_slice(&e[2..n]);
     let mut bound = 0.0;
@@ -93,30 +107,40 @@ pub(crate) fn input_residual<const N: usize>(p: &[f64; N], n: usize) -> ([f64; N
         rem[k - 2] -= q;
         bound += q.abs();
     }
-    (e, bound)
+    bound
 }
 
 /// Whether `g(θ) = H(θ) + σ E(θ)` comes within `margin_fraction` of its larger end value of
 /// zero inside `(0, 1)`, where `H` is the cubic Hermite from `g0, d0, g1, d1` and `E` the
-/// input residual of [`input_residual`] with `bound`, `σ = ±1`: the screen of a step whose
-/// road input has more shape than a cubic (short waves under a point contact). The residual
-/// is known exactly, so it is added to the Hermite model rather than guessed from the ends;
-/// when it is negligible this is [`hermite_dips`].
+/// residual of the road input `p` (`n` θ-coefficients) that [`input_residual`] gives, `σ = ±1`
+/// its sign in `g`: the screen of a step whose road input has more shape than a cubic (short
+/// waves under a point contact). The residual is known exactly, so it is added to the Hermite
+/// model rather than guessed from the ends; when it is negligible (below 1e-3 of the larger
+/// end value) this is [`hermite_dips`].
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(crate) fn dips_with_input<const N: usize>(
     g0: f64,
     d0: f64,
     g1: f64,
     d1: f64,
     margin_fraction: f64,
-    e: &[f64; N],
-    bound: f64,
+    p: &[f64; N],
+    n: usize,
     sigma: f64,
 ) -> bool {
     if hermite_dips(g0, d0, g1, d1, margin_fraction) {
         return true;
     }
+    if n <= 4 {
+        return false;
+    }
     let scale = g0.max(g1);
+    // A cheap bound first: |p_4| is the whole residual for five nodes.
+    if n == 5 && p[4].abs() / 16.0 <= 1e-3 * scale {
+        return false;
+    }
+    let (e, bound) = input_residual(p, n);
     if bound / 16.0 <= 1e-3 * scale {
         return false;
     }
@@ -128,13 +152,13 @@ pub(crate) fn dips_with_input<const N: usize>(
         2.0 * (g0 - g1) + d0 + d1,
     ];
     let mut poly = [0.0; N];
-    for k in 0..N {
+    for k in 0..n.max(4) {
         poly[k] = sigma * e[k] + if k < 4 { c[k] } else { 0.0 };
     }
     (1..16).any(|i| {
         let th = i as f64 / 16.0;
         let mut v = 0.0;
-        for k in (0..N).rev() {
+        for k in (0..n.max(4)).rev() {
             v = v * th + poly[k];
         }
         v < margin
@@ -149,9 +173,14 @@ mod tests {
     /// `5 θ² (1 - θ)²`.
     #[test]
     fn the_residual_of_a_quartic_is_its_leading_term_times_the_double_roots() {
-        let (e, bound) = input_residual(&[1.0, 2.0, 3.0, 4.0, 5.0, 0.0, 0.0, 0.0], 5);
+        let p = [1.0, 2.0, 3.0, 4.0, 5.0, 0.0, 0.0, 0.0];
+        let (e, bound) = input_residual(&p, 5);
         assert_eq!(e[..5], [0.0, 0.0, 5.0, -10.0, 5.0]);
         assert_eq!(bound, 5.0);
+        // The general path (as if the input had six nodes with a zero top coefficient).
+        let (e6, bound6) = input_residual(&p, 6);
+        assert_eq!(e6[..6], [0.0, 0.0, 5.0, -10.0, 5.0, 0.0]);
+        assert_eq!(bound6, 5.0);
         // Degree three or less: nothing is missed.
         assert_eq!(input_residual(&[1.0, 2.0, 3.0, 4.0, 0.0, 0.0], 4).1, 0.0);
     }
@@ -176,12 +205,12 @@ mod tests {
     /// input's residual sees the dip.
     #[test]
     fn a_dip_made_by_the_road_input_is_seen() {
-        let (e, bound) = input_residual(&[0.0, 0.0, 0.0, 0.0, -256.0, 0.0, 0.0, 0.0], 5);
+        let p = [0.0, 0.0, 0.0, 0.0, -256.0, 0.0, 0.0, 0.0];
         assert!(!hermite_dips(10.0, 0.0, 10.0, 0.0, 0.25));
-        assert!(dips_with_input(10.0, 0.0, 10.0, 0.0, 0.25, &e, bound, 1.0));
+        assert!(dips_with_input(10.0, 0.0, 10.0, 0.0, 0.25, &p, 5, 1.0));
         // In flight the sign flips: the same input lifts `-Rbar`, no dip.
-        assert!(!dips_with_input(
-            10.0, 0.0, 10.0, 0.0, 0.25, &e, bound, -1.0
-        ));
+        assert!(!dips_with_input(10.0, 0.0, 10.0, 0.0, 0.25, &p, 5, -1.0));
+        // The same input written with eight nodes goes through the general residual.
+        assert!(dips_with_input(10.0, 0.0, 10.0, 0.0, 0.25, &p, 8, 1.0));
     }
 }

@@ -54,6 +54,7 @@ impl Plant {
     }
 
     /// State, derivative and tyre quantities at a point.
+    #[inline(always)]
     pub fn point(&self, s: ContactState, x: &[f64; NX], v: &[f64; 4], vdot: &[f64; 4]) -> Point {
         let u = axle_inputs(v);
         let dx = self.system(s).derivative(x, &u);
@@ -68,6 +69,7 @@ impl Plant {
     }
 
     /// `Rbar_j = v_j - (k_L z_j' + c_L z_j'')`.
+    #[inline(always)]
     pub fn rbar(&self, x: &[f64; NX], v: &[f64; 4]) -> [f64; 4] {
         let b = self.vehicle.b;
         let zt = [
@@ -85,6 +87,7 @@ impl Plant {
         std::array::from_fn(|j| v[j] - (self.wp.k_l[j] * zt[j] + self.wp.c_l[j] * vt[j]))
     }
 
+    #[inline(always)]
     pub fn rbar_rate(&self, dx: &[f64; NX], vdot: &[f64; 4]) -> [f64; 4] {
         self.rbar(dx, vdot)
     }

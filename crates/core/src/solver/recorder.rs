@@ -69,6 +69,7 @@ impl Recorder {
     }
 
     /// A value `r` [N] of the road reaction of wheel `j` inside `[t0, t1]` [s].
+    #[inline(always)]
     pub fn r_peak(&mut self, j: usize, r: f64, t0: f64, t1: f64) {
         if r > self.wheels[j].r_max_n {
             self.wheels[j].r_max_n = r;
@@ -77,6 +78,7 @@ impl Recorder {
     }
 
     /// The metrics at one instant.
+    #[inline(always)]
     pub fn point(&mut self, t: f64, p: &Point, s: ContactState, v: &Vehicle) {
         for j in 0..4 {
             if s.touches(j) {
@@ -102,6 +104,7 @@ impl Recorder {
 
     /// Contributions of the interval `[t0, t1]` with end points `p0`, `p1`.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub fn interval(
         &mut self,
         t0: f64,
@@ -347,6 +350,7 @@ impl Recorder {
 
 /// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(crate) fn peak_possible(
     rec: &Recorder,
     s: ContactState,

@@ -39,7 +39,7 @@ impl Taylor {
     /// Expands the solution from `x` over a step of length `tau` with input coefficients
     /// `alpha[n][channel]` (θ-basis, `n < nodes`) into `self`, reusing its storage. Returns
     /// `false` when the series does not converge within [`MAX_TERMS`] terms.
-    #[inline]
+    #[inline(always)]
     pub fn build(
         &mut self,
         sys: &LinearSystem,
@@ -95,7 +95,7 @@ impl Taylor {
     }
 
     /// State at `θ` (`s = θ τ`).
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, theta: f64) -> [f64; NX] {
         let mut out = self.b[self.len - 1];
         for n in (0..self.len - 1).rev() {

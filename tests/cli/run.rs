@@ -334,3 +334,46 @@ fn io_errors_name_the_operation_and_the_path() {
         "{e}"
     );
 }
+
+/// A directory whose study is the same document but whose hash differs, as a sweep started by
+/// a ridesweep of another results revision leaves it (the revision is part of the hash): the
+/// rows of two solvers are never resumed into one table, and the message says why.
+#[test]
+fn results_of_another_solver_revision_are_not_resumed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "mine", 3, 2, 1.0);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    assert_eq!(code(&run(&["run", s, "--out", d, "-q"])), 0);
+    let before = read_table(&out);
+    let path = out.join("manifest.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+    m["study"]["hash"] = serde_json::Value::String("0".repeat(64));
+    fs::write(&path, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let o = run(&["run", s, "--out", d, "--resume", "-q"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another revision of the solver")
+            && stderr(&o).contains(&format!(
+                "results revision {}",
+                ridesweep_core::RESULTS_REVISION
+            ))
+            && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), before, "nothing is touched");
+    // Without --resume the conflict names the same cause.
+    let o = run(&["run", s, "--out", d, "-q"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another revision of the solver"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&["run", s, "--out", d, "--force", "-q"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(read_table(&out), before);
+}

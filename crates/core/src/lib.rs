@@ -42,6 +42,19 @@ pub use solver::series::{self, TimeSeries};
 pub use solver::{Method, RunInput, Settings, Solver};
 pub use vehicle::Vehicle;
 
+/// The revision of the numbers this solver gives: raised whenever a change makes an unchanged
+/// run (same road, vehicle and settings as written) give other results than a bit-identical
+/// rounding would, e.g. a new default or a new root search. A sweep directory records it, and
+/// resuming a sweep refuses to add rows of another revision, so that one table never mixes
+/// the numbers of two solvers.
+///
+/// - 1: the solver up to 2026-12-18 (default 32 steps per shortest wavelength).
+/// - 2: a dip of `Rbar` between the root search's samples is found, the step screen adds the
+///   part of the road input that a cubic misses, 16 steps per shortest wavelength by default
+///   (random roads, bumps, potholes and measured profiles change; the sine road does not);
+///   ISO 8608 tables summed octave by octave.
+pub const RESULTS_REVISION: u32 = 2;
+
 #[cfg(test)]
 use rand as _;
 #[cfg(test)]

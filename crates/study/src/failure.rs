@@ -115,6 +115,7 @@ fn runner_class(e: &RunnerError) -> ExitClass {
         RunnerError::AlreadyThere { .. }
         | RunnerError::OtherStudy { .. }
         | RunnerError::StudyChanged { .. }
+        | RunnerError::SolverRevision { .. }
         | RunnerError::RowsPerPart { .. }
         | RunnerError::ForeignPart { .. } => ExitClass::Conflict,
     }

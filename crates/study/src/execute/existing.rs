@@ -163,6 +163,12 @@ impl Existing {
                 Some((_, None, _)) => "its study document is not recorded".to_owned(),
                 None => format!("{unreadable} unreadable result files"),
             };
+            let same_study = matches!(&other_doc, Some((_, Some(doc), order))
+                if crate::definition::order::order_changes(order, &study.axis_order).is_empty()
+                    && document_changes(doc, &study.document).is_empty());
+            if opts.resume && !opts.force && same_study {
+                return Err(RunnerError::SolverRevision { dir });
+            }
             if opts.resume && !opts.force {
                 if other_doc.is_none() {
                     let first = self.bad_manifests.into_iter().map(|(_, e)| e);
@@ -386,7 +392,11 @@ fn describe_changes(
     let mut changes = crate::definition::order::order_changes(old_order, &new.axis_order);
     changes.extend(document_changes(old, &new.document));
     match changes.len() {
-        0 => "the documents are equal but their hashes differ".to_owned(),
+        0 => format!(
+            "the study is the same, but its results there come from another revision of the \
+             solver (this build computes results revision {}, which gives other numbers)",
+            ridesweep_core::RESULTS_REVISION
+        ),
         n if n <= 6 => changes.join(", "),
         n => format!("{}, and {} more", changes[..6].join(", "), n - 6),
     }

@@ -47,6 +47,16 @@ pub enum RunnerError {
         /// What differs between the documents.
         changes: String,
     },
+    /// The results there are of this study, computed by another revision of the solver.
+    #[error(
+        "{}: cannot resume: these results were computed by another revision of the solver (this build computes results revision {}, whose numbers differ), and one table must not mix the two; finish the sweep with the ridesweep that started it, or pass --force instead of --resume to start over",
+        dir.display(),
+        ridesweep_core::RESULTS_REVISION
+    )]
+    SolverRevision {
+        /// The output directory.
+        dir: PathBuf,
+    },
     /// `--resume` with a study that differs from the one the results were written for.
     #[error(
         "{}: cannot resume: the study changed since these results were written ({changes}); restore the study file, or pass --force instead of --resume to start over",

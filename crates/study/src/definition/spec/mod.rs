@@ -656,6 +656,12 @@ fn study_hash(
         hasher.update([0u8]);
         hasher.update(d.digest);
     }
+    // The solver's results revision: rows of two solvers that give different numbers for the
+    // same study are results of two studies, never resumed into one table (revision 1 was
+    // not hashed, so hashes of revision-1 directories differ from every later one).
+    hasher.update([0u8]);
+    hasher.update("results_revision");
+    hasher.update(ridesweep_core::RESULTS_REVISION.to_le_bytes());
     let mut hash = String::with_capacity(64);
     for byte in hasher.finalize() {
         write!(hash, "{byte:02x}").expect("writing to a string");

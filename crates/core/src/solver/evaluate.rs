@@ -4,7 +4,7 @@
 
 use crate::metrics::SolverStats;
 use crate::model::{NU, axle_inputs};
-use crate::road::{Road, Side, Sine};
+use crate::road::{Road, Side, Sine, sin_cos};
 
 use super::plant::Plant;
 use super::settings::RunInput;
@@ -21,7 +21,13 @@ pub(crate) struct Evaluator<'a> {
     /// The track under every wheel when both tracks are one sine each (the published road):
     /// evaluated inline, with the same bits as through [`crate::road::Profile::eval`].
     sines: Option<[Sine; 4]>,
+    /// `(cos δ, sin δ)` of the phase advance `δ = κ V θ_i τ` of the left and the right sine
+    /// from the start of a step to its node `i`, for the step length whose bits are cached.
+    rotations: Option<(u64, Rotations)>,
 }
+
+/// `(cos δ, sin δ)` per track (left, right) and node.
+type Rotations = [[(f64, f64); MAX_NODES]; 2];
 
 impl<'a> Evaluator<'a> {
     /// The road of `run` under the wheels of `plant`.
@@ -38,6 +44,7 @@ impl<'a> Evaluator<'a> {
                 (Some(l), Some(r)) => Some([l, r, l, r]),
                 _ => None,
             },
+            rotations: None,
         }
     }
 
@@ -87,6 +94,97 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+impl Evaluator<'_> {
+    /// Wheel inputs [N] at the nodes `t + θ_i tau`, `i = 1 .. nodes` (the last exactly at
+    /// `t + tau`, with the exact kink distances and side of `end`), into `vn[i]`.
+    ///
+    /// On a sine road with every wheel past its start, the sine is evaluated once per wheel at
+    /// `t` and rotated to the nodes by the cached phase advances (one `sin_cos` per wheel and
+    /// step instead of one per node; the same values up to rounding). Elsewhere (a kink in
+    /// the step, another road) every node is evaluated.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn node_inputs(
+        &mut self,
+        theta: &[f64; MAX_NODES],
+        nodes: usize,
+        t: f64,
+        tau: f64,
+        end: (Option<(u8, [f64; 4])>, Side),
+        vn: &mut [[f64; 4]; MAX_NODES],
+        stats: &mut SolverStats,
+    ) {
+        if let Some(sines) = self.sines
+            && end.0.is_none()
+        {
+            let x: [f64; 4] = std::array::from_fn(|j| self.speed * t - self.off[j]);
+            if (0..4).all(|j| x[j] > sines[j].start_m) {
+                let rot = *self.rotations(&sines, theta, nodes, tau);
+                let wheels: &[usize] = if self.identical {
+                    &[0, 2]
+                } else {
+                    &[0, 1, 2, 3]
+                };
+                for &j in wheels {
+                    let sn = sines[j];
+                    let k = std::f64::consts::TAU / sn.wavelength_m;
+                    let (s0, c0) = sin_cos(k * (x[j] - sn.start_m));
+                    for i in 1..nodes {
+                        let (cd, sd) = rot[j % 2][i];
+                        let (s, c) = (s0 * cd + c0 * sd, c0 * cd - s0 * sd);
+                        let (z, dz) = (sn.amplitude_m * s, sn.amplitude_m * k * c);
+                        vn[i][j] = self.k_l[j] * z + self.c_l[j] * (self.speed * dz);
+                        if self.identical {
+                            vn[i][j + 1] = vn[i][j];
+                        }
+                    }
+                }
+                stats.road_evals += (wheels.len() * (nodes - 1)) as u64;
+                return;
+            }
+        }
+        for i in 1..nodes {
+            let ti = if i == nodes - 1 {
+                t + tau
+            } else {
+                t + theta[i] * tau
+            };
+            let (exact, side) = if i == nodes - 1 {
+                end
+            } else {
+                (None, Side::After)
+            };
+            vn[i] = self.wheel_inputs(ti, exact, side, stats);
+        }
+    }
+
+    /// The cached phase advances of the step length `tau` (computed on its first use).
+    #[inline(always)]
+    fn rotations(
+        &mut self,
+        sines: &[Sine; 4],
+        theta: &[f64; MAX_NODES],
+        nodes: usize,
+        tau: f64,
+    ) -> &Rotations {
+        if self.rotations.is_none_or(|(bits, _)| bits != tau.to_bits()) {
+            {
+                let mut r = [[(1.0, 0.0); MAX_NODES]; 2];
+                for (track, rt) in r.iter_mut().enumerate() {
+                    let k = std::f64::consts::TAU / sines[track].wavelength_m;
+                    for i in 1..nodes {
+                        let th = if i == nodes - 1 { 1.0 } else { theta[i] };
+                        let (s, c) = sin_cos(k * self.speed * (th * tau));
+                        rt[i] = (c, s);
+                    }
+                }
+                self.rotations = Some((tau.to_bits(), r));
+            }
+        }
+        &self.rotations.as_ref().expect("just cached").1
+    }
+}
+
 /// Road inputs of one step of length `tau` at the Gauss-Lobatto nodes `t + θ_i tau`.
 pub(crate) struct NodeInputs {
     /// Axle input channels `u` at the nodes (zero past `nodes`).
@@ -106,7 +204,7 @@ impl NodeInputs {
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn new(
-        ev: &Evaluator<'_>,
+        ev: &mut Evaluator<'_>,
         theta: &[f64; MAX_NODES],
         vinv: &[[f64; MAX_NODES]; MAX_NODES],
         nodes: usize,
@@ -119,26 +217,11 @@ impl NodeInputs {
         // Road inputs at the nodes.
         let mut vn = [[0.0f64; 4]; MAX_NODES];
         vn[0] = v_start;
-        for i in 1..nodes {
-            let ti = if i == nodes - 1 {
-                t + tau
-            } else {
-                t + theta[i] * tau
-            };
-            let (exact, side) = if i == nodes - 1 {
-                end
-            } else {
-                (None, Side::After)
-            };
-            vn[i] = ev.wheel_inputs(ti, exact, side, stats);
+        ev.node_inputs(theta, nodes, t, tau, end, &mut vn, stats);
+        let mut un = [[0.0; NU]; MAX_NODES];
+        for i in 0..nodes {
+            un[i] = axle_inputs(&vn[i]);
         }
-        let un: [[f64; NU]; MAX_NODES] = std::array::from_fn(|i| {
-            if i < nodes {
-                axle_inputs(&vn[i])
-            } else {
-                [0.0; NU]
-            }
-        });
         // θ-basis coefficients of the channels and of the wheel inputs.
         let mut alpha = [[0.0; NU]; MAX_NODES];
         let mut vpoly = [[0.0; MAX_NODES]; 4];
@@ -164,6 +247,7 @@ impl NodeInputs {
 }
 
 /// `d v_j / dt` at `θ` from the θ-polynomials of the wheel inputs (θ = 0 and 1 directly).
+#[inline(always)]
 pub(crate) fn poly_rate(
     vpoly: &[[f64; MAX_NODES]; 4],
     nodes: usize,
@@ -176,8 +260,8 @@ pub(crate) fn poly_rate(
             p[1]
         } else if theta == 1.0 {
             let mut d = 0.0;
-            for (k, pk) in p.iter().enumerate().take(nodes).skip(1) {
-                d += k as f64 * pk;
+            for k in 1..nodes {
+                d += k as f64 * p[k];
             }
             d
         } else {
@@ -189,4 +273,53 @@ pub(crate) fn poly_rate(
         };
         d / tau
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::road::Sine;
+    use crate::solver::propagator::lobatto_nodes;
+    use crate::vehicle::Vehicle;
+
+    /// The sine road's node inputs by rotation equal the inputs evaluated node by node, to
+    /// rounding, on both tracks (different sines, so not identical) and for two step lengths
+    /// (the cache follows the step).
+    #[test]
+    fn rotated_sine_nodes_equal_direct_evaluation() {
+        let plant = Plant::new(&Vehicle::gaz66());
+        let road = Road::new(
+            Box::new(Sine::new(0.065, 7.0, 3.0).unwrap()),
+            Box::new(Sine::new(0.04, 2.3, 5.0).unwrap()),
+        );
+        let run = RunInput {
+            road: &road,
+            speed_m_s: 19.0,
+            t_max_s: 5.0,
+        };
+        let mut ev = Evaluator::new(&plant, &run);
+        let nodes = 6;
+        let mut theta = [0.0; MAX_NODES];
+        theta[..nodes].copy_from_slice(&lobatto_nodes(nodes));
+        let mut stats = SolverStats::default();
+        let mut worst = 0.0f64;
+        for (t, tau) in [(1.0, 0.008), (2.7, 0.008), (3.3, 0.0013), (4.9, 0.008)] {
+            let mut vn = [[0.0; 4]; MAX_NODES];
+            ev.node_inputs(&theta, nodes, t, tau, (None, Side::After), &mut vn, &mut stats);
+            for i in 1..nodes {
+                let ti = if i == nodes - 1 {
+                    t + tau
+                } else {
+                    t + theta[i] * tau
+                };
+                let direct = ev.wheel_inputs(ti, None, Side::After, &mut stats);
+                for j in 0..4 {
+                    let scale = plant.wp.k_l[j] * 0.065;
+                    worst = worst.max((vn[i][j] - direct[j]).abs() / scale);
+                }
+            }
+        }
+        assert!(worst < 1e-12, "worst relative difference {worst:e}");
+        assert!(worst > 0.0, "the rotation path ran (it rounds differently)");
+    }
 }

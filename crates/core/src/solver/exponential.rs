@@ -398,7 +398,7 @@ impl<'a> Run<'a> {
             (None, Side::After)
         };
         let inp = NodeInputs::new(
-            &self.ev,
+            &mut self.ev,
             &self.theta,
             &self.vinv,
             nodes,

@@ -1,6 +1,7 @@
 //! Times the parts of an ISO 8608 class C run (harmonics, tables, solver) and measures the
 //! `T_LC` error of solver settings against a tight one, for profilers and for choosing
-//! defaults: `cargo run --release -p ridesweep-core --example profile_iso -- [SEEDS]`.
+//! defaults: `cargo run --release -p ridesweep-core --example profile_iso -- [SEEDS]`;
+//! `-- setup [SEEDS]` prints the set-up lines alone (best of 5 repetitions).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -30,6 +31,24 @@ fn roads(seeds: &[u64], tyre: Tyre, length_m: f64) -> Vec<Road> {
         .collect()
 }
 
+/// Milliseconds per run to draw the harmonics of both tracks, and to set a road up with its
+/// tables (built on first use, so evaluated once).
+fn setup_ms(seeds: &[u64], tyre: Tyre, length_m: f64) -> (f64, f64) {
+    let n = seeds.len() as f64;
+    let t = Instant::now();
+    let _ = roads(seeds, Tyre::Point, 0.0);
+    let draw = t.elapsed().as_secs_f64() / n;
+    let t = Instant::now();
+    let rs = roads(seeds, tyre, length_m);
+    for r in &rs {
+        let _ = (
+            r.left.eval(10.0, Side::After),
+            r.right.eval(10.0, Side::After),
+        );
+    }
+    (draw * 1e3, t.elapsed().as_secs_f64() / n * 1e3)
+}
+
 fn run_all(roads: &[Road], settings: Settings) -> (Vec<RunResult>, f64) {
     let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("settings");
     let start = Instant::now();
@@ -56,10 +75,13 @@ fn worst(a: &[RunResult], b: &[RunResult]) -> f64 {
 }
 
 fn main() {
-    let args: Vec<f64> = std::env::args()
-        .skip(1)
-        .map(|a| a.parse().expect("numbers"))
-        .collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `setup SEEDS`: the set-up lines alone (best of 5), for timing the road tables.
+    let setup_only = args.first().is_some_and(|a| a == "setup");
+    if setup_only {
+        args.remove(0);
+    }
+    let args: Vec<f64> = args.iter().map(|a| a.parse().expect("numbers")).collect();
     let n = args.first().copied().unwrap_or(5.0) as u64;
     let seeds: Vec<u64> = (1..=n).collect();
     let length_m = 60.0 / 3.6 * 5.0 - 0.2 * 60.0 / 3.6 + 1.0;
@@ -86,24 +108,21 @@ fn main() {
         ("point", Tyre::Point),
         ("envelope 0.3 m", Tyre::MovingAverage { length_m: 0.3 }),
     ] {
-        let t = Instant::now();
-        let _ = roads(&seeds, Tyre::Point, 0.0);
-        let draw = t.elapsed().as_secs_f64() / n as f64;
-        let t = Instant::now();
-        let rs = roads(&seeds, tyre, length_m);
-        for r in &rs {
-            // Tables are built on first use.
-            let _ = (
-                r.left.eval(10.0, Side::After),
-                r.right.eval(10.0, Side::After),
+        if setup_only {
+            let (mut draw, mut setup) = (f64::INFINITY, f64::INFINITY);
+            for _ in 0..5 {
+                let (d, s) = setup_ms(&seeds, tyre, length_m);
+                draw = draw.min(d);
+                setup = setup.min(s);
+            }
+            println!(
+                "{name}: harmonics {draw:.2} ms, set-up incl. tables {setup:.2} ms per run (best of 5)"
             );
+            continue;
         }
-        let setup = t.elapsed().as_secs_f64() / n as f64;
-        println!(
-            "{name}: harmonics {:.2} ms, set-up incl. tables {:.2} ms per run",
-            draw * 1e3,
-            setup * 1e3
-        );
+        let (draw, setup) = setup_ms(&seeds, tyre, length_m);
+        let rs = roads(&seeds, tyre, length_m);
+        println!("{name}: harmonics {draw:.2} ms, set-up incl. tables {setup:.2} ms per run");
         let tight = Settings {
             points_per_wavelength: 128.0,
             ..Settings::exponential(0.008, 8)

@@ -396,6 +396,66 @@ mod tests {
         }
     }
 
+    /// The enveloped track's own table (the harmonics scaled by `E(n)`, octave-grouped like
+    /// the point-contact one) against the exact sum of the scaled harmonics past the start,
+    /// and its height against the exact moving average of the point-contact harmonics.
+    #[test]
+    fn enveloped_table_matches_the_exact_sums() {
+        use crate::road::{Coherence, Iso8608, IsoClass, SplitMix64, TrackCorrelation};
+        let road = Iso8608 {
+            tracks: TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.8 }),
+            start_m: 2.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (l, r) = road.tracks(21, 80.0).unwrap();
+        for track in [l, r.unwrap()] {
+            let l_m = 0.3;
+            let env = EnvelopedHarmonic::new(&track, l_m).unwrap();
+            let exact = MovingAverage::new(track.clone(), l_m).unwrap();
+            let hs = env.harmonics();
+            let tau = std::f64::consts::TAU;
+            let rz = hs
+                .iter()
+                .map(|h| h.amplitude_m.powi(2) / 2.0)
+                .sum::<f64>()
+                .sqrt();
+            let rs = hs
+                .iter()
+                .map(|h| (h.amplitude_m * tau * h.cycles_per_m).powi(2) / 2.0)
+                .sum::<f64>()
+                .sqrt();
+            let (x0, end) = (2.0 + 0.5 * l_m, 2.0 + 80.0);
+            let mut g = SplitMix64::new(5);
+            let (mut ez, mut es, mut em) = (0.0f64, 0.0f64, 0.0f64);
+            for _ in 0..4000 {
+                let x = x0 + (end - x0) * g.next_f64();
+                let (z, dz) = env.eval(x, Side::After);
+                let (mut zx, mut dzx) = (-track.offset_m(), 0.0);
+                for h in hs {
+                    let k = tau * h.cycles_per_m;
+                    let (s, c) = (k * (x - 2.0) + h.phase_rad).sin_cos();
+                    zx += h.amplitude_m * s;
+                    dzx += h.amplitude_m * k * c;
+                }
+                ez = ez.max((z - zx).abs());
+                es = es.max((dz - dzx).abs());
+                em = em.max((z - exact.eval(x, Side::After).0).abs());
+            }
+            #[allow(clippy::print_stdout)]
+            {
+                println!(
+                    "enveloped table: height {:.1e} of RMS {rz:.3e} m, slope {:.1e} of RMS {rs:.3e}, moving average {:.1e}",
+                    ez / rz,
+                    es / rs,
+                    em / rz
+                );
+            }
+            assert!(ez < 3e-7 * rz, "{ez:e} vs RMS {rz:e}");
+            assert!(es < 3e-5 * rs, "{es:e} vs RMS {rs:e}");
+            assert!(em < 3e-7 * rz, "{em:e} vs RMS {rz:e}");
+        }
+    }
+
     #[test]
     fn contact_lengths_are_checked() {
         for bad in [0.0, -0.1, 1.5, f64::NAN] {

@@ -74,13 +74,20 @@
 //! Hermite interpolation of those values: `C²` (so the solver's polynomial model of the input
 //! within a step stays accurate), with an interpolation error of order
 //! `(2π h / λ)^6 / 46080` of the shortest harmonic, below 1e-6 of the profile's RMS height and
-//! below 1e-4 of its RMS slope (tests measure it). The table is built by rotating each harmonic
-//! from node to node (re-seeded with an exact `sin_cos` every 128 nodes). Past the table the
+//! below 1e-4 of its RMS slope (tests measure it). The table is built octave by octave
+//! ([`super::harmonic_table`]): each harmonic is summed on the coarsest power-of-two multiple
+//! of the grid that keeps 10 nodes per its wavelength and the table's error within its
+//! budget, and the coarse sums are folded into the fine table through their own quintic
+//! Hermite, so evaluation still reads one table. For the default band that sums some 220
+//! harmonics per fine node instead of 1000, with an error of 1.2e-7 of the RMS height and
+//! 1.0e-5 of the RMS slope on class C (one fine grid: 4.3e-8 and 7.1e-6). Past the table the
 //! profile is summed directly (correct, slow); the end of the table is declared as a kink so
 //! that the switch happens at a solver stop.
 
 use std::sync::{Arc, OnceLock};
 
+use super::harmonic_table::{self, Group, Terms, cell, cell_integral};
+use super::matern::{Matern, matern};
 use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
 use crate::error::ParamError;
 
@@ -101,9 +108,6 @@ pub const NODES_PER_WAVELENGTH: f64 = 10.0;
 
 /// Most table nodes of one track (past them the profile is summed directly).
 pub const MAX_TABLE_NODES: usize = 1 << 22;
-
-/// Nodes between exact re-seedings of the harmonic rotation in the table.
-const RESEED_EVERY: usize = 128;
 
 /// Road class of ISO 8608.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -184,15 +188,14 @@ impl Coherence {
     }
 
     /// `γ` as a function of the spatial frequency for waviness `w`, with what does not
-    /// depend on the frequency (`ln Γ(w / 2)`, some 800 exponentials) computed once: the
-    /// same bits as [`Coherence::gamma`], for a road's thousand harmonics.
+    /// depend on the frequency (`ln Γ(w / 2)`, Temme's `Γ` terms) computed once: the same
+    /// bits as [`Coherence::gamma`], for a road's thousand harmonics.
     fn gamma_fn(&self, exponent: f64) -> impl Fn(f64) -> f64 + use<> {
-        let nu = 0.5 * exponent;
-        let lg = ln_gamma(nu);
+        let m = Matern::new(0.5 * exponent);
         let Coherence::Isotropic { track_width_m } = *self;
         move |n_cycles_per_m| {
             let xi = std::f64::consts::TAU * n_cycles_per_m * track_width_m;
-            matern_lg(xi, nu, lg)
+            m.at(xi)
         }
     }
 }
@@ -389,79 +392,6 @@ impl Iso8608 {
     }
 }
 
-/// `2^(1-ν) / Γ(ν) ξ^ν K_ν(ξ)`: 1 at `ξ = 0`, decreasing to 0.
-fn matern(xi: f64, nu: f64) -> f64 {
-    matern_lg(xi, nu, ln_gamma(nu))
-}
-
-/// [`matern`] with `lg = ln Γ(ν)` given.
-fn matern_lg(xi: f64, nu: f64, lg: f64) -> f64 {
-    if xi <= 0.0 {
-        return 1.0;
-    }
-    if xi > 700.0 {
-        return 0.0;
-    }
-    // ln of 2^(1-ν) ξ^ν K_ν(ξ) / Γ(ν), with K_ν(ξ) = e^-ξ ∫ exp(-ξ (cosh t - 1)) cosh(ν t) dt.
-    let ln =
-        (1.0 - nu) * std::f64::consts::LN_2 + nu * xi.ln() - xi + bessel_k_scaled(nu, xi).ln() - lg;
-    ln.exp().clamp(0.0, 1.0)
-}
-
-/// Trapezoidal sum with step `h` of `f(t)` over `t = t0 + i h`, both ways from `t0` until the
-/// terms fall below `1e-18` of the sum. For the analytic, double-exponentially decaying
-/// integrands here its error is of order `exp(-π² / h)`.
-fn trapezoid(f: impl Fn(f64) -> f64, t0: f64, h: f64, lower: Option<f64>) -> f64 {
-    let mut sum = 0.0;
-    let mut i = 0i64;
-    loop {
-        let t = t0 + i as f64 * h;
-        let v = f(t);
-        sum += v;
-        i += 1;
-        if v <= 1e-18 * sum && i > 8 {
-            break;
-        }
-    }
-    match lower {
-        Some(lo) => sum -= 0.5 * f(lo),
-        None => {
-            let mut i = -1i64;
-            loop {
-                let v = f(t0 + i as f64 * h);
-                sum += v;
-                i -= 1;
-                if v <= 1e-18 * sum && i < -8 {
-                    break;
-                }
-            }
-        }
-    }
-    sum * h
-}
-
-/// `e^ξ K_ν(ξ) = ∫_0^∞ exp(-ξ (cosh t - 1)) cosh(ν t) dt`, `ξ > 0`.
-fn bessel_k_scaled(nu: f64, xi: f64) -> f64 {
-    // The integrand is about exp(-ξ t² / 2) near 0: keep some points across its width.
-    let h = (0.5 / xi.sqrt()).min(0.1);
-    trapezoid(
-        |t: f64| (-xi * (t.cosh() - 1.0)).exp() * (nu * t).cosh(),
-        0.0,
-        h,
-        Some(0.0),
-    )
-}
-
-/// `ln Γ(ν) = ln ∫ exp(ν s - e^s) ds`, `ν > 0` (the substitution `t = e^s` in Euler's
-/// integral), around the integrand's peak at `s = ln ν`.
-fn ln_gamma(nu: f64) -> f64 {
-    let peak = nu.ln();
-    // Factor out the peak value exp(ν ln ν - ν) for range.
-    let scale = nu * peak - nu;
-    let h = 0.05 / nu.sqrt().max(1.0);
-    trapezoid(|s: f64| (nu * s - s.exp() - scale).exp(), peak, h, None).ln() + scale
-}
-
 /// One term `A sin(2π n (x - x0) + φ)` of a harmonic profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Harmonic {
@@ -473,76 +403,16 @@ pub struct Harmonic {
     pub phase_rad: f64,
 }
 
-/// Harmonics in structure-of-arrays form, padded with silent terms to a multiple of
-/// [`LANES`] so that sums run in lanes in a fixed order.
-#[derive(Debug, Clone, PartialEq)]
-struct Terms {
-    /// `κ = 2π n` [rad/m].
-    kappa: Vec<f64>,
-    /// `A` [m].
-    a: Vec<f64>,
-    /// `A κ`.
-    a_k: Vec<f64>,
-    /// `-A κ²`.
-    a_kk: Vec<f64>,
-    /// `φ` [rad].
-    phase: Vec<f64>,
-}
-
-impl Terms {
-    fn new(h: &[Harmonic]) -> Self {
-        let len = h.len().div_ceil(LANES) * LANES;
-        let mut t = Terms {
-            kappa: vec![0.0; len],
-            a: vec![0.0; len],
-            a_k: vec![0.0; len],
-            a_kk: vec![0.0; len],
-            phase: vec![0.0; len],
-        };
-        for (i, h) in h.iter().enumerate() {
-            let k = std::f64::consts::TAU * h.cycles_per_m;
-            t.kappa[i] = k;
-            t.a[i] = h.amplitude_m;
-            t.a_k[i] = h.amplitude_m * k;
-            t.a_kk[i] = -h.amplitude_m * k * k;
-            t.phase[i] = h.phase_rad;
-        }
-        t
-    }
-
-    /// `(Σ A sin, Σ A κ cos, -Σ A κ² sin)` of the given `(sin, cos)` per term, lane by lane
-    /// in the order of [`tabulate`], so that node 0 of a table is these sums exactly.
-    fn sums(&self, s: &[f64], c: &[f64]) -> [f64; 3] {
-        let mut acc = [[0.0f64; LANES]; 3];
-        for g in (0..self.a.len()).step_by(LANES) {
-            for l in 0..LANES {
-                acc[0][l] += self.a[g + l] * s[g + l];
-                acc[1][l] += self.a_k[g + l] * c[g + l];
-                acc[2][l] += self.a_kk[g + l] * s[g + l];
-            }
-        }
-        acc.map(lane_sum)
-    }
-
-    /// The sums at distance `u` [m] past the start, each term by `sin_cos`.
-    fn sums_at(&self, u: f64) -> [f64; 3] {
-        let (s, c): (Vec<f64>, Vec<f64>) = self
-            .kappa
-            .iter()
-            .zip(&self.phase)
-            .map(|(&k, &p)| sin_cos(k * u + p))
-            .unzip();
-        self.sums(&s, &c)
-    }
-}
-
 /// A sum of harmonics from a start distance, tabulated for fast evaluation (see the module
 /// documentation): `z(x) = Σ A_k [sin(2π n_k (x - x0) + φ_k) - sin φ_k]` for `x >= x0`, 0
 /// before.
 #[derive(Clone)]
 pub struct HarmonicProfile {
     harmonics: Vec<Harmonic>,
+    /// All the harmonics, for the exact sum.
     terms: Terms,
+    /// The harmonics by table grid, coarsest first ([`harmonic_table::groups`]).
+    groups: Vec<Group>,
     start_m: f64,
     /// `Σ A_k sin φ_k` [m], subtracted so that the profile starts at zero.
     offset_m: f64,
@@ -618,16 +488,19 @@ impl HarmonicProfile {
         } else {
             1.0
         };
-        let offset_m = offset_m.unwrap_or_else(|| terms.sums_at(0.0)[0]);
         let nodes = if length_m > 0.0 {
             // In floating point first: a length beyond `usize` must not overflow.
             ((length_m / grid_m).ceil() + 1.0).min(MAX_TABLE_NODES as f64) as usize
         } else {
             0
         };
+        let groups = harmonic_table::groups(harmonics, grid_m, nodes);
+        // Summed as the table sums node 0, so that the table starts at exactly zero.
+        let offset_m = offset_m.unwrap_or_else(|| harmonic_table::start_sum(&groups));
         Self {
             harmonics: harmonics.to_vec(),
             terms,
+            groups,
             start_m,
             offset_m,
             grid_m,
@@ -645,8 +518,9 @@ impl HarmonicProfile {
 
     /// The table, built on first use.
     fn table(&self) -> &[[f64; 3]] {
-        self.table
-            .get_or_init(|| tabulate(&self.terms, self.grid_m, self.nodes, self.offset_m))
+        self.table.get_or_init(|| {
+            harmonic_table::tabulate(&self.groups, self.grid_m, self.nodes, self.offset_m)
+        })
     }
 
     /// `∫_{x0}^{x} z dx` [m²] of the table's interpolant (what [`Profile::eval`] returns),
@@ -722,121 +596,6 @@ impl std::fmt::Debug for HarmonicProfile {
     }
 }
 
-/// Harmonics summed together in the table, in independent lanes.
-const LANES: usize = 8;
-/// Half of [`LANES`]: one AVX2 register.
-const HALF: usize = LANES / 2;
-
-/// The table `(z - offset, z' h, z'' h²)` at `nodes` nodes `j h`, and the raw height sum at
-/// node 0 (the offset, when `offset_m` is `None`).
-///
-/// Nodes come in blocks of [`RESEED_EVERY`]; within a block, each group of [`LANES`]
-/// harmonics starts from an exact `sin_cos` and is rotated from node to node while it is
-/// added into per-node, per-lane sums (a group's state stays in registers, the block's sums
-/// in L1). A node's value is the sum of its lanes in a fixed order, so the table is the same
-/// bits however long it is and on whatever CPU.
-fn tabulate(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { tabulate_avx2(terms, h, nodes, offset_m) };
-    }
-    tabulate_impl(terms, h, nodes, offset_m)
-}
-
-/// [`tabulate`] built for AVX2: the same IEEE operations in the same order (Rust never fuses
-/// `a * b + c`), in wider registers, so the same bits.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn tabulate_avx2(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
-    tabulate_impl(terms, h, nodes, offset_m)
-}
-
-#[inline(always)]
-fn tabulate_impl(terms: &Terms, h: f64, nodes: usize, offset_m: f64) -> Vec<[f64; 3]> {
-    let len = terms.kappa.len();
-    debug_assert!(len.is_multiple_of(LANES));
-    let rot: Vec<(f64, f64)> = terms.kappa.iter().map(|&k| sin_cos(k * h)).collect();
-    let mut table = Vec::with_capacity(nodes);
-    let mut acc = vec![[[0.0f64; LANES]; 3]; RESEED_EVERY];
-    for first in (0..nodes).step_by(RESEED_EVERY) {
-        let count = RESEED_EVERY.min(nodes - first);
-        let acc = &mut acc[..count];
-        acc.iter_mut().for_each(|a| *a = [[0.0; LANES]; 3]);
-        let u0 = first as f64 * h;
-        for g in (0..len).step_by(LANES) {
-            let lane = |v: &[f64]| -> [f64; LANES] { std::array::from_fn(|l| v[g + l]) };
-            let (a, ak, akk) = (lane(&terms.a), lane(&terms.a_k), lane(&terms.a_kk));
-            let sd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].0);
-            let cd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].1);
-            let mut s = [0.0; LANES];
-            let mut c = [0.0; LANES];
-            for l in 0..LANES {
-                (s[l], c[l]) = sin_cos(terms.kappa[g + l] * u0 + terms.phase[g + l]);
-            }
-            // Lanes are independent: half a group at a time keeps its rotation state and
-            // coefficients in registers (all eight spill), with every lane's operations in
-            // the same order, so the same bits.
-            for half in [0, HALF] {
-                let lanes = half..half + HALF;
-                let sub =
-                    |v: &[f64; LANES]| -> [f64; HALF] { std::array::from_fn(|l| v[half + l]) };
-                let (a, ak, akk, sd, cd) = (sub(&a), sub(&ak), sub(&akk), sub(&sd), sub(&cd));
-                let (mut s, mut c) = (sub(&s), sub(&c));
-                for node in acc.iter_mut() {
-                    let [z, dz, ddz] = node;
-                    let (z, dz, ddz) = (
-                        &mut z[lanes.clone()],
-                        &mut dz[lanes.clone()],
-                        &mut ddz[lanes.clone()],
-                    );
-                    for l in 0..HALF {
-                        z[l] += a[l] * s[l];
-                        dz[l] += ak[l] * c[l];
-                        ddz[l] += akk[l] * s[l];
-                        let (s0, c0) = (s[l], c[l]);
-                        s[l] = s0 * cd[l] + c0 * sd[l];
-                        c[l] = c0 * cd[l] - s0 * sd[l];
-                    }
-                }
-            }
-        }
-        for node in acc.iter() {
-            let [z, dz, ddz] = node.map(lane_sum);
-            table.push([z - offset_m, dz * h, ddz * h * h]);
-        }
-    }
-    table
-}
-
-/// The quintic Hermite of table cell `i` in Taylor form on `[0, 1]`, `[p0, m0, c2, c3, c4, c5]`:
-/// values, slopes and curvatures match the nodes at both ends.
-#[inline(always)]
-fn cell(table: &[[f64; 3]], i: usize) -> [f64; 6] {
-    let [p0, m0, a0] = table[i];
-    let [p1, m1, a1] = table[i + 1];
-    let d = p1 - p0;
-    let c3 = 10.0 * d - 6.0 * m0 - 4.0 * m1 - 0.5 * (3.0 * a0 - a1);
-    let c4 = -15.0 * d + 8.0 * m0 + 7.0 * m1 + 0.5 * (3.0 * a0 - 2.0 * a1);
-    let c5 = 6.0 * d - 3.0 * m0 - 3.0 * m1 - 0.5 * (a0 - a1);
-    let c2 = 0.5 * a0;
-    [p0, m0, c2, c3, c4, c5]
-}
-
-/// `∫_0^t` of the cell polynomial `c` (Taylor form on `[0, 1]`).
-#[inline(always)]
-fn cell_integral(c: &[f64; 6], t: f64) -> f64 {
-    t * (c[0]
-        + t * (c[1] / 2.0
-            + t * (c[2] / 3.0 + t * (c[3] / 4.0 + t * (c[4] / 5.0 + t * c[5] / 6.0)))))
-}
-
-/// The sum of the lanes in a fixed pairwise order.
-#[inline(always)]
-fn lane_sum(v: [f64; LANES]) -> f64 {
-    ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
-}
-
 impl Profile for HarmonicProfile {
     fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
         if before(x_m, self.start_m, side) {
@@ -896,6 +655,7 @@ impl Profile for HarmonicProfile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::road::matern::ln_gamma;
 
     /// In-place radix-2 FFT of `(re, im)`, length a power of two.
     fn fft(re: &mut [f64], im: &mut [f64]) {
@@ -1120,7 +880,12 @@ mod tests {
         close(first.amplitude_m, 0x3f6eb52b28dc384c);
         close(last.cycles_per_m, 0x4023ff4d1f27cd91);
         close(last.amplitude_m, 0x3f1f215a41bb434a);
-        close(a.eval(10.0, Side::After).0, 0xbf862ddde7c0625a);
+        // The exact sum, and the table within its accuracy of it (1e-6 of the RMS height,
+        // 0.035 m for class D; the octave-grouped table of issue 11 moved this value by
+        // 2e-9 m from the one-grid table's 0xbf862ddde7c0625a).
+        close(a.exact(10.0).0, 0xbf862ddde77b4ae4);
+        close(a.eval(10.0, Side::After).0, 0xbf862ddda48609fc);
+        assert!((a.eval(10.0, Side::After).0 - a.exact(10.0).0).abs() < 1e-6 * 0.035);
     }
 
     #[test]
@@ -1130,7 +895,7 @@ mod tests {
             return;
         }
         let (p, _) = Iso8608::class(IsoClass::C).tracks(5, 30.0).unwrap();
-        let portable = tabulate_impl(&p.terms, p.grid_m, p.nodes, p.offset_m);
+        let portable = harmonic_table::tabulate_impl(&p.groups, p.grid_m, p.nodes, p.offset_m);
         assert_eq!(portable, p.table());
     }
 

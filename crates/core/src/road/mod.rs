@@ -26,7 +26,9 @@ use std::sync::Arc;
 use crate::error::ParamError;
 
 pub mod envelope;
+mod harmonic_table;
 pub mod iso8608;
+mod matern;
 pub mod measured;
 pub mod obstacle;
 mod rng;

@@ -1,7 +1,8 @@
 //! Times the parts of an ISO 8608 class C run (harmonics, tables, solver) and measures the
 //! `T_LC` error of solver settings against a tight one, for profilers and for choosing
 //! defaults: `cargo run --release -p ridesweep-core --example profile_iso -- [SEEDS]`;
-//! `-- setup [SEEDS]` prints the set-up lines alone (best of 5 repetitions).
+//! `-- setup [SEEDS]` prints the set-up lines alone (best of 5 repetitions), `-- tlc SEEDS
+//! ENVELOPE_M` the `T_LC` of every run and wheel at the default setting (to diff two builds).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -78,13 +79,40 @@ fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     // `setup SEEDS`: the set-up lines alone (best of 5), for timing the road tables.
     let setup_only = args.first().is_some_and(|a| a == "setup");
-    if setup_only {
+    // `tlc SEEDS ENVELOPE_M`: `T_LC` of every run and wheel at the default setting, to diff
+    // two builds.
+    let tlc = args.first().is_some_and(|a| a == "tlc");
+    if setup_only || tlc {
         args.remove(0);
     }
     let args: Vec<f64> = args.iter().map(|a| a.parse().expect("numbers")).collect();
     let n = args.first().copied().unwrap_or(5.0) as u64;
     let seeds: Vec<u64> = (1..=n).collect();
     let length_m = 60.0 / 3.6 * 5.0 - 0.2 * 60.0 / 3.6 + 1.0;
+    if let (true, [_, envelope_m]) = (tlc, &args[..]) {
+        let tyre = if *envelope_m > 0.0 {
+            Tyre::MovingAverage {
+                length_m: *envelope_m,
+            }
+        } else {
+            Tyre::Point
+        };
+        let rs = roads(&seeds, tyre, length_m);
+        let s = Settings {
+            points_per_wavelength: 32.0,
+            ..Settings::exponential(0.008, 5)
+        };
+        let (res, _) = run_all(&rs, s);
+        for (seed, r) in seeds.iter().zip(&res) {
+            let t: Vec<String> = r
+                .wheels
+                .iter()
+                .map(|w| format!("{:.12}", w.t_lc_s))
+                .collect();
+            println!("seed {seed}: {}", t.join(" "));
+        }
+        return;
+    }
     if let [_, ppw, nodes, envelope_m] = args[..] {
         // One setting, for callgrind: set-up and solver of every seed.
         let tyre = if envelope_m > 0.0 {

@@ -21,17 +21,22 @@
 //! On a grid of step `g` a harmonic `A sin(κ x + φ)` is interpolated with an error of at
 //! most `A (κ g)^6 / 46080` in height (the Hermite remainder `f⁽⁶⁾ t³ (1 - t)³ g⁶ / 720`,
 //! largest mid-cell) and `7.46e-5 A κ (κ g)^5` in slope. At 10 nodes per wavelength that is
-//! 1.3e-6 of each harmonic's height, and the low octaves carry most of the height: with
-//! `w = 2` the lowest octave of the default band alone would err by some 3e-7 of the
-//! profile's RMS height. Each group's RMS error (those bounds summed in quadrature over its
-//! harmonics) is therefore estimated, and the group whose error weighs most is moved to the
-//! next finer grid until the groups together err by at most [`HEIGHT_BUDGET`] of the RMS
-//! height and [`SLOPE_BUDGET`] of the RMS slope, or by twice the estimate for the single fine
-//! grid if that is larger (a spectrum whose shortest waves dominate). For class C on the
-//! default band that refines the octaves below the fourth from the top once: about 2.3 times
-//! the cost of the top octave instead of the ten of one fine grid, plus the folds (two
-//! quintic evaluations per fine node).
-//!
+//! 1.3e-6 of each harmonic's height; the low octaves carry most of the height (with `w = 2`
+//! the lowest octave of the default band, at 10 nodes per wavelength, would err by some 3e-7
+//! of the profile's RMS height, seven times the one-grid table), and on its natural grid
+//! each octave adds half the slope error variance of the one above. So each harmonic's RMS
+//! errors are
+//! estimated, and while the table's estimated RMS error in height or in slope exceeds
+//! [`FINE_FACTOR`] times that of one fine grid (which the top octave sets), the harmonic
+//! whose move one level finer removes the most of the exceeded errors per added cost moves
+//! (a heap, ties by index). The grouped table thus keeps the accuracy of the one-grid table
+//! within a quarter. For class C on the default band it sums some 250 harmonics per fine
+//! node instead of 1000 (the top octave, and the upper part of each lower octave one level
+//! finer than its natural grid), plus the folds (a quintic evaluation per fine node and
+//! level). Absolute budgets (5e-8 of the RMS height, 5e-6 of the RMS slope) cost 220 but
+//! moved `T_LC` of 20 class C runs by up to 2e-6 s from a 40-node-per-wavelength table,
+//! where the one-grid table and this plan stay within 7.6e-7 s.
+
 //! # Summing a group on its grid
 //!
 //! Nodes come in blocks of [`BLOCK`], whose per-node, per-lane sums stay in L1. Within a
@@ -63,17 +68,8 @@ const BLOCK: usize = 128;
 /// Coarsest level a group may take (a grid of `2^40` fine steps).
 const MAX_LEVEL: u32 = 40;
 
-/// RMS height error the groups may have together, as a fraction of the profile's RMS height
-/// (the table's maximal error is some four times its RMS error; the contract is 1e-6).
-pub(super) const HEIGHT_BUDGET: f64 = 5e-8;
-
-/// RMS slope error the groups may have together, as a fraction of the RMS slope (the
-/// contract is 1e-4 for the maximal error).
-pub(super) const SLOPE_BUDGET: f64 = 5e-6;
-
-/// Height interpolation error of a harmonic on a grid, per `A (κ g)^6`: `1 / 46080`.
-/// The groups may err this many times the estimate for one fine grid, where that is more
-/// than the budgets (spectra whose shortest waves dominate the error, `w` below 2).
+/// The grouped table may err this many times the estimated RMS error of one fine grid, in
+/// height and in slope.
 const FINE_FACTOR: f64 = 1.25;
 
 const HEIGHT_ERROR: f64 = 1.0 / 46080.0;
@@ -163,27 +159,42 @@ fn nodes_at(nodes: usize, level: u32) -> usize {
     }
 }
 
-/// `(e / b)²`, 0 for no error (so that a zero budget asks nothing).
-fn weight(e: f64, b: f64) -> f64 {
-    if e == 0.0 { 0.0 } else { (e / b).powi(2) }
+/// `2^e`, exactly, for `e` in `-1022 ..= 1023`.
+fn pow2(e: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&e));
+    f64::from_bits(((1023 + e) as u64) << 52)
+}
+
+/// A harmonic that may move one level finer, and what that buys per fine node of cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    gain: f64,
+    k: usize,
+}
+
+impl Eq for Candidate {}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Candidate {
+    /// By gain, then the lower index first: a total order, so the plan is deterministic.
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.gain
+            .total_cmp(&other.gain)
+            .then_with(|| other.k.cmp(&self.k))
+    }
 }
 
 /// The groups of `harmonics` for a table of `nodes` nodes of step `h` [m], coarsest first,
-/// the last of level 0 (see the module documentation): each harmonic at the coarsest level
-/// with 10 nodes per its wavelength, then groups moved finer, the heaviest error first,
-/// until the estimated error is within the budget.
+/// the last of level 0 (see the module documentation): each harmonic starts at the coarsest
+/// level with 10 nodes per its wavelength; then, while the estimated RMS error in height or
+/// slope exceeds [`FINE_FACTOR`] times that of one fine grid, the harmonic whose move one
+/// level finer removes the most of the exceeded errors per unit of added cost moves.
 pub(super) fn groups(harmonics: &[Harmonic], h: f64, nodes: usize) -> Vec<Group> {
-    groups_within(harmonics, h, nodes, HEIGHT_BUDGET, SLOPE_BUDGET)
-}
-
-/// [`groups`] for the given budgets.
-fn groups_within(
-    harmonics: &[Harmonic],
-    h: f64,
-    nodes: usize,
-    height_budget: f64,
-    slope_budget: f64,
-) -> Vec<Group> {
     let n_max = harmonics.iter().map(|h| h.cycles_per_m).fold(0.0, f64::max);
     // No level whose grid is longer than the table (it keeps two nodes or more).
     let cap = if nodes > 2 {
@@ -191,76 +202,95 @@ fn groups_within(
     } else {
         0
     };
-    // Natural levels: `n 2^j <= n_max`, exact (a power of two scales exactly).
-    let natural = |n: f64| {
-        let mut j = 0;
-        while j < cap && n * 2f64.powi(j as i32 + 1) <= n_max {
-            j += 1;
-        }
-        j
-    };
-    let mut by_level: Vec<Vec<Harmonic>> = vec![Vec::new(); cap as usize + 1];
+    // Natural levels (`n 2^j <= n_max`, exact: doubling is exact), and each harmonic's RMS
+    // errors in height and slope there.
+    let mut level = Vec::with_capacity(harmonics.len());
+    let mut err = Vec::with_capacity(harmonics.len());
     for hm in harmonics {
-        by_level[natural(hm.cycles_per_m) as usize].push(*hm);
-    }
-    // RMS errors of each natural group on its own grid, and the profile's RMS height and
-    // slope.
-    let (mut var_z, mut var_s) = (0.0, 0.0);
-    let mut est: Vec<(u32, f64, f64)> = Vec::new(); // (level, height error, slope error)
-    for (j, group) in by_level.iter().enumerate() {
-        let g = h * 2f64.powi(j as i32);
-        let (mut ez, mut es) = (0.0, 0.0);
-        for hm in group {
-            let k = std::f64::consts::TAU * hm.cycles_per_m;
-            let a = hm.amplitude_m;
-            let kg5 = (k * g).powi(5);
-            ez += (a * kg5 * k * g).powi(2) / 2.0;
-            es += (a * k * kg5).powi(2) / 2.0;
-            var_z += a * a / 2.0;
-            var_s += (a * k).powi(2) / 2.0;
+        let (mut j, mut n2) = (0, hm.cycles_per_m * 2.0);
+        while j < cap && n2 <= n_max {
+            j += 1;
+            n2 *= 2.0;
         }
-        est.push((j as u32, HEIGHT_ERROR * ez.sqrt(), SLOPE_ERROR * es.sqrt()));
+        let kg = std::f64::consts::TAU * hm.cycles_per_m * h * pow2(j as i32);
+        let k = std::f64::consts::TAU * hm.cycles_per_m;
+        let a = hm.amplitude_m.abs() * std::f64::consts::FRAC_1_SQRT_2;
+        level.push(j);
+        err.push((
+            HEIGHT_ERROR * a * kg.powi(6),
+            SLOPE_ERROR * a * k * kg.powi(5),
+            j,
+        ));
     }
-    // At level m < j a group errs 2^(6 (j - m)) less in height, 2^(5 (j - m)) in slope.
-    let at = |j: usize, m: u32| {
-        let (_, ez, es) = est[j];
+    // At level m below the natural j, the errors shrink by 2^(6 (j - m)) and 2^(5 (j - m)).
+    let at = |k: usize, m: u32| {
+        let (ez, es, j) = err[k];
         let d = j as i32 - m as i32;
-        (ez * 2f64.powi(-6 * d), es * 2f64.powi(-5 * d))
+        (ez * pow2(-6 * d), es * pow2(-5 * d))
     };
-    let fine = (0..est.len())
-        .map(|j| at(j, 0))
-        .fold((0.0f64, 0.0f64), |(z, s), (ez, es)| {
-            (z + ez * ez, s + es * es)
-        });
-    let budget_z = (height_budget * var_z.sqrt()).max(FINE_FACTOR * fine.0.sqrt());
-    let budget_s = (slope_budget * var_s.sqrt()).max(FINE_FACTOR * fine.1.sqrt());
-    let mut level: Vec<u32> = (0..est.len() as u32).collect();
+    let sq = |v: (f64, f64)| (v.0 * v.0, v.1 * v.1);
+    let total = |level: &[u32]| {
+        (0..level.len())
+            .map(|k| sq(at(k, level[k])))
+            .fold((0.0, 0.0), |t, e| (t.0 + e.0, t.1 + e.1))
+    };
+    let fine = total(&vec![0; harmonics.len()]);
+    let budget = (FINE_FACTOR.powi(2) * fine.0, FINE_FACTOR.powi(2) * fine.1);
+    let (mut tz, mut ts) = total(&level);
+    // Each pass weighs only the errors still over budget; a pass ends when that set changes.
     loop {
-        let (mut tz, mut ts) = (0.0, 0.0);
-        let mut heaviest: Option<(usize, f64)> = None;
-        for (j, &m) in level.iter().enumerate() {
-            let (ez, es) = at(j, m);
-            tz += ez * ez;
-            ts += es * es;
-            let w = weight(ez, budget_z) + weight(es, budget_s);
-            if m > 0 && heaviest.is_none_or(|(_, best)| w > best) {
-                heaviest = Some((j, w));
-            }
-        }
-        if tz <= budget_z * budget_z && ts <= budget_s * budget_s {
+        let over = (tz > budget.0, ts > budget.1);
+        if !(over.0 || over.1) {
             break;
         }
-        match heaviest {
-            Some((j, _)) => level[j] -= 1,
-            None => break,
+        let gain = |k: usize, m: u32| {
+            let (now, finer) = (sq(at(k, m)), sq(at(k, m - 1)));
+            let mut g = 0.0;
+            if over.0 {
+                g += (now.0 - finer.0) / budget.0;
+            }
+            if over.1 {
+                g += (now.1 - finer.1) / budget.1;
+            }
+            // Moving from 2^-m to 2^-(m-1) of the fine nodes adds 2^-m.
+            g * pow2(m as i32)
+        };
+        let mut heap: std::collections::BinaryHeap<Candidate> = (0..harmonics.len())
+            .filter(|&k| level[k] > 0)
+            .map(|k| Candidate {
+                gain: gain(k, level[k]),
+                k,
+            })
+            .collect();
+        let mut moved = false;
+        while let Some(Candidate { k, .. }) = heap.pop() {
+            let (now, finer) = (sq(at(k, level[k])), sq(at(k, level[k] - 1)));
+            tz += finer.0 - now.0;
+            ts += finer.1 - now.1;
+            level[k] -= 1;
+            moved = true;
+            if level[k] > 0 {
+                heap.push(Candidate {
+                    gain: gain(k, level[k]),
+                    k,
+                });
+            }
+            if (tz > budget.0, ts > budget.1) != over {
+                break;
+            }
         }
+        if !moved {
+            break;
+        }
+        // Rounding of the running sums must not keep the loop going.
+        (tz, ts) = total(&level);
     }
-    // One group per level taken, its harmonics in the order of their natural levels.
+    // One group per level taken, its harmonics in their order.
     let mut out = Vec::new();
     for m in (0..=cap).rev() {
-        let members: Vec<Harmonic> = (0..by_level.len())
-            .filter(|&j| level[j] == m)
-            .flat_map(|j| by_level[j].iter().copied())
+        let members: Vec<Harmonic> = (0..harmonics.len())
+            .filter(|&k| level[k] == m)
+            .map(|k| harmonics[k])
             .collect();
         if !members.is_empty() || m == 0 {
             out.push(Group {
@@ -316,7 +346,7 @@ pub(super) fn tabulate_impl(
 ) -> Vec<[f64; 3]> {
     let mut carried: Option<(u32, Vec<[f64; 3]>)> = None;
     for g in groups {
-        let step = h * 2f64.powi(g.level as i32);
+        let step = h * pow2(g.level as i32);
         let mut table = tabulate_grid(&g.terms, step, nodes_at(nodes, g.level));
         if let Some((coarse_level, coarse)) = &carried {
             fold(coarse, coarse_level - g.level, &mut table);
@@ -364,20 +394,23 @@ fn fold(coarse: &[[f64; 3]], d: u32, fine: &mut [[f64; 3]]) {
 
 /// `(Σ A sin, Σ A κ cos h, -Σ A κ² sin h²)` of `terms` at `nodes` nodes `j h`.
 ///
-/// Within a block, a lane group's even and odd nodes are two independent rotations by
-/// `2 κ h` (the odd one started from the even one by one rotation by `κ h`): the rotation
-/// is a chain of dependent multiplications and additions, and two chains keep the CPU's
-/// arithmetic units busy where one would wait on each result.
+/// Each harmonic is carried as its scaled state `S = A sin θ`, `C = A κ cos θ`, rotated by
+/// `S' = S cos κh + C sin(κh) / κ`, `C' = C cos κh - S κ sin κh`, so that a node adds `S`,
+/// `C` and `-κ² S`. Two lane groups (16 harmonics) at a time add into the same per-node,
+/// per-lane sums, half a group's lanes at a time: the sums are loaded and stored once for
+/// two harmonics each, the two groups' rotations are independent chains, and their state
+/// and coefficients stay in registers.
 #[inline(always)]
 fn tabulate_grid(terms: &Terms, h: f64, nodes: usize) -> Vec<[f64; 3]> {
     let len = terms.kappa.len();
     debug_assert!(len.is_multiple_of(LANES));
-    let rot: Vec<(f64, f64)> = terms.kappa.iter().map(|&k| sin_cos(k * h)).collect();
-    let rot2: Vec<(f64, f64)> = terms
-        .kappa
-        .iter()
-        .map(|&k| sin_cos(k * (2.0 * h)))
-        .collect();
+    // Per harmonic: cos κh, sin(κh) / κ (h for a padding term), κ sin κh, -κ².
+    let mut coef = vec![[0.0f64; 4]; len];
+    for (i, c) in coef.iter_mut().enumerate() {
+        let k = terms.kappa[i];
+        let (sd, cd) = sin_cos(k * h);
+        *c = [cd, if k == 0.0 { h } else { sd / k }, k * sd, -k * k];
+    }
     let jump: Vec<(f64, f64)> = terms
         .kappa
         .iter()
@@ -391,71 +424,23 @@ fn tabulate_grid(terms: &Terms, h: f64, nodes: usize) -> Vec<[f64; 3]> {
         let count = BLOCK.min(nodes - first);
         let acc = &mut acc[..count];
         acc.iter_mut().for_each(|a| *a = [[0.0; LANES]; 3]);
-        for g in (0..len).step_by(LANES) {
-            let lane = |v: &[f64]| -> [f64; LANES] { std::array::from_fn(|l| v[g + l]) };
-            let (a, ak, akk) = (lane(&terms.a), lane(&terms.a_k), lane(&terms.a_kk));
-            let sd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].0);
-            let cd: [f64; LANES] = std::array::from_fn(|l| rot[g + l].1);
-            let sd2: [f64; LANES] = std::array::from_fn(|l| rot2[g + l].0);
-            let cd2: [f64; LANES] = std::array::from_fn(|l| rot2[g + l].1);
-            let s: [f64; LANES] = std::array::from_fn(|l| start[g + l].0);
-            let c: [f64; LANES] = std::array::from_fn(|l| start[g + l].1);
-            for l in 0..LANES {
-                let ((s0, c0), (sj, cj)) = (start[g + l], jump[g + l]);
-                start[g + l] = (s0 * cj + c0 * sj, c0 * cj - s0 * sj);
-            }
-            // Lanes are independent: half a group at a time keeps its rotation state and
-            // coefficients in registers (all eight spill), with every lane's operations in
-            // the same order, so the same bits.
-            for half in [0, HALF] {
-                let lanes = half..half + HALF;
-                let sub =
-                    |v: &[f64; LANES]| -> [f64; HALF] { std::array::from_fn(|l| v[half + l]) };
-                let (a, ak, akk) = (sub(&a), sub(&ak), sub(&akk));
-                let (sd2, cd2) = (sub(&sd2), sub(&cd2));
-                let (sd, cd) = (sub(&sd), sub(&cd));
-                let (mut s0, mut c0) = (sub(&s), sub(&c));
-                let mut s1: [f64; HALF] = std::array::from_fn(|l| s0[l] * cd[l] + c0[l] * sd[l]);
-                let mut c1: [f64; HALF] = std::array::from_fn(|l| c0[l] * cd[l] - s0[l] * sd[l]);
-                let pairs = count / 2;
-                for p in 0..pairs {
-                    let (even, odd) = acc[2 * p..2 * p + 2].split_at_mut(1);
-                    let [z0, dz0, ddz0] = &mut even[0];
-                    let [z1, dz1, ddz1] = &mut odd[0];
-                    let (z0, dz0, ddz0) = (
-                        &mut z0[lanes.clone()],
-                        &mut dz0[lanes.clone()],
-                        &mut ddz0[lanes.clone()],
-                    );
-                    let (z1, dz1, ddz1) = (
-                        &mut z1[lanes.clone()],
-                        &mut dz1[lanes.clone()],
-                        &mut ddz1[lanes.clone()],
-                    );
-                    for l in 0..HALF {
-                        z0[l] += a[l] * s0[l];
-                        dz0[l] += ak[l] * c0[l];
-                        ddz0[l] += akk[l] * s0[l];
-                        z1[l] += a[l] * s1[l];
-                        dz1[l] += ak[l] * c1[l];
-                        ddz1[l] += akk[l] * s1[l];
-                        let (s, c) = (s0[l], c0[l]);
-                        s0[l] = s * cd2[l] + c * sd2[l];
-                        c0[l] = c * cd2[l] - s * sd2[l];
-                        let (s, c) = (s1[l], c1[l]);
-                        s1[l] = s * cd2[l] + c * sd2[l];
-                        c1[l] = c * cd2[l] - s * sd2[l];
-                    }
+        let mut g = 0;
+        while g < len {
+            if g + 2 * LANES <= len {
+                for half in [0, HALF] {
+                    add_groups::<2>(acc, terms, &coef, &start, [g, g + LANES], half);
                 }
-                if count % 2 == 1 {
-                    let [z, dz, ddz] = &mut acc[count - 1];
-                    for l in 0..HALF {
-                        z[half + l] += a[l] * s0[l];
-                        dz[half + l] += ak[l] * c0[l];
-                        ddz[half + l] += akk[l] * s0[l];
-                    }
+                g += 2 * LANES;
+            } else {
+                for half in [0, HALF] {
+                    add_groups::<1>(acc, terms, &coef, &start, [g], half);
                 }
+                g += LANES;
             }
+        }
+        for (st, &(sj, cj)) in start.iter_mut().zip(&jump) {
+            let (s0, c0) = *st;
+            *st = (s0 * cj + c0 * sj, c0 * cj - s0 * sj);
         }
         for node in acc.iter() {
             let [z, dz, ddz] = node.map(lane_sum);
@@ -463,6 +448,54 @@ fn tabulate_grid(terms: &Terms, h: f64, nodes: usize) -> Vec<[f64; 3]> {
         }
     }
     table
+}
+
+/// Adds `G` lane groups starting at `groups`, lanes `half .. half + HALF` of each, into the
+/// lanes `half .. half + HALF` of the block's sums `acc`, from their states at the block's
+/// first node (see [`tabulate_grid`]).
+#[inline(always)]
+fn add_groups<const G: usize>(
+    acc: &mut [[[f64; LANES]; 3]],
+    terms: &Terms,
+    coef: &[[f64; 4]],
+    start: &[(f64, f64)],
+    groups: [usize; G],
+    half: usize,
+) {
+    let at = |g: usize, l: usize| g + half + l;
+    let cd: [[f64; HALF]; G] =
+        std::array::from_fn(|i| std::array::from_fn(|l| coef[at(groups[i], l)][0]));
+    let sk: [[f64; HALF]; G] =
+        std::array::from_fn(|i| std::array::from_fn(|l| coef[at(groups[i], l)][1]));
+    let ks: [[f64; HALF]; G] =
+        std::array::from_fn(|i| std::array::from_fn(|l| coef[at(groups[i], l)][2]));
+    let kk: [[f64; HALF]; G] =
+        std::array::from_fn(|i| std::array::from_fn(|l| coef[at(groups[i], l)][3]));
+    let mut s: [[f64; HALF]; G] = std::array::from_fn(|i| {
+        std::array::from_fn(|l| terms.a[at(groups[i], l)] * start[at(groups[i], l)].0)
+    });
+    let mut c: [[f64; HALF]; G] = std::array::from_fn(|i| {
+        std::array::from_fn(|l| terms.a_k[at(groups[i], l)] * start[at(groups[i], l)].1)
+    });
+    let lanes = half..half + HALF;
+    for node in acc.iter_mut() {
+        let [z, dz, ddz] = node;
+        let (z, dz, ddz) = (
+            &mut z[lanes.clone()],
+            &mut dz[lanes.clone()],
+            &mut ddz[lanes.clone()],
+        );
+        for i in 0..G {
+            for l in 0..HALF {
+                z[l] += s[i][l];
+                dz[l] += c[i][l];
+                ddz[l] += kk[i][l] * s[i][l];
+                let (s0, c0) = (s[i][l], c[i][l]);
+                s[i][l] = s0 * cd[i][l] + c0 * sk[i][l];
+                c[i][l] = c0 * cd[i][l] - s0 * ks[i][l];
+            }
+        }
+    }
 }
 
 /// The quintic Hermite of table cell `i` in Taylor form on `[0, 1]`, `[p0, m0, c2, c3, c4, c5]`:
@@ -668,10 +701,21 @@ mod tests {
             .sum();
         let levels: Vec<u32> = grps.iter().map(|g| g.level).collect();
         assert_eq!(levels, [8, 7, 6, 5, 4, 3, 2, 1, 0]);
-        assert!(cost < 250.0, "{cost}");
+        assert!(cost < 260.0, "{cost}");
+        // Every harmonic once, at no coarser a level than its natural one.
+        let mut all: Vec<f64> = grps
+            .iter()
+            .flat_map(|g| g.terms.a.iter().copied().filter(|&a| a != 0.0))
+            .collect();
+        let mut want: Vec<f64> = p.harmonics().iter().map(|h| h.amplitude_m).collect();
+        all.sort_by(f64::total_cmp);
+        want.sort_by(f64::total_cmp);
+        assert_eq!(all, want);
         // Node 0 is exactly the start sum, so the profile starts at height zero.
         let table = tabulate(&grps, p.grid_m(), nodes(&p), start_sum(&grps));
         assert_eq!(table[0][0], 0.0);
         assert_eq!(start_sum(&grps), p.offset_m());
+        // The plan is a function of the harmonics: the same groups for the same input.
+        assert_eq!(groups(p.harmonics(), p.grid_m(), nodes(&p)), grps);
     }
 }

@@ -25,7 +25,7 @@
 //! truck (body bounce near 2.8 Hz, half-power bandwidth about 0.43 Hz, i.e. 0.026 cycles/m
 //! around 0.17 cycles/m at 60 km/h) spans some twenty harmonics, and the heights are close to
 //! Gaussian (no harmonic carries more than 0.7 % of the variance). Fewer harmonics cost less
-//! to tabulate (the table costs about 0.6 ns per harmonic and node with AVX2): 250 still give
+//! to tabulate (the cost of the table grows about in proportion to `N`): 250 still give
 //! five per resonance bandwidth.
 //!
 //! **Start.** Subtracting `Σ A_k sin φ_k` makes the profile start at height zero where the
@@ -76,11 +76,11 @@
 //! `(2π h / λ)^6 / 46080` of the shortest harmonic, below 1e-6 of the profile's RMS height and
 //! below 1e-4 of its RMS slope (tests measure it). The table is built octave by octave
 //! ([`super::harmonic_table`]): each harmonic is summed on the coarsest power-of-two multiple
-//! of the grid that keeps 10 nodes per its wavelength and the table's error within its
-//! budget, and the coarse sums are folded into the fine table through their own quintic
-//! Hermite, so evaluation still reads one table. For the default band that sums some 220
-//! harmonics per fine node instead of 1000, with an error of 1.2e-7 of the RMS height and
-//! 1.0e-5 of the RMS slope on class C (one fine grid: 4.3e-8 and 7.1e-6). Past the table the
+//! of the grid that keeps 10 nodes per its wavelength and the table's estimated error within
+//! a quarter of one fine grid's, and the coarse sums are folded into the fine table through their own quintic
+//! Hermite, so evaluation still reads one table. For the default band that sums some 250
+//! harmonics per fine node instead of 1000, with an error of 4.9e-8 of the RMS height and
+//! 7.2e-6 of the RMS slope on class C (one fine grid: 4.3e-8 and 7.1e-6). Past the table the
 //! profile is summed directly (correct, slow); the end of the table is declared as a kink so
 //! that the switch happens at a solver stop.
 
@@ -882,9 +882,9 @@ mod tests {
         close(last.amplitude_m, 0x3f1f215a41bb434a);
         // The exact sum, and the table within its accuracy of it (1e-6 of the RMS height,
         // 0.035 m for class D; the octave-grouped table of issue 11 moved this value by
-        // 2e-9 m from the one-grid table's 0xbf862ddde7c0625a).
+        // 2.2e-10 m from the one-grid table's 0xbf862ddde7c0625a).
         close(a.exact(10.0).0, 0xbf862ddde77b4ae4);
-        close(a.eval(10.0, Side::After).0, 0xbf862ddda48609fc);
+        close(a.eval(10.0, Side::After).0, 0xbf862ddde04c2392);
         assert!((a.eval(10.0, Side::After).0 - a.exact(10.0).0).abs() < 1e-6 * 0.035);
     }
 
@@ -986,8 +986,10 @@ mod tests {
                 ed / rd
             );
         }
-        assert!(ez < 1e-6 * rz, "{ez:e} vs RMS {rz:e}");
-        assert!(ed < 1e-4 * rd, "{ed:e} vs RMS {rd:e}");
+        // The module's contract is 1e-6 and 1e-4; the octave-grouped table gives 4.9e-8 and
+        // 7.2e-6 here (one fine grid gave 4.3e-8 and 7.1e-6), so hold it to twice that.
+        assert!(ez < 1e-7 * rz, "{ez:e} vs RMS {rz:e}");
+        assert!(ed < 1.5e-5 * rd, "{ed:e} vs RMS {rd:e}");
         // The variance is that of the spectrum: ∫ Gd = Gd(n0) n0² (1/lo - 1/hi).
         let var = 256e-6 * 0.01 * (1.0 / 0.01 - 1.0 / 10.0);
         let total: f64 = p

@@ -40,13 +40,15 @@
 //! # Summing a group on its grid
 //!
 //! Nodes come in blocks of [`BLOCK`], whose per-node, per-lane sums stay in L1. Within a
-//! block each lane group of [`LANES`] harmonics is rotated from node to node, its even and
-//! odd nodes as two independent rotations by `2 κ g` (one chain of dependent multiplications
-//! would leave the arithmetic units waiting on each result), and from block to block by an
-//! exact `sin_cos(κ · 128 g)` (so the start of each block costs four multiplications, not a
+//! block each harmonic is carried as `S = A sin θ`, `C = A κ cos θ` and rotated from node to
+//! node (10 operations per harmonic and node); two lane groups of [`LANES`] harmonics add
+//! into the same sums per pass, so the sums are loaded and stored once per two harmonics and
+//! the two rotations are independent chains (one chain of dependent multiplications and
+//! additions would leave the arithmetic units waiting on each result). From block to block
+//! each harmonic is rotated by an exact `sin_cos(κ · 128 g)` (four multiplications, not a
 //! `sin_cos`; rounding drifts by some 1e-16 of the amplitude per block, 3e-12 over the
 //! longest table, against an interpolation error of 1e-6).
-//!
+
 //! # Determinism
 //!
 //! A node's value is the sum of its lanes in a fixed order, the groups, levels and fold order

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use ridesweep_core::published::SINE_ROAD;
 use ridesweep_core::{
-    Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Sine, Solver, Vehicle,
+    Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Side, Sine, Solver, Vehicle,
 };
 
 fn sweep(settings: Settings, speeds: &[f64]) -> (Vec<RunResult>, f64) {
@@ -124,6 +124,7 @@ fn iso_class_c() {
     let speed = 60.0 / 3.6;
     let t_max = 5.0;
     let seeds: Vec<u64> = (1..=10).collect();
+    let start = Instant::now();
     let roads: Vec<Road> = seeds
         .iter()
         .map(|&s| {
@@ -132,6 +133,14 @@ fn iso_class_c() {
                 .expect("valid road")
         })
         .collect();
+    // Tables are built on first use.
+    for r in &roads {
+        let _ = (
+            r.left.eval(1.0, Side::After),
+            r.right.eval(1.0, Side::After),
+        );
+    }
+    let setup_ms = start.elapsed().as_secs_f64() * 1e3 / roads.len() as f64;
     let run_all = |settings: Settings| -> (Vec<RunResult>, f64) {
         let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("settings");
         let start = Instant::now();
@@ -158,6 +167,7 @@ fn iso_class_c() {
         "\nISO 8608 class C road, 60 km/h, t_max 5 s, 10 seeds, 1 thread (road tables built outside the timing)"
     );
     println!("reference: 128 steps per shortest wavelength, 8 nodes");
+    println!("road set-up (harmonics and tables): {setup_ms:.2} ms per run");
     for ppw in [32.0, 16.0, 8.0] {
         let settings = Settings {
             points_per_wavelength: ppw,

@@ -450,9 +450,11 @@ mod tests {
                     em / rz
                 );
             }
-            assert!(ez < 3e-7 * rz, "{ez:e} vs RMS {rz:e}");
-            assert!(es < 3e-5 * rs, "{es:e} vs RMS {rs:e}");
-            assert!(em < 3e-7 * rz, "{em:e} vs RMS {rz:e}");
+            // The table's floors (harmonic_table): 1e-8 of the RMS height, 1e-6 of the RMS
+            // slope, as RMS errors; the largest errors here are 2.5e-8 and 3.0e-6.
+            assert!(ez < 1e-7 * rz, "{ez:e} vs RMS {rz:e}");
+            assert!(es < 1e-5 * rs, "{es:e} vs RMS {rs:e}");
+            assert!(em < 1e-7 * rz, "{em:e} vs RMS {rz:e}");
         }
     }
 

@@ -27,16 +27,19 @@
 //! each octave adds half the slope error variance of the one above. So each harmonic's RMS
 //! errors are
 //! estimated, and while the table's estimated RMS error in height or in slope exceeds
-//! [`FINE_FACTOR`] times that of one fine grid (which the top octave sets), the harmonic
+//! [`FINE_FACTOR`] times that of one fine grid (which the top octave sets; but never less
+//! than [`HEIGHT_FLOOR`] of the RMS height and [`SLOPE_FLOOR`] of the RMS slope), the harmonic
 //! whose move one level finer removes the most of the exceeded errors per added cost moves
 //! (a heap, ties by index). The grouped table thus keeps the accuracy of the one-grid table
-//! within a quarter. For class C on the default band it sums some 250 harmonics per fine
+//! within a quarter, or the floors (an enveloped track's table, whose short waves are
+//! attenuated, errs by 2.5e-8 of its RMS height and 3e-6 of its RMS slope, about as a
+//! point-contact one: 289 harmonics per fine node without the floors, 237 with). For class C on the default band it sums some 250 harmonics per fine
 //! node instead of 1000 (the top octave, and the upper part of each lower octave one level
 //! finer than its natural grid), plus the folds (a quintic evaluation per fine node and
 //! level). Absolute budgets (5e-8 of the RMS height, 5e-6 of the RMS slope) cost 220 but
 //! moved `T_LC` of 20 class C runs by up to 2e-6 s from a 40-node-per-wavelength table,
 //! where the one-grid table and this plan stay within 7.6e-7 s.
-
+//!
 //! # Summing a group on its grid
 //!
 //! Nodes come in blocks of [`BLOCK`], whose per-node, per-lane sums stay in L1. Within a
@@ -73,6 +76,15 @@ const MAX_LEVEL: u32 = 40;
 /// The grouped table may err this many times the estimated RMS error of one fine grid, in
 /// height and in slope.
 const FINE_FACTOR: f64 = 1.25;
+
+/// RMS height error, as a fraction of the RMS height, that the table may always have (about
+/// what one fine grid gives a point-contact class C road): a profile whose shortest waves are
+/// small, as under the tyre envelope, is not tabulated more accurately than that.
+const HEIGHT_FLOOR: f64 = 1e-8;
+
+/// RMS slope error, as a fraction of the RMS slope, that the table may always have (see
+/// [`HEIGHT_FLOOR`]; one fine grid gives class C about 2e-6).
+const SLOPE_FLOOR: f64 = 1e-6;
 
 const HEIGHT_ERROR: f64 = 1.0 / 46080.0;
 
@@ -237,7 +249,15 @@ pub(super) fn groups(harmonics: &[Harmonic], h: f64, nodes: usize) -> Vec<Group>
             .fold((0.0, 0.0), |t, e| (t.0 + e.0, t.1 + e.1))
     };
     let fine = total(&vec![0; harmonics.len()]);
-    let budget = (FINE_FACTOR.powi(2) * fine.0, FINE_FACTOR.powi(2) * fine.1);
+    let (var_z, var_s) = harmonics.iter().fold((0.0, 0.0), |(z, s), hm| {
+        let a2 = hm.amplitude_m * hm.amplitude_m / 2.0;
+        let k = std::f64::consts::TAU * hm.cycles_per_m;
+        (z + a2, s + a2 * k * k)
+    });
+    let budget = (
+        (FINE_FACTOR.powi(2) * fine.0).max(HEIGHT_FLOOR.powi(2) * var_z),
+        (FINE_FACTOR.powi(2) * fine.1).max(SLOPE_FLOOR.powi(2) * var_s),
+    );
     let (mut tz, mut ts) = total(&level);
     // Each pass weighs only the errors still over budget; a pass ends when that set changes.
     loop {

@@ -80,7 +80,10 @@
 //! a quarter of one fine grid's, and the coarse sums are folded into the fine table through their own quintic
 //! Hermite, so evaluation still reads one table. For the default band that sums some 250
 //! harmonics per fine node instead of 1000, with an error of 4.9e-8 of the RMS height and
-//! 7.2e-6 of the RMS slope on class C (one fine grid: 4.3e-8 and 7.1e-6). Past the table the
+//! 7.2e-6 of the RMS slope on class C (one fine grid: 4.3e-8 and 7.1e-6); the set-up of a
+//! 5-s class C run at 60 km/h (two 81-m tracks, harmonics and tables) takes some 7 to 16 ms
+//! instead of 39 to 57 ms on the README's shared 2-core machine (`examples/profile_iso.rs`,
+//! `setup 5`), the harmonics some 1 ms of it. Past the table the
 //! profile is summed directly (correct, slow); the end of the table is declared as a kink so
 //! that the switch happens at a solver stop.
 

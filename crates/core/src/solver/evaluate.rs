@@ -305,7 +305,15 @@ mod tests {
         let mut worst = 0.0f64;
         for (t, tau) in [(1.0, 0.008), (2.7, 0.008), (3.3, 0.0013), (4.9, 0.008)] {
             let mut vn = [[0.0; 4]; MAX_NODES];
-            ev.node_inputs(&theta, nodes, t, tau, (None, Side::After), &mut vn, &mut stats);
+            ev.node_inputs(
+                &theta,
+                nodes,
+                t,
+                tau,
+                (None, Side::After),
+                &mut vn,
+                &mut stats,
+            );
             for i in 1..nodes {
                 let ti = if i == nodes - 1 {
                     t + tau

@@ -59,8 +59,18 @@
 //! the same order (Rust never fuses `a * b + c`), so a table is the same bits however long
 //! it is and on whatever CPU.
 
-use super::iso8608::Harmonic;
 use super::sin_cos;
+
+/// One term `A sin(2π n (x - x0) + φ)` of a harmonic profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    /// Spatial frequency `n` [cycles/m].
+    pub cycles_per_m: f64,
+    /// Amplitude `A` [m].
+    pub amplitude_m: f64,
+    /// Phase `φ` [rad] at the start.
+    pub phase_rad: f64,
+}
 
 /// Harmonics summed together in the table, in independent lanes.
 pub(super) const LANES: usize = 8;

@@ -89,6 +89,7 @@
 
 use std::sync::{Arc, OnceLock};
 
+pub use super::harmonic_table::Harmonic;
 use super::harmonic_table::{self, Group, Terms, cell, cell_integral};
 use super::matern::{Matern, matern};
 use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
@@ -393,17 +394,6 @@ impl Iso8608 {
             (left, Some(right)) => Road::new(Box::new(left), Box::new(right)),
         })
     }
-}
-
-/// One term `A sin(2π n (x - x0) + φ)` of a harmonic profile.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Harmonic {
-    /// Spatial frequency `n` [cycles/m].
-    pub cycles_per_m: f64,
-    /// Amplitude `A` [m].
-    pub amplitude_m: f64,
-    /// Phase `φ` [rad] at the start.
-    pub phase_rad: f64,
 }
 
 /// A sum of harmonics from a start distance, tabulated for fast evaluation (see the module

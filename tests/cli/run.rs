@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::fs;
+use std::path::{Path, PathBuf};
 
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
@@ -259,11 +260,8 @@ fn failed_runs_become_rows_and_the_sweep_goes_on() {
 #[test]
 fn output_directory_conflicts_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
-    let study = grid_study(tmp.path(), "mine", 3, 2, 1.0);
-    let s = study.to_str().unwrap();
-    let out = tmp.path().join("out");
-    let d = out.to_str().unwrap();
-    assert_eq!(code(&run(&["run", s, "--out", d, "-q"])), 0);
+    let (study, out) = swept_once(tmp.path());
+    let (s, d) = (study.to_str().unwrap(), out.to_str().unwrap());
     let before = read_table(&out);
 
     // The same study again without --resume.
@@ -341,11 +339,8 @@ fn io_errors_name_the_operation_and_the_path() {
 #[test]
 fn results_of_another_solver_revision_are_not_resumed() {
     let tmp = tempfile::tempdir().unwrap();
-    let study = grid_study(tmp.path(), "mine", 3, 2, 1.0);
-    let s = study.to_str().unwrap();
-    let out = tmp.path().join("out");
-    let d = out.to_str().unwrap();
-    assert_eq!(code(&run(&["run", s, "--out", d, "-q"])), 0);
+    let (study, out) = swept_once(tmp.path());
+    let (s, d) = (study.to_str().unwrap(), out.to_str().unwrap());
     let before = read_table(&out);
     let path = out.join("manifest.json");
     let mut m: serde_json::Value =
@@ -376,4 +371,19 @@ fn results_of_another_solver_revision_are_not_resumed() {
     let o = run(&["run", s, "--out", d, "--force", "-q"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(read_table(&out), before);
+}
+
+/// The 3 x 2 grid study `mine` in `dir`, run once into `dir/out`: (study file, output).
+fn swept_once(dir: &Path) -> (PathBuf, PathBuf) {
+    let study = grid_study(dir, "mine", 3, 2, 1.0);
+    let out = dir.join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    (study, out)
 }

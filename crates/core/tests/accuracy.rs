@@ -266,23 +266,14 @@ fn randomized_cases_match_the_tight_setting() {
 /// 128 steps per wavelength.
 #[test]
 fn random_roads_match_the_tight_setting() {
-    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
+    use ridesweep_core::Tyre;
     let vehicle = Vehicle::gaz66();
-    let tight = Settings {
-        points_per_wavelength: 128.0,
-        ..Settings::exponential(0.008, 8)
-    };
+    let tight = random_road_reference();
     let mut worst = 0.0f64;
     for kmh in [60.0, 90.0] {
         let v: f64 = kmh / 3.6;
         let t_max = 5.0;
-        let iso = Iso8608 {
-            tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
-                track_width_m: 2.0 * vehicle.b,
-            }),
-            start_m: 0.2 * v,
-            ..Iso8608::class(IsoClass::C)
-        };
+        let iso = class_c(&vehicle, v);
         for seed in [1, 2] {
             for tyre in [
                 Tyre::Point,
@@ -317,21 +308,11 @@ fn random_roads_match_the_tight_setting() {
 /// part made (6.6e-4 s).
 #[test]
 fn long_steps_still_catch_grazing_flights() {
-    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation};
     let vehicle = Vehicle::gaz66();
     let v: f64 = 60.0 / 3.6;
     let t_max = 5.0;
-    let iso = Iso8608 {
-        tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
-            track_width_m: 2.0 * vehicle.b,
-        }),
-        start_m: 0.2 * v,
-        ..Iso8608::class(IsoClass::C)
-    };
-    let tight = Settings {
-        points_per_wavelength: 128.0,
-        ..Settings::exponential(0.008, 8)
-    };
+    let iso = class_c(&vehicle, v);
+    let tight = random_road_reference();
     for (seed, ppw, nodes) in [(4, 4.0, 5), (3, 3.0, 8)] {
         let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
         let road = Road::new(Box::new(l), Box::new(r.unwrap()));
@@ -355,5 +336,25 @@ fn long_steps_still_catch_grazing_flights() {
                 j + 1
             );
         }
+    }
+}
+
+/// ISO 8608 class C with correlated (isotropic) tracks, starting 0.2 s in at `v` [m/s].
+fn class_c(vehicle: &Vehicle, v: f64) -> ridesweep_core::Iso8608 {
+    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation};
+    Iso8608 {
+        tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+            track_width_m: 2.0 * vehicle.b,
+        }),
+        start_m: 0.2 * v,
+        ..Iso8608::class(IsoClass::C)
+    }
+}
+
+/// The reference of the random-road tests: 8 ms, 8 nodes, 128 steps per shortest wavelength.
+fn random_road_reference() -> Settings {
+    Settings {
+        points_per_wavelength: 128.0,
+        ..Settings::exponential(0.008, 8)
     }
 }

@@ -63,6 +63,17 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
     (lo, hi)
 }
 
+/// Power-basis coefficients `[c0, c1, c2, c3]` of the cubic Hermite with values `y0, y1` and
+/// scaled slopes `d0, d1` (`dy/dθ`) at `θ = 0, 1`.
+fn hermite_coefficients(y0: f64, d0: f64, y1: f64, d1: f64) -> [f64; 4] {
+    [
+        y0,
+        d0,
+        3.0 * (y1 - y0) - 2.0 * d0 - d1,
+        2.0 * (y0 - y1) + d0 + d1,
+    ]
+}
+
 /// The part of a step's input polynomial that its cubic Hermite misses: the power-basis
 /// coefficients of `V(θ) - H_V(θ)`, where `V = Σ_k p_k θ^k` (`p` the input's θ-coefficients,
 /// `n` of them) and `H_V` the cubic Hermite of `V` from its end values and slopes, with a
@@ -84,12 +95,7 @@ pub(crate) fn input_residual<const N: usize>(p: &[f64; N], n: usize) -> ([f64; N
     let d0 = p[1];
     let v1: f64 = p[..n].iter().sum();
     let d1: f64 = p[..n].iter().enumerate().map(|(k, c)| k as f64 * c).sum();
-    let h = [
-        v0,
-        d0,
-        3.0 * (v1 - v0) - 2.0 * d0 - d1,
-        2.0 * (v0 - v1) + d0 + d1,
-    ];
+    let h = hermite_coefficients(v0, d0, v1, d1);
     for k in 0..n {
         e[k] = p[k] - if k < 4 { h[k] } else { 0.0 };
     }
@@ -145,12 +151,7 @@ pub(crate) fn dips_with_input<const N: usize>(
         return false;
     }
     let margin = margin_fraction * scale;
-    let c = [
-        g0,
-        d0,
-        3.0 * (g1 - g0) - 2.0 * d0 - d1,
-        2.0 * (g0 - g1) + d0 + d1,
-    ];
+    let c = hermite_coefficients(g0, d0, g1, d1);
     let mut poly = [0.0; N];
     for k in 0..n.max(4) {
         poly[k] = sigma * e[k] + if k < 4 { c[k] } else { 0.0 };

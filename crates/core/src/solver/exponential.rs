@@ -509,7 +509,7 @@ impl<'a> Run<'a> {
             let root = if start_bad {
                 Some(0.0)
             } else {
-                p.first_negative(0.0, 8)
+                p.first_negative(0.0)
             };
             if let Some(r) = root {
                 roots[j] = r;

@@ -14,6 +14,12 @@ use crate::model::{LinearSystem, NQ, NU, NX};
 pub const MAX_TERMS: usize = 96;
 /// Largest number of input interpolation nodes.
 pub const MAX_NODES: usize = 8;
+/// Subintervals on which [`Poly::first_negative`] samples a step.
+pub const SAMPLES: usize = 8;
+/// Levels of a bisection resolved per round of [`bisect`].
+const BISECT_LEVELS: usize = 3;
+/// Midpoints evaluated per round of [`bisect`]: every midpoint of `BISECT_LEVELS` levels.
+const BISECT_POINTS: usize = (1 << BISECT_LEVELS) - 1;
 
 /// Taylor coefficients of one step in `θ ∈ [0, 1]`.
 #[derive(Clone)]
@@ -164,31 +170,67 @@ impl Poly {
         self.eval2(theta).0
     }
 
+    /// Values and derivatives `d/dθ` at `K` points at once: the same operations per point as
+    /// [`Poly::eval2`] (so the same bits), with the `K` Horner chains interleaved so that
+    /// they run in parallel instead of one after another.
+    #[inline(always)]
+    fn eval2_at<const K: usize>(&self, x: [f64; K]) -> ([f64; K], [f64; K]) {
+        let mut v = [self.c[self.len - 1]; K];
+        let mut d = [0.0; K];
+        for n in (0..self.len - 1).rev() {
+            let c = self.c[n];
+            for k in 0..K {
+                d[k] = d[k] * x[k] + v[k];
+                v[k] = v[k] * x[k] + c;
+            }
+        }
+        (v, d)
+    }
+
+    /// Values at `K` points at once, the same bits as [`Poly::eval`] (see [`Poly::eval2_at`]).
+    #[inline(always)]
+    fn eval_at<const K: usize>(&self, x: [f64; K]) -> [f64; K] {
+        let mut v = [self.c[self.len - 1]; K];
+        for n in (0..self.len - 1).rev() {
+            let c = self.c[n];
+            for k in 0..K {
+                v[k] = v[k] * x[k] + c;
+            }
+        }
+        v
+    }
+
     /// The first `θ` in `(lo, 1]` at which the polynomial becomes negative, given that it is
-    /// non-negative at `lo`, searched on `samples` subintervals and refined by safeguarded
+    /// non-negative at `lo`, searched on [`SAMPLES`] subintervals and refined by safeguarded
     /// Newton iteration to rounding. `None` if it stays non-negative.
     ///
     /// A dip narrower than a subinterval (a wheel that grazes the road for a few microseconds
     /// inside a millisecond step) leaves both ends non-negative; it is found from the slope:
     /// where the polynomial falls at the left end of a subinterval and rises at the right
     /// end, its minimum in between is located and tested.
-    pub fn first_negative(&self, lo: f64, samples: usize) -> Option<f64> {
-        let mut a = lo;
-        let (_, mut da) = self.eval2(lo);
-        for k in 1..=samples {
-            let b = lo + (1.0 - lo) * k as f64 / samples as f64;
-            let (vb, db) = self.eval2(b);
-            if vb < 0.0 {
+    ///
+    /// The samples are evaluated together ([`Poly::eval2_at`]); the search then reads them in
+    /// order, so the result is the one of a sample-by-sample search.
+    pub fn first_negative(&self, lo: f64) -> Option<f64> {
+        let points: [f64; SAMPLES + 1] = std::array::from_fn(|k| {
+            if k == 0 {
+                lo
+            } else {
+                lo + (1.0 - lo) * k as f64 / SAMPLES as f64
+            }
+        });
+        let (v, d) = self.eval2_at(points);
+        for k in 1..=SAMPLES {
+            let (a, b) = (points[k - 1], points[k]);
+            if v[k] < 0.0 {
                 return Some(self.refine_root(a, b));
             }
-            if da < 0.0 && db > 0.0 {
+            if d[k - 1] < 0.0 && d[k] > 0.0 {
                 let m = self.local_min(a, b);
                 if self.eval(m) < 0.0 {
                     return Some(self.refine_root(a, m));
                 }
             }
-            a = b;
-            da = db;
         }
         None
     }
@@ -196,14 +238,13 @@ impl Poly {
     /// The point of `[a, b]` where the slope, negative at `a` and positive at `b`, changes
     /// sign: bisection on the sign of the slope, to rounding.
     fn local_min(&self, a0: f64, b0: f64) -> f64 {
-        let (mut a, mut b) = (a0, b0);
-        while b - a > 4.0 * f64::EPSILON * b.abs().max(1e-3) {
-            let m = 0.5 * (a + b);
-            if m <= a || m >= b {
-                break;
-            }
-            if self.eval2(m).1 < 0.0 { a = m } else { b = m }
-        }
+        let (a, b) = bisect(
+            a0,
+            b0,
+            usize::MAX,
+            |a, b| b - a > 4.0 * f64::EPSILON * b.abs().max(1e-3),
+            |m| self.eval2_at(m).1.map(|d| d.is_nan() || d >= 0.0),
+        );
         0.5 * (a + b)
     }
 
@@ -227,24 +268,14 @@ impl Poly {
                 break;
             }
         }
+        let negative = |m: [f64; BISECT_POINTS]| self.eval_at(m).map(|v| v < 0.0);
+        let wide = |a: f64, b: f64| b - a > 4.0 * f64::EPSILON;
         let (lo, hi) = ((x - 1e-13).max(a0), (x + 1e-13).min(b0));
-        if self.eval(lo) >= 0.0 && self.eval(hi) < 0.0 {
-            let (mut a, mut b) = (lo, hi);
-            while b - a > 4.0 * f64::EPSILON {
-                let m = 0.5 * (a + b);
-                if self.eval(m) < 0.0 { b = m } else { a = m }
-            }
-            return b;
+        let [v_lo, v_hi] = self.eval_at([lo, hi]);
+        if v_lo >= 0.0 && v_hi < 0.0 {
+            return bisect(lo, hi, usize::MAX, wide, negative).1;
         }
-        let (mut a, mut b) = (a0, b0);
-        for _ in 0..200 {
-            if b - a <= 4.0 * f64::EPSILON {
-                break;
-            }
-            let m = 0.5 * (a + b);
-            if self.eval(m) < 0.0 { b = m } else { a = m }
-        }
-        b
+        bisect(a0, b0, 200, wide, negative).1
     }
 
     /// The maximum of the polynomial on `[0, 1]` near a stationary point in `(0, 1)`, found by
@@ -274,6 +305,59 @@ impl Poly {
     }
 }
 
+/// Bisection of `[a, b]`: at most `max_levels` halvings, while `wide(a, b)`;
+/// `left(m)` says per midpoint whether the sought point lies left of it (`b = m`) or not
+/// (`a = m`).
+///
+/// Each round evaluates the midpoints of the next [`BISECT_LEVELS`] levels at once (the tree
+/// of every interval the halvings can reach, each midpoint `0.5 (a + b)` as the one-by-one
+/// bisection forms it) and then walks down the tree: the same midpoints, the same decisions
+/// and the same result as halving one level at a time, at the latency of one evaluation per
+/// round instead of per level.
+#[inline(always)]
+fn bisect(
+    mut a: f64,
+    mut b: f64,
+    max_levels: usize,
+    wide: impl Fn(f64, f64) -> bool,
+    left: impl Fn([f64; BISECT_POINTS]) -> [bool; BISECT_POINTS],
+) -> (f64, f64) {
+    let mut levels = 0;
+    loop {
+        // Node i holds the interval (lo_i, hi_i); its children 2i + 1 and 2i + 2 its halves.
+        let mut lo = [a; BISECT_POINTS];
+        let mut hi = [b; BISECT_POINTS];
+        let mut mid = [0.0; BISECT_POINTS];
+        for i in 0..BISECT_POINTS {
+            mid[i] = 0.5 * (lo[i] + hi[i]);
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            if r < BISECT_POINTS {
+                (lo[l], hi[l]) = (lo[i], mid[i]);
+                (lo[r], hi[r]) = (mid[i], hi[i]);
+            }
+        }
+        let go_left = left(mid);
+        let mut i = 0;
+        for _ in 0..BISECT_LEVELS {
+            if levels >= max_levels || !wide(a, b) {
+                return (a, b);
+            }
+            let m = mid[i];
+            if m <= a || m >= b {
+                return (a, b);
+            }
+            levels += 1;
+            if go_left[i] {
+                b = m;
+                i = 2 * i + 1;
+            } else {
+                a = m;
+                i = 2 * i + 2;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,12 +377,12 @@ mod tests {
     #[test]
     fn a_dip_between_two_samples_is_found() {
         let p = poly(&[0.09 - 1e-6, -0.6, 1.0]);
-        let r = p.first_negative(0.0, 8).expect("the dip is found");
+        let r = p.first_negative(0.0).expect("the dip is found");
         assert!((r - 0.299).abs() < 1e-12, "root {r}");
         assert!(p.eval(r) < 0.0);
         // A minimum that stays above zero is no root.
         let q = poly(&[0.09 + 1e-6, -0.6, 1.0]);
-        assert_eq!(q.first_negative(0.0, 8), None);
+        assert_eq!(q.first_negative(0.0), None);
     }
 
     /// The dip after a start inside the interval: the search from `lo` finds the first root.
@@ -314,9 +398,56 @@ mod tests {
             1.0,
         ];
         let p = poly(&c);
-        let r = p.first_negative(0.0, 8).expect("first dip");
+        let r = p.first_negative(0.0).expect("first dip");
         assert!((r - 0.3).abs() < 1e-3 && r < 0.3, "root {r}");
-        let r2 = p.first_negative(0.5, 8).expect("second dip");
+        let r2 = p.first_negative(0.5).expect("second dip");
         assert!((r2 - 0.7).abs() < 1e-3 && r2 < 0.7, "root {r2}");
+    }
+
+    /// The tree bisection takes the same decisions as halving one level at a time: the same
+    /// bits for roots anywhere in the interval, with and without a level cap, and with the
+    /// stop rule of the minimum search (relative to `b`).
+    #[test]
+    fn tree_bisection_equals_one_level_at_a_time() {
+        let sequential = |mut a: f64, mut b: f64, cap: usize, rel: bool, root: f64| {
+            let wide = |a: f64, b: f64| {
+                b - a > 4.0 * f64::EPSILON * if rel { b.abs().max(1e-3) } else { 1.0 }
+            };
+            for _ in 0..cap {
+                if !wide(a, b) {
+                    break;
+                }
+                let m = 0.5 * (a + b);
+                if m < root { a = m } else { b = m }
+            }
+            (a, b)
+        };
+        let mut checked = 0;
+        for k in 0..500 {
+            let root = (k as f64 * 0.618_033_988_749_895) % 1.0;
+            for (a, b) in [(0.0, 1.0), (0.125, 0.25), (root - 1e-13, root + 3e-13)] {
+                if !(a < root && root < b) {
+                    continue;
+                }
+                for (cap, rel) in [
+                    (usize::MAX, false),
+                    (200, false),
+                    (5, false),
+                    (usize::MAX, true),
+                ] {
+                    let wide = |a: f64, b: f64| {
+                        b - a > 4.0 * f64::EPSILON * if rel { b.abs().max(1e-3) } else { 1.0 }
+                    };
+                    let tree = bisect(a, b, cap, wide, |m| m.map(|m| m >= root));
+                    assert_eq!(
+                        tree,
+                        sequential(a, b, cap, rel, root),
+                        "root {root} in [{a}, {b}]"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000);
     }
 }

@@ -68,11 +68,19 @@ fn run_all(roads: &[Road], settings: Settings) -> (Vec<RunResult>, f64) {
     (out, start.elapsed().as_secs_f64() / roads.len() as f64)
 }
 
-fn worst(a: &[RunResult], b: &[RunResult]) -> f64 {
-    a.iter()
+fn worst(a: &[RunResult], b: &[RunResult]) -> String {
+    let mut e: Vec<f64> = a
+        .iter()
         .zip(b)
         .flat_map(|(x, y)| (0..4).map(move |j| (x.wheels[j].t_lc_s - y.wheels[j].t_lc_s).abs()))
-        .fold(0.0, f64::max)
+        .collect();
+    e.sort_by(f64::total_cmp);
+    format!(
+        "{:.3e} s (median {:.1e}, 2nd worst {:.1e})",
+        e[e.len() - 1],
+        e[e.len() / 2],
+        e[e.len().saturating_sub(2)]
+    )
 }
 
 fn main() {
@@ -158,6 +166,8 @@ fn main() {
         let (reference, _) = run_all(&rs, tight);
         for (ppw, nodes) in [
             (32.0, 5),
+            (16.0, 5),
+            (16.0, 6),
             (8.0, 5),
             (6.0, 5),
             (4.0, 5),
@@ -173,7 +183,7 @@ fn main() {
             let (res, dt) = run_all(&rs, s);
             let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / n;
             println!(
-                "  ppw {ppw:>4} nodes {nodes}: solver {:.2} ms/run, {steps} steps, worst T_LC err {:.3e} s",
+                "  ppw {ppw:>4} nodes {nodes}: solver {:.2} ms/run, {steps} steps, worst T_LC err {}",
                 dt * 1e3,
                 worst(&res, &reference)
             );

@@ -53,7 +53,10 @@ pub use vehicle::Vehicle;
 ///   part of the road input that a cubic misses, 16 steps per shortest wavelength by default
 ///   (random roads, bumps, potholes and measured profiles change; the sine road does not);
 ///   ISO 8608 tables summed octave by octave.
-pub const RESULTS_REVISION: u32 = 2;
+/// - 3: the step on sums of harmonics (ISO 8608 roads, their envelopes) follows their
+///   spectrum (`λ_eff`, see the solver's step rule) and divides the 8 ms step instead of
+///   halving it (random roads change; every other road does not).
+pub const RESULTS_REVISION: u32 = 3;
 
 #[cfg(test)]
 use rand as _;

@@ -260,18 +260,16 @@ fn randomized_cases_match_the_tight_setting() {
 }
 
 /// ISO 8608 class C random roads with correlated tracks, point contact and the moving-average
-/// envelope at 0.15 m and 0.3 m, at 60 and
-/// 90 km/h (at 90 km/h the default step holds exactly the least number of steps per shortest
-/// wavelength, the tightest case): the default setting stays within 1e-6 s of 8 nodes at
-/// 128 steps per wavelength.
+/// envelope at 0.15 m and 0.3 m, at 60 and 90 km/h: the default setting stays within 1e-6 s
+/// of 8 nodes at 128 steps per shortest wavelength.
 #[test]
 fn random_roads_match_the_tight_setting() {
     use ridesweep_core::Tyre;
     let vehicle = Vehicle::gaz66();
-    let tight = random_road_reference();
     let mut worst = 0.0f64;
     for kmh in [60.0, 90.0] {
         let v: f64 = kmh / 3.6;
+        let tight = random_road_reference(v);
         let t_max = 5.0;
         let iso = class_c(&vehicle, v);
         for seed in [1, 2] {
@@ -299,6 +297,86 @@ fn random_roads_match_the_tight_setting() {
     assert!(worst < 1e-6, "worst T_LC error {worst:e} s");
 }
 
+/// The step rule of random roads follows their spectrum, not their amplitude: on ISO 8608
+/// classes A, D and H (64 times apart in `Gd`), at 35 and 100 km/h (the steps of the rule fall
+/// at other fractions of the 8 ms step), with a point contact and the 0.3 m envelope, three
+/// seeds each, the default setting stays within 1e-6 s of a fixed 128 steps per shortest
+/// wavelength with 8 nodes; and it takes fewer steps than 16 per shortest wavelength would
+/// (the rule's reason to exist).
+#[test]
+fn random_road_steps_hold_on_every_class_and_speed() {
+    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
+    let vehicle = Vehicle::gaz66();
+    let t_max = 3.0;
+    let mut worst = (0.0f64, String::new());
+    let (mut cases, mut with_flights) = (0, 0);
+    for class in [IsoClass::A, IsoClass::D, IsoClass::H] {
+        for kmh in [35.0, 100.0] {
+            let v: f64 = kmh / 3.6;
+            let iso = Iso8608 {
+                tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
+                    track_width_m: 2.0 * vehicle.b,
+                }),
+                start_m: 0.2 * v,
+                ..Iso8608::class(class)
+            };
+            let tight = random_road_reference(v);
+            for tyre in [Tyre::Point, Tyre::MovingAverage { length_m: 0.3 }] {
+                for seed in [11, 12, 13] {
+                    let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
+                    let road = Road::new(
+                        Box::new(tyre.harmonic(l).unwrap()),
+                        Box::new(tyre.harmonic(r.unwrap()).unwrap()),
+                    );
+                    let a = simulate(Settings::default(), &road, v, t_max);
+                    let b = simulate(tight, &road, v, t_max);
+                    cases += 1;
+                    if b.wheels.iter().any(|w| w.t_lc_s > 0.0) {
+                        with_flights += 1;
+                    }
+                    // 16 steps per 0.1 m, halved from 8 ms: the steps of the plain rule.
+                    let mut h16 = 0.008;
+                    while h16 > 0.1 / (16.0 * v) {
+                        h16 *= 0.5;
+                    }
+                    let plain_steps = (t_max - 0.2) / h16;
+                    assert!(
+                        (a.stats.steps as f64) < plain_steps,
+                        "{class:?} {kmh} km/h {tyre:?}: {} steps, the plain rule {plain_steps}",
+                        a.stats.steps
+                    );
+                    for j in 0..4 {
+                        let err = (a.wheels[j].t_lc_s - b.wheels[j].t_lc_s).abs();
+                        if err > worst.0 {
+                            worst = (
+                                err,
+                                format!(
+                                    "{class:?} {kmh} km/h {tyre:?} seed {seed} wheel {}",
+                                    j + 1
+                                ),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{cases} cases, {with_flights} with flights: worst T_LC error {:e} s ({})",
+        worst.0, worst.1
+    );
+    assert!(
+        with_flights >= cases / 2,
+        "only {with_flights} of {cases} cases have flights"
+    );
+    assert!(
+        worst.0 < 1e-6,
+        "worst T_LC error {:e} s ({})",
+        worst.0,
+        worst.1
+    );
+}
+
 /// Steps much longer than a grazing flight or contact, on ISO 8608 class C (point contact,
 /// correlated tracks, 60 km/h, 5 s): 1 ms steps (4 per shortest wavelength) and 2 ms steps
 /// (3 per wavelength, 8 nodes) against 8 nodes at 128 steps per wavelength. Before the fix,
@@ -312,13 +390,16 @@ fn long_steps_still_catch_grazing_flights() {
     let v: f64 = 60.0 / 3.6;
     let t_max = 5.0;
     let iso = class_c(&vehicle, v);
-    let tight = random_road_reference();
-    for (seed, ppw, nodes) in [(4, 4.0, 5), (3, 3.0, 8)] {
+    let tight = random_road_reference(v);
+    for (seed, step_s, nodes) in [(4, 0.001, 5), (3, 0.002, 8)] {
         let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
         let road = Road::new(Box::new(l), Box::new(r.unwrap()));
+        // The step itself, not the road's step rule: one step per shortest wavelength lets
+        // `step_s` stand.
+        let ppw = 0.1 / (v * step_s);
         let coarse = Settings {
-            points_per_wavelength: ppw,
-            ..Settings::exponential(0.008, nodes)
+            points_per_wavelength: 1.0,
+            ..Settings::exponential(step_s, nodes)
         };
         let a = simulate(coarse, &road, v, t_max);
         let b = simulate(tight, &road, v, t_max);
@@ -351,10 +432,11 @@ fn class_c(vehicle: &Vehicle, v: f64) -> ridesweep_core::Iso8608 {
     }
 }
 
-/// The reference of the random-road tests: 8 ms, 8 nodes, 128 steps per shortest wavelength.
-fn random_road_reference() -> Settings {
+/// The reference of the random-road tests at `v` [m/s]: 8 nodes, a fixed step of 128 per
+/// shortest wavelength (0.1 m), whatever the step rule would choose.
+fn random_road_reference(v: f64) -> Settings {
     Settings {
-        points_per_wavelength: 128.0,
-        ..Settings::exponential(0.008, 8)
+        points_per_wavelength: 1.0,
+        ..Settings::exponential(0.1 / (128.0 * v), 8)
     }
 }

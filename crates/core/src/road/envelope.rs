@@ -346,6 +346,12 @@ impl Profile for EnvelopedHarmonic {
     fn min_wavelength_m(&self) -> f64 {
         self.smooth.min_wavelength_m()
     }
+
+    /// That of the harmonics as the tyre sees them (scaled by `E(n_k)`). Within `L/2` of
+    /// the start the wheel sees a ramp into the road, which the start's kinks bound.
+    fn harmonic_content(&self, order: u32) -> Option<f64> {
+        self.smooth.harmonic_content(order)
+    }
 }
 
 #[cfg(test)]

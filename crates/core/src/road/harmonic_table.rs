@@ -72,6 +72,21 @@ pub struct Harmonic {
     pub phase_rad: f64,
 }
 
+/// `sqrt(Σ_k (A_k κ_k^(order + 1))²)` [1/m^order], `κ_k = 2π n_k`: the size of the
+/// `order`-th derivative of the slope of a sum of harmonics (see
+/// [`super::Profile::harmonic_content`]).
+pub(crate) fn content(harmonics: &[Harmonic], order: u32) -> f64 {
+    harmonics
+        .iter()
+        .map(|h| {
+            let k = std::f64::consts::TAU * h.cycles_per_m;
+            let c = h.amplitude_m * k.powi(order as i32 + 1);
+            c * c
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Harmonics summed together in the table, in independent lanes.
 pub(super) const LANES: usize = 8;
 /// Half of [`LANES`]: one AVX2 register.

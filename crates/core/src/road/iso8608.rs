@@ -624,6 +624,10 @@ impl Profile for HarmonicProfile {
         self.min_wavelength_m
     }
 
+    fn harmonic_content(&self, order: u32) -> Option<f64> {
+        Some(harmonic_table::content(&self.harmonics, order))
+    }
+
     /// `Σ A_k (cos φ_k - cos(2π n_k u + φ_k)) / (2π n_k) - u · offset`, `u = x - x0`, from 0
     /// before `x0`; summed term by term (a microsecond per thousand harmonics).
     fn integral_m2(&self, x_m: f64) -> Option<f64> {

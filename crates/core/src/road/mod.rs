@@ -69,6 +69,15 @@ pub trait Profile: Debug + Send + Sync {
         f64::INFINITY
     }
 
+    /// For a profile that is a sum of harmonics `Σ A_k sin(κ_k x + φ_k)`: the size of the
+    /// `order`-th derivative of its slope, `sqrt(Σ_k (A_k κ_k^(order + 1))²)` [1/m^order]
+    /// (`κ_k = 2π n_k`), by which the step rule bounds the error of interpolating the road
+    /// input over a step (a random road's shortest waves are far smaller than a bump's);
+    /// `None` for every other profile, whose step follows [`Profile::min_wavelength_m`] alone.
+    fn harmonic_content(&self, _order: u32) -> Option<f64> {
+        None
+    }
+
     /// An antiderivative of the height, `F(x_m) = ∫ z_D(s) ds` from a fixed lower limit to
     /// `x_m` [m²] (continuous, the same lower limit for every `x_m`), or `None` when the
     /// profile has none in closed form. The tyre envelope ([`envelope`]) averages a profile
@@ -197,6 +206,9 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
     fn min_wavelength_m(&self) -> f64 {
         (**self).min_wavelength_m()
     }
+    fn harmonic_content(&self, order: u32) -> Option<f64> {
+        (**self).harmonic_content(order)
+    }
     fn integral_m2(&self, x_m: f64) -> Option<f64> {
         (**self).integral_m2(x_m)
     }
@@ -246,6 +258,17 @@ impl Profile for Sum {
             .iter()
             .map(|p| p.min_wavelength_m())
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The root sum of squares of the parts' when every part has one (their harmonics
+    /// together), else `None`.
+    fn harmonic_content(&self, order: u32) -> Option<f64> {
+        let sq: Option<f64> = self
+            .0
+            .iter()
+            .map(|p| p.harmonic_content(order).map(|c| c * c))
+            .sum();
+        sq.map(f64::sqrt)
     }
 
     fn integral_m2(&self, x_m: f64) -> Option<f64> {

@@ -109,35 +109,83 @@ fn run_impl(
     r.finish()
 }
 
-/// The step `h` [s] refined for a run: halved until the Taylor dense output converges for
-/// the fastest mode and until `points_per_wavelength` steps cover the shortest wavelength.
+/// The fewest steps per shortest wavelength a random road's step allows, whatever its
+/// spectrum (coarser steps were not measured).
+const MIN_POINTS_PER_WAVELENGTH: f64 = 6.0;
+
+/// The step `h` [s] refined for a run: shortened until the Taylor dense output converges for
+/// the fastest mode and until every track's road input is resolved (see [`road_step_m`]).
+///
+/// The Taylor limit halves `h`. So does the road's limit on deterministic profiles, so that
+/// few step lengths, and so few propagators, occur across a sweep. On random roads
+/// (sums of harmonics, whose limit follows their spectrum) the step is `h / k`, the longest
+/// such step within the limit: halving would leave up to twice the steps needed.
 fn refined_step(
     h: f64,
     run: &RunInput<'_>,
     settings: &Settings,
     spectral_radius_per_s: f64,
+    nodes: usize,
 ) -> f64 {
-    // The road input is interpolated within a step: keep at least `points_per_wavelength`
-    // steps per shortest wavelength, halving `h` (so that few step lengths, and so few
-    // propagators, occur across a sweep).
-    let lambda = run
-        .road
-        .left
-        .min_wavelength_m()
-        .min(run.road.right.min_wavelength_m());
+    let (dl, harmonic_l) = road_step_m(run.road.left.as_ref(), settings, nodes);
+    let (dr, harmonic_r) = road_step_m(run.road.right.as_ref(), settings, nodes);
+    let (d, harmonic) = if dl <= dr {
+        (dl, harmonic_l)
+    } else {
+        (dr, harmonic_r)
+    };
     let mut h = h;
     // The dense output is a Taylor series: keep |λ h| <= 6 for the fastest mode so that it
     // converges without cancellation (GAZ-66: 634 1/s, 8 ms steps stay).
     while h * spectral_radius_per_s > 6.0 && h > 1e-6 {
         h *= 0.5;
     }
-    if lambda.is_finite() {
-        let need = lambda / (run.speed_m_s * settings.points_per_wavelength);
-        while h > need && h > 1e-6 {
-            h *= 0.5;
+    if d.is_finite() {
+        let need = (d / run.speed_m_s).max(1e-6);
+        if harmonic {
+            let k = (h / need).ceil().max(1.0);
+            h /= k;
+        } else {
+            while h > need && h > 1e-6 {
+                h *= 0.5;
+            }
         }
     }
     h
+}
+
+/// The longest stretch of road [m] one step may cover on `track`, whose input is interpolated
+/// within a step by a polynomial through `nodes` points, and whether the track is a sum of
+/// harmonics.
+///
+/// - A profile in general: `λ_min / points_per_wavelength`, its shortest wavelength resolved
+///   by `points_per_wavelength` steps.
+/// - A sum of harmonics (random roads, their envelopes): `λ_eff / points_per_wavelength`,
+///   with the wavelength `λ_eff = 2π (C_0 / C_m)^(1/m)`, `C_j` the
+///   [`Profile::harmonic_content`] of order `j` and `m = nodes`. Over a stretch `d` the
+///   interpolation error of the slope is about `C_m d^m`, and the rate at which the tyre
+///   load crosses zero scales with `C_0`, so the timing error of a lift-off follows
+///   `(d / λ_eff)^m` as a single harmonic's follows `(d / λ)^m`. `λ_eff` lies between
+///   `λ_min` and the longer waves: ISO 8608 roads have `λ_eff = 1.27 λ_min` with a point
+///   contact and `1.78 λ_min` under the 0.3 m envelope (5 nodes, whatever the class), whose
+///   shortest waves are small beside the longer ones. The stretch stays within
+///   `λ_min / MIN_POINTS_PER_WAVELENGTH`.
+fn road_step_m(track: &dyn crate::road::Profile, settings: &Settings, nodes: usize) -> (f64, bool) {
+    let ppw = settings.points_per_wavelength;
+    let lambda_min = track.min_wavelength_m();
+    let plain = lambda_min / ppw;
+    let (Some(c_m), Some(c_0)) = (
+        track.harmonic_content(nodes as u32),
+        track.harmonic_content(0),
+    ) else {
+        return (plain, false);
+    };
+    if !(plain.is_finite() && c_m > 0.0 && c_0 > 0.0) {
+        return (plain, false);
+    }
+    let lambda_eff = std::f64::consts::TAU * (c_0 / c_m).powf(1.0 / nodes as f64);
+    let coarsest = lambda_min / MIN_POINTS_PER_WAVELENGTH.min(ppw);
+    ((lambda_eff / ppw).clamp(plain, coarsest), true)
 }
 
 /// The step in progress: where it ends and what it lands on.
@@ -211,7 +259,7 @@ impl<'a> Run<'a> {
             ..
         } = parts;
         let mut stats = SolverStats::default();
-        let h = refined_step(h, run, settings, spectral_radius_per_s);
+        let h = refined_step(h, run, settings, spectral_radius_per_s, nodes);
         let always = settings.contact == ContactModel::Always;
         let stops = stops(&plant.vehicle, settings.ride, run);
         let ev = Evaluator::new(plant, run);
@@ -778,4 +826,72 @@ fn build_taylor(
     }
     stats.rhs_evals += out.len as u64;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::road::{Harmonic, HarmonicProfile, Sine, Sum};
+
+    fn harmonics(h: &[(f64, f64)]) -> HarmonicProfile {
+        let hs: Vec<Harmonic> = h
+            .iter()
+            .map(|&(n, a)| Harmonic {
+                cycles_per_m: n,
+                amplitude_m: a,
+                phase_rad: 0.3,
+            })
+            .collect();
+        HarmonicProfile::new(&hs, 0.0, 10.0).unwrap()
+    }
+
+    /// One harmonic is its own effective wavelength (`(C_0 / C_m)^(1/m) = 1 / κ`): the rule
+    /// gives the general rule's stretch, whatever the amplitude.
+    #[test]
+    fn one_harmonic_gets_the_general_rule() {
+        let s = Settings::default();
+        for (n, a) in [(10.0, 1e-5), (2.0, 0.05), (0.5, 0.3)] {
+            let p = harmonics(&[(n, a)]);
+            let (d, harmonic) = road_step_m(&p, &s, 5);
+            assert!(harmonic);
+            let plain = 1.0 / n / s.points_per_wavelength;
+            assert!((d - plain).abs() <= 1e-12 * plain, "{d} vs {plain}");
+        }
+        // A sine, a bump or any other profile: the general rule, flagged as such.
+        let sine = Sine::new(0.065, 7.0, 1.0).unwrap();
+        assert_eq!(road_step_m(&sine, &s, 5), (7.0 / 16.0, false));
+    }
+
+    /// Two harmonics, the shorter one small: the effective wavelength is longer than the
+    /// shortest, by the weights `(A κ^(m+1))²` against `(A κ)²`, computed here by hand; it
+    /// does not depend on the overall amplitude; a sum of the two as parts gives the same;
+    /// a sum with a part that is no sum of harmonics falls back to the general rule.
+    #[test]
+    fn the_effective_wavelength_weighs_each_wave_by_its_size() {
+        let s = Settings::default();
+        let tau = std::f64::consts::TAU;
+        let (n1, a1, n2, a2) = (1.0, 0.01, 10.0, 1e-5);
+        let m = 5;
+        let c = |j: i32| {
+            ((a1 * (tau * n1).powi(j + 1)).powi(2) + (a2 * (tau * n2).powi(j + 1)).powi(2)).sqrt()
+        };
+        let lambda_eff = tau * (c(0) / c(m)).powf(1.0 / m as f64);
+        assert!(lambda_eff > 0.1 && lambda_eff < 1.0, "{lambda_eff}");
+        let want = (lambda_eff / 16.0).clamp(0.1 / 16.0, 0.1 / MIN_POINTS_PER_WAVELENGTH);
+        let (d, _) = road_step_m(&harmonics(&[(n1, a1), (n2, a2)]), &s, m as usize);
+        assert!((d - want).abs() < 1e-12, "{d} vs {want}");
+        let (d10, _) = road_step_m(&harmonics(&[(n1, 10.0 * a1), (n2, 10.0 * a2)]), &s, 5);
+        assert!((d10 - d).abs() < 1e-12 * d);
+        let parts = Sum(vec![
+            Box::new(harmonics(&[(n1, a1)])),
+            Box::new(harmonics(&[(n2, a2)])),
+        ]);
+        let (dp, harmonic) = road_step_m(&parts, &s, 5);
+        assert!(harmonic && (dp - d).abs() < 1e-12 * d);
+        let mixed = Sum(vec![
+            Box::new(harmonics(&[(n1, a1), (n2, a2)])),
+            Box::new(Sine::new(0.01, 3.0, 0.0).unwrap()),
+        ]);
+        assert_eq!(road_step_m(&mixed, &s, 5), (0.1 / 16.0, false));
+    }
 }

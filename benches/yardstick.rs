@@ -15,8 +15,9 @@
 //! Wall clock on a shared machine is noisy, so every rate is the best of `REPS` repetitions,
 //! the sides alternating, and the spread (slowest / fastest) is printed beside it. `T_LC`
 //! errors are against a tight setting of ridesweep's own solver (0.5 ms, 8 nodes on the sine
-//! road, on every 10th speed; 8 ms, 8 nodes, 128 steps per shortest wavelength on the random
-//! roads, on all 20 seeds).
+//! road, on every 10th speed; a fixed step of 46.9 µs (128 per shortest wavelength at 60
+//! km/h, whatever the step rule would choose) with 8 nodes on the random roads, on all 20
+//! seeds).
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -285,7 +286,7 @@ fn iso_study(path: &Path, envelope: bool, tight: bool) {
         ""
     };
     let solver = if tight {
-        r#""solver": { "step_s": 0.008, "nodes": 8, "points_per_wavelength": 128 },"#
+        r#""solver": { "step_s": 0.0000469, "nodes": 8, "points_per_wavelength": 1 },"#
     } else {
         ""
     };
@@ -372,7 +373,7 @@ fn main() {
     println!(
         "\nrandom road: ISO 8608 class C, 60 km/h, t_max 5 s, correlated tracks, seeds 1-20, ridesweep run end to end (road set-up included), {THREADS} threads, best of {REPS}"
     );
-    println!("reference: the same tyre at 8 ms, 8 nodes, 128 steps per shortest wavelength\n");
+    println!("reference: the same tyre at a fixed step of 46.9 µs (128 per 0.1 m at 60 km/h), 8 nodes\n");
     println!(
         "{:<40} {:>9} {:>8} {:>16} {:>14}",
         "tyre, solver", "sims/s", "spread", "worst T_LC err s", "cost in sine"

@@ -118,8 +118,9 @@ fn main() {
 }
 
 /// ISO 8608 class C random road (default band 0.01..10 cycles/m), 60 km/h, 5 s: the step
-/// follows the shortest wavelength (0.1 m), so this is the expensive case. Accuracy against
-/// the same solver with 128 steps per shortest wavelength and 8 nodes.
+/// follows the road's effective wavelength (1.27 times the shortest, 0.1 m), so this is the
+/// expensive case. Accuracy against the same solver at a fixed step of 128 per shortest
+/// wavelength with 8 nodes.
 fn iso_class_c() {
     let speed = 60.0 / 3.6;
     let t_max = 5.0;
@@ -159,14 +160,14 @@ fn iso_class_c() {
         (out, roads.len() as f64 / start.elapsed().as_secs_f64())
     };
     let tight = Settings {
-        points_per_wavelength: 128.0,
-        ..Settings::exponential(0.008, 8)
+        points_per_wavelength: 1.0,
+        ..Settings::exponential(0.1 / (128.0 * speed), 8)
     };
     let (reference, _) = run_all(tight);
     println!(
         "\nISO 8608 class C road, 60 km/h, t_max 5 s, 10 seeds, 1 thread (road tables built outside the timing)"
     );
-    println!("reference: 128 steps per shortest wavelength, 8 nodes");
+    println!("reference: a fixed step of 128 per shortest wavelength, 8 nodes");
     println!("road set-up (harmonics and tables): {setup_ms:.2} ms per run");
     for ppw in [32.0, 16.0, 8.0] {
         let settings = Settings {
@@ -177,9 +178,9 @@ fn iso_class_c() {
         let (err, _, _) = worst_error(&res, &reference);
         let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / res.len() as u64;
         let name = if ppw == Settings::default().points_per_wavelength {
-            format!("exponential, default ({ppw} steps/wavelength)")
+            format!("exponential, default ({ppw} steps/eff. wavelength)")
         } else {
-            format!("exponential, {ppw} steps/wavelength")
+            format!("exponential, {ppw} steps/eff. wavelength")
         };
         println!("{name:<44} {rate:>8.1} sims/s {err:>12.3e} s {steps:>8} steps");
     }

@@ -2,14 +2,18 @@
 //! `T_LC` error of solver settings against a tight one, for profilers and for choosing
 //! defaults: `cargo run --release -p ridesweep-core --example profile_iso -- [SEEDS]`;
 //! `-- setup [SEEDS]` prints the set-up lines alone (best of 5 repetitions), `-- tlc SEEDS
-//! ENVELOPE_M` the `T_LC` of every run and wheel at the default setting (to diff two builds).
+//! ENVELOPE_M` the `T_LC` of every run and wheel at the default setting (to diff two builds),
+//! `-- bits SEEDS` every result column (as exact bits), the solver statistics and the events
+//! of point-contact and enveloped runs under several settings (to show that a change keeps
+//! ISO results bit-identical: diff the output of two builds).
 
 use std::sync::Arc;
 use std::time::Instant;
 
+use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{
     Coherence, Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Side, Solver,
-    TrackCorrelation, Tyre, Vehicle,
+    TrackCorrelation, Tyre, Value, Vehicle,
 };
 
 fn roads(seeds: &[u64], tyre: Tyre, length_m: f64) -> Vec<Road> {
@@ -75,6 +79,99 @@ fn worst(a: &[RunResult], b: &[RunResult]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Every result column as exact bits, the statistics and the events of each seed's run on
+/// point-contact and enveloped (0.3 m, 1 m) tracks, correlated and uncorrelated, under
+/// several settings.
+fn print_bits(seeds: &[u64], length_m: f64) {
+    let bits = |x: f64| format!("{:016x}", x.to_bits());
+    let settings = [
+        ("default", Settings::default()),
+        (
+            "exp 8 ms 7 nodes ppw 4",
+            Settings {
+                points_per_wavelength: 4.0,
+                ..Settings::exponential(0.008, 7)
+            },
+        ),
+        (
+            "exp 8 ms 3 nodes ppw 32",
+            Settings {
+                points_per_wavelength: 32.0,
+                ..Settings::exponential(0.008, 3)
+            },
+        ),
+        (
+            "always",
+            Settings {
+                contact: ContactModel::Always,
+                ..Settings::default()
+            },
+        ),
+        (
+            "audit",
+            Settings {
+                energy_audit: true,
+                ..Settings::default()
+            },
+        ),
+        ("rk4 1 ms", Settings::fixed_step(1e-3)),
+    ];
+    let tyres = [
+        ("point", Tyre::Point),
+        ("envelope 0.3 m", Tyre::MovingAverage { length_m: 0.3 }),
+        ("envelope 1 m", Tyre::MovingAverage { length_m: 1.0 }),
+    ];
+    for (tname, tyre) in tyres {
+        let mut rs = roads(seeds, tyre, length_m);
+        // One identical-track road per tyre too (the solver evaluates one track for both).
+        let (l, _) = Iso8608 {
+            start_m: 0.2 * 60.0 / 3.6,
+            ..Iso8608::class(IsoClass::C)
+        }
+        .tracks(seeds[0], length_m)
+        .expect("road");
+        rs.push(Road::shared(tyre.harmonic(l).expect("tyre")));
+        for (sname, s) in &settings {
+            let mut solver = Solver::new(&Vehicle::gaz66(), *s).expect("settings");
+            for (k, road) in rs.iter().enumerate() {
+                let label = format!("{tname} {sname} road {k}");
+                let r = match solver.simulate(&RunInput {
+                    road,
+                    speed_m_s: 60.0 / 3.6,
+                    t_max_s: 5.0,
+                }) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        println!("{label}: error {e}");
+                        continue;
+                    }
+                };
+                let values: Vec<String> = r
+                    .values()
+                    .into_iter()
+                    .map(|v| match v {
+                        Value::F64(Some(x)) => bits(x),
+                        Value::F64(None) => "null".to_owned(),
+                        Value::U32(n) => n.to_string(),
+                        Value::U64(n) => n.to_string(),
+                    })
+                    .collect();
+                println!("{label}: values {}", values.join(" "));
+                println!("{label}: stats {:?}", r.stats);
+                let events: Vec<String> = r
+                    .events
+                    .iter()
+                    .map(|e| format!("{}:{}:{}", bits(e.t_s), e.wheel, e.lift_off))
+                    .collect();
+                println!("{label}: events {}", events.join(" "));
+                if let Some(e) = &r.energy {
+                    println!("{label}: energy {e:?}");
+                }
+            }
+        }
+    }
+}
+
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     // `setup SEEDS`: the set-up lines alone (best of 5), for timing the road tables.
@@ -82,13 +179,19 @@ fn main() {
     // `tlc SEEDS ENVELOPE_M`: `T_LC` of every run and wheel at the default setting, to diff
     // two builds.
     let tlc = args.first().is_some_and(|a| a == "tlc");
-    if setup_only || tlc {
+    // `bits SEEDS`: every result as exact bits, to diff two builds.
+    let dump = args.first().is_some_and(|a| a == "bits");
+    if setup_only || tlc || dump {
         args.remove(0);
     }
     let args: Vec<f64> = args.iter().map(|a| a.parse().expect("numbers")).collect();
     let n = args.first().copied().unwrap_or(5.0) as u64;
     let seeds: Vec<u64> = (1..=n).collect();
     let length_m = 60.0 / 3.6 * 5.0 - 0.2 * 60.0 / 3.6 + 1.0;
+    if dump {
+        print_bits(&seeds, length_m);
+        return;
+    }
     if let (true, [_, envelope_m]) = (tlc, &args[..]) {
         let tyre = if *envelope_m > 0.0 {
             Tyre::MovingAverage {

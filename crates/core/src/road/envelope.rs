@@ -39,7 +39,7 @@
 use std::sync::Arc;
 
 use super::iso8608::{Harmonic, HarmonicProfile};
-use super::{Profile, Side, before, sort_unique};
+use super::{Profile, Side, before, side_at, sort_unique};
 use crate::error::ParamError;
 
 /// Longest contact length [m] of [`Tyre::MovingAverage`]: a truck tyre's contact patch is some
@@ -319,6 +319,25 @@ impl Profile for EnvelopedHarmonic {
         self.smooth.eval(x_m, side)
     }
 
+    /// The trailing run of points past the straddled start (`x0 + L/2`) from the table in
+    /// one [`Profile::eval_many`] of it, the points before (a step at the start, once per
+    /// run) one by one: the same bits as [`EnvelopedHarmonic::eval`].
+    fn eval_many(&self, xs_m: &[f64], side_last: Side, out: &mut [(f64, f64)]) {
+        debug_assert_eq!(xs_m.len(), out.len());
+        let n = xs_m.len();
+        let past = self.raw.start_m() + 0.5 * self.length_m;
+        // From the end: the points past the start that no later point precedes.
+        let mut first = n;
+        while first > 0 && !before(xs_m[first - 1], past, side_at(first - 1, n, side_last)) {
+            first -= 1;
+        }
+        for (k, (&x, o)) in xs_m[..first].iter().zip(&mut out[..first]).enumerate() {
+            *o = self.eval(x, side_at(k, n, side_last));
+        }
+        self.smooth
+            .eval_many(&xs_m[first..], side_last, &mut out[first..]);
+    }
+
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
         let first = out.len();
         let h = 0.5 * self.length_m;
@@ -455,6 +474,45 @@ mod tests {
             assert!(ez < 1e-7 * rz, "{ez:e} vs RMS {rz:e}");
             assert!(es < 1e-5 * rs, "{es:e} vs RMS {rs:e}");
             assert!(em < 1e-7 * rz, "{em:e} vs RMS {rz:e}");
+        }
+    }
+
+    /// `eval_many` of an enveloped track is its `eval` bit for bit: runs that start before
+    /// the patch reaches the track, straddle its start (summed from the antiderivative) and
+    /// run on into the table, runs across the table's cells and its end, on either side.
+    #[test]
+    fn enveloped_eval_many_is_eval_bit_for_bit() {
+        use crate::road::{
+            Coherence, Iso8608, IsoClass, TrackCorrelation, assert_eval_many_is_eval,
+        };
+        let road = Iso8608 {
+            tracks: TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.8 }),
+            start_m: 2.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (l, r) = road.tracks(4, 10.0).unwrap();
+        for track in [l, r.unwrap()] {
+            let l_m = 0.3;
+            let env = EnvelopedHarmonic::new(&track, l_m).unwrap();
+            let (x0, g) = (track.start_m(), track.grid_m());
+            let end = env.smooth.table_end_m();
+            let mut first = x0 - 0.5 * l_m - 3.0 * g;
+            while first < end + 2.0 * g {
+                let xs: Vec<f64> = (0..5).map(|k| first + k as f64 * 0.2 * g).collect();
+                for side in [Side::After, Side::Before] {
+                    assert_eval_many_is_eval(&env, &xs, side);
+                }
+                first += 0.37 * g;
+            }
+            // The kinks of the start, each the last point from either side.
+            for k in [x0 - 0.5 * l_m, x0 + 0.5 * l_m, end] {
+                for side in [Side::After, Side::Before] {
+                    assert_eval_many_is_eval(&env, &[k - 1.3 * g, k - 0.4 * g, k], side);
+                }
+            }
+            // Out of order across the start: each point its own value.
+            let xs = [x0 + 1.0, x0, x0 + 0.5 * l_m + 0.01, x0 - 0.01];
+            assert_eval_many_is_eval(&env, &xs, Side::After);
         }
     }
 

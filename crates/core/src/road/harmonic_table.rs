@@ -544,6 +544,31 @@ pub(super) fn cell(table: &[[f64; 3]], i: usize) -> [f64; 6] {
     [p0, m0, c2, c3, c4, c5]
 }
 
+/// Value and slope per cell (`d/dt`) at `t` of the cell polynomial `c` (Taylor form on
+/// `[0, 1]`, from [`cell`]), by Horner's rule: the operations every evaluation of a
+/// [`HarmonicProfile`](super::HarmonicProfile) runs, in one place.
+#[inline(always)]
+pub(super) fn quintic(c: &[f64; 6], t: f64) -> (f64, f64) {
+    quintic_with(c, &slope_coefficients(c), t)
+}
+
+/// `[2 c2, 3 c3, 4 c4]` of the cell polynomial `c`: the slope's coefficients that do not
+/// depend on `t`, for a cell evaluated at several points ([`quintic_with`]).
+#[inline(always)]
+pub(super) fn slope_coefficients(c: &[f64; 6]) -> [f64; 3] {
+    [2.0 * c[2], 3.0 * c[3], 4.0 * c[4]]
+}
+
+/// [`quintic`] with the slope coefficients `d` of `c` from [`slope_coefficients`]: the same
+/// operations, so the same bits.
+#[inline(always)]
+pub(super) fn quintic_with(c: &[f64; 6], d: &[f64; 3], t: f64) -> (f64, f64) {
+    let [p0, m0, c2, c3, c4, c5] = *c;
+    let z = p0 + t * (m0 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
+    let dz = m0 + t * (d[0] + t * (d[1] + t * (d[2] + t * 5.0 * c5)));
+    (z, dz)
+}
+
 /// `∫_0^t` of the cell polynomial `c` (Taylor form on `[0, 1]`).
 #[inline(always)]
 pub(super) fn cell_integral(c: &[f64; 6], t: f64) -> f64 {

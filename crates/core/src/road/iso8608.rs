@@ -90,7 +90,9 @@
 use std::sync::{Arc, OnceLock};
 
 pub use super::harmonic_table::Harmonic;
-use super::harmonic_table::{self, Group, Terms, cell, cell_integral};
+use super::harmonic_table::{
+    self, Group, Terms, cell, cell_integral, quintic, quintic_with, slope_coefficients,
+};
 use super::matern::{Matern, matern};
 use super::{Profile, Road, Side, SplitMix64, before, push_in, sin_cos};
 use crate::error::ParamError;
@@ -602,11 +604,23 @@ impl Profile for HarmonicProfile {
             return (z, dz);
         }
         let i = (u as usize).min(last - 1);
-        let t = u - i as f64;
-        let [p0, m0, c2, c3, c4, c5] = cell(self.table(), i);
-        let z = p0 + t * (m0 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
-        let dz = m0 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)));
+        let (z, dz) = quintic(&cell(self.table(), i), u - i as f64);
         (z, dz * self.inv_grid)
+    }
+
+    /// [`HarmonicProfile::eval`]'s operations point by point (the same bits), with the table
+    /// fetched once and each table cell's polynomial built once for the run of points inside
+    /// it ([`Cursor`]).
+    fn eval_many(&self, xs_m: &[f64], side_last: Side, out: &mut [(f64, f64)]) {
+        debug_assert_eq!(xs_m.len(), out.len());
+        let mut cur = Cursor::new(self);
+        // Every point but the last from after (a constant side for the compiler to fold).
+        if let Some(((&x_last, xs), (o_last, os))) = xs_m.split_last().zip(out.split_last_mut()) {
+            for (&x, o) in xs.iter().zip(os) {
+                *o = cur.eval(x, Side::After);
+            }
+            *o_last = cur.eval(x_last, side_last);
+        }
     }
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
@@ -642,6 +656,79 @@ impl Profile for HarmonicProfile {
             })
             .sum();
         Some(sum - u * self.offset_m)
+    }
+}
+
+/// [`HarmonicProfile::eval`] at a run of points ([`Profile::eval_many`]), keeping the table
+/// and the last cell's polynomial between them.
+///
+/// The cell index is walked forward from the previous point's (the next cell, for points in
+/// increasing order a fraction of a cell apart) and computed as `eval` computes it for any
+/// other point: the same index either way (`floor(u)` clipped to `last - 1`), without a
+/// float-to-integer conversion per point, and the same operations on it, so the same bits.
+struct Cursor<'a> {
+    profile: &'a HarmonicProfile,
+    /// Last node's index, and as a float.
+    last: usize,
+    last_f: f64,
+    /// The table, fetched (and built, as by `eval`) at the first point inside it.
+    table: Option<&'a [[f64; 3]]>,
+    /// The cell in hand: its index, the index as a float (exact; `inf` before the first
+    /// cell), its polynomial and its slope coefficients.
+    i: usize,
+    lo: f64,
+    c: [f64; 6],
+    d: [f64; 3],
+}
+
+impl<'a> Cursor<'a> {
+    #[inline(always)]
+    fn new(profile: &'a HarmonicProfile) -> Self {
+        let last = profile.nodes.saturating_sub(1);
+        Self {
+            profile,
+            last,
+            last_f: last as f64,
+            table: None,
+            i: 0,
+            lo: f64::INFINITY,
+            c: [0.0; 6],
+            d: [0.0; 3],
+        }
+    }
+
+    /// `profile.eval(x_m, side)`, bit for bit.
+    #[inline(always)]
+    fn eval(&mut self, x_m: f64, side: Side) -> (f64, f64) {
+        let p = self.profile;
+        if before(x_m, p.start_m, side) {
+            return (0.0, 0.0);
+        }
+        let (last, last_f) = (self.last, self.last_f);
+        let u = (x_m - p.start_m) * p.inv_grid;
+        let in_table = u < last_f || (u == last_f && side == Side::Before && last > 0);
+        if !in_table {
+            let (z, dz, _) = p.exact(x_m);
+            return (z, dz);
+        }
+        // Here `0 <= u <= last`.
+        let (i, lo) = (self.i, self.lo);
+        let same = u >= lo && (u < lo + 1.0 || i + 1 == last);
+        if !same {
+            let next = u >= lo + 1.0 && i + 1 < last && (u < lo + 2.0 || i + 2 == last);
+            if next {
+                self.i = i + 1;
+                self.lo = lo + 1.0;
+            } else {
+                self.i = (u as usize).min(last - 1);
+                self.lo = self.i as f64;
+            }
+            let table = *self.table.get_or_insert_with(|| p.table());
+            self.c = cell(table, self.i);
+            self.d = slope_coefficients(&self.c);
+        }
+        let (z, dz) = quintic_with(&self.c, &self.d, u - self.lo);
+        (z, dz * p.inv_grid)
     }
 }
 
@@ -1133,6 +1220,73 @@ mod tests {
             (far.eval(x, Side::After).0 - want).abs() < 1e-9,
             "past the table"
         );
+    }
+
+    /// `eval_many` is `eval` bit for bit on a class C track: runs of step-like points
+    /// across the whole table (one to two cells per run, so the cursor keeps, walks and
+    /// re-indexes cells), every cell boundary of a stretch and the floats either side of
+    /// it, the start with either side, the table's end with either side and past it (the
+    /// exact sum), and runs out of order.
+    #[test]
+    fn eval_many_is_eval_bit_for_bit() {
+        use crate::road::{assert_eval_many_is_eval, next_up};
+        let (p, _) = Iso8608 {
+            start_m: 1.5,
+            ..Iso8608::class(IsoClass::C)
+        }
+        .tracks(3, 12.0)
+        .unwrap();
+        let (x0, g, end) = (p.start_m(), p.grid_m(), p.table_end_m());
+        let mut rng = SplitMix64::new(9);
+        // Runs of 4 points 0.15 cells apart (a step of 0.6 cells, as the solver's), and
+        // further apart (the next cell or one beyond), from before the start to past the end.
+        for spacing in [0.15, 0.6, 1.3, 2.4] {
+            let mut first = x0 - 2.0 * g;
+            while first < end + g {
+                let xs: Vec<f64> = (0..4).map(|k| first + k as f64 * spacing * g).collect();
+                for side in [Side::After, Side::Before] {
+                    assert_eval_many_is_eval(&p, &xs, side);
+                }
+                first += (0.3 + 0.7 * rng.next_f64()) * g;
+            }
+        }
+        // Cell boundaries and their neighbours, in one increasing run.
+        let mut xs = vec![];
+        for j in 1..60 {
+            let b = x0 + j as f64 * g;
+            let below = f64::from_bits(b.to_bits() - 1);
+            xs.extend([below, b, next_up(b)]);
+        }
+        let out = assert_eval_many_is_eval(&p, &xs, Side::After);
+        assert!(out.iter().any(|&(z, _)| z != 0.0));
+        // The start: before, at it from either side, and just after.
+        for side in [Side::Before, Side::After] {
+            assert_eval_many_is_eval(&p, &[x0 - 0.5 * g, x0], side);
+            assert_eval_many_is_eval(&p, &[x0, next_up(x0), x0 + 0.5 * g], side);
+        }
+        // The end of the table: from before (the last cell, clipped) or after (the sum).
+        let before_end = f64::from_bits(end.to_bits() - 1);
+        for side in [Side::Before, Side::After] {
+            let out = assert_eval_many_is_eval(
+                &p,
+                &[end - 2.2 * g, end - 1.1 * g, end - 0.4 * g, before_end, end],
+                side,
+            );
+            if side == Side::After {
+                let (z, dz, _) = p.exact(end);
+                assert_eq!(out[4], (z, dz), "past the table: the exact sum");
+            }
+            assert_eval_many_is_eval(&p, &[end - 0.3 * g, end, end + 0.2 * g], side);
+        }
+        // Out of order and repeated: still each point's own value.
+        let xs = [
+            x0 + 7.3 * g,
+            x0 + 2.1 * g,
+            x0 + 2.1 * g,
+            x0 + 9.9 * g,
+            x0 + 9.2 * g,
+        ];
+        assert_eval_many_is_eval(&p, &xs, Side::After);
     }
 
     #[test]

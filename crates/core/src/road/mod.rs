@@ -54,6 +54,24 @@ pub trait Profile: Debug + Send + Sync {
     /// which one-sided limit to return; elsewhere it is ignored.
     fn eval(&self, x_m: f64, side: Side) -> (f64, f64);
 
+    /// Heights [m] and slopes [m/m] at several distances `xs_m` [m] in increasing order (the
+    /// interpolation nodes of a step), into `out` (as long as `xs_m`): `out[k]` is
+    /// `self.eval(xs_m[k], side)` bit for bit, with `side` = [`Side::After`] for every point
+    /// but the last and `side_last` for the last (the end of a step may sit on a kink).
+    ///
+    /// One call per track and step instead of one per node: a profile that can share work
+    /// between the points (one start test, one table fetch, a table cell read once for the
+    /// points inside it) overrides it; the default evaluates each point. Implementations
+    /// must return the same bits for points in any order (the order may only make them
+    /// faster).
+    fn eval_many(&self, xs_m: &[f64], side_last: Side, out: &mut [(f64, f64)]) {
+        debug_assert_eq!(xs_m.len(), out.len());
+        let n = xs_m.len();
+        for (k, (&x, o)) in xs_m.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.eval(x, side_at(k, n, side_last));
+        }
+    }
+
     /// Appends the distances [m] in `(from_m, to_m]` at which the profile has a kink.
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>);
 
@@ -131,6 +149,13 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// The side of point `k` of `n` in [`Profile::eval_many`]: `side_last` for the last point,
+/// [`Side::After`] for the others.
+#[inline(always)]
+fn side_at(k: usize, n: usize, side_last: Side) -> Side {
+    if k + 1 == n { side_last } else { Side::After }
+}
+
 /// `x < x0`, or `x == x0` approached from before: the profile has not started.
 #[inline]
 fn before(x_m: f64, x0_m: f64, side: Side) -> bool {
@@ -188,6 +213,9 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
     fn eval(&self, x_m: f64, side: Side) -> (f64, f64) {
         (**self).eval(x_m, side)
     }
+    fn eval_many(&self, xs_m: &[f64], side_last: Side, out: &mut [(f64, f64)]) {
+        (**self).eval_many(xs_m, side_last, out)
+    }
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
         (**self).kinks(from_m, to_m, out)
     }
@@ -204,6 +232,10 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
         (**self).as_sine()
     }
 }
+
+/// Points a [`Sum`] evaluates per part at a time in [`Profile::eval_many`] (a step has at
+/// most a dozen nodes).
+const SUM_CHUNK: usize = 16;
 
 /// The sum of profiles: `z_D = Σ_i z_i(x)` (a bump on a random road, a kerb on a sine).
 ///
@@ -223,6 +255,35 @@ impl Profile for Sum {
             dz += dzi;
         }
         (z, dz)
+    }
+
+    /// Each part's [`Profile::eval_many`] in turn, added point by point in the order of
+    /// [`Sum::eval`] (the same bits), [`SUM_CHUNK`] points at a time.
+    fn eval_many(&self, xs_m: &[f64], side_last: Side, out: &mut [(f64, f64)]) {
+        debug_assert_eq!(xs_m.len(), out.len());
+        let n = xs_m.len();
+        let mut part = [(0.0, 0.0); SUM_CHUNK];
+        for (c, (xs, out)) in xs_m
+            .chunks(SUM_CHUNK)
+            .zip(out.chunks_mut(SUM_CHUNK))
+            .enumerate()
+        {
+            // Only the chunk holding the last point ends on `side_last`.
+            let side = if (c + 1) * SUM_CHUNK >= n {
+                side_last
+            } else {
+                Side::After
+            };
+            let part = &mut part[..xs.len()];
+            out.fill((0.0, 0.0));
+            for p in &self.0 {
+                p.eval_many(xs, side, part);
+                for (o, &(zi, dzi)) in out.iter_mut().zip(part.iter()) {
+                    o.0 += zi;
+                    o.1 += dzi;
+                }
+            }
+        }
     }
 
     fn kinks(&self, from_m: f64, to_m: f64, out: &mut Vec<f64>) {
@@ -498,6 +559,40 @@ impl Road {
     }
 }
 
+/// Asserts that `p.eval_many(xs_m, side_last)` is `p.eval` point by point, bit for bit,
+/// for the whole run and for every prefix of it ending on `side_last`; returns the points.
+#[cfg(test)]
+pub(crate) fn assert_eval_many_is_eval(
+    p: &dyn Profile,
+    xs_m: &[f64],
+    side_last: Side,
+) -> Vec<(f64, f64)> {
+    for end in (0..=xs_m.len()).rev() {
+        let xs = &xs_m[..end];
+        let mut many = vec![(f64::NAN, f64::NAN); xs.len()];
+        p.eval_many(xs, side_last, &mut many);
+        for (k, (&x, &(z, dz))) in xs.iter().zip(&many).enumerate() {
+            let side = side_at(k, xs.len(), side_last);
+            let (z1, dz1) = p.eval(x, side);
+            assert!(
+                z.to_bits() == z1.to_bits() && dz.to_bits() == dz1.to_bits(),
+                "point {k} of {} at x = {x:e} ({side:?}): eval_many ({z:e}, {dz:e}), eval ({z1:e}, {dz1:e})",
+                xs.len()
+            );
+        }
+    }
+    let mut many = vec![(0.0, 0.0); xs_m.len()];
+    p.eval_many(xs_m, side_last, &mut many);
+    many
+}
+
+/// The next float up from a finite `x >= 0`.
+#[cfg(test)]
+pub(crate) fn next_up(x: f64) -> f64 {
+    debug_assert!(x >= 0.0 && x.is_finite());
+    f64::from_bits(x.to_bits() + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -553,6 +648,32 @@ mod tests {
         let empty = Sum::default();
         assert_eq!(empty.eval(3.0, Side::After), (0.0, 0.0));
         assert_eq!(empty.zero_before_m(), f64::INFINITY);
+    }
+
+    /// A sum (over a shared profile and an obstacle with a jump) evaluates runs of points as
+    /// it evaluates each point, also on the jump with either last side and over more points
+    /// than it takes at a time.
+    #[test]
+    fn a_sum_evaluates_many_points_as_each() {
+        let sine: Arc<dyn Profile> = Arc::new(Sine::new(0.01, 2.0, 1.0).unwrap());
+        let sum = Sum(vec![
+            Box::new(Arc::clone(&sine)),
+            Box::new(Step::new(0.02, 1.5).unwrap()),
+            Box::new(Flat),
+        ]);
+        let xs: Vec<f64> = (0..=40).map(|i| 0.9 + 0.015 * i as f64).collect();
+        assert!(xs.len() > 2 * SUM_CHUNK);
+        for side in [Side::Before, Side::After] {
+            let out = assert_eval_many_is_eval(&sum, &xs, side);
+            assert_eq!(out[0], (0.0, 0.0));
+            assert!(out[40].0 > 0.02 - 0.01 - 1e-15);
+            // The last point on the step: its side picks the height.
+            let on_step = [1.2, 1.4, 1.5];
+            let out = assert_eval_many_is_eval(&sum, &on_step, side);
+            let step = if side == Side::After { 0.02 } else { 0.0 };
+            assert_eq!(out[2].0, sine.eval(1.5, side).0 + step);
+        }
+        assert!(assert_eval_many_is_eval(&sum, &[], Side::After).is_empty());
     }
 
     #[test]

@@ -100,8 +100,9 @@ impl Evaluator<'_> {
     ///
     /// On a sine road with every wheel past its start, the sine is evaluated once per wheel at
     /// `t` and rotated to the nodes by the cached phase advances (one `sin_cos` per wheel and
-    /// step instead of one per node; the same values up to rounding). Elsewhere (a kink in
-    /// the step, another road) every node is evaluated.
+    /// step instead of one per node; the same values up to rounding); with a kink in the
+    /// step, node by node. On any other road each wheel's track is evaluated at all the nodes
+    /// in one call ([`Evaluator::track_node_inputs`]: the same bits as node by node).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn node_inputs(
@@ -143,19 +144,77 @@ impl Evaluator<'_> {
                 return;
             }
         }
-        for i in 1..nodes {
-            let ti = if i == nodes - 1 {
+        if self.sines.is_some() {
+            // A sine road in a step with a kink or a wheel before its start: node by node,
+            // inline.
+            for i in 1..nodes {
+                let ti = if i == nodes - 1 {
+                    t + tau
+                } else {
+                    t + theta[i] * tau
+                };
+                let (exact, side) = if i == nodes - 1 {
+                    end
+                } else {
+                    (None, Side::After)
+                };
+                vn[i] = self.wheel_inputs(ti, exact, side, stats);
+            }
+            return;
+        }
+        self.track_node_inputs(theta, nodes, t, tau, end, vn, stats);
+    }
+
+    /// [`Evaluator::node_inputs`] on any road but a sine: each wheel's track evaluated at all
+    /// the nodes in one [`crate::road::Profile::eval_many`] (one dynamic call per wheel and
+    /// step instead of one per node), the right wheels copied from the left ones when the
+    /// tracks are identical. The same distances, sides and arithmetic as
+    /// [`Evaluator::wheel_inputs`] node by node, so the same bits.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn track_node_inputs(
+        &self,
+        theta: &[f64; MAX_NODES],
+        nodes: usize,
+        t: f64,
+        tau: f64,
+        end: (Option<(u8, [f64; 4])>, Side),
+        vn: &mut [[f64; 4]; MAX_NODES],
+        stats: &mut SolverStats,
+    ) {
+        let m = nodes.saturating_sub(1);
+        // The node times `t + θ_i τ`, the last exactly `t + τ`.
+        let ti: [f64; MAX_NODES] = std::array::from_fn(|i| {
+            if i + 1 == nodes {
                 t + tau
             } else {
                 t + theta[i] * tau
-            };
-            let (exact, side) = if i == nodes - 1 {
-                end
-            } else {
-                (None, Side::After)
-            };
-            vn[i] = self.wheel_inputs(ti, exact, side, stats);
+            }
+        });
+        let wheels: &[usize] = if self.identical {
+            &[0, 2]
+        } else {
+            &[0, 1, 2, 3]
+        };
+        let mut xs = [0.0f64; MAX_NODES];
+        let mut zs = [(0.0f64, 0.0f64); MAX_NODES];
+        for &j in wheels {
+            for i in 1..nodes {
+                xs[i - 1] = match end.0 {
+                    Some((mask, exact)) if i + 1 == nodes && mask & (1 << j) != 0 => exact[j],
+                    _ => self.speed * ti[i] - self.off[j],
+                };
+            }
+            self.road.track(j).eval_many(&xs[..m], end.1, &mut zs[..m]);
+            for i in 1..nodes {
+                let (z, dz) = zs[i - 1];
+                vn[i][j] = self.k_l[j] * z + self.c_l[j] * (self.speed * dz);
+                if self.identical {
+                    vn[i][j + 1] = vn[i][j];
+                }
+            }
         }
+        stats.road_evals += (wheels.len() * m) as u64;
     }
 
     /// The cached phase advances of the step length `tau` (computed on its first use).
@@ -281,6 +340,89 @@ mod tests {
     use crate::road::Sine;
     use crate::solver::propagator::lobatto_nodes;
     use crate::vehicle::Vehicle;
+
+    /// On random roads (two tracks; one shared track; enveloped) the node inputs from one
+    /// `eval_many` per wheel are the inputs evaluated node by node, bit for bit, and count the
+    /// same road evaluations: steps inside the road, over its start, and ending on exact
+    /// kink distances from before.
+    #[test]
+    fn track_node_inputs_equal_wheel_inputs_bit_for_bit() {
+        use crate::road::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
+        let plant = Plant::new(&Vehicle::gaz66());
+        let iso = Iso8608 {
+            tracks: TrackCorrelation::Correlated(Coherence::Isotropic { track_width_m: 1.8 }),
+            start_m: 2.0,
+            ..Iso8608::class(IsoClass::C)
+        };
+        let (l, r) = iso.tracks(5, 60.0).unwrap();
+        let r = r.unwrap();
+        let env = Tyre::MovingAverage { length_m: 0.3 };
+        let roads = [
+            Road::new(Box::new(l.clone()), Box::new(r.clone())),
+            Road::shared(std::sync::Arc::new(l.clone())),
+            Road::new(
+                Box::new(env.harmonic(l).unwrap()),
+                Box::new(env.harmonic(r).unwrap()),
+            ),
+        ];
+        let speed = 16.0;
+        for road in &roads {
+            let run = RunInput {
+                road,
+                speed_m_s: speed,
+                t_max_s: 5.0,
+            };
+            let mut ev = Evaluator::new(&plant, &run);
+            let da = plant.vehicle.wheelbase_m();
+            for nodes in [3, 5, 8] {
+                let mut theta = [0.0; MAX_NODES];
+                theta[..nodes].copy_from_slice(&lobatto_nodes(nodes));
+                let tau = 0.0004;
+                // Steps before and over the start (front and rear), and inside the road.
+                let starts = [
+                    0.0,
+                    1.99 / speed,
+                    2.0 / speed,
+                    (2.0 + da) / speed - 1e-4,
+                    2.5,
+                ];
+                for (s, &t) in starts.iter().enumerate() {
+                    let x_end: [f64; 4] =
+                        std::array::from_fn(|j| speed * (t + tau) - [0.0, 0.0, da, da][j]);
+                    let ends = [
+                        (None, Side::After),
+                        (Some((0b0101, x_end)), Side::Before),
+                        (Some((0b1010, x_end)), Side::After),
+                        // On the kinks of the start (point contact, envelope) from either side.
+                        (Some((0b1111, [2.0, 1.85, 2.15, 2.0])), Side::Before),
+                        (Some((0b1111, [2.0, 1.85, 2.15, 2.0])), Side::After),
+                    ];
+                    for end in ends {
+                        let (mut s1, mut s2) = (SolverStats::default(), SolverStats::default());
+                        let mut vn = [[0.0; 4]; MAX_NODES];
+                        ev.node_inputs(&theta, nodes, t, tau, end, &mut vn, &mut s1);
+                        for i in 1..nodes {
+                            let (ti, (exact, side)) = if i == nodes - 1 {
+                                (t + tau, end)
+                            } else {
+                                (t + theta[i] * tau, (None, Side::After))
+                            };
+                            let direct = ev.wheel_inputs(ti, exact, side, &mut s2);
+                            assert_eq!(
+                                vn[i].map(f64::to_bits),
+                                direct.map(f64::to_bits),
+                                "step {s}, node {i} of {nodes}"
+                            );
+                        }
+                        assert_eq!(s1.road_evals, s2.road_evals);
+                        if s == 4 {
+                            assert!(vn[1].iter().all(|&v| v != 0.0), "on the road");
+                        }
+                    }
+                }
+            }
+        }
+    }
 
     /// The sine road's node inputs by rotation equal the inputs evaluated node by node, to
     /// rounding, on both tracks (different sines, so not identical) and for two step lengths

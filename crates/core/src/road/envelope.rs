@@ -326,6 +326,11 @@ impl Profile for EnvelopedHarmonic {
         debug_assert_eq!(xs_m.len(), out.len());
         let n = xs_m.len();
         let past = self.raw.start_m() + 0.5 * self.length_m;
+        if xs_m.iter().all(|&x| x > past) {
+            // Every point past the straddled start whatever its side: the usual step.
+            self.smooth.eval_many(xs_m, side_last, out);
+            return;
+        }
         // From the end: the points past the start that no later point precedes.
         let mut first = n;
         while first > 0 && !before(xs_m[first - 1], past, side_at(first - 1, n, side_last)) {

@@ -373,7 +373,9 @@ fn main() {
     println!(
         "\nrandom road: ISO 8608 class C, 60 km/h, t_max 5 s, correlated tracks, seeds 1-20, ridesweep run end to end (road set-up included), {THREADS} threads, best of {REPS}"
     );
-    println!("reference: the same tyre at a fixed step of 46.9 µs (128 per 0.1 m at 60 km/h), 8 nodes\n");
+    println!(
+        "reference: the same tyre at a fixed step of 46.9 µs (128 per 0.1 m at 60 km/h), 8 nodes\n"
+    );
     println!(
         "{:<40} {:>9} {:>8} {:>16} {:>14}",
         "tyre, solver", "sims/s", "spread", "worst T_LC err s", "cost in sine"

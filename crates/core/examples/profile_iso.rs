@@ -262,9 +262,11 @@ fn main() {
         let (draw, setup) = setup_ms(&seeds, tyre, length_m);
         let rs = roads(&seeds, tyre, length_m);
         println!("{name}: harmonics {draw:.2} ms, set-up incl. tables {setup:.2} ms per run");
+        // A fixed step of 128 per shortest wavelength (0.1 m at 60 km/h), whatever the
+        // step rule would choose.
         let tight = Settings {
-            points_per_wavelength: 128.0,
-            ..Settings::exponential(0.008, 8)
+            points_per_wavelength: 1.0,
+            ..Settings::exponential(0.1 / (128.0 * 60.0 / 3.6), 8)
         };
         let (reference, _) = run_all(&rs, tight);
         for (ppw, nodes) in [

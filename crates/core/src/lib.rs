@@ -55,7 +55,10 @@ pub use vehicle::Vehicle;
 ///   ISO 8608 tables summed octave by octave.
 /// - 3: the step on sums of harmonics (ISO 8608 roads, their envelopes) follows their
 ///   spectrum (`λ_eff`, see the solver's step rule) and divides the 8 ms step instead of
-///   halving it (random roads change; every other road does not).
+///   halving it (random roads change); the body's RMS acceleration integrates the square of
+///   the cubic Hermite of the acceleration and its jerk instead of the trapezoid
+///   (`accel_rms` changes on every road: on the sine sweep it moves to within 8.2e-6 of the
+///   tight setting, from 4.6e-4).
 pub const RESULTS_REVISION: u32 = 3;
 
 #[cfg(test)]

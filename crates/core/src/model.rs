@@ -421,6 +421,22 @@ mod tests {
         (a - b).abs() <= 1e-11 * scale.max(1.0)
     }
 
+    /// The road acts on the axles only: the body's rows of `B` are zero and its rows of `A`
+    /// are the same in every contact state, so the body's jerk is `A_body x'` whatever the
+    /// contacts (the recorder integrates the squared acceleration with it).
+    #[test]
+    fn the_body_rows_do_not_depend_on_the_road_or_the_contacts() {
+        let v = Vehicle::gaz66();
+        let free = LinearSystem::new(&v, ContactState(0));
+        for bits in 0..16u8 {
+            let sys = LinearSystem::new(&v, ContactState(bits));
+            for k in 0..3 {
+                assert_eq!(sys.b[NQ + k], [0.0; NU], "state {bits}, row {k}");
+                assert_eq!(sys.a[NQ + k], free.a[NQ + k], "state {bits}, row {k}");
+            }
+        }
+    }
+
     #[test]
     fn matrix_form_and_first_order_form_agree_with_force_form_in_all_16_states() {
         let v = Vehicle::gaz66();

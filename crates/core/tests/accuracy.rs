@@ -440,3 +440,23 @@ fn random_road_reference(v: f64) -> Settings {
         ..Settings::exponential(0.1 / (128.0 * v), 8)
     }
 }
+
+/// The body's RMS acceleration at the default step: the square of the acceleration is
+/// integrated over the cubic Hermite of the acceleration and its jerk. On the published sine
+/// sweep it stays within 2e-5 (relative) of 0.5 ms steps with 8 nodes; the trapezoid it
+/// replaced was off by up to 4.6e-4.
+#[test]
+fn body_rms_acceleration_holds_at_the_default_step() {
+    let (q, l, t0, t_max) = ridesweep_core::published::SINE_ROAD;
+    let mut worst = 0.0f64;
+    for i in 0..40 {
+        let v = (40.0 + 50.0 * i as f64 / 39.0) / 3.6;
+        let road = Road::both(Sine::new(q, l, v * t0).unwrap());
+        let a = simulate(Settings::default(), &road, v, t_max);
+        let b = simulate(Settings::exponential(0.0005, 8), &road, v, t_max);
+        let (x, y) = (a.body.accel_rms_m_per_s2, b.body.accel_rms_m_per_s2);
+        worst = worst.max(((x - y) / y).abs());
+    }
+    eprintln!("worst relative error of the RMS body acceleration {worst:e}");
+    assert!(worst < 2e-5, "worst relative error {worst:e}");
+}

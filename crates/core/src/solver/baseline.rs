@@ -24,7 +24,8 @@ pub(crate) fn run(
     let vehicle = plant.vehicle;
     let wp = plant.wp;
     let t_max = run.t_max_s;
-    let mut rec = Recorder::new(false, plant.r_static, None, None, false);
+    let bounce_row = plant.system(ContactState(0)).a[NQ];
+    let mut rec = Recorder::new(false, plant.r_static, None, None, false, bounce_row);
     let mut s = ContactState::ALL;
     let mut x = plant.x0;
     let mut t = 0.0;

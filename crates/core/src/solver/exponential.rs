@@ -275,6 +275,7 @@ impl<'a> Run<'a> {
             settings.ride.map(|r| RideRecorder::new(r, h, ride_rows)),
             settings.ride.and_then(|r| r.window),
             always,
+            ride_rows[0],
         );
         if let Some(e) = rec.energy.as_mut() {
             let z_road: [f64; 4] = std::array::from_fn(|j| ev.road_at(0.0, j, None, Side::After).0);

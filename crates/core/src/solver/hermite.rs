@@ -63,6 +63,20 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
     (lo, hi)
 }
 
+/// `∫_0^1 H(θ)² dθ` of the cubic Hermite `H` with values `y0, y1` and scaled slopes `d0, d1`
+/// (`dy/dθ`) at `θ = 0, 1`: the quadratic form of the Hermite basis' Gram matrix (entries
+/// 13/35, 9/70, 11/210, 13/420, 1/105, 1/140). Exact for cubics; for a smooth `y` its error is
+/// `O(h^4)` against the trapezoid's `O(h^2)`.
+#[inline(always)]
+pub(crate) fn hermite_square_integral(y0: f64, d0: f64, y1: f64, d1: f64) -> f64 {
+    13.0 / 35.0 * (y0 * y0 + y1 * y1)
+        + 9.0 / 35.0 * y0 * y1
+        + 11.0 / 105.0 * (y0 * d0 - y1 * d1)
+        + 13.0 / 210.0 * (y1 * d0 - y0 * d1)
+        + 1.0 / 105.0 * (d0 * d0 + d1 * d1)
+        - 1.0 / 70.0 * d0 * d1
+}
+
 /// Power-basis coefficients `[c0, c1, c2, c3]` of the cubic Hermite with values `y0, y1` and
 /// scaled slopes `d0, d1` (`dy/dθ`) at `θ = 0, 1`.
 fn hermite_coefficients(y0: f64, d0: f64, y1: f64, d1: f64) -> [f64; 4] {
@@ -169,6 +183,40 @@ pub(crate) fn dips_with_input<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The integral of a squared cubic from its end values and slopes equals the integral of
+    /// its square summed term by term (`∫ θ^k = 1 / (k + 1)`), for several cubics; for `cos θ`
+    /// it is 40 times closer than the trapezoid.
+    #[test]
+    fn the_square_of_a_cubic_is_integrated_exactly() {
+        for c in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.3, -2.0, 1.5, 0.7],
+            [-1.0, 4.0, -6.0, 2.5],
+            [2.0, 0.1, -0.2, -3.0],
+        ] {
+            let y = |t: f64| c[0] + t * (c[1] + t * (c[2] + t * c[3]));
+            let dy = |t: f64| c[1] + t * (2.0 * c[2] + t * 3.0 * c[3]);
+            let mut exact = 0.0;
+            for i in 0..4 {
+                for j in 0..4 {
+                    exact += c[i] * c[j] / (i + j + 1) as f64;
+                }
+            }
+            let got = hermite_square_integral(y(0.0), dy(0.0), y(1.0), dy(1.0));
+            assert!(
+                (got - exact).abs() < 1e-13 * exact.abs().max(1.0),
+                "{got} vs {exact}"
+            );
+        }
+        // cos θ on [0, 1]: ∫ cos² = 1/2 + sin(2)/4; the trapezoid is off by 8e-2.
+        let exact = 0.5 + 2f64.sin() / 4.0;
+        let (c1, s1) = (1f64.cos(), 1f64.sin());
+        let got = hermite_square_integral(1.0, 0.0, c1, -s1);
+        let trapezoid = 0.5 * (1.0 + c1 * c1);
+        assert!((got - exact).abs() < 2.5e-3, "{got} vs {exact}");
+        assert!((got - exact).abs() < 0.05 * (trapezoid - exact).abs());
+    }
 
     /// A quartic input `1 + 2θ + 3θ² + 4θ³ + 5θ⁴` differs from its cubic Hermite by exactly
     /// `5 θ² (1 - θ)²`.

@@ -9,7 +9,7 @@ use crate::road::Side;
 use crate::vehicle::Vehicle;
 
 use super::evaluate::Evaluator;
-use super::hermite::hermite_extrema;
+use super::hermite::{hermite_extrema, hermite_square_integral};
 use super::plant::{Plant, Point};
 use super::taylor::{MAX_NODES, Taylor};
 
@@ -30,6 +30,9 @@ pub(crate) struct Recorder {
     /// Start time and location uncertainty of the flight in progress, per wheel.
     flight_start: [Option<(f64, f64)>; 4],
     accel_sq_integral: f64,
+    /// Row of `A` for the body's bounce acceleration (the same in every contact state): the
+    /// jerk `z_b''' = row · x'`.
+    bounce_row: [f64; NX],
     pub body: crate::metrics::BodyMetrics,
     pub energy: Option<EnergyAudit>,
     events: Vec<ContactEvent>,
@@ -48,6 +51,7 @@ impl Recorder {
         ride: Option<RideRecorder>,
         window: Option<(f64, f64, u32)>,
         bilateral: bool,
+        bounce_row: [f64; NX],
     ) -> Self {
         let mut wheels = [crate::metrics::WheelMetrics::default(); 4];
         for w in &mut wheels {
@@ -58,6 +62,7 @@ impl Recorder {
             wheels,
             flight_start: [None; 4],
             accel_sq_integral: 0.0,
+            bounce_row,
             body: Default::default(),
             energy: audit.then(EnergyAudit::default),
             events: Vec::new(),
@@ -130,8 +135,18 @@ impl Recorder {
         if let Some(r) = self.ride.as_mut() {
             r.interval(t0, t1, tau, &p0.dx, &p1.dx);
         }
+        // ∫ a² over the cubic Hermite of the body acceleration from its values and its rate
+        // (the jerk, exact from the state rate: the road acts on the axles only) at the ends.
+        let jerk = |dx: &[f64; NX]| {
+            let mut acc = 0.0;
+            for j in 0..NX {
+                acc += self.bounce_row[j] * dx[j];
+            }
+            acc
+        };
         let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
-        self.accel_sq_integral += 0.5 * dt * (a0 * a0 + a1 * a1);
+        self.accel_sq_integral +=
+            dt * hermite_square_integral(a0, jerk(&p0.dx) * dt, a1, jerk(&p1.dx) * dt);
         // Interior extrema of slow quantities from cubic Hermite models.
         let st0 = model::strokes(v, &p0.x[..NQ]);
         let st1 = model::strokes(v, &p1.x[..NQ]);

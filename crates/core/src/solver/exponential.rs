@@ -143,8 +143,7 @@ fn refined_step(
     if d.is_finite() {
         let need = (d / run.speed_m_s).max(1e-6);
         if harmonic {
-            let k = (h / need).ceil().max(1.0);
-            h /= k;
+            h /= step_divisor((h / need).ceil().max(1.0));
         } else {
             while h > need && h > 1e-6 {
                 h *= 0.5;
@@ -152,6 +151,18 @@ fn refined_step(
         }
     }
     h
+}
+
+/// The divisor of the step on a random road for the least divisor `k` the road needs: `k` up
+/// to 32, above it the next multiple of `2^(⌊log2 k⌋ - 4)` (at most 6 % more steps than
+/// needed), so that a sweep over speeds meets at most 16 step lengths per octave of `k`
+/// (each with its own propagators).
+fn step_divisor(k: f64) -> f64 {
+    if k <= 32.0 {
+        return k;
+    }
+    let s = (k.log2().floor() - 4.0).exp2();
+    (k / s).ceil() * s
 }
 
 /// The longest stretch of road [m] one step may cover on `track`, whose input is interpolated
@@ -844,6 +855,28 @@ mod tests {
             })
             .collect();
         HarmonicProfile::new(&hs, 0.0, 10.0).unwrap()
+    }
+
+    /// The step divisor keeps `k` up to 32 and rounds it up to 16 values per octave above,
+    /// never by more than 1/16.
+    #[test]
+    fn step_divisors_are_few_per_octave() {
+        assert_eq!(step_divisor(1.0), 1.0);
+        assert_eq!(step_divisor(17.0), 17.0);
+        assert_eq!(step_divisor(32.0), 32.0);
+        assert_eq!(step_divisor(33.0), 34.0);
+        assert_eq!(step_divisor(1000.0), 1024.0);
+        let mut seen = std::collections::BTreeSet::new();
+        for k in 33..=4096u32 {
+            let d = step_divisor(f64::from(k));
+            assert!(
+                d >= f64::from(k) && d <= f64::from(k) * (1.0 + 1.0 / 16.0),
+                "{k} -> {d}"
+            );
+            seen.insert(d as u64);
+        }
+        // Seven octaves above 32, 16 values each at most.
+        assert!(seen.len() <= 7 * 16 + 1, "{} divisors", seen.len());
     }
 
     /// One harmonic is its own effective wavelength (`(C_0 / C_m)^(1/m) = 1 / κ`): the rule

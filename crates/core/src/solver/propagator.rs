@@ -11,6 +11,9 @@ use crate::model::{ContactState, NU, NX};
 use super::plant::Plant;
 use super::taylor::MAX_NODES;
 
+/// Step lengths whose propagators one solver keeps (at most some 5 KB per contact state each).
+const MAX_STEP_LENGTHS: usize = 64;
+
 /// Precomputed discrete propagator of one contact state for the step `h`.
 pub(crate) struct Propagator {
     /// `Φ` transposed: `phi_t[j][r] = Φ[r][j]`.
@@ -52,6 +55,11 @@ impl Propagators {
         let level = match self.props.iter().position(|(hb, _)| *hb == h.to_bits()) {
             Some(i) => i,
             None => {
+                // A bounded cache: the oldest step length goes (its propagators are rebuilt,
+                // the same bits, if it comes back).
+                if self.props.len() >= MAX_STEP_LENGTHS {
+                    self.props.remove(0);
+                }
                 self.props.push((h.to_bits(), Default::default()));
                 self.props.len() - 1
             }

@@ -4,12 +4,15 @@
 //! output of two commits to show that a change keeps the results bit-identical:
 //! `cargo run -p ridesweep-core --example dump_results > before.txt`.
 
+#[path = "common/result_bits.rs"]
+mod result_bits;
+
 use ridesweep_core::ride::RideSettings;
 use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{
     Bump, Coherence, Interpolation, Iso8608, IsoClass, Measured, ParabolicPulse, Pothole,
     PotholeShape, Ramp, Road, RunInput, Settings, Sine, Solver, Step, Sum, TimeSeries,
-    TrackCorrelation, Value, Vehicle,
+    TrackCorrelation, Vehicle,
 };
 
 fn roads(speed_m_s: f64) -> Vec<(String, Road)> {
@@ -98,10 +101,6 @@ fn settings() -> Vec<(&'static str, Settings)> {
     ]
 }
 
-fn bits(x: f64) -> String {
-    format!("{:016x}", x.to_bits())
-}
-
 fn series_digest(ts: &TimeSeries) -> String {
     // FNV-1a over every sample's bits.
     let mut h: u64 = 0xcbf29ce484222325;
@@ -152,35 +151,7 @@ fn main() {
                             continue;
                         }
                     };
-                    let values: Vec<String> = r
-                        .values()
-                        .into_iter()
-                        .map(|v| match v {
-                            Value::F64(Some(x)) => bits(x),
-                            Value::F64(None) => "null".to_owned(),
-                            Value::U32(n) => n.to_string(),
-                            Value::U64(n) => n.to_string(),
-                        })
-                        .collect();
-                    println!("{label}: values {}", values.join(" "));
-                    println!("{label}: stats {:?}", r.stats);
-                    let events: Vec<String> = r
-                        .events
-                        .iter()
-                        .map(|e| {
-                            format!(
-                                "{}:{}:{}:{}",
-                                bits(e.t_s),
-                                e.wheel,
-                                e.lift_off,
-                                bits(e.uncertainty_s)
-                            )
-                        })
-                        .collect();
-                    println!("{label}: events {}", events.join(" "));
-                    if let Some(e) = &r.energy {
-                        println!("{label}: energy {e:?}");
-                    }
+                    result_bits::print_result(&label, &r);
                     if let Some(ts) = &ts {
                         println!("{label}: series {}", series_digest(ts));
                     }

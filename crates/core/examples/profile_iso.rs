@@ -7,13 +7,16 @@
 //! of point-contact and enveloped runs under several settings (to show that a change keeps
 //! ISO results bit-identical: diff the output of two builds).
 
+#[path = "common/result_bits.rs"]
+mod result_bits;
+
 use std::sync::Arc;
 use std::time::Instant;
 
 use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{
     Coherence, Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Side, Solver,
-    TrackCorrelation, Tyre, Value, Vehicle,
+    TrackCorrelation, Tyre, Vehicle,
 };
 
 fn roads(seeds: &[u64], tyre: Tyre, length_m: f64) -> Vec<Road> {
@@ -91,7 +94,6 @@ fn worst(a: &[RunResult], b: &[RunResult]) -> String {
 /// point-contact and enveloped (0.3 m, 1 m) tracks, correlated and uncorrelated, under
 /// several settings.
 fn print_bits(seeds: &[u64], length_m: f64) {
-    let bits = |x: f64| format!("{:016x}", x.to_bits());
     let settings = [
         ("default", Settings::default()),
         (
@@ -154,27 +156,7 @@ fn print_bits(seeds: &[u64], length_m: f64) {
                         continue;
                     }
                 };
-                let values: Vec<String> = r
-                    .values()
-                    .into_iter()
-                    .map(|v| match v {
-                        Value::F64(Some(x)) => bits(x),
-                        Value::F64(None) => "null".to_owned(),
-                        Value::U32(n) => n.to_string(),
-                        Value::U64(n) => n.to_string(),
-                    })
-                    .collect();
-                println!("{label}: values {}", values.join(" "));
-                println!("{label}: stats {:?}", r.stats);
-                let events: Vec<String> = r
-                    .events
-                    .iter()
-                    .map(|e| format!("{}:{}:{}", bits(e.t_s), e.wheel, e.lift_off))
-                    .collect();
-                println!("{label}: events {}", events.join(" "));
-                if let Some(e) = &r.energy {
-                    println!("{label}: energy {e:?}");
-                }
+                result_bits::print_result(&label, &r);
             }
         }
     }

@@ -278,11 +278,7 @@ fn random_roads_match_the_tight_setting() {
                 Tyre::MovingAverage { length_m: 0.15 },
                 Tyre::MovingAverage { length_m: 0.3 },
             ] {
-                let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
-                let road = Road::new(
-                    Box::new(tyre.harmonic(l).unwrap()),
-                    Box::new(tyre.harmonic(r.unwrap()).unwrap()),
-                );
+                let road = tyre_road(&iso, seed, v * t_max + 1.0, tyre);
                 let a = simulate(Settings::default(), &road, v, t_max);
                 let b = simulate(tight, &road, v, t_max);
                 let err = (0..4)
@@ -305,7 +301,7 @@ fn random_roads_match_the_tight_setting() {
 /// (the rule's reason to exist).
 #[test]
 fn random_road_steps_hold_on_every_class_and_speed() {
-    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation, Tyre};
+    use ridesweep_core::{IsoClass, Tyre};
     let vehicle = Vehicle::gaz66();
     let t_max = 3.0;
     let mut worst = (0.0f64, String::new());
@@ -313,21 +309,11 @@ fn random_road_steps_hold_on_every_class_and_speed() {
     for class in [IsoClass::A, IsoClass::D, IsoClass::H] {
         for kmh in [35.0, 100.0] {
             let v: f64 = kmh / 3.6;
-            let iso = Iso8608 {
-                tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
-                    track_width_m: 2.0 * vehicle.b,
-                }),
-                start_m: 0.2 * v,
-                ..Iso8608::class(class)
-            };
+            let iso = iso_class(class, &vehicle, v);
             let tight = random_road_reference(v);
             for tyre in [Tyre::Point, Tyre::MovingAverage { length_m: 0.3 }] {
                 for seed in [11, 12, 13] {
-                    let (l, r) = iso.tracks(seed, v * t_max + 1.0).unwrap();
-                    let road = Road::new(
-                        Box::new(tyre.harmonic(l).unwrap()),
-                        Box::new(tyre.harmonic(r.unwrap()).unwrap()),
-                    );
+                    let road = tyre_road(&iso, seed, v * t_max + 1.0, tyre);
                     let a = simulate(Settings::default(), &road, v, t_max);
                     let b = simulate(tight, &road, v, t_max);
                     cases += 1;
@@ -422,14 +408,37 @@ fn long_steps_still_catch_grazing_flights() {
 
 /// ISO 8608 class C with correlated (isotropic) tracks, starting 0.2 s in at `v` [m/s].
 fn class_c(vehicle: &Vehicle, v: f64) -> ridesweep_core::Iso8608 {
-    use ridesweep_core::{Coherence, Iso8608, IsoClass, TrackCorrelation};
+    iso_class(ridesweep_core::IsoClass::C, vehicle, v)
+}
+
+/// ISO 8608 `class` with correlated (isotropic) tracks, starting 0.2 s in at `v` [m/s].
+fn iso_class(
+    class: ridesweep_core::IsoClass,
+    vehicle: &Vehicle,
+    v: f64,
+) -> ridesweep_core::Iso8608 {
+    use ridesweep_core::{Coherence, Iso8608, TrackCorrelation};
     Iso8608 {
         tracks: TrackCorrelation::Correlated(Coherence::Isotropic {
             track_width_m: 2.0 * vehicle.b,
         }),
         start_m: 0.2 * v,
-        ..Iso8608::class(IsoClass::C)
+        ..Iso8608::class(class)
     }
+}
+
+/// Both tracks of `iso` for `seed` over `length_m`, under `tyre`.
+fn tyre_road(
+    iso: &ridesweep_core::Iso8608,
+    seed: u64,
+    length_m: f64,
+    tyre: ridesweep_core::Tyre,
+) -> Road {
+    let (l, r) = iso.tracks(seed, length_m).unwrap();
+    Road::new(
+        Box::new(tyre.harmonic(l).unwrap()),
+        Box::new(tyre.harmonic(r.unwrap()).unwrap()),
+    )
 }
 
 /// The reference of the random-road tests at `v` [m/s]: 8 nodes, a fixed step of 128 per

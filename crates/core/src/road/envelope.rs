@@ -443,17 +443,7 @@ mod tests {
             let env = EnvelopedHarmonic::new(&track, l_m).unwrap();
             let exact = MovingAverage::new(track.clone(), l_m).unwrap();
             let hs = env.harmonics();
-            let tau = std::f64::consts::TAU;
-            let rz = hs
-                .iter()
-                .map(|h| h.amplitude_m.powi(2) / 2.0)
-                .sum::<f64>()
-                .sqrt();
-            let rs = hs
-                .iter()
-                .map(|h| (h.amplitude_m * tau * h.cycles_per_m).powi(2) / 2.0)
-                .sum::<f64>()
-                .sqrt();
+            let (rz, rs) = crate::road::harmonic_table::rms_height_slope(hs);
             let (x0, end) = (2.0 + 0.5 * l_m, 2.0 + 80.0);
             let mut g = SplitMix64::new(5);
             let (mut ez, mut es, mut em) = (0.0f64, 0.0f64, 0.0f64);
@@ -462,7 +452,7 @@ mod tests {
                 let (z, dz) = env.eval(x, Side::After);
                 let (mut zx, mut dzx) = (-track.offset_m(), 0.0);
                 for h in hs {
-                    let k = tau * h.cycles_per_m;
+                    let k = std::f64::consts::TAU * h.cycles_per_m;
                     let (s, c) = (k * (x - 2.0) + h.phase_rad).sin_cos();
                     zx += h.amplitude_m * s;
                     dzx += h.amplitude_m * k * c;

@@ -87,6 +87,23 @@ pub(crate) fn content(harmonics: &[Harmonic], order: u32) -> f64 {
         .sqrt()
 }
 
+/// RMS height [m] and RMS slope of a sum of harmonics, `sqrt(Σ A²/2)` and `sqrt(Σ (A κ)²/2)`:
+/// the scales of the tables' accuracy tests.
+#[cfg(test)]
+pub(super) fn rms_height_slope(hs: &[Harmonic]) -> (f64, f64) {
+    let rz = hs
+        .iter()
+        .map(|h| h.amplitude_m.powi(2) / 2.0)
+        .sum::<f64>()
+        .sqrt();
+    let rs = hs
+        .iter()
+        .map(|h| (h.amplitude_m * std::f64::consts::TAU * h.cycles_per_m).powi(2) / 2.0)
+        .sum::<f64>()
+        .sqrt();
+    (rz, rs)
+}
+
 /// Harmonics summed together in the table, in independent lanes.
 pub(super) const LANES: usize = 8;
 /// Half of [`LANES`]: one AVX2 register.
@@ -633,17 +650,7 @@ mod tests {
             ez = ez.max((z - zx).abs());
             es = es.max((dz - dzx).abs());
         }
-        let hs = p.harmonics();
-        let rz = hs
-            .iter()
-            .map(|h| h.amplitude_m.powi(2) / 2.0)
-            .sum::<f64>()
-            .sqrt();
-        let rs = hs
-            .iter()
-            .map(|h| (h.amplitude_m * std::f64::consts::TAU * h.cycles_per_m).powi(2) / 2.0)
-            .sum::<f64>()
-            .sqrt();
+        let (rz, rs) = rms_height_slope(p.harmonics());
         (ez / rz, es / rs)
     }
 

@@ -148,17 +148,12 @@ impl Evaluator<'_> {
             // A sine road in a step with a kink or a wheel before its start: node by node,
             // inline.
             for i in 1..nodes {
-                let ti = if i == nodes - 1 {
-                    t + tau
-                } else {
-                    t + theta[i] * tau
-                };
                 let (exact, side) = if i == nodes - 1 {
                     end
                 } else {
                     (None, Side::After)
                 };
-                vn[i] = self.wheel_inputs(ti, exact, side, stats);
+                vn[i] = self.wheel_inputs(node_time(theta, nodes, t, tau, i), exact, side, stats);
             }
             return;
         }
@@ -183,14 +178,7 @@ impl Evaluator<'_> {
         stats: &mut SolverStats,
     ) {
         let m = nodes.saturating_sub(1);
-        // The node times `t + θ_i τ`, the last exactly `t + τ`.
-        let ti: [f64; MAX_NODES] = std::array::from_fn(|i| {
-            if i + 1 == nodes {
-                t + tau
-            } else {
-                t + theta[i] * tau
-            }
-        });
+        let ti: [f64; MAX_NODES] = std::array::from_fn(|i| node_time(theta, nodes, t, tau, i));
         let wheels: &[usize] = if self.identical {
             &[0, 2]
         } else {
@@ -241,6 +229,17 @@ impl Evaluator<'_> {
             }
         }
         &self.rotations.as_ref().expect("just cached").1
+    }
+}
+
+/// The time [s] of node `i` of the step `[t, t + tau]`: `t + θ_i tau`, the last exactly
+/// `t + tau`.
+#[inline(always)]
+fn node_time(theta: &[f64; MAX_NODES], nodes: usize, t: f64, tau: f64, i: usize) -> f64 {
+    if i + 1 == nodes {
+        t + tau
+    } else {
+        t + theta[i] * tau
     }
 }
 

@@ -156,23 +156,18 @@ pub struct Poly {
 impl Poly {
     /// Value and derivative `d/dθ` at `θ`.
     pub fn eval2(&self, theta: f64) -> (f64, f64) {
-        let mut v = self.c[self.len - 1];
-        let mut d = 0.0;
-        for n in (0..self.len - 1).rev() {
-            d = d * theta + v;
-            v = v * theta + self.c[n];
-        }
+        let ([v], [d]) = self.eval2_at([theta]);
         (v, d)
     }
 
     /// Value at `θ`.
     pub fn eval(&self, theta: f64) -> f64 {
-        self.eval2(theta).0
+        self.eval_at([theta])[0]
     }
 
-    /// Values and derivatives `d/dθ` at `K` points at once: the same operations per point as
-    /// [`Poly::eval2`] (so the same bits), with the `K` Horner chains interleaved so that
-    /// they run in parallel instead of one after another.
+    /// Values and derivatives `d/dθ` at `K` points at once by Horner's rule, the `K` chains
+    /// interleaved so that they run in parallel instead of one after another; each point gets
+    /// the operations of [`Poly::eval2`] at that point alone (so the same bits).
     #[inline(always)]
     fn eval2_at<const K: usize>(&self, x: [f64; K]) -> ([f64; K], [f64; K]) {
         let mut v = [self.c[self.len - 1]; K];
@@ -187,7 +182,8 @@ impl Poly {
         (v, d)
     }
 
-    /// Values at `K` points at once, the same bits as [`Poly::eval`] (see [`Poly::eval2_at`]).
+    /// Values at `K` points at once, the value chain of [`Poly::eval2_at`] alone (the same
+    /// bits as [`Poly::eval`]).
     #[inline(always)]
     fn eval_at<const K: usize>(&self, x: [f64; K]) -> [f64; K] {
         let mut v = [self.c[self.len - 1]; K];
@@ -409,12 +405,15 @@ mod tests {
     /// stop rule of the minimum search (relative to `b`).
     #[test]
     fn tree_bisection_equals_one_level_at_a_time() {
-        let sequential = |mut a: f64, mut b: f64, cap: usize, rel: bool, root: f64| {
-            let wide = |a: f64, b: f64| {
+        // The stop rules of the root search (absolute) and of the minimum search (relative).
+        let wide = |rel: bool| {
+            move |a: f64, b: f64| {
                 b - a > 4.0 * f64::EPSILON * if rel { b.abs().max(1e-3) } else { 1.0 }
-            };
+            }
+        };
+        let sequential = |mut a: f64, mut b: f64, cap: usize, rel: bool, root: f64| {
             for _ in 0..cap {
-                if !wide(a, b) {
+                if !wide(rel)(a, b) {
                     break;
                 }
                 let m = 0.5 * (a + b);
@@ -435,10 +434,7 @@ mod tests {
                     (5, false),
                     (usize::MAX, true),
                 ] {
-                    let wide = |a: f64, b: f64| {
-                        b - a > 4.0 * f64::EPSILON * if rel { b.abs().max(1e-3) } else { 1.0 }
-                    };
-                    let tree = bisect(a, b, cap, wide, |m| m.map(|m| m >= root));
+                    let tree = bisect(a, b, cap, wide(rel), |m| m.map(|m| m >= root));
                     assert_eq!(
                         tree,
                         sequential(a, b, cap, rel, root),

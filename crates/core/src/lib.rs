@@ -59,7 +59,15 @@ pub use vehicle::Vehicle;
 ///   the cubic Hermite of the acceleration and its jerk instead of the trapezoid
 ///   (`accel_rms` changes on every road: on the sine sweep it moves to within 8.2e-6 of the
 ///   tight setting, from 4.6e-4).
-pub const RESULTS_REVISION: u32 = 3;
+/// - 4: the tyre loads of every step whose dense output is built (switches, kinks, steps a
+///   Hermite screen flags, and steps where a peak or a trough could pass the recorded one) come
+///   from that dense output: the peak and the smallest load by a search on it, the RMS by
+///   Gauss-Legendre; `dyn_load_max` is the peak less the static load, `dyn_load_min` the
+///   smallest load less it; the body's peak acceleration includes the interior extrema of
+///   its cubic Hermite. `r_max`, `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_r_max`,
+///   `ss_dyn_load_rms` and `body_accel_peak` change on every road; `T_LC` and the events do
+///   not.
+pub const RESULTS_REVISION: u32 = 4;
 
 #[cfg(test)]
 use rand as _;

@@ -3,9 +3,10 @@
 //! the dynamic tyre load per wheel, and the same over a steady-state window of whole road
 //! cycles.
 //!
-//! Integrals over a solver interval use Simpson's rule on the interval's ends and midpoint:
-//! the filter state at the midpoint is propagated exactly (see [`crate::comfort`]), the tyre
-//! force there is the cubic Hermite value from the ends' forces and rates.
+//! Integrals of the weighted accelerations over a solver interval use Simpson's rule on the
+//! interval's ends and midpoint, the filter state at the midpoint propagated exactly (see
+//! [`crate::comfort`]). The tyre loads' integrals and extrema per interval come from the
+//! solver's recorder (from the step's dense output where it is built).
 
 use crate::comfort::{self, NW, StepMap, WkFilter};
 use crate::model::{NQ, NX};
@@ -190,32 +191,28 @@ impl RideRecorder {
     }
 }
 
-/// Dynamic tyre load statistics of the four wheels, accumulated interval by interval.
+/// Dynamic tyre load statistics of the four wheels, accumulated interval by interval from the
+/// integrals and extrema that the solver's recorder finds for each interval.
 #[derive(Debug, Clone)]
 pub(crate) struct TyreLoadRecorder {
     r_static: [f64; 4],
     window: Option<(f64, f64, u32)>,
-    /// Always-in-contact model: the load is `Rbar`, never clipped at zero.
-    bilateral: bool,
     /// Peak reaction inside the window [N].
     ss_max: [f64; 4],
+    /// `∫ (R_Dj - R_Dj,static)² dt` over the run [N² s].
     sq: [f64; 4],
+    /// The same over the window [N² s].
     ss_sq: [f64; 4],
-    min: [f64; 4],
-    max: [f64; 4],
 }
 
 impl TyreLoadRecorder {
-    pub fn new(r_static: [f64; 4], window: Option<(f64, f64, u32)>, bilateral: bool) -> Self {
+    pub fn new(r_static: [f64; 4], window: Option<(f64, f64, u32)>) -> Self {
         Self {
             r_static,
             window,
-            bilateral,
             ss_max: [f64::NEG_INFINITY; 4],
             sq: [0.0; 4],
             ss_sq: [0.0; 4],
-            min: [f64::INFINITY; 4],
-            max: [f64::NEG_INFINITY; 4],
         }
     }
 
@@ -238,51 +235,26 @@ impl TyreLoadRecorder {
         self.in_window(t0, t1).then_some(self.ss_max[j])
     }
 
-    /// One interval `[t0, t1]` of length `tau` with tyre test forces `rbar` and rates at its
-    /// ends; `touches[j]` whether wheel `j` pushes on the road during it.
-    #[allow(clippy::too_many_arguments)]
+    /// One interval `[t0, t1]` with `sq_dev[j] = ∫ (R_Dj - R_Dj,static)² dt` [N² s] over it.
     #[inline(always)]
-    pub fn interval(
-        &mut self,
-        t0: f64,
-        t1: f64,
-        tau: f64,
-        rbar0: &[f64; 4],
-        rate0: &[f64; 4],
-        rbar1: &[f64; 4],
-        rate1: &[f64; 4],
-        touches: [bool; 4],
-    ) {
+    pub fn interval(&mut self, t0: f64, t1: f64, sq_dev: &[f64; 4]) {
         let in_window = self.in_window(t0, t1);
         for j in 0..4 {
-            let (f0, fm, f1) = if touches[j] {
-                let mid = 0.5 * (rbar0[j] + rbar1[j]) + tau * (rate0[j] - rate1[j]) / 8.0;
-                if self.bilateral {
-                    (rbar0[j], mid, rbar1[j])
-                } else {
-                    (rbar0[j].max(0.0), mid.max(0.0), rbar1[j].max(0.0))
-                }
-            } else {
-                (0.0, 0.0, 0.0)
-            };
-            let rs = self.r_static[j];
-            let (d0, dm, d1) = (f0 - rs, fm - rs, f1 - rs);
-            let sq = tau / 6.0 * (d0 * d0 + 4.0 * dm * dm + d1 * d1);
-            self.sq[j] += sq;
+            self.sq[j] += sq_dev[j];
             if in_window {
-                self.ss_sq[j] += sq;
+                self.ss_sq[j] += sq_dev[j];
             }
-            self.min[j] = self.min[j].min(d0).min(dm).min(d1);
-            self.max[j] = self.max[j].max(d0).max(dm).max(d1);
         }
     }
 
-    /// Results; `flights[j]` are the wheel's flight intervals.
+    /// Results; `flights[j]` are the wheel's flight intervals and `load_range[j]` the
+    /// smallest and largest road reaction `R_Dj` [N] over the run.
     pub fn finish(
         &self,
         t_max: f64,
         t_lc: &[f64; 4],
         flights: &[Vec<(f64, f64)>; 4],
+        load_range: &[(f64, f64); 4],
     ) -> [TyreLoadMetrics; 4] {
         std::array::from_fn(|j| {
             let ss_t_lc = self.window.map(|(w0, w1, cycles)| {
@@ -293,16 +265,8 @@ impl TyreLoadRecorder {
             });
             TyreLoadMetrics {
                 dyn_load_rms_n: (self.sq[j] / t_max).sqrt(),
-                dyn_load_min_n: if self.min[j].is_finite() {
-                    self.min[j]
-                } else {
-                    0.0
-                },
-                dyn_load_max_n: if self.max[j].is_finite() {
-                    self.max[j]
-                } else {
-                    0.0
-                },
+                dyn_load_min_n: load_range[j].0 - self.r_static[j],
+                dyn_load_max_n: load_range[j].1 - self.r_static[j],
                 contact_fraction: 1.0 - t_lc[j] / t_max,
                 ss_dyn_load_rms_n: self
                     .window

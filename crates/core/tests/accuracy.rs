@@ -259,6 +259,88 @@ fn randomized_cases_match_the_tight_setting() {
     );
 }
 
+/// The load and acceleration metrics of the generated cases (seeded) at the default setting
+/// against the 0.5 ms / 8-node setting: the peak, the smallest and the RMS of every tyre load
+/// within `bounds` (in static loads), the body's peak and RMS acceleration within `bounds`
+/// (relative), and the largest dynamic load exactly the peak less the static load. Before the
+/// loads came from the dense output, the peak was off by up to 11 static loads here (a
+/// transient inside a step that the Hermite screen of its ends did not see), the RMS by 0.18,
+/// the peak acceleration (then taken at step ends) by 1.6 %, and `dyn_load_max` was a Hermite
+/// midpoint, not a value of the load. The RMS keeps the largest error: on the plain steps
+/// right after a touch-down its Hermite model misses part of the tyre's fast transient.
+#[test]
+fn load_and_acceleration_metrics_match_the_tight_setting() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut default = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    let mut tight = Solver::new(&Vehicle::gaz66(), Settings::exponential(0.0005, 8)).unwrap();
+    let n = 300;
+    let t_max_s = 3.0;
+    // Worst errors: peak, smallest and RMS load [static loads], peak and RMS acceleration
+    // [relative].
+    let mut worst = [0.0f64; 5];
+    let mut at = [0usize; 5];
+    for i in 0..n {
+        let c = case(&mut rng);
+        let input = RunInput {
+            road: &c.road,
+            speed_m_s: c.speed_m_s,
+            t_max_s,
+        };
+        let a = default.simulate(&input).unwrap();
+        let b = tight.simulate(&input).unwrap();
+        let mut note = |k: usize, e: f64| {
+            if e > worst[k] {
+                worst[k] = e;
+                at[k] = i;
+            }
+        };
+        for j in 0..4 {
+            let (wa, wb) = (&a.wheels[j], &b.wheels[j]);
+            let rs = wa.static_load_n;
+            // The largest dynamic load is the peak load less the static one.
+            assert_eq!(a.tyre[j].dyn_load_max_n, wa.r_max_n - rs, "case {i}");
+            note(0, (wa.r_max_n - wb.r_max_n).abs() / rs);
+            note(
+                1,
+                (a.tyre[j].dyn_load_min_n - b.tyre[j].dyn_load_min_n).abs() / rs,
+            );
+            note(
+                2,
+                (a.tyre[j].dyn_load_rms_n - b.tyre[j].dyn_load_rms_n).abs() / rs,
+            );
+        }
+        let rel = |x: f64, y: f64| ((x - y) / y).abs();
+        note(
+            3,
+            rel(a.body.accel_peak_m_per_s2, b.body.accel_peak_m_per_s2),
+        );
+        note(4, rel(a.body.accel_rms_m_per_s2, b.body.accel_rms_m_per_s2));
+    }
+    eprintln!(
+        "worst errors over {n} cases (case): peak load {:.2e} ({}), smallest load {:.2e} ({}), \
+               RMS load {:.2e} ({}) static loads; peak acceleration {:.2e} ({}), RMS {:.2e} ({})",
+        worst[0], at[0], worst[1], at[1], worst[2], at[2], worst[3], at[3], worst[4], at[4]
+    );
+    let bounds = [1e-4, 1e-4, 1e-2, 1e-3, 5e-4];
+    for (k, what) in [
+        "peak load",
+        "smallest load",
+        "RMS load",
+        "peak acceleration",
+        "RMS acceleration",
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert!(
+            worst[k] < bounds[k],
+            "{what}: {:e} in case {}",
+            worst[k],
+            at[k]
+        );
+    }
+}
+
 /// ISO 8608 class C random roads with correlated tracks, point contact and the moving-average
 /// envelope at 0.15 m and 0.3 m, at 60 and 90 km/h: the default setting stays within 1e-6 s
 /// of 8 nodes at 128 steps per shortest wavelength.

@@ -58,7 +58,7 @@ pub(crate) fn run(
         }
         let v1 = ev.wheel_inputs(t1, None, Side::After, &mut stats);
         let p1 = plant.point(s, &x1, &v1, &[0.0; 4]);
-        rec.interval(t, &pt, t1, tau, &p1, s, &vehicle);
+        rec.interval(t, &pt, t1, tau, &p1, s, &vehicle, None);
         let mut s_new = s;
         for j in 0..4 {
             let violated = if s.touches(j) {

@@ -33,7 +33,7 @@ use super::evaluate::{Evaluator, NodeInputs, poly_rate};
 use super::hermite::dips_with_input;
 use super::plant::{Plant, Point};
 use super::propagator::{Propagators, propagate};
-use super::recorder::{Recorder, mechanical_energy, peak_possible};
+use super::recorder::{Recorder, dense_loads, extremum_possible, mechanical_energy};
 use super::series::TimeSeries;
 use super::settings::{ContactModel, RunInput, Settings};
 use super::stops::{Stop, coincide_s, stops};
@@ -642,18 +642,16 @@ impl<'a> Run<'a> {
             rbar_dot: rbar_dot_start,
             ..self.pt
         };
-        self.rec
-            .interval(t, &p0, t_e, theta_e * tau, &pt_e, s, &plant.vehicle);
-        self.rec.track_peaks(
-            plant,
-            tay,
-            s,
-            &self.pt,
+        let loads = dense_loads(plant, tay, s, theta_e, &inp.vpoly, nodes, self.always);
+        self.rec.interval(
+            t,
+            &p0,
+            t_e,
+            theta_e * tau,
             &pt_e,
-            theta_e,
-            &inp.vpoly,
-            nodes,
-            (t, t_e),
+            s,
+            &plant.vehicle,
+            Some(&loads),
         );
         if self.rec.energy.is_some() {
             self.rec.energy_segment(
@@ -732,11 +730,10 @@ impl<'a> Run<'a> {
             rbar_dot: rbar_dot_start,
             ..self.pt
         };
-        self.rec
-            .interval(t, &p0, t_new, tau, pt_end, s, &plant.vehicle);
-        self.rec.point(t_new, pt_end, s, &plant.vehicle);
-        let refine = have_taylor || {
-            peak_possible(
+        // The tyre loads from the dense output where it is built, or where the Hermite
+        // models of the ends say a peak or a trough could pass the recorded ones.
+        let refine = have_taylor
+            || extremum_possible(
                 &self.rec,
                 s,
                 &self.pt,
@@ -744,22 +741,32 @@ impl<'a> Run<'a> {
                 &rbar_dot_start,
                 tau,
                 (t, t_new),
-            )
-        };
-        if refine {
+            );
+        let loads = if refine {
             self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
-            self.rec.track_peaks(
+            Some(dense_loads(
                 plant,
                 &self.tay,
                 s,
-                &self.pt,
-                pt_end,
                 1.0,
                 &inp.vpoly,
                 nodes,
-                (t, t_new),
-            );
-        }
+                self.always,
+            ))
+        } else {
+            None
+        };
+        self.rec.interval(
+            t,
+            &p0,
+            t_new,
+            tau,
+            pt_end,
+            s,
+            &plant.vehicle,
+            loads.as_ref(),
+        );
+        self.rec.point(t_new, pt_end, s, &plant.vehicle);
         if self.rec.energy.is_some() || self.series.is_some() {
             self.ensure_taylor(&inp.alpha, tau, &mut have_taylor)?;
             let tay = &*self.tay;

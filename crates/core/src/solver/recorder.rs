@@ -11,7 +11,7 @@ use crate::vehicle::Vehicle;
 use super::evaluate::Evaluator;
 use super::hermite::{hermite_extrema, hermite_square_integral};
 use super::plant::{Plant, Point};
-use super::taylor::{MAX_NODES, Taylor};
+use super::taylor::{GL_NODES, GL_WEIGHTS, MAX_NODES, Taylor};
 
 /// One flight of a wheel: lift-off at `t0`, touch-down at `t1` (or the end of the run).
 #[derive(Debug, Clone, Copy)]
@@ -38,6 +38,10 @@ pub(crate) struct Recorder {
     events: Vec<ContactEvent>,
     flights: [Vec<Flight>; 4],
     pub tyre: TyreLoadRecorder,
+    /// Static road reactions `R_Dj,static` [N].
+    r_static: [f64; 4],
+    /// Smallest road reaction `R_Dj` so far [N] (0 once the wheel has flown).
+    r_min_n: [f64; 4],
     ride: Option<RideRecorder>,
     /// The always-in-contact model: `R_Dj = Rbar_j`, never clipped at zero.
     bilateral: bool,
@@ -67,7 +71,9 @@ impl Recorder {
             energy: audit.then(EnergyAudit::default),
             events: Vec::new(),
             flights: Default::default(),
-            tyre: TyreLoadRecorder::new(r_static, window, bilateral),
+            tyre: TyreLoadRecorder::new(r_static, window),
+            r_static,
+            r_min_n: [f64::INFINITY; 4],
             ride,
             bilateral,
         }
@@ -82,6 +88,17 @@ impl Recorder {
         self.tyre.peak(j, r, t0, t1);
     }
 
+    /// A value `r` [N] of the road reaction of wheel `j`, towards its smallest.
+    #[inline(always)]
+    fn r_trough(&mut self, j: usize, r: f64) {
+        self.r_min_n[j] = self.r_min_n[j].min(r);
+    }
+
+    /// The smallest road reaction of wheel `j` so far [N].
+    pub fn r_min_n(&self, j: usize) -> f64 {
+        self.r_min_n[j]
+    }
+
     /// The metrics at one instant.
     #[inline(always)]
     pub fn point(&mut self, t: f64, p: &Point, s: ContactState, v: &Vehicle) {
@@ -93,6 +110,7 @@ impl Recorder {
                     p.rbar[j].max(0.0)
                 };
                 self.r_peak(j, r, t, t);
+                self.r_trough(j, r);
             }
         }
         let st = model::strokes(v, &p.x[..NQ]);
@@ -107,7 +125,10 @@ impl Recorder {
         b.roll_peak_rad = b.roll_peak_rad.max(p.x[2].abs());
     }
 
-    /// Contributions of the interval `[t0, t1]` with end points `p0`, `p1`.
+    /// Contributions of the interval `[t0, t1]` (of the step length `tau`, for the ride
+    /// recorder's cached filter maps) with end points `p0`, `p1`; `dense` holds the
+    /// road reactions over it from the step's dense output where it was built (the wheels in
+    /// contact), else they come from cubic Hermite models of the ends.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn interval(
@@ -119,24 +140,39 @@ impl Recorder {
         p1: &Point,
         s: ContactState,
         v: &Vehicle,
+        dense: Option<&[Option<DenseLoad>; 4]>,
     ) {
         let dt = t1 - t0;
-        let touches = std::array::from_fn(|j| s.touches(j));
-        self.tyre.interval(
-            t0,
-            t1,
-            tau,
-            &p0.rbar,
-            &p0.rbar_dot,
-            &p1.rbar,
-            &p1.rbar_dot,
-            touches,
-        );
+        let mut sq_dev = [0.0; 4];
+        for j in 0..4 {
+            let rs = self.r_static[j];
+            if let Some(d) = dense.and_then(|d| d[j]) {
+                sq_dev[j] = d.sq_dev;
+                self.r_peak(j, d.max_n, t0, t1);
+                self.r_trough(j, d.min_n);
+            } else if s.touches(j) {
+                // The cubic Hermite of R_Dj - R_Dj,static from its ends' values and rates.
+                let clip = |r: f64| if self.bilateral { r } else { r.max(0.0) };
+                sq_dev[j] = dt
+                    * hermite_square_integral(
+                        clip(p0.rbar[j]) - rs,
+                        p0.rbar_dot[j] * dt,
+                        clip(p1.rbar[j]) - rs,
+                        p1.rbar_dot[j] * dt,
+                    );
+            } else {
+                // In flight: R_Dj = 0.
+                sq_dev[j] = dt * rs * rs;
+                self.r_trough(j, 0.0);
+            }
+        }
+        self.tyre.interval(t0, t1, &sq_dev);
         if let Some(r) = self.ride.as_mut() {
             r.interval(t0, t1, tau, &p0.dx, &p1.dx);
         }
-        // ∫ a² over the cubic Hermite of the body acceleration from its values and its rate
-        // (the jerk, exact from the state rate: the road acts on the axles only) at the ends.
+        // The body acceleration's cubic Hermite from its values and its rate (the jerk, exact
+        // from the state rate: the road acts on the axles only) at the ends: ∫ a² and the
+        // peak inside the interval.
         let jerk = |dx: &[f64; NX]| {
             let mut acc = 0.0;
             for j in 0..NX {
@@ -145,8 +181,10 @@ impl Recorder {
             acc
         };
         let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
-        self.accel_sq_integral +=
-            dt * hermite_square_integral(a0, jerk(&p0.dx) * dt, a1, jerk(&p1.dx) * dt);
+        let (d0, d1) = (jerk(&p0.dx) * dt, jerk(&p1.dx) * dt);
+        self.accel_sq_integral += dt * hermite_square_integral(a0, d0, a1, d1);
+        let (lo, hi) = hermite_extrema(a0, d0, a1, d1);
+        self.body.accel_peak_m_per_s2 = self.body.accel_peak_m_per_s2.max(lo.abs()).max(hi.abs());
         // Interior extrema of slow quantities from cubic Hermite models.
         let st0 = model::strokes(v, &p0.x[..NQ]);
         let st1 = model::strokes(v, &p1.x[..NQ]);
@@ -256,7 +294,12 @@ impl Recorder {
             .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.wheel.cmp(&b.wheel)));
         self.body.accel_rms_m_per_s2 = (self.accel_sq_integral / t_max).sqrt();
         let t_lc = self.wheels.map(|w| w.t_lc_s);
-        let tyre = self.tyre.finish(t_max, &t_lc, &spans);
+        let load_range = std::array::from_fn(|j| {
+            let lo = self.r_min_n[j];
+            let lo = if lo.is_finite() { lo } else { r_static[j] };
+            (lo, self.wheels[j].r_max_n)
+        });
+        let tyre = self.tyre.finish(t_max, &t_lc, &spans, &load_range);
         for (w, t) in self.wheels.iter_mut().zip(&tyre) {
             w.dynamic_load_coefficient = t.dyn_load_rms_n / w.static_load_n;
         }
@@ -268,35 +311,6 @@ impl Recorder {
             stats: SolverStats::default(),
             energy: self.energy,
             events: self.events,
-        }
-    }
-
-    /// Refines the peak reaction force inside a step from its Taylor expansion.
-    #[allow(clippy::too_many_arguments)]
-    pub fn track_peaks(
-        &mut self,
-        plant: &Plant,
-        tay: &Taylor,
-        s: ContactState,
-        p0: &Point,
-        p1: &Point,
-        theta_end: f64,
-        vpoly: &[[f64; MAX_NODES]; 4],
-        nodes: usize,
-        (t0, t1): (f64, f64),
-    ) {
-        for j in 0..4 {
-            if !s.touches(j) {
-                continue;
-            }
-            if p0.rbar_dot[j] > 0.0 && p1.rbar_dot[j] < 0.0 {
-                let p = plant.rbar_poly(tay, j, &vpoly[j][..nodes]);
-                // Guess from the linear zero of the rate.
-                let g = theta_end * p0.rbar_dot[j] / (p0.rbar_dot[j] - p1.rbar_dot[j]);
-                if let Some(m) = p.stationary_max(g) {
-                    self.r_peak(j, m, t0, t1);
-                }
-            }
         }
     }
 
@@ -315,58 +329,44 @@ impl Recorder {
         ev: &Evaluator<'_>,
         t0: f64,
     ) {
-        let _ = v;
-        const GL_X: [f64; 4] = [
-            0.1834346424956498,
-            0.525532409916329,
-            0.7966664774136267,
-            0.9602898564975363,
-        ];
-        const GL_W: [f64; 4] = [
-            0.362683783378362,
-            0.3137066458778873,
-            0.2223810344533745,
-            0.1012285362903763,
-        ];
         let len = theta_end * tay.tau;
         let e = self.energy.as_mut().expect("audit on");
-        for (xi, wi) in GL_X.iter().zip(GL_W) {
-            for sgn in [-1.0, 1.0] {
-                let theta = theta_end * 0.5 * (1.0 + sgn * xi);
-                let x = tay.eval(theta);
-                let t = t0 + theta * tay.tau;
-                let weight = 0.5 * len * wi;
-                // Suspension damper dissipation.
-                let vr = model::strokes(v, &x[NQ..]);
-                for j in 0..4 {
-                    e.suspension_dissipation_j += weight * wp.c_t[j] * vr[j] * vr[j];
+        for (xi, wi) in GL_NODES.iter().zip(GL_WEIGHTS) {
+            let theta = theta_end * 0.5 * (1.0 + xi);
+            let x = tay.eval(theta);
+            let t = t0 + theta * tay.tau;
+            let weight = 0.5 * len * wi;
+            // Suspension damper dissipation.
+            let vr = model::strokes(v, &x[NQ..]);
+            for j in 0..4 {
+                e.suspension_dissipation_j += weight * wp.c_t[j] * vr[j] * vr[j];
+            }
+            // Tyres: with the interpolated input v_j, R = v_j - k z' - c z'_dot.
+            let zt = model::tyre_points(v, &x[..NQ]);
+            let vt = model::tyre_points(v, &x[NQ..]);
+            for j in 0..4 {
+                if !s.touches(j) {
+                    continue;
                 }
-                // Tyres: with the interpolated input v_j, R = v_j - k z' - c z'_dot.
-                let zt = model::tyre_points(v, &x[..NQ]);
-                let vt = model::tyre_points(v, &x[NQ..]);
-                for j in 0..4 {
-                    if !s.touches(j) {
-                        continue;
-                    }
-                    let mut vj = 0.0;
-                    for k in (0..nodes).rev() {
-                        vj = vj * theta + vpoly[j][k];
-                    }
-                    let r = vj - (wp.k_l[j] * zt[j] + wp.c_l[j] * vt[j]);
-                    let (_, zd_road) = ev.road_at(t, j, None, Side::After);
-                    e.road_work_j += weight * r * zd_road;
-                    let rel = zd_road - vt[j];
-                    e.tyre_dissipation_j += weight * wp.c_l[j] * rel * rel;
+                let mut vj = 0.0;
+                for k in (0..nodes).rev() {
+                    vj = vj * theta + vpoly[j][k];
                 }
+                let r = vj - (wp.k_l[j] * zt[j] + wp.c_l[j] * vt[j]);
+                let (_, zd_road) = ev.road_at(t, j, None, Side::After);
+                e.road_work_j += weight * r * zd_road;
+                let rel = zd_road - vt[j];
+                e.tyre_dissipation_j += weight * wp.c_l[j] * rel * rel;
             }
         }
     }
 }
 
-/// Whether the cubic Hermite model of `Rbar` could exceed the recorded peak inside the step.
+/// Whether the cubic Hermite model of `Rbar` could pass the recorded peak, or the recorded
+/// trough, inside the step: the step then needs its dense output for its tyre loads.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn peak_possible(
+pub(crate) fn extremum_possible(
     rec: &Recorder,
     s: ContactState,
     p0: &Point,
@@ -376,11 +376,63 @@ pub(crate) fn peak_possible(
     (t0, t1): (f64, f64),
 ) -> bool {
     (0..4).any(|j| {
-        s.touches(j) && d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
-            let est = p0.rbar[j].max(p1.rbar[j]) + 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
-            let ss = rec.tyre.ss_peak_in(j, t0, t1).unwrap_or(f64::INFINITY);
-            est > rec.wheels[j].r_max_n.min(ss)
+        let bulge = 0.25 * tau * (d0[j] - p1.rbar_dot[j]);
+        s.touches(j)
+            && ((d0[j] > 0.0 && p1.rbar_dot[j] < 0.0 && {
+                let est = p0.rbar[j].max(p1.rbar[j]) + bulge;
+                let ss = rec.tyre.ss_peak_in(j, t0, t1).unwrap_or(f64::INFINITY);
+                est > rec.wheels[j].r_max_n.min(ss)
+            }) || (d0[j] < 0.0
+                && p1.rbar_dot[j] > 0.0
+                && p0.rbar[j].min(p1.rbar[j]) + bulge < rec.r_min_n(j)))
+    })
+}
+
+/// The road reaction of one wheel over a span of a step, from the step's dense output.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DenseLoad {
+    /// Smallest `R_Dj` over the span [N].
+    pub min_n: f64,
+    /// Largest `R_Dj` over the span [N].
+    pub max_n: f64,
+    /// `∫ (R_Dj - R_Dj,static)² dt` over the span [N² s].
+    pub sq_dev: f64,
+}
+
+/// The road reactions over `[0, θ_end]` of the step expanded in `tay`, for the wheels in
+/// contact (`None` for those in flight): extrema by [`Poly::extrema`](super::taylor::Poly),
+/// `∫ (R - R_static)² dt` by 8-point Gauss-Legendre on the same samples (`R` is smooth over the
+/// step: exact to about `(|λ| τ / 2)^16 / 16!` of its fastest mode). `R = max(Rbar, 0)`, or
+/// `Rbar` in the always-in-contact model (`bilateral`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn dense_loads(
+    plant: &Plant,
+    tay: &Taylor,
+    s: ContactState,
+    theta_end: f64,
+    vpoly: &[[f64; MAX_NODES]; 4],
+    nodes: usize,
+    bilateral: bool,
+) -> [Option<DenseLoad>; 4] {
+    std::array::from_fn(|j| {
+        if !s.touches(j) {
+            return None;
         }
+        let clip = |r: f64| if bilateral { r } else { r.max(0.0) };
+        let p = plant.rbar_poly(tay, j, &vpoly[j][..nodes]);
+        let ((lo, hi), at_nodes) = p.extrema(theta_end);
+        let rs = plant.r_static[j];
+        let mut sq = 0.0;
+        for (r, w) in at_nodes.iter().zip(GL_WEIGHTS) {
+            let d = clip(*r) - rs;
+            sq += w * d * d;
+        }
+        Some(DenseLoad {
+            min_n: clip(lo),
+            max_n: clip(hi),
+            sq_dev: 0.5 * theta_end * tay.tau * sq,
+        })
     })
 }
 

@@ -274,32 +274,103 @@ impl Poly {
         bisect(a0, b0, 200, wide, negative).1
     }
 
-    /// The maximum of the polynomial on `[0, 1]` near a stationary point in `(0, 1)`, found by
-    /// Newton on the derivative from `guess`; `None` if it does not converge inside.
-    pub fn stationary_max(&self, guess: f64) -> Option<f64> {
-        let mut d = Poly {
-            c: [0.0; MAX_TERMS],
-            len: self.len.saturating_sub(1).max(1),
-        };
-        for n in 1..self.len {
-            d.c[n - 1] = n as f64 * self.c[n];
+    /// The smallest and the largest value on `[0, end]`, `end <= 1`: the polynomial sampled
+    /// at both ends and at the 8 Gauss-Legendre points of `[0, end]` (values and slopes), and
+    /// every stationary point between two samples whose slopes change sign located by
+    /// [`Poly::stationary_value`]. Also returns the values at the Gauss-Legendre points, for
+    /// integrals over the span.
+    ///
+    /// An extremum is missed only where the slope changes sign twice between two samples (at
+    /// most `0.18 end` apart); over a step of the dense output (`|λ τ| <= 6`) the fastest
+    /// mode changes by a factor `e` over `end / 6`.
+    pub fn extrema(&self, end: f64) -> ((f64, f64), [f64; GL_POINTS]) {
+        let points: [f64; GL_POINTS + 2] = std::array::from_fn(|k| match k {
+            0 => 0.0,
+            k if k == GL_POINTS + 1 => end,
+            k => 0.5 * end * (1.0 + GL_NODES[k - 1]),
+        });
+        let (v, d) = self.eval2_at(points);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..points.len() {
+            lo = lo.min(v[k]);
+            hi = hi.max(v[k]);
+            if k > 0 && (d[k - 1] > 0.0) != (d[k] > 0.0) && d[k - 1] != 0.0 && d[k] != 0.0 {
+                let y = self.stationary_value(points[k - 1], points[k], d[k - 1] > 0.0);
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
         }
-        let mut x = guess.clamp(0.0, 1.0);
-        for _ in 0..30 {
-            let (v, dv) = d.eval2(x);
-            if dv == 0.0 {
-                break;
+        ((lo, hi), std::array::from_fn(|k| v[k + 1]))
+    }
+
+    /// The value at the stationary point in `[a, b]`, where the slope changes sign (from
+    /// positive to negative when `rising`): Newton on the slope, kept inside a bracket that
+    /// shrinks on every iterate (bisection where Newton leaves it), until the point is known
+    /// to `1e-9` of the step, where the value is off by `O(1e-18)` of its curvature.
+    fn stationary_value(&self, a0: f64, b0: f64, rising: bool) -> f64 {
+        let (mut a, mut b) = (a0, b0);
+        let mut x = 0.5 * (a + b);
+        for _ in 0..60 {
+            let (s, ds) = self.slope2(x);
+            // The stationary point lies left of `x` where the slope already has its sign at b.
+            if (s > 0.0) == rising {
+                a = x;
+            } else {
+                b = x;
             }
-            let next = (x - v / dv).clamp(0.0, 1.0);
-            if (next - x).abs() < 1e-14 {
-                x = next;
-                break;
-            }
+            let newton = x - s / ds;
+            let next = if ds != 0.0 && newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            let done = (next - x).abs() <= 1e-9 || b - a <= 1e-9;
             x = next;
+            if done {
+                break;
+            }
         }
-        Some(self.eval(x))
+        self.eval(x)
+    }
+
+    /// Slope `d/dθ` and curvature `d²/dθ²` at `θ`.
+    fn slope2(&self, theta: f64) -> (f64, f64) {
+        let mut v = self.c[self.len - 1];
+        let mut d = 0.0;
+        let mut dd = 0.0;
+        for n in (0..self.len - 1).rev() {
+            dd = dd * theta + 2.0 * d;
+            d = d * theta + v;
+            v = v * theta + self.c[n];
+        }
+        (d, dd)
     }
 }
+
+/// Points of the Gauss-Legendre rule of [`GL_NODES`].
+pub const GL_POINTS: usize = 8;
+/// Nodes of the 8-point Gauss-Legendre rule on `[-1, 1]`, ascending.
+pub const GL_NODES: [f64; GL_POINTS] = [
+    -0.960_289_856_497_536_3,
+    -0.796_666_477_413_626_7,
+    -0.525_532_409_916_329,
+    -0.183_434_642_495_649_8,
+    0.183_434_642_495_649_8,
+    0.525_532_409_916_329,
+    0.796_666_477_413_626_7,
+    0.960_289_856_497_536_3,
+];
+/// Weights of [`GL_NODES`] (they sum to 2).
+pub const GL_WEIGHTS: [f64; GL_POINTS] = [
+    0.101_228_536_290_376_3,
+    0.222_381_034_453_374_5,
+    0.313_706_645_877_887_3,
+    0.362_683_783_378_362,
+    0.362_683_783_378_362,
+    0.313_706_645_877_887_3,
+    0.222_381_034_453_374_5,
+    0.101_228_536_290_376_3,
+];
 
 /// Bisection of `[a, b]`: at most `max_levels` halvings, while `wide(a, b)`;
 /// `left(m)` says per midpoint whether the sought point lies left of it (`b = m`) or not
@@ -398,6 +469,38 @@ mod tests {
         assert!((r - 0.3).abs() < 1e-3 && r < 0.3, "root {r}");
         let r2 = p.first_negative(0.5).expect("second dip");
         assert!((r2 - 0.7).abs() < 1e-3 && r2 < 0.7, "root {r2}");
+    }
+
+    /// The extrema of a fast transient plus a slow wave, `e^{-6θ} - 0.4 sin(2π θ)`-like
+    /// (a step of the dense output at its limit), and of a narrow peak between two samples,
+    /// match a search on 200,001 points; the Gauss-Legendre values are the polynomial's.
+    #[test]
+    fn extrema_match_a_dense_search() {
+        let mut c = [0.0; 40];
+        let mut f = 1.0;
+        for (n, c) in c.iter_mut().enumerate() {
+            // e^{-6θ} + 0.4 sin(2π θ + 0.3), from their Taylor series at 0.
+            let w = std::f64::consts::TAU;
+            let phase = 0.3 + n as f64 * std::f64::consts::FRAC_PI_2;
+            *c = (-6.0f64).powi(n as i32) / f + 0.4 * w.powi(n as i32) * phase.sin() / f;
+            f *= (n + 1) as f64;
+        }
+        // (θ - 0.62)² shifted: a narrow maximum at 0.62, between GL points 0.5 and 0.76.
+        let narrow = poly(&[-0.62 * 0.62 * 400.0 + 1.0, 2.0 * 0.62 * 400.0, -400.0]);
+        for (p, end) in [(poly(&c), 1.0), (poly(&c), 0.37), (narrow, 1.0)] {
+            let ((lo, hi), at_gl) = p.extrema(end);
+            let (mut dlo, mut dhi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..=200_000 {
+                let v = p.eval(end * k as f64 / 200_000.0);
+                dlo = dlo.min(v);
+                dhi = dhi.max(v);
+            }
+            assert!((lo - dlo).abs() < 1e-12 && lo <= dlo, "min {lo} vs {dlo}");
+            assert!((hi - dhi).abs() < 1e-12 && hi >= dhi, "max {hi} vs {dhi}");
+            for (k, v) in at_gl.iter().enumerate() {
+                assert_eq!(*v, p.eval(0.5 * end * (1.0 + GL_NODES[k])));
+            }
+        }
     }
 
     /// The tree bisection takes the same decisions as halving one level at a time: the same

@@ -733,6 +733,7 @@ impl<'a> Run<'a> {
         // The tyre loads from the dense output where it is built, or where the Hermite
         // models of the ends say a peak or a trough could pass the recorded ones.
         let refine = have_taylor
+            || self.just_switched != 0
             || extremum_possible(
                 &self.rec,
                 s,

@@ -420,9 +420,11 @@ pub(crate) fn dense_loads(
             return None;
         }
         let clip = |r: f64| if bilateral { r } else { r.max(0.0) };
-        let p = plant.rbar_poly(tay, j, &vpoly[j][..nodes]);
-        let ((lo, hi), at_nodes) = p.extrema(theta_end);
         let rs = plant.r_static[j];
+        let mut p = plant.rbar_poly(tay, j, &vpoly[j][..nodes]);
+        // Terms below 1e-12 static loads on [0, 1] change no value that is recorded.
+        p.trim(1e-12 * rs);
+        let ((lo, hi), at_nodes) = p.extrema(theta_end);
         let mut sq = 0.0;
         for (r, w) in at_nodes.iter().zip(GL_WEIGHTS) {
             let d = clip(*r) - rs;

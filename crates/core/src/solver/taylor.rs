@@ -275,32 +275,64 @@ impl Poly {
     }
 
     /// The smallest and the largest value on `[0, end]`, `end <= 1`: the polynomial sampled
-    /// at both ends and at the 8 Gauss-Legendre points of `[0, end]` (values and slopes), and
-    /// every stationary point between two samples whose slopes change sign located by
-    /// [`Poly::stationary_value`]. Also returns the values at the Gauss-Legendre points, for
-    /// integrals over the span.
+    /// at the 8 Gauss-Legendre points of `[0, end]` and at both ends (with the slopes there),
+    /// and refined by [`Poly::stationary_value`] around every sample that is a local maximum
+    /// or minimum of the samples (between its neighbours; at an end, towards its neighbour
+    /// where the end's slope points inwards). Also returns the values at the Gauss-Legendre
+    /// points, for integrals over the span.
     ///
-    /// An extremum is missed only where the slope changes sign twice between two samples (at
+    /// An extremum is missed only where the polynomial turns twice between two samples (at
     /// most `0.18 end` apart); over a step of the dense output (`|λ τ| <= 6`) the fastest
-    /// mode changes by a factor `e` over `end / 6`.
+    /// mode changes by a factor `e` over `end / 6`. Every value returned is a value of the
+    /// polynomial.
     pub fn extrema(&self, end: f64) -> ((f64, f64), [f64; GL_POINTS]) {
-        let points: [f64; GL_POINTS + 2] = std::array::from_fn(|k| match k {
+        let at_gl: [f64; GL_POINTS] =
+            std::array::from_fn(|k| 0.5 * end * (1.0 + GL_NODES[k]));
+        let g = self.eval_at(at_gl);
+        let ([v0, v1], [d0, d1]) = self.eval2_at([0.0, end]);
+        let n = GL_POINTS + 2;
+        let point = |k: usize| match k {
             0 => 0.0,
-            k if k == GL_POINTS + 1 => end,
-            k => 0.5 * end * (1.0 + GL_NODES[k - 1]),
-        });
-        let (v, d) = self.eval2_at(points);
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for k in 0..points.len() {
-            lo = lo.min(v[k]);
-            hi = hi.max(v[k]);
-            if k > 0 && (d[k - 1] > 0.0) != (d[k] > 0.0) && d[k - 1] != 0.0 && d[k] != 0.0 {
-                let y = self.stationary_value(points[k - 1], points[k], d[k - 1] > 0.0);
-                lo = lo.min(y);
-                hi = hi.max(y);
+            k if k == n - 1 => end,
+            k => at_gl[k - 1],
+        };
+        let value = |k: usize| match k {
+            0 => v0,
+            k if k == n - 1 => v1,
+            k => g[k - 1],
+        };
+        let (mut lo, mut hi) = (v0.min(v1), v0.max(v1));
+        for k in 0..n {
+            let v = value(k);
+            lo = lo.min(v);
+            hi = hi.max(v);
+            // The bracket of a turn near sample k: its neighbours, or towards the neighbour
+            // at an end whose slope points inwards (rising at 0, falling at `end` for a max).
+            let (a, b, top, bottom) = if k == 0 {
+                (0, 1, d0 > 0.0, d0 < 0.0)
+            } else if k == n - 1 {
+                (n - 2, n - 1, d1 < 0.0, d1 > 0.0)
+            } else {
+                let (l, r) = (value(k - 1), value(k + 1));
+                (k - 1, k + 1, v >= l && v >= r, v <= l && v <= r)
+            };
+            let edge = k == 0 || k == n - 1;
+            if top && (!edge || v >= value(if k == 0 { 1 } else { n - 2 })) {
+                hi = hi.max(self.stationary_value(point(a), point(b), true));
+            }
+            if bottom && (!edge || v <= value(if k == 0 { 1 } else { n - 2 })) {
+                lo = lo.min(self.stationary_value(point(a), point(b), false));
             }
         }
-        ((lo, hi), std::array::from_fn(|k| v[k + 1]))
+        ((lo, hi), g)
+    }
+
+    /// Drops the highest terms while each is at most `tol` in size (on `[0, 1]`, `|c_n θ^n|
+    /// <= |c_n|`), keeping at least one.
+    pub fn trim(&mut self, tol: f64) {
+        while self.len > 1 && self.c[self.len - 1].abs() <= tol {
+            self.len -= 1;
+        }
     }
 
     /// The value at the stationary point in `[a, b]`, where the slope changes sign (from

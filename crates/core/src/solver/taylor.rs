@@ -286,8 +286,7 @@ impl Poly {
     /// mode changes by a factor `e` over `end / 6`. Every value returned is a value of the
     /// polynomial.
     pub fn extrema(&self, end: f64) -> ((f64, f64), [f64; GL_POINTS]) {
-        let at_gl: [f64; GL_POINTS] =
-            std::array::from_fn(|k| 0.5 * end * (1.0 + GL_NODES[k]));
+        let at_gl: [f64; GL_POINTS] = std::array::from_fn(|k| 0.5 * end * (1.0 + GL_NODES[k]));
         let g = self.eval_at(at_gl);
         let ([v0, v1], [d0, d1]) = self.eval2_at([0.0, end]);
         let n = GL_POINTS + 2;

@@ -4,12 +4,15 @@
 //! single thread. For each setting: simulations per second and the worst `T_LC` error over
 //! all speeds and wheels against the solver's own tightest setting, all in one run. The
 //! fixed-step RK4 baseline at `dt = 1e-4 s` is measured in the same run for comparison.
+//! Then the ISO 8608 class C road at three step rules, and obstacle roads (kerbs, the
+//! published parabolic pulse) with the jumps over level road against stepping through.
 
 use std::time::Instant;
 
 use ridesweep_core::published::SINE_ROAD;
 use ridesweep_core::{
-    Iso8608, IsoClass, Road, RunInput, RunResult, Settings, Side, Sine, Solver, Vehicle,
+    Flat, Iso8608, IsoClass, ParabolicPulse, Road, RunInput, RunResult, Settings, Side, Sine,
+    Solver, Step, Vehicle,
 };
 
 fn sweep(settings: Settings, speeds: &[f64]) -> (Vec<RunResult>, f64) {
@@ -115,6 +118,74 @@ fn main() {
         );
     }
     iso_class_c();
+    level_road();
+}
+
+/// An obstacle case: its name, its speed range [km/h] and its road at a speed [m/s].
+type Obstacle = (&'static str, f64, f64, fn(f64) -> Road);
+
+/// Obstacle roads, 200 speeds, `t_max` 3 s, 1 thread: the default with its jumps over level
+/// road (`solver/free.rs`) against the same setting stepping through, both against the tight
+/// setting stepping through.
+fn level_road() {
+    let t_max = 3.0;
+    let cases: [Obstacle; 3] = [
+        ("kerb 0.1 m, left wheels", 5.0, 60.0, |_v| {
+            Road::new(Box::new(Step::new(0.1, 2.0).expect("kerb")), Box::new(Flat))
+        }),
+        ("kerb 0.1 m, both tracks", 5.0, 60.0, |v| {
+            Road::both(Step::new(0.1, v * 0.5).expect("kerb"))
+        }),
+        ("parabolic pulse 0.05/0.6 m", 5.0, 50.0, |v| {
+            Road::both(ParabolicPulse::new(0.05, 0.6, v * 0.5).expect("pulse"))
+        }),
+    ];
+    println!(
+        "\nobstacle roads, 200 speeds, t_max 3 s, 1 thread; T_LC error against 0.5 ms / 8 nodes stepping through"
+    );
+    println!(
+        "{:<28} {:<22} {:>8} {:>8} {:>16}",
+        "road", "solver", "sims/s", "steps", "worst T_LC err s"
+    );
+    for (name, lo, hi, road) in cases {
+        let speeds: Vec<f64> = (0..200)
+            .map(|i| (lo + (hi - lo) * i as f64 / 199.0) / 3.6)
+            .collect();
+        let roads: Vec<Road> = speeds.iter().map(|&v| road(v)).collect();
+        let run_all = |settings: Settings, stepping: bool| -> (Vec<RunResult>, f64) {
+            let mut solver = Solver::new(&Vehicle::gaz66(), settings).expect("settings");
+            if stepping {
+                solver.force_stepping();
+            }
+            let mut best = f64::INFINITY;
+            let mut out = Vec::new();
+            for _ in 0..3 {
+                let start = Instant::now();
+                out = speeds
+                    .iter()
+                    .zip(&roads)
+                    .map(|(&v, road)| {
+                        solver
+                            .simulate(&RunInput {
+                                road,
+                                speed_m_s: v,
+                                t_max_s: t_max,
+                            })
+                            .expect("run")
+                    })
+                    .collect();
+                best = best.min(start.elapsed().as_secs_f64());
+            }
+            (out, speeds.len() as f64 / best)
+        };
+        let (reference, _) = run_all(Settings::exponential(0.0005, 8), true);
+        for (what, stepping) in [("default, jumps", false), ("default, stepping", true)] {
+            let (res, rate) = run_all(Settings::default(), stepping);
+            let (err, _, _) = worst_error(&res, &reference);
+            let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / res.len() as u64;
+            println!("{name:<28} {what:<22} {rate:>8.0} {steps:>8} {err:>16.3e}");
+        }
+    }
 }
 
 /// ISO 8608 class C random road (default band 0.01..10 cycles/m), 60 km/h, 5 s: the step

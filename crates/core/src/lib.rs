@@ -67,7 +67,16 @@ pub use vehicle::Vehicle;
 ///   its cubic Hermite. `r_max`, `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_r_max`,
 ///   `ss_dyn_load_rms` and `body_accel_peak` change on every road; `T_LC` and the events do
 ///   not.
-pub const RESULTS_REVISION: u32 = 4;
+/// - 5: past its last road kink, a run on level road (every wheel on a stretch of constant
+///   height, in contact) jumps to `t_max` in one step once a bound on the free response's
+///   modes proves that no switch, peak, trough, stroke or angle recorded so far can change on
+///   the rest of it (`solver/free.rs`); the RMS integrals over the jump are exact. After
+///   kerbs, bumps, pulses, potholes and ramps `steps` falls (2.95 times on the generated
+///   cases of `tests/free_response.rs`) and `dlc`, `dyn_load_rms`, `body_accel_rms` move by
+///   the Hermite models' error over the steps no longer taken, the extrema by at most 1e-12
+///   of their scale beyond that error; `T_LC` and the events do not change (bit for bit),
+///   nor does anything on sine and random roads.
+pub const RESULTS_REVISION: u32 = 5;
 
 #[cfg(test)]
 use rand as _;

@@ -238,6 +238,13 @@ impl<P: Profile> Profile for MovingAverage<P> {
         self.inner.zero_before_m() - 0.5 * self.length_m
     }
 
+    /// Level from `x` to `e` when the profile under it is level from `x - L/2` to `e + L/2`.
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let h = 0.5 * self.length_m;
+        let end = self.inner.flat_until_m(x_m - h)? - h;
+        (end > x_m).then_some(end)
+    }
+
     fn min_wavelength_m(&self) -> f64 {
         self.inner.min_wavelength_m()
     }

@@ -81,6 +81,17 @@ pub trait Profile: Debug + Send + Sync {
         f64::NEG_INFINITY
     }
 
+    /// Where the level stretch from `x_m` ends [m]: `Some(e)`, `e > x_m` (possibly `inf`), when
+    /// height and slope are constant on `[x_m, e)` (the limit from larger `x` at `x_m`),
+    /// `None` when the profile is not known to be level just after `x_m`. The solver jumps
+    /// over level stretches in one step (the free response, `solver/free.rs`); `None` is
+    /// always correct, only slower. The default knows the stretch before
+    /// [`Profile::zero_before_m`].
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let start = self.zero_before_m();
+        (x_m < start).then_some(start)
+    }
+
     /// Shortest wavelength [m] in the profile between kinks, which bounds the integrator's
     /// step; `inf` for a profile that is a polynomial of degree two or less between kinks.
     fn min_wavelength_m(&self) -> f64 {
@@ -167,6 +178,17 @@ fn side_at(k: usize, n: usize, side_last: Side) -> Side {
 
 /// `x < x0`, or `x == x0` approached from before: the profile has not started.
 #[inline]
+/// [`Profile::flat_until_m`] of a profile that is level before `start_m` and from `end_m` on
+/// (`inf` for a level track), and `None` in between; `zero` marks a profile that is zero
+/// everywhere.
+fn level_outside(x_m: f64, start_m: f64, end_m: f64, zero: bool) -> Option<f64> {
+    if zero || x_m >= end_m {
+        Some(f64::INFINITY)
+    } else {
+        (x_m < start_m).then_some(start_m)
+    }
+}
+
 fn before(x_m: f64, x0_m: f64, side: Side) -> bool {
     x_m < x0_m || (x_m == x0_m && side == Side::Before)
 }
@@ -230,6 +252,9 @@ impl<P: Profile + ?Sized> Profile for Arc<P> {
     }
     fn zero_before_m(&self) -> f64 {
         (**self).zero_before_m()
+    }
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        (**self).flat_until_m(x_m)
     }
     fn min_wavelength_m(&self) -> f64 {
         (**self).min_wavelength_m()
@@ -312,6 +337,12 @@ impl Profile for Sum {
             .iter()
             .map(|p| p.zero_before_m())
             .fold(f64::INFINITY, f64::min)
+    }
+
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        self.0
+            .iter()
+            .try_fold(f64::INFINITY, |e, p| Some(e.min(p.flat_until_m(x_m)?)))
     }
 
     fn min_wavelength_m(&self) -> f64 {
@@ -505,6 +536,11 @@ impl Profile for ParabolicPulse {
         } else {
             self.start_m
         }
+    }
+
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let end = self.start_m + self.length_m;
+        level_outside(x_m, self.start_m, end, self.height_m == 0.0)
     }
 
     /// `-a (u³/3 - L u²/2)`, `a = 4 q / L²`, `u = x - x0` clipped to `[0, L]`: `2 q L / 3`

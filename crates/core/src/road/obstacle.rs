@@ -16,7 +16,7 @@
 //! infinitely steep edge is not modelled (use a [`Ramp`] for a finite edge slope). At a jump
 //! the solver stops, as at any kink, and restarts from the height after it.
 
-use super::{Profile, Side, before, finite, positive, push_in, sin_cos};
+use super::{Profile, Side, before, finite, level_outside, positive, push_in, sin_cos};
 use crate::error::ParamError;
 
 const HEIGHT: &str = "a finite height in metres";
@@ -100,6 +100,11 @@ impl Profile for Bump {
         }
     }
 
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let end = self.start_m + self.length_m;
+        level_outside(x_m, self.start_m, end, self.height_m == 0.0)
+    }
+
     fn min_wavelength_m(&self) -> f64 {
         if self.height_m == 0.0 {
             f64::INFINITY
@@ -158,6 +163,10 @@ impl Profile for Step {
         } else {
             self.start_m
         }
+    }
+
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        level_outside(x_m, self.start_m, self.start_m, self.height_m == 0.0)
     }
 
     fn integral_m2(&self, x_m: f64) -> Option<f64> {
@@ -239,6 +248,15 @@ impl Profile for Pothole {
         }
     }
 
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let end = self.start_m + self.length_m;
+        let inside = x_m >= self.start_m && x_m < end;
+        if inside && self.shape == PotholeShape::Rectangular {
+            return Some(end);
+        }
+        level_outside(x_m, self.start_m, end, self.depth_m == 0.0)
+    }
+
     fn min_wavelength_m(&self) -> f64 {
         match self.shape {
             PotholeShape::Cosine if self.depth_m != 0.0 => self.length_m,
@@ -303,6 +321,11 @@ impl Profile for Ramp {
         } else {
             self.start_m
         }
+    }
+
+    fn flat_until_m(&self, x_m: f64) -> Option<f64> {
+        let end = self.start_m + self.length_m;
+        level_outside(x_m, self.start_m, end, self.height_m == 0.0)
     }
 
     /// `h u² / (2 L)` on the incline, `h (u - L / 2)` after it (`u = x - x0`).

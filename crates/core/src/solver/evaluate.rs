@@ -68,6 +68,17 @@ impl<'a> Evaluator<'a> {
         (z, self.speed * dz)
     }
 
+    /// The time [s] up to which every wheel rolls on a level stretch of its track from `t`
+    /// (`inf` for ever; [`Profile::flat_until_m`](crate::road::Profile::flat_until_m)), or
+    /// `None` when some wheel is not on one.
+    pub fn level_until_s(&self, t: f64) -> Option<f64> {
+        (0..4).try_fold(f64::INFINITY, |end: f64, j| {
+            let x = self.speed * t - self.off[j];
+            let e = self.road.track(j).flat_until_m(x)?;
+            Some(end.min((e + self.off[j]) / self.speed))
+        })
+    }
+
     /// Wheel input forces `v_j = k_L z_D + c_L z_D'` [N].
     #[inline(always)]
     pub fn wheel_inputs(

@@ -30,6 +30,7 @@ use crate::ride::RideRecorder;
 use crate::road::Side;
 
 use super::evaluate::{Evaluator, NodeInputs, poly_rate};
+use super::free::{FreeModes, FreeSlot, Plan};
 use super::hermite::dips_with_input;
 use super::plant::{Plant, Point};
 use super::propagator::{Propagators, propagate};
@@ -51,6 +52,8 @@ pub(crate) struct Parts<'a> {
     pub spectral_radius_per_s: f64,
     /// Whether the AVX2 build of the loop may be used.
     pub allow_simd: bool,
+    /// The modes for jumps over level stretches; `None` when jumps are off.
+    pub free: Option<&'a mut FreeSlot>,
 }
 
 /// Runs the exponential integrator with step `h` [s] and `nodes` interpolation nodes, on the
@@ -102,12 +105,19 @@ fn run_impl(
             r.cross_stop(st);
             continue;
         }
+        if r.t >= r.free_check_at && r.free_jump() {
+            continue;
+        }
         if !r.step()? {
             break;
         }
     }
     r.finish()
 }
+
+/// The first wait [s] before the last stretch is tried again for a jump when the response
+/// has yet to reach its equilibrium's range (doubled at every try).
+const FREE_FIRST_WAIT_S: f64 = 0.05;
 
 /// The fewest steps per shortest wavelength a random road's step allows, whatever its
 /// spectrum (coarser steps were not measured).
@@ -256,6 +266,12 @@ struct Run<'a> {
     series: Option<TimeSeries>,
     tay: Box<Taylor>,
     stats: SolverStats,
+    /// The modes for jumps over level stretches (`None`: no jumps in this run).
+    free: Option<&'a mut FreeSlot>,
+    /// No jump is tried before this time [s].
+    free_check_at: f64,
+    /// The wait [s] before the next try after [`Plan::NotYet`].
+    free_backoff_s: f64,
 }
 
 impl<'a> Run<'a> {
@@ -267,6 +283,7 @@ impl<'a> Run<'a> {
             settings,
             props,
             spectral_radius_per_s,
+            free,
             ..
         } = parts;
         let mut stats = SolverStats::default();
@@ -295,6 +312,9 @@ impl<'a> Run<'a> {
             e.potential_change_j = -pe;
         }
         let mut series = settings.series_dt_s.map(|dt| TimeSeries::new(dt, t_max));
+        // The jump records no time series, energy or ride filter states.
+        let free =
+            free.filter(|_| series.is_none() && !settings.energy_audit && settings.ride.is_none());
         let v_start = ev.wheel_inputs(t, None, Side::After, &mut stats);
         let pt = plant.point(s, &x, &v_start, &[0.0; 4]);
         rec.point(t, &pt, s, &plant.vehicle);
@@ -342,6 +362,78 @@ impl<'a> Run<'a> {
             series,
             tay: Taylor::boxed(),
             stats,
+            free_check_at: if free.is_some() { 0.0 } else { f64::INFINITY },
+            free_backoff_s: FREE_FIRST_WAIT_S,
+            free,
+        }
+    }
+
+    /// Jumps to `t_max` when the run is past its last stop on a level stretch and the free
+    /// response provably changes no recorded value on the rest of it (`solver/free.rs`);
+    /// `false` when it does not (the next try is then put off for as long as the bound says).
+    #[inline(never)]
+    fn free_jump(&mut self) -> bool {
+        let plant = self.plant;
+        // In contact (or the always-in-contact model), past the transients of kinks and
+        // switches, which the next step handles.
+        if self.s != ContactState::ALL
+            || (!self.always && self.c != ContactState::ALL)
+            || self.fresh != 0
+            || self.just_switched != 0
+        {
+            return false;
+        }
+        let Some(slot) = self.free.as_mut() else {
+            self.free_check_at = f64::INFINITY;
+            return false;
+        };
+        // Only the last stretch, which ends the run: the trajectory after a jump is never
+        // used, so `T_LC` and the events are those of stepping through, bit for bit.
+        if let Some(st) = self.stops.get(self.next_stop) {
+            self.free_check_at = st.t_s;
+            return false;
+        }
+        let t_end = self.t_max;
+        if t_end - self.t <= self.h {
+            return false;
+        }
+        // Level under every wheel up to `t_max`.
+        match self.ev.level_until_s(self.t) {
+            Some(level) if level >= t_end - coincide_s(t_end) => {}
+            _ => {
+                self.free_check_at = t_end;
+                return false;
+            }
+        }
+        let Some(modes) = slot.get(plant) else {
+            self.free_check_at = f64::INFINITY;
+            return false;
+        };
+        let now = FreeModes::outputs(&plant.vehicle, &self.x, &self.pt.rbar, self.pt.dx[NQ]);
+        let start = modes.start(&self.pt.dx, &now);
+        let sign = std::array::from_fn(|j| if self.c.touches(j) { 1.0 } else { -1.0 });
+        match modes.plan(&start, &self.rec.recorded(sign), &plant.r_static) {
+            Plan::NotYet => {
+                // Tried again after twice the last wait.
+                self.free_check_at = self.t + self.free_backoff_s;
+                self.free_backoff_s *= 2.0;
+                false
+            }
+            Plan::Wait(delay) => {
+                self.free_check_at = self.t + delay.max(self.h);
+                false
+            }
+            Plan::Jump => {
+                let jump = modes.jump(&start, &self.x, t_end - self.t, &plant.r_static);
+                self.rec
+                    .free_interval(self.t, t_end, &jump.sq_dev, jump.accel_sq);
+                self.stats.steps += 1;
+                self.t = t_end;
+                self.x = jump.x;
+                self.pt = plant.point(self.s, &self.x, &self.v_start, &[0.0; 4]);
+                self.rec.point(self.t, &self.pt, self.s, &plant.vehicle);
+                true
+            }
         }
     }
 

@@ -18,6 +18,7 @@ use crate::vehicle::Vehicle;
 mod baseline;
 mod evaluate;
 mod exponential;
+mod free;
 mod hermite;
 mod plant;
 mod propagator;
@@ -31,6 +32,7 @@ pub use series::TimeSeries;
 pub use settings::{ContactModel, DEFAULT_NODES, DEFAULT_STEP_S, Method, RunInput, Settings};
 
 use exponential::Parts;
+use free::FreeSlot;
 use plant::Plant;
 use propagator::{Propagators, lobatto_nodes};
 use taylor::MAX_NODES;
@@ -44,6 +46,10 @@ pub struct Solver {
     props: Propagators,
     /// Whether the AVX2 build of the integrator may be used.
     allow_simd: bool,
+    /// The modes of the free response, for jumps over level stretches.
+    free: FreeSlot,
+    /// Whether runs may jump over level stretches (`solver/free.rs`).
+    allow_free: bool,
     /// Largest `|λ|` of the in-contact state matrix [1/s]; bounds the step of the Taylor
     /// dense output.
     spectral_radius_per_s: f64,
@@ -87,6 +93,8 @@ impl Solver {
             settings,
             props: Propagators::new(theta, vinv),
             allow_simd: true,
+            free: FreeSlot::default(),
+            allow_free: true,
         })
     }
 
@@ -145,6 +153,7 @@ impl Solver {
                     props: &mut self.props,
                     spectral_radius_per_s: self.spectral_radius_per_s,
                     allow_simd: self.allow_simd,
+                    free: self.allow_free.then_some(&mut self.free),
                 };
                 exponential::run(parts, run, step_s, nodes)
             }
@@ -159,5 +168,12 @@ impl Solver {
     #[doc(hidden)]
     pub fn force_portable(&mut self) {
         self.allow_simd = false;
+    }
+
+    /// Steps through level stretches instead of jumping over them (`solver/free.rs`). For
+    /// checking the jumps against stepping.
+    #[doc(hidden)]
+    pub fn force_stepping(&mut self) {
+        self.allow_free = false;
     }
 }

@@ -9,6 +9,7 @@ use crate::road::Side;
 use crate::vehicle::Vehicle;
 
 use super::evaluate::Evaluator;
+use super::free::Recorded;
 use super::hermite::{hermite_extrema, hermite_square_integral};
 use super::plant::{Plant, Point};
 use super::taylor::{GL_NODES, GL_WEIGHTS, MAX_NODES, Taylor};
@@ -97,6 +98,30 @@ impl Recorder {
     /// The smallest road reaction of wheel `j` so far [N].
     pub fn r_min_n(&self, j: usize) -> f64 {
         self.r_min_n[j]
+    }
+
+    /// What is recorded so far, for the bound of a jump over a level stretch; `sign` is the
+    /// sign each wheel's `Rbar_j` keeps.
+    pub fn recorded(&self, sign: [f64; 4]) -> Recorded {
+        let w = &self.wheels;
+        Recorded {
+            r_max_n: std::array::from_fn(|j| w[j].r_max_n),
+            r_min_n: self.r_min_n,
+            sign,
+            stroke_max_m: std::array::from_fn(|j| w[j].stroke_max_m),
+            stroke_min_m: std::array::from_fn(|j| w[j].stroke_min_m),
+            accel_peak: self.body.accel_peak_m_per_s2,
+            pitch_peak: self.body.pitch_peak_rad,
+            roll_peak: self.body.roll_peak_rad,
+        }
+    }
+
+    /// The interval `[t0, t1]` of a jump over a level stretch, on which no extremum passes
+    /// the recorded ones: the integrals of `(R_j - R_j,static)²` [N² s] and of the body's
+    /// squared acceleration [m²/s³].
+    pub fn free_interval(&mut self, t0: f64, t1: f64, sq_dev: &[f64; 4], accel_sq: f64) {
+        self.tyre.interval(t0, t1, sq_dev);
+        self.accel_sq_integral += accel_sq;
     }
 
     /// The metrics at one instant.

@@ -179,6 +179,34 @@ pub fn modes(study: Option<&Path>, set: &crate::overrides::SetArgs) -> Result<Ex
     print_lines(lines)
 }
 
+/// Refuses a result directory whose study is not the published sine study at some speeds
+/// (another road, vehicle, tyre, contact model or duration), naming what differs: the
+/// published table says nothing about it. Every run is checked, or 1000 spread over the
+/// study when it has more.
+fn check_published_sine(dir: &Path) -> Result<()> {
+    let summary = ridesweep_study::plot::Summary::read(dir)?;
+    let Some(document) = summary.document else {
+        return Ok(());
+    };
+    let not_it = |why: String| {
+        UsageError(format!(
+            "{}: not a result of the published sine study (MODEL.md section 9): {why}; compare needs the result of studies/paper-sine.json",
+            dir.display()
+        ))
+    };
+    let study = Study::from_json_str(&document.to_string(), &dir.join("study.json"))
+        .map_err(|e| not_it(e.to_string()))?;
+    let n = study.run_count();
+    let stride = n.div_ceil(1000).max(1);
+    for id in (0..n).step_by(stride as usize) {
+        let spec = study.run(id).map_err(|e| not_it(e.to_string()))?;
+        if let Some(why) = spec.differs_from_published_sine() {
+            return Err(not_it(format!("run {id} has {why}")).into());
+        }
+    }
+    Ok(())
+}
+
 /// `ridesweep compare`: model `T_LC` beside the published sine table.
 pub fn compare(dir: &Path) -> Result<Exit> {
     let batches = read_summary(dir)?;
@@ -189,6 +217,7 @@ pub fn compare(dir: &Path) -> Result<Exit> {
         ))
         .into());
     }
+    check_published_sine(dir)?;
     // (speed, run_id, t_lc per wheel) of the ok rows.
     let mut rows: Vec<(f64, u64, [Option<f64>; 4])> = Vec::new();
     for b in &batches {
@@ -291,6 +320,22 @@ pub fn status(dir: &Path) -> Result<Exit> {
     let Some(st) = dir_status(dir)? else {
         return Err(UsageError(format!("{}: no ridesweep results here", dir.display())).into());
     };
+    // Only unreadable files or temporaries: no study to report on.
+    if st.study_hash.is_empty() {
+        let mut why: Vec<String> = st.foreign.clone();
+        if st.temps > 0 {
+            why.push(format!(
+                "{} temporary files of an interrupted writer",
+                st.temps
+            ));
+        }
+        return Err(UsageError(format!(
+            "{}: no readable ridesweep results here ({})",
+            dir.display(),
+            why.join("; ")
+        ))
+        .into());
+    }
     let mut lines = Vec::new();
     let rpp = st
         .rows_per_part

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use ridesweep_study::plot::Summary;
-use ridesweep_study::view::export::{LONG_FILE, write_long};
+use ridesweep_study::view::export::{long_output_path, write_long};
 
 use crate::exit::Result;
 use crate::{Exit, UsageError, tables};
@@ -18,7 +18,8 @@ pub struct ExportArgs {
     /// axes, status, wheel, metric, unit, value)
     #[arg(long)]
     pub long: bool,
-    /// The Parquet file to write (default DIR/summary_long.parquet)
+    /// The Parquet file to write (default DIR/summary_long.parquet; not inside DIR's own
+    /// folders)
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
@@ -31,8 +32,8 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
         )
         .into());
     }
+    let out = long_output_path(&args.dir, args.out.as_deref()).map_err(UsageError)?;
     let summary = Summary::read(&args.dir)?;
-    let out = args.out.unwrap_or_else(|| args.dir.join(LONG_FILE));
     let n = write_long(&summary, &out)?;
     tables::print_lines([format!(
         "wrote {} ({n} rows: {} runs x per-wheel metrics x 4 wheels)",

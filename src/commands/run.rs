@@ -52,6 +52,9 @@ pub fn default_out_dir(name: &str) -> PathBuf {
     PathBuf::from("results").join(safe)
 }
 
+/// The longest `--commit-every-s` [s]: a year.
+const MAX_COMMIT_EVERY_S: f64 = 31_536_000.0;
+
 pub fn run(args: RunArgs) -> Result<Exit> {
     let study = args.set.load(&args.study)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
@@ -71,12 +74,16 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         })?,
     };
     let series = time_series_outputs(&study, args.time_series.as_deref())?;
+    if let Some(ts) = &series {
+        ridesweep_study::timeseries::check_outputs(&study, ts)?;
+    }
     for w in study_warnings(&study, series.as_ref()) {
         eprintln!("ridesweep: warning: {w}");
     }
-    if !(args.commit_every_s.is_finite() && args.commit_every_s > 0.0) {
+    // (beyond a year every sweep ends first; and a Duration holds it)
+    if !(args.commit_every_s > 0.0 && args.commit_every_s <= MAX_COMMIT_EVERY_S) {
         return Err(UsageError(format!(
-            "invalid --commit-every-s {}: expected a positive number of seconds, e.g. 60",
+            "invalid --commit-every-s {}: expected a positive number of seconds up to {MAX_COMMIT_EVERY_S} (a year), e.g. 60",
             args.commit_every_s
         ))
         .into());

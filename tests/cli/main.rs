@@ -8,6 +8,7 @@ mod common;
 
 mod analyze;
 mod audit;
+mod bad_input;
 mod inspect;
 mod plot_report;
 mod plot_tables;

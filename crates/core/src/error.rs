@@ -2,6 +2,23 @@
 
 use thiserror::Error;
 
+/// A number as an error message shows it: plain where that is short, in exponent form below
+/// 1e-4 and from 1e9 on (`1e-300`, not three hundred zeros).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let a = v.abs();
+        if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
+}
+
 /// A vehicle or road parameter that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ParamError {
@@ -14,7 +31,7 @@ pub enum ParamError {
         name: String,
     },
     /// The value lies outside the physical range of the parameter.
-    #[error("vehicle parameter `{name}` = {value} {unit}: expected {expected}")]
+    #[error("vehicle parameter `{name}` = {} {unit}: expected {expected}", Shown(*value))]
     OutOfRange {
         /// Parameter symbol.
         name: &'static str,
@@ -26,7 +43,7 @@ pub enum ParamError {
         expected: &'static str,
     },
     /// A road or run setting outside its physical range.
-    #[error("`{name}` = {value}: expected {expected}")]
+    #[error("`{name}` = {}: expected {expected}", Shown(*value))]
     Setting {
         /// Name of the setting, e.g. `wavelength_m`.
         name: &'static str,
@@ -69,4 +86,27 @@ pub enum SolveError {
     /// Invalid settings or run description.
     #[error(transparent)]
     Param(#[from] ParamError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        let shown = |v: f64| Shown(v).to_string();
+        assert_eq!(shown(1e-300), "1e-300");
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(-2.5e10), "-2.5e10");
+        assert_eq!(shown(0.065), "0.065");
+        assert_eq!(shown(86400.0), "86400");
+        assert_eq!(shown(0.0), "0");
+        assert_eq!(shown(f64::NAN), "NaN");
+        let e = ParamError::Setting {
+            name: "band_cycles_per_m[0]",
+            value: 1e-300,
+            expected: "x",
+        };
+        assert_eq!(e.to_string(), "`band_cycles_per_m[0]` = 1e-300: expected x");
+    }
 }

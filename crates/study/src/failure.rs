@@ -108,7 +108,9 @@ fn study_class(e: &StudyError) -> ExitClass {
 fn runner_class(e: &RunnerError) -> ExitClass {
     match e {
         // The study was loaded before the sweep: what is left wrong with it is usage.
-        RunnerError::Study(_) | RunnerError::Zero { .. } => ExitClass::Usage,
+        RunnerError::Study(_) | RunnerError::Zero { .. } | RunnerError::TooManyThreads { .. } => {
+            ExitClass::Usage
+        }
         RunnerError::Output(o) => output_class(o),
         RunnerError::ThreadPool(_) => ExitClass::Io,
         RunnerError::Lock(l) => lock_class(l),

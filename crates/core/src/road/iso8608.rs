@@ -106,6 +106,9 @@ pub const DEFAULT_BAND_CYCLES_PER_M: [f64; 2] = [0.01, 10.0];
 /// Default number of harmonics (100 per octave over the default band).
 pub const DEFAULT_HARMONICS: usize = 1000;
 
+/// Largest RMS height [m] of a random road over its band.
+const MAX_RMS_HEIGHT_M: f64 = 1.0;
+
 /// Most harmonics a road may have.
 pub const MAX_HARMONICS: usize = 100_000;
 
@@ -286,6 +289,16 @@ impl Iso8608 {
                 "a finite highest frequency greater than the lowest, in cycles/m",
             );
         }
+        // A band reaching down to tiny frequencies makes the road's height (and the
+        // harmonics' amplitudes) overflow: keep its RMS height within 1 m.
+        let rms = self.rms_height_m();
+        if !rms.is_finite() || rms > MAX_RMS_HEIGHT_M {
+            return bad(
+                "band_cycles_per_m[0]",
+                lo,
+                "a lowest frequency that keeps the road's RMS height within 1 m (ISO 8608's band starts at 0.011 cycles/m)",
+            );
+        }
         if !(1..=MAX_HARMONICS).contains(&self.harmonics) {
             return bad(
                 "harmonics",
@@ -306,6 +319,24 @@ impl Iso8608 {
             return bad("start_m", self.start_m, "a finite distance in metres");
         }
         Ok(())
+    }
+
+    /// The RMS height [m] of the road over its band, `sqrt(∫ Gd(n) dn)`, in closed form
+    /// (in logarithms, so that it is `inf` rather than NaN where it overflows).
+    pub fn rms_height_m(&self) -> f64 {
+        let [lo, hi] = self.band_cycles_per_m;
+        let w = self.exponent;
+        // ∫ n^-w dn over [lo, hi] = (hi^(1-w) - lo^(1-w)) / (1 - w), or ln(hi / lo) at w = 1.
+        let ln_scale = self.gd_n0_m3.ln() + w * N0_CYCLES_PER_M.ln();
+        let ln_integral = if (w - 1.0).abs() < 1e-12 {
+            (hi / lo).ln().ln()
+        } else {
+            // The larger end term dominates; the other is a factor (1 - e^(-|d|)).
+            let (a, b) = ((1.0 - w) * hi.ln(), (1.0 - w) * lo.ln());
+            let (big, small) = if a > b { (a, b) } else { (b, a) };
+            big + (-(small - big).exp()).ln_1p() - (1.0 - w).abs().ln()
+        };
+        (0.5 * (ln_scale + ln_integral)).exp()
     }
 
     /// `Gd(n)` [m^3] at spatial frequency `n` [cycles/m].
@@ -1291,6 +1322,51 @@ mod tests {
             x0 + 9.2 * g,
         ];
         assert_eval_many_is_eval(&p, &xs, Side::After);
+    }
+
+    /// The closed-form RMS height equals a fine quadrature of `Gd` over the band, and a band
+    /// down to 1e-300 cycles/m (whose harmonics overflowed to infinite amplitudes and
+    /// panicked every run) is refused naming its lowest frequency.
+    #[test]
+    fn the_rms_height_is_the_spectral_integral_and_bounds_the_band() {
+        for (exponent, band) in [
+            (2.0, [0.011, 2.83]),
+            (1.5, [0.05, 10.0]),
+            (1.0, [0.01, 1.0]),
+        ] {
+            let iso = Iso8608 {
+                exponent,
+                band_cycles_per_m: band,
+                ..Iso8608::class(IsoClass::D)
+            };
+            // Trapezoid in ln n with 200,000 points.
+            let (a, b) = (band[0].ln(), band[1].ln());
+            let m = 200_000;
+            let mut sum = 0.0;
+            for k in 0..=m {
+                let u = a + (b - a) * k as f64 / m as f64;
+                let w = if k == 0 || k == m { 0.5 } else { 1.0 };
+                sum += w * iso.gd_m3(u.exp()) * u.exp();
+            }
+            let numeric = (sum * (b - a) / m as f64).sqrt();
+            let closed = iso.rms_height_m();
+            assert!(
+                (closed - numeric).abs() < 1e-8 * numeric,
+                "{closed} vs {numeric}"
+            );
+        }
+        let tiny = Iso8608 {
+            band_cycles_per_m: [1e-300, 2e-300],
+            ..Iso8608::class(IsoClass::C)
+        };
+        assert!(matches!(
+            tiny.validate(),
+            Err(ParamError::Setting {
+                name: "band_cycles_per_m[0]",
+                ..
+            })
+        ));
+        assert!(Iso8608::class(IsoClass::H).validate().is_ok());
     }
 
     #[test]

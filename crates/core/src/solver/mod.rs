@@ -29,7 +29,9 @@ mod stops;
 mod taylor;
 
 pub use series::TimeSeries;
-pub use settings::{ContactModel, DEFAULT_NODES, DEFAULT_STEP_S, Method, RunInput, Settings};
+pub use settings::{
+    ContactModel, DEFAULT_NODES, DEFAULT_STEP_S, MAX_STEP_S, MIN_STEP_S, Method, RunInput, Settings,
+};
 
 use exponential::Parts;
 use free::FreeSlot;

@@ -12,6 +12,13 @@ pub const DEFAULT_STEP_S: f64 = 0.008;
 /// Default number of road interpolation nodes per step.
 pub const DEFAULT_NODES: usize = 5;
 
+/// Shortest step [s] a setting may ask for (`step_s`, `dt_s`): 1 µs, some 1600 times below
+/// the fastest time constant of a truck's tyre damper; shorter steps only cost time.
+pub const MIN_STEP_S: f64 = 1e-6;
+
+/// Longest step [s] a setting may ask for.
+pub const MAX_STEP_S: f64 = 0.01;
+
 /// Integration method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
@@ -100,11 +107,11 @@ impl Settings {
         use crate::error::ParamError::Setting;
         match self.method {
             Method::Exponential { step_s, nodes } => {
-                if !(step_s.is_finite() && step_s > 0.0 && step_s <= 0.01) {
+                if !(MIN_STEP_S..=MAX_STEP_S).contains(&step_s) {
                     return Err(Setting {
                         name: "step_s",
                         value: step_s,
-                        expected: "a step in (0, 0.01] s",
+                        expected: "a step from 1e-6 to 0.01 s",
                     }
                     .into());
                 }
@@ -118,11 +125,11 @@ impl Settings {
                 }
             }
             Method::FixedStepRk4 { dt_s } => {
-                if !(dt_s.is_finite() && dt_s > 0.0 && dt_s <= 0.01) {
+                if !(MIN_STEP_S..=MAX_STEP_S).contains(&dt_s) {
                     return Err(Setting {
                         name: "dt_s",
                         value: dt_s,
-                        expected: "a step in (0, 0.01] s",
+                        expected: "a step from 1e-6 to 0.01 s",
                     }
                     .into());
                 }

@@ -338,7 +338,8 @@ pub fn list_manifests(out_dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>), Ou
     Ok((found, temps))
 }
 
-fn is_manifest_name(name: &str) -> bool {
+/// Whether `name` is the file name of a manifest (`manifest.json`, `manifest-shard-K-of-N.json`).
+pub(crate) fn is_manifest_name(name: &str) -> bool {
     name == "manifest.json"
         || name
             .strip_prefix("manifest-shard-")

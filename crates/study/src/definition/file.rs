@@ -304,7 +304,7 @@ pub enum PotholeShapeFile {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolverFile {
-    /// Step `h` of the exponential integrator [s], in (0, 0.01] (default 0.008).
+    /// Step `h` of the exponential integrator [s], from 1e-6 to 0.01 (default 0.008).
     #[serde(default)]
     pub step_s: Option<f64>,
     /// Road interpolation nodes per step, a whole number from 2 to 8 (default 5; error

@@ -14,8 +14,20 @@ use crate::execute::runner::Faults;
 /// Wall-time budget of [`calibrate`] [s]: `check` answers in about this long.
 pub const CALIBRATION_BUDGET_S: f64 = 1.0;
 
-/// Simulated time [s] of a calibration run's first, warm-up pass (at most `t_max_s`).
+/// Simulated time [s] of a calibration run's first, warm-up pass (at most `t_max_s`, and at
+/// most [`CALIBRATION_FIRST_STEPS`] steps).
 const CALIBRATION_FIRST_S: f64 = 0.02;
+
+/// Most integration steps of the first pass: a tiny `solver.step_s` must not make it long.
+const CALIBRATION_FIRST_STEPS: f64 = 2000.0;
+
+/// Simulated time [s] of a run's first calibration pass: 0.02 s, its whole `t_max_s` if
+/// shorter, and at most 2000 of its steps.
+fn first_pass_s(spec: &crate::RunSpec) -> f64 {
+    spec.t_max_s
+        .min(CALIBRATION_FIRST_S)
+        .min(CALIBRATION_FIRST_STEPS * spec.step_estimate_s())
+}
 
 /// Timing of a few runs, to size a study.
 #[derive(Debug, Clone)]
@@ -44,7 +56,7 @@ pub fn calibrate(study: &Study, pool: &rayon::ThreadPool, n: usize) -> Calibrati
 /// Times `n` runs sampled evenly across the study on all threads of `pool` and extrapolates
 /// to the whole study, in about `budget_s` of wall time whatever `t_max_s` is.
 ///
-/// Each run is simulated first over `min(t_max_s, 0.02 s)` (which also builds its solver),
+/// Each run is simulated first over `min(t_max_s, 0.02 s, 2000 steps)` (which also builds its solver),
 /// then again over a duration grown by up to 8 times per pass while its share of the budget
 /// (`budget_s threads / n`) allows; the last pass, scaled by `t_max_s` over its duration, is
 /// the run's estimate. A run that fails in any pass counts as failed.
@@ -65,7 +77,7 @@ pub fn calibrate_within(
         ids.par_iter()
             .map(|&id| {
                 let spec = study.run(id).map_err(|e| e.to_string())?;
-                let mut t = spec.t_max_s.min(CALIBRATION_FIRST_S);
+                let mut t = first_pass_s(&spec);
                 let mut spent = 0.0;
                 loop {
                     let start = Instant::now();
@@ -191,4 +203,26 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
             texts: texts.into_iter().collect(),
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With `solver.step_s` 1e-6 s the first pass covered 0.02 s, 20,000 steps per run, and
+    /// `check` took a minute; it now stops at 2000 steps (the default's 8 ms steps keep 0.02 s).
+    #[test]
+    fn the_first_pass_is_a_few_thousand_steps_at_most() {
+        let study = |step: &str| {
+            let text = format!(
+                r#"{{ "name": "s", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, "t_max_s": 1.0,
+  "road": {{ "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 }}{step} }}"#
+            );
+            Study::from_json_str(&text, std::path::Path::new("s.json")).unwrap()
+        };
+        let fine = study(r#", "solver": { "step_s": 1e-6 }"#).run(0).unwrap();
+        assert!((first_pass_s(&fine) - 2000.0 * 1e-6).abs() < 1e-15);
+        let default = study("").run(0).unwrap();
+        assert_eq!(first_pass_s(&default), CALIBRATION_FIRST_S);
+    }
 }

@@ -95,6 +95,18 @@ pub enum RunnerError {
         /// The option.
         what: &'static str,
     },
+    /// `--threads` far above the machine's cores.
+    #[error(
+        "--threads {given}: at most {max} worker threads on this machine ({cores} cores; the default is one per core)"
+    )]
+    TooManyThreads {
+        /// The threads asked for.
+        given: usize,
+        /// The most allowed: 4 per core, at least 64.
+        max: usize,
+        /// The machine's cores.
+        cores: usize,
+    },
     /// Another process writes this shard, or its lock file cannot be used.
     #[error(transparent)]
     Lock(#[from] crate::dataset::lock::LockError),

@@ -93,10 +93,16 @@ pub struct RunReport {
     pub audit: Option<crate::execute::audit::AuditEntry>,
 }
 
-/// Builds the worker pool: `threads` threads, or one per core.
+/// Builds the worker pool: `threads` threads (at most 4 per core, at least 64 allowed), or
+/// one per core.
 pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerError> {
     if threads == Some(0) {
         return Err(RunnerError::Zero { what: "--threads" });
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = (4 * cores).max(64);
+    if let Some(given) = threads.filter(|&n| n > max) {
+        return Err(RunnerError::TooManyThreads { given, max, cores });
     }
     let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("ridesweep-worker-{i}"));
     if let Some(n) = threads {

@@ -83,6 +83,36 @@ pub fn check_sample_dt(dt_s: f64, t_max_s: f64) -> Result<(), TimeSeriesError> {
     Ok(())
 }
 
+/// Checks before a sweep that the sampling step of `ts` suits its selected runs (every one,
+/// or 1000 spread over the selection when it holds more), so that a sweep does not end with
+/// every time series refused; the error names the first run that does not fit.
+pub fn check_outputs(study: &Study, ts: &TimeSeriesOutputs) -> Result<(), TimeSeriesError> {
+    use crate::definition::series_selection::RunSelection;
+    let n = study.run_count();
+    let ids: Vec<u64> = match &ts.runs {
+        RunSelection::List(_) => ts.runs.ids(n),
+        // Every k-th run, without listing them all.
+        RunSelection::Every(k) => {
+            let k = (*k).max(1);
+            let count = n.div_ceil(k);
+            let stride = count.div_ceil(1000).max(1);
+            (0..count).step_by(stride as usize).map(|i| i * k).collect()
+        }
+    };
+    let stride = ids.len().div_ceil(1000).max(1);
+    for &id in ids.iter().step_by(stride) {
+        let spec = study.run(id)?;
+        check_sample_dt(ts.sample_dt_s, spec.t_max_s).map_err(|e| match e {
+            TimeSeriesError::SampleStep { dt_s, expected } => TimeSeriesError::SampleStep {
+                dt_s,
+                expected: format!("run {id}: {expected}"),
+            },
+            other => other,
+        })?;
+    }
+    Ok(())
+}
+
 /// Simulates one run with the solver settings a sweep uses for it ([`RunSpec::settings`]:
 /// contact model, ride metrics), sampled every `sample_dt_s`, with the road height under each
 /// wheel and the seat acceleration at the samples.

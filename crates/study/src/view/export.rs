@@ -17,6 +17,63 @@ use crate::view::plot::{PlotError, Summary, wheel_split};
 /// Default file name of the long table, in the output directory.
 pub const LONG_FILE: &str = "summary_long.parquet";
 
+/// Where `ridesweep export DIR --long --out OUT` writes: `OUT`, or `DIR/summary_long.parquet`
+/// without it. Refused with a message naming `--out`: a directory, and any file inside one of
+/// the result directory's own folders (`summary/`, `runs/`, ...) or in the place of its
+/// manifest, where the long table would replace or join the dataset's parts.
+pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::PathBuf, String> {
+    let Some(out) = out else {
+        return Ok(dir.join(LONG_FILE));
+    };
+    if out.is_dir() {
+        return Err(format!(
+            "--out {}: is a directory; give the file to write, e.g. {}",
+            out.display(),
+            out.join(LONG_FILE).display()
+        ));
+    }
+    // Compare real locations: the nearest existing ancestor of the file, resolved.
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
+    let resolve = |p: &Path| {
+        let p = absolute(p);
+        let mut head = p.clone();
+        let mut tail = Vec::new();
+        while !head.exists() {
+            match (head.file_name().map(|n| n.to_owned()), head.parent()) {
+                (Some(name), Some(parent)) => {
+                    tail.push(name);
+                    head = parent.to_owned();
+                }
+                _ => break,
+            }
+        }
+        let mut real = head.canonicalize().unwrap_or(head);
+        real.extend(tail.iter().rev());
+        real
+    };
+    let (dir_real, out_real) = (resolve(dir), resolve(out));
+    if let Ok(inside) = out_real.strip_prefix(&dir_real) {
+        let mut parts = inside.components();
+        let first = parts
+            .next()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned());
+        let nested = parts.next().is_some();
+        if let Some(first) = first
+            && (nested || crate::dataset::manifest::is_manifest_name(&first))
+        {
+            return Err(format!(
+                "--out {}: lies in {}'s `{first}`, which `ridesweep run` owns (the long table \
+                 would replace or join its files); write it beside them (the default, {}) or \
+                 outside the result directory",
+                out.display(),
+                dir.display(),
+                dir.join(LONG_FILE).display()
+            ));
+        }
+    }
+    Ok(out.to_owned())
+}
+
 /// One row of the long table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LongRow {
@@ -136,4 +193,44 @@ pub fn write_long(summary: &Summary, path: &Path) -> Result<usize, PlotError> {
     }
     write_atomic(path, &bytes)?;
     Ok(rows.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `export --long --out` once wrote over `DIR/summary/part-00000.parquet` and lost the
+    /// results: every path inside the result directory's folders or on its manifest is
+    /// refused, naming `--out`; beside them and outside the directory is fine.
+    #[test]
+    fn the_long_table_never_lands_among_the_dataset_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("res");
+        std::fs::create_dir_all(dir.join("summary")).unwrap();
+        std::fs::write(dir.join("summary/part-00000.parquet"), b"x").unwrap();
+        std::fs::write(dir.join("manifest.json"), b"{}").unwrap();
+        for bad in [
+            dir.join("summary/part-00000.parquet"),
+            dir.join("summary/long.parquet"),
+            dir.join("runs/new/long.parquet"),
+            dir.join("manifest.json"),
+            dir.join("manifest-shard-1-of-4.json"),
+            dir.join("summary/../summary/x.parquet"),
+        ] {
+            let e = long_output_path(&dir, Some(&bad)).unwrap_err();
+            assert!(
+                e.starts_with("--out ") && e.contains("ridesweep run"),
+                "{e}"
+            );
+        }
+        let e = long_output_path(&dir, Some(tmp.path())).unwrap_err();
+        assert!(e.contains("is a directory"), "{e}");
+        for good in [
+            dir.join("long.parquet"),
+            tmp.path().join("elsewhere/long.parquet"),
+        ] {
+            assert_eq!(long_output_path(&dir, Some(&good)).unwrap(), good);
+        }
+        assert_eq!(long_output_path(&dir, None).unwrap(), dir.join(LONG_FILE));
+    }
 }

@@ -271,7 +271,7 @@ mod tests {
         let msg = check_setting("t_max_s", 1e20).unwrap_err().to_string();
         assert_eq!(
             msg,
-            "`t_max_s` = 100000000000000000000: expected a finite duration greater than zero and at most 86400 s (one day)"
+            "`t_max_s` = 1e20: expected a finite duration greater than zero and at most 86400 s (one day)"
         );
     }
 }

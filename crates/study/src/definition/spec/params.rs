@@ -207,15 +207,15 @@ pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
 
 /// The solver settings of a run: the defaults with the study's `solver` keys, checked.
 pub(super) fn solver_settings(given: &[Option<f64>; 3]) -> Result<(f64, usize, f64), Rejection> {
-    use ridesweep_core::solver::{DEFAULT_NODES, DEFAULT_STEP_S};
+    use ridesweep_core::solver::{DEFAULT_NODES, DEFAULT_STEP_S, MAX_STEP_S, MIN_STEP_S};
     let step_s = given[0].unwrap_or(DEFAULT_STEP_S);
-    if !(step_s.is_finite() && step_s > 0.0 && step_s <= 0.01) {
+    if !(MIN_STEP_S..=MAX_STEP_S).contains(&step_s) {
         return Err((
             Target::Solver(SolverKey::StepS),
             ParamError::Setting {
                 name: "step_s",
                 value: step_s,
-                expected: "a step in (0, 0.01] s",
+                expected: "a step from 1e-6 to 0.01 s",
             },
         ));
     }

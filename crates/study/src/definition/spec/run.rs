@@ -60,6 +60,49 @@ impl RunSpec {
         }
     }
 
+    /// How this run differs from a run of the published sine table (MODEL.md 9: the
+    /// reference vehicle, point tyres, the tyre that pushes only, the sine road of 0.065 m
+    /// and 7 m from 0.5 s on both tracks, 5 s), naming the first key that differs; `None`
+    /// when it is such a run, at any speed and solver setting.
+    pub fn differs_from_published_sine(&self) -> Option<String> {
+        let (q, l, t0, t_max) = ridesweep_core::published::SINE_ROAD;
+        if self.t_max_s != t_max {
+            return Some(format!(
+                "`t_max_s` = {} (the published runs last {t_max} s)",
+                self.t_max_s
+            ));
+        }
+        if self.vehicle != Vehicle::gaz66() {
+            return Some("`vehicle` is not the reference vehicle (preset gaz66)".into());
+        }
+        if self.contact != ContactModel::Unilateral {
+            return Some("`contact` is the always-in-contact model, not the unilateral one".into());
+        }
+        if self.tyre != Tyre::Point {
+            return Some("`tyre` is not the point contact".into());
+        }
+        let published = |t: &TrackSpec| match t {
+            TrackSpec::Sine(s) => {
+                let start = t0 * self.speed_m_s;
+                s.amplitude_m == q
+                    && s.wavelength_m == l
+                    && (s.start_m - start).abs() <= 1e-9 * start.abs().max(1.0)
+            }
+            _ => false,
+        };
+        match &self.road {
+            RoadSpec::Tracks { left, right, .. } if published(left) && published(right) => None,
+            _ => Some(format!(
+                "`road` is not the published sine road (amplitude_m {q}, wavelength_m {l}, start_s {t0} on both tracks)"
+            )),
+        }
+    }
+
+    /// The integrator's step [s] for this run, about (for cost estimates).
+    pub fn step_estimate_s(&self) -> f64 {
+        super::warnings::step_estimate_s(self)
+    }
+
     /// This run cut short at `t_max_s` [s] (no longer than its own): random roads tabulated
     /// only as far as the shorter run needs, a steady-state window that no longer fits
     /// dropped. `check` times such runs and scales them to the whole duration.

@@ -1125,7 +1125,7 @@ fn solver_keys_set_the_settings_are_hashed_swept_and_checked() {
     for (extra, want) in [
         (
             r#""solver": {"step_s": 0.02}"#,
-            "run 0: solver.step_s (from the base study): `step_s` = 0.02: expected a step in (0, 0.01] s",
+            "run 0: solver.step_s (from the base study): `step_s` = 0.02: expected a step from 1e-6 to 0.01 s",
         ),
         (
             r#""sweep": [{"grid": {"solver.nodes": [5, 9]}}]"#,
@@ -1290,7 +1290,7 @@ fn measured_roads_read_csv_and_parquet_beside_the_study() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("run 0: road.start_m (from the base study): `start_m` = 1000000000"),
+        e.contains("run 0: road.start_m (from the base study): `start_m` = 1e9"),
         "{e}"
     );
 }

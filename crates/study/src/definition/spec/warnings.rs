@@ -18,7 +18,6 @@ use std::fmt;
 
 use ridesweep_core::Settings;
 use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
-use ridesweep_core::solver::DEFAULT_STEP_S;
 
 use super::{RoadSpec, RunSpec};
 
@@ -102,21 +101,28 @@ fn each_object(road: &RoadSpec, f: &mut impl FnMut(&RoadSpec)) {
     }
 }
 
+/// The integrator's step [s] for `run`, about: its `solver.step_s` halved until
+/// `solver.points_per_wavelength` steps cover the road's shortest wavelength (the solver's
+/// rule for a single wavelength; random roads take somewhat longer steps).
+pub(crate) fn step_estimate_s(run: &RunSpec) -> f64 {
+    let lambda = min_wavelength_m(&run.road);
+    let mut h = run.step_s;
+    if lambda.is_finite() {
+        let floor = h / 4096.0;
+        while h > lambda / (run.speed_m_s * run.points_per_wavelength) && h > floor {
+            h *= 0.5;
+        }
+    }
+    h
+}
+
 impl Costs {
     /// Adds the estimates of one run.
     pub(crate) fn add(&mut self, run: &RunSpec) {
         let v = run.speed_m_s;
         let travel_m = v * run.t_max_s;
         self.max_t_max_s = self.max_t_max_s.max(run.t_max_s);
-        let lambda = min_wavelength_m(&run.road);
-        let mut h = DEFAULT_STEP_S;
-        if lambda.is_finite() {
-            let points = Settings::default().points_per_wavelength;
-            while h > lambda / (v * points) && h > 1e-6 {
-                h *= 0.5;
-            }
-        }
-        let steps = run.t_max_s / h;
+        let steps = run.t_max_s / step_estimate_s(run);
         if steps > LONG_RUN_STEPS {
             self.steps.add(run.run_id, steps);
         }

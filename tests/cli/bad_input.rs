@@ -1,0 +1,145 @@
+//! Bad input found by trying the command line as a new user would: each was a panic, a hang,
+//! lost results or a misleading answer, and is now refused up front, naming the option or key
+//! and what was expected, with nothing written.
+
+use std::fs;
+
+use crate::common::*;
+
+/// A large finite `--commit-every-s` panicked converting it to a duration.
+#[test]
+fn a_huge_commit_interval_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "commit", 2, 1, 0.2);
+    let out = tmp.path().join("out");
+    let o = sweep(&study, &out, &["--commit-every-s", "1e20"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("--commit-every-s") && stderr(&o).contains("a year"));
+    assert!(!out.exists());
+}
+
+/// `--threads 100000` started 100,000 threads and brought the machine down.
+#[test]
+fn thousands_of_threads_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "threads", 2, 1, 0.2);
+    let out = tmp.path().join("out");
+    let o = sweep(&study, &out, &["--threads", "100000"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--threads 100000: at most"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
+/// A sampling step that gives too many samples let the whole sweep run, then refused every
+/// time series after it.
+#[test]
+fn a_time_series_step_too_fine_is_refused_before_the_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "fine", 2, 1, 1.0);
+    let out = tmp.path().join("out");
+    let o = sweep(
+        &study,
+        &out,
+        &[
+            "--time-series",
+            r#"{"runs": {"every": 1}, "sample_dt_s": 1e-7}"#,
+        ],
+    );
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("run 0: gives 10000001 samples"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
+/// An ISO 8608 band down to 1e-300 cycles/m passed `check` and panicked every run; a
+/// `solver.step_s` of 1e-9 s made `check` calibrate for minutes.
+#[test]
+fn a_road_or_step_that_cannot_run_is_refused_by_check() {
+    let tmp = tempfile::tempdir().unwrap();
+    let iso = tmp.path().join("iso.json");
+    fs::write(
+        &iso,
+        r#"{ "name": "iso", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
+  "road": { "kind": "iso8608", "class": "C", "band_cycles_per_m": [1e-300, 2e-300] } }"#,
+    )
+    .unwrap();
+    let o = run(&["check", iso.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("road.band_cycles_per_m[0]")
+            && e.contains("= 1e-300")
+            && e.contains("RMS height"),
+        "{e}"
+    );
+    let step = tmp.path().join("step.json");
+    fs::write(
+        &step,
+        r#"{ "name": "step", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+  "solver": { "step_s": 1e-9 } }"#,
+    )
+    .unwrap();
+    let o = run(&["check", step.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("solver.step_s") && stderr(&o).contains("from 1e-6 to 0.01 s"));
+}
+
+/// `export --long --out DIR/summary/part-00000.parquet` replaced the summary and lost the
+/// results; `compare` on another study printed a table and "OUTSIDE the tolerance".
+#[test]
+fn export_never_overwrites_the_dataset_and_compare_names_another_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "other", 2, 1, 0.5);
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let before = read_table(&out);
+    let part = out.join("summary/part-00000.parquet");
+    let o = run(&[
+        "export",
+        out.to_str().unwrap(),
+        "--long",
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("`summary`, which `ridesweep run` owns"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read_table(&out), before);
+    let o = run(&["compare", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not a result of the published sine study")
+            && stderr(&o).contains("`t_max_s` = 0.5"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stdout(&o).is_empty());
+}
+
+/// `status` on a directory holding only an unreadable part reported an empty study and
+/// exited 0.
+#[test]
+fn status_of_unreadable_files_only_is_an_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("broken");
+    fs::create_dir_all(dir.join("summary")).unwrap();
+    fs::write(dir.join("summary/part-00000.parquet"), b"not parquet").unwrap();
+    let o = run(&["status", dir.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no readable ridesweep results"),
+        "{}",
+        stderr(&o)
+    );
+}

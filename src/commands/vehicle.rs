@@ -4,8 +4,10 @@ use crate::exit::Result;
 use clap::Subcommand;
 use ridesweep_study::definition::vehicle;
 
-use crate::Exit;
+use std::path::Path;
+
 use crate::tables::print_lines;
+use crate::{Exit, UsageError};
 
 /// What `ridesweep vehicle` does.
 #[derive(Debug, Subcommand)]
@@ -23,6 +25,13 @@ pub enum VehicleCommand {
 pub fn run(command: VehicleCommand) -> Result<Exit> {
     match command {
         VehicleCommand::Show { vehicle: what } => {
+            if ridesweep_core::Vehicle::preset(&what).is_none() && !Path::new(&what).exists() {
+                return Err(UsageError(format!(
+                    "`{what}` is neither a vehicle preset ({}) nor a vehicle file (no such file)",
+                    ridesweep_core::Vehicle::PRESETS.join(", ")
+                ))
+                .into());
+            }
             let v = vehicle::load(&what)?;
             let title = if ridesweep_core::Vehicle::preset(&what).is_some() {
                 format!("vehicle preset `{what}` (ridesweep vehicle show {what})")

@@ -143,3 +143,45 @@ fn status_of_unreadable_files_only_is_an_error() {
         stderr(&o)
     );
 }
+
+/// Messages that left the user guessing: an unquoted dotted axis key in TOML (read as a
+/// table), an out-of-range number without its value's place, a vehicle that is neither a
+/// preset nor a file.
+#[test]
+fn messages_say_what_to_write_instead() {
+    let tmp = tempfile::tempdir().unwrap();
+    let toml = tmp.path().join("dotted.toml");
+    fs::write(
+        &toml,
+        "name = \"t\"\nspeed_kmh = 60\nt_max_s = 1.0\n[vehicle]\npreset = \"gaz66\"\n[road]\n\
+         kind = \"sine\"\namplitude_m = 0.065\nwavelength_m = 7.0\nstart_s = 0.5\n[[sweep]]\n\
+         [sweep.grid]\nroad.amplitude_m = [0.01, 0.02]\n",
+    )
+    .unwrap();
+    let o = run(&["check", toml.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains(r#"write its path as one quoted key (TOML: `"road.amplitude_m" = [...]`)"#),
+        "{}",
+        stderr(&o)
+    );
+    let settle = tmp.path().join("settle.json");
+    fs::write(
+        &settle,
+        r#"{ "name": "s", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+  "ride": { "seat_x_m": 0.0, "seat_y_m": 0.0, "settle_s": -10 } }"#,
+    )
+    .unwrap();
+    let o = run(&["check", settle.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("ride.settle_s: -10 is out of range: expected"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&["vehicle", "show", "nope"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("`nope` is neither a vehicle preset (gaz66) nor a vehicle file"));
+}

@@ -486,7 +486,7 @@ pub enum Problem {
         max: usize,
     },
     /// A number outside its documented range (README, "Limits").
-    #[error("= {value}: expected {expected}")]
+    #[error("{} is out of range: expected {expected}", ridesweep_core::error::Shown(*value))]
     OutOfRange {
         /// The value as read.
         value: f64,

@@ -144,7 +144,7 @@ fn range_count(start: f64, stop: f64, step: f64) -> Result<u64, Problem> {
     Ok(n as u64)
 }
 
-const FORMS: &[&str] = &["linspace", "range", "logspace"];
+pub(crate) const FORMS: &[&str] = &["linspace", "range", "logspace"];
 
 impl<'de> Deserialize<'de> for Values {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {

@@ -39,6 +39,20 @@ pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> Str
             keys.join(", ")
         );
     }
+    // An axis given as a nested table: in TOML, an unquoted key with dots
+    // (`road.amplitude_m = [..]` under `[sweep.grid]`) is a table, not an axis path.
+    let at = key
+        .strip_suffix(field)
+        .map(|p| p.strip_suffix('.').unwrap_or(p))
+        .unwrap_or(key);
+    if let Some((block, axis)) = at.rsplit_once('.')
+        && (block.ends_with(".grid") || block.ends_with(".zip"))
+        && !super::super::values::FORMS.contains(&field)
+    {
+        return format!(
+            "unknown field `{field}`: an axis is a list of values or one of `linspace`, `range`, `logspace`; for the axis `{axis}.{field}` write its path as one quoted key (TOML: `\"{axis}.{field}\" = [...]`){position}"
+        );
+    }
     let known = backticked(tail);
     match did_you_mean(field, known.iter().copied()) {
         Some(k) => format!("unknown field `{field}` (did you mean `{k}`?){tail}{position}"),

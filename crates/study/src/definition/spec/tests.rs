@@ -91,7 +91,7 @@ fn every_number_is_checked_against_its_range_in_every_run() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("ride.settle_s: = -1: expected a finite time from 0 to 86400 s"),
+        e.contains("ride.settle_s: -1 is out of range: expected a finite time from 0 to 86400 s"),
         "{e}"
     );
     // Random roads: the band and the spectral density have upper ends too.

@@ -558,11 +558,23 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
     Ok(Some(st))
 }
 
-/// What differs between two study documents, as dotted key paths: `changed road.amplitude_m`,
-/// `added description`, `removed sweep`. Objects are compared key by key, anything else whole.
+/// What differs between two study documents, as key paths with the values:
+/// ``changed `road.amplitude_m` from 0.065 to 0.07``, ``added `speed_kmh` ``,
+/// ``removed `sweep[0].grid.road.seed` ``. Objects are compared key by key and lists of the
+/// same length item by item (`sweep[0]`); the keys the study hash leaves out
+/// (`description`, `outputs`) are not compared.
 pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
+    /// A value in a message: compact JSON, cut to 40 characters.
+    fn shown(v: &serde_json::Value) -> String {
+        let text = v.to_string();
+        if text.chars().count() <= 40 {
+            text
+        } else {
+            format!("{}...", text.chars().take(37).collect::<String>())
+        }
+    }
     fn walk(prefix: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<String>) {
-        use serde_json::Value::Object;
+        use serde_json::Value::{Array, Object};
         match (old, new) {
             (Object(a), Object(b)) => {
                 let join = |k: &str| {
@@ -572,25 +584,39 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
                         format!("{prefix}.{k}")
                     }
                 };
-                for (k, va) in a {
+                let hashed = |k: &str| !(prefix.is_empty() && UNHASHED_KEYS.contains(&k));
+                for (k, va) in a.iter().filter(|(k, _)| hashed(k)) {
                     match b.get(k) {
                         Some(vb) => walk(&join(k), va, vb, out),
                         None => out.push(format!("removed `{}`", join(k))),
                     }
                 }
-                for k in b.keys().filter(|k| !a.contains_key(*k)) {
+                for k in b.keys().filter(|k| !a.contains_key(*k) && hashed(k)) {
                     out.push(format!("added `{}`", join(k)));
+                }
+            }
+            (Array(a), Array(b)) if a.len() == b.len() && !prefix.is_empty() => {
+                for (i, (va, vb)) in a.iter().zip(b).enumerate() {
+                    walk(&format!("{prefix}[{i}]"), va, vb, out);
                 }
             }
             (a, b) if a == b => {}
             _ if prefix.is_empty() => out.push("changed the whole document".to_owned()),
-            _ => out.push(format!("changed `{prefix}`")),
+            (Array(a), Array(b)) => out.push(format!(
+                "changed `{prefix}` from {} to {} values",
+                a.len(),
+                b.len()
+            )),
+            (a, b) => out.push(format!("changed `{prefix}` from {} to {}", shown(a), shown(b))),
         }
     }
     let mut out = Vec::new();
     walk("", old, new, &mut out);
     out
 }
+
+/// Top-level keys of a study document that its hash leaves out.
+const UNHASHED_KEYS: &[&str] = &["description", "outputs"];
 
 /// What `manifest.json` says about the audit of its share.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -645,18 +671,28 @@ mod tests {
 
     #[test]
     fn document_changes_name_the_keys() {
-        let old = serde_json::json!({"name": "a", "road": {"amplitude_m": 0.065, "kind": "sine"}, "t_max_s": 5});
-        let new = serde_json::json!({"name": "a", "road": {"amplitude_m": 0.07, "kind": "sine"}, "speed_kmh": 60});
+        let old = serde_json::json!({"name": "a", "description": "x",
+            "road": {"amplitude_m": 0.065, "kind": "sine"}, "t_max_s": 5,
+            "sweep": [{"grid": {"speed_kmh": [40, 50]}}, {"zip": {"road.seed": [1, 2]}}]});
+        let new = serde_json::json!({"name": "a", "description": "y",
+            "road": {"amplitude_m": 0.07, "kind": "sine"}, "speed_kmh": 60,
+            "sweep": [{"grid": {"speed_kmh": [40, 55]}}, {"zip": {"road.seed": [1, 2, 3]}}]});
         let c = document_changes(&old, &new);
         assert_eq!(
             c,
             vec![
-                "changed `road.amplitude_m`",
+                "changed `road.amplitude_m` from 0.065 to 0.07",
+                "changed `sweep[0].grid.speed_kmh[1]` from 50 to 55",
+                "changed `sweep[1].zip.road.seed` from 2 to 3 values",
                 "removed `t_max_s`",
                 "added `speed_kmh`"
             ]
         );
         assert!(document_changes(&old, &old).is_empty());
+        // The description is not hashed: not a change.
+        let mut described = old.clone();
+        described["description"] = serde_json::json!("another");
+        assert!(document_changes(&old, &described).is_empty());
     }
 
     #[test]

@@ -562,7 +562,7 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
 /// ``changed `road.amplitude_m` from 0.065 to 0.07``, ``added `speed_kmh` ``,
 /// ``removed `sweep[0].grid.road.seed` ``. Objects are compared key by key and lists of the
 /// same length item by item (`sweep[0]`); the keys the study hash leaves out
-/// (`description`, `outputs`) are not compared.
+/// (`description`, `outputs`, `$schema`) are not compared.
 pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
     /// A value in a message: compact JSON, cut to 40 characters.
     fn shown(v: &serde_json::Value) -> String {
@@ -616,7 +616,7 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
 }
 
 /// Top-level keys of a study document that its hash leaves out.
-const UNHASHED_KEYS: &[&str] = &["description", "outputs"];
+const UNHASHED_KEYS: &[&str] = &["description", "outputs", "$schema"];
 
 /// What `manifest.json` says about the audit of its share.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

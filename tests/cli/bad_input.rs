@@ -185,3 +185,40 @@ fn messages_say_what_to_write_instead() {
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(stderr(&o).contains("`nope` is neither a vehicle preset (gaz66) nor a vehicle file"));
 }
+
+/// serde's terse words (`expected value`, `trailing characters`, `struct TrackFile`) read as
+/// the study file's.
+#[test]
+fn type_errors_read_in_the_study_files_words() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            r#""road": { "kind": 3, "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 }"#,
+            "road.kind: expected a name in quotes",
+        ),
+        (
+            r#""road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+  "sweep": [ { "grid": { "speed_kmh": { "linspace": [40, 60, 3, 4] } } } ]"#,
+            "linspace: expected three numbers, [start, stop, number of values]",
+        ),
+        (
+            r#""road": { "kind": "sine", "left": 5, "right": { "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 } }"#,
+            "road.left: invalid type: integer `5`, expected a track object",
+        ),
+    ];
+    for (i, (road, want)) in cases.iter().enumerate() {
+        let path = tmp.path().join(format!("case{i}.json"));
+        fs::write(
+            &path,
+            format!(
+                r#"{{ "name": "c", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, "t_max_s": 1.0,
+  {road} }}"#
+            ),
+        )
+        .unwrap();
+        let o = run(&["check", path.to_str().unwrap()]);
+        assert_eq!(code(&o), 2, "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "case {i}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("File"), "case {i}: {}", stderr(&o));
+    }
+}

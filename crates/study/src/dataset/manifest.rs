@@ -607,7 +607,11 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
                 a.len(),
                 b.len()
             )),
-            (a, b) => out.push(format!("changed `{prefix}` from {} to {}", shown(a), shown(b))),
+            (a, b) => out.push(format!(
+                "changed `{prefix}` from {} to {}",
+                shown(a),
+                shown(b)
+            )),
         }
     }
     let mut out = Vec::new();

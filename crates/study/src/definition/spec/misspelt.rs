@@ -10,6 +10,7 @@ use crate::definition::path::did_you_mean;
 /// `message`, serde's error at key path `key` of `document`, with a suggestion when it is an
 /// `unknown field` error; any other message unchanged.
 pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> String {
+    let message = &in_words(document, key, message);
     let Some(rest) = message.strip_prefix("unknown field `") else {
         return message.to_owned();
     };
@@ -58,6 +59,78 @@ pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> Str
         Some(k) => format!("unknown field `{field}` (did you mean `{k}`?){tail}{position}"),
         None => message.to_owned(),
     }
+}
+
+/// serde's terse messages in the study file's words: the file types' Rust names (`struct
+/// TrackFile`) become the objects they are, a number where a name belongs says so, and a form
+/// with too many numbers says how many it takes.
+fn in_words(document: &Value, key: &str, message: &str) -> String {
+    const OBJECTS: [(&str, &str); 9] = [
+        ("struct StudyFile", "a study object"),
+        (
+            "struct VehicleFile",
+            "a vehicle object (`preset`, `file` or parameters)",
+        ),
+        (
+            "struct SolverFile",
+            "a solver object (`step_s`, `nodes`, `points_per_wavelength`)",
+        ),
+        (
+            "struct RideFile",
+            "a ride object (`seat_x_m`, `seat_y_m`, ...)",
+        ),
+        ("struct RoadFile", "a road object (`kind` and its keys)"),
+        (
+            "struct TrackFile",
+            "a track object (the keys of the road's kind)",
+        ),
+        (
+            "struct BlockFile",
+            "a sweep block (`grid`, `zip`, `sample`, ...)",
+        ),
+        ("struct CriticalSpeedFile", "a critical-speed object"),
+        (
+            "struct SampleFile",
+            "a sample object (`n`, `method`, `ranges`, ...)",
+        ),
+    ];
+    let mut out = message.to_owned();
+    for (rust, words) in OBJECTS {
+        out = out.replace(rust, words);
+    }
+    let (head, position) = match out.rfind(" at line ") {
+        Some(at) => out.split_at(at),
+        None => (out.as_str(), ""),
+    };
+    let last = key.rsplit('.').next().unwrap_or(key);
+    if head == "expected value" && value_at(document, key).is_some_and(|v| !v.is_string()) {
+        return format!("expected a name in quotes (text), e.g. \"...\"{position}");
+    }
+    if head == "trailing characters" {
+        let form = match last {
+            "linspace" => Some("[start, stop, number of values]"),
+            "logspace" => Some("[start, stop, number of values]"),
+            "range" => Some("[start, stop, step]"),
+            _ => None,
+        };
+        if let Some(form) = form {
+            return format!("expected three numbers, {form}{position}");
+        }
+    }
+    out
+}
+
+/// The value at dotted key path `key` (`road.parts[1].kind`) of `document`.
+fn value_at<'a>(document: &'a Value, key: &str) -> Option<&'a Value> {
+    let mut node = document;
+    for part in key.split('.') {
+        let (name, indices) = part.split_once('[').unwrap_or((part, ""));
+        node = node.get(name)?;
+        for index in indices.split('[').filter(|i| !i.is_empty()) {
+            node = node.get(index.trim_end_matches(']').parse::<usize>().ok()?)?;
+        }
+    }
+    Some(node)
 }
 
 /// The names in backticks in `text` (serde's `expected one of `a`, `b``).

@@ -450,11 +450,25 @@ impl Study {
     }
 
     /// Builds every run once, so that a study that loads has no invalid run, and estimates
-    /// what the runs will cost.
+    /// what the runs will cost. Blocks of runs are built in parallel (rayon's global pool);
+    /// the error is that of the first invalid run and the estimates are those of building
+    /// them in order, whatever the threads.
     fn validate_runs(&self) -> Result<warnings::Costs, StudyError> {
+        use rayon::prelude::*;
+        const BLOCK: u64 = 1 << 14;
+        let blocks: Vec<Result<warnings::Costs, StudyError>> = (0..self.run_count.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let mut costs = warnings::Costs::default();
+                for run_id in b * BLOCK..((b + 1) * BLOCK).min(self.run_count) {
+                    costs.add(&self.build(run_id, false)?);
+                }
+                Ok(costs)
+            })
+            .collect();
         let mut costs = warnings::Costs::default();
-        for run_id in 0..self.run_count {
-            costs.add(&self.build(run_id, false)?);
+        for block in blocks {
+            costs.merge(block?);
         }
         Ok(costs)
     }

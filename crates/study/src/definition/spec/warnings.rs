@@ -59,6 +59,15 @@ impl Worst {
         }
         self.runs += 1;
     }
+
+    /// `later`'s runs after this one's, as if added one by one in order.
+    fn merge(&mut self, later: Worst) {
+        if later.runs > 0 && (self.runs == 0 || later.value > self.value) {
+            self.value = later.value;
+            self.run_id = later.run_id;
+        }
+        self.runs += later.runs;
+    }
 }
 
 /// Estimates of every run, accumulated in run order.
@@ -117,6 +126,15 @@ pub(crate) fn step_estimate_s(run: &RunSpec) -> f64 {
 }
 
 impl Costs {
+    /// The estimates of `later`, whose runs all come after this one's.
+    pub(crate) fn merge(&mut self, later: Costs) {
+        self.steps.merge(later.steps);
+        self.events.merge(later.events);
+        self.table.merge(later.table);
+        self.unreached.merge(later.unreached);
+        self.max_t_max_s = self.max_t_max_s.max(later.max_t_max_s);
+    }
+
     /// Adds the estimates of one run.
     pub(crate) fn add(&mut self, run: &RunSpec) {
         let v = run.speed_m_s;
@@ -213,5 +231,42 @@ impl Costs {
             });
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod merge_tests {
+    use super::Worst;
+
+    /// Blocks merged in order give the worst run that adding them one by one gives (the first
+    /// of equal values), whatever the split.
+    #[test]
+    fn merged_blocks_equal_the_sequential_worst() {
+        let values = [3.0, 7.0, 7.0, 1.0, 9.0, 9.0, 2.0, 9.0];
+        let mut one_by_one = Worst::default();
+        for (id, v) in values.iter().enumerate() {
+            one_by_one.add(id as u64, *v);
+        }
+        for split in 0..=values.len() {
+            let mut merged = Worst::default();
+            for block in [&values[..split], &values[split..]] {
+                let mut w = Worst::default();
+                let first = if block.as_ptr() == values.as_ptr() {
+                    0
+                } else {
+                    split
+                };
+                for (k, v) in block.iter().enumerate() {
+                    w.add((first + k) as u64, *v);
+                }
+                merged.merge(w);
+            }
+            assert_eq!(
+                (merged.runs, merged.run_id, merged.value),
+                (one_by_one.runs, one_by_one.run_id, one_by_one.value),
+                "split at {split}"
+            );
+        }
+        assert_eq!((one_by_one.run_id, one_by_one.value), (4, 9.0));
     }
 }

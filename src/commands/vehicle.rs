@@ -25,7 +25,12 @@ pub enum VehicleCommand {
 pub fn run(command: VehicleCommand) -> Result<Exit> {
     match command {
         VehicleCommand::Show { vehicle: what } => {
-            if ridesweep_core::Vehicle::preset(&what).is_none() && !Path::new(&what).exists() {
+            // A bare name that is no preset (a missing path is an I/O error below, exit 4).
+            let bare = !what.contains(['/', '\\', '.']);
+            if bare
+                && ridesweep_core::Vehicle::preset(&what).is_none()
+                && !Path::new(&what).exists()
+            {
                 return Err(UsageError(format!(
                     "`{what}` is neither a vehicle preset ({}) nor a vehicle file (no such file)",
                     ridesweep_core::Vehicle::PRESETS.join(", ")

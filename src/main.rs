@@ -49,8 +49,8 @@ enum Command {
         /// body_accel_rms column and the ride metrics present)
         #[arg(long, value_delimiter = ',', value_name = "COL,...")]
         outputs: Option<Vec<String>>,
-        /// Bootstrap resamples of the confidence half-widths
-        #[arg(long, default_value_t = 1000)]
+        /// Bootstrap resamples of the confidence half-widths (1 to 100000)
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         resamples: u64,
         /// Confidence level of the half-widths
         #[arg(long, default_value_t = 0.95)]
@@ -76,7 +76,7 @@ enum Command {
         calibration_runs: usize,
         /// Also simulate N sampled runs at their setting and at a tight one (as `run --audit
         /// N` would) and print the worst T_LC difference; writes nothing
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = at_least_one::<usize>)]
         audit: Option<usize>,
     },
     /// Prints the expanded runs as a table: run_id and axis values
@@ -252,7 +252,7 @@ struct RunArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Finish the results already in the output directory
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     resume: bool,
     /// Delete conflicting results in the output directory and start over
     #[arg(long)]
@@ -283,7 +283,7 @@ struct RunArgs {
     /// the most contact events) at a tight solver setting (step min(0.5 ms, step/2), 8 nodes,
     /// 4x points per wavelength) into DIR/audit/, and record the worst T_LC difference in the
     /// manifest
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = at_least_one::<u64>)]
     audit: Option<u64>,
 }
 
@@ -362,5 +362,17 @@ fn dispatch(command: Command) -> Result<Exit> {
         Command::Vehicle { command } => commands::vehicle::run(command),
         Command::Export(args) => commands::export::export(args),
         Command::Report { dir } => commands::plot::report(&dir),
+    }
+}
+
+/// A whole number of at least 1 (`--audit N`).
+fn at_least_one<T: std::str::FromStr>(text: &str) -> Result<T, String> {
+    match text.parse::<u64>() {
+        Ok(n) if n >= 1 => text
+            .parse::<T>()
+            .map_err(|_| format!("`{text}` is too large")),
+        _ => Err(format!(
+            "expected a whole number of at least 1, not `{text}`"
+        )),
     }
 }

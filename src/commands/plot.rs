@@ -48,6 +48,14 @@ pub struct PlotArgs {
 /// Draws what `args` asks for; with no option, every default figure.
 pub fn plot(args: PlotArgs) -> Result<Exit> {
     let dir = &args.dir;
+    if let (Some(x), Some(by)) = (&args.x, &args.by)
+        && x == by
+    {
+        return Err(UsageError(format!(
+            "--x and --by are both `{x}`: give --by another axis (one curve per its value), or leave it out"
+        ))
+        .into());
+    }
     let summary = Summary::read(dir)?;
     let table = match args.table.as_deref() {
         None => None,

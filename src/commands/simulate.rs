@@ -48,9 +48,10 @@ fn parse_window(
             short(t_max_s)
         ))
     };
-    if !scale_from_s.is_finite() || scale_from_s < 0.0 {
+    if !scale_from_s.is_finite() || scale_from_s < 0.0 || scale_from_s >= t_max_s {
         return Err(UsageError(format!(
-            "invalid --scale-from `{scale_from_s}`: expected seconds >= 0, e.g. 0.05"
+            "invalid --scale-from `{scale_from_s}`: expected seconds from 0 to below {} (the run's t_max_s), e.g. 0.05",
+            short(t_max_s)
         ))
         .into());
     }

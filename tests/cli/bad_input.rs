@@ -222,3 +222,41 @@ fn type_errors_read_in_the_study_files_words() {
         assert!(!stderr(&o).contains("File"), "case {i}: {}", stderr(&o));
     }
 }
+
+/// Options that were accepted and then did nothing sensible: `--resume` with `--force`,
+/// `--audit 0`, `plot --x A --by A`, `simulate --scale-from` past the run, and a bootstrap
+/// of 10^8 resamples (which ran for minutes).
+#[test]
+fn options_that_cannot_mean_anything_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "opts", 2, 1, 0.5);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let o = out.to_str().unwrap();
+    let refused: [(&[&str], &str); 6] = [
+        (
+            &["run", s, "--out", o, "--resume", "--force"],
+            "cannot be used with",
+        ),
+        (
+            &["run", s, "--out", o, "--force", "--audit", "0"],
+            "at least 1, not `0`",
+        ),
+        (&["check", s, "--audit", "0"], "at least 1, not `0`"),
+        (
+            &["plot", o, "--x", "speed_kmh", "--by", "speed_kmh"],
+            "--x and --by are both",
+        ),
+        (
+            &["simulate", s, "--scale-from", "0.5"],
+            "below 0.5 (the run's t_max_s)",
+        ),
+        (&["analyze", o, "--resamples", "100000000"], "1..=100000"),
+    ];
+    for (args, want) in refused {
+        let r = run(args);
+        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(want), "{args:?}: {}", stderr(&r));
+    }
+}

@@ -49,8 +49,8 @@ enum Command {
         /// body_accel_rms column and the ride metrics present)
         #[arg(long, value_delimiter = ',', value_name = "COL,...")]
         outputs: Option<Vec<String>>,
-        /// Bootstrap resamples of the confidence half-widths (1 to 100000)
-        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        /// Bootstrap resamples of the confidence half-widths (2 to 100000)
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(2..=100_000))]
         resamples: u64,
         /// Confidence level of the half-widths
         #[arg(long, default_value_t = 0.95)]

@@ -252,11 +252,42 @@ fn options_that_cannot_mean_anything_are_refused() {
             &["simulate", s, "--scale-from", "0.5"],
             "below 0.5 (the run's t_max_s)",
         ),
-        (&["analyze", o, "--resamples", "100000000"], "1..=100000"),
+        (&["analyze", o, "--resamples", "100000000"], "2..=100000"),
     ];
     for (args, want) in refused {
         let r = run(args);
         assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
         assert!(stderr(&r).contains(want), "{args:?}: {}", stderr(&r));
+    }
+}
+
+/// A Sobol' design of one base row gave S1 1.33 and ST 2.0, a Morris design of one trajectory
+/// sigma NaN, without a word: `check` now warns about both.
+#[test]
+fn designs_too_small_to_mean_anything_are_warned_about() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (sample, want) in [
+        (
+            r#"{ "method": "sobol", "n": 1, "seed": 1, "ranges": { "speed_kmh": [20, 100], "road.amplitude_m": [0.02, 0.08] } }"#,
+            "sobol sample n = 1: so few base rows",
+        ),
+        (
+            r#"{ "method": "morris", "trajectories": 1, "levels": 4, "seed": 1, "ranges": { "speed_kmh": [20, 100] } }"#,
+            "morris sample with 1 trajectory",
+        ),
+    ] {
+        let path = tmp.path().join("design.json");
+        fs::write(
+            &path,
+            format!(
+                r#"{{ "name": "d", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, "t_max_s": 0.5,
+  "road": {{ "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2 }},
+  "sweep": [ {{ "sample": {sample} }} ] }}"#
+            ),
+        )
+        .unwrap();
+        let o = run(&["check", path.to_str().unwrap(), "--calibration-runs", "1"]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{}", stderr(&o));
     }
 }

@@ -68,21 +68,38 @@ pub fn designs(study: &Study) -> Vec<DesignInfo> {
         .collect()
 }
 
-/// Warnings about a study's designs (a Sobol' `n` that is not a power of two).
+/// Warnings about a study's designs: a Sobol' `n` that is not a power of two or below 64, a
+/// Morris design of one trajectory.
 pub fn warnings(study: &Study) -> Vec<String> {
-    designs(study)
-        .iter()
-        .filter_map(|d| {
-            let n = d.base_rows()?;
-            (!n.is_power_of_two()).then(|| {
-                format!(
-                    "warning: sobol sample n = {n} is not a power of two: the Sobol' sequence is balanced only at powers of two, use n = {}",
-                    n.next_power_of_two()
-                )
-            })
-        })
-        .collect()
+    let mut out = Vec::new();
+    for d in designs(study) {
+        match &d.kind {
+            Structured::Sobol(s) => {
+                let n = s.base_rows();
+                if !n.is_power_of_two() {
+                    out.push(format!(
+                        "warning: sobol sample n = {n} is not a power of two: the Sobol' sequence is balanced only at powers of two, use n = {}",
+                        n.next_power_of_two()
+                    ));
+                }
+                if n < MIN_SOBOL_BASE_ROWS {
+                    out.push(format!(
+                        "warning: sobol sample n = {n}: so few base rows give indices whose confidence intervals are wider than the indices (S1 can exceed 1); use n = {MIN_SOBOL_BASE_ROWS} or more"
+                    ));
+                }
+            }
+            Structured::Morris(m) if m.trajectories() < 2 => out.push(format!(
+                "warning: morris sample with {} trajectory: sigma (the spread of the elementary effects) needs at least 2 and will be NaN; use 10 or more",
+                m.trajectories()
+            )),
+            _ => {}
+        }
+    }
+    out
 }
+
+/// Fewest Sobol' base rows without the small-sample warning.
+const MIN_SOBOL_BASE_ROWS: u64 = 64;
 
 /// Analyses the sensitivity design of result directory `dir`, writes the tables under
 /// `dir/sensitivity/` and returns them.

@@ -181,6 +181,21 @@ fn messages_say_what_to_write_instead() {
         "{}",
         stderr(&o)
     );
+    let tyre = tmp.path().join("tyre.json");
+    fs::write(
+        &tyre,
+        r#"{ "name": "t", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+  "sweep": [ { "grid": { "tyre.length_m": [0.1, 0.2] } } ] }"#,
+    )
+    .unwrap();
+    let o = run(&["check", tyre.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(r#"give it `"tyre": {"envelope": "moving_average""#),
+        "{}",
+        stderr(&o)
+    );
     let o = run(&["vehicle", "show", "nope"]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(stderr(&o).contains("`nope` is neither a vehicle preset (gaz66) nor a vehicle file"));

@@ -80,7 +80,25 @@ pub enum MeasuredError {
         /// Distance of the sample before [m].
         previous_m: f64,
     },
+    /// A height beyond `±MAX_HEIGHT_M`, or a segment steeper than `MAX_SLOPE`.
+    #[error("sample {sample}: `{column}` {what}")]
+    OutOfRange {
+        /// Sample number, from 1.
+        sample: usize,
+        /// Column of the value.
+        column: &'static str,
+        /// What is wrong, with the value and the limit.
+        what: String,
+    },
 }
+
+/// Largest height of a measured sample [m] (the limit of every road height).
+pub const MAX_HEIGHT_M: f64 = 1.0;
+
+/// Steepest segment between two samples [m/m]: a rise of 10 m per m (84°). Steeper
+/// "profiles" are vertical edges, for which the tyre damper's force grows without bound
+/// (1e16 N at samples 1e-12 m apart); a kerb is the `step` obstacle.
+pub const MAX_SLOPE: f64 = 10.0;
 
 /// How a measured profile runs between its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -157,6 +175,30 @@ pub(crate) fn check_samples(
                 x_m: x[i],
                 previous_m: x[i - 1],
             });
+        }
+        for &(column, z) in columns {
+            let range = |what: String| MeasuredError::OutOfRange {
+                sample: i + 1,
+                column,
+                what,
+            };
+            if z[i].abs() > MAX_HEIGHT_M {
+                return Err(range(format!(
+                    "= {} m: expected a height from -1 to 1 m",
+                    crate::error::Shown(z[i])
+                )));
+            }
+            if i > 0 {
+                let slope = (z[i] - z[i - 1]) / (x[i] - x[i - 1]);
+                if slope.abs() > MAX_SLOPE {
+                    return Err(range(format!(
+                        "rises by {} m over {} m from the sample before (slope {}): expected a slope of at most 10 m/m; a vertical edge is the `step` obstacle",
+                        crate::error::Shown(z[i] - z[i - 1]),
+                        crate::error::Shown(x[i] - x[i - 1]),
+                        crate::error::Shown(slope)
+                    )));
+                }
+            }
         }
     }
     Ok(())
@@ -336,6 +378,37 @@ impl Profile for Measured {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 5 m height and a 0.1 m rise over 1e-12 m (which gave tyre loads of 1e16 N) are
+    /// refused naming the sample and column; a rise of 10 m/m is still a profile.
+    #[test]
+    fn heights_and_slopes_beyond_a_road_are_refused() {
+        let lin = Interpolation::Linear;
+        let e = Measured::new(vec![0.0, 1.0], vec![0.0, 5.0], lin).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                MeasuredError::OutOfRange {
+                    sample: 2,
+                    column: "z_m",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(
+            e.to_string()
+                .contains("= 5 m: expected a height from -1 to 1 m"),
+            "{e}"
+        );
+        let e = Measured::pair(vec![0.0, 1e-12], vec![0.0, 0.1], vec![0.0, 0.0], lin).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`z_left_m` rises by 0.1 m over 1e-12 m"),
+            "{e}"
+        );
+        assert!(Measured::new(vec![0.0, 0.01], vec![0.0, 0.1], lin).is_ok());
+    }
 
     #[test]
     fn interpolates_linearly_and_takes_sides_at_samples() {

@@ -137,7 +137,15 @@ impl Block {
                     file: file.to_owned(),
                     key: key.to_owned(),
                     axis: path.to_owned(),
-                    valid: Target::suggestions(path, valid),
+                    valid: if Target::parse(path) == Some(Target::TyreLength) {
+                        // The length of an envelope this study's point tyre does not have.
+                        "it is the contact length of the moving-average envelope, and this \
+                         study's tyre is a point contact: give it \
+                         `\"tyre\": {\"envelope\": \"moving_average\", \"length_m\": 0.3}`"
+                            .to_owned()
+                    } else {
+                        Target::suggestions(path, valid)
+                    },
                 })
         };
 

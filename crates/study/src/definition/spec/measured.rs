@@ -140,6 +140,11 @@ fn samples_problem(e: MeasuredError, place: &Place) -> DataProblem {
             place.of(sample),
             format!("`{column}` = {value} is not a finite number"),
         ),
+        MeasuredError::OutOfRange {
+            sample,
+            column,
+            what,
+        } => (place.of(sample), format!("`{column}` {what}")),
         MeasuredError::NotIncreasing {
             sample,
             x_m,

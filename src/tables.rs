@@ -184,8 +184,8 @@ pub fn modes(study: Option<&Path>, set: &crate::overrides::SetArgs) -> Result<Ex
 /// published table says nothing about it. Every run is checked, or 1000 spread over the
 /// study when it has more.
 fn check_published_sine(dir: &Path) -> Result<()> {
-    let summary = ridesweep_study::plot::Summary::read(dir)?;
-    let Some(document) = summary.document else {
+    // The document alone (one footer), not the summary's rows a second time.
+    let Some(document) = ridesweep_study::output::stored_document(dir)? else {
         return Ok(());
     };
     let not_it = |why: String| {

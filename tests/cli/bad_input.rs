@@ -6,6 +6,30 @@ use std::fs;
 
 use crate::common::*;
 
+/// The published sine road for 1 s: the part of most studies below that is not under test.
+const SINE_1S: &str = r#""t_max_s": 1.0,
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 }"#;
+
+/// Writes `dir/NAME.json`: the reference vehicle at 60 km/h with the study's other `keys`.
+fn study_with(dir: &std::path::Path, name: &str, keys: &str) -> std::path::PathBuf {
+    let path = dir.join(format!("{name}.json"));
+    fs::write(
+        &path,
+        format!(
+            r#"{{ "name": "{name}", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, {keys} }}"#
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// Runs `args` and asserts a usage error (exit 2) whose message contains `want`.
+fn refused(args: &[&str], want: &str) {
+    let o = run(args);
+    assert_eq!(code(&o), 2, "{args:?}: {}", stderr(&o));
+    assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+}
+
 /// A large finite `--commit-every-s` panicked converting it to a duration.
 #[test]
 fn a_huge_commit_interval_is_refused() {
@@ -63,13 +87,12 @@ fn a_time_series_step_too_fine_is_refused_before_the_sweep() {
 #[test]
 fn a_road_or_step_that_cannot_run_is_refused_by_check() {
     let tmp = tempfile::tempdir().unwrap();
-    let iso = tmp.path().join("iso.json");
-    fs::write(
-        &iso,
-        r#"{ "name": "iso", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
-  "road": { "kind": "iso8608", "class": "C", "band_cycles_per_m": [1e-300, 2e-300] } }"#,
-    )
-    .unwrap();
+    let iso = study_with(
+        tmp.path(),
+        "iso",
+        r#""t_max_s": 1.0,
+  "road": { "kind": "iso8608", "class": "C", "band_cycles_per_m": [1e-300, 2e-300] }"#,
+    );
     let o = run(&["check", iso.to_str().unwrap()]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     let e = stderr(&o);
@@ -79,14 +102,11 @@ fn a_road_or_step_that_cannot_run_is_refused_by_check() {
             && e.contains("RMS height"),
         "{e}"
     );
-    let step = tmp.path().join("step.json");
-    fs::write(
-        &step,
-        r#"{ "name": "step", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
-  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
-  "solver": { "step_s": 1e-9 } }"#,
-    )
-    .unwrap();
+    let step = study_with(
+        tmp.path(),
+        "step",
+        &format!(r#"{SINE_1S}, "solver": {{ "step_s": 1e-9 }}"#),
+    );
     let o = run(&["check", step.to_str().unwrap()]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(stderr(&o).contains("solver.step_s") && stderr(&o).contains("from 1e-6 to 0.01 s"));
@@ -166,35 +186,23 @@ fn messages_say_what_to_write_instead() {
         "{}",
         stderr(&o)
     );
-    let settle = tmp.path().join("settle.json");
-    fs::write(
-        &settle,
-        r#"{ "name": "s", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
-  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
-  "ride": { "seat_x_m": 0.0, "seat_y_m": 0.0, "settle_s": -10 } }"#,
-    )
-    .unwrap();
-    let o = run(&["check", settle.to_str().unwrap()]);
-    assert_eq!(code(&o), 2, "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("ride.settle_s: -10 is out of range: expected"),
-        "{}",
-        stderr(&o)
+    let settle = study_with(
+        tmp.path(),
+        "settle",
+        &format!(r#"{SINE_1S}, "ride": {{ "seat_x_m": 0.0, "seat_y_m": 0.0, "settle_s": -10 }}"#),
     );
-    let tyre = tmp.path().join("tyre.json");
-    fs::write(
-        &tyre,
-        r#"{ "name": "t", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 1.0,
-  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
-  "sweep": [ { "grid": { "tyre.length_m": [0.1, 0.2] } } ] }"#,
-    )
-    .unwrap();
-    let o = run(&["check", tyre.to_str().unwrap()]);
-    assert_eq!(code(&o), 2, "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains(r#"give it `"tyre": {"envelope": "moving_average""#),
-        "{}",
-        stderr(&o)
+    refused(
+        &["check", settle.to_str().unwrap()],
+        "ride.settle_s: -10 is out of range: expected",
+    );
+    let tyre = study_with(
+        tmp.path(),
+        "tyre",
+        &format!(r#"{SINE_1S}, "sweep": [ {{ "grid": {{ "tyre.length_m": [0.1, 0.2] }} }} ]"#),
+    );
+    refused(
+        &["check", tyre.to_str().unwrap()],
+        r#"give it `"tyre": {"envelope": "moving_average""#,
     );
     let o = run(&["vehicle", "show", "nope"]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
@@ -222,15 +230,11 @@ fn type_errors_read_in_the_study_files_words() {
         ),
     ];
     for (i, (road, want)) in cases.iter().enumerate() {
-        let path = tmp.path().join(format!("case{i}.json"));
-        fs::write(
-            &path,
-            format!(
-                r#"{{ "name": "c", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, "t_max_s": 1.0,
-  {road} }}"#
-            ),
-        )
-        .unwrap();
+        let path = study_with(
+            tmp.path(),
+            &format!("case{i}"),
+            &format!(r#""t_max_s": 1.0, {road}"#),
+        );
         let o = run(&["check", path.to_str().unwrap()]);
         assert_eq!(code(&o), 2, "{}", stderr(&o));
         assert!(stderr(&o).contains(want), "case {i}: {}", stderr(&o));
@@ -249,7 +253,7 @@ fn options_that_cannot_mean_anything_are_refused() {
     let out = tmp.path().join("out");
     sweep_ok(&study, &out);
     let o = out.to_str().unwrap();
-    let refused: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 6] = [
         (
             &["run", s, "--out", o, "--resume", "--force"],
             "cannot be used with",
@@ -269,10 +273,8 @@ fn options_that_cannot_mean_anything_are_refused() {
         ),
         (&["analyze", o, "--resamples", "100000000"], "2..=100000"),
     ];
-    for (args, want) in refused {
-        let r = run(args);
-        assert_eq!(code(&r), 2, "{args:?}: {}", stderr(&r));
-        assert!(stderr(&r).contains(want), "{args:?}: {}", stderr(&r));
+    for (args, want) in cases {
+        refused(args, want);
     }
 }
 
@@ -291,16 +293,15 @@ fn designs_too_small_to_mean_anything_are_warned_about() {
             "morris sample with 1 trajectory",
         ),
     ] {
-        let path = tmp.path().join("design.json");
-        fs::write(
-            &path,
-            format!(
-                r#"{{ "name": "d", "vehicle": {{ "preset": "gaz66" }}, "speed_kmh": 60, "t_max_s": 0.5,
+        let path = study_with(
+            tmp.path(),
+            "design",
+            &format!(
+                r#""t_max_s": 0.5,
   "road": {{ "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2 }},
-  "sweep": [ {{ "sample": {sample} }} ] }}"#
+  "sweep": [ {{ "sample": {sample} }} ]"#
             ),
-        )
-        .unwrap();
+        );
         let o = run(&["check", path.to_str().unwrap(), "--calibration-runs", "1"]);
         assert_eq!(code(&o), 0, "{}", stderr(&o));
         assert!(stderr(&o).contains(want), "{}", stderr(&o));

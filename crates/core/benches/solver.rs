@@ -28,14 +28,24 @@ fn sweep(settings: Settings, speeds: &[f64]) -> (Vec<RunResult>, f64) {
         speed_m_s: speeds[speeds.len() / 2],
         t_max_s: t_max,
     });
+    best_of_three(&mut solver, speeds, &roads, t_max)
+}
+
+/// The runs of `roads` at `speeds` [m/s] with `solver`, three times: the results and the best
+/// rate [sims/s].
+fn best_of_three(
+    solver: &mut Solver,
+    speeds: &[f64],
+    roads: &[Road],
+    t_max: f64,
+) -> (Vec<RunResult>, f64) {
     let mut best = f64::INFINITY;
     let mut out = Vec::new();
-    let reps = 3;
-    for _ in 0..reps {
+    for _ in 0..3 {
         let start = Instant::now();
         out = speeds
             .iter()
-            .zip(&roads)
+            .zip(roads)
             .map(|(&v, road)| {
                 solver
                     .simulate(&RunInput {
@@ -157,26 +167,7 @@ fn level_road() {
             if stepping {
                 solver.force_stepping();
             }
-            let mut best = f64::INFINITY;
-            let mut out = Vec::new();
-            for _ in 0..3 {
-                let start = Instant::now();
-                out = speeds
-                    .iter()
-                    .zip(&roads)
-                    .map(|(&v, road)| {
-                        solver
-                            .simulate(&RunInput {
-                                road,
-                                speed_m_s: v,
-                                t_max_s: t_max,
-                            })
-                            .expect("run")
-                    })
-                    .collect();
-                best = best.min(start.elapsed().as_secs_f64());
-            }
-            (out, speeds.len() as f64 / best)
+            best_of_three(&mut solver, &speeds, &roads, t_max)
         };
         let (reference, _) = run_all(Settings::exponential(0.0005, 8), true);
         for (what, stepping) in [("default, jumps", false), ("default, stepping", true)] {

@@ -790,6 +790,17 @@ pub struct SummaryListing {
     pub temps: Vec<(u64, PathBuf)>,
 }
 
+/// The study document stored in the first summary part of `out_dir` (the footer's
+/// `ridesweep.study`), `None` when there is no readable part or it holds none.
+pub fn stored_document(out_dir: &Path) -> Result<Option<serde_json::Value>, OutputError> {
+    let listing = list_summary(out_dir)?;
+    Ok(listing
+        .parts
+        .first()
+        .and_then(|(_, first)| read_part(first).ok())
+        .and_then(|p| p.study_document))
+}
+
 /// Lists `out_dir/summary/` (empty when it does not exist).
 pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
     let dir = out_dir.join(SUMMARY_DIR);

@@ -89,18 +89,20 @@ pub fn check_sample_dt(dt_s: f64, t_max_s: f64) -> Result<(), TimeSeriesError> {
 pub fn check_outputs(study: &Study, ts: &TimeSeriesOutputs) -> Result<(), TimeSeriesError> {
     use crate::definition::series_selection::RunSelection;
     let n = study.run_count();
-    let ids: Vec<u64> = match &ts.runs {
+    // The selection as its count and its i-th run, without listing every k-th run.
+    let listed = match &ts.runs {
         RunSelection::List(_) => ts.runs.ids(n),
-        // Every k-th run, without listing them all.
+        RunSelection::Every(_) => Vec::new(),
+    };
+    let (count, id_of): (u64, Box<dyn Fn(u64) -> u64>) = match &ts.runs {
+        RunSelection::List(_) => (listed.len() as u64, Box::new(|i| listed[i as usize])),
         RunSelection::Every(k) => {
             let k = (*k).max(1);
-            let count = n.div_ceil(k);
-            let stride = count.div_ceil(1000).max(1);
-            (0..count).step_by(stride as usize).map(|i| i * k).collect()
+            (n.div_ceil(k), Box::new(move |i| i * k))
         }
     };
-    let stride = ids.len().div_ceil(1000).max(1);
-    for &id in ids.iter().step_by(stride) {
+    let stride = count.div_ceil(1000).max(1);
+    for id in (0..count).step_by(stride as usize).map(id_of) {
         let spec = study.run(id)?;
         check_sample_dt(ts.sample_dt_s, spec.t_max_s).map_err(|e| match e {
             TimeSeriesError::SampleStep { dt_s, expected } => TimeSeriesError::SampleStep {

@@ -22,10 +22,11 @@ pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> Str
         Some(at) => tail.split_at(at),
         None => (tail, ""),
     };
-    let parent = key
+    // The object holding the field (serde's key path may or may not end with the field).
+    let holder = key
         .strip_suffix(field)
-        .map(|p| p.strip_suffix('.').unwrap_or(p))
-        .unwrap_or("");
+        .map(|p| p.strip_suffix('.').unwrap_or(p));
+    let parent = holder.unwrap_or("");
     if let Some((kind, keys)) = road_keys(document, parent) {
         let near = did_you_mean(field, keys.iter().copied())
             .map(|k| format!(" (did you mean `{k}`?)"))
@@ -42,10 +43,7 @@ pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> Str
     }
     // An axis given as a nested table: in TOML, an unquoted key with dots
     // (`road.amplitude_m = [..]` under `[sweep.grid]`) is a table, not an axis path.
-    let at = key
-        .strip_suffix(field)
-        .map(|p| p.strip_suffix('.').unwrap_or(p))
-        .unwrap_or(key);
+    let at = holder.unwrap_or(key);
     if let Some((block, axis)) = at.rsplit_once('.')
         && (block.ends_with(".grid") || block.ends_with(".zip"))
         && !super::super::values::FORMS.contains(&field)
@@ -148,15 +146,7 @@ fn road_keys(document: &Value, parent: &str) -> Option<(RoadKind, Vec<&'static s
     if object != "road" && !object.starts_with("road.parts[") {
         return None;
     }
-    let mut node = document;
-    for part in object.split('.') {
-        let (name, indices) = part.split_once('[').unwrap_or((part, ""));
-        node = node.get(name)?;
-        for index in indices.split('[').filter(|i| !i.is_empty()) {
-            let i: usize = index.trim_end_matches(']').parse().ok()?;
-            node = node.get(i)?;
-        }
-    }
+    let node = value_at(document, object)?;
     let kind: RoadKind = serde_json::from_value(node.get("kind")?.clone()).ok()?;
     Some(if track {
         (kind, kind.track_keys().to_vec())

@@ -344,12 +344,10 @@ impl Summary {
     pub fn read(dir: &Path) -> Result<Summary, PlotError> {
         let listing = list_summary(dir)?;
         let critical = Critical::read(dir)?;
-        let document = match (listing.parts.first(), &critical) {
-            (Some((_, first)), _) => crate::dataset::output::read_part(first)
-                .ok()
-                .and_then(|p| p.study_document),
-            (None, Some(c)) => c.document.clone(),
-            (None, None) => {
+        let document = match (listing.parts.is_empty(), &critical) {
+            (false, _) => crate::dataset::output::stored_document(dir)?,
+            (true, Some(c)) => c.document.clone(),
+            (true, None) => {
                 return Err(PlotError::NoSummary {
                     dir: dir.to_owned(),
                 });

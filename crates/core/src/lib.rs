@@ -76,7 +76,15 @@ pub use vehicle::Vehicle;
 ///   the Hermite models' error over the steps no longer taken, the extrema by at most 1e-12
 ///   of their scale beyond that error; `T_LC` and the events do not change (bit for bit),
 ///   nor does anything on sine and random roads.
-pub const RESULTS_REVISION: u32 = 5;
+/// - 6: the largest and smallest strokes and the peak pitch and roll come from the dense
+///   output on the spans that start with a fast transient (at a switch or a kink), and from
+///   a quintic Hermite of the step's ends (values, rates and accelerations) on the others,
+///   where a cubic Hermite of values and rates missed the axle's fast transient after a
+///   touch-down by up to 1.7e-4 m of stroke and 1.4e-6 rad of roll (now 2.3e-7 m and
+///   1.2e-9 rad against the tight setting on the generated cases of `tests/accuracy.rs`).
+///   `stroke_max`, `stroke_min`, `pitch_peak` and `roll_peak` change on every road; nothing
+///   else does (`T_LC`, events and steps stay the same bits).
+pub const RESULTS_REVISION: u32 = 6;
 
 #[cfg(test)]
 use rand as _;

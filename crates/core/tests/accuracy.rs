@@ -267,7 +267,10 @@ fn randomized_cases_match_the_tight_setting() {
 /// transient inside a step that the Hermite screen of its ends did not see), the RMS by 0.18,
 /// the peak acceleration (then taken at step ends) by 1.6 %, and `dyn_load_max` was a Hermite
 /// midpoint, not a value of the load. The RMS keeps the largest error: on the plain steps
-/// right after a touch-down its Hermite model misses part of the tyre's fast transient.
+/// right after a touch-down its Hermite model misses part of the tyre's fast transient. The
+/// largest and smallest strokes and the peak pitch and roll stay within `bounds` [m, rad]:
+/// from cubic Hermite models of step ends (revision 5) they were off by 1.7e-4 m and
+/// 1.4e-6 rad, where the axle's fast transient after a touch-down turned inside a step.
 #[test]
 fn load_and_acceleration_metrics_match_the_tight_setting() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
@@ -276,9 +279,9 @@ fn load_and_acceleration_metrics_match_the_tight_setting() {
     let n = 300;
     let t_max_s = 3.0;
     // Worst errors: peak, smallest and RMS load [static loads], peak and RMS acceleration
-    // [relative].
-    let mut worst = [0.0f64; 5];
-    let mut at = [0usize; 5];
+    // [relative], largest and smallest stroke [m], peak pitch and roll [rad].
+    let mut worst = [0.0f64; 7];
+    let mut at = [0usize; 7];
     for i in 0..n {
         let c = case(&mut rng);
         let input = RunInput {
@@ -308,7 +311,11 @@ fn load_and_acceleration_metrics_match_the_tight_setting() {
                 2,
                 (a.tyre[j].dyn_load_rms_n - b.tyre[j].dyn_load_rms_n).abs() / rs,
             );
+            note(5, (wa.stroke_max_m - wb.stroke_max_m).abs());
+            note(5, (wa.stroke_min_m - wb.stroke_min_m).abs());
         }
+        note(6, (a.body.pitch_peak_rad - b.body.pitch_peak_rad).abs());
+        note(6, (a.body.roll_peak_rad - b.body.roll_peak_rad).abs());
         let rel = |x: f64, y: f64| ((x - y) / y).abs();
         note(
             3,
@@ -318,16 +325,32 @@ fn load_and_acceleration_metrics_match_the_tight_setting() {
     }
     eprintln!(
         "worst errors over {n} cases (case): peak load {:.2e} ({}), smallest load {:.2e} ({}), \
-               RMS load {:.2e} ({}) static loads; peak acceleration {:.2e} ({}), RMS {:.2e} ({})",
-        worst[0], at[0], worst[1], at[1], worst[2], at[2], worst[3], at[3], worst[4], at[4]
+               RMS load {:.2e} ({}) static loads; peak acceleration {:.2e} ({}), RMS {:.2e} ({}); \
+               stroke {:.2e} m ({}); angle {:.2e} rad ({})",
+        worst[0],
+        at[0],
+        worst[1],
+        at[1],
+        worst[2],
+        at[2],
+        worst[3],
+        at[3],
+        worst[4],
+        at[4],
+        worst[5],
+        at[5],
+        worst[6],
+        at[6]
     );
-    let bounds = [1e-4, 1e-4, 1e-2, 1e-3, 5e-4];
+    let bounds = [1e-4, 1e-4, 1e-2, 1e-3, 5e-4, 1e-6, 1e-8];
     for (k, what) in [
         "peak load",
         "smallest load",
         "RMS load",
         "peak acceleration",
         "RMS acceleration",
+        "stroke",
+        "angle",
     ]
     .iter()
     .enumerate()

@@ -734,7 +734,18 @@ impl<'a> Run<'a> {
             rbar_dot: rbar_dot_start,
             ..self.pt
         };
-        let loads = dense_loads(plant, tay, s, theta_e, &inp.vpoly, nodes, self.always);
+        // The span up to the switch starts with a transient where the step started with one.
+        let fresh = self.just_switched != 0 || self.fresh != 0;
+        let loads = dense_loads(
+            plant,
+            tay,
+            s,
+            theta_e,
+            &inp.vpoly,
+            nodes,
+            self.always,
+            fresh.then(|| self.rec.shape_range()),
+        );
         self.rec.interval(
             t,
             &p0,
@@ -822,8 +833,8 @@ impl<'a> Run<'a> {
             rbar_dot: rbar_dot_start,
             ..self.pt
         };
-        // The tyre loads from the dense output where it is built, or where the Hermite
-        // models of the ends say a peak or a trough could pass the recorded ones.
+        // The tyre loads from the dense output where it is built, or where the
+        // Hermite models of the ends say a peak or a trough could pass the recorded ones.
         let refine = have_taylor
             || self.just_switched != 0
             || extremum_possible(
@@ -845,6 +856,7 @@ impl<'a> Run<'a> {
                 &inp.vpoly,
                 nodes,
                 self.always,
+                (self.just_switched != 0 || self.fresh != 0).then(|| self.rec.shape_range()),
             ))
         } else {
             None

@@ -63,6 +63,68 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
     (lo, hi)
 }
 
+/// Minimum and maximum of the quintic Hermite interpolant with values `y0, y1`, scaled
+/// slopes `d0, d1` (`dy/dθ`) and scaled curvatures `s0, s1` (`d²y/dθ²`) on `[0, 1]`, ends
+/// included. Its error on a smooth `y` is `O(h^6)` against the cubic's `O(h^4)` (over an 8 ms
+/// step of a 10 Hz stroke, 2e-8 of its amplitude against 2e-4). Like
+/// [`hermite_extrema`], a step whose slope has the same sign at both ends has no interior
+/// extremum worth resolving; otherwise the stationary point is the root of the slope between
+/// the ends (Newton kept inside a shrinking bracket).
+#[inline(always)]
+pub(crate) fn quintic_hermite_extrema(
+    (y0, d0, s0): (f64, f64, f64),
+    (y1, d1, s1): (f64, f64, f64),
+) -> (f64, f64) {
+    let (mut lo, mut hi) = (y0.min(y1), y0.max(y1));
+    if d0 * d1 > 0.0 || d0 == d1 {
+        return (lo, hi);
+    }
+    let a = y1 - y0 - d0 - 0.5 * s0;
+    let b = d1 - d0 - s0;
+    let c = s1 - s0;
+    let k = [
+        y0,
+        d0,
+        0.5 * s0,
+        10.0 * a - 4.0 * b + 0.5 * c,
+        -15.0 * a + 7.0 * b - c,
+        6.0 * a - 3.0 * b + 0.5 * c,
+    ];
+    let value = |t: f64| k[0] + t * (k[1] + t * (k[2] + t * (k[3] + t * (k[4] + t * k[5]))));
+    let slope = |t: f64| {
+        let d = k[1] + t * (2.0 * k[2] + t * (3.0 * k[3] + t * (4.0 * k[4] + t * 5.0 * k[5])));
+        let dd = 2.0 * k[2] + t * (6.0 * k[3] + t * (12.0 * k[4] + t * 20.0 * k[5]));
+        (d, dd)
+    };
+    // The slope goes from the sign of d0 at 0 to that of d1 at 1.
+    let rising = d0 > 0.0 || (d0 == 0.0 && d1 < 0.0);
+    let (mut lo_t, mut hi_t) = (0.0f64, 1.0f64);
+    let mut t = 0.5;
+    for _ in 0..60 {
+        let (d, dd) = slope(t);
+        if (d > 0.0) == rising {
+            lo_t = t;
+        } else {
+            hi_t = t;
+        }
+        let newton = t - d / dd;
+        let next = if dd != 0.0 && newton > lo_t && newton < hi_t {
+            newton
+        } else {
+            0.5 * (lo_t + hi_t)
+        };
+        let done = (next - t).abs() <= 1e-10 || hi_t - lo_t <= 1e-10;
+        t = next;
+        if done {
+            break;
+        }
+    }
+    let y = value(t);
+    lo = lo.min(y);
+    hi = hi.max(y);
+    (lo, hi)
+}
+
 /// `∫_0^1 H(θ)² dθ` of the cubic Hermite `H` with values `y0, y1` and scaled slopes `d0, d1`
 /// (`dy/dθ`) at `θ = 0, 1`: the quadratic form of the Hermite basis' Gram matrix (entries
 /// 13/35, 9/70, 11/210, 13/420, 1/105, 1/140). Exact for cubics; for a smooth `y` its error is
@@ -187,6 +249,40 @@ mod tests {
     /// The integral of a squared cubic from its end values and slopes equals the integral of
     /// its square summed term by term (`∫ θ^k = 1 / (k + 1)`), for several cubics; for `cos θ`
     /// it is 40 times closer than the trapezoid.
+    #[test]
+    fn the_quintic_hermite_finds_the_turn_of_a_quintic_and_of_a_cosine() {
+        // A quintic is its own quintic Hermite: its extrema come back to rounding.
+        let c = [0.3, 1.7, -2.0, -4.1, 2.2, 0.9];
+        let p = |t: f64| c.iter().rev().fold(0.0, |acc, &k| acc * t + k);
+        let dp = |t: f64| (1..6).rev().fold(0.0, |acc, n| acc * t + n as f64 * c[n]);
+        let ddp = |t: f64| {
+            (2..6)
+                .rev()
+                .fold(0.0, |acc, n| acc * t + (n * (n - 1)) as f64 * c[n])
+        };
+        let (lo, hi) =
+            quintic_hermite_extrema((p(0.0), dp(0.0), ddp(0.0)), (p(1.0), dp(1.0), ddp(1.0)));
+        let dense = (0..=100_000).map(|i| p(i as f64 / 100_000.0));
+        let (dlo, dhi) = dense.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        assert!(
+            (lo - dlo).abs() < 1e-12 && (hi - dhi).abs() < 1e-9,
+            "{lo} {hi} vs {dlo} {dhi}"
+        );
+        // A 10 Hz cosine of 5 cm over an 8 ms step across its crest: within 5e-8 m, where the
+        // cubic Hermite is off by more than 1e-6 m.
+        let (a, w, h, t0) = (0.05, std::f64::consts::TAU * 10.0, 0.008, -0.003);
+        let y = |t: f64| a * (w * t).cos();
+        let dy = |t: f64| -a * w * (w * t).sin() * h;
+        let ddy = |t: f64| -a * w * w * (w * t).cos() * h * h;
+        let (t1, exact) = (t0 + h, a);
+        let (_, hi5) = quintic_hermite_extrema((y(t0), dy(t0), ddy(t0)), (y(t1), dy(t1), ddy(t1)));
+        let (_, hi3) = hermite_extrema(y(t0), dy(t0), y(t1), dy(t1));
+        assert!((hi5 - exact).abs() < 5e-8, "quintic {:e}", hi5 - exact);
+        assert!((hi3 - exact).abs() > 1e-7, "cubic {:e}", hi3 - exact);
+    }
+
     #[test]
     fn the_square_of_a_cubic_is_integrated_exactly() {
         for c in [

@@ -32,6 +32,10 @@ pub(crate) struct Plant {
     pub r_static: [f64; 4],
     /// `A(s)`, `B(s)`, `g` of all 16 contact states.
     systems: Box<[LinearSystem; 16]>,
+    /// The shape outputs as weights on the positions, `Σ_i w_ki q_i`, their nonzero weights:
+    /// the suspension strokes of the four wheels [m] (each corner's axle point minus its body
+    /// point), then the body's pitch and roll [rad].
+    shape_weights: [[(usize, f64); 5]; SHAPES],
 }
 
 impl Plant {
@@ -45,6 +49,7 @@ impl Plant {
             systems: Box::new(std::array::from_fn(|bits| {
                 LinearSystem::new(vehicle, ContactState(bits as u8))
             })),
+            shape_weights: shape_weights(vehicle),
         }
     }
 
@@ -92,6 +97,14 @@ impl Plant {
         self.rbar(dx, vdot)
     }
 
+    /// θ-polynomial of shape output `k` over a step: the stroke of wheel `k` [m] for `k < 4`,
+    /// the pitch (4) and the roll (5) [rad].
+    pub fn shape_poly(&self, tay: &Taylor, k: usize) -> Poly {
+        // `Taylor::scalar` gives `extra - Σ w x`: the output with the weights negated.
+        let w = self.shape_weights[k].map(|(i, w)| (i, -w));
+        tay.scalar(&w, &[])
+    }
+
     /// θ-polynomial of `Rbar_j` over a step.
     pub fn rbar_poly(&self, tay: &Taylor, j: usize, vpoly: &[f64]) -> Poly {
         let b = self.vehicle.b;
@@ -106,4 +119,37 @@ impl Plant {
         ];
         tay.scalar(&w, vpoly)
     }
+}
+
+/// The shape outputs of [`Plant::shape_poly`]: four strokes, pitch and roll.
+pub(crate) const SHAPES: usize = 6;
+
+/// The shape outputs at a state `x` (positions first): strokes [m], pitch and roll [rad].
+#[inline(always)]
+pub(crate) fn shapes(v: &Vehicle, q: &[f64]) -> [f64; SHAPES] {
+    let st = crate::model::strokes(v, q);
+    [st[0], st[1], st[2], st[3], q[1], q[2]]
+}
+
+/// The weights of [`Plant::shape_poly`]: [`shapes`] is linear in the positions, so its
+/// weights are its values at the unit positions (at most 5 per output: a stroke depends on
+/// the body's heave, pitch and roll and the axle's heave and roll; the rest are zero).
+fn shape_weights(vehicle: &Vehicle) -> [[(usize, f64); 5]; SHAPES] {
+    let columns: [[f64; SHAPES]; NQ] = std::array::from_fn(|i| {
+        let mut q = [0.0; NQ];
+        q[i] = 1.0;
+        shapes(vehicle, &q)
+    });
+    std::array::from_fn(|k| {
+        let mut w = [(0, 0.0); 5];
+        let mut n = 0;
+        for (i, col) in columns.iter().enumerate() {
+            if col[k] != 0.0 {
+                assert!(n < 5, "a shape output depends on at most five positions");
+                w[n] = (i, col[k]);
+                n += 1;
+            }
+        }
+        w
+    })
 }

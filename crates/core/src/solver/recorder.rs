@@ -10,8 +10,8 @@ use crate::vehicle::Vehicle;
 
 use super::evaluate::Evaluator;
 use super::free::Recorded;
-use super::hermite::{hermite_extrema, hermite_square_integral};
-use super::plant::{Plant, Point};
+use super::hermite::{hermite_extrema, hermite_square_integral, quintic_hermite_extrema};
+use super::plant::{Plant, Point, SHAPES, shapes};
 use super::taylor::{GL_NODES, GL_WEIGHTS, MAX_NODES, Taylor};
 
 /// One flight of a wheel: lift-off at `t0`, touch-down at `t1` (or the end of the run).
@@ -165,13 +165,13 @@ impl Recorder {
         p1: &Point,
         s: ContactState,
         v: &Vehicle,
-        dense: Option<&[Option<DenseLoad>; 4]>,
+        dense: Option<&DenseStep>,
     ) {
         let dt = t1 - t0;
         let mut sq_dev = [0.0; 4];
         for j in 0..4 {
             let rs = self.r_static[j];
-            if let Some(d) = dense.and_then(|d| d[j]) {
+            if let Some(d) = dense.and_then(|d| d.loads[j]) {
                 sq_dev[j] = d.sq_dev;
                 self.r_peak(j, d.max_n, t0, t1);
                 self.r_trough(j, d.min_n);
@@ -210,26 +210,45 @@ impl Recorder {
         self.accel_sq_integral += dt * hermite_square_integral(a0, d0, a1, d1);
         let (lo, hi) = hermite_extrema(a0, d0, a1, d1);
         self.body.accel_peak_m_per_s2 = self.body.accel_peak_m_per_s2.max(lo.abs()).max(hi.abs());
-        // Interior extrema of slow quantities from cubic Hermite models.
-        let st0 = model::strokes(v, &p0.x[..NQ]);
-        let st1 = model::strokes(v, &p1.x[..NQ]);
-        let sr0 = model::strokes(v, &p0.x[NQ..]);
-        let sr1 = model::strokes(v, &p1.x[NQ..]);
-        for j in 0..4 {
-            let (lo, hi) = hermite_extrema(st0[j], sr0[j] * dt, st1[j], sr1[j] * dt);
-            let w = &mut self.wheels[j];
-            w.stroke_max_m = w.stroke_max_m.max(hi);
-            w.stroke_min_m = w.stroke_min_m.min(lo);
-        }
-        for (k, slot) in [(1usize, 0usize), (2, 1)] {
-            let (lo, hi) = hermite_extrema(p0.x[k], p0.x[NQ + k] * dt, p1.x[k], p1.x[NQ + k] * dt);
-            let peak = lo.abs().max(hi.abs());
-            if slot == 0 {
-                self.body.pitch_peak_rad = self.body.pitch_peak_rad.max(peak);
-            } else {
-                self.body.roll_peak_rad = self.body.roll_peak_rad.max(peak);
+        // Interior extrema of the strokes and angles from the dense output where it was
+        // built, else from quintic Hermite models of the ends (values, rates, accelerations).
+        let (y0, y1) = (shapes(v, &p0.x[..NQ]), shapes(v, &p1.x[..NQ]));
+        let (r0, r1) = (shapes(v, &p0.x[NQ..]), shapes(v, &p1.x[NQ..]));
+        let (a0, a1) = (shapes(v, &p0.dx[NQ..]), shapes(v, &p1.dx[NQ..]));
+        let dt2 = dt * dt;
+        for k in 0..SHAPES {
+            let (lo, hi) = match dense.and_then(|d| d.shapes) {
+                Some(sh) => sh[k],
+                None => quintic_hermite_extrema(
+                    (y0[k], r0[k] * dt, a0[k] * dt2),
+                    (y1[k], r1[k] * dt, a1[k] * dt2),
+                ),
+            };
+            match k {
+                0..4 => {
+                    let w = &mut self.wheels[k];
+                    w.stroke_max_m = w.stroke_max_m.max(hi);
+                    w.stroke_min_m = w.stroke_min_m.min(lo);
+                }
+                4 => self.body.pitch_peak_rad = self.body.pitch_peak_rad.max(-lo).max(hi),
+                _ => self.body.roll_peak_rad = self.body.roll_peak_rad.max(-lo).max(hi),
             }
         }
+    }
+
+    /// The range each shape output ([`shapes`]) has covered so far: the strokes' smallest and
+    /// largest values [m], `±` the peak pitch and roll [rad].
+    pub fn shape_range(&self) -> [(f64, f64); SHAPES] {
+        let w = &self.wheels;
+        let (p, r) = (self.body.pitch_peak_rad, self.body.roll_peak_rad);
+        [
+            (w[0].stroke_min_m, w[0].stroke_max_m),
+            (w[1].stroke_min_m, w[1].stroke_max_m),
+            (w[2].stroke_min_m, w[2].stroke_max_m),
+            (w[3].stroke_min_m, w[3].stroke_max_m),
+            (-p, p),
+            (-r, r),
+        ]
     }
 
     /// A contact switch of wheel `j` at `t`; `delta_m` is the tyre deflection `z_D - z_j'`.
@@ -424,8 +443,23 @@ pub(crate) struct DenseLoad {
     pub sq_dev: f64,
 }
 
+/// What the dense output of a step says over a span of it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DenseStep {
+    /// The road reactions of the wheels in contact (`None` for those in flight).
+    pub loads: [Option<DenseLoad>; 4],
+    /// Smallest and largest value of each shape output ([`shapes`]) over the span: the
+    /// strokes [m], the pitch and the roll [rad]; `None` where the quintic Hermite of the
+    /// ends serves (a span without a fresh transient).
+    pub shapes: Option<[(f64, f64); SHAPES]>,
+}
+
 /// The road reactions over `[0, θ_end]` of the step expanded in `tay`, for the wheels in
-/// contact (`None` for those in flight): extrema by [`Poly::extrema`](super::taylor::Poly),
+/// contact (`None` for those in flight), and given the range they have covered
+/// ([`Recorder::shape_range`]) the extrema of the strokes and angles (on spans that start
+/// with a fast transient, a switch or a kink, which the quintic Hermite of the ends misses):
+/// extrema by
+/// [`Poly::extrema`](super::taylor::Poly),
 /// `∫ (R - R_static)² dt` by 8-point Gauss-Legendre on the same samples (`R` is smooth over the
 /// step: exact to about `(|λ| τ / 2)^16 / 16!` of its fastest mode). `R = max(Rbar, 0)`, or
 /// `Rbar` in the always-in-contact model (`bilateral`).
@@ -439,8 +473,9 @@ pub(crate) fn dense_loads(
     vpoly: &[[f64; MAX_NODES]; 4],
     nodes: usize,
     bilateral: bool,
-) -> [Option<DenseLoad>; 4] {
-    std::array::from_fn(|j| {
+    shape_range: Option<[(f64, f64); SHAPES]>,
+) -> DenseStep {
+    let loads = std::array::from_fn(|j| {
         if !s.touches(j) {
             return None;
         }
@@ -460,7 +495,24 @@ pub(crate) fn dense_loads(
             max_n: clip(hi),
             sq_dev: 0.5 * theta_end * tay.tau * sq,
         })
-    })
+    });
+    let shapes = shape_range.map(|range| {
+        std::array::from_fn(|k| {
+            let mut p = plant.shape_poly(tay, k);
+            // Terms below 1e-13 m (or rad) on [0, 1] change no recorded value.
+            p.trim(1e-13);
+            // Off `[c_0 - Σ|c_n|, c_0 + Σ|c_n|]` (`θ <= 1`) within the covered range, the span
+            // cannot extend it: its start (recorded already) stands for it.
+            let (lo, hi) = range[k];
+            let swing: f64 = p.c[1..p.len].iter().map(|c| c.abs()).sum();
+            if p.c[0] - swing >= lo && p.c[0] + swing <= hi {
+                (p.c[0], p.c[0])
+            } else {
+                p.extrema(theta_end).0
+            }
+        })
+    });
+    DenseStep { loads, shapes }
 }
 
 /// Kinetic and potential energy [J]; tyre springs count only for wheels in contact.

@@ -11,6 +11,11 @@
 //! 3. `ridesweep run` end to end on ISO 8608 class C, 60 km/h, 5 s, correlated tracks, seeds
 //!    1-20 (road set-up included), with a point contact and with the 0.3 m moving-average
 //!    envelope, each at the default and at the tightest solver setting.
+//! 4. The fixed cost of one such invocation: `ridesweep run` on 20 runs that simulate almost
+//!    nothing (a sine of zero height for 1 ms), the process start, study, thread pool, lock, manifest
+//!    and two Parquet tables written durably. The ISO lines print their cost in sine runs as
+//!    measured and net of this fixed cost, which the 20,000-run sine sweep spreads thinly and
+//!    a 20-run study does not.
 //!
 //! Wall clock on a shared machine is noisy, so every rate is the best of `REPS` repetitions,
 //! the sides alternating, and the spread (slowest / fastest) is printed beside it. `T_LC`
@@ -407,10 +412,33 @@ fn main() {
             }
         }
     }
+    // The fixed cost of one invocation of 20 runs: a sine of zero height for 1 ms.
+    let empty = tmp.join("empty.json");
+    std::fs::write(
+        &empty,
+        r#"{ "name": "bench-empty", "vehicle": { "preset": "gaz66" },
+  "road": { "kind": "sine", "amplitude_m": 0.0, "wavelength_m": 7, "start_s": 0 },
+  "speed_kmh": 60, "t_max_s": 0.001,
+  "sweep": [ { "grid": { "speed_kmh": { "linspace": [40, 90, 20] } } } ] }"#,
+    )
+    .expect("study written");
+    let empty_out = tmp.join("empty");
+    let fixed: Vec<f64> = (0..2 * REPS)
+        .map(|_| ridesweep_run(&bin, &empty, &empty_out))
+        .collect();
+    let (fixed_s, fixed_spread) = best_and_spread(&fixed);
+    let sine_run_s = 1.0 / rate_run;
+    println!(
+        "\nfixed cost of one `ridesweep run` of 20 runs (zero-height sine, 1 ms each): {:.1} ms (spread {fixed_spread:.2}), \
+         {:.1} sine runs per run of 20",
+        fixed_s * 1e3,
+        fixed_s / 20.0 / sine_run_s
+    );
     println!();
     for ((tyre, cost), target) in costs.iter().zip([15.0, 3.0]) {
+        let net = cost - fixed_s / 20.0 / sine_run_s;
         println!(
-            "an ISO class C run ({tyre}, default) costs {cost:.1} runs of the sine sweep (target: at most {target})"
+            "an ISO class C run ({tyre}, default) costs {cost:.1} runs of the sine sweep, {net:.1} net of the fixed cost (target: at most {target})"
         );
     }
     std::fs::remove_dir_all(&tmp).ok();

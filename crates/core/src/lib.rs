@@ -82,8 +82,12 @@ pub use vehicle::Vehicle;
 ///   where a cubic Hermite of values and rates missed the axle's fast transient after a
 ///   touch-down by up to 1.7e-4 m of stroke and 1.4e-6 rad of roll (now 2.3e-7 m and
 ///   1.2e-9 rad against the tight setting on the generated cases of `tests/accuracy.rs`).
-///   `stroke_max`, `stroke_min`, `pitch_peak` and `roll_peak` change on every road; nothing
-///   else does (`T_LC`, events and steps stay the same bits).
+///   The second step after a touch-down or a kink also takes its tyre loads from the dense
+///   output (the tyre's fast transient is still e^-5 of its start there): the RMS load's
+///   worst error on those cases falls from 8.6e-4 to 9.8e-5 static loads.
+///   The stroke and angle columns change on every road, the tyre-load columns (`r_max`,
+///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`) on roads with touch-downs or kinks;
+///   `T_LC`, the events and the steps stay the same bits.
 pub const RESULTS_REVISION: u32 = 6;
 
 #[cfg(test)]

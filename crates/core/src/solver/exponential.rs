@@ -261,6 +261,10 @@ struct Run<'a> {
     fresh: u8,
     /// Wheels that switched at the start of the step.
     just_switched: u8,
+    /// Wheels that touched down, or met a kink, at the start of the previous step: their
+    /// tyre transient is still e^-5 of its start at the default step, more than the Hermite
+    /// of the ends models.
+    switched_before: u8,
     pt: Point,
     rec: Recorder,
     series: Option<TimeSeries>,
@@ -357,6 +361,7 @@ impl<'a> Run<'a> {
             v_start,
             fresh: 0b1111,
             just_switched: 0,
+            switched_before: 0,
             pt,
             rec,
             series,
@@ -837,6 +842,7 @@ impl<'a> Run<'a> {
         // Hermite models of the ends say a peak or a trough could pass the recorded ones.
         let refine = have_taylor
             || self.just_switched != 0
+            || self.switched_before != 0
             || extremum_possible(
                 &self.rec,
                 s,
@@ -905,6 +911,14 @@ impl<'a> Run<'a> {
         self.t = t_new;
         self.x = pt_end.x;
         self.pt = *pt_end;
+        // Touch-downs (the wheel now in contact) and kinks; a lift-off leaves no tyre
+        // transient, nor does a sign change of the always-in-contact model.
+        let touched = if self.always {
+            0
+        } else {
+            self.just_switched & self.c.0
+        };
+        self.switched_before = touched | self.fresh;
         self.just_switched = 0;
         self.fresh = 0;
         self.v_start = inp.v_end;

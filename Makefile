@@ -71,7 +71,8 @@ sensitivity-interop: $(VENV_STAMP)
 	$(TEST_BIN) analyze target/sensitivity/morris --resamples 200
 	$(PY) tests/sensitivity_salib.py target/sensitivity/sobol target/sensitivity/morris
 
-# T_LC of the default solver against an independent SciPy reference (solve_ivp events).
+# The default solver against an independent SciPy reference (solve_ivp events): T_LC, loads,
+# strokes, the body's peak acceleration, pitch and roll.
 reference: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	$(PY) tests/reference/reference.py $(TEST_BIN) target/reference

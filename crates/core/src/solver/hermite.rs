@@ -66,10 +66,12 @@ pub(crate) fn hermite_extrema(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) 
 /// Minimum and maximum of the quintic Hermite interpolant with values `y0, y1`, scaled
 /// slopes `d0, d1` (`dy/dθ`) and scaled curvatures `s0, s1` (`d²y/dθ²`) on `[0, 1]`, ends
 /// included. Its error on a smooth `y` is `O(h^6)` against the cubic's `O(h^4)` (over an 8 ms
-/// step of a 10 Hz stroke, 2e-8 of its amplitude against 2e-4). Like
-/// [`hermite_extrema`], a step whose slope has the same sign at both ends has no interior
-/// extremum worth resolving; otherwise the stationary point is the root of the slope between
-/// the ends (Newton kept inside a shrinking bracket).
+/// step of a 10 Hz cosine, at most 3.5e-7 of its amplitude against 1.7e-4, and 3e-7 at its
+/// crest). Like [`hermite_extrema`], a step whose slope has the same sign at both ends has no
+/// interior extremum worth resolving; otherwise one stationary point is resolved, the root of
+/// the slope between the ends (Newton kept inside a shrinking bracket). A quintic may turn more
+/// than once inside a step; on the smooth steps this serves (none starts with a transient) it
+/// turns once.
 #[inline(always)]
 pub(crate) fn quintic_hermite_extrema(
     (y0, d0, s0): (f64, f64, f64),
@@ -246,9 +248,8 @@ pub(crate) fn dips_with_input<const N: usize>(
 mod tests {
     use super::*;
 
-    /// The integral of a squared cubic from its end values and slopes equals the integral of
-    /// its square summed term by term (`∫ θ^k = 1 / (k + 1)`), for several cubics; for `cos θ`
-    /// it is 40 times closer than the trapezoid.
+    /// A quintic's extrema come back from its ends' values, slopes and curvatures; a 10 Hz
+    /// cosine's crest inside an 8 ms step to well within what a cubic Hermite gives.
     #[test]
     fn the_quintic_hermite_finds_the_turn_of_a_quintic_and_of_a_cosine() {
         // A quintic is its own quintic Hermite: its extrema come back to rounding.
@@ -283,6 +284,9 @@ mod tests {
         assert!((hi3 - exact).abs() > 1e-7, "cubic {:e}", hi3 - exact);
     }
 
+    /// The integral of a squared cubic from its end values and slopes equals the integral of
+    /// its square summed term by term (`∫ θ^k = 1 / (k + 1)`), for several cubics; for `cos θ`
+    /// it is 40 times closer than the trapezoid.
     #[test]
     fn the_square_of_a_cubic_is_integrated_exactly() {
         for c in [

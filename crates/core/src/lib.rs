@@ -84,9 +84,13 @@ pub use vehicle::Vehicle;
 ///   1.2e-9 rad against the tight setting on the generated cases of `tests/accuracy.rs`).
 ///   The second step after a touch-down or a kink also takes its tyre loads from the dense
 ///   output (the tyre's fast transient is still e^-5 of its start there): the RMS load's
-///   worst error on those cases falls from 8.6e-4 to 9.8e-5 static loads.
+///   worst error on those cases falls from 8.6e-4 to 9.8e-5 static loads. On the spans that
+///   start with a transient the body's acceleration (its peak and `∫ a²`) comes from the
+///   dense output too: worst errors 1.9e-4 -> 2.2e-5 (peak) and 8.6e-5 -> 1.1e-5 (RMS),
+///   relative.
 ///   The stroke and angle columns change on every road, the tyre-load columns (`r_max`,
-///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`) on roads with touch-downs or kinks;
+///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`) and `body_accel_peak`/`_rms` on roads
+///   with touch-downs or kinks;
 ///   `T_LC`, the events and the steps stay the same bits.
 pub const RESULTS_REVISION: u32 = 6;
 

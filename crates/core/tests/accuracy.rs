@@ -269,6 +269,8 @@ fn randomized_cases_match_the_tight_setting() {
 /// midpoint, not a value of the load. The RMS keeps the largest error: on the plain steps
 /// after a touch-down its Hermite model misses part of the tyre's fast transient (8.6e-4
 /// static loads while the second step after a touch-down or a kink was a plain one). The
+/// body's peak and RMS acceleration were off by 1.9e-4 and 8.6e-5 while spans that start with
+/// a transient took them from the cubic Hermite of their ends (revision 5). The
 /// largest and smallest strokes and the peak pitch and roll stay within `bounds` [m, rad]:
 /// from cubic Hermite models of step ends (revision 5) they were off by 1.7e-4 m and
 /// 1.4e-6 rad, where the axle's fast transient after a touch-down turned inside a step.
@@ -343,7 +345,7 @@ fn load_and_acceleration_metrics_match_the_tight_setting() {
         worst[6],
         at[6]
     );
-    let bounds = [1e-4, 1e-4, 3e-4, 1e-3, 5e-4, 1e-6, 1e-8];
+    let bounds = [1e-4, 1e-4, 3e-4, 1e-4, 5e-5, 1e-6, 1e-8];
     for (k, what) in [
         "peak load",
         "smallest load",

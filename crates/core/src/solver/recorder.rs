@@ -195,9 +195,10 @@ impl Recorder {
         if let Some(r) = self.ride.as_mut() {
             r.interval(t0, t1, tau, &p0.dx, &p1.dx);
         }
-        // The body acceleration's cubic Hermite from its values and its rate (the jerk, exact
-        // from the state rate: the road acts on the axles only) at the ends: ∫ a² and the
-        // peak inside the interval.
+        // The body acceleration over the interval, ∫ a² and its peak: from the dense output on
+        // spans that start with a transient, else from its cubic Hermite from its values and
+        // its rate (the jerk, exact from the state rate: the road acts on the axles only) at
+        // the ends.
         let jerk = |dx: &[f64; NX]| {
             let mut acc = 0.0;
             for j in 0..NX {
@@ -205,10 +206,18 @@ impl Recorder {
             }
             acc
         };
-        let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
-        let (d0, d1) = (jerk(&p0.dx) * dt, jerk(&p1.dx) * dt);
-        self.accel_sq_integral += dt * hermite_square_integral(a0, d0, a1, d1);
-        let (lo, hi) = hermite_extrema(a0, d0, a1, d1);
+        let (lo, hi) = match dense.and_then(|d| d.accel) {
+            Some((lo, hi, sq)) => {
+                self.accel_sq_integral += sq;
+                (lo, hi)
+            }
+            None => {
+                let (a0, a1) = (p0.dx[NQ], p1.dx[NQ]);
+                let (d0, d1) = (jerk(&p0.dx) * dt, jerk(&p1.dx) * dt);
+                self.accel_sq_integral += dt * hermite_square_integral(a0, d0, a1, d1);
+                hermite_extrema(a0, d0, a1, d1)
+            }
+        };
         self.body.accel_peak_m_per_s2 = self.body.accel_peak_m_per_s2.max(lo.abs()).max(hi.abs());
         // Interior extrema of the strokes and angles from the dense output where it was
         // built, else from quintic Hermite models of the ends (values, rates, accelerations).
@@ -452,6 +461,10 @@ pub(crate) struct DenseStep {
     /// strokes [m], the pitch and the roll [rad]; `None` where the quintic Hermite of the
     /// ends serves (a span without a fresh transient).
     pub shapes: Option<[(f64, f64); SHAPES]>,
+    /// The body's vertical acceleration over the span on the same spans as `shapes`: its
+    /// smallest and largest value [m/s²] and `∫ a² dt` [m²/s³]; `None` where the cubic Hermite
+    /// of its values and jerks at the ends serves.
+    pub accel: Option<(f64, f64, f64)>,
 }
 
 /// The road reactions over `[0, θ_end]` of the step expanded in `tay`, for the wheels in
@@ -512,7 +525,27 @@ pub(crate) fn dense_loads(
             }
         })
     });
-    DenseStep { loads, shapes }
+    // The body's acceleration is a fixed row of the state plus gravity (the road acts on
+    // the axles only): `Taylor::scalar` gives `extra - Σ w x`, so the row is negated.
+    let accel = shape_range.map(|_| {
+        let sys = plant.system(s);
+        let w: [(usize, f64); NX] = std::array::from_fn(|i| (i, -sys.a[NQ][i]));
+        let mut p = tay.scalar(&w, &[sys.g[NQ]]);
+        // Terms below 1e-12 m/s² on [0, 1] change no recorded value.
+        p.trim(1e-12);
+        let ((lo, hi), at_nodes) = p.extrema(theta_end);
+        let sq: f64 = at_nodes
+            .iter()
+            .zip(GL_WEIGHTS)
+            .map(|(a, w)| w * a * a)
+            .sum();
+        (lo, hi, 0.5 * theta_end * tay.tau * sq)
+    });
+    DenseStep {
+        loads,
+        shapes,
+        accel,
+    }
 }
 
 /// Kinetic and potential energy [J]; tyre springs count only for wheels in contact.

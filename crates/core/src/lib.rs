@@ -87,10 +87,13 @@ pub use vehicle::Vehicle;
 ///   worst error on those cases falls from 8.6e-4 to 9.8e-5 static loads. On the spans that
 ///   start with a transient the body's acceleration (its peak and `∫ a²`) comes from the
 ///   dense output too: worst errors 1.9e-4 -> 2.2e-5 (peak) and 8.6e-5 -> 1.1e-5 (RMS),
-///   relative.
+///   relative. The ride metrics' `Wk` filter takes those spans in four parts between exact
+///   state rates of the dense output, and the crest factor's peak includes the vertex of the
+///   parabola through each interval's start, middle and end: Wk RMS 2.4e-4 -> 1.6e-5, VDV
+///   2.7e-4 -> 3.8e-5, crest factor 5.2e-3 -> 5.6e-5 (relative, `ride_metrics_match_the_tight_setting`).
 ///   The stroke and angle columns change on every road, the tyre-load columns (`r_max`,
-///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`) and `body_accel_peak`/`_rms` on roads
-///   with touch-downs or kinks;
+///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`), `body_accel_peak`/`_rms` and the ride
+///   metrics on roads with touch-downs or kinks, the crest factors on every road;
 ///   `T_LC`, the events and the steps stay the same bits.
 pub const RESULTS_REVISION: u32 = 6;
 

@@ -99,6 +99,24 @@ pub(crate) struct RideRecorder {
     seat: Channel,
 }
 
+/// The largest `|y|` over an interval from `y` at its start, middle and end: the three values
+/// and, where the parabola through them turns inside the interval, its vertex. The vertex is
+/// `O(h³)` from the true turn where the samples alone are `O(h²)` (over an 8 ms step of a 6 Hz
+/// weighted acceleration, a few 1e-4 against 3e-3 of its amplitude).
+fn interval_peak(y0: f64, ym: f64, y1: f64) -> f64 {
+    let mut peak = y0.abs().max(ym.abs()).max(y1.abs());
+    // p(θ) = y0 + b θ + c θ² through θ = 0, 1/2, 1.
+    let c = 2.0 * (y0 - 2.0 * ym + y1);
+    let b = -3.0 * y0 + 4.0 * ym - y1;
+    if c != 0.0 {
+        let theta = -b / (2.0 * c);
+        if theta > 0.0 && theta < 1.0 {
+            peak = peak.max((y0 - b * b / (4.0 * c)).abs());
+        }
+    }
+    peak
+}
+
 impl RideRecorder {
     pub fn new(settings: RideSettings, h: f64, body_rows: [[f64; NX]; 3]) -> Self {
         let filter = WkFilter::wk();
@@ -162,7 +180,7 @@ impl RideRecorder {
             let sq = simpson(|y| y * y);
             ch.sq += sq;
             ch.quad += simpson(|y| (y * y) * (y * y));
-            ch.peak = ch.peak.max(y0.abs()).max(ym.abs()).max(y1.abs());
+            ch.peak = ch.peak.max(interval_peak(y0, ym, y1));
             if in_window {
                 ch.ss_sq += sq;
             }

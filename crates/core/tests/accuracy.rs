@@ -577,3 +577,77 @@ fn body_rms_acceleration_holds_at_the_default_step() {
     eprintln!("worst relative error of the RMS body acceleration {worst:e}");
     assert!(worst < 2e-5, "worst relative error {worst:e}");
 }
+
+/// The ride metrics (ISO 2631-1 `Wk`-weighted RMS, VDV and crest factor at the centre of mass
+/// and at a seat) of 60 generated cases at the default setting against the 0.5 ms / 8-node
+/// setting, within 1e-4. At revision 5 the crest factor's peak was the largest weighted
+/// acceleration at each step's start, middle and end (5.2e-3 off here, 1.3e-3 over the
+/// `ride-comfort` study's audit; the vertex of the parabola through the three now counts), and
+/// the filter took every span after a transient as one cubic Hermite of the acceleration from
+/// its ends (Wk RMS 2.4e-4, VDV 2.7e-4 off; those spans now go in four parts between exact
+/// state rates of the dense output).
+#[test]
+fn ride_metrics_match_the_tight_setting() {
+    use ridesweep_core::ride::RideSettings;
+    let ride = Some(RideSettings {
+        seat_x_m: 1.2,
+        seat_y_m: 0.4,
+        window: None,
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let mut default = Solver::new(
+        &Vehicle::gaz66(),
+        Settings {
+            ride,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let mut tight = Solver::new(
+        &Vehicle::gaz66(),
+        Settings {
+            ride,
+            ..Settings::exponential(0.0005, 8)
+        },
+    )
+    .unwrap();
+    // Worst relative errors: Wk RMS, VDV, crest factor.
+    let mut worst = [0.0f64; 3];
+    for _ in 0..60 {
+        let c = case(&mut rng);
+        let input = RunInput {
+            road: &c.road,
+            speed_m_s: c.speed_m_s,
+            t_max_s: 3.0,
+        };
+        let a = default.simulate(&input).unwrap().ride.unwrap();
+        let b = tight.simulate(&input).unwrap().ride.unwrap();
+        let rel = |x: f64, y: f64| {
+            if y == 0.0 {
+                x.abs()
+            } else {
+                ((x - y) / y).abs()
+            }
+        };
+        for (k, (x, y)) in [
+            (a.wk_rms_cog_m_per_s2, b.wk_rms_cog_m_per_s2),
+            (a.wk_rms_seat_m_per_s2, b.wk_rms_seat_m_per_s2),
+            (a.vdv_cog_m_per_s1_75, b.vdv_cog_m_per_s1_75),
+            (a.vdv_seat_m_per_s1_75, b.vdv_seat_m_per_s1_75),
+            (a.crest_factor_cog, b.crest_factor_cog),
+            (a.crest_factor_seat, b.crest_factor_seat),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            worst[k / 2] = worst[k / 2].max(rel(x, y));
+        }
+    }
+    eprintln!(
+        "worst relative errors over 60 cases: Wk RMS {:.2e}, VDV {:.2e}, crest factor {:.2e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(worst[0] < 1e-4, "Wk RMS {:e}", worst[0]);
+    assert!(worst[1] < 1e-4, "VDV {:e}", worst[1]);
+    assert!(worst[2] < 1e-4, "crest factor {:e}", worst[2]);
+}

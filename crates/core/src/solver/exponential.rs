@@ -750,6 +750,7 @@ impl<'a> Run<'a> {
             nodes,
             self.always,
             fresh.then(|| self.rec.shape_range()),
+            self.rec.has_ride(),
         );
         self.rec.interval(
             t,
@@ -863,6 +864,7 @@ impl<'a> Run<'a> {
                 nodes,
                 self.always,
                 (self.just_switched != 0 || self.fresh != 0).then(|| self.rec.shape_range()),
+                self.rec.has_ride(),
             ))
         } else {
             None

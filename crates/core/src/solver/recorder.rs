@@ -193,7 +193,23 @@ impl Recorder {
         }
         self.tyre.interval(t0, t1, &sq_dev);
         if let Some(r) = self.ride.as_mut() {
-            r.interval(t0, t1, tau, &p0.dx, &p1.dx);
+            match dense.and_then(|d| d.ride_rates.as_ref()) {
+                Some(mid) => {
+                    // The span in parts between exact state rates from the dense output.
+                    let part = tau / RIDE_PARTS as f64;
+                    let (mut ta, mut dxa) = (t0, p0.dx);
+                    for k in 0..RIDE_PARTS {
+                        let (tb, dxb) = if k + 1 < RIDE_PARTS {
+                            (t0 + dt * (k + 1) as f64 / RIDE_PARTS as f64, mid[k])
+                        } else {
+                            (t1, p1.dx)
+                        };
+                        r.interval(ta, tb, part, &dxa, &dxb);
+                        (ta, dxa) = (tb, dxb);
+                    }
+                }
+                None => r.interval(t0, t1, tau, &p0.dx, &p1.dx),
+            }
         }
         // The body acceleration over the interval, ∫ a² and its peak: from the dense output on
         // spans that start with a transient, else from its cubic Hermite from its values and
@@ -243,6 +259,11 @@ impl Recorder {
                 _ => self.body.roll_peak_rad = self.body.roll_peak_rad.max(-lo).max(hi),
             }
         }
+    }
+
+    /// Whether the ride metrics are recorded.
+    pub fn has_ride(&self) -> bool {
+        self.ride.is_some()
     }
 
     /// The range each shape output ([`shapes`]) has covered so far: the strokes' smallest and
@@ -452,6 +473,9 @@ pub(crate) struct DenseLoad {
     pub sq_dev: f64,
 }
 
+/// The parts a span that starts with a transient is cut into for the ride metrics' filter.
+pub(crate) const RIDE_PARTS: usize = 4;
+
 /// What the dense output of a step says over a span of it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct DenseStep {
@@ -465,6 +489,10 @@ pub(crate) struct DenseStep {
     /// smallest and largest value [m/s²] and `∫ a² dt` [m²/s³]; `None` where the cubic Hermite
     /// of its values and jerks at the ends serves.
     pub accel: Option<(f64, f64, f64)>,
+    /// The state rate `x'` at `θ_end k / RIDE_PARTS`, `k = 1 .. RIDE_PARTS - 1`, on the same
+    /// spans when the ride metrics are recorded: their weighting filter then takes the span
+    /// in `RIDE_PARTS` parts, each a cubic Hermite of the acceleration from exact ends.
+    pub ride_rates: Option<[[f64; NX]; RIDE_PARTS - 1]>,
 }
 
 /// The road reactions over `[0, θ_end]` of the step expanded in `tay`, for the wheels in
@@ -487,6 +515,7 @@ pub(crate) fn dense_loads(
     nodes: usize,
     bilateral: bool,
     shape_range: Option<[(f64, f64); SHAPES]>,
+    ride: bool,
 ) -> DenseStep {
     let loads = std::array::from_fn(|j| {
         if !s.touches(j) {
@@ -541,10 +570,14 @@ pub(crate) fn dense_loads(
             .sum();
         (lo, hi, 0.5 * theta_end * tay.tau * sq)
     });
+    let ride_rates = (ride && shape_range.is_some()).then(|| {
+        std::array::from_fn(|k| tay.eval_rate(theta_end * (k + 1) as f64 / RIDE_PARTS as f64))
+    });
     DenseStep {
         loads,
         shapes,
         accel,
+        ride_rates,
     }
 }
 

@@ -264,7 +264,7 @@ struct Run<'a> {
     /// Wheels that touched down, or met a kink, at the start of the previous step: their
     /// tyre transient is still e^-5 of its start at the default step, more than the Hermite
     /// of the ends models.
-    switched_before: u8,
+    transient_before: u8,
     pt: Point,
     rec: Recorder,
     series: Option<TimeSeries>,
@@ -361,7 +361,7 @@ impl<'a> Run<'a> {
             v_start,
             fresh: 0b1111,
             just_switched: 0,
-            switched_before: 0,
+            transient_before: 0,
             pt,
             rec,
             series,
@@ -515,6 +515,12 @@ impl<'a> Run<'a> {
             stop,
             near,
         })
+    }
+
+    /// Whether the step starts with a fast transient: at a switch or a kink.
+    #[inline(always)]
+    fn starts_with_transient(&self) -> bool {
+        self.just_switched != 0 || self.fresh != 0
     }
 
     /// Builds the Taylor expansion of the step from `x` unless `have` says it is built.
@@ -740,7 +746,7 @@ impl<'a> Run<'a> {
             ..self.pt
         };
         // The span up to the switch starts with a transient where the step started with one.
-        let fresh = self.just_switched != 0 || self.fresh != 0;
+        let transient = self.starts_with_transient().then_some(&self.rec);
         let loads = dense_loads(
             plant,
             tay,
@@ -749,8 +755,7 @@ impl<'a> Run<'a> {
             &inp.vpoly,
             nodes,
             self.always,
-            fresh.then(|| self.rec.shape_range()),
-            self.rec.has_ride(),
+            transient,
         );
         self.rec.interval(
             t,
@@ -839,11 +844,11 @@ impl<'a> Run<'a> {
             rbar_dot: rbar_dot_start,
             ..self.pt
         };
-        // The tyre loads from the dense output where it is built, or where the
-        // Hermite models of the ends say a peak or a trough could pass the recorded ones.
+        // The tyre loads from the dense output where it is built, or where the Hermite
+        // models of the ends say a peak or a trough could pass the recorded ones.
         let refine = have_taylor
             || self.just_switched != 0
-            || self.switched_before != 0
+            || self.transient_before != 0
             || extremum_possible(
                 &self.rec,
                 s,
@@ -863,8 +868,7 @@ impl<'a> Run<'a> {
                 &inp.vpoly,
                 nodes,
                 self.always,
-                (self.just_switched != 0 || self.fresh != 0).then(|| self.rec.shape_range()),
-                self.rec.has_ride(),
+                self.starts_with_transient().then_some(&self.rec),
             ))
         } else {
             None
@@ -920,7 +924,7 @@ impl<'a> Run<'a> {
         } else {
             self.just_switched & self.c.0
         };
-        self.switched_before = touched | self.fresh;
+        self.transient_before = touched | self.fresh;
         self.just_switched = 0;
         self.fresh = 0;
         self.v_start = inp.v_end;

@@ -100,31 +100,48 @@ pub(crate) fn quintic_hermite_extrema(
     };
     // The slope goes from the sign of d0 at 0 to that of d1 at 1.
     let rising = d0 > 0.0 || (d0 == 0.0 && d1 < 0.0);
-    let (mut lo_t, mut hi_t) = (0.0f64, 1.0f64);
-    let mut t = 0.5;
-    for _ in 0..60 {
-        let (d, dd) = slope(t);
-        if (d > 0.0) == rising {
-            lo_t = t;
-        } else {
-            hi_t = t;
-        }
-        let newton = t - d / dd;
-        let next = if dd != 0.0 && newton > lo_t && newton < hi_t {
-            newton
-        } else {
-            0.5 * (lo_t + hi_t)
-        };
-        let done = (next - t).abs() <= 1e-10 || hi_t - lo_t <= 1e-10;
-        t = next;
-        if done {
-            break;
-        }
-    }
+    let t = stationary_point(0.0, 1.0, rising, 1e-10, slope);
     let y = value(t);
     lo = lo.min(y);
     hi = hi.max(y);
     (lo, hi)
+}
+
+/// The stationary point in `[a0, b0]` of a function whose slope and curvature `slope2` gives,
+/// where the slope changes sign (from positive to negative when `rising`): Newton kept inside
+/// a bracket that shrinks on every iterate (bisection where Newton leaves it), until the point
+/// is known to `tol`.
+#[inline(always)]
+pub(crate) fn stationary_point(
+    a0: f64,
+    b0: f64,
+    rising: bool,
+    tol: f64,
+    slope2: impl Fn(f64) -> (f64, f64),
+) -> f64 {
+    let (mut a, mut b) = (a0, b0);
+    let mut x = 0.5 * (a + b);
+    for _ in 0..60 {
+        let (s, ds) = slope2(x);
+        // The stationary point lies right of `x` while the slope has its sign at `a0`.
+        if (s > 0.0) == rising {
+            a = x;
+        } else {
+            b = x;
+        }
+        let newton = x - s / ds;
+        let next = if ds != 0.0 && newton > a && newton < b {
+            newton
+        } else {
+            0.5 * (a + b)
+        };
+        let done = (next - x).abs() <= tol || b - a <= tol;
+        x = next;
+        if done {
+            break;
+        }
+    }
+    x
 }
 
 /// `∫_0^1 H(θ)² dθ` of the cubic Hermite `H` with values `y0, y1` and scaled slopes `d0, d1`

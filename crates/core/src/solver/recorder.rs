@@ -237,12 +237,13 @@ impl Recorder {
         self.body.accel_peak_m_per_s2 = self.body.accel_peak_m_per_s2.max(lo.abs()).max(hi.abs());
         // Interior extrema of the strokes and angles from the dense output where it was
         // built, else from quintic Hermite models of the ends (values, rates, accelerations).
+        let dense_shapes = dense.and_then(|d| d.shapes);
         let (y0, y1) = (shapes(v, &p0.x[..NQ]), shapes(v, &p1.x[..NQ]));
         let (r0, r1) = (shapes(v, &p0.x[NQ..]), shapes(v, &p1.x[NQ..]));
         let (a0, a1) = (shapes(v, &p0.dx[NQ..]), shapes(v, &p1.dx[NQ..]));
         let dt2 = dt * dt;
         for k in 0..SHAPES {
-            let (lo, hi) = match dense.and_then(|d| d.shapes) {
+            let (lo, hi) = match dense_shapes {
                 Some(sh) => sh[k],
                 None => quintic_hermite_extrema(
                     (y0[k], r0[k] * dt, a0[k] * dt2),
@@ -259,11 +260,6 @@ impl Recorder {
                 _ => self.body.roll_peak_rad = self.body.roll_peak_rad.max(-lo).max(hi),
             }
         }
-    }
-
-    /// Whether the ride metrics are recorded.
-    pub fn has_ride(&self) -> bool {
-        self.ride.is_some()
     }
 
     /// The range each shape output ([`shapes`]) has covered so far: the strokes' smallest and
@@ -496,11 +492,10 @@ pub(crate) struct DenseStep {
 }
 
 /// The road reactions over `[0, θ_end]` of the step expanded in `tay`, for the wheels in
-/// contact (`None` for those in flight), and given the range they have covered
-/// ([`Recorder::shape_range`]) the extrema of the strokes and angles (on spans that start
-/// with a fast transient, a switch or a kink, which the quintic Hermite of the ends misses):
-/// extrema by
-/// [`Poly::extrema`](super::taylor::Poly),
+/// contact (`None` for those in flight), and with `transient` (the recorder, on spans that
+/// start with a fast transient at a switch or a kink, which the Hermites of the ends miss)
+/// the strokes, angles, body acceleration and ride filter's state rates ([`DenseStep`]):
+/// extrema by [`Poly::extrema`](super::taylor::Poly),
 /// `∫ (R - R_static)² dt` by 8-point Gauss-Legendre on the same samples (`R` is smooth over the
 /// step: exact to about `(|λ| τ / 2)^16 / 16!` of its fastest mode). `R = max(Rbar, 0)`, or
 /// `Rbar` in the always-in-contact model (`bilateral`).
@@ -514,9 +509,10 @@ pub(crate) fn dense_loads(
     vpoly: &[[f64; MAX_NODES]; 4],
     nodes: usize,
     bilateral: bool,
-    shape_range: Option<[(f64, f64); SHAPES]>,
-    ride: bool,
+    transient: Option<&Recorder>,
 ) -> DenseStep {
+    let shape_range = transient.map(Recorder::shape_range);
+    let ride = transient.is_some_and(|rec| rec.ride.is_some());
     let loads = std::array::from_fn(|j| {
         if !s.touches(j) {
             return None;
@@ -570,7 +566,7 @@ pub(crate) fn dense_loads(
             .sum();
         (lo, hi, 0.5 * theta_end * tay.tau * sq)
     });
-    let ride_rates = (ride && shape_range.is_some()).then(|| {
+    let ride_rates = ride.then(|| {
         std::array::from_fn(|k| tay.eval_rate(theta_end * (k + 1) as f64 / RIDE_PARTS as f64))
     });
     DenseStep {

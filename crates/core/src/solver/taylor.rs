@@ -10,6 +10,8 @@
 
 use crate::model::{LinearSystem, NQ, NU, NX};
 
+use super::hermite::stationary_point;
+
 /// Largest number of Taylor terms; past it the step is too long for the series.
 pub const MAX_TERMS: usize = 96;
 /// Largest number of input interpolation nodes.
@@ -339,29 +341,7 @@ impl Poly {
     /// shrinks on every iterate (bisection where Newton leaves it), until the point is known
     /// to `1e-9` of the step, where the value is off by `O(1e-18)` of its curvature.
     fn stationary_value(&self, a0: f64, b0: f64, rising: bool) -> f64 {
-        let (mut a, mut b) = (a0, b0);
-        let mut x = 0.5 * (a + b);
-        for _ in 0..60 {
-            let (s, ds) = self.slope2(x);
-            // The stationary point lies left of `x` where the slope already has its sign at b.
-            if (s > 0.0) == rising {
-                a = x;
-            } else {
-                b = x;
-            }
-            let newton = x - s / ds;
-            let next = if ds != 0.0 && newton > a && newton < b {
-                newton
-            } else {
-                0.5 * (a + b)
-            };
-            let done = (next - x).abs() <= 1e-9 || b - a <= 1e-9;
-            x = next;
-            if done {
-                break;
-            }
-        }
-        self.eval(x)
+        self.eval(stationary_point(a0, b0, rising, 1e-9, |x| self.slope2(x)))
     }
 
     /// Slope `d/dθ` and curvature `d²/dθ²` at `θ`.

@@ -31,6 +31,23 @@ pub enum LockError {
         /// What the lock file says about its holder.
         holder: String,
     },
+    /// Another process holds the lock of a shard of another split whose parts overlap this
+    /// shard's (shards `K/N` and `J/M` share the parts `p` with `p % N == K` and
+    /// `p % M == J`, which exist whenever `K ≡ J (mod gcd(N, M))`).
+    #[error(
+        "{}: shard {shard} overlaps shard {other}, which another process is writing ({holder}); the shards that write one directory at a time must share one split (all K/{} or all K/{}): wait for it to end, or stop it, before running this shard",
+        path.display(), shard.count, other.count
+    )]
+    Overlaps {
+        /// The other shard's lock file.
+        path: PathBuf,
+        /// This shard.
+        shard: Shard,
+        /// The other shard.
+        other: Shard,
+        /// What the other lock file says about its holder.
+        holder: String,
+    },
     /// The lock file could not be opened or locked.
     #[error("could not {op} {}: {source}", path.display())]
     Io {
@@ -57,8 +74,22 @@ pub fn lock_name(shard: Shard) -> String {
 }
 
 impl ShardLock {
-    /// Takes the lock of `shard` in `dir` (created), or says who holds it.
+    /// Takes the lock of `shard` in `dir` (created), or says who holds it or the lock of an
+    /// overlapping shard of another split.
+    ///
+    /// The overlap is checked after this shard's lock is held, by probing the other splits'
+    /// lock files with a shared lock: of two overlapping writers that start together, at least
+    /// the later to probe finds the other (both may refuse; neither writes).
     pub fn acquire(dir: &Path, shard: Shard) -> Result<ShardLock, LockError> {
+        let lock = Self::acquire_own(dir, shard)?;
+        if let Some(err) = overlapping_holder(dir, shard) {
+            return Err(err);
+        }
+        Ok(lock)
+    }
+
+    /// Takes the lock of `shard` alone.
+    fn acquire_own(dir: &Path, shard: Shard) -> Result<ShardLock, LockError> {
         let path = dir.join(lock_name(shard));
         let io = |op, path: &Path| {
             let path = path.to_owned();
@@ -84,7 +115,7 @@ impl ShardLock {
             // The file may have been removed (by a --force that found it free) between the
             // open and the lock: then the lock is on a file nobody else can find; take the
             // one under the name instead.
-            Ok(()) if !same_file(&file, &path) => return Self::acquire(dir, shard),
+            Ok(()) if !same_file(&file, &path) => return Self::acquire_own(dir, shard),
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
@@ -120,6 +151,59 @@ impl ShardLock {
         }
         Ok(ShardLock { _file: file, path })
     }
+}
+
+/// The first lock file in `dir` of a shard of another split that overlaps `shard` and that a
+/// live process holds, as the error to report.
+fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {
+    let entries = std::fs::read_dir(dir).ok()?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .collect();
+    names.sort();
+    names.into_iter().find_map(|name| {
+        let other = parse_lock_name(&name)?;
+        if other.count == shard.count || !overlap(shard, other) {
+            return None;
+        }
+        let path = dir.join(&name);
+        let mut file = File::open(&path).ok()?;
+        match fs4::FileExt::try_lock_shared(&file) {
+            Err(fs4::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder.trim().replace('\n', ", ");
+                Some(LockError::Overlaps {
+                    path,
+                    shard,
+                    other,
+                    holder: if holder.is_empty() {
+                        "no details recorded".to_owned()
+                    } else {
+                        holder
+                    },
+                })
+            }
+            // Free (the probe's shared lock ends with the file), or not lockable: no writer.
+            _ => None,
+        }
+    })
+}
+
+/// Whether shards `a` and `b` own a common part: `a.index ≡ b.index (mod gcd)` of the counts.
+fn overlap(a: Shard, b: Shard) -> bool {
+    let (mut x, mut y) = (a.count, b.count);
+    while y != 0 {
+        (x, y) = (y, x % y);
+    }
+    a.index % x == b.index % x
+}
+
+/// The shard of the lock file name `name` (`.lock-shard-K-of-N`), if it is one.
+fn parse_lock_name(name: &str) -> Option<Shard> {
+    let (k, n) = name.strip_prefix(".lock-shard-")?.split_once("-of-")?;
+    let (index, count) = (k.parse::<u32>().ok()?, n.parse::<u32>().ok()?);
+    (index < count).then_some(Shard { index, count })
 }
 
 /// Whether `path` names the open `file` (and not another file created since).
@@ -185,5 +269,39 @@ mod tests {
         assert!(remove_if_free(&dir.path().join(".lock-shard-1-of-3")).unwrap());
         assert!(!dir.path().join(".lock-shard-1-of-3").exists());
         assert!(is_lock_name(".lock-shard-1-of-3") && !is_lock_name(".lock-shard-x-of-3"));
+    }
+
+    /// Shards of two splits that share parts must not write at once (a reported defect: the
+    /// locks were per `K-of-N` alone, so `--shard 0/2` and an unsharded run both wrote, and
+    /// one deleted the other's pieces when it compacted them).
+    #[test]
+    fn a_held_shard_of_another_split_refuses_the_shards_it_overlaps() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = |index, count| Shard { index, count };
+        let held = ShardLock::acquire(dir.path(), s(0, 2)).unwrap();
+        for (other, refused) in [
+            (Shard::ALL, true),
+            (s(0, 4), true),
+            (s(2, 4), true),
+            (s(1, 4), false),
+            (s(1, 2), false),
+            (s(1, 3), true),
+            (s(0, 3), true),
+        ] {
+            let got = ShardLock::acquire(dir.path(), other);
+            assert_eq!(got.is_err(), refused, "{other}");
+            if let Err(e) = got {
+                let m = e.to_string();
+                assert!(
+                    m.contains(&format!("shard {other} overlaps shard 0/2"))
+                        && m.contains(&format!("pid {}", std::process::id())),
+                    "{m}"
+                );
+            }
+        }
+        drop(held);
+        // Its file stays but is free: no longer in the way.
+        let _all = ShardLock::acquire(dir.path(), Shard::ALL).unwrap();
+        assert!(ShardLock::acquire(dir.path(), s(1, 2)).is_err());
     }
 }

@@ -218,10 +218,11 @@ uninterrupted run, each run once.
 
 Without --resume, a directory that already holds results of this study is refused;
 one that holds results of another study is refused unless --force. --force deletes
-everything ridesweep writes there (summary/, critical/, timeseries/, plots/, report/,
-audit/, sensitivity/, manifests, lock files no process holds) and nothing else; with
---shard K/N beside other shards' results of the study, only this shard's share and the
-plots, report and sensitivity indices drawn from the whole dataset.
+everything ridesweep writes there: its folders summary/, runs/, critical/, timeseries/,
+plots/, report/, audit/, sensitivity/ with all they hold, the manifests, the long table
+summary_long.parquet, and lock files no process holds; nothing else. With --shard K/N
+beside other shards' results of the study, only this shard's share and the plots, report,
+sensitivity indices and long table drawn from the whole dataset.
 --resume with a changed study file is refused, naming what changed (including the
 order of the grid, zip and sample axes, which decides which run gets which run_id).
 

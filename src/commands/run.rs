@@ -52,6 +52,26 @@ pub fn default_out_dir(name: &str) -> PathBuf {
     PathBuf::from("results").join(safe)
 }
 
+/// The command line that continues this one: its arguments as given (with every `--set`,
+/// `--shard`, `--out` and option that decides the results), without `--force` and with
+/// `--resume`, quoted for a POSIX shell.
+fn resume_command(args: impl Iterator<Item = String>) -> String {
+    let mut words = vec!["ridesweep".to_owned()];
+    words.extend(args.filter(|a| a != "--force" && a != "--resume"));
+    words.push("--resume".to_owned());
+    let quote = |w: &String| {
+        let plain = !w.is_empty()
+            && w.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_./=:,+-@%".contains(c));
+        if plain {
+            w.clone()
+        } else {
+            format!("'{}'", w.replace('\'', r"'\''"))
+        }
+    };
+    words.iter().map(quote).collect::<Vec<_>>().join(" ")
+}
+
 /// The longest `--commit-every-s` [s]: a year.
 const MAX_COMMIT_EVERY_S: f64 = 31_536_000.0;
 
@@ -108,13 +128,8 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         } else {
             "SIGTERM"
         };
-        let shard = if r.shard.is_all() {
-            String::new()
-        } else {
-            format!(" --shard {}", r.shard)
-        };
         eprintln!(
-            "ridesweep: stopped by {name}: {} of {} runs{} committed; continue with:\n  ridesweep run {} --out {}{shard} --resume",
+            "ridesweep: stopped by {name}: {} of {} runs{} committed; continue with:\n  {}",
             r.skipped + r.computed,
             r.share_runs,
             if r.shard.is_all() {
@@ -122,8 +137,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
             } else {
                 format!(" of shard {}", r.shard)
             },
-            args.study.display(),
-            r.out_dir.display()
+            resume_command(std::env::args().skip(1))
         );
         return Ok(if signal == SIGINT {
             Exit::Interrupted
@@ -257,4 +271,36 @@ fn sweep_series(
         );
     }
     Ok(rep.failed.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The printed command once dropped `--set`, and running it was refused because the
+    /// study had changed.
+    #[test]
+    fn the_resume_command_keeps_every_option_and_quotes_for_the_shell() {
+        let args = [
+            "run",
+            "iso.json",
+            "--set",
+            r#"tyre={"envelope":"moving_average","length_m":0.3}"#,
+            "--set",
+            "name=it's",
+            "--force",
+            "--out",
+            "my results",
+            "--shard",
+            "1/3",
+        ];
+        assert_eq!(
+            resume_command(args.iter().map(|s| s.to_string())),
+            r#"ridesweep run iso.json --set 'tyre={"envelope":"moving_average","length_m":0.3}' --set 'name=it'\''s' --out 'my results' --shard 1/3 --resume"#
+        );
+        assert_eq!(
+            resume_command(["run", "s.json", "--resume"].iter().map(|s| s.to_string())),
+            "ridesweep run s.json --resume"
+        );
+    }
 }

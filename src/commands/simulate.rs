@@ -81,12 +81,19 @@ pub fn simulate(args: SimulateArgs) -> Result<Exit> {
     let study = args.set.load(&args.study)?;
     let spec = study.run(args.run)?;
     let window = parse_window(args.window.as_deref(), args.scale_from, spec.t_max_s)?;
-    let run = timeseries::simulate(&spec, args.sample_dt)?;
     let out = args.out.unwrap_or_else(|| {
         default_out_dir(&study.name)
             .join("simulate")
             .join(format!("run-{}", args.run))
     });
+    if out.exists() && !out.is_dir() {
+        return Err(UsageError(format!(
+            "--out {}: names an existing file, not a directory: give a directory (it is created if missing), or delete the file",
+            out.display()
+        ))
+        .into());
+    }
+    let run = timeseries::simulate(&spec, args.sample_dt)?;
     let series_path = out.join(TIMESERIES_FILE);
     timeseries::write_file(&series_path, &study, &run)?;
     let values: std::collections::BTreeMap<String, String> = study

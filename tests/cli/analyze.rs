@@ -50,6 +50,17 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
         "{}",
         stderr(&o)
     );
+    // One shard of two: the message once said "first run_id 0" for every share.
+    let half = tmp.path().join("half");
+    let o = sweep(&study, &half, &["--rows-per-part", "8", "--shard", "0/2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["analyze", half.to_str().unwrap()]);
+    assert_ne!(code(&o), 0);
+    assert!(
+        stderr(&o).contains("are missing from summary/ (first run_id 8)"),
+        "{}",
+        stderr(&o)
+    );
     let good = tmp.path().join("g");
     sweep_ok(&study, &good);
     let o = run(&[

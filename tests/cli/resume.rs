@@ -587,6 +587,10 @@ fn force_removes_everything_the_program_wrote_and_nothing_else() {
         let o = run(&[cmd, d]);
         assert_eq!(code(&o), 0, "{cmd}: {}", stderr(&o));
     }
+    // The long table once survived --force, holding the old study's rows.
+    let o = run(&["export", d, "--long"]);
+    assert_eq!(code(&o), 0, "export: {}", stderr(&o));
+    assert!(out.join("summary_long.parquet").is_file());
     // What other commands write (solver audit, sensitivity indices), a free lock of a shard,
     // and the user's own files.
     for sub in ["audit", "sensitivity", "critical"] {
@@ -622,5 +626,103 @@ fn force_removes_everything_the_program_wrote_and_nothing_else() {
     assert_eq!(
         fs::read_to_string(out.join("mine/keep.csv")).unwrap(),
         "1,2"
+    );
+}
+
+/// Reported defects: a part with a damaged page passed `status` and `--resume` (only the
+/// report failed, on decoding); a truncated part made `--resume` fail with a bare Parquet
+/// error; and `report`, `plot` and `export` read a copy of a part (every run twice) or a
+/// part of another study that `status` and `run` refuse.
+#[test]
+fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "damage", 4, 2, 0.4);
+    let reference = tmp.path().join("reference");
+    sweep_ok(&study, &reference);
+    let expected = read_table(&reference);
+    let out = tmp.path().join("out");
+    let o = sweep(&study, &out, &["--rows-per-part", "2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let d = out.to_str().unwrap();
+    // Flip bytes in the middle of one part (inside a data page), truncate another.
+    let flipped = out.join("summary/part-00001.parquet");
+    let mut bytes = fs::read(&flipped).unwrap();
+    let n = bytes.len();
+    for b in &mut bytes[n / 3..n / 3 + 2] {
+        *b ^= 0xFF;
+    }
+    fs::write(&flipped, bytes).unwrap();
+    let truncated = out.join("summary/part-00003.parquet");
+    let len = fs::metadata(&truncated).unwrap().len();
+    fs::OpenOptions::new()
+        .write(true)
+        .open(&truncated)
+        .unwrap()
+        .set_len(len / 2)
+        .unwrap();
+    let o = run(&["status", d]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains("missing run ids: 2-3, 6-7")
+            && s.matches("damaged: ").count() == 2
+            && s.contains("--resume` moves it to"),
+        "{s}"
+    );
+    for cmd in ["report", "plot"] {
+        let o = run(&[cmd, d]);
+        assert_ne!(code(&o), 0, "{cmd}");
+        assert!(stderr(&o).contains("damaged part"), "{cmd}: {}", stderr(&o));
+    }
+    // A plain run says what to do; --resume moves both aside and computes their runs again.
+    let o = sweep(&study, &out, &[]);
+    assert_eq!(code(&o), 4, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--resume` moves it to"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&["run", study.to_str().unwrap(), "--out", d, "--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(stderr(&o).contains("is damaged"), "{}", stderr(&o));
+    assert_eq!(
+        names_in(&out.join("damaged")),
+        ["part-00001.parquet", "part-00003.parquet"]
+    );
+    assert_eq!(read_table(&out), expected);
+    assert_eq!(code(&run(&["status", d])), 0);
+
+    // A copy of a part under another part's name, then a part of another study.
+    fs::copy(
+        out.join("summary/part-00000.parquet"),
+        out.join("summary/part-00004.parquet"),
+    )
+    .unwrap();
+    for cmd in [&["report", d][..], &["export", d, "--long"], &["status", d]] {
+        let o = run(cmd);
+        assert_ne!(code(&o), 0, "{cmd:?}");
+        let said = stderr(&o) + &stdout(&o);
+        assert!(
+            said.contains(
+                "part-00004.parquet: not a ridesweep part (its name and its metadata disagree"
+            ),
+            "{cmd:?}: {said}"
+        );
+    }
+    fs::remove_file(out.join("summary/part-00004.parquet")).unwrap();
+    let other = grid_study(tmp.path(), "other", 2, 1, 0.3);
+    let elsewhere = tmp.path().join("elsewhere");
+    sweep_ok(&other, &elsewhere);
+    fs::copy(
+        elsewhere.join("summary/part-00000.parquet"),
+        out.join("summary/part-00000.parquet"),
+    )
+    .unwrap();
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("part-00000.parquet: a part of another study"),
+        "{}",
+        stderr(&o)
     );
 }

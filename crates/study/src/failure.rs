@@ -175,7 +175,9 @@ fn output_class(e: &OutputError) -> ExitClass {
         | OutputError::Fs { .. }
         | OutputError::Rename { .. }
         | OutputError::Parquet { .. }
-        | OutputError::Arrow { .. } => ExitClass::Io,
+        | OutputError::Arrow { .. }
+        | OutputError::Damaged { .. } => ExitClass::Io,
+        OutputError::NotOneDataset { .. } => ExitClass::Conflict,
     }
 }
 

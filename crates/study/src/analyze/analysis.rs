@@ -68,7 +68,7 @@ pub enum AnalyzeError {
     },
     /// Some runs of the design failed.
     #[error(
-        "{dir}: {count} run(s) of the design failed (run_id {ids}): a sensitivity design cannot lose rows; fix them and rerun with --resume"
+        "{dir}: {count} run(s) of the design failed (run_id {ids}): a sensitivity design cannot lose rows: their rows' `status` says why; change the study so that they succeed and run it again (--resume keeps failed rows, so into a new directory or with --force)"
     )]
     FailedRuns {
         /// The directory.

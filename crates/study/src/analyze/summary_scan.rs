@@ -32,7 +32,8 @@ pub(crate) fn scan(
     mut f: impl FnMut(u64, &[f64]),
 ) -> Result<(), AnalyzeError> {
     let range = design.first_run..design.first_run + design.runs;
-    let mut seen = 0u64;
+    crate::dataset::manifest::check_dataset(dir)?;
+    let mut seen = vec![false; design.runs as usize];
     let mut failed = Vec::new();
     let mut values = vec![0.0; outputs.len()];
     for (_, path) in list_summary(dir)?.parts {
@@ -77,7 +78,7 @@ pub(crate) fn scan(
                     continue;
                 }
                 let local = id - range.start;
-                seen += 1;
+                seen[local as usize] = true;
                 if status.value(row) != "ok" {
                     failed.push(id);
                     continue;
@@ -102,11 +103,11 @@ pub(crate) fn scan(
             ids: format!("{}{more}", ids.join(", ")),
         });
     }
-    if seen < design.runs {
+    if let Some(first) = seen.iter().position(|s| !s) {
         return Err(AnalyzeError::MissingRuns {
             dir: dir.to_owned(),
-            count: design.runs - seen,
-            first: design.first_run,
+            count: seen.iter().filter(|s| !**s).count() as u64,
+            first: design.first_run + first as u64,
         });
     }
     Ok(())

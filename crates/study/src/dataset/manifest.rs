@@ -405,8 +405,10 @@ pub struct DirStatus {
     pub missing_ranges: Vec<std::ops::Range<u64>>,
     /// Per manifest found.
     pub shares: Vec<ShareStatus>,
-    /// Files of other studies or unreadable files.
+    /// Files of other studies, and files in `summary/` that are not parts of this dataset.
     pub foreign: Vec<String>,
+    /// Parts that cannot be decoded (their runs count as missing).
+    pub damaged: Vec<String>,
     /// Temporary files left by interrupted writers.
     pub temps: u64,
 }
@@ -431,7 +433,39 @@ pub struct ShareStatus {
 
 /// Reads all manifests and parts in `dir`. `None` when it holds no ridesweep results.
 pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
-    use crate::dataset::output::{list_summary, read_part};
+    dir_status_with(dir, true)
+}
+
+/// Every row of the dataset in `dir/summary/` ([`crate::dataset::output::read_summary`]),
+/// after the checks of `ridesweep status`: a part of another study (by the manifests' hash), a
+/// copy of a part, a misnamed or a damaged part is refused, never read into the rows.
+pub fn read_dataset(dir: &Path) -> Result<Vec<arrow_array::RecordBatch>, OutputError> {
+    check_dataset(dir)?;
+    crate::dataset::output::read_summary(dir)
+}
+
+/// The checks of [`read_dataset`] alone, for readers that read the parts themselves.
+pub fn check_dataset(dir: &Path) -> Result<(), OutputError> {
+    if let Some(st) = dir_status_with(dir, false)? {
+        let problems: Vec<&String> = st.foreign.iter().chain(&st.damaged).collect();
+        if !problems.is_empty() {
+            return Err(OutputError::NotOneDataset {
+                dir: dir.to_owned(),
+                problems: problems
+                    .iter()
+                    .map(|p| p.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// [`dir_status`], decoding every part's rows when `decode` (else from their footers alone: a
+/// damaged page then goes unseen).
+pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, OutputError> {
+    use crate::dataset::output::{check_part_data, list_summary, read_part};
     let (manifest_paths, manifest_temps) = list_manifests(dir)?;
     let listing = list_summary(dir)?;
     let mut st = DirStatus {
@@ -447,20 +481,40 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
         }
     }
     let mut parts = Vec::new();
-    for (_, path) in listing.parts {
+    for (index, path) in listing.parts {
+        let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
         match read_part(&path) {
-            Ok(p) => parts.push(p),
+            Ok(p) if p.footer.index != index || named != Some(p.footer.file_name()) => {
+                st.foreign.push(format!(
+                    "{}: not a ridesweep part (its name and its metadata disagree: it holds runs \
+                     {}..{} of part {}); move it out of the way",
+                    path.display(),
+                    p.footer.first_run_id,
+                    p.footer.first_run_id + p.footer.rows,
+                    p.footer.index
+                ))
+            }
+            Ok(p) => match if decode { check_part_data(&p) } else { Ok(()) } {
+                Ok(()) => parts.push(p),
+                Err(e) if e.is_io() => return Err(e),
+                Err(e) => st.damaged.push(e.to_string()),
+            },
             Err(e) if e.is_io() => return Err(e),
+            Err(e @ OutputError::Damaged { .. }) => st.damaged.push(e.to_string()),
             Err(e) => st.foreign.push(e.to_string()),
         }
     }
-    // The study: the hash most files carry.
+    // The study: the hash most manifests carry, or without manifests most parts.
     let mut votes: BTreeMap<&str, usize> = BTreeMap::new();
-    for h in manifests
-        .iter()
-        .map(|(_, m)| m.study.hash.as_str())
-        .chain(parts.iter().map(|p| p.study_hash.as_str()))
-    {
+    let hashes: Vec<&str> = if manifests.is_empty() {
+        parts.iter().map(|p| p.study_hash.as_str()).collect()
+    } else {
+        manifests
+            .iter()
+            .map(|(_, m)| m.study.hash.as_str())
+            .collect()
+    };
+    for h in hashes {
         *votes.entry(h).or_default() += 1;
     }
     let Some(hash) = votes
@@ -468,7 +522,9 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
         .max_by_key(|(_, n)| **n)
         .map(|(h, _)| h.to_string())
     else {
-        return Ok((!st.foreign.is_empty() || st.temps > 0).then_some(st));
+        return Ok(
+            (!st.foreign.is_empty() || !st.damaged.is_empty() || st.temps > 0).then_some(st),
+        );
     };
     st.study_hash = hash.clone();
     for (path, m) in &manifests {
@@ -487,8 +543,10 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
     let mut on_disk: BTreeMap<u64, PartFooter> = BTreeMap::new();
     for p in parts {
         if p.study_hash != hash {
-            st.foreign
-                .push(format!("{}: a part of another study", p.path.display()));
+            st.foreign.push(format!(
+                "{}: a part of another study; move it out of the way",
+                p.path.display()
+            ));
             continue;
         }
         if st.study_name.is_empty() {
@@ -499,6 +557,21 @@ pub fn dir_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
                 .and_then(|n| n.as_str())
                 .unwrap_or("")
                 .to_owned();
+        }
+        // Runs that an earlier part already holds: a copy, not a part of this dataset.
+        let overlapped = on_disk
+            .range(..p.footer.first_run_id + p.footer.rows)
+            .next_back()
+            .filter(|(_, q)| q.first_run_id + q.rows > p.footer.first_run_id)
+            .map(|(_, q)| q.file_name());
+        if let Some(q) = overlapped {
+            st.foreign.push(format!(
+                "{}: its runs {}..{} are also in {q}; move the copy out of the way",
+                p.path.display(),
+                p.footer.first_run_id,
+                p.footer.first_run_id + p.footer.rows
+            ));
+            continue;
         }
         st.study_runs = p.footer.study_runs;
         st.rows_per_part.get_or_insert(p.footer.rows_per_part);

@@ -116,6 +116,30 @@ pub enum OutputError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A part whose bytes cannot be decoded (truncated, or a page damaged on disk): its runs
+    /// count as missing, and `--resume` moves it aside and computes them again.
+    #[error(
+        "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {}/ and computes its runs again",
+        path.display(), out_dir_of(path).display(), out_dir_of(path).join(DAMAGED_DIR).display()
+    )]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What could not be decoded.
+        reason: String,
+    },
+    /// `summary/` holds files that are not parts of the dataset (another study's, copies), or
+    /// damaged parts: a reader would mix or miss rows.
+    #[error(
+        "{}: {problems}; `ridesweep status {}` lists what is wrong there",
+        dir.display(), dir.display()
+    )]
+    NotOneDataset {
+        /// The output directory.
+        dir: PathBuf,
+        /// What was found, file by file.
+        problems: String,
+    },
     /// A manifest file that cannot be read as one.
     #[error("{}: not a ridesweep manifest ({reason}); delete it and run with --resume to rebuild it from the parts", path.display())]
     NotAManifest {
@@ -530,6 +554,7 @@ impl SummaryWriter {
         );
         let file =
             File::create(&tmp).map_err(OutputError::fs("create the temporary part file", &tmp))?;
+        let guard = TempFile(&tmp);
         let parquet_err = |source| OutputError::Parquet {
             path: tmp.clone(),
             source,
@@ -548,6 +573,7 @@ impl SummaryWriter {
             to: path.clone(),
             source,
         })?;
+        guard.renamed();
         sync_dir(&self.dir)?;
         Ok(path)
     }
@@ -724,6 +750,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp"));
     let mut f = File::create(&tmp).map_err(OutputError::fs("create the temporary file", &tmp))?;
+    let guard = TempFile(&tmp);
     f.write_all(bytes)
         .and_then(|()| f.sync_all())
         .map_err(OutputError::fs("write the temporary file", &tmp))?;
@@ -733,17 +760,59 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         to: path.to_owned(),
         source,
     })?;
+    guard.renamed();
     sync_dir(dir)
 }
 
-/// Reads the self-description of a part file from its footer.
+/// A temporary file being written: deleted when dropped before [`TempFile::renamed`], so that
+/// an error (a full disk, say) leaves nothing half-written behind. A kill leaves it, and the
+/// next `--resume` deletes it.
+struct TempFile<'a>(&'a Path);
+
+impl TempFile<'_> {
+    /// The file is renamed into place: nothing to delete.
+    fn renamed(self) {
+        std::mem::forget(self);
+    }
+}
+
+impl Drop for TempFile<'_> {
+    fn drop(&mut self) {
+        let _ = fs::remove_file(self.0);
+    }
+}
+
+/// The output directory of the part `path` (`DIR/summary/NAME`).
+fn out_dir_of(path: &Path) -> &Path {
+    path.parent()
+        .and_then(Path::parent)
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// Folder of the output directory where `--resume` moves damaged parts.
+pub const DAMAGED_DIR: &str = "damaged";
+
+/// Reads the self-description of a part file from its footer. A file with the Parquet magic
+/// whose footer cannot be read (a truncated part) is [`OutputError::Damaged`]; one without it
+/// is not a part ([`OutputError::NotAPart`]).
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
-    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
-    let builder =
-        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| OutputError::Parquet {
-            path: path.to_owned(),
-            source,
-        })?;
+    let mut file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let mut magic = [0u8; 4];
+    let parquet_magic = io::Read::read_exact(&mut file, &mut magic).is_ok() && &magic == b"PAR1";
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| {
+        if parquet_magic {
+            OutputError::Damaged {
+                path: path.to_owned(),
+                reason: source.to_string(),
+            }
+        } else {
+            OutputError::NotAPart {
+                path: path.to_owned(),
+                reason: "not a Parquet file".into(),
+            }
+        }
+    })?;
     let kv = builder.metadata().file_metadata().key_value_metadata();
     let get = |key: &str| {
         kv.and_then(|kv| kv.iter().find(|e| e.key == key))
@@ -799,6 +868,42 @@ pub fn stored_document(out_dir: &Path) -> Result<Option<serde_json::Value>, Outp
         .first()
         .and_then(|(_, first)| read_part(first).ok())
         .and_then(|p| p.study_document))
+}
+
+/// Decodes every row of the part `p` (whose footer [`read_part`] read), and checks that its
+/// `run_id`s are `first_run_id ..` in order: a page damaged on disk, which the footer does not
+/// show, is [`OutputError::Damaged`].
+pub fn check_part_data(p: &FoundPart) -> Result<(), OutputError> {
+    let damaged = |reason: String| OutputError::Damaged {
+        path: p.path.clone(),
+        reason,
+    };
+    let file = File::open(&p.path).map_err(OutputError::fs("open the part", &p.path))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .map_err(|e| damaged(e.to_string()))?;
+    let mut next = p.footer.first_run_id;
+    for batch in reader {
+        let batch = batch.map_err(|e| damaged(e.to_string()))?;
+        let ids = batch
+            .column_by_name("run_id")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::UInt64Array>())
+            .ok_or_else(|| damaged("no run_id column of unsigned integers".into()))?;
+        for id in ids.iter() {
+            if id != Some(next) {
+                return Err(damaged(format!("run_id {id:?} where {next} was expected")));
+            }
+            next += 1;
+        }
+    }
+    if next != p.footer.first_run_id + p.footer.rows {
+        return Err(damaged(format!(
+            "{} rows decoded, {} recorded",
+            next - p.footer.first_run_id,
+            p.footer.rows
+        )));
+    }
+    Ok(())
 }
 
 /// Lists `out_dir/summary/` (empty when it does not exist).
@@ -858,9 +963,9 @@ pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
             .build()
             .map_err(perr)?;
         for batch in reader {
-            batches.push(batch.map_err(|source| OutputError::Arrow {
+            batches.push(batch.map_err(|e| OutputError::Damaged {
                 path: path.clone(),
-                source,
+                reason: e.to_string(),
             })?);
         }
     }
@@ -870,6 +975,22 @@ pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A write that fails (here the rename, onto a directory that is not empty; on a full
+    /// disk, the write) once left its `.NAME.tmp` behind.
+    #[test]
+    fn a_failed_write_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("manifest.json");
+        fs::create_dir_all(target.join("occupied")).unwrap();
+        assert!(write_atomic(&target, b"{}").is_err());
+        let mut names: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["manifest.json"]);
+    }
 
     #[test]
     fn part_names_round_trip_and_temps_are_not_globbed() {

@@ -163,7 +163,7 @@ fn read_share(
 ) -> Result<BTreeMap<u64, SummaryRun>, OutputError> {
     let mut out = BTreeMap::new();
     let summary = dir.join(crate::output::SUMMARY_DIR);
-    for batch in crate::output::read_summary(dir)? {
+    for batch in crate::dataset::manifest::read_dataset(dir)? {
         let col = |name: &str| {
             batch
                 .column_by_name(name)

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use crate::Study;
 use crate::dataset::manifest::{Manifest, Timings, document_changes, list_manifests, part_range};
 use crate::dataset::output::{
-    DEFAULT_ROWS_PER_PART, FoundPart, OutputError, list_summary, read_part,
+    DAMAGED_DIR, DEFAULT_ROWS_PER_PART, FoundPart, OutputError, check_part_data, list_summary,
+    read_part,
 };
 
 use crate::execute::options::{RunOptions, RunnerError};
@@ -59,6 +60,8 @@ pub(crate) struct Existing {
     bad_manifests: Vec<(PathBuf, OutputError)>,
     parts: Vec<FoundPart>,
     bad_parts: Vec<(u64, PathBuf, OutputError)>,
+    /// Parts whose bytes cannot be decoded (truncated, or a damaged page).
+    damaged: Vec<(u64, PathBuf, OutputError)>,
     part_temps: Vec<(u64, PathBuf)>,
     /// Pieces whose runs are in a whole part (a kill during compaction).
     shadowed: Vec<(u64, PathBuf)>,
@@ -78,6 +81,9 @@ pub(crate) struct Plan {
     /// Lock files of other shards to delete if no process holds them (`--force`).
     pub(crate) locks: Vec<PathBuf>,
     pub(crate) temps_removed: usize,
+    /// Damaged parts of this share to move into `DIR/damaged/` (`--resume`), with where to;
+    /// their runs are computed again.
+    pub(crate) move_aside: Vec<(PathBuf, PathBuf)>,
     /// Timings carried over from this share's manifest.
     pub(crate) timings: Option<Timings>,
     pub(crate) resumed_manifest: bool,
@@ -98,11 +104,16 @@ impl Existing {
         let listing = list_summary(dir)?;
         let mut parts = Vec::new();
         let mut bad_parts = Vec::new();
+        let mut damaged = Vec::new();
         for (index, path) in listing.parts {
             let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
             match read_part(&path) {
                 Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
-                    parts.push(p)
+                    match check_part_data(&p) {
+                        Ok(()) => parts.push(p),
+                        Err(e) if e.is_io() => return Err(e.into()),
+                        Err(e) => damaged.push((index, path, e)),
+                    }
                 }
                 Ok(_) => bad_parts.push((
                     index,
@@ -113,6 +124,7 @@ impl Existing {
                     },
                 )),
                 Err(e) if e.is_io() => return Err(e.into()),
+                Err(e @ OutputError::Damaged { .. }) => damaged.push((index, path, e)),
                 Err(e) => bad_parts.push((index, path, e)),
             }
         }
@@ -122,6 +134,7 @@ impl Existing {
             bad_manifests,
             parts,
             bad_parts,
+            damaged,
             part_temps: listing.temps,
             shadowed: listing.shadowed,
             manifest_temps,
@@ -196,6 +209,27 @@ impl Existing {
         }
 
         let mine = |index: u64| shard.is_all() || shard.owns(index);
+        // Damaged parts: --resume moves this share's aside and computes their runs again;
+        // another share's are left to that share; --force deletes them with the rest.
+        let mut move_aside = Vec::new();
+        for (index, path, e) in self.damaged {
+            if opts.force && !opts.resume {
+                remove.push(path);
+            } else if !opts.resume {
+                return Err(e.into());
+            } else if mine(index) {
+                let name = path.file_name().map(|n| n.to_owned()).unwrap_or_default();
+                let mut to = dir.join(DAMAGED_DIR).join(&name);
+                let mut k = 1;
+                while to.exists() {
+                    to = dir
+                        .join(DAMAGED_DIR)
+                        .join(format!("{}.{k}", name.to_string_lossy()));
+                    k += 1;
+                }
+                move_aside.push((path, to));
+            }
+        }
         let own_manifest = shard.manifest_name();
         let mut keep_parts = Vec::new();
         let mut carried: Option<Timings> = None;
@@ -303,6 +337,11 @@ impl Existing {
             let wipe = shard.is_all() || !others_there;
             let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
             remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
+            // The long table of `export --long` is drawn from the whole dataset too.
+            let long = dir.join(crate::view::export::LONG_FILE);
+            if long.is_file() {
+                remove.push(long);
+            }
             if wipe {
                 remove.extend(self.manifest_temps.iter().cloned());
                 let own_lock = crate::dataset::lock::lock_name(shard);
@@ -333,6 +372,7 @@ impl Existing {
             remove_dirs,
             locks,
             temps_removed,
+            move_aside,
             timings: carried,
             resumed_manifest,
         })
@@ -350,6 +390,7 @@ pub const GENERATED_DIRS: &[&str] = &[
     crate::dataset::REPORT_DIR,
     "audit",
     "sensitivity",
+    crate::dataset::output::DAMAGED_DIR,
 ];
 
 /// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.

@@ -153,6 +153,16 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             committed.insert(p.footer.first_run_id, p.footer);
         }
     }
+    for (from, to) in &plan.move_aside {
+        let aside = to.parent().expect("DIR/damaged/NAME");
+        std::fs::create_dir_all(aside)
+            .map_err(OutputError::fs("create the folder of damaged parts", aside))?;
+        std::fs::rename(from, to).map_err(|source| OutputError::Rename {
+            from: from.clone(),
+            to: to.clone(),
+            source,
+        })?;
+    }
     for tmp in &plan.remove {
         match std::fs::remove_file(tmp) {
             Ok(()) => {}
@@ -267,6 +277,13 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     )?;
     let executor = Executor::new(study, pool.current_num_threads(), &opts.faults);
     let progress = Progress::start(opts.progress, share - skipped);
+    for (from, to) in &plan.move_aside {
+        progress.println(&format!(
+            "ridesweep: warning: {} is damaged (it cannot be decoded); moved it to {}, its runs are computed again",
+            from.display(),
+            to.display()
+        ));
+    }
     if skipped > 0 || plan.temps_removed > 0 {
         let temps = match plan.temps_removed {
             0 => String::new(),

@@ -71,6 +71,32 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
             ));
         }
     }
+    // An existing `--out` is replaced (written beside, then renamed over): only a regular
+    // Parquet file may be, never a link (the link, not its target, would be replaced), a
+    // device, or a file of another kind.
+    if let Ok(meta) = std::fs::symlink_metadata(out) {
+        let refuse = |what: &str| {
+            Err(format!(
+                "--out {}: {what}; ridesweep replaces only a Parquet file there: give a new file \
+                 name, or delete it first",
+                out.display()
+            ))
+        };
+        if meta.file_type().is_symlink() {
+            return refuse("is a symbolic link");
+        }
+        if !meta.is_file() {
+            return refuse("exists and is not a regular file (a device, FIFO or socket)");
+        }
+        let mut magic = [0u8; 4];
+        let parquet = std::fs::File::open(out)
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
+            .is_ok()
+            && &magic == b"PAR1";
+        if !parquet {
+            return refuse("exists and is not a Parquet file");
+        }
+    }
     Ok(out.to_owned())
 }
 
@@ -202,6 +228,32 @@ mod tests {
     /// `export --long --out` once wrote over `DIR/summary/part-00000.parquet` and lost the
     /// results: every path inside the result directory's folders or on its manifest is
     /// refused, naming `--out`; beside them and outside the directory is fine.
+    #[test]
+    fn an_existing_out_is_replaced_only_when_it_is_a_parquet_file() {
+        // `export --long --out /dev/null` once replaced the device node with a regular file,
+        // and `--out study.json` overwrote the study.
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("res");
+        std::fs::create_dir_all(&dir).unwrap();
+        let study = tmp.path().join("study.json");
+        std::fs::write(&study, "{}").unwrap();
+        let old = tmp.path().join("old.parquet");
+        std::fs::write(&old, b"PAR1 then the rest").unwrap();
+        let link = tmp.path().join("link.parquet");
+        std::os::unix::fs::symlink(&old, &link).unwrap();
+        for (out, says) in [
+            (Path::new("/dev/null"), "is not a regular file"),
+            (study.as_path(), "is not a Parquet file"),
+            (link.as_path(), "is a symbolic link"),
+        ] {
+            let e = long_output_path(&dir, Some(out)).unwrap_err();
+            assert!(e.starts_with("--out ") && e.contains(says), "{e}");
+        }
+        assert_eq!(long_output_path(&dir, Some(&old)).unwrap(), old);
+        let new = tmp.path().join("new.parquet");
+        assert_eq!(long_output_path(&dir, Some(&new)).unwrap(), new);
+    }
+
     #[test]
     fn the_long_table_never_lands_among_the_dataset_files() {
         let tmp = tempfile::tempdir().unwrap();

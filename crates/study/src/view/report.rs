@@ -16,7 +16,7 @@ use ridesweep_core::model::{COORDINATES, WHEEL_NAMES};
 use serde_json::Value;
 
 use crate::Study;
-use crate::dataset::manifest::dir_status;
+use crate::dataset::manifest::dir_status_with;
 use crate::dataset::output::{OutputError, write_atomic};
 use crate::dataset::timeseries::{list_partitions, read_file};
 use crate::view::plot::{
@@ -195,7 +195,7 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
     let rows = &summary.rows;
     let ok = rows.iter().filter(|r| r.status == "ok").count() as u64;
     let failed = rows.len() as u64 - ok;
-    let st = dir_status(&summary.dir)?;
+    let st = dir_status_with(&summary.dir, false)?;
     let (total, missing, shares) = match &st {
         Some(s) => (s.study_runs, s.missing, s.shares.len()),
         None => (rows.len() as u64, 0, 0),
@@ -398,7 +398,9 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         .and_then(Value::as_str)
         .unwrap_or("")
         .to_owned();
-    let hash = dir_status(dir)?.map(|s| s.study_hash).unwrap_or_default();
+    let hash = dir_status_with(dir, false)?
+        .map(|s| s.study_hash)
+        .unwrap_or_default();
 
     let mut html = String::new();
     let _ = write!(

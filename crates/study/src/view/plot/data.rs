@@ -10,7 +10,8 @@ use arrow_array::{Array, RecordBatch};
 use serde_json::Value;
 
 use super::*;
-use crate::dataset::output::{OutputError, list_summary, read_summary};
+use crate::dataset::manifest::read_dataset;
+use crate::dataset::output::{OutputError, list_summary};
 
 /// Most distinct values of the second axis drawn as separate curves.
 pub(crate) const MAX_CURVES: usize = 12;
@@ -353,7 +354,7 @@ impl Summary {
                 });
             }
         };
-        let batches = read_summary(dir)?;
+        let batches = read_dataset(dir)?;
         Summary::of_batches(dir, document, critical, &batches)
     }
 

@@ -13,7 +13,7 @@ use ridesweep_core::modes::mode_name;
 use ridesweep_core::published::{SINE_SPEEDS_KMH, SINE_TOLERANCE_S, sine_t_lc_s};
 use ridesweep_study::Study;
 use ridesweep_study::manifest::dir_status;
-use ridesweep_study::output::read_summary;
+use ridesweep_study::manifest::read_dataset;
 
 use crate::{Exit, UsageError};
 
@@ -201,7 +201,7 @@ fn check_published_sine(dir: &Path) -> Result<()> {
     for id in (0..n).step_by(stride as usize) {
         let spec = study.run(id).map_err(|e| not_it(e.to_string()))?;
         if let Some(why) = spec.differs_from_published_sine() {
-            return Err(not_it(format!("run {id} has {why}")).into());
+            return Err(not_it(format!("in run {id}, {why}")).into());
         }
     }
     Ok(())
@@ -209,7 +209,7 @@ fn check_published_sine(dir: &Path) -> Result<()> {
 
 /// `ridesweep compare`: model `T_LC` beside the published sine table.
 pub fn compare(dir: &Path) -> Result<Exit> {
-    let batches = read_summary(dir)?;
+    let batches = read_dataset(dir)?;
     if batches.is_empty() {
         return Err(UsageError(format!(
             "{}: no summary parts; run `ridesweep run studies/paper-sine.json` first",
@@ -322,7 +322,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
     };
     // Only unreadable files or temporaries: no study to report on.
     if st.study_hash.is_empty() {
-        let mut why: Vec<String> = st.foreign.clone();
+        let mut why: Vec<String> = st.foreign.iter().chain(&st.damaged).cloned().collect();
         if st.temps > 0 {
             why.push(format!(
                 "{} temporary files of an interrupted writer",
@@ -412,12 +412,17 @@ pub fn status(dir: &Path) -> Result<Exit> {
     for f in &st.foreign {
         lines.push(format!("not part of this dataset: {f}"));
     }
+    for d in &st.damaged {
+        lines.push(format!("damaged: {d}"));
+    }
     print_lines(lines)?;
-    Ok(if st.missing == 0 && st.failed == 0 {
-        Exit::Ok
-    } else {
-        Exit::Failed
-    })
+    Ok(
+        if st.missing == 0 && st.failed == 0 && st.damaged.is_empty() && st.foreign.is_empty() {
+            Exit::Ok
+        } else {
+            Exit::Failed
+        },
+    )
 }
 
 /// A range of run ids as people count them, both ends included: `10-14`, or `7` alone.

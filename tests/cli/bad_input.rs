@@ -140,7 +140,7 @@ fn export_never_overwrites_the_dataset_and_compare_names_another_study() {
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(
         stderr(&o).contains("not a result of the published sine study")
-            && stderr(&o).contains("`t_max_s` = 0.5"),
+            && stderr(&o).contains("`t_max_s` is 0.5 s"),
         "{}",
         stderr(&o)
     );
@@ -306,4 +306,26 @@ fn designs_too_small_to_mean_anything_are_warned_about() {
         assert_eq!(code(&o), 0, "{}", stderr(&o));
         assert!(stderr(&o).contains(want), "{}", stderr(&o));
     }
+}
+
+/// `simulate --out FILE` said only "File exists (os error 17)", after simulating.
+#[test]
+fn simulate_into_an_existing_file_says_a_directory_is_needed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("afile");
+    std::fs::write(&file, "mine").unwrap();
+    let study = repo().join("studies/paper-sine.json");
+    let o = run(&[
+        "simulate",
+        study.to_str().unwrap(),
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("names an existing file, not a directory"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }

@@ -130,10 +130,11 @@ pub enum StudyError {
         /// Number of runs of the study.
         run_count: u64,
     },
-    /// The vehicle file named by `vehicle.file` cannot be read.
-    #[error("{}: vehicle.file: cannot read the vehicle file {}: {source}; give a path relative to the study file", .file.display(), .vehicle.display())]
+    /// The vehicle file named by `vehicle.file` (or given to `vehicle show`, when `file` is
+    /// the vehicle file itself) cannot be read.
+    #[error("{}", vehicle_read(.file, .vehicle, .source))]
     VehicleRead {
-        /// The study file.
+        /// The study file (the vehicle file itself when it was given directly).
         file: PathBuf,
         /// The vehicle file, as resolved against the study file's directory.
         vehicle: PathBuf,
@@ -174,6 +175,28 @@ impl StudyError {
             StudyError::FromOverride { source, .. } => source.key(),
             _ => None,
         }
+    }
+}
+
+/// The message of [`StudyError::VehicleRead`]: a vehicle file named by a study, or one given
+/// directly (`file == vehicle`), which has no study to be relative to.
+fn vehicle_read(
+    file: &std::path::Path,
+    vehicle: &std::path::Path,
+    source: &std::io::Error,
+) -> String {
+    if file == vehicle {
+        format!(
+            "{}: cannot read the vehicle file: {source}; give the path of a vehicle file (JSON or TOML) or a preset name ({})",
+            vehicle.display(),
+            ridesweep_core::Vehicle::PRESETS.join(", ")
+        )
+    } else {
+        format!(
+            "{}: vehicle.file: cannot read the vehicle file {}: {source}; give a path relative to the study file",
+            file.display(),
+            vehicle.display()
+        )
     }
 }
 
@@ -375,6 +398,19 @@ pub enum Problem {
         /// Scan points.
         scan: usize,
     },
+    /// A `critical_speed` tolerance not below the width of the searched interval.
+    #[error(
+        "tolerance_kmh {} is not below the search interval speed_kmh[1] - speed_kmh[0] = {} km/h: give a tolerance below {} km/h or widen speed_kmh",
+        ridesweep_core::error::Shown(*tolerance),
+        ridesweep_core::error::Shown(*width),
+        ridesweep_core::error::Shown(*width)
+    )]
+    CriticalTolerance {
+        /// Tolerance given [km/h].
+        tolerance: f64,
+        /// `hi - lo` [km/h].
+        width: f64,
+    },
     /// A sweep block with neither `grid`, `zip` nor `sample`.
     #[error("empty sweep block: give `grid`, `zip`, `sample` or `centered`")]
     EmptyBlock,
@@ -409,9 +445,12 @@ pub enum Problem {
         /// Upper bound.
         hi: f64,
     },
-    /// A sample with `n = 0`.
-    #[error("a sample needs n >= 1 points")]
-    ZeroSample,
+    /// A sample with `n = 0` (or a Morris sample with `trajectories = 0`).
+    #[error("a sample needs {what}, got 0: give at least 1")]
+    ZeroSample {
+        /// What it needs: `n >= 1 points` or `trajectories >= 1`.
+        what: &'static str,
+    },
     /// A sample lacks a key its method needs.
     #[error("missing: a `{method}` sample needs `{key}`")]
     MissingSampleKey {
@@ -485,6 +524,9 @@ pub enum Problem {
         /// The limit.
         max: usize,
     },
+    /// A vehicle parameter the model cannot use (a vehicle file given directly: no run).
+    #[error("{0}")]
+    Parameter(ParamError),
     /// A number outside its documented range (README, "Limits").
     #[error("{} is out of range: expected {expected}", ridesweep_core::error::Shown(*value))]
     OutOfRange {

@@ -92,6 +92,19 @@ impl Columns {
     }
 }
 
+/// A value (or zip row) given more than once in one axis of a block ([`Block::repeats`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Repeat {
+    /// Key path of the axis (`sweep[0].grid.speed_kmh`) or of the zip (`sweep[0].zip`).
+    pub(crate) key: String,
+    /// The first repeated value as written in messages (`40`, `"C"`, `the row a = 1, b = 2`).
+    pub(crate) value: String,
+    /// How many times it is given.
+    pub(crate) times: usize,
+    /// How many other values of the axis are given more than once.
+    pub(crate) others: usize,
+}
+
 /// One expanded sweep block.
 #[derive(Debug, Clone)]
 pub(crate) struct Block {
@@ -399,6 +412,85 @@ impl Block {
             .map(|(d, slots)| (d, slots.iter().map(|s| s.target.path()).collect()))
     }
 
+    /// Values given more than once in one grid axis, and rows given more than once in the
+    /// zip (which repeat runs): one per axis (or zip), in axis order, naming the first value
+    /// repeated. Repeats are exact (`==`, so `-0` repeats `0`).
+    pub(crate) fn repeats(&self) -> Vec<Repeat> {
+        use std::collections::HashMap;
+        /// A cell as a hashable key: a number by its bits (`-0` as `0`), a text itself.
+        #[derive(PartialEq, Eq, Hash)]
+        enum Key {
+            Number(u64),
+            Text(&'static str),
+        }
+        let key = |cell: Cell| match cell {
+            Cell::Number(v) => Key::Number((v + 0.0).to_bits()),
+            Cell::Text(t) => Key::Text(t),
+        };
+        let shown = |cell: Cell| match cell {
+            Cell::Number(v) => ridesweep_core::error::Shown(v).to_string(),
+            Cell::Text(t) => format!("\"{t}\""),
+        };
+        // Rows `0..len` of `row` keyed by `row_key`: the first repeated row, its count, and
+        // how many distinct rows repeat.
+        fn first_repeat<K: Eq + std::hash::Hash>(
+            len: usize,
+            row_key: impl Fn(usize) -> K,
+        ) -> Option<(usize, usize, usize)> {
+            let mut seen: HashMap<K, (usize, usize)> = HashMap::with_capacity(len);
+            for i in 0..len {
+                seen.entry(row_key(i)).or_insert((i, 0)).1 += 1;
+            }
+            let mut repeated: Vec<(usize, usize)> =
+                seen.into_values().filter(|&(_, n)| n > 1).collect();
+            repeated.sort_unstable();
+            let &(first, times) = repeated.first()?;
+            Some((first, times, repeated.len()))
+        }
+        let here = format!("sweep[{}]", self.index);
+        let mut out = Vec::new();
+        for (slots, cells) in &self.grid {
+            if let Some((i, times, values)) = first_repeat(cells.len(), |i| key(cells.get(i))) {
+                out.push(Repeat {
+                    key: format!("{here}.grid.{}", slots[0].target.path()),
+                    value: shown(cells.get(i)),
+                    times,
+                    others: values - 1,
+                });
+            }
+        }
+        if let Some((_, first)) = self.zip.first() {
+            let row = |i: usize| {
+                self.zip
+                    .iter()
+                    .map(|(_, c)| key(c.get(i)))
+                    .collect::<Vec<_>>()
+            };
+            if let Some((i, times, rows)) = first_repeat(first.len(), row) {
+                let (key, value) = if self.zip.len() == 1 {
+                    let path = self.zip[0].0[0].target.path();
+                    (format!("{here}.zip.{path}"), shown(first.get(i)))
+                } else {
+                    let row: Vec<String> = self
+                        .zip
+                        .iter()
+                        .map(|(slots, c)| {
+                            format!("{} = {}", slots[0].target.path(), shown(c.get(i)))
+                        })
+                        .collect();
+                    (format!("{here}.zip"), format!("the row {}", row.join(", ")))
+                };
+                out.push(Repeat {
+                    key,
+                    value,
+                    times,
+                    others: rows - 1,
+                });
+            }
+        }
+        out
+    }
+
     /// The section of this block that sweeps `target`, if any.
     pub(crate) fn section_of(&self, target: Target) -> Option<Section> {
         let sample = self.sample.iter().flat_map(|(_, slots)| slots.iter());
@@ -485,6 +577,37 @@ mod tests {
             }
         });
         out
+    }
+
+    #[test]
+    fn repeated_values_of_an_axis_are_found_exactly() {
+        let repeats = |json: &str| block(json).0.unwrap().repeats();
+        assert_eq!(
+            repeats(r#"{"grid": {"t_max_s": [1, 2], "speed_kmh": [40, 50, 40, 50, 40]}}"#),
+            [Repeat {
+                key: "sweep[0].grid.speed_kmh".into(),
+                value: "40".into(),
+                times: 3,
+                others: 1,
+            }]
+        );
+        // Values that differ by round-off, and a zip whose rows differ, repeat nothing.
+        assert!(repeats(r#"{"grid": {"speed_kmh": [40, 40.000000000000007]}}"#).is_empty());
+        assert!(repeats(r#"{"zip": {"speed_kmh": [40, 40], "t_max_s": [1, 2]}}"#).is_empty());
+        let r = repeats(r#"{"zip": {"speed_kmh": [40, 40], "road.class": ["C", "C"]}}"#);
+        assert_eq!(
+            (r[0].key.as_str(), r[0].value.as_str(), r[0].times),
+            (
+                "sweep[0].zip",
+                "the row speed_kmh = 40, road.class = \"C\"",
+                2
+            )
+        );
+        let r = repeats(r#"{"zip": {"road.class": ["D", "C", "D"]}}"#);
+        assert_eq!(
+            (r[0].key.as_str(), r[0].value.as_str()),
+            ("sweep[0].zip.road.class", "\"D\"")
+        );
     }
 
     #[test]

@@ -158,7 +158,11 @@ pub(crate) fn check(s: &SampleFile, with_axes: bool) -> Result<(), (String, Prob
         }
     };
     if count == 0 {
-        return Err((key.into(), Problem::ZeroSample));
+        let what = match s.method {
+            SampleMethod::Morris => "trajectories >= 1",
+            _ => "n >= 1 points",
+        };
+        return Err((key.into(), Problem::ZeroSample { what }));
     }
     if rows > MAX_SAMPLE_POINTS {
         let problem = Problem::TooManyValues {
@@ -286,6 +290,25 @@ mod tests {
 
     fn points(d: &Design, k: usize) -> Vec<f64> {
         (0..d.len()).map(|i| d.value(k, i)).collect()
+    }
+
+    #[test]
+    fn an_empty_sample_names_the_key_it_lacks() {
+        let check_of = |json: &str| {
+            let s: SampleFile = serde_json::from_str(json).unwrap();
+            let (key, problem) = check(&s, false).unwrap_err();
+            format!("{key}: {problem}")
+        };
+        assert_eq!(
+            check_of(
+                r#"{"method": "morris", "trajectories": 0, "levels": 4, "seed": 1, "ranges": {"speed_kmh": [20, 80]}}"#
+            ),
+            ".trajectories: a sample needs trajectories >= 1, got 0: give at least 1"
+        );
+        assert_eq!(
+            check_of(r#"{"method": "lhs", "n": 0, "seed": 1, "ranges": {"speed_kmh": [20, 80]}}"#),
+            ".n: a sample needs n >= 1 points, got 0: give at least 1"
+        );
     }
 
     #[test]

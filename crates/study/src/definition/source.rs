@@ -425,15 +425,36 @@ pub fn parse(text: &str, format: Format, file: &Path) -> Result<Tree, StudyError
         })?,
     };
     if let Some((key, what)) = tree.first_foreign("") {
+        let expected = expected_at(&key);
         return Err(StudyError::Shape {
             file: file.to_owned(),
             key,
-            message: format!(
-                "invalid type: {what}, expected a number, a string, a list or a table"
-            ),
+            message: format!("invalid type: {what}, expected {expected}"),
         });
     }
     Ok(tree)
+}
+
+/// What the value at key path `key` must be, in words: the range of a number a run sets
+/// (`t_max_s`, `road.amplitude_m`, `vehicle.k_tf`, ...), text for a text-valued key, and any
+/// value a study file holds where the path says nothing.
+fn expected_at(key: &str) -> String {
+    use crate::definition::path::Target;
+    use crate::definition::spec::limits;
+    let range = match Target::parse(key) {
+        Some(Target::SpeedKmh) => limits::run_setting("speed_kmh"),
+        Some(Target::SpeedMS) => limits::run_setting("speed_m_s"),
+        Some(Target::TMax) => limits::run_setting("t_max_s"),
+        Some(Target::Road(at)) => limits::road_setting(at.field.name()),
+        Some(Target::Vehicle(name)) => limits::vehicle_parameter(name).map(|(r, _)| r),
+        Some(Target::Text(_)) => return "a text in quotes, e.g. \"...\"".to_owned(),
+        Some(Target::TyreLength | Target::Solver(_)) => return "a number".to_owned(),
+        None => return "a number, a string, a list or a table".to_owned(),
+    };
+    match range {
+        Some(r) => format!("a number: {}", r.expected),
+        None => "a number".to_owned(),
+    }
 }
 
 /// serde_json appends ` at line L column C`; the study error says it once, in its own words.
@@ -466,6 +487,27 @@ mod tests {
 
     fn toml(text: &str) -> Result<Tree, StudyError> {
         parse(text, Format::Toml, Path::new("s.toml"))
+    }
+
+    #[test]
+    fn a_date_where_a_number_belongs_says_which_number() {
+        let e = toml("t_max_s = 1979-05-27\n").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "s.toml: t_max_s: invalid type: a TOML date-time, expected a number: a finite duration greater than zero and at most 86400 s (one day)"
+        );
+        let e = toml("[road]\nclass = 1979-05-27\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.ends_with("expected a text in quotes, e.g. \"...\""),
+            "{e}"
+        );
+        let e = toml("when = 1979-05-27\n").unwrap_err().to_string();
+        assert!(
+            e.ends_with("expected a number, a string, a list or a table"),
+            "{e}"
+        );
     }
 
     #[test]

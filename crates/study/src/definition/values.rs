@@ -117,6 +117,10 @@ fn spaced(n: u64, f: impl Fn(f64) -> f64, a: f64, b: f64) -> Vec<f64> {
     if n == 1 {
         return vec![a];
     }
+    // Equal ends give equal values, not values that differ by round-off in `f`.
+    if a.to_bits() == b.to_bits() {
+        return vec![a; n as usize];
+    }
     let last = (n - 1) as f64;
     let mut v: Vec<f64> = (0..n).map(|i| f(i as f64 / last)).collect();
     v[0] = a;
@@ -493,6 +497,13 @@ mod tests {
         assert_eq!((v[0], v[8]), (0.3, 7.7));
         for w in v.windows(3) {
             assert!((w[1] / w[0] - w[2] / w[1]).abs() < 1e-12);
+        }
+        // Equal ends: exactly that value n times (exp(ln 10) is 10.000000000000002).
+        for form in ["logspace", "linspace"] {
+            let v = parse(&format!(r#"{{"{form}": [10, 10, 3]}}"#))
+                .expand()
+                .unwrap();
+            assert_eq!(v, vec![10.0; 3], "{form}");
         }
         let err = parse(r#"{"logspace": [0, 10, 3]}"#).expand().unwrap_err();
         assert!(matches!(err, Problem::BadLogspace { .. }));

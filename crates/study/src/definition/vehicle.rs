@@ -82,17 +82,27 @@ fn read_tree(path: &Path, study: &Path) -> Result<Tree, StudyError> {
     Ok(tree)
 }
 
+/// Where the values of a study's vehicle came from when it names a vehicle file.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct FileKeys {
+    /// The vehicle file, as resolved against the study file's directory.
+    pub(crate) path: PathBuf,
+    /// The keys whose values are the file's (the study does not set them).
+    pub(crate) keys: Vec<String>,
+}
+
 /// Replaces `vehicle.file` of a study document by the file's keys, the study's other
-/// `vehicle` keys on top and `file` kept as a record. Nothing happens without `vehicle.file`.
-pub(crate) fn resolve_file(doc: &mut Tree, study: &Path) -> Result<(), StudyError> {
+/// `vehicle` keys on top and `file` kept as a record, and says which keys the file gave.
+/// Nothing happens without `vehicle.file`.
+pub(crate) fn resolve_file(doc: &mut Tree, study: &Path) -> Result<Option<FileKeys>, StudyError> {
     let Tree::Object(top) = doc else {
-        return Ok(());
+        return Ok(None);
     };
     let Some((_, Tree::Object(vehicle))) = top.iter_mut().find(|(k, _)| k == "vehicle") else {
-        return Ok(());
+        return Ok(None);
     };
     let Some(Tree::String(name)) = vehicle.iter().find(|(k, _)| k == "file").map(|(_, v)| v) else {
-        return Ok(());
+        return Ok(None);
     };
     let path = relative_to(study, name);
     let Tree::Object(mut merged) = read_tree(&path, study)? else {
@@ -103,7 +113,9 @@ pub(crate) fn resolve_file(doc: &mut Tree, study: &Path) -> Result<(), StudyErro
                 .into(),
         });
     };
+    let mut keys: Vec<String> = merged.iter().map(|(k, _)| k.clone()).collect();
     for (k, v) in vehicle.drain(..) {
+        keys.retain(|key| *key != k);
         if k == "preset" {
             // A preset in the study replaces the file's; parameters of the file stay on top.
             merged.retain(|(key, _)| key != "preset");
@@ -114,7 +126,7 @@ pub(crate) fn resolve_file(doc: &mut Tree, study: &Path) -> Result<(), StudyErro
         }
     }
     *vehicle = merged;
-    Ok(())
+    Ok(Some(FileKeys { path, keys }))
 }
 
 /// `name` relative to the directory of the study file (absolute paths stay as they are).
@@ -133,13 +145,25 @@ pub fn load(file_or_preset: &str) -> Result<Vehicle, StudyError> {
     let v = VehicleFile::deserialize(&mut serde_json::Deserializer::from_str(&json))
         .expect("checked when read");
     let vehicle = build(&v, path, "")?;
-    vehicle.validate().map_err(|e| StudyError::InvalidRun {
+    // The checks of a study's runs (`Params::resolve`), named by the file's key.
+    let invalid = |name: &str, e: ridesweep_core::ParamError| StudyError::Invalid {
         file: path.to_owned(),
-        run_id: 0,
-        key: "vehicle".into(),
-        origin: "from the vehicle file".into(),
-        source: Box::new(e),
+        key: name.to_owned(),
+        problem: Problem::Parameter(e),
+    };
+    vehicle.validate().map_err(|e| {
+        let name = match &e {
+            ridesweep_core::ParamError::OutOfRange { name, .. } => *name,
+            // `validate` only reports out-of-range values; name the body mass otherwise.
+            _ => "m_b",
+        };
+        invalid(name, e)
     })?;
+    for name in Vehicle::parameter_names() {
+        let value = vehicle.get(name).expect("a parameter name");
+        crate::definition::spec::limits::check_vehicle(name, value)
+            .map_err(|e| invalid(name, e))?;
+    }
     Ok(vehicle)
 }
 
@@ -201,7 +225,24 @@ mod tests {
         let e = load(path.to_str().unwrap()).unwrap_err().to_string();
         assert!(e.contains("v.toml: k_tx: unknown field `k_tx`"), "{e}");
         std::fs::write(&path, "preset = \"gaz66\"\nm_b = -1.0\n").unwrap();
-        assert!(load(path.to_str().unwrap()).is_err());
+        // A file given directly: its key, no run and no study.
+        let e = load(path.to_str().unwrap()).unwrap_err().to_string();
+        let want = format!(
+            "{}: m_b: vehicle parameter `m_b` = -1 kg: expected",
+            path.display()
+        );
+        assert!(e.starts_with(&want) && !e.contains("run 0"), "{e}");
+        let none = dir.path().join("none.toml");
+        let e = load(none.to_str().unwrap()).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!(
+                "{}: cannot read the vehicle file: ",
+                none.display()
+            )) && e.ends_with(
+                "; give the path of a vehicle file (JSON or TOML) or a preset name (gaz66)"
+            ) && !e.contains("study"),
+            "{e}"
+        );
         std::fs::write(&path, "preset = \"gaz66\"\nfile = \"other.toml\"\n").unwrap();
         let e = load(path.to_str().unwrap()).unwrap_err().to_string();
         assert!(

@@ -113,6 +113,7 @@ pub fn calibrate_within(
         }
     };
     let mean_run_s = mean(|r| r.0);
+    let longest_run_s = ok.iter().map(|r| r.0).fold(0.0, f64::max);
     Calibration {
         runs: timed.len(),
         failed: failures.len(),
@@ -120,8 +121,16 @@ pub fn calibrate_within(
         mean_run_s,
         simulated_fraction: mean(|r| r.1),
         threads,
-        estimated_wall_s: mean_run_s * total as f64 / threads as f64,
+        estimated_wall_s: wall_estimate_s(total, threads, mean_run_s, longest_run_s),
     }
+}
+
+/// Wall time [s] of `total` runs of `mean_run_s` each on `threads` threads: `ceil(total /
+/// threads)` runs one after another on the busiest thread (so fewer runs than threads take a
+/// whole run, not a fraction of one), and never less than the longest run timed.
+fn wall_estimate_s(total: u64, threads: usize, mean_run_s: f64, longest_run_s: f64) -> f64 {
+    let rounds = total.div_ceil(threads.max(1) as u64);
+    (rounds as f64 * mean_run_s).max(longest_run_s)
 }
 
 /// Range and count of the values of one axis over all runs.
@@ -208,6 +217,15 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 1-run study on 2 threads was estimated at half its run.
+    #[test]
+    fn the_wall_time_is_whole_runs_per_thread_and_at_least_the_longest_run() {
+        assert_eq!(wall_estimate_s(1, 2, 7.5, 7.5), 7.5);
+        assert_eq!(wall_estimate_s(3, 2, 2.0, 2.5), 4.0);
+        assert_eq!(wall_estimate_s(2, 8, 1.0, 3.0), 3.0);
+        assert_eq!(wall_estimate_s(1000, 4, 0.5, 0.9), 125.0);
+    }
 
     /// With `solver.step_s` 1e-6 s the first pass covered 0.02 s, 20,000 steps per run, and
     /// `check` took a minute; it now stops at 2000 steps (the default's 8 ms steps keep 0.02 s).

@@ -167,6 +167,8 @@ fn read_csv(bytes: &[u8]) -> Result<([Vec<f64>; 3], Place), DataProblem> {
     let text = std::str::from_utf8(bytes).map_err(|e| DataProblem::Text {
         offset: e.valid_up_to(),
     })?;
+    // Spreadsheets save UTF-8 with a byte-order mark; it is not part of the header.
+    let text = crate::definition::source::without_bom(text);
     let mut order: Option<[usize; 3]> = None;
     let mut cols: [Vec<f64>; 3] = Default::default();
     let mut lines = Vec::new();
@@ -266,4 +268,17 @@ fn read_parquet(path: &Path) -> Result<([Vec<f64>; 3], Place), DataProblem> {
         }
     }
     Ok((cols, Place::Rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_byte_order_mark_before_the_csv_header_is_skipped() {
+        let plain = "x_m,z_left_m,z_right_m\n0,0,0\n1,0.01,0.02\n";
+        let (cols, _) = read_csv(format!("\u{feff}{plain}").as_bytes()).unwrap();
+        assert_eq!(cols, read_csv(plain.as_bytes()).unwrap().0);
+        assert_eq!(cols[2], [0.0, 0.02]);
+    }
 }

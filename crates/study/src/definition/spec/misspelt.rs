@@ -104,6 +104,21 @@ fn in_words(document: &Value, key: &str, message: &str) -> String {
     if head == "expected value" && value_at(document, key).is_some_and(|v| !v.is_string()) {
         return format!("expected a name in quotes (text), e.g. \"...\"{position}");
     }
+    // The pairs `[lo, hi]` (a band, a speed range, a sample range) are `[f64; 2]`: too many
+    // numbers are serde_json's "trailing characters", too few serde's "invalid length".
+    let pair = head == "trailing characters"
+        || (head.starts_with("invalid length ") && head.ends_with("expected an array of length 2"));
+    let pair_key = last == "band_cycles_per_m"
+        || key.contains(".sample.ranges.")
+        || key.ends_with(".critical_speed.speed_kmh");
+    if pair
+        && pair_key
+        && let Some(Value::Array(items)) = value_at(document, key)
+        && items.len() != 2
+        && items.iter().all(Value::is_number)
+    {
+        return format!("expected 2 values [lo, hi], got {}{position}", items.len());
+    }
     if head == "trailing characters" {
         let form = match last {
             "linspace" => Some("[start, stop, number of values]"),
@@ -121,12 +136,19 @@ fn in_words(document: &Value, key: &str, message: &str) -> String {
 /// The value at dotted key path `key` (`road.parts[1].kind`) of `document`.
 fn value_at<'a>(document: &'a Value, key: &str) -> Option<&'a Value> {
     let mut node = document;
-    for part in key.split('.') {
+    let mut rest = key;
+    while !rest.is_empty() {
+        // An axis path with dots (`ranges.vehicle.k_tf`) is one key of its map.
+        if let Some(v) = node.as_object().and_then(|m| m.get(rest)) {
+            return Some(v);
+        }
+        let (part, tail) = rest.split_once('.').unwrap_or((rest, ""));
         let (name, indices) = part.split_once('[').unwrap_or((part, ""));
         node = node.get(name)?;
         for index in indices.split('[').filter(|i| !i.is_empty()) {
             node = node.get(index.trim_end_matches(']').parse::<usize>().ok()?)?;
         }
+        rest = tail;
     }
     Some(node)
 }
@@ -155,4 +177,39 @@ fn road_keys(document: &Value, parent: &str) -> Option<(RoadKind, Vec<&'static s
         keys.extend_from_slice(kind.keys());
         (kind, keys)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pair_with_another_number_of_values_says_it_takes_two() {
+        let doc: Value = serde_json::from_str(
+            r#"{"road": {"band_cycles_per_m": [1, 2, 3]}, "sweep": [{"sample": {"ranges": {"vehicle.k_tf": [20]}}}]}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            in_words(
+                &doc,
+                "road.band_cycles_per_m",
+                "trailing characters at line 1 column 104"
+            ),
+            "expected 2 values [lo, hi], got 3 at line 1 column 104"
+        );
+        assert_eq!(
+            in_words(
+                &doc,
+                "sweep[0].sample.ranges.vehicle.k_tf",
+                "invalid length 1, expected an array of length 2"
+            ),
+            "expected 2 values [lo, hi], got 1"
+        );
+        // A form of three numbers keeps its own words.
+        let doc: Value = serde_json::from_str(r#"{"linspace": [40, 60, 3, 4]}"#).unwrap();
+        assert_eq!(
+            in_words(&doc, "linspace", "trailing characters"),
+            "expected three numbers, [start, stop, number of values]"
+        );
+    }
 }

@@ -155,6 +155,18 @@ impl CriticalBlock {
                 },
             });
         }
+        // A bracket no wider than the tolerance is never bisected: the search would report a
+        // scanned speed, up to the whole interval above the onset.
+        if c.tolerance_kmh >= hi - lo {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key: format!("{key}.tolerance_kmh"),
+                problem: Problem::CriticalTolerance {
+                    tolerance: c.tolerance_kmh,
+                    width: hi - lo,
+                },
+            });
+        }
         let mut reduced = document["sweep"][index].clone();
         if let Value::Object(m) = &mut reduced {
             m.remove("critical_speed");
@@ -264,6 +276,30 @@ impl CriticalBlock {
     }
 }
 
+/// The key path in the study document of the value an error is about: for a run's value from
+/// a sweep block, the axis in that block (`sweep[0].grid.tyre.length_m`), else the key.
+fn document_key(e: &StudyError) -> Option<String> {
+    if let StudyError::InvalidRun { key, origin, .. } = e
+        && let Some(section) = origin
+            .strip_prefix("from ")
+            .filter(|s| s.starts_with("sweep["))
+    {
+        // The axes of a sample are under `ranges`, those of a centered block under `center`.
+        let within = if section.ends_with(".sample") {
+            ".ranges"
+        } else if section.ends_with(".centered") {
+            ".center"
+        } else {
+            ""
+        };
+        return Some(format!("{section}{within}.{key}"));
+    }
+    e.key().map(str::to_owned)
+}
+
+/// Where a run's value came from when no sweep block sets it.
+const BASE_ORIGIN: &str = "from the base study";
+
 /// The document with the keys of every object in sorted order, whatever serde_json's map type.
 fn canonical(value: Value) -> Value {
     match value {
@@ -324,15 +360,23 @@ impl Study {
                     message,
                 })?;
         }
-        crate::definition::vehicle::resolve_file(&mut tree, path)?;
+        let vehicle_file = crate::definition::vehicle::resolve_file(&mut tree, path)?;
         let mut study = Study::from_json_str(&tree.to_json(), path).map_err(|mut e| {
+            // A vehicle value the study does not set is the vehicle file's: name that file.
+            if let (StudyError::InvalidRun { key, origin, .. }, Some(v)) = (&mut e, &vehicle_file)
+                && origin == BASE_ORIGIN
+                && key
+                    .strip_prefix("vehicle.")
+                    .is_some_and(|name| v.keys.iter().any(|k| k == name))
+            {
+                *origin = format!("from the vehicle file {}", v.path.display());
+            }
             // A position in the JSON made from the tree would mislead: the key path says where.
             if let StudyError::Shape { message, .. } = &mut e {
                 *message = source::without_any_position(message);
             }
-            let by = e
-                .key()
-                .and_then(|key| overrides.iter().rev().find(|o| o.covers(key)));
+            let by =
+                document_key(&e).and_then(|key| overrides.iter().rev().find(|o| o.covers(&key)));
             match by {
                 Some(o) => StudyError::FromOverride {
                     option: o.given.clone(),
@@ -444,8 +488,18 @@ impl Study {
             max_t_max_s: 0.0,
         };
         let costs = study.validate_runs()?;
-        study.warnings = costs.warnings();
+        study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
         study.max_t_max_s = costs.max_t_max_s;
+        // Repeated axis values, of the blocks run and of those searched, in block order.
+        let mut repeats: Vec<(usize, Warning)> = Vec::new();
+        let searched = study.critical.iter().flat_map(|c| &c.combos.blocks);
+        for block in study.blocks.iter().chain(searched) {
+            for r in block.repeats() {
+                repeats.push((block.index, warnings::repeated_value(&r)));
+            }
+        }
+        repeats.sort_by_key(|(index, _)| *index);
+        study.warnings.extend(repeats.into_iter().map(|(_, w)| w));
         Ok(study)
     }
 
@@ -570,7 +624,7 @@ impl Study {
         study.text = study.document_json();
         study.hash = study_hash(&study.document, &study.axis_order, &study.data);
         let costs = study.validate_runs()?;
-        study.warnings = costs.warnings();
+        study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
         study.max_t_max_s = costs.max_t_max_s;
         Ok(study)
     }
@@ -632,7 +686,7 @@ impl Study {
             .map_err(|(target, source)| {
                 let origin = match block.and_then(|b| b.section_of(target).map(|s| (b.index, s))) {
                     Some((index, section)) => format!("from sweep[{index}].{}", section.name()),
-                    None => "from the base study".to_owned(),
+                    None => BASE_ORIGIN.to_owned(),
                 };
                 StudyError::InvalidRun {
                     file: self.path.clone(),

@@ -62,24 +62,36 @@ impl RunSpec {
 
     /// How this run differs from a run of the published sine table (MODEL.md 9: the
     /// reference vehicle, point tyres, the tyre that pushes only, the sine road of 0.065 m
-    /// and 7 m from 0.5 s on both tracks, 5 s), naming the first key that differs; `None`
+    /// and 7 m from 0.5 s on both tracks, 5 s), naming the first key that differs in a clause
+    /// (``vehicle.c_tf` is 5000, the reference vehicle's is 1500 (preset gaz66)`); `None`
     /// when it is such a run, at any speed and solver setting.
     pub fn differs_from_published_sine(&self) -> Option<String> {
         let (q, l, t0, t_max) = ridesweep_core::published::SINE_ROAD;
         if self.t_max_s != t_max {
             return Some(format!(
-                "`t_max_s` = {} (the published runs last {t_max} s)",
+                "`t_max_s` is {} s, the published runs last {t_max} s",
                 self.t_max_s
             ));
         }
-        if self.vehicle != Vehicle::gaz66() {
+        let reference = Vehicle::gaz66();
+        if let Some(name) =
+            Vehicle::parameter_names().find(|n| self.vehicle.get(n) != reference.get(n))
+        {
+            let value = |v: &Vehicle| v.get(name).expect("a parameter name");
+            return Some(format!(
+                "`vehicle.{name}` is {}, the reference vehicle's is {} (preset gaz66)",
+                value(&self.vehicle),
+                value(&reference)
+            ));
+        }
+        if self.vehicle != reference {
             return Some("`vehicle` is not the reference vehicle (preset gaz66)".into());
         }
         if self.contact != ContactModel::Unilateral {
-            return Some("`contact` is the always-in-contact model, not the unilateral one".into());
+            return Some("`contact` is the always-in-contact model, the published runs use the unilateral one".into());
         }
         if self.tyre != Tyre::Point {
-            return Some("`tyre` is not the point contact".into());
+            return Some("`tyre` is not the point contact of the published runs".into());
         }
         let published = |t: &TrackSpec| match t {
             TrackSpec::Sine(s) => {

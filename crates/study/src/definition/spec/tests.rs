@@ -155,6 +155,103 @@ fn costly_or_pointless_values_warn_with_their_estimate() {
 }
 
 #[test]
+fn a_settle_time_past_a_run_warns_that_the_steady_state_is_nan() {
+    // Runs of 1 and 6 s: the 1 s run has no steady-state window after 5 s.
+    let s = study(r#""ride": {"settle_s": 5}, "sweep": [{"grid": {"t_max_s": [6, 1]}}]"#).unwrap();
+    let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
+    assert_eq!(
+        w,
+        [
+            "ride.settle_s: 5 s is not below the shortest t_max_s, 1 s (run 1): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s"
+        ]
+    );
+    // Settling shorter than every run, or no ride metrics: no warning.
+    assert!(
+        study(r#""ride": {"settle_s": 0.5}"#)
+            .unwrap()
+            .warnings()
+            .is_empty()
+    );
+    assert!(
+        study(r#""sweep": [{"grid": {"t_max_s": [1]}}]"#)
+            .unwrap()
+            .warnings()
+            .is_empty()
+    );
+}
+
+#[test]
+fn a_value_repeated_in_an_axis_warns_that_its_runs_repeat() {
+    let s = study(r#""sweep": [{"grid": {"speed_kmh": [40, 40]}}, {"grid": {"t_max_s": {"logspace": [2, 2, 3]}}}]"#)
+        .unwrap();
+    let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
+    assert_eq!(
+        w,
+        [
+            "sweep[0].grid.speed_kmh: 40 is given 2 times, so its runs are repeated with identical results: remove the repeated values",
+            "sweep[1].grid.t_max_s: 2 is given 3 times, so its runs are repeated with identical results: remove the repeated values",
+        ]
+    );
+    assert!(
+        study(r#""sweep": [{"grid": {"speed_kmh": [40, 50]}}]"#)
+            .unwrap()
+            .warnings()
+            .is_empty()
+    );
+}
+
+#[test]
+fn a_bad_value_from_a_vehicle_file_names_the_vehicle_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("neg.toml"),
+        "preset = \"gaz66\"\nm_b = -5\n",
+    )
+    .unwrap();
+    let path = dir.path().join("s.json");
+    let text = format!(
+        "{{{}}}",
+        BASE.replace(r#"{"preset": "gaz66"}"#, r#"{"file": "neg.toml"}"#)
+    );
+    let e = Study::from_text(&text, &path, &[]).unwrap_err().to_string();
+    let origin = format!(
+        "run 0: vehicle.m_b (from the vehicle file {}):",
+        dir.path().join("neg.toml").display()
+    );
+    assert!(e.contains(&origin), "{e}");
+    // A value the study sets on top of the file is the study's.
+    let text = text.replace(r#""file": "neg.toml""#, r#""file": "neg.toml", "m_b": -6"#);
+    let e = Study::from_text(&text, &path, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("run 0: vehicle.m_b (from the base study):"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_run_off_the_published_sine_study_names_the_key_in_a_clause() {
+    let base = r#"{"name": "p", "vehicle": {"preset": "gaz66"},
+        "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+        "speed_kmh": 60, "t_max_s": 5}"#;
+    let why = |text: &str| {
+        Study::from_json_str(text, Path::new("p.json"))
+            .unwrap()
+            .run(0)
+            .unwrap()
+            .differs_from_published_sine()
+    };
+    assert_eq!(why(base), None);
+    assert_eq!(
+        why(&base.replace(r#""preset": "gaz66""#, r#""preset": "gaz66", "c_tf": 5000"#)).unwrap(),
+        "`vehicle.c_tf` is 5000, the reference vehicle's is 1500 (preset gaz66)"
+    );
+    assert_eq!(
+        why(&base.replace(r#""t_max_s": 5"#, r#""t_max_s": 1"#)).unwrap(),
+        "`t_max_s` is 1 s, the published runs last 5 s"
+    );
+}
+
+#[test]
 fn a_truncated_run_tabulates_only_the_road_it_meets() {
     let s = Study::from_json_str(
             r#"{"name": "i", "vehicle": {"preset": "gaz66"}, "speed_m_s": 20, "t_max_s": 100,
@@ -507,6 +604,32 @@ fn critical_speed_blocks_keep_the_file_axis_order() {
     let at = c.study_at(30.0).unwrap();
     assert_eq!(at.axes(), ["road.wavelength_m", "road.amplitude_m"]);
     assert_eq!(at.run(1).unwrap().axis_values, [Some(6.0), Some(0.05)]);
+}
+
+#[test]
+fn a_critical_speed_tolerance_must_be_below_the_search_interval() {
+    // A tolerance at least hi - lo never bisects: a scanned speed would be reported.
+    let e = study(
+        r#""sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 1000, "scan_points": 3}}]"#,
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        e,
+        "studies/t.json: sweep[0].critical_speed.tolerance_kmh: tolerance_kmh 1000 is not below the search interval speed_kmh[1] - speed_kmh[0] = 80 km/h: give a tolerance below 80 km/h or widen speed_kmh"
+    );
+    let e =
+        study(r#""sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 80}}]"#)
+            .unwrap_err()
+            .to_string();
+    assert!(
+        e.contains("critical_speed.tolerance_kmh: tolerance_kmh 80 is not below"),
+        "{e}"
+    );
+    assert!(
+        study(r#""sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 79}}]"#)
+            .is_ok()
+    );
 }
 
 #[test]
@@ -1434,6 +1557,28 @@ fn toml_errors_name_the_line_column_and_key_path() {
         .unwrap_err()
         .to_string();
     assert!(m.contains("road.amplitude_m"), "{m}");
+}
+
+#[test]
+fn a_bad_swept_value_blames_the_option_that_set_the_sweep() {
+    let text = format!(r#"{{{BASE}, "sweep": [{{"grid": {{"speed_kmh": [40]}}}}]}}"#);
+    let set = |given: &[&str]| {
+        let o: Vec<Override> = given.iter().map(|g| Override::parse(g).unwrap()).collect();
+        Study::from_text(&text, Path::new("studies/t.json"), &o)
+            .unwrap_err()
+            .to_string()
+    };
+    let tyre = r#"tyre={"envelope":"moving_average","length_m":0.3}"#;
+    let grid = r#"sweep[0].grid={"tyre.length_m":[0.3,0.0]}"#;
+    let m = set(&[tyre, grid]);
+    assert!(
+        m.contains("run 1: tyre.length_m (from sweep[0].grid)")
+            && m.ends_with(&format!("(the value comes from the option --set {grid})")),
+        "{m}"
+    );
+    // A bad base value still blames the option that set it.
+    let m = set(&[r#"tyre={"envelope":"moving_average","length_m":0.0}"#]);
+    assert!(m.ends_with(r#"(the value comes from the option --set tyre={"envelope":"moving_average","length_m":0.0})"#), "{m}");
 }
 
 #[test]

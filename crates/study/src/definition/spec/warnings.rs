@@ -13,10 +13,13 @@
 //!   harmonic by harmonic, hundreds of times slower.
 //! - **Unreached road objects**: a sine, pulse or obstacle that starts past the front axle's
 //!   last position `V t_max` leaves the run on a flat road.
+//! - **No steady state**: a `ride.settle_s` not below a run's `t_max_s` leaves no window for
+//!   the steady-state ride metrics, which are then NaN.
 
 use std::fmt;
 
 use ridesweep_core::Settings;
+use ridesweep_core::error::Shown;
 use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
 
 use super::{RoadSpec, RunSpec};
@@ -77,6 +80,9 @@ pub(crate) struct Costs {
     events: Worst,
     table: Worst,
     unreached: Worst,
+    /// The run with the shortest `t_max_s` among runs with ride metrics (the first of equal
+    /// ones): its id and `t_max_s` [s].
+    shortest_ride: Option<(u64, f64)>,
     /// Longest `t_max_s` of any run [s].
     pub(crate) max_t_max_s: f64,
 }
@@ -132,6 +138,11 @@ impl Costs {
         self.events.merge(later.events);
         self.table.merge(later.table);
         self.unreached.merge(later.unreached);
+        if let Some((id, t)) = later.shortest_ride
+            && self.shortest_ride.is_none_or(|(_, s)| t < s)
+        {
+            self.shortest_ride = Some((id, t));
+        }
         self.max_t_max_s = self.max_t_max_s.max(later.max_t_max_s);
     }
 
@@ -140,6 +151,9 @@ impl Costs {
         let v = run.speed_m_s;
         let travel_m = v * run.t_max_s;
         self.max_t_max_s = self.max_t_max_s.max(run.t_max_s);
+        if run.ride.is_some() && self.shortest_ride.is_none_or(|(_, s)| run.t_max_s < s) {
+            self.shortest_ride = Some((run.run_id, run.t_max_s));
+        }
         let steps = run.t_max_s / step_estimate_s(run);
         if steps > LONG_RUN_STEPS {
             self.steps.add(run.run_id, steps);
@@ -179,8 +193,9 @@ impl Costs {
         }
     }
 
-    /// The warnings, one per kind, each with its worst run.
-    pub(crate) fn warnings(&self) -> Vec<Warning> {
+    /// The warnings, one per kind, each with its worst run; `settle_s` is the study's
+    /// `ride.settle_s` when it asks for ride metrics.
+    pub(crate) fn warnings(&self, settle_s: Option<f64>) -> Vec<Warning> {
         let runs = |w: &Worst| {
             if w.runs == 1 {
                 format!("run {}", w.run_id)
@@ -230,7 +245,36 @@ impl Costs {
                 ),
             });
         }
+        if let (Some(settle_s), Some((run_id, t_max_s))) = (settle_s, self.shortest_ride)
+            && settle_s >= t_max_s
+        {
+            out.push(Warning {
+                key: "ride.settle_s".into(),
+                message: format!(
+                    "{} s is not below the shortest t_max_s, {} s (run {run_id}): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s",
+                    Shown(settle_s),
+                    Shown(t_max_s)
+                ),
+            });
+        }
         out
+    }
+}
+
+/// The warning for a value given more than once in one axis of a block: its runs are
+/// computed twice.
+pub(crate) fn repeated_value(r: &crate::definition::expand::Repeat) -> Warning {
+    let others = match r.others {
+        0 => String::new(),
+        1 => " (and 1 other value more than once)".to_owned(),
+        n => format!(" (and {n} other values more than once)"),
+    };
+    Warning {
+        key: r.key.clone(),
+        message: format!(
+            "{} is given {} times{others}, so its runs are repeated with identical results: remove the repeated values",
+            r.value, r.times
+        ),
     }
 }
 

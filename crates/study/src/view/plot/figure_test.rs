@@ -255,6 +255,28 @@ fn zip_axes_default_to_curves_per_zip_entry_and_unknown_names_list_what_exists()
     assert!(e.contains("40, 50, 60, 70, 80, 90"), "{e}");
 }
 
+#[test]
+fn a_heat_map_without_a_second_axis_and_a_text_filter_say_what_to_do() {
+    let pulse = summary_of(PULSE);
+    let m = resolve_metric(&pulse, "t_lc", None).unwrap();
+    let e = Selection::new(&pulse, &req(None, None, true), m.clone())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "figure-test: no second axis for a heat map over `speed_kmh`; the study sweeps only `speed_kmh`: plot curves without --heatmap, or sweep a second axis"
+    );
+    let f = PlotRequest {
+        filters: vec!["speed_kmh=abc".into()],
+        ..PlotRequest::default()
+    };
+    let e = Selection::new(&pulse, &f, m).unwrap_err().to_string();
+    assert!(
+        e.ends_with("no value of the filter `speed_kmh=abc`; `speed_kmh` takes numbers: give one of its values as a number, --filter speed_kmh=VALUE"),
+        "{e}"
+    );
+}
+
 /// Renders `fig` and asserts that its text boxes are apart, inside and drawn.
 pub(crate) fn check_figure(name: &str, fig: &impl Figure) -> usize {
     let (rgb, boxes) = render_rgb(fig).expect("drawn");

@@ -83,7 +83,7 @@ pub enum PlotError {
         column: String,
     },
     /// `ridesweep plot` asked for a metric, axis, wheel or filter value the data does not have.
-    #[error("{}: no {what} `{name}`; there are: {known}", .dir.display())]
+    #[error("{}: no {what} `{name}`; {known}", .dir.display())]
     Unknown {
         /// The output directory.
         dir: PathBuf,
@@ -91,7 +91,7 @@ pub enum PlotError {
         what: &'static str,
         /// What the user wrote.
         name: String,
-        /// What exists, comma-separated.
+        /// What exists (`there are: a, b`) or what to do instead.
         known: String,
     },
     /// Reading or writing a file failed.

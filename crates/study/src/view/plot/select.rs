@@ -88,7 +88,7 @@ pub fn resolve_metric(
             dir: summary.dir.clone(),
             what: "metric",
             name: name.to_owned(),
-            known: metric_names(summary).join(", "),
+            known: format!("there are: {}", metric_names(summary).join(", ")),
         });
     }
     if let Some(w) = wheel {
@@ -98,7 +98,8 @@ pub fn resolve_metric(
                 dir: summary.dir.clone(),
                 what: "wheel of the metric",
                 name: format!("{name} --wheel {w}"),
-                known: "1 front-left, 2 front-right, 3 rear-left, 4 rear-right".to_owned(),
+                known: "there are: 1 front-left, 2 front-right, 3 rear-left, 4 rear-right"
+                    .to_owned(),
             });
         }
     }
@@ -175,14 +176,10 @@ fn axis_index(summary: &Summary, path: &str) -> Result<usize, PlotError> {
             what: "axis",
             name: path.to_owned(),
             known: if summary.axes.is_empty() {
-                "none: the study sweeps no axis".to_owned()
+                "there are none: the study sweeps no axis".to_owned()
             } else {
-                summary
-                    .axes
-                    .iter()
-                    .map(|a| a.path.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                let paths: Vec<&str> = summary.axes.iter().map(|a| a.path.as_str()).collect();
+                format!("there are: {}", paths.join(", "))
             },
         })
 }
@@ -198,7 +195,8 @@ fn parse_filter(summary: &Summary, f: &str) -> Result<(usize, f64), PlotError> {
         dir: summary.dir.clone(),
         what: "filter",
         name: f.to_owned(),
-        known: "AXIS=VALUE with a swept axis and one of its values, e.g. speed_kmh=60".to_owned(),
+        known: "give AXIS=VALUE with a swept axis and one of its values, e.g. speed_kmh=60"
+            .to_owned(),
     })?;
     let k = axis_index(summary, a.trim())?;
     let axis = &summary.axes[k];
@@ -207,9 +205,12 @@ fn parse_filter(summary: &Summary, f: &str) -> Result<(usize, f64), PlotError> {
         what: "value of the filter",
         name: f.to_owned(),
         known: if axis.is_text() {
-            axis.categories.join(", ")
+            format!("there are: {}", axis.categories.join(", "))
         } else {
-            format!("a number for {}", axis.path)
+            format!(
+                "`{0}` takes numbers: give one of its values as a number, --filter {0}=VALUE",
+                axis.path
+            )
         },
     })?;
     Ok((k, v))
@@ -231,8 +232,9 @@ impl<'a> Selection<'a> {
                 dir: summary.dir.clone(),
                 what: "axis",
                 name: request.x.clone().unwrap_or_else(|| "(default)".to_owned()),
-                known: "none: the study sweeps no axis; `ridesweep simulate` plots its run"
-                    .to_owned(),
+                known:
+                    "there are none: the study sweeps no axis; `ridesweep simulate` plots its run"
+                        .to_owned(),
             });
         }
         let mut dims = dimensions(summary.document.as_ref(), &summary.axes);
@@ -259,11 +261,14 @@ impl<'a> Selection<'a> {
                     dir: summary.dir.clone(),
                     what: "value of the filter",
                     name: f.clone(),
-                    known: before
-                        .iter()
-                        .map(|v| summary.axes[k].text(*v))
-                        .collect::<Vec<_>>()
-                        .join(", "),
+                    known: format!(
+                        "there are: {}",
+                        before
+                            .iter()
+                            .map(|v| summary.axes[k].text(*v))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
                 });
             }
             notes.push(axis_value_words(&summary.axes[k], v));
@@ -291,13 +296,15 @@ impl<'a> Selection<'a> {
                         dir: summary.dir.clone(),
                         what: "--by axis (it moves together with the x axis, in one zip or linked to it)",
                         name: p.clone(),
-                        known: dims
-                            .iter()
-                            .enumerate()
-                            .filter(|(i, _)| *i != xd)
-                            .map(|(_, d)| summary.axes[d.axes[0]].path.clone())
-                            .collect::<Vec<_>>()
-                            .join(", "),
+                        known: format!(
+                            "there are: {}",
+                            dims.iter()
+                                .enumerate()
+                                .filter(|(i, _)| *i != xd)
+                                .map(|(_, d)| summary.axes[d.axes[0]].path.clone())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
                     });
                 }
                 let d = &dims[dim_of(k)];
@@ -325,14 +332,27 @@ impl<'a> Selection<'a> {
             if by_dim.is_none() {
                 return Err(PlotError::Unknown {
                     dir: summary.dir.clone(),
-                    what: "heat map (it needs a second axis: --by AXIS)",
+                    what: "second axis for a heat map over",
                     name: summary.axes[x].path.clone(),
-                    known: summary
-                        .axes
-                        .iter()
-                        .map(|a| a.path.clone())
-                        .collect::<Vec<_>>()
-                        .join(", "),
+                    known: {
+                        let x = &summary.axes[x].path;
+                        let others: Vec<&str> = summary
+                            .axes
+                            .iter()
+                            .map(|a| a.path.as_str())
+                            .filter(|p| p != x)
+                            .collect();
+                        if others.is_empty() {
+                            format!(
+                                "the study sweeps only `{x}`: plot curves without --heatmap, or sweep a second axis"
+                            )
+                        } else {
+                            format!(
+                                "name one that varies in the plotted rows with --by AXIS ({})",
+                                others.join(", ")
+                            )
+                        }
+                    },
                 });
             }
             Kind::Heat

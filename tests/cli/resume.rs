@@ -726,3 +726,39 @@ fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read()
         stderr(&o)
     );
 }
+
+/// A measured-road file edited between a kill and `--resume` was refused as "another revision
+/// of the solver", which sent the user after the wrong cause.
+#[test]
+fn a_changed_road_file_is_named_when_resume_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("road.csv");
+    let rows: String = (0..=40)
+        .map(|i| format!("{}.0,{:.4},{:.4}\n", i, 0.01 * (i % 3) as f64, 0.0))
+        .collect();
+    fs::write(&csv, format!("x_m,z_left_m,z_right_m\n{rows}")).unwrap();
+    let study = tmp.path().join("m.json");
+    fs::write(
+        &study,
+        r#"{ "name": "m", "vehicle": {"preset": "gaz66"},
+  "road": { "kind": "measured", "file": "road.csv" }, "speed_kmh": 40, "t_max_s": 0.3,
+  "sweep": [ { "grid": { "speed_kmh": [30, 40] } } ] }"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    fs::write(
+        &csv,
+        format!("x_m,z_left_m,z_right_m\n{rows}").replace("2.0,0.0200", "2.0,0.0300"),
+    )
+    .unwrap();
+    let o = sweep(&study, &out, &["--resume"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the bytes of the road file")
+            && stderr(&o).contains("road.csv differ")
+            && !stderr(&o).contains("revision"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -77,12 +77,29 @@ pub struct StudyEntry {
     /// The file order of its axis maps with two or more axes.
     #[serde(default)]
     pub axis_order: Vec<crate::definition::order::SectionOrder>,
+    /// The solver's results revision ([`ridesweep_core::RESULTS_REVISION`]) that computed the
+    /// results (absent in manifests of ridesweep 0.1.0 before it was recorded).
+    #[serde(default)]
+    pub results_revision: Option<u32>,
+    /// The measured-road files read, with the hex SHA-256 of their bytes.
+    #[serde(default)]
+    pub data_files: Vec<DataFile>,
+}
+
+/// A measured-road file of a study, as recorded.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataFile {
+    /// The file, as resolved against the study file's directory.
+    pub path: PathBuf,
+    /// Hex SHA-256 of its bytes.
+    pub sha256: String,
 }
 
 impl Serialize for StudyEntry {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut st = s.serialize_struct("StudyEntry", 8)?;
+        let mut st = s.serialize_struct("StudyEntry", 10)?;
         st.serialize_field("name", &self.name)?;
         st.serialize_field("path", &self.path)?;
         st.serialize_field("description", &self.description)?;
@@ -97,6 +114,8 @@ impl Serialize for StudyEntry {
             },
         )?;
         st.serialize_field("axis_order", &self.axis_order)?;
+        st.serialize_field("results_revision", &self.results_revision)?;
+        st.serialize_field("data_files", &self.data_files)?;
         st.end()
     }
 }

@@ -158,6 +158,7 @@ impl Existing {
                     m.study.name.clone(),
                     Some(m.study.document.clone()),
                     m.study.axis_order.clone(),
+                    Some(&m.study),
                 )
             })
             .or_else(|| {
@@ -166,20 +167,25 @@ impl Existing {
                         doc_name(p.study_document.as_ref()),
                         p.study_document.clone(),
                         p.axis_order.clone(),
+                        None,
                     )
                 })
             });
         let unreadable = self.bad_manifests.len() + self.bad_parts.len();
         if other_doc.is_some() || unreadable > 0 {
             let changes = match &other_doc {
-                Some((_, Some(doc), order)) => describe_changes(doc, order, study),
-                Some((_, None, _)) => "its study document is not recorded".to_owned(),
+                Some((_, Some(doc), order, entry)) => describe_changes(doc, order, *entry, study),
+                Some((_, None, _, _)) => "its study document is not recorded".to_owned(),
                 None => format!("{unreadable} unreadable result files"),
             };
-            let same_study = matches!(&other_doc, Some((_, Some(doc), order))
+            let same_study = matches!(&other_doc, Some((_, Some(doc), order, _))
                 if crate::definition::order::order_changes(order, &study.axis_order).is_empty()
                     && document_changes(doc, &study.document).is_empty());
-            if opts.resume && !opts.force && same_study {
+            let data_changed = other_doc
+                .as_ref()
+                .and_then(|(_, _, _, entry)| *entry)
+                .is_some_and(|e| !data_changes(e, study).is_empty());
+            if opts.resume && !opts.force && same_study && !data_changed {
                 return Err(RunnerError::SolverRevision { dir });
             }
             if opts.resume && !opts.force {
@@ -194,10 +200,10 @@ impl Existing {
             }
             if !opts.force {
                 let other = match &other_doc {
-                    Some((name, _, _)) if name == &study.name => {
+                    Some((name, _, _, _)) if name == &study.name => {
                         "an earlier version of this study".to_owned()
                     }
-                    Some((name, _, _)) => format!("another study, `{name}`"),
+                    Some((name, _, _, _)) => format!("another study, `{name}`"),
                     None => "files that are not readable results".to_owned(),
                 };
                 return Err(RunnerError::OtherStudy {
@@ -425,17 +431,60 @@ fn doc_name(doc: Option<&serde_json::Value>) -> String {
         .to_owned()
 }
 
+/// The measured-road files whose bytes differ from those the results in `old` were computed
+/// from, as changes to report (empty when they are the same, or not recorded).
+fn data_changes(old: &crate::dataset::manifest::StudyEntry, new: &Study) -> Vec<String> {
+    if old.results_revision.is_none() {
+        return Vec::new();
+    }
+    let now = new.data_files();
+    let mut changes: Vec<String> = now
+        .iter()
+        .filter(|(path, sha)| {
+            !old.data_files
+                .iter()
+                .any(|d| d.path == *path && d.sha256 == *sha)
+        })
+        .map(|(path, _)| {
+            format!(
+                "the bytes of the road file {} differ from those the results were computed from",
+                path.display()
+            )
+        })
+        .collect();
+    changes.extend(
+        old.data_files
+            .iter()
+            .filter(|d| !now.iter().any(|(path, _)| *path == d.path))
+            .map(|d| format!("the road file {} is no longer read", d.path.display())),
+    );
+    changes
+}
+
 fn describe_changes(
     old: &serde_json::Value,
     old_order: &[crate::definition::order::SectionOrder],
+    entry: Option<&crate::dataset::manifest::StudyEntry>,
     new: &Study,
 ) -> String {
     let mut changes = crate::definition::order::order_changes(old_order, &new.axis_order);
     changes.extend(document_changes(old, &new.document));
+    if let Some(e) = entry {
+        changes.extend(data_changes(e, new));
+    }
+    let revision = entry.and_then(|e| e.results_revision);
     match changes.len() {
+        0 if revision.is_none() => format!(
+            "the study file is the same, but its results there come from another revision of \
+             the solver (this build computes results revision {}, which gives other numbers), \
+             or a measured-road file it reads changed since",
+            ridesweep_core::RESULTS_REVISION
+        ),
         0 => format!(
             "the study is the same, but its results there come from another revision of the \
-             solver (this build computes results revision {}, which gives other numbers)",
+             solver (results revision {}; this build computes revision {}, which gives other \
+             numbers)",
+            revision.unwrap_or_default(),
             ridesweep_core::RESULTS_REVISION
         ),
         n if n <= 6 => changes.join(", "),

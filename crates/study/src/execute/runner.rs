@@ -492,6 +492,12 @@ fn study_entry(study: &Study) -> StudyEntry {
         runs: study.run_count(),
         document: study.document.clone(),
         axis_order: study.axis_order.clone(),
+        results_revision: Some(ridesweep_core::RESULTS_REVISION),
+        data_files: study
+            .data_files()
+            .into_iter()
+            .map(|(path, sha256)| crate::dataset::manifest::DataFile { path, sha256 })
+            .collect(),
     }
 }
 

@@ -575,6 +575,18 @@ impl Study {
         &self.columns.paths
     }
 
+    /// The measured-road files the study reads, each with the hex SHA-256 of its bytes (part
+    /// of the study's hash): what `--resume` names when a file changed under the same study.
+    pub fn data_files(&self) -> Vec<(PathBuf, String)> {
+        self.data
+            .iter()
+            .map(|d| {
+                let hex: String = d.digest.iter().map(|b| format!("{b:02x}")).collect();
+                (d.path.clone(), hex)
+            })
+            .collect()
+    }
+
     /// SI unit of each swept axis, aligned with [`Study::axes`] (`km/h`, `m`, `N/m`, ...; empty
     /// for a text-valued axis).
     pub fn axis_units(&self) -> Vec<&'static str> {

@@ -537,3 +537,50 @@ fn always_in_contact_tyre_loads_are_not_clipped_at_zero() {
         assert!(ss_peak <= w_m.r_max_n);
     }
 }
+
+/// A sample that falls exactly on a step edge of the road held the state and loads from
+/// before the edge while its road height (read on the after side) was after it: the row at
+/// the front step edge (0.4 s at 29.7 km/h, a 0.12 m step) showed `z_d` = 0.12 m beside the
+/// static `Rbar` and the wheel still in contact. Every sample is now of one side, the after one.
+#[test]
+fn a_sample_on_a_road_kink_holds_the_state_after_it() {
+    let v = Vehicle::gaz66();
+    let speed = 29.7 / 3.6;
+    let edge_s = 0.4;
+    let road = Road::new(
+        Box::new(ridesweep_core::Step::new(0.12, edge_s * speed).unwrap()),
+        Box::new(ridesweep_core::Step::new(-0.05, edge_s * speed).unwrap()),
+    );
+    let settings = Settings {
+        series_dt_s: Some(0.001),
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&v, settings).unwrap();
+    let (_, series) = solver
+        .simulate_with_series(&RunInput {
+            road: &road,
+            speed_m_s: speed,
+            t_max_s: 0.5,
+        })
+        .unwrap();
+    let series = series.unwrap();
+    let k = series
+        .t_s
+        .iter()
+        .position(|&t| t == edge_s)
+        .expect("a sample at the edge");
+    let (before, at) = (series.rbar_n[k - 1], series.rbar_n[k]);
+    // Left front: the tyre is pressed by the whole step, k_L * 0.12 m more than before.
+    let k_l = v.k_lf;
+    assert!(
+        (at[0] - before[0] - k_l * 0.12).abs() < 0.05 * k_l * 0.12,
+        "Rbar_1 {} -> {} N",
+        before[0],
+        at[0]
+    );
+    // Right front: the road drops away, the wheel is in the air from the edge on.
+    assert_eq!((series.s[k - 1][1], series.s[k][1]), (1, 0));
+    assert!(at[1] < 0.0, "Rbar_2 {} N", at[1]);
+    // The last sample is still at t_max.
+    assert_eq!(*series.t_s.last().unwrap(), 0.5);
+}

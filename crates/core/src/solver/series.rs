@@ -87,8 +87,11 @@ impl TimeSeries {
         self.record(t, &p.x, &p.dx, p.rbar, s, v);
     }
 
-    /// Samples due in `(t0, t1]` from the dense output of a step that starts at `t0` and has
-    /// length `tau`.
+    /// Samples due in `(t0, t1)` from the dense output of a step that starts at `t0` and has
+    /// length `tau`, and at `t1` itself when the run ends there. A sample at a step's end is
+    /// left to the next step, which starts there: at a kink of the road or a contact switch the
+    /// sample then holds the state after it, as the road height `z_d` of its row does (the
+    /// road is read on its after side), so one row never mixes the two sides.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn fill(
         &mut self,
@@ -102,9 +105,10 @@ impl TimeSeries {
         vpoly: &[[f64; MAX_NODES]; 4],
         nodes: usize,
     ) {
+        let ends_run = t1 >= self.t_max_s * (1.0 - 1e-12);
         loop {
             let t = self.next_k as f64 * self.dt_s;
-            if t > t1 || t > self.t_max_s * (1.0 + 1e-12) {
+            if t > t1 || (t == t1 && !ends_run) || t > self.t_max_s * (1.0 + 1e-12) {
                 break;
             }
             let theta = ((t - t0) / tau).clamp(0.0, 1.0);

@@ -810,6 +810,11 @@ mod tests {
             runs: 25,
             document: serde_json::json!({"name": "s"}),
             axis_order: Vec::new(),
+            results_revision: Some(6),
+            data_files: vec![DataFile {
+                path: "data/road.csv".into(),
+                sha256: "ab".repeat(32),
+            }],
         };
         let mut parts = BTreeMap::new();
         let footer = |index, rows, failed| PartFooter {

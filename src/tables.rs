@@ -415,14 +415,16 @@ pub fn status(dir: &Path) -> Result<Exit> {
     for d in &st.damaged {
         lines.push(format!("damaged: {d}"));
     }
+    for r in &st.runs_table {
+        lines.push(format!("runs table: {r}"));
+    }
     print_lines(lines)?;
-    Ok(
-        if st.missing == 0 && st.failed == 0 && st.damaged.is_empty() && st.foreign.is_empty() {
-            Exit::Ok
-        } else {
-            Exit::Failed
-        },
-    )
+    let intact = st.damaged.is_empty() && st.foreign.is_empty() && st.runs_table.is_empty();
+    Ok(if st.missing == 0 && st.failed == 0 && intact {
+        Exit::Ok
+    } else {
+        Exit::Failed
+    })
 }
 
 /// A range of run ids as people count them, both ends included: `10-14`, or `7` alone.

@@ -104,10 +104,12 @@ pub fn check(
         String::new()
     };
     lines.push(format!(
-        "estimated wall time: {} on {} threads ({} calibration runs, {} per run{scaled}{failed})",
+        "estimated wall time: {} on {} thread{} ({} calibration run{}, {} per run{scaled}{failed})",
         human_duration(cal.estimated_wall_s),
         cal.threads,
+        if cal.threads == 1 { "" } else { "s" },
         cal.runs,
+        if cal.runs == 1 { "" } else { "s" },
         human_duration(cal.mean_run_s)
     ));
     for (id, why) in &cal.failures {

@@ -762,3 +762,30 @@ fn a_changed_road_file_is_named_when_resume_is_refused() {
         stderr(&o)
     );
 }
+
+/// `status` said "complete" with a part of the runs table deleted or truncated.
+#[test]
+fn status_reports_a_missing_or_unreadable_runs_table_part_and_resume_writes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "runs-table", 3, 2, 0.3);
+    let out = tmp.path().join("out");
+    let o = sweep(&study, &out, &["--rows-per-part", "2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let before = read_runs_table(&out);
+    let d = out.to_str().unwrap();
+    fs::remove_file(out.join("runs/part-00001.parquet")).unwrap();
+    fs::write(out.join("runs/part-00002.parquet"), b"PAR1 cut").unwrap();
+    let o = run(&["status", d]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains("runs table: ")
+            && s.contains("part-00001.parquet: missing")
+            && s.contains("part-00002.parquet: unreadable"),
+        "{s}"
+    );
+    let o = sweep(&study, &out, &["--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(code(&run(&["status", d])), 0);
+    assert_eq!(read_runs_table(&out), before);
+}

@@ -428,6 +428,8 @@ pub struct DirStatus {
     pub foreign: Vec<String>,
     /// Parts that cannot be decoded (their runs count as missing).
     pub damaged: Vec<String>,
+    /// Parts of the runs table (`runs/`) missing or unreadable beside whole summary parts.
+    pub runs_table: Vec<String>,
     /// Temporary files left by interrupted writers.
     pub temps: u64,
 }
@@ -597,6 +599,23 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
         on_disk.insert(p.footer.first_run_id, p.footer);
     }
     st.parts = on_disk.values().filter(|p| p.is_whole()).count() as u64;
+    // The runs table: a part per whole summary part, of this study and its row count.
+    for p in on_disk.values().filter(|p| p.is_whole()) {
+        let name = crate::dataset::output::part_file_name(p.index);
+        let path = dir.join(crate::dataset::runs::RUNS_DIR).join(&name);
+        let problem = match crate::dataset::runs::read_footer(&path) {
+            _ if !path.exists() => Some("missing"),
+            None => Some("unreadable"),
+            Some((h, rows)) if h != hash || rows != p.rows => Some("not this part's runs"),
+            Some(_) => None,
+        };
+        if let Some(problem) = problem {
+            st.runs_table.push(format!(
+                "{}: {problem}; `run --resume` writes it again from the study",
+                path.display()
+            ));
+        }
+    }
     st.pieces = on_disk.len() as u64 - st.parts;
     for p in on_disk.values() {
         st.done += p.rows;

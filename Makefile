@@ -72,10 +72,12 @@ sensitivity-interop: $(VENV_STAMP)
 	$(PY) tests/sensitivity_salib.py target/sensitivity/sobol target/sensitivity/morris
 
 # The default solver against an independent SciPy reference (solve_ivp events): T_LC, loads,
-# strokes, the body's peak acceleration, pitch and roll.
+# strokes, the body's peak acceleration, pitch and roll; on sine and pulse roads, then on
+# obstacles, a measured profile, the tyre envelope, contact "always" and another truck.
 reference: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	$(PY) tests/reference/reference.py $(TEST_BIN) target/reference
+	$(PY) tests/reference/obstacles.py $(TEST_BIN) target/reference-obstacles
 
 # A small real result with time series, one injected failure, its plots and its report.
 # (`ridesweep run` exits 1 because of the injected failure.)

@@ -10,13 +10,13 @@ form of the mean of the profile (its antiderivative); the static load is the one
 road (MODEL.md 5). Derived from reference.py, which covers the sine and pulse roads.
 
 Writes its study files (JSON) and the measured profile (CSV) into WORK_DIR, runs
-`RIDESWEEP_BINARY run STUDY --out DIR --threads 2 --quiet` for each and compares the summary
-with the reference: T_LC, lift-offs, longest flight and first lift-off per wheel, the contact
-fraction, the peak road reaction, the static load, the RMS, maximum and minimum dynamic tyre
-load, dlc and the peak load ratio, the suspension strokes' extremes, the body's peak and RMS
-vertical acceleration, pitch and roll. Prints the worst difference per column and exits 1 when
-one is outside its tolerance (TOL below: 5-10 times the worst seen in an independent check of
-29 such cases).
+`RIDESWEEP_BINARY run STUDY --out DIR --threads 2 --quiet --force` for each and compares
+the summary with the reference: T_LC, lift-offs, longest flight and first lift-off per wheel,
+the contact fraction, the peak road reaction, the static load, the RMS, maximum and minimum
+dynamic tyre load, dlc and the peak load ratio, the suspension strokes' extremes, the body's
+peak and RMS vertical acceleration, pitch and roll. Prints the worst difference per column
+and exits 1 when one is outside its tolerance (TOL below: about 5-10 times the worst
+differences that an independent check of 29 such cases found) or a lift-off count differs.
 
 Usage: obstacles.py RIDESWEEP_BINARY WORK_DIR
 """
@@ -47,7 +47,8 @@ GAZ66 = {
 # lift-off; the contact fraction is 1 - T_LC / t_max, so TOL["time"] / t_max); road reactions
 # [fraction of the wheel's static load; the same, absolute, for the ratios dlc_j and
 # peak_load_ratio_j]; strokes [m]; the body's acceleration, peak and RMS [relative]; pitch and
-# roll [rad]. Lift-off counts must be equal.
+# roll [rad]. Lift-off counts must be equal. The reference's own values move by less than 3e-4
+# of these at rtol 1e-10 (max_step 2e-3 s), by less than 1e-6 at 4x finer sampling.
 TOL = {
     "time": 1e-6,
     "load": 1e-4,
@@ -420,7 +421,7 @@ class Result:
         m["body_accel_rms_m_per_s2"] = math.sqrt(sqa / self.t_max)
         m["body_pitch_peak_rad"] = best["pitch"]
         m["body_roll_peak_rad"] = best["roll"]
-        return m
+        return {k: x if isinstance(x, int) else float(x) for k, x in m.items()}
 
     def t_lc(self):
         return [sum(b - a for a, b in f) for f in self.flights], [len(f) for f in self.flights]
@@ -730,6 +731,11 @@ def main():
             if frac > 1:
                 failures.append(f"{name}: {col} ridesweep {got!r} reference {ref!r} "
                                 f"(error {err:.3e}, tolerance {tol:.1e})")
+        if st.get("contact") == "always":
+            # The case is there for the tyre that pulls: its least load must be negative.
+            least = min(row[f"dyn_load_min_{j}_n"] + row[f"static_load_{j}_n"] for j in range(1, 5))
+            if not least < 0:
+                failures.append(f"{name}: least road reaction {least!r} N, not negative")
         tlc = [row[f"t_lc_{j}_s"] for j in range(1, 5)]
         n = [row[f"lift_offs_{j}"] for j in range(1, 5)]
         print(f"{name}: T_LC {['%.6f' % x for x in tlc]} s, lift-offs {n}, solver events "
@@ -747,7 +753,7 @@ def main():
         print(f"SciPy obstacle reference: {len(failures)} failures in {len(CASES)} cases, "
               f"{elapsed:.1f} s")
         sys.exit(1)
-    print(f"SciPy obstacle reference: {len(CASES)} cases, {len(worst)} column families within "
+    print(f"SciPy obstacle reference: {len(CASES)} cases, {len(worst)} columns (per wheel) within "
           f"tolerance, {elapsed:.1f} s")
 
 

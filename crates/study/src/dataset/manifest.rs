@@ -517,9 +517,11 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             }
             Ok(p) => match if decode { check_part_data(&p) } else { Ok(()) } {
                 Ok(()) => parts.push(p),
+                Err(e) if e.is_not_found() => {}
                 Err(e) if e.is_io() => return Err(e),
                 Err(e) => st.damaged.push(e.to_string()),
             },
+            Err(e) if e.is_not_found() => {}
             Err(e) if e.is_io() => return Err(e),
             Err(e @ OutputError::Damaged { .. }) => st.damaged.push(e.to_string()),
             Err(e) => st.foreign.push(e.to_string()),

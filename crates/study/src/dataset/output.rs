@@ -172,6 +172,16 @@ impl OutputError {
             OutputError::Io { .. } | OutputError::Fs { .. } | OutputError::Rename { .. }
         )
     }
+
+    /// Whether the file was not there: listed, then deleted before it was read (a piece that
+    /// another shard's writer compacted into its whole part meanwhile).
+    pub fn is_not_found(&self) -> bool {
+        matches!(
+            self,
+            OutputError::Io { source, .. } | OutputError::Fs { source, .. }
+                if source.kind() == io::ErrorKind::NotFound
+        )
+    }
 }
 
 /// The outcome of one run, as it goes into the table.

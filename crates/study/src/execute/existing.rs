@@ -90,7 +90,10 @@ pub(crate) struct Plan {
 }
 
 impl Existing {
-    pub(crate) fn scan(dir: &Path) -> Result<Self, RunnerError> {
+    /// Reads what `dir` holds: every manifest, and every part's footer; with `decode` (for
+    /// `--resume`, which keeps the parts) also every part's rows, so that a damaged page is
+    /// found before the part is trusted.
+    pub(crate) fn scan(dir: &Path, decode: bool) -> Result<Self, RunnerError> {
         let (manifest_paths, manifest_temps) = list_manifests(dir)?;
         let mut manifests = Vec::new();
         let mut bad_manifests = Vec::new();
@@ -109,8 +112,9 @@ impl Existing {
             let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
             match read_part(&path) {
                 Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
-                    match check_part_data(&p) {
+                    match if decode { check_part_data(&p) } else { Ok(()) } {
                         Ok(()) => parts.push(p),
+                        Err(e) if e.is_not_found() => {}
                         Err(e) if e.is_io() => return Err(e.into()),
                         Err(e) => damaged.push((index, path, e)),
                     }
@@ -123,6 +127,7 @@ impl Existing {
                         reason: "its name and its metadata disagree".into(),
                     },
                 )),
+                Err(e) if e.is_not_found() => {}
                 Err(e) if e.is_io() => return Err(e.into()),
                 Err(e @ OutputError::Damaged { .. }) => damaged.push((index, path, e)),
                 Err(e) => bad_parts.push((index, path, e)),

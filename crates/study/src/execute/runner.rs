@@ -124,7 +124,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let shard = opts.shard;
     // Before anything is read or removed: a second writer of this shard stops here.
     let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
-    let existing = Existing::scan(dir)?;
+    let existing = Existing::scan(dir, opts.resume)?;
     let plan = existing.decide(study, opts)?;
 
     let rows_per_part = plan.rows_per_part;

@@ -77,6 +77,14 @@ impl MeasuredData {
 
     /// Reads and checks `path`; the format comes from its extension.
     pub fn read(path: &Path) -> Result<MeasuredData, DataProblem> {
+        // A FIFO would block the load forever and a device never end: only regular files.
+        let meta = std::fs::metadata(path).map_err(DataProblem::Read)?;
+        if !meta.is_file() {
+            return Err(DataProblem::Read(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file (a directory, FIFO or device)",
+            )));
+        }
         let bytes = std::fs::read(path).map_err(DataProblem::Read)?;
         let digest: [u8; 32] = Sha256::digest(&bytes).into();
         let ext = path
@@ -273,6 +281,15 @@ fn read_parquet(path: &Path) -> Result<([Vec<f64>; 3], Place), DataProblem> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A FIFO as the road file blocked `check` and `run` forever, `/dev/zero` ran out of memory.
+    #[test]
+    fn a_road_file_that_is_not_a_regular_file_is_refused_at_once() {
+        for path in ["/dev/zero", "/dev/null", "/tmp"] {
+            let e = MeasuredData::read(Path::new(path)).unwrap_err().to_string();
+            assert!(e.contains("not a regular file"), "{path}: {e}");
+        }
+    }
 
     #[test]
     fn a_byte_order_mark_before_the_csv_header_is_skipped() {

@@ -20,3 +20,7 @@ pub const SENSITIVITY_DIR: &str = "sensitivity";
 
 /// Sub-directory of the output directory that holds the report.
 pub const REPORT_DIR: &str = "report";
+
+/// File name of the long table of `ridesweep export --long`, in the output directory by
+/// default (drawn from the whole dataset: `--force` deletes it with the dataset).
+pub const LONG_FILE: &str = "summary_long.parquet";

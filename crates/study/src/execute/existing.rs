@@ -349,7 +349,7 @@ impl Existing {
             let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
             remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
             // The long table of `export --long` is drawn from the whole dataset too.
-            let long = dir.join(crate::view::export::LONG_FILE);
+            let long = dir.join(crate::dataset::LONG_FILE);
             if long.is_file() {
                 remove.push(long);
             }

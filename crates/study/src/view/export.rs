@@ -14,8 +14,7 @@ use parquet::arrow::ArrowWriter;
 use crate::dataset::output::{OutputError, write_atomic};
 use crate::view::plot::{PlotError, Summary, wheel_split};
 
-/// Default file name of the long table, in the output directory.
-pub const LONG_FILE: &str = "summary_long.parquet";
+pub use crate::dataset::LONG_FILE;
 
 /// Where `ridesweep export DIR --long --out OUT` writes: `OUT`, or `DIR/summary_long.parquet`
 /// without it. Refused with a message naming `--out`: a directory, and any file inside one of

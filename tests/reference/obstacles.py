@@ -34,15 +34,10 @@ import pyarrow.dataset as ds
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-G = 9.81
-# GAZ-66, MODEL.md section 6, by the names of STUDY.md's `vehicle` overrides.
-GAZ66 = {
-    "m_b": 2200.0, "m_c1": 660.0, "m_c2": 580.0,
-    "j_bx": 756.0, "j_by": 2750.0, "j_c1": 178.2, "j_c2": 156.6,
-    "k_tf": 246000.0, "k_tr": 196000.0, "c_tf": 1500.0, "c_tr": 1500.0,
-    "k_lf": 800000.0, "k_lr": 800000.0, "c_lf": 62000.0, "c_lr": 62000.0,
-    "a1": 1.563, "a2": 1.737, "b": 0.90, "c": 0.60,
-}
+# The model's constants and parameters are reference.py's (this directory): the GAZ-66 of
+# MODEL.md section 6, the other truck (every parameter changed), the per-wheel parameters.
+from reference import G, OTHER_TRUCK, Vehicle
+
 # Tolerances per column family (see tolerance()): times [s] (T_LC, the longest flight, the first
 # lift-off; the contact fraction is 1 - T_LC / t_max, so TOL["time"] / t_max); road reactions
 # [fraction of the wheel's static load; the same, absolute, for the ratios dlc_j and
@@ -66,45 +61,6 @@ EPS_T = 1e-12      # the road's time is clamped this far inside its segment [s]
 SIGN_TOL_S = 1e-9  # a wheel switched this recently is not switched back by another's root [s]
 MERGE_T = 1e-13    # road kinks closer than this are one stop [s]
 RTOL, ATOL, MAX_STEP = 1e-12, 1e-13, 1e-3
-
-
-class Vehicle:
-    """The parameters of MODEL.md section 6, per wheel where they are per axle."""
-
-    def __init__(self, overrides=None):
-        p = dict(GAZ66)
-        for k, v in (overrides or {}).items():
-            assert k in p, f"unknown vehicle parameter {k}"
-            p[k] = float(v)
-        self.p = p
-        self.mb, self.mc1, self.mc2 = p["m_b"], p["m_c1"], p["m_c2"]
-        self.jbx, self.jby, self.jc1, self.jc2 = p["j_bx"], p["j_by"], p["j_c1"], p["j_c2"]
-        self.a1, self.a2, self.b, self.c = p["a1"], p["a2"], p["b"], p["c"]
-        self.da = self.a1 + self.a2
-        self.kt = [p["k_tf"], p["k_tf"], p["k_tr"], p["k_tr"]]
-        self.ct = [p["c_tf"], p["c_tf"], p["c_tr"], p["c_tr"]]
-        self.kl = [p["k_lf"], p["k_lf"], p["k_lr"], p["k_lr"]]
-        self.cl = [p["c_lf"], p["c_lf"], p["c_lr"], p["c_lr"]]
-
-    def points(self, q):
-        """Body attachment points 1-4, axle points 5-8, tyre points 1'-4' (MODEL.md 2).
-        `q` may hold one state or arrays of states (one row per coordinate)."""
-        a1, a2, b, c = self.a1, self.a2, self.b, self.c
-        zb, phb, psb, zc1, psc1, zc2, psc2 = q
-        body = [zb + a1 * phb + c * psb, zb + a1 * phb - c * psb,
-                zb - a2 * phb + c * psb, zb - a2 * phb - c * psb]
-        axle = [zc1 + c * psc1, zc1 - c * psc1, zc2 + c * psc2, zc2 - c * psc2]
-        tyre = [zc1 + b * psc1, zc1 - b * psc1, zc2 + b * psc2, zc2 - b * psc2]
-        return body, axle, tyre
-
-    def suspension(self, y):
-        """Suspension forces F_Tj (MODEL.md 3) and strokes z_{j+4} - z_j."""
-        q, qd = y[:7], y[7:]
-        body, axle, _ = self.points(q)
-        body_d, axle_d, _ = self.points(qd)
-        ft = [self.kt[j] * (axle[j] - body[j]) + self.ct[j] * (axle_d[j] - body_d[j])
-              for j in range(4)]
-        return ft, [axle[j] - body[j] for j in range(4)]
 
 
 # Road profiles of x [m]: eval(x) -> (z, dz/dx), right-hand limits at kinks; F(x) the
@@ -563,15 +519,6 @@ def reference(study, base_dir):
     return res.metrics(), res.events()
 
 
-# A vehicle other than the GAZ-66: every parameter of MODEL.md section 6 changed (as STUDY.md's
-# `vehicle` overrides on the preset); the same truck as reference.py's.
-OTHER_TRUCK = {
-    "m_b": 2600.0, "m_c1": 700.0, "m_c2": 620.0,
-    "j_bx": 900.0, "j_by": 3100.0, "j_c1": 200.0, "j_c2": 170.0,
-    "k_tf": 270000.0, "k_tr": 180000.0, "c_tf": 2500.0, "c_tr": 1800.0,
-    "k_lf": 750000.0, "k_lr": 850000.0, "c_lf": 55000.0, "c_lr": 65000.0,
-    "a1": 1.5, "a2": 1.8, "b": 0.95, "c": 0.55,
-}
 
 PROFILE = "rough-patch.csv"
 

@@ -118,17 +118,10 @@ impl ShardLock {
             Ok(()) if !same_file(&file, &path) => return Self::acquire_own(dir, shard),
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                let _ = file.read_to_string(&mut holder);
-                let holder = holder.trim().replace('\n', ", ");
                 return Err(LockError::Held {
+                    holder: holder_of(&mut file),
                     path,
                     shard,
-                    holder: if holder.is_empty() {
-                        "no details recorded".to_owned()
-                    } else {
-                        holder
-                    },
                 });
             }
             Err(fs4::TryLockError::Error(e)) => return Err(io("take the lock on", &path)(e)),
@@ -169,25 +162,28 @@ fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {
         let path = dir.join(&name);
         let mut file = File::open(&path).ok()?;
         match fs4::FileExt::try_lock_shared(&file) {
-            Err(fs4::TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                let _ = file.read_to_string(&mut holder);
-                let holder = holder.trim().replace('\n', ", ");
-                Some(LockError::Overlaps {
-                    path,
-                    shard,
-                    other,
-                    holder: if holder.is_empty() {
-                        "no details recorded".to_owned()
-                    } else {
-                        holder
-                    },
-                })
-            }
+            Err(fs4::TryLockError::WouldBlock) => Some(LockError::Overlaps {
+                holder: holder_of(&mut file),
+                path,
+                shard,
+                other,
+            }),
             // Free (the probe's shared lock ends with the file), or not lockable: no writer.
             _ => None,
         }
     })
+}
+
+/// What the lock file `file` says about its holder (pid, host, start), on one line.
+fn holder_of(file: &mut File) -> String {
+    let mut holder = String::new();
+    let _ = file.read_to_string(&mut holder);
+    let holder = holder.trim().replace('\n', ", ");
+    if holder.is_empty() {
+        "no details recorded".to_owned()
+    } else {
+        holder
+    }
 }
 
 /// Whether shards `a` and `b` own a common part: `a.index ≡ b.index (mod gcd)` of the counts.

@@ -486,7 +486,7 @@ pub fn check_dataset(dir: &Path) -> Result<(), OutputError> {
 /// [`dir_status`], decoding every part's rows when `decode` (else from their footers alone: a
 /// damaged page then goes unseen).
 pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, OutputError> {
-    use crate::dataset::output::{check_part_data, list_summary, read_part};
+    use crate::dataset::output::{ListedPart, list_summary, read_listed_part};
     let (manifest_paths, manifest_temps) = list_manifests(dir)?;
     let listing = list_summary(dir)?;
     let mut st = DirStatus {
@@ -503,28 +503,11 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
     }
     let mut parts = Vec::new();
     for (index, path) in listing.parts {
-        let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
-        match read_part(&path) {
-            Ok(p) if p.footer.index != index || named != Some(p.footer.file_name()) => {
-                st.foreign.push(format!(
-                    "{}: not a ridesweep part (its name and its metadata disagree: it holds runs \
-                     {}..{} of part {}); move it out of the way",
-                    path.display(),
-                    p.footer.first_run_id,
-                    p.footer.first_run_id + p.footer.rows,
-                    p.footer.index
-                ))
-            }
-            Ok(p) => match if decode { check_part_data(&p) } else { Ok(()) } {
-                Ok(()) => parts.push(p),
-                Err(e) if e.is_not_found() => {}
-                Err(e) if e.is_io() => return Err(e),
-                Err(e) => st.damaged.push(e.to_string()),
-            },
-            Err(e) if e.is_not_found() => {}
-            Err(e) if e.is_io() => return Err(e),
-            Err(e @ OutputError::Damaged { .. }) => st.damaged.push(e.to_string()),
-            Err(e) => st.foreign.push(e.to_string()),
+        match read_listed_part(index, &path, decode)? {
+            None => {}
+            Some(ListedPart::Part(p)) => parts.push(p),
+            Some(ListedPart::Damaged(e)) => st.damaged.push(e.to_string()),
+            Some(ListedPart::NotOurs(e)) => st.foreign.push(e.to_string()),
         }
     }
     // The study: the hash most manifests carry, or without manifests most parts.
@@ -582,12 +565,7 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 .to_owned();
         }
         // Runs that an earlier part already holds: a copy, not a part of this dataset.
-        let overlapped = on_disk
-            .range(..p.footer.first_run_id + p.footer.rows)
-            .next_back()
-            .filter(|(_, q)| q.first_run_id + q.rows > p.footer.first_run_id)
-            .map(|(_, q)| q.file_name());
-        if let Some(q) = overlapped {
+        if let Some(q) = p.footer.overlapped_in(&on_disk).map(|q| q.file_name()) {
             st.foreign.push(format!(
                 "{}: its runs {}..{} are also in {q}; move the copy out of the way",
                 p.path.display(),

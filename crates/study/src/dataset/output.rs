@@ -245,6 +245,19 @@ pub struct PartFooter {
 }
 
 impl PartFooter {
+    /// The part of `by_first` (parts by first run id) whose runs overlap this one's, if any:
+    /// the last to start before this one ends, when it ends after this one starts.
+    pub fn overlapped_in<'a>(
+        &self,
+        by_first: &'a std::collections::BTreeMap<u64, PartFooter>,
+    ) -> Option<&'a PartFooter> {
+        by_first
+            .range(..self.first_run_id + self.rows)
+            .next_back()
+            .map(|(_, q)| q)
+            .filter(|q| q.first_run_id + q.rows > self.first_run_id)
+    }
+
     /// Whether this part holds its whole block (else it is a piece of it).
     pub fn is_whole(&self) -> bool {
         let start = self.index * self.rows_per_part;
@@ -808,8 +821,7 @@ pub const DAMAGED_DIR: &str = "damaged";
 /// is not a part ([`OutputError::NotAPart`]).
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
     let mut file = File::open(path).map_err(OutputError::fs("open the part", path))?;
-    let mut magic = [0u8; 4];
-    let parquet_magic = io::Read::read_exact(&mut file, &mut magic).is_ok() && &magic == b"PAR1";
+    let parquet_magic = starts_with_parquet_magic(&mut file);
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| {
         if parquet_magic {
             OutputError::Damaged {
@@ -878,6 +890,60 @@ pub fn stored_document(out_dir: &Path) -> Result<Option<serde_json::Value>, Outp
         .first()
         .and_then(|(_, first)| read_part(first).ok())
         .and_then(|p| p.study_document))
+}
+
+/// Whether `r` starts with Parquet's magic bytes `PAR1` (reads four bytes).
+pub fn starts_with_parquet_magic(r: &mut impl io::Read) -> bool {
+    let mut magic = [0u8; 4];
+    r.read_exact(&mut magic).is_ok() && &magic == b"PAR1"
+}
+
+/// A file listed in `summary/` as part `index`, as read by [`read_listed_part`].
+#[derive(Debug)]
+pub enum ListedPart {
+    /// A part of ours, named for what it holds (and decoded, when asked).
+    Part(FoundPart),
+    /// Its bytes cannot be decoded ([`OutputError::Damaged`]).
+    Damaged(OutputError),
+    /// Not a part of ours, or one under another part's name ([`OutputError::NotAPart`]).
+    NotOurs(OutputError),
+}
+
+/// Reads the file listed as part `index` at `path`: its footer, that its name is the one of
+/// what it holds, and with `decode` every row ([`check_part_data`]). `None` when the file is
+/// gone since it was listed (a piece that another shard's writer compacted meanwhile); an
+/// error only for I/O. The one rule of `status`, `--resume` and every reader.
+pub fn read_listed_part(
+    index: u64,
+    path: &Path,
+    decode: bool,
+) -> Result<Option<ListedPart>, OutputError> {
+    let classify = |e: OutputError| match e {
+        e if e.is_not_found() => Ok(None),
+        e if e.is_io() => Err(e),
+        e @ OutputError::Damaged { .. } => Ok(Some(ListedPart::Damaged(e))),
+        e => Ok(Some(ListedPart::NotOurs(e))),
+    };
+    let p = match read_part(path) {
+        Ok(p) => p,
+        Err(e) => return classify(e),
+    };
+    let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    if p.footer.index != index || named != Some(p.footer.file_name()) {
+        return Ok(Some(ListedPart::NotOurs(OutputError::NotAPart {
+            path: path.to_owned(),
+            reason: format!(
+                "its name and its metadata disagree: it holds runs {}..{} of part {}",
+                p.footer.first_run_id,
+                p.footer.first_run_id + p.footer.rows,
+                p.footer.index
+            ),
+        })));
+    }
+    if decode && let Err(e) = check_part_data(&p) {
+        return classify(e);
+    }
+    Ok(Some(ListedPart::Part(p)))
 }
 
 /// Decodes every row of the part `p` (whose footer [`read_part`] read), and checks that its

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use crate::Study;
 use crate::dataset::manifest::{Manifest, Timings, document_changes, list_manifests, part_range};
 use crate::dataset::output::{
-    DAMAGED_DIR, DEFAULT_ROWS_PER_PART, FoundPart, OutputError, check_part_data, list_summary,
-    read_part,
+    DAMAGED_DIR, DEFAULT_ROWS_PER_PART, FoundPart, ListedPart, OutputError, list_summary,
+    read_listed_part,
 };
 
 use crate::execute::options::{RunOptions, RunnerError};
@@ -109,28 +109,11 @@ impl Existing {
         let mut bad_parts = Vec::new();
         let mut damaged = Vec::new();
         for (index, path) in listing.parts {
-            let named = path.file_name().map(|n| n.to_string_lossy().into_owned());
-            match read_part(&path) {
-                Ok(p) if p.footer.index == index && named == Some(p.footer.file_name()) => {
-                    match if decode { check_part_data(&p) } else { Ok(()) } {
-                        Ok(()) => parts.push(p),
-                        Err(e) if e.is_not_found() => {}
-                        Err(e) if e.is_io() => return Err(e.into()),
-                        Err(e) => damaged.push((index, path, e)),
-                    }
-                }
-                Ok(_) => bad_parts.push((
-                    index,
-                    path.clone(),
-                    OutputError::NotAPart {
-                        path,
-                        reason: "its name and its metadata disagree".into(),
-                    },
-                )),
-                Err(e) if e.is_not_found() => {}
-                Err(e) if e.is_io() => return Err(e.into()),
-                Err(e @ OutputError::Damaged { .. }) => damaged.push((index, path, e)),
-                Err(e) => bad_parts.push((index, path, e)),
+            match read_listed_part(index, &path, decode)? {
+                None => {}
+                Some(ListedPart::Part(p)) => parts.push(p),
+                Some(ListedPart::Damaged(e)) => damaged.push((index, path, e)),
+                Some(ListedPart::NotOurs(e)) => bad_parts.push((index, path, e)),
             }
         }
         Ok(Self {

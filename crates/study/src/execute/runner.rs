@@ -134,12 +134,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     for p in &plan.parts {
         check_fits(p, runs, rows_per_part)?;
         if shard.owns(p.footer.index) {
-            let before = committed
-                .range(..p.footer.first_run_id + p.footer.rows)
-                .next_back();
-            if let Some((_, q)) = before
-                && q.first_run_id + q.rows > p.footer.first_run_id
-            {
+            if let Some(q) = p.footer.overlapped_in(&committed) {
                 return Err(RunnerError::ForeignPart {
                     path: p.path.clone(),
                     reason: format!(

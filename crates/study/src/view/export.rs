@@ -87,11 +87,8 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
         if !meta.is_file() {
             return refuse("exists and is not a regular file (a device, FIFO or socket)");
         }
-        let mut magic = [0u8; 4];
         let parquet = std::fs::File::open(out)
-            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
-            .is_ok()
-            && &magic == b"PAR1";
+            .is_ok_and(|mut f| crate::dataset::output::starts_with_parquet_magic(&mut f));
         if !parquet {
             return refuse("exists and is not a Parquet file");
         }

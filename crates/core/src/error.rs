@@ -59,13 +59,15 @@ pub enum ParamError {
 pub enum SolveError {
     /// Contact switched so often that the solver would not advance (chattering).
     #[error(
-        "contact chattering at t = {t_s} s: more than {max_events} contact events; the contact model has no unique solution here"
+        "contact chattering at t = {t_s} s: more than {max_events} contact events within {window_s} s of simulated time; the contact model has no unique solution here"
     )]
     TooManyEvents {
         /// Time of the last event [s].
         t_s: f64,
-        /// The event limit that was hit.
+        /// The event limit that was hit, per window.
         max_events: usize,
+        /// The window of simulated time the limit applies to [s].
+        window_s: f64,
     },
     /// The state became NaN or infinite.
     #[error(

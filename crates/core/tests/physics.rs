@@ -584,3 +584,58 @@ fn a_sample_on_a_road_kink_holds_the_state_after_it() {
     // The last sample is still at t_max.
     assert_eq!(*series.t_s.last().unwrap(), 0.5);
 }
+
+#[test]
+fn the_chattering_guard_limits_events_per_second_not_per_run() {
+    use ridesweep_core::error::SolveError;
+    // The published sine at 90 km/h lifts every wheel off once a cycle (3.6 cycles/s): about
+    // 29 events per second, some 280 in 10 s. A limit of 60 events stops no second of it (a
+    // limit on the whole run stopped it at about 2 s, as a long run on a rough road was
+    // stopped at 100,000 events with the default), and the results equal the default's.
+    let v = Vehicle::gaz66();
+    let kmh = 90.0;
+    let speed = kmh / 3.6;
+    let road = sine_road(speed);
+    let mut default = Solver::new(&v, Settings::default()).unwrap();
+    let mut tight = Solver::new(
+        &v,
+        Settings {
+            max_events: 60,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let a = run(&mut default, &road, speed, 10.0);
+    assert!(a.stats.events > 200, "{} events", a.stats.events);
+    let b = run(&mut tight, &road, speed, 10.0);
+    assert_eq!(a.wheels[0].t_lc_s.to_bits(), b.wheels[0].t_lc_s.to_bits());
+    assert_eq!(a.stats.events, b.stats.events);
+    // With 4 (and 8 for each of the road's two kinks: 20 per second) it stops in the first
+    // second of lift-offs (30 events from 0.58 s to 1.58 s).
+    let mut strict = Solver::new(
+        &v,
+        Settings {
+            max_events: 4,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let err = strict
+        .simulate(&RunInput {
+            road: &road,
+            speed_m_s: speed,
+            t_max_s: 10.0,
+        })
+        .unwrap_err();
+    match err {
+        SolveError::TooManyEvents {
+            t_s,
+            max_events,
+            window_s,
+        } => {
+            assert_eq!((max_events, window_s), (4 + 8 * 2, 1.0));
+            assert!(t_s < 1.6, "stopped at {t_s} s");
+        }
+        e => panic!("{e}"),
+    }
+}

@@ -7,12 +7,14 @@ use crate::metrics::{RunResult, SolverStats};
 use crate::model::{self, ContactState, NQ, NX, axle_inputs};
 use crate::road::Side;
 
+use super::chatter::ChatterGuard;
 use super::evaluate::Evaluator;
 use super::plant::Plant;
 use super::recorder::Recorder;
 use super::settings::RunInput;
 
-/// Runs the baseline at the step `dt` [s]; stops after `max_events` contact events.
+/// Runs the baseline at the step `dt` [s]; stops after `max_events` contact events within
+/// one window of simulated time ([`ChatterGuard`]).
 pub(crate) fn run(
     plant: &Plant,
     max_events: usize,
@@ -20,6 +22,7 @@ pub(crate) fn run(
     dt: f64,
 ) -> Result<RunResult, SolveError> {
     let mut stats = SolverStats::default();
+    let mut chatter = ChatterGuard::new(max_events);
     let ev = Evaluator::new(plant, run);
     let vehicle = plant.vehicle;
     let wp = plant.wp;
@@ -81,15 +84,13 @@ pub(crate) fn run(
                 s_new = s_new.flipped(j);
             }
         }
+        chatter.record(t1, (s_new.0 ^ s.0).count_ones() as usize)?;
         s = s_new;
         t = t1;
         x = x1;
         v0 = v1;
         pt = plant.point(s, &x, &v0, &[0.0; 4]);
         rec.point(t, &pt, s, &vehicle);
-        if stats.events as usize > max_events {
-            return Err(SolveError::TooManyEvents { t_s: t, max_events });
-        }
     }
     let mut r = rec.finish(t_max, &plant.r_static);
     r.stats = stats;

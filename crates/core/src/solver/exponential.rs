@@ -29,6 +29,7 @@ use crate::model::{self, ContactState, LinearSystem, NQ, NU, NX};
 use crate::ride::RideRecorder;
 use crate::road::Side;
 
+use super::chatter::ChatterGuard;
 use super::evaluate::{Evaluator, NodeInputs, poly_rate};
 use super::free::{FreeModes, FreeSlot, Plan};
 use super::hermite::dips_with_input;
@@ -246,8 +247,9 @@ struct Run<'a> {
     /// The always-in-contact model.
     always: bool,
     t_max: f64,
-    /// Event limit of the run: the setting plus two switches per wheel and kink.
-    max_events: usize,
+    /// The event limit per window of simulated time: the setting plus two switches per wheel
+    /// and kink.
+    chatter: ChatterGuard,
     t: f64,
     x: [f64; NX],
     /// Contact state of the dynamics.
@@ -340,7 +342,7 @@ impl<'a> Run<'a> {
             }
         }
         // Every kink may legitimately switch every wheel twice.
-        let max_events = settings.max_events + 8 * stops.len();
+        let chatter = ChatterGuard::new(settings.max_events + 8 * stops.len());
         Self {
             plant,
             theta: props.theta,
@@ -353,7 +355,7 @@ impl<'a> Run<'a> {
             nodes,
             always,
             t_max,
-            max_events,
+            chatter,
             t,
             x,
             s,
@@ -805,12 +807,7 @@ impl<'a> Run<'a> {
                 self.stats.events += 1;
             }
         }
-        if self.stats.events as usize > self.max_events {
-            return Err(SolveError::TooManyEvents {
-                t_s: t_e,
-                max_events: self.max_events,
-            });
-        }
+        self.chatter.record(t_e, mask.count_ones() as usize)?;
         self.c = c_new;
         self.s = if self.always {
             ContactState::ALL

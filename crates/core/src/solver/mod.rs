@@ -16,6 +16,7 @@ use crate::ride::RideSettings;
 use crate::vehicle::Vehicle;
 
 mod baseline;
+mod chatter;
 mod evaluate;
 mod exponential;
 mod free;
@@ -28,6 +29,7 @@ mod settings;
 mod stops;
 mod taylor;
 
+pub use chatter::EVENT_WINDOW_S;
 pub use series::TimeSeries;
 pub use settings::{
     ContactModel, DEFAULT_NODES, DEFAULT_STEP_S, MAX_STEP_S, MIN_STEP_S, Method, RunInput, Settings,

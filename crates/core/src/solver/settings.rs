@@ -58,7 +58,9 @@ pub struct Settings {
     /// Minimum steps per shortest road wavelength (exponential method): the step is halved
     /// from `step_s` until `step <= λ_min / (V · points_per_wavelength)`.
     pub points_per_wavelength: f64,
-    /// Upper limit on contact events in one run (guards against chattering).
+    /// Upper limit on contact events in any window of `EVENT_WINDOW_S` (1 s) of simulated
+    /// time (guards against chattering; a long run on a rough road switches often but at a
+    /// bounded rate).
     pub max_events: usize,
     /// Compute the energy audit (slower; for checks).
     pub energy_audit: bool,

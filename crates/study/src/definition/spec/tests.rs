@@ -134,12 +134,20 @@ fn costly_or_pointless_values_warn_with_their_estimate() {
     // 7 s reaches 116.7 m: runs 0 and 1 only.
     assert!(w[0].starts_with("road: 2 runs (worst: run 0)"), "{}", w[0]);
     // 5 s on a 7 m sine at 60 km/h: 8 * 83.3 / 7 = 95 events at most, no warning; a day:
-    // 86400 s / 8 ms = 1.08e7 steps and 8 * (1.44e6 - 8.3) / 7 = 1.65e6 events.
+    // 86400 s / 8 ms = 1.08e7 steps, but still 8 * 16.7 / 7 = 19 events per second of
+    // simulated time (the chatter guard's window), no event warning.
     let s = study(r#""sweep": [{"grid": {"t_max_s": [86400]}}]"#).unwrap();
     let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
-    assert_eq!(w.len(), 2, "{w:?}");
+    assert_eq!(w.len(), 1, "{w:?}");
     assert!(w[0].contains("up to 1.1e7 integration steps"), "{}", w[0]);
-    assert!(w[1].contains("up to 1.6e6 contact events"), "{}", w[1]);
+    // A 1 mm sine at 60 km/h: 8 * 16.67 / 0.001 = 1.3e5 events per second.
+    let short = study(r#""sweep": [{"grid": {"road.wavelength_m": [0.001]}}]"#).unwrap();
+    let w: Vec<String> = short.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(
+        w.iter()
+            .any(|w| w.contains("up to 1.3e5 contact events per 1 s of simulated time")),
+        "{w:?}"
+    );
     // Time series: 10 runs of 86400 / 0.5 + 1 samples of 1000 bytes are 1.73 GB.
     let ts = s.time_series_warning(10, 0.5, 1000).unwrap().to_string();
     assert!(

@@ -5,9 +5,10 @@
 //! - **Integration steps** per run: `t_max_s / h`, with `h` the default step (8 ms) halved
 //!   until `h <= λ_min / (32 V)` (the solver's rule; `λ_min` the shortest wavelength of a sine
 //!   or random road). Above [`LONG_RUN_STEPS`] a run takes minutes.
-//! - **Contact events** per run on a sine road: at most one lift-off and one touch-down per
-//!   wheel and cycle, `8 (V t_max - x0) / L`. Above the solver's limit (100 000) such runs may
-//!   stop with "contact chattering".
+//! - **Contact events** per window of the solver's chatter guard (1 s of simulated time) on a
+//!   sine road: at most one lift-off and one touch-down per wheel and cycle, `8 V / L` per
+//!   second. Above the solver's limit (100 000 per window) such runs stop with "contact
+//!   chattering".
 //! - **Random-road table**: `(V t_max + margin) / (λ_min / 10)` nodes per track, 24 bytes
 //!   each; past [`ridesweep_core::road::iso8608::MAX_TABLE_NODES`] the road is summed
 //!   harmonic by harmonic, hundreds of times slower.
@@ -21,6 +22,7 @@ use std::fmt;
 use ridesweep_core::Settings;
 use ridesweep_core::error::Shown;
 use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
+use ridesweep_core::solver::EVENT_WINDOW_S;
 
 use super::{RoadSpec, RunSpec};
 
@@ -169,7 +171,9 @@ impl Costs {
                         unreached = true;
                     }
                     if let super::TrackSpec::Sine(s) = t {
-                        events += 4.0 * ((travel_m - s.start_m) / s.wavelength_m).max(0.0);
+                        // The travel within one window of the chatter guard.
+                        let window_m = (travel_m - s.start_m).min(v * EVENT_WINDOW_S);
+                        events += 4.0 * (window_m / s.wavelength_m).max(0.0);
                     }
                 }
             }
@@ -218,7 +222,7 @@ impl Costs {
             out.push(Warning {
                 key: "road.wavelength_m".into(),
                 message: format!(
-                    "{}: up to {:.1e} contact events per run (8 per road cycle), more than the solver's limit of {}: a run that lifts off every cycle stops with contact chattering; shorten t_max_s",
+                    "{}: up to {:.1e} contact events per {EVENT_WINDOW_S} s of simulated time (8 per road cycle), more than the solver's limit of {}: a run that lifts off every cycle stops with contact chattering; lower the speed or lengthen the wavelength",
                     runs(&self.events),
                     self.events.value,
                     Settings::default().max_events

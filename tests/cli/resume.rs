@@ -421,6 +421,63 @@ fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_bloc
     assert_eq!(read_table(&out).rows.len(), 40);
 }
 
+/// `--force` of another study's shard deleted the committed parts of a shard still running
+/// (a reported defect: the directory ended with the rows of two studies, and the running one's
+/// manifest listed parts that no longer existed).
+#[test]
+fn force_refuses_to_delete_what_another_process_is_writing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let running = grid_study(tmp.path(), "running", 8, 5, 0.3);
+    let other = grid_study(tmp.path(), "other", 4, 5, 0.3);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let mut first = slow_run(&running, &out, &["--shard", "0/2"]);
+    wait_for_parts(&out, 1);
+    let before = parts(&out);
+    let forced = run(&[
+        "run",
+        other.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "1/2",
+        "--force",
+    ]);
+    assert_eq!(code(&forced), 3, "{}", stderr(&forced));
+    let e = stderr(&forced);
+    assert!(
+        e.contains("--force would delete results that another process is writing")
+            && e.contains("shard 0/2")
+            && e.contains(&format!("pid {}", first.id())),
+        "{e}"
+    );
+    // Nothing of the running shard was deleted.
+    for p in &before {
+        assert!(p.exists(), "{} was deleted", p.display());
+    }
+    // This study's own other shard may still start over with --force: it deletes only its
+    // own share.
+    let own = run(&[
+        "run",
+        running.to_str().unwrap(),
+        "--out",
+        o,
+        "-q",
+        "--shard",
+        "1/2",
+        "--force",
+    ]);
+    assert_eq!(code(&own), 0, "{}", stderr(&own));
+    let status = first.wait().unwrap();
+    assert!(status.success(), "{status}");
+    assert_eq!(read_table(&out).rows.len(), 40);
+    // With nobody writing, --force of the other study deletes the first one.
+    let forced = run(&["run", other.to_str().unwrap(), "--out", o, "-q", "--force"]);
+    assert_eq!(code(&forced), 0, "{}", stderr(&forced));
+    assert_eq!(read_table(&out).rows.len(), 20);
+}
+
 #[test]
 fn a_finished_resume_rewrites_nothing() {
     use std::os::unix::fs::MetadataExt;

@@ -184,7 +184,9 @@ fn output_class(e: &OutputError) -> ExitClass {
 /// Another process holding the shard's lock is a conflict; failing to take it is I/O.
 fn lock_class(e: &LockError) -> ExitClass {
     match e {
-        LockError::Held { .. } | LockError::Overlaps { .. } => ExitClass::Conflict,
+        LockError::Held { .. } | LockError::Overlaps { .. } | LockError::Busy { .. } => {
+            ExitClass::Conflict
+        }
         LockError::Io { .. } => ExitClass::Io,
     }
 }

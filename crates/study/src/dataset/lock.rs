@@ -48,6 +48,20 @@ pub enum LockError {
         /// What the other lock file says about its holder.
         holder: String,
     },
+    /// `--force` would delete files of a shard that another process is writing (another
+    /// study's results, or whole folders of the directory).
+    #[error(
+        "{}: --force would delete results that another process is writing (shard {other}: {holder}); wait for it to end, or stop it, or choose another --out",
+        path.display()
+    )]
+    Busy {
+        /// The other shard's lock file.
+        path: PathBuf,
+        /// The other shard.
+        other: Shard,
+        /// What the other lock file says about its holder.
+        holder: String,
+    },
     /// The lock file could not be opened or locked.
     #[error("could not {op} {}: {source}", path.display())]
     Io {
@@ -172,6 +186,39 @@ fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {
             _ => None,
         }
     })
+}
+
+/// Refuses with [`LockError::Busy`] when a live process holds the lock of any shard in `dir`
+/// but `shard` (whose lock this process holds): for `--force`, before it deletes what other
+/// shards or studies may be writing.
+pub fn refuse_if_another_writes(dir: &Path, shard: Shard) -> Result<(), LockError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .collect();
+    names.sort();
+    for name in names {
+        let Some(other) = parse_lock_name(&name) else {
+            continue;
+        };
+        if other == shard {
+            continue;
+        }
+        let path = dir.join(&name);
+        let Ok(mut file) = File::open(&path) else {
+            continue;
+        };
+        if let Err(fs4::TryLockError::WouldBlock) = fs4::FileExt::try_lock_shared(&file) {
+            return Err(LockError::Busy {
+                holder: holder_of(&mut file),
+                path,
+                other,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// What the lock file `file` says about its holder (pid, host, start), on one line.

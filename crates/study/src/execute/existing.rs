@@ -87,6 +87,10 @@ pub(crate) struct Plan {
     /// Timings carried over from this share's manifest.
     pub(crate) timings: Option<Timings>,
     pub(crate) resumed_manifest: bool,
+    /// `--force` deletes files that other shards or another study may be writing (whole
+    /// folders, another study's results, unreadable or damaged files of any share): refused
+    /// while another process holds a lock in the directory.
+    pub(crate) deletes_others: bool,
 }
 
 impl Existing {
@@ -160,6 +164,14 @@ impl Existing {
                 })
             });
         let unreadable = self.bad_manifests.len() + self.bad_parts.len();
+        let mut deletes_others = opts.force
+            && !opts.resume
+            && (other_doc.is_some()
+                || unreadable > 0
+                || self
+                    .damaged
+                    .iter()
+                    .any(|(index, _, _)| !(shard.is_all() || shard.owns(*index))));
         if other_doc.is_some() || unreadable > 0 {
             let changes = match &other_doc {
                 Some((_, Some(doc), order, entry)) => describe_changes(doc, order, *entry, study),
@@ -329,6 +341,7 @@ impl Existing {
             let others_there = keep_parts.iter().any(|p| !mine(p.footer.index))
                 || manifests_of_study.iter().any(|m| m.shard() != shard);
             let wipe = shard.is_all() || !others_there;
+            deletes_others |= wipe;
             let dirs: &[&str] = if wipe { GENERATED_DIRS } else { DRAWN_DIRS };
             remove_dirs.extend(dirs.iter().map(|d| dir.join(d)));
             // The long table of `export --long` is drawn from the whole dataset too.
@@ -369,6 +382,7 @@ impl Existing {
             move_aside,
             timings: carried,
             resumed_manifest,
+            deletes_others,
         })
     }
 }

@@ -126,6 +126,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
     let existing = Existing::scan(dir, opts.resume)?;
     let plan = existing.decide(study, opts)?;
+    if plan.deletes_others {
+        crate::dataset::lock::refuse_if_another_writes(dir, shard)?;
+    }
 
     let rows_per_part = plan.rows_per_part;
     let runs = study.run_count();

@@ -387,3 +387,65 @@ fn swept_once(dir: &Path) -> (PathBuf, PathBuf) {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     (study, out)
 }
+
+/// A measured road in a Parquet file written with the defaults of pandas or pyarrow (snappy),
+/// or with gzip or LZ4, was refused ("Disabled feature at compile time: snap"; a reported
+/// defect): every common codec is read, and gives the profile of the uncompressed file.
+#[test]
+fn measured_parquet_files_of_every_common_codec_are_read() {
+    use std::sync::Arc;
+
+    use arrow_array::{ArrayRef, Float64Array, RecordBatch};
+    use parquet::arrow::ArrowWriter;
+    use parquet::basic::{Compression, GzipLevel};
+    use parquet::file::properties::WriterProperties;
+
+    let tmp = tempfile::tempdir().unwrap();
+    let x: Vec<f64> = (0..400).map(|i| f64::from(i) * 0.25).collect();
+    let z: Vec<f64> = x.iter().map(|x| 0.03 * (x * 0.9).sin()).collect();
+    let batch = RecordBatch::try_from_iter([
+        ("x_m", Arc::new(Float64Array::from(x)) as ArrayRef),
+        ("z_left_m", Arc::new(Float64Array::from(z.clone())) as ArrayRef),
+        ("z_right_m", Arc::new(Float64Array::from(z)) as ArrayRef),
+    ])
+    .unwrap();
+    let mut t_lc = Vec::new();
+    for (name, codec) in [
+        ("none", Compression::UNCOMPRESSED),
+        ("snappy", Compression::SNAPPY),
+        ("gzip", Compression::GZIP(GzipLevel::default())),
+        ("lz4", Compression::LZ4_RAW),
+        ("lz4_hadoop", Compression::LZ4),
+    ] {
+        let file = tmp.path().join(format!("{name}.parquet"));
+        let props = WriterProperties::builder().set_compression(codec).build();
+        let mut w =
+            ArrowWriter::try_new(fs::File::create(&file).unwrap(), batch.schema(), Some(props))
+                .unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+        let study = tmp.path().join(format!("{name}.json"));
+        fs::write(
+            &study,
+            format!(
+                r#"{{"name": "{name}", "vehicle": {{"preset": "gaz66"}}, "speed_kmh": 60, "t_max_s": 3,
+                    "road": {{"kind": "measured", "file": "{name}.parquet"}}}}"#
+            ),
+        )
+        .unwrap();
+        let out = tmp.path().join(format!("out-{name}"));
+        let o = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ]);
+        assert_eq!(code(&o), 0, "{name}: {}", stderr(&o));
+        let table = read_table(&out);
+        let row = table.rows.values().next().unwrap();
+        t_lc.push(format!("{:?}", &row[..]));
+    }
+    // The same profile whatever the codec: the same row.
+    assert!(t_lc.iter().all(|r| r == &t_lc[0]), "{t_lc:#?}");
+}

@@ -108,6 +108,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         ))
         .into());
     }
+    let stop = stop_on_signals()?;
     let opts = RunOptions {
         commit_every: std::time::Duration::from_secs_f64(args.commit_every_s),
         out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
@@ -118,32 +119,24 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         rows_per_part: args.rows_per_part,
         progress: ProgressMode::detect(args.quiet),
         faults,
-        stop: Some(stop_on_signals()?),
+        stop: Some(std::sync::Arc::clone(&stop)),
         audit: args.audit,
     };
     let r = run_study(&study, &opts)?;
     if let Some(signal) = r.interrupted {
-        let name = if signal == SIGINT {
-            "SIGINT"
-        } else {
-            "SIGTERM"
-        };
-        eprintln!(
-            "ridesweep: stopped by {name}: {} of {} runs{} committed; continue with:\n  {}",
-            r.skipped + r.computed,
-            r.share_runs,
-            if r.shard.is_all() {
-                String::new()
-            } else {
-                format!(" of shard {}", r.shard)
-            },
-            resume_command(std::env::args().skip(1))
-        );
-        return Ok(if signal == SIGINT {
-            Exit::Interrupted
-        } else {
-            Exit::Terminated
-        });
+        return Ok(stopped_by(
+            signal,
+            &format!(
+                "{} of {} runs{} committed",
+                r.skipped + r.computed,
+                r.share_runs,
+                if r.shard.is_all() {
+                    String::new()
+                } else {
+                    format!(" of shard {}", r.shard)
+                },
+            ),
+        ));
     }
     if !args.quiet {
         let share = if r.shard.is_all() {
@@ -203,7 +196,15 @@ pub fn run(args: RunArgs) -> Result<Exit> {
     // After the summary is complete: runs are deterministic, so the selected ones are simply
     // simulated again with sampling on.
     let series_failed = match &series {
-        Some(ts) => sweep_series(&study, ts, &r, args.threads, args.quiet)?,
+        Some(ts) => match sweep_series(&study, ts, &r, args.threads, args.quiet, &stop)? {
+            Ok(failed) => failed,
+            Err((signal, written)) => {
+                return Ok(stopped_by(
+                    signal,
+                    &format!("every run committed, the time series of {written} runs written"),
+                ));
+            }
+        },
         None => 0,
     };
     Ok(
@@ -234,15 +235,36 @@ fn time_series_outputs(study: &Study, option: Option<&str>) -> Result<Option<Tim
     )?))
 }
 
+/// Prints what a SIGINT or SIGTERM (`signal`) left committed (`what`) and the command that
+/// continues; the exit code says which signal it was.
+fn stopped_by(signal: usize, what: &str) -> Exit {
+    let name = if signal == SIGINT {
+        "SIGINT"
+    } else {
+        "SIGTERM"
+    };
+    eprintln!(
+        "ridesweep: stopped by {name}: {what}; continue with:\n  {}",
+        resume_command(std::env::args().skip(1))
+    );
+    if signal == SIGINT {
+        Exit::Interrupted
+    } else {
+        Exit::Terminated
+    }
+}
+
 /// Writes the time series of the selected runs of this share after the summary is complete;
-/// returns how many selected runs failed.
+/// returns how many selected runs failed, or the signal that stopped it and how many runs'
+/// series are on disk.
 fn sweep_series(
     study: &Study,
     ts: &TimeSeriesOutputs,
     r: &ridesweep_study::runner::RunReport,
     threads: Option<usize>,
     quiet: bool,
-) -> Result<usize> {
+    stop: &std::sync::atomic::AtomicUsize,
+) -> Result<std::result::Result<usize, (usize, u64)>> {
     let rows_per_part = Manifest::load(&r.manifest_path)?.rows_per_part;
     let pool = thread_pool(threads)?;
     let rep = ridesweep_study::timeseries::write_sweep_series(
@@ -252,7 +274,11 @@ fn sweep_series(
         r.shard,
         rows_per_part,
         &pool,
+        Some(stop),
     )?;
+    if let Some(signal) = rep.stopped {
+        return Ok(Err((signal, rep.written + rep.kept)));
+    }
     for (id, why) in &rep.failed {
         eprintln!("ridesweep: no time series for run {id}: {why}");
     }
@@ -270,7 +296,7 @@ fn sweep_series(
             short(ts.sample_dt_s)
         );
     }
-    Ok(rep.failed.len())
+    Ok(Ok(rep.failed.len()))
 }
 
 #[cfg(test)]

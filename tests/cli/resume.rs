@@ -846,3 +846,134 @@ fn status_reports_a_missing_or_unreadable_runs_table_part_and_resume_writes_it()
     assert_eq!(code(&run(&["status", d])), 0);
     assert_eq!(read_runs_table(&out), before);
 }
+
+/// Waits until `path` exists (a pass has begun), at most 60 s.
+fn wait_for(path: &Path) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The batches of every Parquet file under `dir`, by path relative to it.
+fn tables_under(dir: &Path) -> Vec<(PathBuf, Vec<arrow_array::RecordBatch>)> {
+    let mut files = Vec::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "parquet") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+        .into_iter()
+        .map(|p| (p.strip_prefix(dir).unwrap().to_owned(), read_batches(&p)))
+        .collect()
+}
+
+/// The first SIGTERM or SIGINT during the critical-speed or the time-series pass was ignored
+/// (a reported defect: the process ran on and exited 0, and a second SIGINT ended it without
+/// the command that continues). Now either pass stops at once with the signal's exit code and
+/// the resume command, and `--resume` ends with the tables of an uninterrupted run.
+#[test]
+fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 150 critical-speed searches on 1 thread, 1 to 2 s.
+    let critical = tmp.path().join("critical.json");
+    fs::write(
+        &critical,
+        r#"{"name": "crit", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 3.0,
+  "sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 0.01},
+             "grid": {"road.amplitude_m": {"linspace": [0.04, 0.09, 15]},
+                      "road.wavelength_m": {"linspace": [5, 9, 10]}}}]}"#,
+    )
+    .unwrap();
+    // 60 runs, each with its time series every 0.5 ms.
+    let series = tmp.path().join("series.json");
+    fs::write(
+        &series,
+        r#"{"name": "ts", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "outputs": {"time_series": {"runs": {"every": 1}, "sample_dt_s": 0.0005}},
+  "sweep": [{"grid": {"speed_kmh": {"linspace": [40, 90, 60]}}}]}"#,
+    )
+    .unwrap();
+    for (study, pass, signal, exit) in [
+        (&critical, "critical", "TERM", 143),
+        (&series, "timeseries", "INT", 130),
+    ] {
+        let reference = tmp.path().join(format!("ref-{pass}"));
+        let o = sweep(study, &reference, &["--threads", "1"]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        let out = tmp.path().join(format!("out-{pass}"));
+        let child = ridesweep()
+            .args([
+                "run",
+                study.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--threads", "1", "-q"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        wait_for(&out.join(pass));
+        let sent = Instant::now();
+        let k = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let waited = sent.elapsed();
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(exit), "{pass}: {e}");
+        assert!(
+            waited < Duration::from_secs(2),
+            "{pass}: took {waited:?} to stop"
+        );
+        assert!(
+            e.contains(&format!("stopped by SIG{signal}")) && e.contains("--resume"),
+            "{pass}: {e}"
+        );
+        let before = tables_under(&out.join(pass)).len();
+        let all = tables_under(&reference.join(pass)).len();
+        assert!(
+            before < all,
+            "{pass}: {before} of {all} files before the resume"
+        );
+        let r = run(&[
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+            "--resume",
+        ]);
+        assert_eq!(code(&r), 0, "{pass}: {}", stderr(&r));
+        assert_eq!(read_table(&out), read_table(&reference), "{pass}");
+        let (got, want) = (
+            tables_under(&out.join(pass)),
+            tables_under(&reference.join(pass)),
+        );
+        assert_eq!(got.len(), want.len(), "{pass}");
+        for ((pg, bg), (pw, bw)) in got.iter().zip(&want) {
+            assert_eq!(pg, pw);
+            assert!(bg == bw, "{pass}: {} differs", pg.display());
+        }
+    }
+}

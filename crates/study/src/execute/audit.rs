@@ -304,6 +304,9 @@ fn combine(footers: &[AuditFooter]) -> Option<AuditEntry> {
 /// Audits `n` runs of `shard`'s finished share in `dir` (see the module documentation): keeps
 /// the audit parts that hold the runs chosen now, writes the others, deletes the share's stale
 /// ones, and records the result in the share's manifest (rewritten only when it changes).
+///
+/// When the stop flag `stop` is set (SIGINT/SIGTERM), the part under way is dropped and `None`
+/// is returned without touching the manifest: `--resume` audits again.
 pub fn run_audit(
     study: &Study,
     dir: &Path,
@@ -311,7 +314,9 @@ pub fn run_audit(
     rows_per_part: u64,
     n: u64,
     pool: &rayon::ThreadPool,
-) -> Result<AuditEntry, RunnerError> {
+    stop: Option<&std::sync::atomic::AtomicUsize>,
+) -> Result<Option<AuditEntry>, RunnerError> {
+    use crate::execute::options::stop_signal;
     let share = read_share(dir, shard, rows_per_part)?;
     let candidates: Vec<(u64, u64)> = share.iter().map(|(&id, r)| (id, r.events)).collect();
     let chosen = choose(&candidates, n as usize, seed(study));
@@ -347,24 +352,29 @@ pub fn run_audit(
     let faults = Faults::default();
     let exec = Executor::new(study, pool.current_num_threads(), &faults);
     for (index, ids) in blocks {
-        let rows: Vec<Row> = pool.install(|| {
+        let rows: Option<Vec<Row>> = pool.install(|| {
             ids.par_iter()
-                .map(|&id| match study.run(id) {
-                    Ok(spec) => Row {
-                        run_id: id,
-                        outcome: exec.simulate(&tight(&spec)),
-                        axis_values: spec.axis_values,
-                        axis_texts: spec.axis_texts,
-                    },
-                    Err(e) => Row {
-                        run_id: id,
-                        axis_values: vec![None; study.axes().len()],
-                        axis_texts: Vec::new(),
-                        outcome: Outcome::Failed(format!("could not expand the run: {e}")),
-                    },
+                .map(|&id| {
+                    (stop_signal(stop) == 0).then(|| match study.run(id) {
+                        Ok(spec) => Row {
+                            run_id: id,
+                            outcome: exec.simulate(&tight(&spec)),
+                            axis_values: spec.axis_values,
+                            axis_texts: spec.axis_texts,
+                        },
+                        Err(e) => Row {
+                            run_id: id,
+                            axis_values: vec![None; study.axes().len()],
+                            axis_texts: Vec::new(),
+                            outcome: Outcome::Failed(format!("could not expand the run: {e}")),
+                        },
+                    })
                 })
                 .collect()
         });
+        let Some(rows) = rows else {
+            return Ok(None);
+        };
         let w = worst(rows.iter().filter_map(|r| match &r.outcome {
             Outcome::Ok(v) => {
                 let (t, _) = t_lc_and_events(v)?;
@@ -397,7 +407,7 @@ pub fn run_audit(
         m.audit = Some(entry.clone());
         m.store(dir)?;
     }
-    Ok(entry)
+    Ok(Some(entry))
 }
 
 /// `T_LC` of the four wheels [s] and the contact events of a run.

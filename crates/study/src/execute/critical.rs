@@ -26,12 +26,17 @@ pub struct CriticalReport {
 /// into `out_dir/critical/part-NNNNN.parquet` (one row per combination and wheel), skipping
 /// parts already written. Parts are numbered across blocks in block order; each is written
 /// under a temporary name, synced and renamed.
+///
+/// When the stop flag `stop` is set (SIGINT/SIGTERM), the part under way is dropped and the
+/// pass returns: its searches are done again by `--resume`.
 pub fn run_critical(
     study: &crate::Study,
     out_dir: &std::path::Path,
     pool: &rayon::ThreadPool,
     shard: crate::definition::shard::Shard,
+    stop: Option<&std::sync::atomic::AtomicUsize>,
 ) -> Result<CriticalReport, crate::dataset::output::OutputError> {
+    use crate::execute::options::stop_signal;
     use rayon::prelude::*;
     let blocks = study.critical_blocks();
     let mut report = CriticalReport::default();
@@ -56,15 +61,23 @@ pub fn run_critical(
                 report.skipped += last - first;
                 continue;
             }
-            let rows: Vec<CriticalRow> = pool.install(|| {
+            if stop_signal(stop) != 0 {
+                return Ok(report);
+            }
+            let rows: Option<Vec<CriticalRow>> = pool.install(|| {
                 (first..last)
                     .into_par_iter()
                     .map(|i| {
-                        let (values, result) = search_one(block, i);
-                        (i, values, result)
+                        (stop_signal(stop) == 0).then(|| {
+                            let (values, result) = search_one(block, i);
+                            (i, values, result)
+                        })
                     })
                     .collect()
             });
+            let Some(rows) = rows else {
+                return Ok(report);
+            };
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
             report.searched += rows.len() as u64;
             let bytes = part_bytes(study, block, &axes, &rows).map_err(|source| {
@@ -166,7 +179,14 @@ mod tests {
             .build()
             .unwrap();
         let out = tmp.path().join("out");
-        let r = run_critical(&study, &out, &pool, crate::definition::shard::Shard::ALL).unwrap();
+        let r = run_critical(
+            &study,
+            &out,
+            &pool,
+            crate::definition::shard::Shard::ALL,
+            None,
+        )
+        .unwrap();
         assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 1));
         let file = std::fs::File::open(out.join("critical/part-00000.parquet")).unwrap();
         let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
@@ -193,8 +213,14 @@ mod tests {
         // A flat road: no lift-off in the range, null.
         assert!((4..8).all(|k| speed.is_null(k)));
         // A second pass finds the part and searches nothing.
-        let again =
-            run_critical(&study, &out, &pool, crate::definition::shard::Shard::ALL).unwrap();
+        let again = run_critical(
+            &study,
+            &out,
+            &pool,
+            crate::definition::shard::Shard::ALL,
+            None,
+        )
+        .unwrap();
         assert_eq!((again.searched, again.skipped), (0, 2));
     }
 

@@ -406,7 +406,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     });
     let wall = progress.finish();
     let committed = result?;
-    let interrupted = Some(stopped()).filter(|&s| s != 0);
+    let mut interrupted = Some(stopped()).filter(|&s| s != 0);
     let (ok, failed) = committed
         .values()
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
@@ -414,15 +414,25 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let critical = if interrupted.is_some() {
         crate::execute::critical::CriticalReport::default()
     } else {
-        crate::execute::critical::run_critical(study, dir, &pool, shard)?
+        crate::execute::critical::run_critical(study, dir, &pool, shard, opts.stop.as_deref())?
     };
+    // A signal during the critical-speed or audit pass stops it as it stops the sweep.
+    interrupted = interrupted.or(Some(stopped()).filter(|&s| s != 0));
     let done: u64 = committed.values().map(|p| p.rows).sum();
     let audit = match opts.audit {
-        Some(n) if interrupted.is_none() && done == share => Some(
-            crate::execute::audit::run_audit(study, dir, shard, rows_per_part, n, &pool)?,
-        ),
+        Some(n) if interrupted.is_none() && done == share => crate::execute::audit::run_audit(
+            study,
+            dir,
+            shard,
+            rows_per_part,
+            n,
+            &pool,
+            opts.stop.as_deref(),
+        )?
+        .or(audit_on_disk),
         _ => audit_on_disk,
     };
+    interrupted = interrupted.or(Some(stopped()).filter(|&s| s != 0));
     Ok(RunReport {
         audit,
         critical,

@@ -197,6 +197,8 @@ pub struct SweepSeriesReport {
     pub failed: Vec<(u64, String)>,
     /// The dataset directory.
     pub dir: PathBuf,
+    /// The signal that stopped the pass before every selected run was written, if one did.
+    pub stopped: Option<usize>,
 }
 
 /// Whether an existing partition is this study's run `run_id`, at this sampling step.
@@ -211,7 +213,9 @@ fn is_current(path: &Path, study: &Study, run_id: u64, sample_dt_s: f64) -> bool
 ///
 /// Run `N` belongs to the share when its part (`N / rows_per_part`) does. Partitions already
 /// written for this study at this step are kept; those of another study (left by `--force`)
-/// are replaced or removed. A run that fails is reported and skipped.
+/// are replaced or removed. A run that fails is reported and skipped. When the stop flag
+/// `stop` is set (SIGINT/SIGTERM), the runs not yet started are left out and
+/// [`SweepSeriesReport::stopped`] says so: `--resume` writes them.
 pub fn write_sweep_series(
     study: &Study,
     outputs: &TimeSeriesOutputs,
@@ -219,7 +223,9 @@ pub fn write_sweep_series(
     shard: Shard,
     rows_per_part: u64,
     pool: &rayon::ThreadPool,
+    stop: Option<&std::sync::atomic::AtomicUsize>,
 ) -> Result<SweepSeriesReport, TimeSeriesError> {
+    use crate::execute::options::stop_signal;
     let rows_per_part = rows_per_part.max(1);
     let mine = |id: u64| shard.owns(id / rows_per_part);
     let selected: Vec<u64> = outputs
@@ -244,13 +250,16 @@ pub fn write_sweep_series(
             report.removed += 1;
         }
     }
-    let outcomes: Vec<(u64, Result<bool, TimeSeriesError>)> = pool.install(|| {
+    let outcomes: Vec<(u64, Option<Result<bool, TimeSeriesError>>)> = pool.install(|| {
         selected
             .par_iter()
             .map(|&id| {
+                if stop_signal(stop) != 0 {
+                    return (id, None);
+                }
                 let path = partition_path(out_dir, id);
                 if path.is_file() && is_current(&path, study, id, outputs.sample_dt_s) {
-                    return (id, Ok(false));
+                    return (id, Some(Ok(false)));
                 }
                 let r = study
                     .run(id)
@@ -258,11 +267,15 @@ pub fn write_sweep_series(
                     .and_then(|spec| simulate(&spec, outputs.sample_dt_s))
                     .and_then(|run| Ok(write_file(&path, study, &run)?))
                     .map(|()| true);
-                (id, r)
+                (id, Some(r))
             })
             .collect()
     });
     for (id, r) in outcomes {
+        let Some(r) = r else {
+            report.stopped = Some(stop_signal(stop));
+            continue;
+        };
         match r {
             Ok(true) => report.written += 1,
             Ok(false) => report.kept += 1,

@@ -418,8 +418,29 @@ pub fn status(dir: &Path) -> Result<Exit> {
     for r in &st.runs_table {
         lines.push(format!("runs table: {r}"));
     }
+    if !st.critical_missing.is_empty() {
+        let shown: Vec<String> = st
+            .critical_missing
+            .iter()
+            .take(5)
+            .map(|i| format!("part-{i:05}.parquet"))
+            .collect();
+        let more = if st.critical_missing.len() > 5 {
+            ", ..."
+        } else {
+            ""
+        };
+        lines.push(format!(
+            "critical speeds: {} parts of the critical/ table missing ({}{more}); run again with --resume to search them",
+            st.critical_missing.len(),
+            shown.join(", ")
+        ));
+    }
     print_lines(lines)?;
-    let intact = st.damaged.is_empty() && st.foreign.is_empty() && st.runs_table.is_empty();
+    let intact = st.damaged.is_empty()
+        && st.foreign.is_empty()
+        && st.runs_table.is_empty()
+        && st.critical_missing.is_empty();
     Ok(if st.missing == 0 && st.failed == 0 && intact {
         Exit::Ok
     } else {

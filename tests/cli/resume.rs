@@ -956,6 +956,18 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
             before < all,
             "{pass}: {before} of {all} files before the resume"
         );
+        if pass == "critical" {
+            // status said complete (exit 0) with the critical-speed table missing.
+            let st = run(&["status", out.to_str().unwrap()]);
+            assert_eq!(code(&st), 1, "{}", stdout(&st));
+            assert!(
+                stdout(&st).contains(
+                    "critical speeds: 1 parts of the critical/ table missing (part-00000.parquet)"
+                ),
+                "{}",
+                stdout(&st)
+            );
+        }
         let r = run(&[
             "run",
             study.to_str().unwrap(),

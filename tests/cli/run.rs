@@ -405,7 +405,10 @@ fn measured_parquet_files_of_every_common_codec_are_read() {
     let z: Vec<f64> = x.iter().map(|x| 0.03 * (x * 0.9).sin()).collect();
     let batch = RecordBatch::try_from_iter([
         ("x_m", Arc::new(Float64Array::from(x)) as ArrayRef),
-        ("z_left_m", Arc::new(Float64Array::from(z.clone())) as ArrayRef),
+        (
+            "z_left_m",
+            Arc::new(Float64Array::from(z.clone())) as ArrayRef,
+        ),
         ("z_right_m", Arc::new(Float64Array::from(z)) as ArrayRef),
     ])
     .unwrap();
@@ -419,9 +422,12 @@ fn measured_parquet_files_of_every_common_codec_are_read() {
     ] {
         let file = tmp.path().join(format!("{name}.parquet"));
         let props = WriterProperties::builder().set_compression(codec).build();
-        let mut w =
-            ArrowWriter::try_new(fs::File::create(&file).unwrap(), batch.schema(), Some(props))
-                .unwrap();
+        let mut w = ArrowWriter::try_new(
+            fs::File::create(&file).unwrap(),
+            batch.schema(),
+            Some(props),
+        )
+        .unwrap();
         w.write(&batch).unwrap();
         w.close().unwrap();
         let study = tmp.path().join(format!("{name}.json"));

@@ -84,6 +84,11 @@ pub struct StudyEntry {
     /// The measured-road files read, with the hex SHA-256 of their bytes.
     #[serde(default)]
     pub data_files: Vec<DataFile>,
+    /// Part files of the critical-speed table (`critical/part-00000.parquet` ..) that the whole
+    /// study writes (0 without `critical_speed` blocks, and in manifests written before it was
+    /// recorded).
+    #[serde(default)]
+    pub critical_parts: u64,
 }
 
 /// A measured-road file of a study, as recorded.
@@ -99,7 +104,7 @@ pub struct DataFile {
 impl Serialize for StudyEntry {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut st = s.serialize_struct("StudyEntry", 10)?;
+        let mut st = s.serialize_struct("StudyEntry", 11)?;
         st.serialize_field("name", &self.name)?;
         st.serialize_field("path", &self.path)?;
         st.serialize_field("description", &self.description)?;
@@ -116,6 +121,7 @@ impl Serialize for StudyEntry {
         st.serialize_field("axis_order", &self.axis_order)?;
         st.serialize_field("results_revision", &self.results_revision)?;
         st.serialize_field("data_files", &self.data_files)?;
+        st.serialize_field("critical_parts", &self.critical_parts)?;
         st.end()
     }
 }
@@ -430,6 +436,9 @@ pub struct DirStatus {
     pub damaged: Vec<String>,
     /// Parts of the runs table (`runs/`) missing or unreadable beside whole summary parts.
     pub runs_table: Vec<String>,
+    /// Part files of the critical-speed table (`critical/`) that the study writes and that are
+    /// not there (a sweep stopped during its critical-speed pass), by index.
+    pub critical_missing: Vec<u64>,
     /// Temporary files left by interrupted writers.
     pub temps: u64,
 }
@@ -538,6 +547,16 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             st.study_name = m.study.name.clone();
             st.study_runs = m.study.runs;
             st.rows_per_part = Some(m.rows_per_part);
+            if st.critical_missing.is_empty() {
+                let critical = dir.join(crate::dataset::critical::CRITICAL_DIR);
+                st.critical_missing = (0..m.study.critical_parts)
+                    .filter(|&i| {
+                        !critical
+                            .join(crate::dataset::output::part_file_name(i))
+                            .is_file()
+                    })
+                    .collect();
+            }
         } else {
             st.foreign.push(format!(
                 "{}: results of another study, `{}`",
@@ -814,6 +833,7 @@ mod tests {
                 path: "data/road.csv".into(),
                 sha256: "ab".repeat(32),
             }],
+            critical_parts: 2,
         };
         let mut parts = BTreeMap::new();
         let footer = |index, rows, failed| PartFooter {

@@ -9,6 +9,16 @@ use crate::dataset::critical::{CRITICAL_DIR, CriticalRow, part_bytes};
 /// Combinations per part file of the `critical/` table.
 pub const COMBINATIONS_PER_PART: u64 = 1000;
 
+/// Part files of the critical-speed table that `study` writes across all shards: one per
+/// [`COMBINATIONS_PER_PART`] combinations of each block, numbered across blocks in order.
+pub fn part_count(study: &crate::Study) -> u64 {
+    study
+        .critical_blocks()
+        .iter()
+        .map(|b| b.combination_count().div_ceil(COMBINATIONS_PER_PART))
+        .sum()
+}
+
 /// What a critical-speed pass did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct CriticalReport {

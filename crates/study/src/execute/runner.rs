@@ -506,6 +506,7 @@ fn study_entry(study: &Study) -> StudyEntry {
             .into_iter()
             .map(|(path, sha256)| crate::dataset::manifest::DataFile { path, sha256 })
             .collect(),
+        critical_parts: crate::execute::critical::part_count(study),
     }
 }
 

@@ -95,8 +95,35 @@ pub(crate) fn check(c: &CenteredFile) -> Result<(), (String, Problem)> {
             ));
         }
     }
+    // Every value of the design, as `Centered::value` computes it, must lie the step it
+    // stands for from the centre: a step below the rounding of the centre gives equal values
+    // (a slope of 0) or steps that are mostly rounding.
+    for (path, v) in &c.center.0 {
+        let v = *v;
+        let h = c.step_fraction * v.abs();
+        let steps = c.steps as i64;
+        let exact = (-steps..=steps).filter(|&k| k != 0).all(|k| {
+            let step = k as f64 * h;
+            let realised = (v + step) - v;
+            step != 0.0 && (realised - step).abs() <= STEP_TOLERANCE * step.abs()
+        });
+        if !exact {
+            return Err((
+                ".step_fraction".into(),
+                Problem::StepBelowRounding {
+                    axis: path.clone(),
+                    center: v,
+                    fraction: c.step_fraction,
+                },
+            ));
+        }
+    }
     Ok(())
 }
+
+/// Largest relative difference between a step of a centered design and the step its values
+/// realise after rounding (`(c + k h) - c` against `k h`).
+const STEP_TOLERANCE: f64 = 1e-6;
 
 impl Centered {
     /// The design of a checked block (see [`check`]).
@@ -296,5 +323,19 @@ mod tests {
         assert!(m.starts_with(".step_fraction: "), "{m}");
         let m = msg(r#"{"center": {}, "steps": 2, "step_fraction": 0.1}"#);
         assert!(m.starts_with(".center: "), "{m}");
+        // Steps below the rounding of the centre: equal values, or steps of a few ulps.
+        for fraction in ["1e-320", "1e-17", "1e-14"] {
+            let m = msg(&format!(
+                r#"{{"center": {{"a": 0.05}}, "steps": 2, "step_fraction": {fraction}}}"#
+            ));
+            assert!(m.starts_with(".step_fraction: centre 0.05 of `a`"), "{m}");
+        }
+        // A large centre with many steps: the far values are rounded more coarsely.
+        assert!(
+            check(&block(
+                r#"{"center": {"a": 1}, "steps": 1000, "step_fraction": 1e-9}"#
+            ))
+            .is_ok()
+        );
     }
 }

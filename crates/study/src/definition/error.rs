@@ -33,6 +33,18 @@ pub enum StudyError {
         /// What the JSON parser expected.
         message: String,
     },
+    /// A study or vehicle file that is not UTF-8 text.
+    #[error("{}: not UTF-8 text at line {line} (after byte {offset}): save the {what} file as UTF-8", .file.display())]
+    NotUtf8 {
+        /// The study file, or the vehicle file it names.
+        file: PathBuf,
+        /// `study` or `vehicle`.
+        what: &'static str,
+        /// Line of the first byte that is not UTF-8, from 1.
+        line: usize,
+        /// Bytes of valid text before it.
+        offset: usize,
+    },
     /// The JSON does not have the shape of a study: unknown key, wrong type, missing key,
     /// unknown road kind or sampling method.
     #[error("{}: {}{message}", .file.display(), key_prefix(.key))]
@@ -504,6 +516,34 @@ pub enum Problem {
     BadStepFraction {
         /// The fraction given.
         fraction: f64,
+    },
+    /// A `centered` step so small that the runs' values round to the centre (or to values
+    /// that are not the centre plus the step).
+    #[error(
+        "centre {} of `{axis}` ± step_fraction {} · |centre| rounds to values that are not the centre ± the step (to 1 part in 10^6), so its slopes would be 0 or rounding noise: give a step_fraction of at least 1e-9",
+        ridesweep_core::error::Shown(*center),
+        ridesweep_core::error::Shown(*fraction)
+    )]
+    StepBelowRounding {
+        /// The axis path.
+        axis: String,
+        /// Its centre.
+        center: f64,
+        /// The step fraction given.
+        fraction: f64,
+    },
+    /// A `centered` block beside a `critical_speed` search.
+    #[error(
+        "a `centered` block is the whole block (its rows are the design), and a critical_speed block searches instead of running its rows: move `centered` to a block of its own"
+    )]
+    CenteredWithCriticalSpeed,
+    /// A whole number past its largest value, as written (before any rounding to f64).
+    #[error("{value} is out of range: expected {expected}")]
+    WholeOutOfRange {
+        /// The integer as written.
+        value: u64,
+        /// The range, in words.
+        expected: &'static str,
     },
     /// A `centered` block beside a grid, zip or sample.
     #[error(

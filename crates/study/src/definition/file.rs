@@ -359,7 +359,8 @@ pub enum TyreFile {
     /// The mean of the track over the contact length centred under the wheel: each harmonic
     /// of a random road is scaled by `sin(π n L) / (π n L)`, a step becomes a ramp over `L`.
     MovingAverage {
-        /// Contact length `L` [m], greater than 0 and at most 1 (truck tyres: 0.2 to 0.35).
+        /// Contact length `L` [m], 0.001 (1 mm) to 1 (truck tyres: 0.2 to 0.35); shorter is
+        /// a point contact.
         length_m: f64,
     },
 }
@@ -393,13 +394,14 @@ pub struct RoadFile {
     /// `sine`: amplitude; `parabolic_pulse`: height `q` [m]. Zero is flat, negative a dip.
     #[serde(default)]
     pub amplitude_m: Option<f64>,
-    /// `sine`: wavelength; `parabolic_pulse`: length `L` [m], greater than zero.
+    /// `sine`: wavelength; `parabolic_pulse`: length `L` [m], 0.001 (1 mm) to 10000.
     #[serde(default)]
     pub wavelength_m: Option<f64>,
     /// `bump`, `step`, `ramp`: height `h` [m]; negative goes down.
     #[serde(default)]
     pub height_m: Option<f64>,
-    /// `bump`, `pothole`, `ramp`: length `L` [m] along the road, greater than zero.
+    /// `bump`, `pothole`, `ramp`: length `L` [m] along the road, 0.001 (1 mm) to 10000 (a
+    /// shorter ramp is a `step`).
     #[serde(default)]
     pub length_m: Option<f64>,
     /// `pothole`: depth `d` [m], zero or more.
@@ -510,14 +512,15 @@ pub struct TrackFile {
     /// Amplitude or height `q` [m] of this track (`sine`, `parabolic_pulse`).
     #[serde(default)]
     pub amplitude_m: Option<f64>,
-    /// Wavelength or length `L` [m] of this track, greater than zero (`sine`,
+    /// Wavelength or length `L` [m] of this track, 0.001 (1 mm) to 10000 (`sine`,
     /// `parabolic_pulse`).
     #[serde(default)]
     pub wavelength_m: Option<f64>,
     /// Height `h` [m] of this track's obstacle (`bump`, `step`, `ramp`).
     #[serde(default)]
     pub height_m: Option<f64>,
-    /// Length `L` [m] of this track's obstacle (`bump`, `pothole`, `ramp`).
+    /// Length `L` [m] of this track's obstacle (`bump`, `pothole`, `ramp`), 0.001 (1 mm)
+    /// to 10000.
     #[serde(default)]
     pub length_m: Option<f64>,
     /// Depth `d` [m] of this track's pothole.

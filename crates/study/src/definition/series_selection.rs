@@ -16,9 +16,20 @@ use serde_json::Value;
 use thiserror::Error;
 
 use crate::definition::spec::Study;
+use ridesweep_core::error::Shown;
 
 /// Sampling step when none is given [s].
 pub const DEFAULT_SAMPLE_DT_S: f64 = 0.001;
+
+/// Fewest samples a time series may have.
+pub const MIN_SERIES_SAMPLES: f64 = 2.0;
+
+/// Most samples a time series may have (about 0.5 GB of columns).
+pub const MAX_SERIES_SAMPLES: f64 = 1e7;
+
+/// Runs spread over a selection whose sampling step is checked when the study's outputs are
+/// read (every selected run when there are no more).
+const CHECKED_RUNS: u64 = 1000;
 
 /// `outputs` of the study (or `--time-series`) is not a valid selection.
 #[derive(Debug, Error)]
@@ -208,12 +219,73 @@ impl<'de> Deserialize<'de> for RunsFile {
 
 /// The `outputs.time_series` of a loaded study, if it asks for one.
 ///
-/// Reads `study.document["outputs"]`; see [`parse_outputs`].
+/// Reads `study.document["outputs"]`; see [`parse_outputs`]. The sampling step is checked
+/// against the selected runs ([`check_sample_step`]), so `check` refuses what `run` would.
 pub fn study_outputs(study: &Study) -> Result<Option<TimeSeriesOutputs>, SelectionError> {
-    match study.document.get("outputs") {
-        None | Some(Value::Null) => Ok(None),
-        Some(outputs) => parse_outputs(outputs, &study.path, "outputs", study.run_count()),
+    let ts = match study.document.get("outputs") {
+        None | Some(Value::Null) => None,
+        Some(outputs) => parse_outputs(outputs, &study.path, "outputs", study.run_count())?,
+    };
+    if let Some(ts) = &ts {
+        check_sample_step(study, ts, &study.path, "outputs.time_series.sample_dt_s")?;
     }
+    Ok(ts)
+}
+
+/// Refuses a sampling step that gives fewer than [`MIN_SERIES_SAMPLES`] or more than
+/// [`MAX_SERIES_SAMPLES`] samples (`t_max_s / sample_dt_s + 1`) in a selected run: every one,
+/// or [`CHECKED_RUNS`] spread over the selection when it holds more. The error names `file`,
+/// `key` and the first run that does not fit.
+pub fn check_sample_step(
+    study: &Study,
+    ts: &TimeSeriesOutputs,
+    file: &Path,
+    key: &str,
+) -> Result<(), SelectionError> {
+    let n = study.run_count();
+    let listed = match &ts.runs {
+        RunSelection::List(_) => ts.runs.ids(n),
+        RunSelection::Every(_) => Vec::new(),
+    };
+    let (count, every) = match &ts.runs {
+        RunSelection::List(_) => (listed.len() as u64, None),
+        RunSelection::Every(k) => {
+            let k = (*k).max(1);
+            (n.div_ceil(k), Some(k))
+        }
+    };
+    let stride = count.div_ceil(CHECKED_RUNS).max(1);
+    let dt = ts.sample_dt_s;
+    for i in (0..count).step_by(stride as usize) {
+        let id = every.map_or_else(|| listed[i as usize], |k| i * k);
+        // Every run of a loaded study is valid; a run that is not has no series to check.
+        let Ok(spec) = study.run(id) else { continue };
+        let t_max = spec.t_max_s;
+        let samples = t_max / dt + 1.0;
+        let expected = if samples < MIN_SERIES_SAMPLES {
+            format!(
+                "sampling step {} s is longer than run {id} (t_max_s = {} s), which would have a single sample: give a step of at most {} s",
+                Shown(dt),
+                Shown(t_max),
+                Shown(t_max)
+            )
+        } else if samples > MAX_SERIES_SAMPLES {
+            format!(
+                "sampling step {} s gives {samples:.0} samples over the {} s of run {id} (t_max_s / sample_dt_s + 1), more than {MAX_SERIES_SAMPLES:.0}: give a step of at least {:.2e} s",
+                Shown(dt),
+                Shown(t_max),
+                round_up(t_max / (MAX_SERIES_SAMPLES - 1.0))
+            )
+        } else {
+            continue;
+        };
+        return Err(SelectionError {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            expected,
+        });
+    }
+    Ok(())
 }
 
 /// Validates an `outputs` object, `{"time_series": {"runs": [0, 5] | {"every": k},
@@ -309,6 +381,12 @@ fn read<'a, T: Deserialize<'a>>(v: &'a Value, file: &Path, key: &str) -> Result<
             expected,
         }
     })
+}
+
+/// `x > 0` rounded up to three significant digits (a step that is shown is one that fits).
+fn round_up(x: f64) -> f64 {
+    let unit = 10f64.powf(x.log10().floor() - 2.0);
+    (x / unit).ceil() * unit
 }
 
 /// The typed selection with its run ids checked against the study.

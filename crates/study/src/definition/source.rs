@@ -386,6 +386,24 @@ impl Override {
     }
 }
 
+/// The bytes of a study or vehicle file (`what`) as text: a file that is not UTF-8 is a bad
+/// study file (naming the line and byte), not an I/O error.
+pub(crate) fn utf8(bytes: Vec<u8>, path: &Path, what: &'static str) -> Result<String, StudyError> {
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        StudyError::NotUtf8 {
+            file: path.to_owned(),
+            what,
+            line,
+            offset,
+        }
+    })
+}
+
 /// The text without a leading UTF-8 byte-order mark.
 pub fn without_bom(text: &str) -> &str {
     text.strip_prefix('\u{feff}').unwrap_or(text)

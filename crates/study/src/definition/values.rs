@@ -176,7 +176,7 @@ impl<'de> Visitor<'de> for ValuesVisitor {
             Some(Item::Number(x)) => {
                 let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0) + 1);
                 v.push(x);
-                while let Some(x) = seq.next_element::<f64>()? {
+                while let Some(Number(x)) = seq.next_element::<Number>()? {
                     v.push(x);
                 }
                 Ok(Values::List(v))
@@ -219,10 +219,10 @@ impl<'de> Deserialize<'de> for Item {
                 Ok(Item::Number(v))
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> Result<Item, E> {
-                Ok(Item::Number(v as f64))
+                exact_i64(v).map(Item::Number)
             }
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<Item, E> {
-                Ok(Item::Number(v as f64))
+                exact_u64(v).map(Item::Number)
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Item, E> {
                 Ok(Item::Text(v.to_owned()))
@@ -232,19 +232,74 @@ impl<'de> Deserialize<'de> for Item {
     }
 }
 
+/// Largest integer whose neighbours are all exact as `f64`: 2^53.
+const EXACT_INTEGERS: u64 = 1 << 53;
+
+/// An integer as written in the file, refused when `f64` cannot hold it exactly (past 2^53,
+/// `9007199254740993` would become another number, e.g. another seed).
+fn exact_u64<E: de::Error>(v: u64) -> Result<f64, E> {
+    let x = v as f64;
+    if v <= EXACT_INTEGERS || x as u128 == u128::from(v) {
+        Ok(x)
+    } else {
+        Err(inexact(v.to_string()))
+    }
+}
+
+/// [`exact_u64`] for a negative integer.
+fn exact_i64<E: de::Error>(v: i64) -> Result<f64, E> {
+    let x = v as f64;
+    if v.unsigned_abs() <= EXACT_INTEGERS || x as i128 == i128::from(v) {
+        Ok(x)
+    } else {
+        Err(inexact(v.to_string()))
+    }
+}
+
+fn inexact<E: de::Error>(v: String) -> E {
+    E::custom(format_args!(
+        "the integer {v} is past 2^53 (9007199254740992), where numbers are not exact: it would be read as another number; give an integer of at most 2^53 in size"
+    ))
+}
+
+/// A number of a list or form, its integers checked by [`exact_u64`] (as `f64` otherwise).
+struct Number(f64);
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct NumberVisitor;
+        impl Visitor<'_> for NumberVisitor {
+            type Value = f64;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("f64")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
+                Ok(v)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
+                exact_i64(v)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
+                exact_u64(v)
+            }
+        }
+        deserializer.deserialize_f64(NumberVisitor).map(Number)
+    }
+}
+
 /// The `linspace`, `range` or `logspace` form whose key `key` was just read from `map`.
 fn form<'de, A: MapAccess<'de>>(key: String, mut map: A) -> Result<Values, A::Error> {
     let values = match key.as_str() {
         "linspace" => {
-            let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+            let (Number(a), Number(b), n) = map.next_value::<(Number, Number, u64)>()?;
             Values::Linspace(a, b, n)
         }
         "logspace" => {
-            let (a, b, n) = map.next_value::<(f64, f64, u64)>()?;
+            let (Number(a), Number(b), n) = map.next_value::<(Number, Number, u64)>()?;
             Values::Logspace(a, b, n)
         }
         "range" => {
-            let (a, b, s) = map.next_value::<(f64, f64, f64)>()?;
+            let (Number(a), Number(b), Number(s)) = map.next_value::<(Number, Number, Number)>()?;
             Values::Range(a, b, s)
         }
         other => return Err(de::Error::unknown_field(other, FORMS)),

@@ -57,11 +57,12 @@ pub(crate) fn build(v: &VehicleFile, file: &Path, key: &str) -> Result<Vehicle, 
 /// Reads the vehicle file at `path` (what `vehicle.file` names, resolved) into a tree of its
 /// keys, checked against the shape of a `vehicle` object. `study` is the study file.
 fn read_tree(path: &Path, study: &Path) -> Result<Tree, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StudyError::VehicleRead {
+    let bytes = std::fs::read(path).map_err(|source| StudyError::VehicleRead {
         file: study.to_owned(),
         vehicle: path.to_owned(),
         source,
     })?;
+    let text = source::utf8(bytes, path, "vehicle")?;
     let tree = source::parse(source::without_bom(&text), Format::of(path), path)?;
     let checked: VehicleFile = {
         let json = tree.to_json();

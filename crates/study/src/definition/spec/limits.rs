@@ -9,6 +9,8 @@
 
 use ridesweep_core::ParamError;
 
+use crate::definition::file::RoadKind;
+
 /// Most runs a study may expand to.
 pub const MAX_RUNS: u64 = 100_000_000;
 
@@ -32,6 +34,19 @@ pub const MAX_HEIGHT_M: f64 = 1.0;
 
 /// Longest wavelength or obstacle length [m].
 pub const MAX_LENGTH_M: f64 = 10_000.0;
+
+/// Shortest wavelength or obstacle length [m], and shortest contact length of a tyre
+/// envelope: 1 mm, the shortest wave of a random road's band (1000 cycles/m). Below it the
+/// core's arithmetic degenerates (a 1e-12 m ramp rounds away, T_LC = 0) long before a
+/// physical meaning is lost: a shorter ramp is a step, a shorter contact patch a point.
+pub const MIN_LENGTH_M: f64 = 1e-3;
+
+/// Steepest segment of a measured profile [m/m] (the core's cap); an analytic road steeper
+/// than it gives a warning (module `warnings`).
+pub const MAX_SLOPE: f64 = ridesweep_core::road::measured::MAX_SLOPE;
+
+/// Longest contact length of a moving-average tyre envelope [m] (the core's bound).
+pub const MAX_TYRE_LENGTH_M: f64 = ridesweep_core::road::MAX_ENVELOPE_M;
 
 /// Largest start distance, either way [m]: beyond a day at the highest speed (12 000 km).
 pub const MAX_START_M: f64 = 2e7;
@@ -124,10 +139,10 @@ pub fn road_setting(name: &str) -> Option<Range> {
             "a finite depth of zero or more and at most 1 m (a raised obstacle is a bump or a step)",
         ),
         "wavelength_m" | "length_m" => Range::new(
-            0.0,
-            true,
+            MIN_LENGTH_M,
+            false,
             MAX_LENGTH_M,
-            "a finite length greater than zero and at most 10000 m",
+            "a finite length greater than zero: from 0.001 m (1 mm) to 10000 m",
         ),
         "start_s" => Range::new(
             -MAX_START_S,
@@ -167,6 +182,55 @@ pub fn road_setting(name: &str) -> Option<Range> {
         ),
         _ => return None,
     })
+}
+
+/// The range of road setting `name` of a road object of kind `kind`: that of
+/// [`road_setting`], with what to use instead of a length below 1 mm in the words of the kind.
+pub fn road_setting_of(kind: RoadKind, name: &str) -> Option<Range> {
+    let range = road_setting(name)?;
+    let expected = match (kind, name) {
+        (RoadKind::Ramp, "length_m") => {
+            "a finite length greater than zero: from 0.001 m (1 mm) to 10000 m; a ramp shorter than 1 mm is a step: use the `step` kind"
+        }
+        (RoadKind::Bump, "length_m") => {
+            "a finite length greater than zero: from 0.001 m (1 mm) to 10000 m; a bump shorter than 1 mm is narrower than any tyre feels"
+        }
+        (RoadKind::Pothole, "length_m") => {
+            "a finite length greater than zero: from 0.001 m (1 mm) to 10000 m; a pothole shorter than 1 mm is narrower than any tyre feels"
+        }
+        (RoadKind::ParabolicPulse, "wavelength_m") => {
+            "a finite pulse length greater than zero: from 0.001 m (1 mm) to 10000 m"
+        }
+        (RoadKind::Sine, "wavelength_m") => {
+            "a finite wavelength greater than zero: from 0.001 m (1 mm, as the shortest wave of a random road) to 10000 m"
+        }
+        _ => return Some(range),
+    };
+    Some(Range { expected, ..range })
+}
+
+/// The range of `tyre.length_m`, the contact length of a moving-average envelope.
+pub fn tyre_length() -> Range {
+    Range::new(
+        MIN_LENGTH_M,
+        false,
+        MAX_TYRE_LENGTH_M,
+        "a finite contact length greater than 0 and at most 1 m, of at least 0.001 m (1 mm): a contact patch shorter than 1 mm is a point, use \"envelope\": \"point\"",
+    )
+}
+
+/// `length_m` of a moving-average tyre checked against [`tyre_length`].
+pub(crate) fn check_tyre_length(length_m: f64) -> Result<f64, ParamError> {
+    let r = tyre_length();
+    if r.contains(length_m) {
+        Ok(length_m)
+    } else {
+        Err(ParamError::Setting {
+            name: "length_m",
+            value: length_m,
+            expected: r.expected,
+        })
+    }
 }
 
 /// The range of a vehicle parameter by its MODEL.md symbol, with its unit.
@@ -211,6 +275,23 @@ pub fn vehicle_parameter(name: &str) -> Option<(Range, &'static str)> {
 /// `value` checked against the range of run or road setting `name`.
 pub(crate) fn check_setting(name: &'static str, value: f64) -> Result<f64, ParamError> {
     match run_setting(name).or_else(|| road_setting(name)) {
+        Some(r) if !r.contains(value) => Err(ParamError::Setting {
+            name,
+            value,
+            expected: r.expected,
+        }),
+        _ => Ok(value),
+    }
+}
+
+/// `value` checked against the range of road setting `name` of a `kind` road object
+/// ([`road_setting_of`]).
+pub(crate) fn check_road_setting(
+    kind: RoadKind,
+    name: &'static str,
+    value: f64,
+) -> Result<f64, ParamError> {
+    match road_setting_of(kind, name) {
         Some(r) if !r.contains(value) => Err(ParamError::Setting {
             name,
             value,

@@ -143,6 +143,27 @@ impl RoadLoader<'_> {
                 return Err(self.invalid(format!("{key}.{k}"), problem));
             }
         }
+        // Whole numbers as written: past 2^53 they would round to other integers as numbers
+        // (a seed past it would run another road; a harmonics count would be misquoted).
+        for (name, value, expected) in [
+            (
+                "seed",
+                road.seed,
+                "a whole number from 0 to 2^53 (9007199254740992)",
+            ),
+            (
+                "harmonics",
+                road.harmonics,
+                "a whole number of harmonics from 1 to 100000",
+            ),
+        ] {
+            if let Some(value) = value
+                && value > limits::MAX_SEED as u64
+            {
+                let problem = Problem::WholeOutOfRange { value, expected };
+                return Err(self.invalid(format!("{key}.{name}"), problem));
+            }
+        }
         let mut node = Node::new(kind);
         let empty = TrackFile::default();
         for (level, track) in [

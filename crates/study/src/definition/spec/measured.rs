@@ -21,6 +21,7 @@ use arrow_array::types::{Float32Type, Float64Type};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use ridesweep_core::MeasuredError;
+use ridesweep_core::error::Shown;
 use sha2::{Digest, Sha256};
 
 use crate::definition::error::DataProblem;
@@ -72,7 +73,7 @@ impl MeasuredData {
     /// the rounding of the sum, at most an ulp of `|start| + max |x|`, stays below half the
     /// smallest gap.
     pub fn can_shift_by(&self, start_m: f64) -> bool {
-        (start_m.abs() + self.span_m) * f64::EPSILON < 0.5 * self.min_gap_m
+        shift_keeps_apart(start_m, self.span_m, self.min_gap_m)
     }
 
     /// Reads and checks `path`; the format comes from its extension.
@@ -105,6 +106,9 @@ impl MeasuredData {
             .map(|w| w[1] - w[0])
             .fold(f64::INFINITY, f64::min);
         let span_m = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if !shift_keeps_apart(0.0, span_m, min_gap_m) {
+            return Err(too_close(&x, &place));
+        }
         Ok(MeasuredData {
             path: path.to_owned(),
             x_m: x.into(),
@@ -114,6 +118,43 @@ impl MeasuredData {
             min_gap_m,
             span_m,
         })
+    }
+}
+
+/// Whether samples at most `span_m` from zero and at least `min_gap_m` apart stay apart
+/// after `start_m` is added to each ([`MeasuredData::can_shift_by`]).
+fn shift_keeps_apart(start_m: f64, span_m: f64, min_gap_m: f64) -> bool {
+    (start_m.abs() + span_m) * f64::EPSILON < 0.5 * min_gap_m
+}
+
+/// The samples of `x` (checked: finite, increasing) are too close together for their
+/// distance from zero: rounding a distance that large, as placing the profile on the road
+/// does, could merge or reorder them. Names the closer sample of the closest pair and the
+/// sample farthest from zero.
+fn too_close(x: &[f64], place: &Place) -> DataProblem {
+    let close = (1..x.len())
+        .min_by(|&i, &j| (x[i] - x[i - 1]).total_cmp(&(x[j] - x[j - 1])))
+        .expect("at least two samples");
+    let far = (0..x.len())
+        .max_by(|&i, &j| x[i].abs().total_cmp(&x[j].abs()))
+        .expect("at least two samples");
+    let span_m = x[far].abs();
+    let unit = match place {
+        Place::Lines(_) => "line",
+        Place::Rows => "row",
+    };
+    DataProblem::Samples {
+        at: place.of(close + 1),
+        message: format!(
+            "x_m = {} is {} m after x_m = {} on the {unit} before, too close together for samples that reach |x_m| = {} ({}): distances that large round by up to {:.1e} m, which would merge or reorder them; keep every two samples more than {:.1e} m apart, or give distances nearer to zero (and place the profile with `start_m`)",
+            Shown(x[close]),
+            Shown(x[close] - x[close - 1]),
+            Shown(x[close - 1]),
+            Shown(span_m),
+            place.of(far + 1),
+            0.5 * span_m * f64::EPSILON,
+            2.0 * span_m * f64::EPSILON,
+        ),
     }
 }
 

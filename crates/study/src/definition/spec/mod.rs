@@ -135,6 +135,14 @@ impl CriticalBlock {
     ) -> Result<Self, StudyError> {
         let (document, file) = (parent.document, parent.file);
         let key = format!("sweep[{index}].critical_speed");
+        // A centered design is its block's rows; searched instead, it would vanish.
+        if block.centered.is_some() {
+            return Err(StudyError::Invalid {
+                file: file.to_owned(),
+                key: format!("sweep[{index}].centered"),
+                problem: Problem::CenteredWithCriticalSpeed,
+            });
+        }
         let [lo, hi] = c.speed_kmh;
         // A tolerance below the spacing of floating-point speeds would bisect for ever.
         if !(lo > 0.0
@@ -208,7 +216,7 @@ impl CriticalBlock {
         let blocks = if has_axes {
             let built = Block::build(index, block, file, &mut columns, parent.valid)?;
             if let Some(sample) = &block.sample {
-                check_sample_ranges(index, &sample.ranges.0, file)?;
+                check_sample_ranges(index, &sample.ranges.0, file, &parent.base.road)?;
             }
             vec![built]
         } else {
@@ -328,10 +336,11 @@ impl Study {
 
     /// [`Study::load`] with `--set` overrides applied to the document, in order.
     pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
+        let bytes = std::fs::read(path).map_err(|source| StudyError::Read {
             file: path.to_owned(),
             source,
         })?;
+        let text = source::utf8(bytes, path, "study")?;
         Study::from_text(&text, path, overrides)
     }
 
@@ -454,7 +463,7 @@ impl Study {
             }
             let built = Block::build(index, block, &file, &mut columns, &valid)?;
             if let Some(sample) = &block.sample {
-                check_sample_ranges(index, &sample.ranges.0, &file)?;
+                check_sample_ranges(index, &sample.ranges.0, &file, &base.road)?;
             }
             let block = built;
             starts.push(run_count);
@@ -755,17 +764,26 @@ fn check_sample_ranges(
     index: usize,
     ranges: &[(String, [f64; 2])],
     file: &Path,
+    road: &[Node],
 ) -> Result<(), StudyError> {
     for (path, [lo, hi]) in ranges {
         let (name, range) = match Target::parse(path) {
             Some(Target::SpeedKmh) => ("speed_kmh", limits::run_setting("speed_kmh")),
             Some(Target::SpeedMS) => ("speed_m_s", limits::run_setting("speed_m_s")),
             Some(Target::TMax) => ("t_max_s", limits::run_setting("t_max_s")),
-            Some(Target::Road(at)) => (at.field.name(), limits::road_setting(at.field.name())),
+            Some(Target::Road(at)) => {
+                let name = at.field.name();
+                // The range in the words of the road object's kind (a short ramp is a step).
+                let range = match node_at(road, at.chain()) {
+                    Some(i) => limits::road_setting_of(road[i].kind, name),
+                    None => limits::road_setting(name),
+                };
+                (name, range)
+            }
             Some(Target::Vehicle(name)) => (name, limits::vehicle_parameter(name).map(|(r, _)| r)),
-            // The contact length's range (0, 1] m and the solver settings' ranges are checked
-            // in every run (`Tyre::validate`, the solver keys' checks).
-            Some(Target::TyreLength | Target::Solver(_) | Target::Text(_)) | None => continue,
+            Some(Target::TyreLength) => ("length_m", Some(limits::tyre_length())),
+            // The solver settings' ranges are checked in every run (the solver keys' checks).
+            Some(Target::Solver(_) | Target::Text(_)) | None => continue,
         };
         let Some(range) = range else { continue };
         if let Some(&value) = [lo, hi].into_iter().find(|v| !range.contains(**v)) {
@@ -843,3 +861,6 @@ fn kind_of(v: &Value) -> &'static str {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod review_tests;

@@ -389,6 +389,10 @@ impl Params {
             Some(length_m) if !self.point_contact => Tyre::MovingAverage { length_m },
             _ => Tyre::Point,
         };
+        if let Tyre::MovingAverage { length_m } = tyre {
+            // At least 1 mm (README, "Limits"); the core checks the rest.
+            limits::check_tyre_length(length_m).map_err(|e| (Target::TyreLength, e))?;
+        }
         tyre.validate().map_err(|e| (Target::TyreLength, e))?;
         let run = RunContext {
             speed_m_s,
@@ -479,7 +483,7 @@ impl Params {
         for level in [Level::Both, Level::Left, Level::Right] {
             for f in Field::ALL {
                 if let Some(v) = node.get(level, f) {
-                    limits::check_setting(f.name(), v)
+                    limits::check_road_setting(node.kind, f.name(), v)
                         .map_err(|e| (Target::Road(at.with(level, f)), e))?;
                 }
             }

@@ -1096,8 +1096,12 @@ fn road_objects_refuse_keys_of_other_kinds() {
         e.contains("road.harmonics (from the base study): `harmonics` = 0"),
         "{e}"
     );
+    // Refused as written, before it would round to another integer as a number.
     let e = m(r#"{"kind": "iso8608", "class": "A", "seed": 18446744073709551615}"#);
-    assert!(e.contains("road.seed (from the base study)"), "{e}");
+    assert!(
+        e.contains("road.seed: 18446744073709551615 is out of range: expected a whole number from 0 to 2^53"),
+        "{e}"
+    );
     let e = m(r#"{"kind": "iso8608", "gd_n0_m3": -1}"#);
     assert!(
         e.contains("road.gd_n0_m3 (from the base study): `gd_n0_m3` = -1"),

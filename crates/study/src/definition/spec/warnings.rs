@@ -14,6 +14,12 @@
 //!   harmonic by harmonic, hundreds of times slower.
 //! - **Unreached road objects**: a sine, pulse or obstacle that starts past the front axle's
 //!   last position `V t_max` leaves the run on a flat road.
+//! - **Steep analytic roads**: a sine (`2π |q| / L`), parabolic pulse (`4 |q| / L`), bump
+//!   (`π |h| / L`), ramp (`|h| / L`) or cosine pothole (`π d / L`) whose peak slope exceeds
+//!   the 10 m/m a measured profile may have between samples ([`limits::MAX_SLOPE`]). Such a
+//!   road is run as given (a step or a rectangular pothole is a vertical edge by design), but
+//!   the point contact climbs it at that slope, so strokes and loads grow without bound as
+//!   the slope does (a 1 m sine of 1 cm wavelength gave 178 m strokes).
 //! - **No steady state**: a `ride.settle_s` not below a run's `t_max_s` leaves no window for
 //!   the steady-state ride metrics, which are then NaN.
 
@@ -24,7 +30,7 @@ use ridesweep_core::error::Shown;
 use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
 use ridesweep_core::solver::EVENT_WINDOW_S;
 
-use super::{RoadSpec, RunSpec};
+use super::{RoadSpec, RunSpec, TrackSpec, limits};
 
 /// Integration steps per run above which a warning is given.
 pub const LONG_RUN_STEPS: f64 = 1e7;
@@ -82,6 +88,8 @@ pub(crate) struct Costs {
     events: Worst,
     table: Worst,
     unreached: Worst,
+    /// Runs with an analytic road object steeper than [`limits::MAX_SLOPE`], by peak slope.
+    steep: Worst,
     /// The run with the shortest `t_max_s` among runs with ride metrics (the first of equal
     /// ones): its id and `t_max_s` [s].
     shortest_ride: Option<(u64, f64)>,
@@ -105,6 +113,23 @@ fn min_wavelength_m(road: &RoadSpec) -> f64 {
             .iter()
             .map(min_wavelength_m)
             .fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// Peak slope [m/m] of one track of an analytic road object; 0 for a step and a rectangular
+/// pothole, whose vertical edges are what they are.
+fn peak_slope(t: &TrackSpec) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    match t {
+        TrackSpec::Sine(s) => TAU * s.amplitude_m.abs() / s.wavelength_m,
+        TrackSpec::ParabolicPulse(p) => 4.0 * p.height_m.abs() / p.length_m,
+        TrackSpec::Bump(b) => PI * b.height_m.abs() / b.length_m,
+        TrackSpec::Ramp(r) => r.height_m.abs() / r.length_m,
+        TrackSpec::Pothole(p) => match p.shape {
+            ridesweep_core::PotholeShape::Cosine => PI * p.depth_m / p.length_m,
+            ridesweep_core::PotholeShape::Rectangular => 0.0,
+        },
+        TrackSpec::Step(_) => 0.0,
     }
 }
 
@@ -140,6 +165,7 @@ impl Costs {
         self.events.merge(later.events);
         self.table.merge(later.table);
         self.unreached.merge(later.unreached);
+        self.steep.merge(later.steep);
         if let Some((id, t)) = later.shortest_ride
             && self.shortest_ride.is_none_or(|(_, s)| t < s)
         {
@@ -164,9 +190,11 @@ impl Costs {
         let mut events = 0.0;
         let mut table = 0.0f64;
         let mut unreached = false;
+        let mut slope = 0.0f64;
         each_object(&run.road, &mut |o| match o {
             RoadSpec::Tracks { left, right, .. } => {
                 for t in [left, right] {
+                    slope = slope.max(peak_slope(t));
                     if t.start_m() > travel_m {
                         unreached = true;
                     }
@@ -194,6 +222,9 @@ impl Costs {
         }
         if unreached {
             self.unreached.add(run.run_id, 0.0);
+        }
+        if slope > limits::MAX_SLOPE {
+            self.steep.add(run.run_id, slope);
         }
     }
 
@@ -246,6 +277,17 @@ impl Costs {
                 message: format!(
                     "{}: a road object starts past the front axle's last position (speed x t_max_s), so no wheel reaches it: give a later t_max_s or an earlier start",
                     runs(&self.unreached)
+                ),
+            });
+        }
+        if self.steep.runs > 0 {
+            out.push(Warning {
+                key: "road".into(),
+                message: format!(
+                    "{}: a road object rises at a peak slope of {} m/m, steeper than the {} m/m a measured profile may have between samples: the tyre climbs it at that slope, so strokes and loads are not physical; lower the height or amplitude, lengthen the wavelength or obstacle, or give an edge as the `step` kind",
+                    runs(&self.steep),
+                    Shown((self.steep.value * 10.0).round() / 10.0),
+                    Shown(limits::MAX_SLOPE)
                 ),
             });
         }

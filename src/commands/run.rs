@@ -108,10 +108,19 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         ))
         .into());
     }
+    let out_dir = args.out.unwrap_or_else(|| default_out_dir(&study.name));
+    if let Some((other, folder)) = ridesweep_study::dataset::owning_dataset(&out_dir) {
+        return Err(UsageError(format!(
+            "--out {}: lies in {}'s `{folder}` folder, which ridesweep writes for the results there (readers of that folder would read this study's files with its own, and its --force would delete them); choose an --out outside that result directory's folders",
+            out_dir.display(),
+            other.display()
+        ))
+        .into());
+    }
     let stop = stop_on_signals()?;
     let opts = RunOptions {
         commit_every: std::time::Duration::from_secs_f64(args.commit_every_s),
-        out_dir: args.out.unwrap_or_else(|| default_out_dir(&study.name)),
+        out_dir,
         threads: args.threads,
         resume: args.resume,
         force: args.force,

@@ -455,3 +455,57 @@ fn measured_parquet_files_of_every_common_codec_are_read() {
     // The same profile whatever the codec: the same row.
     assert!(t_lc.iter().all(|r| r == &t_lc[0]), "{t_lc:#?}");
 }
+
+/// `run --out` and `export --long --out` wrote into another result directory's folders (a
+/// reported defect: `run B --out A/runs` made a glob over `A/runs` read both studies, and a
+/// later `--force` of A deleted B): both are refused, naming the folder and its directory.
+#[test]
+fn nothing_is_written_into_another_result_directorys_folders() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = grid_study(tmp.path(), "a", 2, 2, 0.3);
+    let b = grid_study(tmp.path(), "b", 3, 2, 0.3);
+    let out_a = tmp.path().join("res/a");
+    sweep_ok(&a, &out_a);
+    for folder in ["runs", "summary", "summary/nested"] {
+        let into = out_a.join(folder);
+        let o = run(&[
+            "run",
+            b.to_str().unwrap(),
+            "--out",
+            into.to_str().unwrap(),
+            "-q",
+        ]);
+        assert_eq!(code(&o), 2, "{folder}: {}", stderr(&o));
+        let e = stderr(&o);
+        let name = folder.split('/').next().unwrap();
+        assert!(
+            e.contains(&format!("`{name}` folder")) && e.contains("res/a"),
+            "{e}"
+        );
+    }
+    assert!(!out_a.join("runs/manifest.json").exists());
+    let out_b = tmp.path().join("res/b");
+    sweep_ok(&b, &out_b);
+    let long = out_a.join("summary/b_long.parquet");
+    let o = run(&[
+        "export",
+        out_b.to_str().unwrap(),
+        "--long",
+        "--out",
+        long.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("`summary`"), "{}", stderr(&o));
+    assert!(!long.exists());
+    assert_eq!(read_table(&out_a).rows.len(), 4);
+    // Beside a result directory's folders is fine.
+    let beside = out_a.join("b_long.parquet");
+    let o = run(&[
+        "export",
+        out_b.to_str().unwrap(),
+        "--long",
+        "--out",
+        beside.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}

@@ -387,19 +387,7 @@ impl Existing {
     }
 }
 
-/// The directories the program writes into an output directory (the summary, critical
-/// speeds, time series, runs table, plots, report, solver audit and sensitivity indices).
-pub const GENERATED_DIRS: &[&str] = &[
-    crate::dataset::output::SUMMARY_DIR,
-    crate::dataset::critical::CRITICAL_DIR,
-    crate::dataset::timeseries::TIMESERIES_DIR,
-    crate::dataset::runs::RUNS_DIR,
-    crate::dataset::PLOTS_DIR,
-    crate::dataset::REPORT_DIR,
-    "audit",
-    "sensitivity",
-    crate::dataset::output::DAMAGED_DIR,
-];
+pub use crate::dataset::GENERATED_DIRS;
 
 /// Those of [`GENERATED_DIRS`] drawn from the whole dataset, stale once a shard starts over.
 const DRAWN_DIRS: &[&str] = &[

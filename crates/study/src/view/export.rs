@@ -32,24 +32,7 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
         ));
     }
     // Compare real locations: the nearest existing ancestor of the file, resolved.
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
-    let resolve = |p: &Path| {
-        let p = absolute(p);
-        let mut head = p.clone();
-        let mut tail = Vec::new();
-        while !head.exists() {
-            match (head.file_name().map(|n| n.to_owned()), head.parent()) {
-                (Some(name), Some(parent)) => {
-                    tail.push(name);
-                    head = parent.to_owned();
-                }
-                _ => break,
-            }
-        }
-        let mut real = head.canonicalize().unwrap_or(head);
-        real.extend(tail.iter().rev());
-        real
-    };
+    let resolve = crate::dataset::resolved;
     let (dir_real, out_real) = (resolve(dir), resolve(out));
     if let Ok(inside) = out_real.strip_prefix(&dir_real) {
         let mut parts = inside.components();
@@ -69,6 +52,15 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
                 dir.join(LONG_FILE).display()
             ));
         }
+    }
+    // Inside another result directory's folders it would join that dataset.
+    if let Some((other, folder)) = crate::dataset::owning_dataset(out) {
+        return Err(format!(
+            "--out {}: lies in {}'s `{folder}`, which `ridesweep run` owns (the long table \
+             would join that dataset's files); write it outside that result directory's folders",
+            out.display(),
+            other.display(),
+        ));
     }
     // An existing `--out` is replaced (written beside, then renamed over): only a regular
     // Parquet file may be, never a link (the link, not its target, would be replaced), a

@@ -79,6 +79,18 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
     );
     let t = read_batches(&good.join("sensitivity/morris.parquet"));
     assert_eq!(t.iter().map(|b| b.num_rows()).sum::<usize>(), 8);
+    // An output named twice is analysed once (its 8 rows were written twice).
+    let o = run(&[
+        "analyze",
+        good.to_str().unwrap(),
+        "--outputs",
+        "t_lc_1_s,t_lc_1_s",
+        "--resamples",
+        "50",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let t = read_batches(&good.join("sensitivity/morris.parquet"));
+    assert_eq!(t.iter().map(|b| b.num_rows()).sum::<usize>(), 8);
 }
 
 #[test]

@@ -161,7 +161,14 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
                     });
                 }
             }
-            list.clone()
+            // A name given twice is analysed once (its rows were written twice).
+            let mut once: Vec<String> = Vec::new();
+            for name in list {
+                if !once.contains(name) {
+                    once.push(name.clone());
+                }
+            }
+            once
         }
         None => columns
             .iter()

@@ -258,3 +258,39 @@ fn time_series_carry_the_road_under_each_wheel_and_the_seat_acceleration() {
         assert_eq!(stamp["seat_m"], serde_json::json!([x, y]));
     }
 }
+
+/// The runs table's `road` text held the measured file's path as reached from the working
+/// directory (`m/data/two-track.csv` or `st/data/...`), so one study resumed through another
+/// path gave rows that differ from an uninterrupted run's (a reported defect): it holds the
+/// file's name and contents' hash instead.
+#[test]
+fn the_runs_table_does_not_depend_on_the_path_the_study_was_run_by() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut tables = Vec::new();
+    for copy in ["a", "b/c"] {
+        let d = tmp.path().join(copy);
+        fs::create_dir_all(d.join("data")).unwrap();
+        fs::copy(
+            repo().join("studies/measured.json"),
+            d.join("measured.json"),
+        )
+        .unwrap();
+        fs::copy(
+            repo().join("studies/data/two-track.csv"),
+            d.join("data/two-track.csv"),
+        )
+        .unwrap();
+        let out = tmp.path().join(format!("out-{}", copy.replace('/', "-")));
+        sweep_ok(&d.join("measured.json"), &out);
+        tables.push(read_runs_table(&out));
+    }
+    assert_eq!(tables[0], tables[1]);
+    let road = column(&tables[0], "road").next().unwrap().clone();
+    match road {
+        Cell::Str(s) => assert!(
+            s.contains("file: \"two-track.csv\"") && s.contains("sha256: ") && !s.contains('/'),
+            "{s}"
+        ),
+        other => panic!("{other:?}"),
+    }
+}

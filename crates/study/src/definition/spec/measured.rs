@@ -50,8 +50,21 @@ pub struct MeasuredData {
 
 impl fmt::Debug for MeasuredData {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // The file's name and contents, not the path it was reached by: the runs table holds
+        // this text, and one study run from another directory must give the same rows.
+        let sha: String = self.digest[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
         f.debug_struct("MeasuredData")
-            .field("path", &self.path)
+            .field(
+                "file",
+                &self
+                    .path
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            )
+            .field("sha256", &format_args!("{sha}…"))
             .field("samples", &self.x_m.len())
             .finish()
     }

@@ -436,8 +436,14 @@ pub fn status(dir: &Path) -> Result<Exit> {
             shown.join(", ")
         ));
     }
+    for (file, runs) in &st.series_incomplete {
+        lines.push(format!(
+            "time series: the pass of {file} ({runs} runs selected) did not end; run again with --resume to write the rest"
+        ));
+    }
     print_lines(lines)?;
-    let intact = st.damaged.is_empty()
+    let intact = st.series_incomplete.is_empty()
+        && st.damaged.is_empty()
         && st.foreign.is_empty()
         && st.runs_table.is_empty()
         && st.critical_missing.is_empty();

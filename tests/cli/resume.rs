@@ -956,18 +956,15 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
             before < all,
             "{pass}: {before} of {all} files before the resume"
         );
-        if pass == "critical" {
-            // status said complete (exit 0) with the critical-speed table missing.
-            let st = run(&["status", out.to_str().unwrap()]);
-            assert_eq!(code(&st), 1, "{}", stdout(&st));
-            assert!(
-                stdout(&st).contains(
-                    "critical speeds: 1 parts of the critical/ table missing (part-00000.parquet)"
-                ),
-                "{}",
-                stdout(&st)
-            );
-        }
+        // status said complete (exit 0) with the critical-speed table or time series missing.
+        let st = run(&["status", out.to_str().unwrap()]);
+        assert_eq!(code(&st), 1, "{}", stdout(&st));
+        let says = if pass == "critical" {
+            "critical speeds: 1 parts of the critical/ table missing (part-00000.parquet)"
+        } else {
+            "time series: the pass of manifest.json (60 runs selected) did not end"
+        };
+        assert!(stdout(&st).contains(says), "{}", stdout(&st));
         let r = run(&[
             "run",
             study.to_str().unwrap(),
@@ -977,6 +974,8 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
             "--resume",
         ]);
         assert_eq!(code(&r), 0, "{pass}: {}", stderr(&r));
+        let st = run(&["status", out.to_str().unwrap()]);
+        assert_eq!(code(&st), 0, "{pass}: {}", stdout(&st));
         assert_eq!(read_table(&out), read_table(&reference), "{pass}");
         let (got, want) = (
             tables_under(&out.join(pass)),

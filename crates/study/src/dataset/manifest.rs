@@ -44,6 +44,22 @@ pub struct Manifest {
     /// The share's solver audit (`run --audit N`), when one was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub audit: Option<AuditEntry>,
+    /// The share's time-series pass, once it began (`outputs.time_series` or `--time-series`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_series: Option<SeriesEntry>,
+}
+
+/// What `manifest.json` says about the time series of its share.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesEntry {
+    /// Runs of the share whose time series are selected.
+    pub runs: u64,
+    /// Their sampling step [s].
+    pub sample_dt_s: f64,
+    /// Whether the pass ended (every selected run written, or its failure reported); false
+    /// while it runs and after a kill or a signal, until `--resume` ends it.
+    pub complete: bool,
 }
 
 /// Name and version of the writing program.
@@ -264,6 +280,7 @@ impl Manifest {
             timings,
             complete,
             audit: None,
+            time_series: None,
         }
     }
 
@@ -439,6 +456,9 @@ pub struct DirStatus {
     /// Part files of the critical-speed table (`critical/`) that the study writes and that are
     /// not there (a sweep stopped during its critical-speed pass), by index.
     pub critical_missing: Vec<u64>,
+    /// Manifests of shares whose time-series pass began but did not end, with the runs it
+    /// selected.
+    pub series_incomplete: Vec<(String, u64)>,
     /// Temporary files left by interrupted writers.
     pub temps: u64,
 }
@@ -652,11 +672,15 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 runs.failed += p.failed;
             }
             runs.missing = runs.total.saturating_sub(runs.done);
+            let file = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if let Some(ts) = m.time_series.filter(|ts| !ts.complete) {
+                st.series_incomplete.push((file.clone(), ts.runs));
+            }
             st.shares.push(ShareStatus {
-                file: path
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
+                file,
                 shard,
                 runs,
                 listed_parts: m.parts.len() as u64,

@@ -196,9 +196,14 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
 
     let entry = study_entry(study);
     let audit_on_disk = crate::execute::audit::entry_on_disk(dir, shard, &study.hash)?;
+    let manifest_path = dir.join(shard.manifest_name());
+    // The time-series pass of an earlier session, kept until the pass runs again.
+    let series_on_disk = Manifest::load(&manifest_path)
+        .ok()
+        .filter(|m| m.study.hash == study.hash)
+        .and_then(|m| m.time_series);
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
     let previous_wall_s = timings.wall_s;
-    let manifest_path = dir.join(shard.manifest_name());
     let store =
         |committed: &BTreeMap<u64, PartFooter>, timings: &mut Timings| -> Result<(), OutputError> {
             timings.wall_s = previous_wall_s + session_start.elapsed().as_secs_f64();
@@ -211,6 +216,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             );
             let m = Manifest {
                 audit: audit_on_disk.clone(),
+                time_series: series_on_disk,
                 ..m
             };
             *timings = m.timings.clone();
@@ -257,6 +263,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             Manifest {
                 timings: old.timings.clone(),
                 audit: audit_on_disk.clone(),
+                time_series: series_on_disk,
                 ..new
             } == old
         });

@@ -250,6 +250,31 @@ pub fn write_sweep_series(
             report.removed += 1;
         }
     }
+    // The manifest says the pass began, and below that it ended: a kill in between leaves
+    // `complete: false` for `status` to report.
+    let mark = |complete: bool| -> Result<(), OutputError> {
+        let path = out_dir.join(shard.manifest_name());
+        let mut m = crate::dataset::manifest::Manifest::load(&path)?;
+        let entry = crate::dataset::manifest::SeriesEntry {
+            runs: selected.len() as u64,
+            sample_dt_s: outputs.sample_dt_s,
+            complete,
+        };
+        if m.time_series != Some(entry) {
+            m.time_series = Some(entry);
+            m.store(out_dir)?;
+        }
+        Ok(())
+    };
+    // A finished pass resumed again writes nothing (a read-only directory of finished results
+    // can be resumed).
+    let all_there = selected.iter().all(|&id| {
+        let path = partition_path(out_dir, id);
+        path.is_file() && is_current(&path, study, id, outputs.sample_dt_s)
+    });
+    if !all_there {
+        mark(false)?;
+    }
     let outcomes: Vec<(u64, Option<Result<bool, TimeSeriesError>>)> = pool.install(|| {
         selected
             .par_iter()
@@ -282,6 +307,9 @@ pub fn write_sweep_series(
             Err(TimeSeriesError::Output(e)) => return Err(e.into()),
             Err(e) => report.failed.push((id, e.to_string())),
         }
+    }
+    if report.stopped.is_none() && !(all_there && report.written == 0) {
+        mark(true)?;
     }
     Ok(report)
 }

@@ -1,5 +1,7 @@
 //! `analyze`: refusals, Morris designs and the slopes of centered studies.
 
+use std::fs;
+
 use arrow_array::cast::AsArray;
 use arrow_array::types::Float64Type;
 use arrow_array::{Array, RecordBatch};
@@ -153,4 +155,51 @@ fn centered_study_runs_and_analyze_gives_the_slopes_of_its_summary() {
     assert!(out.join("plots/centered.png").is_file());
     let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
     assert!(html.contains("<section id=\"sensitivity\">"));
+}
+
+/// `analyze` of a study on a measured road failed from another working directory (it looked
+/// for the road file relative to the study path as given to `run`) and, after the road file
+/// was edited, blamed the study file (a reported defect): it finds the files where the run
+/// did and analyses the rows on disk either way.
+#[test]
+fn analyze_reads_the_stored_study_from_any_directory_and_after_a_road_file_changed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("work");
+    fs::create_dir_all(d.join("data")).unwrap();
+    fs::copy(
+        repo().join("studies/data/two-track.csv"),
+        d.join("data/road.csv"),
+    )
+    .unwrap();
+    fs::write(
+        d.join("m.json"),
+        r#"{"name": "m", "vehicle": {"preset": "gaz66"}, "speed_kmh": 40, "t_max_s": 1.0,
+  "road": {"kind": "measured", "file": "data/road.csv"},
+  "sweep": [{"sample": {"method": "morris", "trajectories": 4, "levels": 4, "seed": 1,
+             "ranges": {"speed_kmh": [20, 60], "vehicle.k_tf": [2e5, 3e5]}}}]}"#,
+    )
+    .unwrap();
+    let o = ridesweep()
+        .current_dir(&d)
+        .args(["run", "m.json", "--out", "out", "-q"])
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let out = d.join("out");
+    let analyze = |from: &std::path::Path| {
+        let o = ridesweep()
+            .current_dir(from)
+            .args(["analyze", out.to_str().unwrap(), "--resamples", "20"])
+            .output()
+            .unwrap();
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        read_batches(&out.join("sensitivity/morris.parquet"))
+    };
+    let here = analyze(&d);
+    let elsewhere = analyze(tmp.path());
+    assert!(here == elsewhere);
+    // The road file edited: the rows on disk are still the ones analysed.
+    let csv = fs::read_to_string(d.join("data/road.csv")).unwrap();
+    fs::write(d.join("data/road.csv"), csv.replace("0.0", "0.00")).unwrap();
+    assert!(analyze(tmp.path()) == here);
 }

@@ -121,16 +121,32 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
     let manifest = manifest_of(dir)?;
     // The recorded document (with any `--set` overrides the run had) in the recorded file
     // order of its axis maps: the order of the ranges is the order of the design's dimensions.
-    let study = Study::from_stored(
+    // The study file's directory as recorded, so that its measured-road files are found from
+    // any working directory.
+    let mut study = Study::from_stored(
         &manifest.study.document,
         &manifest.study.axis_order,
-        &manifest.study.path,
+        &manifest.study.study_file(),
     )?;
     if study.hash != manifest.study.hash {
-        return Err(AnalyzeError::StudyChanged {
-            dir: dir.to_owned(),
-            file: manifest.study.path.clone(),
-        });
+        // A measured-road file edited since the run changes the hash but not the design: the
+        // rows on disk were computed with the recorded file and are what is analysed.
+        let recorded: Vec<(std::path::PathBuf, String)> = manifest
+            .study
+            .data_files
+            .iter()
+            .map(|d| (d.path.clone(), d.sha256.clone()))
+            .collect();
+        let now: Vec<String> = study.data_files().into_iter().map(|(_, h)| h).collect();
+        let data_differs = !recorded.is_empty()
+            && (now.len() != recorded.len() || now.iter().zip(&recorded).any(|(a, (_, b))| a != b));
+        if !data_differs {
+            return Err(AnalyzeError::StudyChanged {
+                dir: dir.to_owned(),
+                file: manifest.study.path.clone(),
+            });
+        }
+        study.hash = manifest.study.hash.clone();
     }
     let mut found = designs(&study);
     let design = match found.len() {

@@ -105,6 +105,11 @@ pub struct StudyEntry {
     /// recorded).
     #[serde(default)]
     pub critical_parts: u64,
+    /// The absolute directory of the study file when it was run, so that readers of the stored
+    /// study (`analyze`) find its measured-road files from any working directory (absent in
+    /// manifests written before it was recorded).
+    #[serde(default)]
+    pub study_dir: Option<PathBuf>,
 }
 
 /// A measured-road file of a study, as recorded.
@@ -117,10 +122,21 @@ pub struct DataFile {
     pub sha256: String,
 }
 
+impl StudyEntry {
+    /// The study file as found from here: under [`StudyEntry::study_dir`] when that was
+    /// recorded and the path given was relative, else the path given.
+    pub fn study_file(&self) -> PathBuf {
+        match (&self.study_dir, self.path.file_name()) {
+            (Some(dir), Some(name)) if self.path.is_relative() => dir.join(name),
+            _ => self.path.clone(),
+        }
+    }
+}
+
 impl Serialize for StudyEntry {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut st = s.serialize_struct("StudyEntry", 11)?;
+        let mut st = s.serialize_struct("StudyEntry", 12)?;
         st.serialize_field("name", &self.name)?;
         st.serialize_field("path", &self.path)?;
         st.serialize_field("description", &self.description)?;
@@ -138,6 +154,7 @@ impl Serialize for StudyEntry {
         st.serialize_field("results_revision", &self.results_revision)?;
         st.serialize_field("data_files", &self.data_files)?;
         st.serialize_field("critical_parts", &self.critical_parts)?;
+        st.serialize_field("study_dir", &self.study_dir)?;
         st.end()
     }
 }
@@ -858,6 +875,7 @@ mod tests {
                 sha256: "ab".repeat(32),
             }],
             critical_parts: 2,
+            study_dir: Some("/data/studies".into()),
         };
         let mut parts = BTreeMap::new();
         let footer = |index, rows, failed| PartFooter {

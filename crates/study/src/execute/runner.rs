@@ -32,7 +32,7 @@
 //! `status = "failed: <reason>"` and null metrics; the sweep goes on.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
@@ -514,6 +514,14 @@ fn study_entry(study: &Study) -> StudyEntry {
             .map(|(path, sha256)| crate::dataset::manifest::DataFile { path, sha256 })
             .collect(),
         critical_parts: crate::execute::critical::part_count(study),
+        study_dir: study.path.parent().and_then(|d| {
+            std::path::absolute(if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            })
+            .ok()
+        }),
     }
 }
 

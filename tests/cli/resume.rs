@@ -988,3 +988,33 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
         }
     }
 }
+
+/// A part of this study copied from a directory with another part size was counted by
+/// `status` and read by `export` (a reported defect; `--resume` refused it): every reader now
+/// refuses it as not part of the dataset.
+#[test]
+fn a_part_of_another_part_size_is_not_part_of_the_dataset() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "rpp", 8, 5, 0.3);
+    let (small, large) = (tmp.path().join("small"), tmp.path().join("large"));
+    for (out, rpp) in [(&small, "5"), (&large, "20")] {
+        let o = sweep(&study, out, &["--rows-per-part", rpp]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+    }
+    // The small dataset loses part 1 (runs 5..10); the large one's part 1 (runs 20..40) takes
+    // its name.
+    fs::copy(
+        large.join("summary/part-00001.parquet"),
+        small.join("summary/part-00001.parquet"),
+    )
+    .unwrap();
+    let o = run(&["status", small.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("written with 20 runs per part, not this dataset's 5"),
+        "{}",
+        stdout(&o)
+    );
+    let o = run(&["export", small.to_str().unwrap(), "--long"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+}

@@ -630,6 +630,18 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             ));
             continue;
         }
+        // A part of this study written at another part size (copied from another directory):
+        // its index names other runs than its rows hold.
+        if let Some(rpp) = st.rows_per_part
+            && p.footer.rows_per_part != rpp
+        {
+            st.foreign.push(format!(
+                "{}: written with {} runs per part, not this dataset's {rpp}; move it out of the way",
+                p.path.display(),
+                p.footer.rows_per_part
+            ));
+            continue;
+        }
         st.study_runs = p.footer.study_runs;
         st.rows_per_part.get_or_insert(p.footer.rows_per_part);
         on_disk.insert(p.footer.first_run_id, p.footer);

@@ -160,65 +160,51 @@ impl ShardLock {
     }
 }
 
-/// The first lock file in `dir` of a shard of another split that overlaps `shard` and that a
-/// live process holds, as the error to report.
-fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {
+/// The first lock file in `dir`, in name order, of a shard that `wanted` accepts and that a
+/// live process holds: its path, shard and what it says about its holder.
+fn live_holder(dir: &Path, wanted: impl Fn(Shard) -> bool) -> Option<(PathBuf, Shard, String)> {
     let entries = std::fs::read_dir(dir).ok()?;
     let mut names: Vec<String> = entries
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
         .collect();
     names.sort();
     names.into_iter().find_map(|name| {
-        let other = parse_lock_name(&name)?;
-        if other.count == shard.count || !overlap(shard, other) {
-            return None;
-        }
+        let other = parse_lock_name(&name).filter(|&o| wanted(o))?;
         let path = dir.join(&name);
         let mut file = File::open(&path).ok()?;
         match fs4::FileExt::try_lock_shared(&file) {
-            Err(fs4::TryLockError::WouldBlock) => Some(LockError::Overlaps {
-                holder: holder_of(&mut file),
-                path,
-                shard,
-                other,
-            }),
+            Err(fs4::TryLockError::WouldBlock) => Some((path, other, holder_of(&mut file))),
             // Free (the probe's shared lock ends with the file), or not lockable: no writer.
             _ => None,
         }
     })
 }
 
+/// The first lock file in `dir` of a shard of another split that overlaps `shard` and that a
+/// live process holds, as the error to report.
+fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {
+    live_holder(dir, |o| o.count != shard.count && overlap(shard, o)).map(
+        |(path, other, holder)| LockError::Overlaps {
+            holder,
+            path,
+            shard,
+            other,
+        },
+    )
+}
+
 /// Refuses with [`LockError::Busy`] when a live process holds the lock of any shard in `dir`
 /// but `shard` (whose lock this process holds): for `--force`, before it deletes what other
 /// shards or studies may be writing.
 pub fn refuse_if_another_writes(dir: &Path, shard: Shard) -> Result<(), LockError> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(());
-    };
-    let mut names: Vec<String> = entries
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .collect();
-    names.sort();
-    for name in names {
-        let Some(other) = parse_lock_name(&name) else {
-            continue;
-        };
-        if other == shard {
-            continue;
-        }
-        let path = dir.join(&name);
-        let Ok(mut file) = File::open(&path) else {
-            continue;
-        };
-        if let Err(fs4::TryLockError::WouldBlock) = fs4::FileExt::try_lock_shared(&file) {
-            return Err(LockError::Busy {
-                holder: holder_of(&mut file),
-                path,
-                other,
-            });
-        }
+    match live_holder(dir, |o| o != shard) {
+        Some((path, other, holder)) => Err(LockError::Busy {
+            path,
+            other,
+            holder,
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// What the lock file `file` says about its holder (pid, host, start), on one line.

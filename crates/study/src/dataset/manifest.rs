@@ -579,21 +579,13 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
         );
     };
     st.study_hash = hash.clone();
+    let mut critical_parts = 0;
     for (path, m) in &manifests {
         if m.study.hash == hash {
             st.study_name = m.study.name.clone();
             st.study_runs = m.study.runs;
             st.rows_per_part = Some(m.rows_per_part);
-            if st.critical_missing.is_empty() {
-                let critical = dir.join(crate::dataset::critical::CRITICAL_DIR);
-                st.critical_missing = (0..m.study.critical_parts)
-                    .filter(|&i| {
-                        !critical
-                            .join(crate::dataset::output::part_file_name(i))
-                            .is_file()
-                    })
-                    .collect();
-            }
+            critical_parts = critical_parts.max(m.study.critical_parts);
         } else {
             st.foreign.push(format!(
                 "{}: results of another study, `{}`",
@@ -602,6 +594,14 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             ));
         }
     }
+    let critical = dir.join(crate::dataset::critical::CRITICAL_DIR);
+    st.critical_missing = (0..critical_parts)
+        .filter(|&i| {
+            !critical
+                .join(crate::dataset::output::part_file_name(i))
+                .is_file()
+        })
+        .collect();
     let mut on_disk: BTreeMap<u64, PartFooter> = BTreeMap::new();
     for p in parts {
         if p.study_hash != hash {

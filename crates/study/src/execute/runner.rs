@@ -33,7 +33,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
@@ -299,7 +298,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         ));
     }
 
-    let stopped = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
+    let stopped = || crate::execute::options::stop_signal(opts.stop.as_deref());
     // Runs are handed to the pool in batches: at least a few per thread, so that a stop is seen
     // within about the time of a few runs, and as many as take about `BATCH_S` when runs are
     // fast (see `next_batch`).
@@ -413,7 +412,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     });
     let wall = progress.finish();
     let committed = result?;
-    let mut interrupted = Some(stopped()).filter(|&s| s != 0);
+    let signalled = || Some(stopped()).filter(|&s| s != 0);
+    let mut interrupted = signalled();
     let (ok, failed) = committed
         .values()
         .fold((0, 0), |(o, f), p| (o + p.ok, f + p.failed));
@@ -424,7 +424,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         crate::execute::critical::run_critical(study, dir, &pool, shard, opts.stop.as_deref())?
     };
     // A signal during the critical-speed or audit pass stops it as it stops the sweep.
-    interrupted = interrupted.or(Some(stopped()).filter(|&s| s != 0));
+    interrupted = interrupted.or_else(signalled);
     let done: u64 = committed.values().map(|p| p.rows).sum();
     let audit = match opts.audit {
         Some(n) if interrupted.is_none() && done == share => crate::execute::audit::run_audit(
@@ -439,7 +439,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         .or(audit_on_disk),
         _ => audit_on_disk,
     };
-    interrupted = interrupted.or(Some(stopped()).filter(|&s| s != 0));
+    interrupted = interrupted.or_else(signalled);
     Ok(RunReport {
         audit,
         critical,
@@ -514,14 +514,9 @@ fn study_entry(study: &Study) -> StudyEntry {
             .map(|(path, sha256)| crate::dataset::manifest::DataFile { path, sha256 })
             .collect(),
         critical_parts: crate::execute::critical::part_count(study),
-        study_dir: study.path.parent().and_then(|d| {
-            std::path::absolute(if d.as_os_str().is_empty() {
-                Path::new(".")
-            } else {
-                d
-            })
+        study_dir: std::path::absolute(&study.path)
             .ok()
-        }),
+            .and_then(|p| p.parent().map(Path::to_owned)),
     }
 }
 

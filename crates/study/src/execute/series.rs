@@ -266,32 +266,35 @@ pub fn write_sweep_series(
         }
         Ok(())
     };
-    // A finished pass resumed again writes nothing (a read-only directory of finished results
-    // can be resumed).
-    let all_there = selected.iter().all(|&id| {
-        let path = partition_path(out_dir, id);
-        path.is_file() && is_current(&path, study, id, outputs.sample_dt_s)
-    });
-    if !all_there {
-        mark(false)?;
-    }
-    let outcomes: Vec<(u64, Option<Result<bool, TimeSeriesError>>)> = pool.install(|| {
+    // The selected runs whose partition is not this study's at this step; the others are kept.
+    let todo: Vec<u64> = pool.install(|| {
         selected
             .par_iter()
+            .copied()
+            .filter(|&id| {
+                let path = partition_path(out_dir, id);
+                !(path.is_file() && is_current(&path, study, id, outputs.sample_dt_s))
+            })
+            .collect()
+    });
+    report.kept = (selected.len() - todo.len()) as u64;
+    // A finished pass resumed again writes nothing (a read-only directory of finished results
+    // can be resumed).
+    if !todo.is_empty() {
+        mark(false)?;
+    }
+    let outcomes: Vec<(u64, Option<Result<(), TimeSeriesError>>)> = pool.install(|| {
+        todo.par_iter()
             .map(|&id| {
                 if stop_signal(stop) != 0 {
                     return (id, None);
                 }
                 let path = partition_path(out_dir, id);
-                if path.is_file() && is_current(&path, study, id, outputs.sample_dt_s) {
-                    return (id, Some(Ok(false)));
-                }
                 let r = study
                     .run(id)
                     .map_err(TimeSeriesError::from)
                     .and_then(|spec| simulate(&spec, outputs.sample_dt_s))
-                    .and_then(|run| Ok(write_file(&path, study, &run)?))
-                    .map(|()| true);
+                    .and_then(|run| Ok(write_file(&path, study, &run)?));
                 (id, Some(r))
             })
             .collect()
@@ -302,13 +305,12 @@ pub fn write_sweep_series(
             continue;
         };
         match r {
-            Ok(true) => report.written += 1,
-            Ok(false) => report.kept += 1,
+            Ok(()) => report.written += 1,
             Err(TimeSeriesError::Output(e)) => return Err(e.into()),
             Err(e) => report.failed.push((id, e.to_string())),
         }
     }
-    if report.stopped.is_none() && !(all_there && report.written == 0) {
+    if report.stopped.is_none() && !todo.is_empty() {
         mark(true)?;
     }
     Ok(report)

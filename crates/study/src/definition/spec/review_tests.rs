@@ -5,17 +5,7 @@
 
 use super::*;
 
-const BASE: &str = r#""name": "t", "vehicle": {"preset": "gaz66"},
-        "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
-        "speed_kmh": 60, "t_max_s": 5.0"#;
-
-fn study(extra: &str) -> Result<Study, StudyError> {
-    let sep = if extra.is_empty() { "" } else { ", " };
-    Study::from_json_str(
-        &format!("{{{BASE}{sep}{extra}}}"),
-        Path::new("studies/t.json"),
-    )
-}
+use super::tests::study;
 
 /// The study with `road` as its road object (and `extra` keys after it).
 fn with_road(road: &str, extra: &str) -> Result<Study, StudyError> {

@@ -9,11 +9,12 @@ use ridesweep_core::{
     Vehicle,
 };
 
-const BASE: &str = r#""name": "t", "vehicle": {"preset": "gaz66"},
+pub(super) const BASE: &str = r#""name": "t", "vehicle": {"preset": "gaz66"},
         "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
         "speed_kmh": 60, "t_max_s": 5.0"#;
 
-fn study(extra: &str) -> Result<Study, StudyError> {
+/// The base study (a published sine run) with `extra` keys after its own.
+pub(super) fn study(extra: &str) -> Result<Study, StudyError> {
     let sep = if extra.is_empty() { "" } else { ", " };
     Study::from_json_str(
         &format!("{{{BASE}{sep}{extra}}}"),

@@ -137,3 +137,39 @@ fn plot_draws_the_sobol_and_morris_figures_from_sensitivity() {
         "labels in the figure"
     );
 }
+
+/// The report's "Study file" is the document that ran: saved as a file it runs the same study
+/// (same hash, same rows by run id). Before, its keys were sorted, which put `road.amplitude_m`
+/// before `speed_kmh` in `grid` and gave another design (reported by a data-analyst review).
+#[test]
+fn the_reports_study_file_runs_the_same_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    // `speed_kmh` before `road.amplitude_m`: not the sorted order.
+    let study = grid_study(tmp.path(), "order", 3, 2, 0.5);
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let o = run(&["report", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let html = fs::read_to_string(out.join("report/index.html")).unwrap();
+    let section = &html[html
+        .find("<section id=\"study\">")
+        .expect("a study section")..];
+    let pre = &section[section.find("<pre>").unwrap() + 5..section.find("</pre>").unwrap()];
+    let text = pre
+        .replace("&quot;", "\"")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&#39;", "'")
+        .replace("&amp;", "&");
+    assert!(
+        text.find("speed_kmh\": {").unwrap() < text.find("road.amplitude_m").unwrap(),
+        "grid axes in file order:\n{text}"
+    );
+    let again = tmp.path().join("again.json");
+    fs::write(&again, &text).unwrap();
+    let out2 = tmp.path().join("out2");
+    sweep_ok(&again, &out2);
+    let hash = |dir: &std::path::Path| kv_metadata(&parts(dir)[0])["ridesweep.study_hash"].clone();
+    assert_eq!(hash(&out), hash(&out2));
+    assert_eq!(read_table(&out), read_table(&out2));
+}

@@ -86,14 +86,14 @@ fn base64(bytes: &[u8]) -> String {
     out
 }
 
-/// The study of the summary's document, rebuilt to get its vehicle.
-fn study_of(summary: &Summary) -> Result<Study, String> {
-    let Some(doc) = &summary.document else {
+/// The study of the summary's document, rebuilt from its stored text (axis maps in file
+/// order) to get its vehicle.
+fn study_of(summary: &Summary, text: Option<&str>) -> Result<Study, String> {
+    let (Some(doc), Some(text)) = (&summary.document, text) else {
         return Err("the summary parts carry no study document".into());
     };
     let path = summary.dir.join("summary");
-    let text = serde_json::to_string_pretty(doc).expect("a JSON value serialises");
-    match Study::from_json_str(&text, &path) {
+    match Study::from_json_str(text, &path) {
         Ok(s) => Ok(s),
         Err(first) => {
             // A study with keys this build's parser does not know (e.g. `outputs`): the vehicle
@@ -108,9 +108,9 @@ fn study_of(summary: &Summary) -> Result<Study, String> {
     }
 }
 
-fn modes_section(html: &mut String, summary: &Summary) {
+fn modes_section(html: &mut String, summary: &Summary, study_text: Option<&str>) {
     html.push_str("<section id=\"modes\"><h2>Modal frequencies of the vehicle</h2>\n");
-    let study = match study_of(summary) {
+    let study = match study_of(summary, study_text) {
         Ok(s) => s,
         Err(e) => {
             let _ = writeln!(
@@ -393,6 +393,16 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     files.extend(sensitivity.files.iter().cloned());
     let road = summary.road_and_speed();
     let doc = summary.document.clone().unwrap_or(Value::Null);
+    // The summary's document in file order; a study of critical-speed searches only has no
+    // summary part, and its document (keys sorted) comes from the critical-speed table.
+    let ordered = crate::dataset::output::stored_study_text(dir)?;
+    let in_file_order = ordered.is_some();
+    let study_text = ordered.or_else(|| {
+        summary
+            .document
+            .as_ref()
+            .map(|d| serde_json::to_string_pretty(d).expect("a JSON value serialises"))
+    });
     let description = doc
         .get("description")
         .and_then(Value::as_str)
@@ -432,7 +442,7 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
 
     findings_section(&mut html, &summary);
     runs_section(&mut html, &summary)?;
-    modes_section(&mut html, &summary);
+    modes_section(&mut html, &summary, study_text.as_deref());
 
     html.push_str("<section id=\"plots\"><h2>Plots</h2>\n");
     let pngs: Vec<&PathBuf> = plots
@@ -552,11 +562,18 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     longest_section(&mut html, &summary);
     tables_section(&mut html, &summary)?;
 
-    let study_text = serde_json::to_string_pretty(&doc).expect("a JSON value serialises");
+    let shown = study_text
+        .clone()
+        .unwrap_or_else(|| serde_json::to_string_pretty(&doc).expect("a JSON value serialises"));
+    let how = if in_file_order {
+        "As recorded in the summary's metadata: the document that ran (axis maps in file order, the other keys sorted); saved as a file, it runs the same study, with the same hash and run ids."
+    } else {
+        "As recorded in the critical-speed table's metadata (keys sorted: the order of the axes of a grid, which numbers the combinations, is in the manifest)."
+    };
     let _ = writeln!(
         html,
-        "<section id=\"study\"><h2>Study file</h2>\n<p>As recorded in the summary's metadata (keys sorted).</p>\n<pre>{}</pre></section>",
-        escape(&study_text)
+        "<section id=\"study\"><h2>Study file</h2>\n<p>{how}</p>\n<pre>{}</pre></section>",
+        escape(&shown)
     );
     html.push_str("</main>\n</body>\n</html>\n");
 

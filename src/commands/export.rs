@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use ridesweep_study::manifest::dir_status_with;
 use ridesweep_study::plot::Summary;
 use ridesweep_study::view::export::{long_output_path, write_long};
 
@@ -35,6 +36,21 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
     let out = long_output_path(&args.dir, args.out.as_deref()).map_err(UsageError)?;
     let summary = Summary::read(&args.dir)?;
     let n = write_long(&summary, &out)?;
+    // A dataset still being computed (a shard not yet run, a sweep stopped) exports the runs
+    // that are done; say so, as the report does, so that a partial table is not taken for the
+    // study.
+    if let Some(st) = dir_status_with(&args.dir, false)?
+        && st.missing > 0
+    {
+        eprintln!(
+            "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; the long table holds the {} that are done (finish them with `ridesweep run STUDY --out {} --resume`, and export again)",
+            args.dir.display(),
+            st.missing,
+            st.study_runs,
+            summary.rows.len(),
+            args.dir.display()
+        );
+    }
     tables::print_lines([format!(
         "wrote {} ({n} rows: {} runs x per-wheel metrics x 4 wheels)",
         out.display(),

@@ -63,6 +63,15 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
         "{}",
         stderr(&o)
     );
+    // `export` writes the runs that are done, and says that the others are not (it said nothing).
+    let o = run(&["export", half.to_str().unwrap(), "--long"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o)
+            .contains("of the study's 360 runs are not computed yet; the long table holds the"),
+        "{}",
+        stderr(&o)
+    );
     let good = tmp.path().join("g");
     sweep_ok(&study, &good);
     let o = run(&[
@@ -202,4 +211,83 @@ fn analyze_reads_the_stored_study_from_any_directory_and_after_a_road_file_chang
     let csv = fs::read_to_string(d.join("data/road.csv")).unwrap();
     fs::write(d.join("data/road.csv"), csv.replace("0.0", "0.00")).unwrap();
     assert!(analyze(tmp.path()) == here);
+}
+
+/// An undefined statistic is null, never NaN or 0, and every sensitivity table records what it
+/// was computed from (reported by a data-analyst review): Morris's `sigma` of one trajectory
+/// was NaN, and the Sobol' convergence rows of an output constant on the first base rows were
+/// 0.0 (SALib gives NaN).
+#[test]
+fn undefined_sensitivity_statistics_are_null_and_the_tables_say_what_they_are() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = |name: &str, sample: &str| {
+        let path = tmp.path().join(format!("{name}.json"));
+        fs::write(
+            &path,
+            format!(
+                r#"{{"name": "{name}", "vehicle": {{"preset": "gaz66"}},
+  "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5}},
+  "speed_kmh": 60, "t_max_s": 1.5, "sweep": [{{"sample": {sample}}}]}}"#
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let morris = base(
+        "m1",
+        r#"{"method": "morris", "trajectories": 1, "levels": 4, "seed": 9,
+            "ranges": {"speed_kmh": [30, 90], "vehicle.k_tf": [180000, 320000]}}"#,
+    );
+    let out = tmp.path().join("m1");
+    sweep_ok(&morris, &out);
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "r_max_1_n"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let path = out.join("sensitivity/morris.parquet");
+    let t = read_batches(&path);
+    assert_eq!(f64_column(&t, "sigma"), vec![None, None]);
+    assert!(
+        f64_column(&t, "mu_star")
+            .iter()
+            .all(|v| v.is_some_and(f64::is_finite))
+    );
+    let kv = kv_metadata(&path);
+    assert_eq!(kv["ridesweep.design"], "morris");
+    assert_eq!(kv["ridesweep.confidence"], "0.95");
+    assert_eq!(kv["ridesweep.study_hash"].len(), 64);
+    assert!(kv.contains_key("ridesweep.resamples") && kv.contains_key("ridesweep.seed"));
+
+    // The amplitude 0.065 m lifts the wheels only above about 40 km/h: over 20-43 km/h, T_LC is
+    // 0 on most base rows, and on the first 4 it is 0 everywhere.
+    let sobol = base(
+        "s1",
+        r#"{"method": "sobol", "n": 16, "seed": 11, "second_order": false,
+            "ranges": {"vehicle.c_tf": [800, 3000], "speed_kmh": [20, 43]}}"#,
+    );
+    let out = tmp.path().join("s1");
+    sweep_ok(&sobol, &out);
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "t_lc_1_s"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let t = read_batches(&out.join("sensitivity/sobol_convergence.parquet"));
+    let rows: Vec<(u64, Option<f64>, Option<f64>)> = {
+        let base_rows = t.iter().flat_map(|b| {
+            let c = b.column_by_name("base_rows").unwrap();
+            let c = c.as_primitive::<arrow_array::types::UInt64Type>().clone();
+            (0..c.len()).map(|i| c.value(i)).collect::<Vec<_>>()
+        });
+        base_rows
+            .zip(f64_column(&t, "s1"))
+            .zip(f64_column(&t, "st"))
+            .map(|((n, s1), st)| (n, s1, st))
+            .collect()
+    };
+    assert!(
+        rows.iter()
+            .any(|&(n, s1, st)| n == 4 && s1.is_none() && st.is_none()),
+        "the first 4 base rows hold no variance: {rows:?}"
+    );
+    assert!(
+        rows.iter()
+            .all(|&(n, s1, st)| n != 16 || (s1.is_some() && st.is_some())),
+        "the whole design has indices: {rows:?}"
+    );
 }

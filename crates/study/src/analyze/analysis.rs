@@ -199,10 +199,10 @@ pub struct ConvergenceRow {
     pub parameter: String,
     /// Base rows used (`n/4`, `n/2`, `n`).
     pub base_rows: u64,
-    /// First-order index on those rows.
-    pub s1: f64,
-    /// Total-order index on those rows.
-    pub st: f64,
+    /// First-order index on those rows; `None` where the output is constant on them.
+    pub s1: Option<f64>,
+    /// Total-order index on those rows; `None` where the output is constant on them.
+    pub st: Option<f64>,
 }
 
 /// One row of `morris.parquet`.
@@ -216,7 +216,8 @@ pub struct MorrisRow {
     pub mu: f64,
     /// Mean absolute elementary effect.
     pub mu_star: f64,
-    /// Standard deviation of the elementary effects.
+    /// Standard deviation of the elementary effects (NaN with one trajectory: written as
+    /// null).
     pub sigma: f64,
     /// Confidence half-width of `mu_star`.
     pub mu_star_conf: f64,

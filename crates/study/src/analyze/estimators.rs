@@ -125,17 +125,14 @@ impl SobolSums {
         }
     }
 
-    /// The indices (all 0 when the variance of `A ∪ B` vanishes).
-    pub fn indices(&self) -> SobolIndices {
+    /// The indices; `None` when the variance of `A ∪ B` vanishes (the output is constant on
+    /// these rows, so no index is defined; SALib gives NaN).
+    pub fn indices(&self) -> Option<SobolIndices> {
         let d = self.d;
         let m = (self.sa + self.sb) / (2.0 * self.w);
         let var = self.sq / (2.0 * self.w) - m * m;
         if var.is_nan() || var <= f64::EPSILON {
-            return SobolIndices {
-                s1: vec![0.0; d],
-                st: vec![0.0; d],
-                s2: vec![0.0; self.second.len()],
-            };
+            return None;
         }
         let s1: Vec<f64> = self.first.iter().map(|f| f / self.w / var).collect();
         let st = self.total.iter().map(|t| 0.5 * t / self.w / var).collect();
@@ -147,7 +144,17 @@ impl SobolSums {
                 }
             }
         }
-        SobolIndices { s1, st, s2 }
+        Some(SobolIndices { s1, st, s2 })
+    }
+
+    /// The indices, all 0 where the output is constant on these rows: how a bootstrap resample
+    /// without variance counts in the spread of the indices.
+    fn indices_or_zero(&self) -> SobolIndices {
+        self.indices().unwrap_or_else(|| SobolIndices {
+            s1: vec![0.0; self.d],
+            st: vec![0.0; self.d],
+            s2: vec![0.0; self.second.len()],
+        })
     }
 }
 
@@ -226,32 +233,33 @@ impl SobolEstimator {
         }
     }
 
-    /// Point estimates per level, and the confidence half-widths (`S1`, `ST`, `S2`) of the
-    /// last level for quantile `z`.
-    pub fn finish(&self, z: f64) -> (Vec<(u64, SobolIndices)>, SobolIndices) {
+    /// Point estimates per level (`None` where the output is constant on the level's rows),
+    /// and the confidence half-widths (`S1`, `ST`, `S2`) of the last level for quantile `z`.
+    pub fn finish(&self, z: f64) -> (Vec<(u64, Option<SobolIndices>)>, SobolIndices) {
         let points = self
             .levels
             .iter()
             .map(|(m, _, s)| (*m, s.indices()))
             .collect::<Vec<_>>();
-        let boots: Vec<SobolIndices> = self.boot.iter().map(SobolSums::indices).collect();
+        let boots: Vec<SobolIndices> = self.boot.iter().map(SobolSums::indices_or_zero).collect();
         let spread = |get: &dyn Fn(&SobolIndices) -> &Vec<f64>, len: usize| {
             (0..len)
                 .map(|j| z * sd(&boots.iter().map(|b| get(b)[j]).collect::<Vec<_>>()))
                 .collect::<Vec<f64>>()
         };
-        let full = &points.last().expect("one level at least").1;
+        let (d, d2) = (self.levels[0].2.d, self.levels[0].2.second.len());
         let conf = SobolIndices {
-            s1: spread(&|b| &b.s1, full.s1.len()),
-            st: spread(&|b| &b.st, full.st.len()),
-            s2: spread(&|b| &b.s2, full.s2.len()),
+            s1: spread(&|b| &b.s1, d),
+            st: spread(&|b| &b.st, d),
+            s2: spread(&|b| &b.s2, d2),
         };
         (points, conf)
     }
 }
 
 /// Morris statistics of elementary effects `ee[t]` of one factor: `mu`, `mu_star`, `sigma`,
-/// `mu_star_conf`.
+/// `mu_star_conf`. `sigma` is NaN with one trajectory (no spread is defined); the tables
+/// write it as null.
 pub fn morris_statistics(ee: &[f64], resamples: u64, z: f64, rng: &mut ChaCha8Rng) -> [f64; 4] {
     let r = ee.len() as f64;
     let mu = ee.iter().sum::<f64>() / r;
@@ -304,7 +312,10 @@ mod tests {
             e.add(i, rows[0], rows[7], &rows[1..4], &rows[4..7]);
         }
         let (mut points, conf) = e.finish(normal_quantile(0.975));
-        (points.pop().unwrap().1, conf)
+        (
+            points.pop().unwrap().1.expect("Ishigami's output varies"),
+            conf,
+        )
     }
 
     #[test]

@@ -9,9 +9,9 @@
 //! `V = var(A ∪ B)` (population variance over the `2n` values):
 //! `S1_j = mean(B (AB_j - A)) / V` (Saltelli 2010), `ST_j = mean((A - AB_j)^2) / (2 V)`
 //! (Jansen), `S2_jk = mean(BA_j AB_k - A B) / V - S1_j - S1_k` (Saltelli 2002). When `V`
-//! vanishes the indices are 0, as SALib returns. The convergence table repeats the point
-//! estimates on the first `n/4` and `n/2` base rows (each subset centred by its own mean, as
-//! SALib would on those rows).
+//! vanishes no index is defined (SALib gives NaN): an output constant over the whole design is
+//! reported and left out, and on the first `n/4` or `n/2` base rows of the convergence table
+//! (each subset centred by its own mean, as SALib would on those rows) its indices are null.
 //!
 //! **Confidence half-widths** are `z · sd` of the index over bootstrap resamples of the base
 //! rows (`z` the normal quantile of `(1 + confidence) / 2`). To stream, the resamples are
@@ -48,7 +48,8 @@ pub use crate::analyze::estimators::{
 };
 pub(crate) use crate::analyze::summary_scan::scan;
 use crate::analyze::summary_scan::{manifest_of, numeric_columns};
-use crate::analyze::tables::write_tables;
+use crate::analyze::tables::{TableMetadata, write_tables};
+use crate::dataset::output::{KEY_STUDY_HASH, KEY_VERSION};
 use crate::definition::spec::Study;
 
 pub use crate::analyze::analysis::CenteredRow;
@@ -210,7 +211,17 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
         },
         Structured::Random => unreachable!("designs() keeps sobol, morris and centered"),
     };
-    write_tables(&out_dir, &analysis)?;
+    let meta = TableMetadata {
+        pairs: vec![
+            (KEY_STUDY_HASH, study.hash.clone()),
+            (KEY_VERSION, env!("CARGO_PKG_VERSION").to_owned()),
+            ("ridesweep.design", design.kind.name().to_owned()),
+            ("ridesweep.confidence", options.confidence.to_string()),
+            ("ridesweep.resamples", options.resamples.to_string()),
+            ("ridesweep.seed", options.seed.to_string()),
+        ],
+    };
+    write_tables(&out_dir, &analysis, &meta)?;
     Ok(analysis)
 }
 
@@ -328,7 +339,10 @@ fn sobol(
     let names = &design.parameters;
     for (e, &k) in estimators.iter().zip(&kept) {
         let (points, conf) = e.finish(z);
-        let full = &points.last().expect("the whole design").1;
+        let full = points
+            .last()
+            .and_then(|(_, p)| p.as_ref())
+            .expect("a kept output varies over the whole design");
         for j in 0..d {
             indices.push(SobolRow {
                 output: outputs[k].clone(),
@@ -343,8 +357,8 @@ fn sobol(
                     output: outputs[k].clone(),
                     parameter: names[j].clone(),
                     base_rows: *m,
-                    s1: p.s1[j],
-                    st: p.st[j],
+                    s1: p.as_ref().map(|p| p.s1[j]),
+                    st: p.as_ref().map(|p| p.st[j]),
                 });
             }
         }

@@ -1,6 +1,5 @@
 //! The Parquet tables that `ridesweep analyze` writes under `DIR/sensitivity/`.
 
-use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -9,9 +8,25 @@ use arrow_schema::{Field, Schema};
 use parquet::arrow::ArrowWriter;
 
 use crate::analyze::analysis::{Analysis, AnalyzeError, CenteredRow};
+use crate::dataset::output::write_atomic;
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, writer_properties};
 
-/// Writes one table of string and number columns.
-pub(crate) fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result<(), AnalyzeError> {
+/// What every table of `DIR/sensitivity/` records in its footer: the study it was computed
+/// from and the settings of the analysis, so that a half-width read later says what it is.
+#[derive(Debug, Clone)]
+pub(crate) struct TableMetadata {
+    /// `(key, value)` pairs, in the order written.
+    pub pairs: Vec<(&'static str, String)>,
+}
+
+/// Writes one table of string and number columns atomically (a temporary file renamed into
+/// place: a kill or a full disk leaves the previous table or none, never half of one), with
+/// `meta` as its key-value metadata.
+pub(crate) fn write_table(
+    path: &Path,
+    columns: Vec<(&str, ArrayRef)>,
+    meta: &TableMetadata,
+) -> Result<(), AnalyzeError> {
     let fields: Vec<Field> = columns
         .iter()
         .map(|(name, a)| Field::new(*name, a.data_type().clone(), a.null_count() > 0))
@@ -26,13 +41,13 @@ pub(crate) fn write_table(path: &Path, columns: Vec<(&str, ArrayRef)>) -> Result
         path: path.to_owned(),
         source,
     };
-    let file = File::create(path).map_err(|source| AnalyzeError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let mut writer = ArrowWriter::try_new(file, schema, None).map_err(werr)?;
+    let pairs: Vec<(&str, &str)> = meta.pairs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let props = writer_properties(TABLE_ZSTD_LEVEL, &pairs);
+    let mut bytes = Vec::new();
+    let mut writer = ArrowWriter::try_new(&mut bytes, schema, Some(props)).map_err(werr)?;
     writer.write(&batch).map_err(werr)?;
     writer.close().map_err(werr)?;
+    write_atomic(path, &bytes)?;
     Ok(())
 }
 
@@ -40,11 +55,26 @@ pub(crate) fn strings<T>(rows: &[T], f: impl Fn(&T) -> &str) -> ArrayRef {
     Arc::new(StringArray::from_iter_values(rows.iter().map(f)))
 }
 
+/// A number column; a value that is not finite (an undefined statistic, such as Morris's
+/// `sigma` of one trajectory) is written as null, never as NaN.
 pub(crate) fn numbers<T>(rows: &[T], f: impl Fn(&T) -> f64) -> ArrayRef {
-    Arc::new(Float64Array::from_iter_values(rows.iter().map(f)))
+    Arc::new(Float64Array::from_iter(
+        rows.iter().map(|r| Some(f(r)).filter(|v| v.is_finite())),
+    ))
 }
 
-pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), AnalyzeError> {
+/// A number column with nulls where a value is undefined.
+fn optional_numbers<T>(rows: &[T], f: impl Fn(&T) -> Option<f64>) -> ArrayRef {
+    Arc::new(Float64Array::from_iter(
+        rows.iter().map(|r| f(r).filter(|v| v.is_finite())),
+    ))
+}
+
+pub(crate) fn write_tables(
+    out: &Path,
+    analysis: &Analysis,
+    meta: &TableMetadata,
+) -> Result<(), AnalyzeError> {
     match analysis {
         Analysis::Sobol {
             indices,
@@ -62,6 +92,7 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
                     ("st", numbers(indices, |r| r.st)),
                     ("st_conf", numbers(indices, |r| r.st_conf)),
                 ],
+                meta,
             )?;
             let s2 = out.join("sobol_s2.parquet");
             if second_order.is_empty() {
@@ -76,6 +107,7 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
                         ("s2", numbers(second_order, |r| r.s2)),
                         ("s2_conf", numbers(second_order, |r| r.s2_conf)),
                     ],
+                    meta,
                 )?;
             }
             write_table(
@@ -89,13 +121,14 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
                             convergence.iter().map(|r| r.base_rows),
                         )),
                     ),
-                    ("s1", numbers(convergence, |r| r.s1)),
-                    ("st", numbers(convergence, |r| r.st)),
+                    ("s1", optional_numbers(convergence, |r| r.s1)),
+                    ("st", optional_numbers(convergence, |r| r.st)),
                 ],
+                meta,
             )
         }
         Analysis::Centered { rows, steps } => {
-            write_centered(&out.join("centered.parquet"), rows, *steps)
+            write_centered(&out.join("centered.parquet"), rows, *steps, meta)
         }
         Analysis::Morris { rows, .. } => write_table(
             &out.join("morris.parquet"),
@@ -107,12 +140,18 @@ pub(crate) fn write_tables(out: &Path, analysis: &Analysis) -> Result<(), Analyz
                 ("sigma", numbers(rows, |r| r.sigma)),
                 ("mu_star_conf", numbers(rows, |r| r.mu_star_conf)),
             ],
+            meta,
         ),
     }
 }
 
 /// Writes `centered.parquet`.
-fn write_centered(path: &Path, rows: &[CenteredRow], steps: u64) -> Result<(), AnalyzeError> {
+fn write_centered(
+    path: &Path,
+    rows: &[CenteredRow],
+    steps: u64,
+    meta: &TableMetadata,
+) -> Result<(), AnalyzeError> {
     let elasticity: ArrayRef = Arc::new(Float64Array::from_iter(
         rows.iter().map(|r| r.slopes.elasticity),
     ));
@@ -137,5 +176,6 @@ fn write_centered(path: &Path, rows: &[CenteredRow], steps: u64) -> Result<(), A
             ),
             ("elasticity", elasticity),
         ],
+        meta,
     )
 }

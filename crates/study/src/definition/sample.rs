@@ -74,6 +74,18 @@ pub(crate) enum Structured {
     Centered(crate::centered::Centered),
 }
 
+impl Structured {
+    /// The design's name as the study file spells it: `random`, `sobol`, `morris`, `centered`.
+    pub(crate) fn name(&self) -> &'static str {
+        match self {
+            Structured::Random => "random",
+            Structured::Sobol(_) => "sobol",
+            Structured::Morris(_) => "morris",
+            Structured::Centered(_) => "centered",
+        }
+    }
+}
+
 /// The stream pair index `m` of an axis path (step 1 of the module doc).
 fn stream_pair(path: &str) -> u64 {
     let digest = Sha256::digest(path.as_bytes());

@@ -255,6 +255,58 @@ const ALTERNATIVES: [(&str, &str); 3] = [
     ("class", "gd_n0_m3"),
 ];
 
+/// The steps of a `--set` key path: names joined by dots, `[i]` for list entries, and a name
+/// in double quotes where it holds dots itself (an axis path as a key of `grid`, `zip` or
+/// `sample.ranges`: `sweep[0].grid."road.amplitude_m"`).
+fn key_path_steps(path: &str) -> Result<Vec<Step>, String> {
+    let not_a_path = || {
+        format!(
+            "`{path}` is not a key path: write names joined by dots, with [i] for list entries, e.g. road.parts[1].height_m, and an axis key in double quotes, e.g. sweep[0].grid.\"road.amplitude_m\""
+        )
+    };
+    let mut steps = Vec::new();
+    let mut rest = path;
+    loop {
+        let name = if let Some(quoted) = rest.strip_prefix('"') {
+            let (name, after) = quoted.split_once('"').ok_or_else(not_a_path)?;
+            rest = after;
+            name
+        } else {
+            let end = rest.find(['.', '[']).unwrap_or(rest.len());
+            let (name, after) = rest.split_at(end);
+            if !name
+                .chars()
+                .all(|c| c.is_alphanumeric() || "_$-".contains(c))
+            {
+                return Err(not_a_path());
+            }
+            rest = after;
+            name
+        };
+        if name.is_empty() {
+            return Err(not_a_path());
+        }
+        steps.push(Step::Key(name.to_owned()));
+        while let Some(r) = rest.strip_prefix('[') {
+            let Some((i, r)) = r
+                .split_once(']')
+                .and_then(|(i, r)| i.parse::<usize>().ok().map(|i| (i, r)))
+            else {
+                return Err(format!(
+                    "`{path}`: a list index is written [i] with a whole number i, e.g. sweep[0].grid.speed_kmh"
+                ));
+            };
+            steps.push(Step::Index(i));
+            rest = r;
+        }
+        match rest.strip_prefix('.') {
+            Some(r) => rest = r,
+            None if rest.is_empty() => return Ok(steps),
+            None => return Err(not_a_path()),
+        }
+    }
+}
+
 impl Override {
     /// Reads `PATH=VALUE`; the error says what is wrong with it.
     pub fn parse(given: &str) -> Result<Override, String> {
@@ -264,33 +316,7 @@ impl Override {
             ));
         };
         let path = path.trim();
-        let mut steps = Vec::new();
-        for part in path.split('.') {
-            let (name, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
-            if name.is_empty()
-                || !name
-                    .chars()
-                    .all(|c| c.is_alphanumeric() || "_$-".contains(c))
-            {
-                return Err(format!(
-                    "`{path}` is not a key path: write names joined by dots, with [i] for list entries, e.g. road.parts[1].height_m"
-                ));
-            }
-            steps.push(Step::Key(name.to_owned()));
-            while !rest.is_empty() {
-                let index = rest
-                    .strip_prefix('[')
-                    .and_then(|r| r.split_once(']'))
-                    .and_then(|(i, r)| i.parse::<usize>().ok().map(|i| (i, r)));
-                let Some((i, r)) = index else {
-                    return Err(format!(
-                        "`{path}`: a list index is written [i] with a whole number i, e.g. sweep[0].grid.speed_kmh"
-                    ));
-                };
-                steps.push(Step::Index(i));
-                rest = r;
-            }
-        }
+        let steps = key_path_steps(path)?;
         let value = serde_json::from_str::<Tree>(value.trim())
             .unwrap_or_else(|_| Tree::String(value.to_owned()));
         Ok(Override {
@@ -609,6 +635,30 @@ mod tests {
                 .contains("not a key path")
         );
         assert!(Override::parse("a[x]=1").unwrap_err().contains("[i]"));
+        // An axis key holds dots: it is written in double quotes (no way to set it before).
+        let mut t = parse(
+            r#"{"sweep": [{"grid": {"road.amplitude_m": [0.01], "speed_kmh": [40]}}]}"#,
+            Format::Json,
+            Path::new("s.json"),
+        )
+        .unwrap();
+        let o = Override::parse(r#"sweep[0].grid."road.amplitude_m"=[0.02, 0.03]"#).unwrap();
+        assert_eq!(o.path(), "sweep[0].grid.road.amplitude_m");
+        o.apply(&mut t).unwrap();
+        assert_eq!(
+            t.to_json(),
+            r#"{"sweep":[{"grid":{"road.amplitude_m":[0.02,0.03],"speed_kmh":[40]}}]}"#
+        );
+        for bad in [
+            r#"sweep[0].grid."road.amplitude_m=1"#,
+            r#"a."b"c=1"#,
+            r#"a.""=1"#,
+        ] {
+            assert!(
+                Override::parse(bad).unwrap_err().contains("not a key path"),
+                "{bad}"
+            );
+        }
     }
 
     #[test]

@@ -1018,3 +1018,64 @@ fn a_part_of_another_part_size_is_not_part_of_the_dataset() {
     let o = run(&["export", small.to_str().unwrap(), "--long"]);
     assert_eq!(code(&o), 3, "{}", stderr(&o));
 }
+
+/// SIGTERM while a long run is under way commits the runs that are finished at once and exits
+/// 143: the long run is abandoned (`--resume` computes it). Before, the signal waited for the
+/// runs under way, so a run longer than Slurm's KillWait lost every finished run to the SIGKILL
+/// that followed (reported by a Slurm review).
+#[test]
+fn sigterm_does_not_wait_for_a_long_run_and_keeps_the_finished_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("long.json");
+    // Run 0 takes hours at a 10 µs step; runs 1-7 some 50 ms each.
+    fs::write(
+        &study,
+        r#"{"name": "long", "vehicle": {"preset": "gaz66"},
+ "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+ "speed_kmh": 60, "t_max_s": 1.0, "solver": {"step_s": 1e-5},
+ "sweep": [{"zip": {"t_max_s": [86400, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let mut child = ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--threads", "2", "-q"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The short runs end within a second or so on the second thread.
+    std::thread::sleep(Duration::from_secs(4));
+    let k = Command::new("kill")
+        .args(["-TERM".to_owned(), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let sent = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if sent.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("still running 60 s after SIGTERM: it waits for the long run");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(status.code(), Some(143), "{}", stderr(&o));
+    assert!(stderr(&o).contains("continue with:"), "{}", stderr(&o));
+    let done: Vec<u64> = read_table(&out).rows.keys().copied().collect();
+    assert_eq!(
+        done,
+        (1..8).collect::<Vec<u64>>(),
+        "the finished runs are committed"
+    );
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+}

@@ -85,6 +85,13 @@ pub enum SolveError {
         /// What failed.
         reason: &'static str,
     },
+    /// The stop flag given to [`crate::Solver::set_stop`] was raised: the run was abandoned
+    /// unfinished (it has no result; compute it again to get one).
+    #[error("stopped at t = {t_s} s before the run was finished")]
+    Stopped {
+        /// Simulated time reached [s].
+        t_s: f64,
+    },
     /// Invalid settings or run description.
     #[error(transparent)]
     Param(#[from] ParamError),

@@ -639,3 +639,35 @@ fn the_chattering_guard_limits_events_per_second_not_per_run() {
         e => panic!("{e}"),
     }
 }
+
+/// A raised stop flag abandons the run with `Stopped`; a lowered one changes no bit.
+#[test]
+fn a_stop_flag_abandons_the_run_and_changes_nothing_until_raised() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let v = 60.0 / 3.6;
+    let road = sine_road(v);
+    let mut plain = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    let want = run(&mut plain, &road, v, 5.0);
+    let flag = Arc::new(AtomicUsize::new(0));
+    let mut solver = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    solver.set_stop(Some(flag.clone()));
+    let got = run(&mut solver, &road, v, 5.0);
+    // Debug prints every f64 to round trip: equal text, equal bits.
+    assert_eq!(
+        format!("{:?}", want.values()),
+        format!("{:?}", got.values())
+    );
+    flag.store(15, Ordering::Relaxed);
+    let e = solver
+        .simulate(&RunInput {
+            road: &road,
+            speed_m_s: v,
+            t_max_s: 5.0,
+        })
+        .unwrap_err();
+    assert!(
+        matches!(e, ridesweep_core::SolveError::Stopped { .. }),
+        "{e}"
+    );
+}

@@ -23,6 +23,8 @@
 //! located switch ([`Run::locate_event`], [`Run::take_event`]) or is accepted
 //! ([`Run::accept_step`]).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use crate::error::SolveError;
 use crate::metrics::{RunResult, SolverStats};
 use crate::model::{self, ContactState, LinearSystem, NQ, NU, NX};
@@ -55,6 +57,8 @@ pub(crate) struct Parts<'a> {
     pub allow_simd: bool,
     /// The modes for jumps over level stretches; `None` when jumps are off.
     pub free: Option<&'a mut FreeSlot>,
+    /// A flag that abandons the run when it becomes nonzero (read between steps).
+    pub stop: Option<&'a AtomicUsize>,
 }
 
 /// Runs the exponential integrator with step `h` [s] and `nodes` interpolation nodes, on the
@@ -97,8 +101,14 @@ fn run_impl(
     h: f64,
     nodes: usize,
 ) -> Result<(RunResult, Option<TimeSeries>), SolveError> {
+    let stop = parts.stop;
     let mut r = Run::new(parts, run, h, nodes);
     while r.t < r.t_max {
+        if let Some(flag) = stop
+            && flag.load(Ordering::Relaxed) != 0
+        {
+            return Err(SolveError::Stopped { t_s: r.t });
+        }
         if let Some(st) = r.stops.get(r.next_stop).copied()
             && st.t_s <= r.t
         {

@@ -6,6 +6,9 @@
 //! inputs), `propagator`, `stops`, `hermite`, `plant` (the vehicle's systems and the state at
 //! a point) and `settings`; this file holds the public API and dispatches to the methods.
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicUsize;
+
 use faer::Mat;
 
 use crate::error::SolveError;
@@ -57,6 +60,8 @@ pub struct Solver {
     /// Largest `|λ|` of the in-contact state matrix [1/s]; bounds the step of the Taylor
     /// dense output.
     spectral_radius_per_s: f64,
+    /// The stop flag of [`Solver::set_stop`].
+    stop: Option<Arc<AtomicUsize>>,
 }
 
 impl Solver {
@@ -99,6 +104,7 @@ impl Solver {
             allow_simd: true,
             free: FreeSlot::default(),
             allow_free: true,
+            stop: None,
         })
     }
 
@@ -115,6 +121,14 @@ impl Solver {
     /// Changes the ride metrics of the following runs (they do not affect the propagators).
     pub fn set_ride(&mut self, ride: Option<RideSettings>) {
         self.settings.ride = ride;
+    }
+
+    /// Gives the following runs a stop flag: when it becomes nonzero, the run under way is
+    /// abandoned between two steps with [`SolveError::Stopped`] (so that a sweep told to stop
+    /// does not wait for its longest runs). The flag never changes a finished run's result.
+    /// The fixed-step baseline does not read it.
+    pub fn set_stop(&mut self, stop: Option<Arc<AtomicUsize>>) {
+        self.stop = stop;
     }
 
     /// Static reactions `R_Dj,static` [N].
@@ -158,6 +172,7 @@ impl Solver {
                     spectral_radius_per_s: self.spectral_radius_per_s,
                     allow_simd: self.allow_simd,
                     free: self.allow_free.then_some(&mut self.free),
+                    stop: self.stop.as_deref(),
                 };
                 exponential::run(parts, run, step_s, nodes)
             }

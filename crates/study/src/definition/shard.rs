@@ -8,7 +8,9 @@
 //!
 //! `--shard auto` takes the shard from the environment, in this order:
 //! `RIDESWEEP_SHARD=K/N`; Slurm job arrays (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`,
-//! and `SLURM_ARRAY_TASK_MIN` when the array does not start at 0); Kubernetes Indexed Jobs
+//! and `SLURM_ARRAY_TASK_MIN` when the array does not start at 0: task `MIN + K` is shard
+//! `K/COUNT`, and an array whose ids are not `MIN..=MAX` with step 1 is refused, since its split
+//! cannot be told); Kubernetes Indexed Jobs
 //! (`JOB_COMPLETION_INDEX`, with the count in `RIDESWEEP_SHARD_COUNT`, which the Job spec sets
 //! to its `completions`).
 
@@ -40,6 +42,23 @@ pub enum ShardError {
         "--shard auto found no shard in the environment: set RIDESWEEP_SHARD=K/N, run as a Slurm array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or as a Kubernetes Indexed Job (JOB_COMPLETION_INDEX with RIDESWEEP_SHARD_COUNT)"
     )]
     NotInEnvironment,
+    /// A Slurm array whose task ids are not one contiguous range from its first id (a stepped
+    /// or listed array, or a resubmission of some tasks): the split cannot be told from it.
+    #[error(
+        "--shard auto: this Slurm array's task ids are not one contiguous range (SLURM_ARRAY_TASK_MIN={min}, SLURM_ARRAY_TASK_MAX={max}, SLURM_ARRAY_TASK_COUNT={count}{step}), so the shard of task {id} cannot be told: a stepped or listed array, or a resubmission of some of the tasks (`sbatch --array=1,3`), needs the split written into the job script, e.g. `--shard \"$SLURM_ARRAY_TASK_ID/N\"` with N the number of shards of the whole sweep (or `export RIDESWEEP_SHARD=$SLURM_ARRAY_TASK_ID/N`)"
+    )]
+    UnevenArray {
+        /// `SLURM_ARRAY_TASK_ID`.
+        id: u32,
+        /// `SLURM_ARRAY_TASK_MIN`.
+        min: u32,
+        /// `SLURM_ARRAY_TASK_MAX`.
+        max: u32,
+        /// `SLURM_ARRAY_TASK_COUNT`.
+        count: u32,
+        /// `, SLURM_ARRAY_TASK_STEP=S` when set and not 1.
+        step: String,
+    },
     /// An environment variable held something unusable.
     #[error("--shard auto: environment variable {name}={value}: {expected}")]
     BadVariable {
@@ -114,6 +133,30 @@ impl Shard {
                 value: id.to_string(),
                 expected: "at least SLURM_ARRAY_TASK_MIN",
             })?;
+            // Task `MIN + K` is shard `K/COUNT` only when the ids are `MIN..=MAX` with step 1.
+            let max = match get("SLURM_ARRAY_TASK_MAX") {
+                Some(m) => Some(num("SLURM_ARRAY_TASK_MAX", m)?),
+                None => None,
+            };
+            let step = match get("SLURM_ARRAY_TASK_STEP") {
+                Some(s) => num("SLURM_ARRAY_TASK_STEP", s)?,
+                None => 1,
+            };
+            let contiguous =
+                max.is_none_or(|max| max.checked_sub(min).map(|d| d + 1) == Some(count));
+            if step != 1 || !contiguous {
+                return Err(ShardError::UnevenArray {
+                    id,
+                    min,
+                    max: max.unwrap_or(id),
+                    count,
+                    step: if step == 1 {
+                        String::new()
+                    } else {
+                        format!(", SLURM_ARRAY_TASK_STEP={step}")
+                    },
+                });
+            }
             return Self::checked(index, count, format!("{index}/{count}"));
         }
         if let Some(idx) = get("JOB_COMPLETION_INDEX") {
@@ -201,6 +244,37 @@ mod tests {
             ("SLURM_ARRAY_TASK_MIN", "3"),
         ]));
         assert_eq!(s.unwrap(), Shard { index: 2, count: 4 });
+        // `--array=3-6`, as Slurm describes it.
+        let s = Shard::from_lookup(env(&[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "3"),
+            ("SLURM_ARRAY_TASK_MAX", "6"),
+            ("SLURM_ARRAY_TASK_STEP", "1"),
+        ]));
+        assert_eq!(s.unwrap(), Shard { index: 2, count: 4 });
+        // A stepped array (`0-6:2`: task 2 was run as shard 2/4, tasks 4 and 6 failed), a list
+        // (`0,2,5`) and a resubmission of some tasks (`1,3`: task 1 was run as 0/2) are refused
+        // (reported by a Slurm review).
+        for (id, min, max, count, step) in [
+            ("2", "0", "6", "4", "2"),
+            ("5", "0", "5", "3", "1"),
+            ("1", "1", "3", "2", "2"),
+        ] {
+            let e = Shard::from_lookup(env(&[
+                ("SLURM_ARRAY_TASK_ID", id),
+                ("SLURM_ARRAY_TASK_COUNT", count),
+                ("SLURM_ARRAY_TASK_MIN", min),
+                ("SLURM_ARRAY_TASK_MAX", max),
+                ("SLURM_ARRAY_TASK_STEP", step),
+            ]))
+            .unwrap_err();
+            assert!(matches!(e, ShardError::UnevenArray { .. }), "{e}");
+            assert!(
+                e.to_string().contains("--shard \"$SLURM_ARRAY_TASK_ID/N\""),
+                "{e}"
+            );
+        }
         let k = Shard::from_lookup(env(&[
             ("JOB_COMPLETION_INDEX", "0"),
             ("RIDESWEEP_SHARD_COUNT", "2"),

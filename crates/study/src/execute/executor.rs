@@ -3,9 +3,10 @@
 //! non-finite value or a panic into a failed row.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Mutex;
+use std::sync::atomic::AtomicUsize;
+use std::sync::{Arc, Mutex};
 
-use ridesweep_core::{RunInput, RunResult, Settings, Solver, Value, Vehicle};
+use ridesweep_core::{RunInput, RunResult, Settings, SolveError, Solver, Value, Vehicle};
 
 use crate::dataset::output::{Outcome, Row};
 use crate::{RunSpec, Study};
@@ -54,7 +55,13 @@ pub struct Executor<'a> {
     study: &'a Study,
     slots: Vec<Mutex<SolverCache>>,
     faults: &'a Faults,
+    /// The sweep's stop flag (the signal number, 0 while running), handed to the solvers.
+    stop: Option<Arc<AtomicUsize>>,
 }
+
+/// A run abandoned unfinished because the stop flag was raised: it has no row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stopped;
 
 impl<'a> Executor<'a> {
     /// An executor for a pool of `threads` threads.
@@ -63,28 +70,38 @@ impl<'a> Executor<'a> {
             study,
             slots: (0..threads).map(|_| Mutex::default()).collect(),
             faults,
+            stop: None,
         }
+    }
+
+    /// The executor with a stop flag: once it is nonzero, the runs under way are abandoned
+    /// between two solver steps ([`Executor::execute_keeping_spec`] gives `Err(Stopped)`).
+    pub fn with_stop(mut self, stop: Option<Arc<AtomicUsize>>) -> Self {
+        self.stop = stop;
+        self
     }
 
     /// Runs `run_id` and returns its row; never panics because of the run.
     pub fn execute(&self, run_id: u64) -> Row {
-        self.execute_keeping_spec(run_id).0
+        self.execute_keeping_spec(run_id)
+            .unwrap_or_else(|Stopped| (stopped_row(self.study, run_id), None))
+            .0
     }
 
     /// Runs `run_id` and returns its row and the spec it ran (`None` when the run could not be
     /// expanded), whose axis vectors have moved into the row (they are left empty); never
-    /// panics because of the run.
-    pub fn execute_keeping_spec(&self, run_id: u64) -> (Row, Option<RunSpec>) {
+    /// panics because of the run. `Err(Stopped)` when the stop flag abandoned it.
+    pub fn execute_keeping_spec(&self, run_id: u64) -> Result<(Row, Option<RunSpec>), Stopped> {
         match self.study.run(run_id) {
             Ok(mut spec) => {
-                let outcome = self.simulate(&spec);
+                let outcome = self.outcome(&spec)?;
                 let row = Row {
                     run_id,
                     axis_values: std::mem::take(&mut spec.axis_values),
                     axis_texts: std::mem::take(&mut spec.axis_texts),
                     outcome,
                 };
-                (row, Some(spec))
+                Ok((row, Some(spec)))
             }
             Err(e) => {
                 let row = Row {
@@ -93,12 +110,19 @@ impl<'a> Executor<'a> {
                     axis_texts: Vec::new(),
                     outcome: Outcome::Failed(format!("could not expand the run: {e}")),
                 };
-                (row, None)
+                Ok((row, None))
             }
         }
     }
 
+    /// The outcome of `spec` (a stopped run counts as failed: only the sweep's executor has a
+    /// stop flag, and it calls [`Executor::execute_keeping_spec`]).
     pub(crate) fn simulate(&self, spec: &RunSpec) -> Outcome {
+        self.outcome(spec)
+            .unwrap_or_else(|Stopped| Outcome::Failed("stopped before it was finished".into()))
+    }
+
+    fn outcome(&self, spec: &RunSpec) -> Result<Outcome, Stopped> {
         let slot = rayon::current_thread_index().and_then(|i| self.slots.get(i));
         let mut local = SolverCache::default();
         let mut guard = slot.map(|m| m.lock().unwrap_or_else(|e| e.into_inner()));
@@ -107,7 +131,8 @@ impl<'a> Executor<'a> {
             None => &mut local,
         };
         let run_id = spec.run_id;
-        let result = catch_unwind(AssertUnwindSafe(|| -> Result<RunResult, String> {
+        let result = catch_unwind(AssertUnwindSafe(|| -> Result<RunResult, Option<String>> {
+            // `Err(None)`: stopped by the flag; `Err(Some(why))`: failed.
             if self.faults.delay_ms > 0 {
                 std::thread::sleep(std::time::Duration::from_millis(self.faults.delay_ms));
             }
@@ -115,7 +140,7 @@ impl<'a> Executor<'a> {
                 panic!("injected panic in run {run_id}");
             }
             if self.faults.fail.contains(&run_id) {
-                return Err(format!("injected failure in run {run_id}"));
+                return Err(Some(format!("injected failure in run {run_id}")));
             }
             // Propagators depend on the vehicle and the integration settings only; the ride
             // window changes from run to run and is set per run.
@@ -128,20 +153,25 @@ impl<'a> Executor<'a> {
                         ..settings
                     },
                 )
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| Some(e.to_string()))?;
             solver.set_ride(settings.ride);
+            solver.set_stop(self.stop.clone());
             let road = spec.build_road();
             let input = RunInput {
                 road: &road,
                 speed_m_s: spec.speed_m_s,
                 t_max_s: spec.t_max_s,
             };
-            solver.simulate(&input).map_err(|e| e.to_string())
+            solver.simulate(&input).map_err(|e| match e {
+                SolveError::Stopped { .. } => None,
+                e => Some(e.to_string()),
+            })
         }));
-        match result {
+        Ok(match result {
             Ok(Ok(r)) if r.is_finite() => Outcome::Ok(r.values()),
             Ok(Ok(r)) => Outcome::Failed(non_finite_reason(&r)),
-            Ok(Err(why)) => Outcome::Failed(why),
+            Ok(Err(Some(why))) => Outcome::Failed(why),
+            Ok(Err(None)) => return Err(Stopped),
             Err(payload) => {
                 cache.solvers.clear(); // a solver that panicked may be inconsistent
                 let msg = payload
@@ -151,7 +181,18 @@ impl<'a> Executor<'a> {
                     .unwrap_or_else(|| "no message".to_owned());
                 Outcome::Failed(format!("panicked: {msg}"))
             }
-        }
+        })
+    }
+}
+
+/// The row of a run that [`Executor::execute`] was stopped in (not reached: its executors have
+/// no stop flag).
+fn stopped_row(study: &Study, run_id: u64) -> Row {
+    Row {
+        run_id,
+        axis_values: vec![None; study.axes().len()],
+        axis_texts: Vec::new(),
+        outcome: Outcome::Failed("stopped before it was finished".into()),
     }
 }
 

@@ -165,8 +165,9 @@ pub struct RunOptions {
     /// Injected failures (testing only).
     #[doc(hidden)]
     pub faults: Faults,
-    /// Set to a signal number (non-zero) to stop: the runs under way finish, the finished runs
-    /// of the part being computed are committed as a piece, the manifest is written and
+    /// Set to a signal number (non-zero) to stop: the runs under way are abandoned between two
+    /// solver steps (`--resume` computes them), the finished runs of the part being computed
+    /// are committed as pieces of consecutive runs, the manifest is written and
     /// [`RunReport::interrupted`] says so.
     pub stop: Option<Arc<AtomicUsize>>,
     /// Commit the finished runs of the part under way as a piece when this much time has

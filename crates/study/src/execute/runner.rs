@@ -19,8 +19,10 @@
 //!
 //! **Batches:** runs are handed to the pool in batches in run order, each at least a few runs
 //! per thread and, when runs are fast, as many as take about a tenth of a second, so that the
-//! wait for a batch's slowest run stays a few per mille of the sweep; a stop or a commit by
-//! time is seen between batches.
+//! wait for a batch's slowest run stays a few per mille of the sweep; each run is its own job,
+//! so a long run holds only its own thread. A commit by time is made between batches; a stop
+//! also abandons the runs under way between two solver steps (the solvers read the stop flag),
+//! and the finished runs of the block are committed at once as pieces of consecutive runs.
 //!
 //! **Output directory rules:** results of another study (another hash) are refused unless
 //! `force`, which deletes them; results of this study in this share are refused unless
@@ -49,7 +51,7 @@ use crate::{RunSpec, Study};
 pub use crate::execute::calibration::{
     AxisStats, CALIBRATION_BUDGET_S, Calibration, axis_stats, calibrate, calibrate_within,
 };
-pub use crate::execute::executor::Executor;
+pub use crate::execute::executor::{Executor, Stopped};
 pub use crate::execute::existing::GENERATED_DIRS;
 use crate::execute::existing::{Existing, check_fits};
 
@@ -93,11 +95,13 @@ pub struct RunReport {
 }
 
 /// Builds the worker pool: `threads` threads (at most 4 per core, at least 64 allowed), or
-/// one per core.
+/// inside a Slurm job the CPUs it was given (`SLURM_CPUS_PER_TASK`, which a node without CPU
+/// binding does not enforce), or one per core.
 pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerError> {
     if threads == Some(0) {
         return Err(RunnerError::Zero { what: "--threads" });
     }
+    let threads = threads.or_else(slurm_cpus_per_task);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let max = (4 * cores).max(64);
     if let Some(given) = threads.filter(|&n| n > max) {
@@ -108,6 +112,28 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerEr
         b = b.num_threads(n);
     }
     Ok(b.build()?)
+}
+
+/// `rows` (in run order) cut into runs of consecutive run ids.
+fn consecutive_runs(rows: impl IntoIterator<Item = Row>) -> Vec<Vec<Row>> {
+    let mut out: Vec<Vec<Row>> = Vec::new();
+    for row in rows {
+        match out.last_mut() {
+            Some(last) if last.last().is_some_and(|r| r.run_id + 1 == row.run_id) => last.push(row),
+            _ => out.push(vec![row]),
+        }
+    }
+    out
+}
+
+/// The CPUs of this Slurm task (`SLURM_CPUS_PER_TASK`), when set to a whole number >= 1.
+fn slurm_cpus_per_task() -> Option<usize> {
+    std::env::var("SLURM_CPUS_PER_TASK")
+        .ok()?
+        .trim()
+        .parse::<usize>()
+        .ok()
+        .filter(|&n| n >= 1)
 }
 
 /// Runs the study's share into `opts.out_dir` (see the module documentation).
@@ -121,7 +147,22 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let pool = thread_pool(opts.threads)?;
     let dir = &opts.out_dir;
     let shard = opts.shard;
-    // Before anything is read or removed: a second writer of this shard stops here.
+    // A directory of another study (or another version of this one) is refused before the
+    // lock is taken: holding it while refusing would make a writer of the directory's own study,
+    // started at the same moment, fail as "being written" (reported by a Slurm review). The
+    // scan is read-only; the decision is made again under the lock.
+    if !opts.force
+        && dir.is_dir()
+        && let Ok(existing) = Existing::scan(dir, opts.resume)
+        && let Err(
+            e @ (RunnerError::StudyChanged { .. }
+            | RunnerError::OtherStudy { .. }
+            | RunnerError::SolverRevision { .. }),
+        ) = existing.decide(study, opts)
+    {
+        return Err(e);
+    }
+    // Before anything is removed: a second writer of this shard stops here.
     let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
     let existing = Existing::scan(dir, opts.resume)?;
     let plan = existing.decide(study, opts)?;
@@ -279,8 +320,17 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         stamp(study),
         rows_per_part,
     )?;
-    let executor = Executor::new(study, pool.current_num_threads(), &opts.faults);
+    let executor =
+        Executor::new(study, pool.current_num_threads(), &opts.faults).with_stop(opts.stop.clone());
     let progress = Progress::start(opts.progress, share - skipped);
+    if share == 0 && runs > 0 {
+        // Shards own whole parts: a study of fewer parts than shards leaves some with nothing.
+        let parts = part_count(runs, rows_per_part);
+        progress.println(&format!(
+            "ridesweep: warning: shard {shard} owns no part of this study ({runs} runs in {parts} part(s) of --rows-per-part {rows_per_part}; shards own whole parts): give every shard work with --rows-per-part {} or less",
+            runs.div_ceil(u64::from(shard.count)).max(1)
+        ));
+    }
     for (from, to) in &plan.move_aside {
         progress.println(&format!(
             "ridesweep: warning: {} is damaged (it cannot be decoded); moved it to {}, its runs are computed again",
@@ -363,16 +413,37 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
                     }
                     let end = (at + batch_len).min(range.end);
                     let started = Instant::now();
-                    let batch: Vec<(Row, Option<RunSpec>)> = pool.install(|| {
-                        (at..end)
+                    let batch: Vec<Result<(Row, Option<RunSpec>), Stopped>> = pool.install(|| {
+                        // One run per job: a long run never holds the runs after it on
+                        // its thread while the other threads wait at the batch's end.
+                        (0..usize::try_from(end - at).expect("a batch fits in memory"))
                             .into_par_iter()
-                            .map(|id| {
-                                let done = executor.execute_keeping_spec(id);
-                                progress.run_finished(done.0.outcome.is_failed());
+                            .with_max_len(1)
+                            .map(|k| {
+                                let done = executor.execute_keeping_spec(at + k as u64);
+                                if let Ok((row, _)) = &done {
+                                    progress.run_finished(row.outcome.is_failed());
+                                }
                                 done
                             })
                             .collect()
                     });
+                    if batch.iter().any(Result::is_err) {
+                        // Stopped inside the batch, whose runs under way were abandoned: the
+                        // runs of this block finished so far are kept, as pieces of consecutive
+                        // runs (the abandoned runs are the gaps that `--resume` computes).
+                        let finished = rows
+                            .into_iter()
+                            .chain(batch.into_iter().filter_map(Result::ok).map(|(row, _)| row));
+                        for piece in consecutive_runs(finished) {
+                            pieces_written += 1;
+                            let _ = tx.send(Commit::Piece { index, rows: piece });
+                        }
+                        break 'parts;
+                    }
+                    let batch = batch
+                        .into_iter()
+                        .map(|done| done.expect("no run was stopped"));
                     // A batch cut short by the end of a range says little about the rate.
                     if end - at == batch_len {
                         batch_len =
@@ -595,5 +666,27 @@ mod tests {
         let m = Manifest::load(&r.manifest_path).unwrap();
         assert!(m.complete);
         assert_eq!(m.runs.done, 3);
+
+        // A run of another study into this directory, while this study's writer holds the
+        // shard's lock (held here), is told that the study differs, not that the shard is being
+        // written; and it never takes the lock, which would make this study's writer fail.
+        let other = Study::from_json_str(
+            &text.replace("\"unit\"", "\"other\""),
+            Path::new("other.json"),
+        )
+        .unwrap();
+        let held = crate::dataset::lock::ShardLock::acquire(&opts.out_dir, Shard::ALL).unwrap();
+        for resume in [false, true] {
+            opts.resume = resume;
+            let e = run_study(&other, &opts).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    RunnerError::StudyChanged { .. } | RunnerError::OtherStudy { .. }
+                ),
+                "{e}"
+            );
+        }
+        drop(held);
     }
 }

@@ -21,8 +21,12 @@ use plotters::prelude::*;
 
 use crate::dataset::SENSITIVITY_DIR;
 use crate::output::OutputError;
+use plotters::coord::types::RangedCoordf64;
+
 use crate::plot::{
-    DrawResult, Figure, PLOTS_DIR, PlotError, SweepPlots, colour, save, text_font, with_title,
+    DrawResult, Figure, LegendEntry, PLOTS_DIR, PanelAxes, PlotError, Shape, SweepPlots, colour,
+    legend_width, panel_chart, panel_size, save, side_legend, text_font, text_size, with_title,
+    wrap,
 };
 
 /// Most outputs drawn in one figure (one panel each); the others are named as skipped.
@@ -149,11 +153,170 @@ struct BarsView {
     /// Series names; each value vector holds `(value, half-width)` pairs in this order.
     series: Vec<&'static str>,
     y_desc: &'static str,
+    /// Why a value is missing (NaN: null in the table), written where it would be drawn.
+    undefined: &'static str,
+}
+
+/// The y range of bars `values` (pairs `(value, half-width)` for `k` series from index 0),
+/// from 0 and up to 1 for indices (`k == 2`); `None` when no value is defined.
+fn bars_range(values: &[Vec<f64>], k: usize) -> Option<(f64, f64)> {
+    let (mut lo, mut hi, mut any) = (0.0f64, 0.0f64, false);
+    for v in values {
+        for s in 0..k {
+            let (x, e) = (v[2 * s], v[2 * s + 1]);
+            let e = if e.is_finite() { e } else { 0.0 };
+            if x.is_finite() {
+                any = true;
+                lo = lo.min(x - e);
+                hi = hi.max(x + e);
+            }
+        }
+    }
+    if k == 2 {
+        hi = hi.max(1.0);
+    }
+    let pad = 0.06 * (hi - lo).max(1e-12);
+    any.then_some((if lo < 0.0 { lo - pad } else { 0.0 }, hi + pad))
+}
+
+impl BarsView {
+    /// One panel: the bars, their half-widths and, for a missing value, the note why.
+    fn draw_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        panel: &Panel,
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let (d, k) = (self.parameters.len(), self.series.len());
+        let range = bars_range(&panel.values, k);
+        let names: Vec<String> = self
+            .parameters
+            .iter()
+            .map(|p| label(p).to_owned())
+            .collect();
+        let missing: Vec<&str> = panel
+            .values
+            .iter()
+            .zip(&names)
+            .filter(|(v, _)| !v[0].is_finite())
+            .map(|(_, n)| n.as_str())
+            .collect();
+        let caption = match (range, missing.is_empty()) {
+            (Some(_), false) => format!("{} ({} undefined)", panel.output, missing.join(", ")),
+            _ => panel.output.clone(),
+        };
+        let axes = PanelAxes {
+            x: (-0.5, d as f64 - 0.5),
+            y: range.unwrap_or((-1.0, 1.0)),
+            x_desc: vec!["parameter".into()],
+            y_desc: vec![self.y_desc.into()],
+            x_cats: Some(&names),
+            // No values: no numbers on the y axis either (empty categories label nothing).
+            y_cats: range.is_none().then_some(&[][..]),
+        };
+        let mut chart = panel_chart(area, &caption, &axes)?;
+        let Some(_) = range else {
+            // Nothing to draw: say why instead of an empty frame with meaningless ticks.
+            return undefined_note(&chart, &format!("{}: {}", self.y_desc, self.undefined));
+        };
+        let width = 0.8 / k as f64;
+        for s in 0..k {
+            let c = colour(s);
+            let x0 = |j: usize| j as f64 - 0.4 + width * s as f64 + 0.05 * width;
+            let bars = panel.values.iter().enumerate().filter_map(|(j, v)| {
+                let y = v[2 * s];
+                y.is_finite()
+                    .then(|| Rectangle::new([(x0(j), 0.0), (x0(j) + 0.9 * width, y)], c.filled()))
+            });
+            chart.draw_series(bars)?;
+            for (j, v) in panel.values.iter().enumerate() {
+                let (y, e) = (v[2 * s], v[2 * s + 1]);
+                if !(y.is_finite() && e.is_finite() && e > 0.0) {
+                    continue;
+                }
+                let xm = x0(j) + 0.45 * width;
+                let cap = 0.2 * width;
+                let style = BLACK.stroke_width(1);
+                chart.draw_series([
+                    PathElement::new(vec![(xm, y - e), (xm, y + e)], style),
+                    PathElement::new(vec![(xm - cap, y - e), (xm + cap, y - e)], style),
+                    PathElement::new(vec![(xm - cap, y + e), (xm + cap, y + e)], style),
+                ])?;
+            }
+        }
+        chart.draw_series([PathElement::new(
+            vec![(-0.5, 0.0), (d as f64 - 0.5, 0.0)],
+            BLACK.stroke_width(1),
+        )])?;
+        Ok(())
+    }
+}
+
+/// Writes `note` (wrapped) in the middle of the plotting area of `chart`: a panel whose values
+/// are all undefined says so and why.
+fn undefined_note<DB: DrawingBackend>(
+    chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    note: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let area = chart.plotting_area().strip_coord_spec();
+    let (w, h) = area.dim_in_pixel();
+    let lines = wrap(note, &text_font(15), w.saturating_sub(40));
+    let top = h as i32 / 2 - 11 * lines.len() as i32;
+    for (i, line) in lines.into_iter().enumerate() {
+        let x = (w as i32 - text_size(&line, 15).0 as i32) / 2;
+        area.draw(&Text::new(
+            line,
+            (x.max(4), top + 22 * i as i32),
+            text_font(15),
+        ))?;
+    }
+    Ok(())
+}
+
+impl BarsView {
+    /// The series as legend entries; none for a single series (the y axis names it).
+    fn entries(&self) -> Vec<LegendEntry> {
+        if self.series.len() < 2 {
+            return Vec::new();
+        }
+        (self.series.iter().enumerate())
+            .map(|(s, name)| LegendEntry {
+                colour: colour(s),
+                shape: Shape::Square,
+                text: (*name).to_owned(),
+            })
+            .collect()
+    }
+
+    /// Width of the legend band [px] (0 without a legend).
+    fn legend_w(&self) -> u32 {
+        let entries = self.entries();
+        if entries.is_empty() {
+            0
+        } else {
+            legend_width(&entries)
+        }
+    }
 }
 
 impl Figure for BarsView {
+    /// [`figure_size`], wide enough to name every parameter under its bars, and the legend.
     fn size(&self) -> (u32, u32) {
-        figure_size(self.panels.len())
+        let n = self.panels.len();
+        let (w, h) = figure_size(n);
+        let cols = if n == 1 { 1 } else { 2 };
+        let names: Vec<String> = self
+            .parameters
+            .iter()
+            .map(|p| label(p).to_owned())
+            .collect();
+        let (pw, _) = panel_size(Some(&names), None);
+        (w.max(cols * pw) + self.legend_w(), h)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -161,100 +324,34 @@ impl Figure for BarsView {
         DB::ErrorType: 'static,
     {
         let rest = with_title(root, &self.title)?;
-        let d = self.parameters.len();
-        let k = self.series.len();
-        for (area, panel) in grid(&rest, self.panels.len()).iter().zip(&self.panels) {
-            let mut lo: f64 = 0.0;
-            let mut hi: f64 = 0.0;
-            for v in &panel.values {
-                for s in 0..k {
-                    let (x, e) = (v[2 * s], v[2 * s + 1]);
-                    let e = if e.is_finite() { e } else { 0.0 };
-                    if x.is_finite() {
-                        lo = lo.min(x - e);
-                        hi = hi.max(x + e);
-                    }
-                }
-            }
-            if k == 2 {
-                hi = hi.max(1.0);
-            }
-            let pad = 0.06 * (hi - lo).max(1e-12);
-            let (lo, hi) = (if lo < 0.0 { lo - pad } else { 0.0 }, hi + pad);
-            let mut chart = ChartBuilder::on(area)
-                .caption(&panel.output, text_font(17))
-                .margin(8)
-                .margin_right(20)
-                .x_label_area_size(40)
-                .y_label_area_size(64)
-                .build_cartesian_2d(-0.6..(d as f64 - 0.4), lo..hi)?;
-            let names: Vec<&str> = self.parameters.iter().map(|p| label(p)).collect();
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(d + 1)
-                .x_label_formatter(&|x| {
-                    let i = x.round();
-                    if (x - i).abs() < 1e-6 && i >= 0.0 {
-                        names
-                            .get(i as usize)
-                            .map_or(String::new(), |s| s.to_string())
-                    } else {
-                        String::new()
-                    }
-                })
-                .y_desc(self.y_desc)
-                .label_style(text_font(13))
-                .axis_desc_style(text_font(15))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()?;
-            let width = 0.8 / k as f64;
-            for s in 0..k {
-                let c = colour(s);
-                let x0 = |j: usize| j as f64 - 0.4 + width * s as f64 + 0.05 * width;
-                let bars = panel.values.iter().enumerate().filter_map(|(j, v)| {
-                    let y = v[2 * s];
-                    y.is_finite().then(|| {
-                        Rectangle::new([(x0(j), 0.0), (x0(j) + 0.9 * width, y)], c.filled())
-                    })
-                });
-                chart
-                    .draw_series(bars)?
-                    .label(self.series[s])
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled())
-                    });
-                for (j, v) in panel.values.iter().enumerate() {
-                    let (y, e) = (v[2 * s], v[2 * s + 1]);
-                    if !(y.is_finite() && e.is_finite() && e > 0.0) {
-                        continue;
-                    }
-                    let xm = x0(j) + 0.45 * width;
-                    let cap = 0.2 * width;
-                    let style = BLACK.stroke_width(1);
-                    chart.draw_series([
-                        PathElement::new(vec![(xm, y - e), (xm, y + e)], style),
-                        PathElement::new(vec![(xm - cap, y - e), (xm + cap, y - e)], style),
-                        PathElement::new(vec![(xm - cap, y + e), (xm + cap, y + e)], style),
-                    ])?;
-                }
-            }
-            chart.draw_series([PathElement::new(
-                vec![(-0.6, 0.0), (d as f64 - 0.4, 0.0)],
-                BLACK.stroke_width(1),
-            )])?;
-            if k > 1 {
-                crate::plot::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-            }
+        let (w, _) = rest.dim_in_pixel();
+        let (plots, band) = rest.split_horizontally(w - self.legend_w());
+        for (area, panel) in grid(&plots, self.panels.len()).iter().zip(&self.panels) {
+            self.draw_panel(area, panel)?;
+        }
+        let entries = self.entries();
+        if !entries.is_empty() {
+            side_legend(&band, "bars; whiskers: confidence half-widths", &entries)?;
         }
         Ok(())
     }
 }
 
-/// One parameter's indices at increasing base rows: `(base rows, s1, st)`.
+/// One parameter's indices at increasing base rows: `(base rows, s1, st)`; an undefined index
+/// (null in the table) is NaN.
 type ConvergenceCurve = Vec<(f64, f64, f64)>;
 
-/// `S1` (solid) and `ST` (dashed) against base rows.
+/// The stretches of `pts` between undefined (NaN) values, each with at least one point: a
+/// convergence curve skips an undefined index instead of drawing it as 0.
+fn defined_runs(pts: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    pts.split(|p| !p.1.is_finite())
+        .filter(|r| !r.is_empty())
+        .map(<[_]>::to_vec)
+        .collect()
+}
+
+/// `S1` (solid) and `ST` (dashed) against base rows, one colour per parameter; the legend in
+/// a band beside the panels.
 struct ConvergenceView {
     title: Vec<String>,
     /// Per output: its name and one curve per parameter.
@@ -262,9 +359,81 @@ struct ConvergenceView {
     parameters: Vec<String>,
 }
 
+impl ConvergenceView {
+    fn entries(&self) -> Vec<LegendEntry> {
+        self.parameters
+            .iter()
+            .enumerate()
+            .map(|(j, p)| LegendEntry {
+                colour: colour(j),
+                shape: Shape::Circle,
+                text: label(p).to_owned(),
+            })
+            .collect()
+    }
+
+    /// The base-row counts of every panel, ascending: the x categories (n/4, n/2, n at equal
+    /// steps, since each doubles the last).
+    fn base_rows(&self) -> Vec<f64> {
+        let mut n: Vec<f64> = (self.panels.iter())
+            .flat_map(|(_, per)| per.iter().flatten().map(|p| p.0))
+            .filter(|n| n.is_finite())
+            .collect();
+        n.sort_by(f64::total_cmp);
+        n.dedup();
+        n
+    }
+
+    fn draw_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        output: &str,
+        per: &[ConvergenceCurve],
+        rows: &[f64],
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let values = per.iter().flatten().flat_map(|p| [p.1, p.2]);
+        let finite: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+        let lo = finite.iter().copied().fold(0.0, f64::min);
+        let hi = finite.iter().copied().fold(1.0, f64::max);
+        // Whole counts, as many as there are (64, 128, 256), never `64.0`.
+        let labels: Vec<String> = rows
+            .iter()
+            .map(|n| format!("{}", n.round() as u64))
+            .collect();
+        let axes = PanelAxes {
+            x: (-0.5, rows.len() as f64 - 0.5),
+            y: (lo - 0.03, hi + 0.03),
+            x_desc: vec!["base rows n".into()],
+            y_desc: vec!["index".into()],
+            x_cats: Some(&labels),
+            y_cats: None,
+        };
+        let mut chart = panel_chart(area, output, &axes)?;
+        let at = |n: f64| rows.iter().position(|r| *r == n).unwrap_or(0) as f64;
+        for (j, pts) in per.iter().enumerate() {
+            let c = colour(j);
+            let s1: Vec<(f64, f64)> = pts.iter().map(|p| (at(p.0), p.1)).collect();
+            let st: Vec<(f64, f64)> = pts.iter().map(|p| (at(p.0), p.2)).collect();
+            for run in defined_runs(&s1) {
+                chart.draw_series(LineSeries::new(run.clone(), c.stroke_width(2)))?;
+                chart.draw_series(run.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
+            }
+            for run in defined_runs(&st) {
+                chart.draw_series(DashedLineSeries::new(run.clone(), 6, 4, c.stroke_width(2)))?;
+                chart.draw_series(run.iter().map(|&p| Circle::new(p, 3, c.stroke_width(1))))?;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Figure for ConvergenceView {
     fn size(&self) -> (u32, u32) {
-        figure_size(self.panels.len())
+        let (w, h) = figure_size(self.panels.len());
+        (w + legend_width(&self.entries()), h)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -272,51 +441,329 @@ impl Figure for ConvergenceView {
         DB::ErrorType: 'static,
     {
         let rest = with_title(root, &self.title)?;
-        for (area, (output, per)) in grid(&rest, self.panels.len()).iter().zip(&self.panels) {
-            let points = per.iter().flatten();
-            let nmax = points.clone().map(|p| p.0).fold(1.0, f64::max);
-            let lo = points.clone().map(|p| p.1.min(p.2)).fold(0.0, f64::min);
-            let hi = points.map(|p| p.1.max(p.2)).fold(1.0, f64::max);
-            let mut chart = ChartBuilder::on(area)
-                .caption(output, text_font(17))
-                .margin(8)
-                .margin_right(20)
-                .x_label_area_size(40)
-                .y_label_area_size(64)
-                .build_cartesian_2d(0.0..nmax * 1.05, (lo - 0.03)..(hi + 0.03))?;
-            chart
-                .configure_mesh()
-                .x_desc("base rows n")
-                .y_desc("index")
-                .label_style(text_font(13))
-                .axis_desc_style(text_font(15))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()?;
-            for (j, pts) in per.iter().enumerate() {
-                let c = colour(j);
-                let s1: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
-                let st: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.2)).collect();
-                chart
-                    .draw_series(LineSeries::new(s1.clone(), c.stroke_width(2)))?
-                    .label(label(&self.parameters[j]).to_owned())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                    });
-                chart.draw_series(s1.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
-                chart.draw_series(DashedLineSeries::new(st.clone(), 6, 4, c.stroke_width(2)))?;
-                chart.draw_series(st.iter().map(|&p| Circle::new(p, 3, c.stroke_width(1))))?;
-            }
-            crate::plot::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        let entries = self.entries();
+        let (w, _) = rest.dim_in_pixel();
+        let (plots, band) = rest.split_horizontally(w - legend_width(&entries));
+        let rows = self.base_rows();
+        for (area, (output, per)) in grid(&plots, self.panels.len()).iter().zip(&self.panels) {
+            self.draw_panel(area, output, per, &rows)?;
         }
-        Ok(())
+        side_legend(
+            &band,
+            "one colour per parameter (S1 solid, ST dashed)",
+            &entries,
+        )
     }
 }
 
-/// Morris `sigma` against `mu*`, labelled.
+/// A pixel rectangle: `x0 <= x < x1`, `y0 <= y < y1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rect {
+    x0: i32,
+    y0: i32,
+    x1: i32,
+    y1: i32,
+}
+
+impl Rect {
+    /// The rectangle of size `(w, h)` with top-left corner `(x, y)`.
+    fn at((x, y): (i32, i32), (w, h): (u32, u32)) -> Self {
+        Self {
+            x0: x,
+            y0: y,
+            x1: x + w as i32,
+            y1: y + h as i32,
+        }
+    }
+
+    fn hits(&self, o: &Rect) -> bool {
+        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
+    }
+
+    fn inside(&self, o: &Rect) -> bool {
+        self.x0 >= o.x0 && self.y0 >= o.y0 && self.x1 <= o.x1 && self.y1 <= o.y1
+    }
+}
+
+/// Radius of a Morris point [px].
+const POINT_R: i32 = 4;
+/// Space kept around a label [px].
+const LABEL_PAD: i32 = 2;
+
+/// The places tried for a label of size `(w, h)` beside the point `(x, y)` [px], nearest
+/// first: right above, right below, left above, left below, then the same one label height
+/// farther up or down at each ring.
+fn label_candidates((x, y): (i32, i32), (w, h): (u32, u32)) -> Vec<((i32, i32), usize)> {
+    let (w, h) = (w as i32, h as i32);
+    let near = POINT_R + 3;
+    (0..16usize)
+        .flat_map(|k| {
+            let dy = k as i32 * (h + 2 * LABEL_PAD);
+            [
+                (x + near, y - h - near / 2 - dy),
+                (x + near, y + near / 2 + dy),
+                (x - near - w, y - h - near / 2 - dy),
+                (x - near - w, y + near / 2 + dy),
+            ]
+            .map(|p| (p, k))
+        })
+        .collect()
+}
+
+/// Top-left corners [px] for labels of `sizes` beside `points`, inside `bounds`: for each in
+/// turn the first candidate place ([`label_candidates`]) that overlaps no label placed before
+/// and no point, with the ring it came from (0: next to its point; more: farther, drawn with
+/// a leader line). When none is free, the nearest place inside the bounds.
+fn place_labels(
+    points: &[(i32, i32)],
+    sizes: &[(u32, u32)],
+    bounds: Rect,
+) -> Vec<((i32, i32), usize)> {
+    let dots: Vec<Rect> = points
+        .iter()
+        .map(|&(x, y)| {
+            Rect::at(
+                (x - POINT_R, y - POINT_R),
+                (2 * POINT_R as u32, 2 * POINT_R as u32),
+            )
+        })
+        .collect();
+    let mut placed: Vec<Rect> = Vec::new();
+    let mut out = Vec::new();
+    for (&p, &size) in points.iter().zip(sizes) {
+        let padded = |c: (i32, i32)| {
+            let r = Rect::at(c, size);
+            Rect {
+                x0: r.x0 - LABEL_PAD,
+                y0: r.y0 - LABEL_PAD,
+                x1: r.x1 + LABEL_PAD,
+                y1: r.y1 + LABEL_PAD,
+            }
+        };
+        let candidates = label_candidates(p, size);
+        let inside = |c: &((i32, i32), usize)| padded(c.0).inside(&bounds);
+        let free = |c: &&((i32, i32), usize)| {
+            let r = padded(c.0);
+            inside(c) && !placed.iter().chain(&dots).any(|o| o.hits(&r))
+        };
+        let choice = candidates
+            .iter()
+            .find(free)
+            .or_else(|| candidates.iter().find(|c| inside(c)))
+            .unwrap_or(&candidates[0]);
+        placed.push(padded(choice.0));
+        out.push(*choice);
+    }
+    out
+}
+
+/// Morris `sigma` against `mu*` with a label at every point, placed apart; where sigma is
+/// undefined (one trajectory: null in the table) `mu*` alone per parameter, never sigma 0.
 struct MorrisView {
     title: Vec<String>,
     panels: Vec<Panel>,
     parameters: Vec<String>,
+}
+
+/// Whether a panel's values (`[mu_star, mu_star_conf, sigma]` per parameter) hold no sigma.
+fn sigma_undefined(panel: &Panel) -> bool {
+    !panel
+        .values
+        .iter()
+        .any(|v| v[0].is_finite() && v[2].is_finite())
+}
+
+/// The largest `mu* + half-width` of the parameters `shown` [output units], at least 1e-12.
+fn mu_star_max(panel: &Panel, shown: &[usize]) -> f64 {
+    let conf = |e: f64| if e.is_finite() { e } else { 0.0 };
+    shown
+        .iter()
+        .map(|&j| panel.values[j][0] + conf(panel.values[j][1]))
+        .fold(0.0, f64::max)
+        .max(1e-12)
+}
+
+impl MorrisView {
+    /// The title lines: sigma against mu*, or mu* alone when no panel has a sigma.
+    fn title_of(name: &str, panels: &[Panel]) -> Vec<String> {
+        if panels.iter().all(sigma_undefined) {
+            vec![
+                format!("{name}: Morris screening, mu* per parameter"),
+                "sigma is undefined with one trajectory (one elementary effect per parameter): mu* only; far right: influential; bars: mu* half-widths".into(),
+            ]
+        } else {
+            vec![
+                format!("{name}: Morris screening, sigma against mu*"),
+                "far right: influential; above the dashed line sigma = mu*: non-linear or interacting; bars: mu* half-widths".into(),
+            ]
+        }
+    }
+
+    /// `mu*` of every parameter as a point on its own row, with its half-width.
+    fn draw_mu_star_only<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        panel: &Panel,
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let names: Vec<String> = self
+            .parameters
+            .iter()
+            .map(|p| label(p).to_owned())
+            .collect();
+        let shown: Vec<usize> = (0..names.len())
+            .filter(|&j| panel.values[j][0].is_finite())
+            .collect();
+        let axes = PanelAxes {
+            x: (0.0, mu_star_max(panel, &shown) * 1.1),
+            y: (-0.5, names.len() as f64 - 0.5),
+            x_desc: vec!["mu* (mean |elementary effect|)".into()],
+            y_desc: vec!["parameter".into()],
+            x_cats: None,
+            y_cats: Some(&names),
+        };
+        let caption = format!(
+            "{}: mu* only, sigma undefined (one trajectory)",
+            panel.output
+        );
+        let mut chart = panel_chart(area, &caption, &axes)?;
+        for &j in &shown {
+            let (x, e, y, c) = (panel.values[j][0], panel.values[j][1], j as f64, colour(j));
+            if e.is_finite() && e > 0.0 {
+                chart.draw_series([PathElement::new(
+                    vec![(x - e, y), (x + e, y)],
+                    c.stroke_width(1),
+                )])?;
+            }
+            chart.draw_series([Circle::new((x, y), POINT_R, c.filled())])?;
+        }
+        Ok(())
+    }
+
+    /// `sigma` against `mu*` of the parameters that have both, labels placed apart; the
+    /// others named in the caption.
+    fn draw_sigma_mu<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        panel: &Panel,
+    ) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let names: Vec<&str> = self.parameters.iter().map(|p| label(p)).collect();
+        let has = |j: usize, k: usize| panel.values[j][k].is_finite();
+        let shown: Vec<usize> = (0..names.len())
+            .filter(|&j| has(j, 0) && has(j, 2))
+            .collect();
+        let no_sigma: Vec<&str> = (0..names.len())
+            .filter(|&j| has(j, 0) && !has(j, 2))
+            .map(|j| names[j])
+            .collect();
+        let caption = if no_sigma.is_empty() {
+            panel.output.clone()
+        } else {
+            format!(
+                "{} (sigma undefined: {})",
+                panel.output,
+                no_sigma.join(", ")
+            )
+        };
+        let xmax = mu_star_max(panel, &shown) * 1.15;
+        let ymax = shown
+            .iter()
+            .map(|&j| panel.values[j][2])
+            .fold(0.0, f64::max)
+            .max(1e-12)
+            * 1.15;
+        let axes = PanelAxes {
+            x: (0.0, xmax),
+            y: (0.0, ymax),
+            x_desc: vec!["mu* (mean |elementary effect|)".into()],
+            y_desc: vec!["sigma".into()],
+            x_cats: None,
+            y_cats: None,
+        };
+        let mut chart = panel_chart(area, &caption, &axes)?;
+        let m = xmax.min(ymax);
+        chart.draw_series(DashedLineSeries::new(
+            vec![(0.0, 0.0), (m, m)],
+            5,
+            4,
+            RGBColor(170, 170, 170).stroke_width(1),
+        ))?;
+        for &j in &shown {
+            let (x, e, y, c) = (
+                panel.values[j][0],
+                panel.values[j][1],
+                panel.values[j][2],
+                colour(j),
+            );
+            if e.is_finite() && e > 0.0 {
+                chart.draw_series([PathElement::new(
+                    vec![(x - e, y), (x + e, y)],
+                    c.stroke_width(1),
+                )])?;
+            }
+            chart.draw_series([Circle::new((x, y), POINT_R, c.filled())])?;
+        }
+        let points: Vec<(i32, i32)> = shown
+            .iter()
+            .map(|&j| chart.backend_coord(&(panel.values[j][0], panel.values[j][2])))
+            .collect();
+        let labels: Vec<&str> = shown.iter().map(|&j| names[j]).collect();
+        draw_point_labels(area, &chart, &points, &labels)
+    }
+}
+
+/// Draws `labels` beside `points` (backend pixels) on `area`, apart from each other and from
+/// the points, inside the plotting area of `chart`; a label moved away from its point gets a
+/// thin leader line.
+fn draw_point_labels<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    points: &[(i32, i32)],
+    labels: &[&str],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    const FONT: u32 = 13;
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let bounds = Rect {
+        x0: xr.start,
+        y0: yr.start,
+        x1: xr.end,
+        y1: yr.end,
+    };
+    let sizes: Vec<(u32, u32)> = labels.iter().map(|l| text_size(l, FONT)).collect();
+    let (bx, by) = area.get_base_pixel();
+    let places = place_labels(points, &sizes, bounds);
+    for (((&(px, py), &(x, y)), ring), (label, size)) in points
+        .iter()
+        .zip(places.iter().map(|p| &p.0))
+        .zip(places.iter().map(|p| p.1))
+        .zip(labels.iter().zip(&sizes))
+    {
+        if ring > 0 {
+            // To the nearest point of the label's box.
+            let anchor = (
+                px.clamp(x, x + size.0 as i32),
+                py.clamp(y, y + size.1 as i32),
+            );
+            area.draw(&PathElement::new(
+                vec![(px - bx, py - by), (anchor.0 - bx, anchor.1 - by)],
+                RGBColor(150, 150, 150).stroke_width(1),
+            ))?;
+        }
+        area.draw(&Text::new(
+            label.to_string(),
+            (x - bx, y - by),
+            text_font(FONT),
+        ))?;
+    }
+    Ok(())
 }
 
 impl Figure for MorrisView {
@@ -330,62 +777,19 @@ impl Figure for MorrisView {
     {
         let rest = with_title(root, &self.title)?;
         for (area, panel) in grid(&rest, self.panels.len()).iter().zip(&self.panels) {
-            // values: [mu_star, mu_star_conf, sigma]
-            let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
-            let xmax = panel
-                .values
-                .iter()
-                .map(|v| finite(v[0]) + finite(v[1]))
-                .fold(0.0, f64::max);
-            let ymax = panel
-                .values
-                .iter()
-                .map(|v| finite(v[2]))
-                .fold(0.0, f64::max);
-            let (xmax, ymax) = (xmax.max(1e-12) * 1.15, ymax.max(1e-12) * 1.15);
-            let mut chart = ChartBuilder::on(area)
-                .caption(&panel.output, text_font(17))
-                .margin(8)
-                .margin_right(20)
-                .x_label_area_size(40)
-                .y_label_area_size(72)
-                .build_cartesian_2d(0.0..xmax, 0.0..ymax)?;
-            chart
-                .configure_mesh()
-                .x_desc("mu* (mean |elementary effect|)")
-                .y_desc("sigma")
-                .x_label_formatter(&|x| format!("{x:.3}"))
-                .y_label_formatter(&|y| format!("{y:.3}"))
-                .label_style(text_font(13))
-                .axis_desc_style(text_font(15))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()?;
-            let m = xmax.min(ymax);
-            chart.draw_series(DashedLineSeries::new(
-                vec![(0.0, 0.0), (m, m)],
-                5,
-                4,
-                RGBColor(170, 170, 170).stroke_width(1),
-            ))?;
-            for (j, v) in panel.values.iter().enumerate() {
-                let (x, e, y) = (finite(v[0]), finite(v[1]), finite(v[2]));
-                let c = colour(j);
-                chart.draw_series([PathElement::new(
-                    vec![(x - e, y), (x + e, y)],
-                    c.stroke_width(1),
-                )])?;
-                chart.draw_series([Circle::new((x, y), 4, c.filled())])?;
-                chart.draw_series([EmptyElement::at((x, y))
-                    + Text::new(
-                        label(&self.parameters[j]).to_owned(),
-                        (6, -16),
-                        text_font(13),
-                    )])?;
+            if sigma_undefined(panel) {
+                self.draw_mu_star_only(area, panel)?;
+            } else {
+                self.draw_sigma_mu(area, panel)?;
             }
         }
         Ok(())
     }
 }
+
+/// Why a centered elasticity is null: `analyze` leaves it out when the output is 0 at the
+/// centre.
+const CENTERED_UNDEFINED: &str = "undefined, because the output is 0 at the centre: slope * center / y(center) would divide by y(center) = 0";
 
 /// Draws the figures of `dir/sensitivity/` into `dir/plots/`; nothing when the folder is
 /// missing. `name` is the study's name for the titles.
@@ -422,6 +826,7 @@ pub fn sensitivity_plots(dir: &Path, name: &str) -> Result<SweepPlots, PlotError
                 parameters,
                 series: vec!["S1 (first order)", "ST (total order)"],
                 y_desc: "index",
+                undefined: "undefined (null in the table)",
             };
             files.extend(save(&view, &plots, "sobol_indices")?);
         }
@@ -467,10 +872,7 @@ pub fn sensitivity_plots(dir: &Path, name: &str) -> Result<SweepPlots, PlotError
         note_rest("Morris statistics", &rest);
         if !panels.is_empty() {
             let view = MorrisView {
-                title: vec![
-                    format!("{name}: Morris screening, sigma against mu*"),
-                    "far right: influential; above the dashed line sigma = mu*: non-linear or interacting; bars: mu* half-widths".into(),
-                ],
+                title: MorrisView::title_of(name, &panels),
                 panels,
                 parameters,
             };
@@ -497,6 +899,7 @@ pub fn sensitivity_plots(dir: &Path, name: &str) -> Result<SweepPlots, PlotError
                 parameters,
                 series: vec!["elasticity"],
                 y_desc: "elasticity",
+                undefined: CENTERED_UNDEFINED,
             };
             files.extend(save(&view, &plots, "centered")?);
         }
@@ -578,6 +981,7 @@ mod tests {
             parameters: parameters(),
             series: vec!["S1 (first order)", "ST (total order)"],
             y_desc: "index",
+            undefined: "undefined (null in the table)",
         };
         check_figure("sobol indices", &sobol);
         let convergence = ConvergenceView {
@@ -626,7 +1030,217 @@ mod tests {
             parameters: parameters(),
             series: vec!["elasticity"],
             y_desc: "elasticity",
+            undefined: CENTERED_UNDEFINED,
         };
         check_figure("centered", &centered);
+    }
+
+    use crate::view::plot::render_rgb;
+
+    /// The texts `fig` draws.
+    fn texts(fig: &impl Figure) -> Vec<crate::plot::text_boxes::TextBox> {
+        render_rgb(fig).expect("drawn").1
+    }
+
+    fn convergence(s1: impl Fn(usize, f64) -> f64) -> ConvergenceView {
+        ConvergenceView {
+            title: vec!["sobol: convergence".into(), "S1 solid, ST dashed".into()],
+            panels: ["t_lc_1_s", "t_lc_3_s"]
+                .iter()
+                .map(|o| {
+                    let per = (0..PARAMETERS.len())
+                        .map(|j| {
+                            [16.0, 32.0, 64.0]
+                                .iter()
+                                .map(|&n| (n, s1(j, n), s1(j, n) + 0.1))
+                                .collect()
+                        })
+                        .collect();
+                    ((*o).to_owned(), per)
+                })
+                .collect(),
+            parameters: parameters(),
+        }
+    }
+
+    #[test]
+    fn convergence_legend_is_beside_the_panels_and_base_rows_are_whole() {
+        let v = convergence(|j, n| 0.1 * j as f64 + 2.0 / n);
+        check_figure("sobol convergence", &v);
+        let boxes = texts(&v);
+        let (w, _) = v.size();
+        let band = w - legend_width(&v.entries());
+        for p in PARAMETERS {
+            let b = boxes
+                .iter()
+                .find(|b| b.text == label(p))
+                .expect("in the legend");
+            assert!(
+                b.x0 >= band as i32,
+                "legend entry {b:?} inside the plots (< {band})"
+            );
+        }
+        let ticks: Vec<&str> = boxes.iter().map(|b| b.text.as_str()).collect();
+        for n in ["16", "32", "64"] {
+            assert!(ticks.contains(&n), "{n} missing: {ticks:?}");
+        }
+        assert!(!ticks.iter().any(|t| t.ends_with(".0")), "{ticks:?}");
+    }
+
+    #[test]
+    fn undefined_convergence_points_are_skipped_not_zero() {
+        let pts = [(0.0, f64::NAN), (1.0, 0.4), (2.0, 0.5)];
+        assert_eq!(defined_runs(&pts), vec![vec![(1.0, 0.4), (2.0, 0.5)]]);
+        assert_eq!(
+            defined_runs(&[(0.0, 0.1), (1.0, f64::NAN), (2.0, 0.3)]),
+            vec![vec![(0.0, 0.1)], vec![(2.0, 0.3)]]
+        );
+        // Null at n/4 (constant output over the first rows): still drawn and readable.
+        let v = convergence(|j, n| if n < 20.0 { f64::NAN } else { 0.1 * j as f64 });
+        check_figure("sobol convergence with nulls", &v);
+    }
+
+    /// A Morris figure of one trajectory: sigma null (NaN) everywhere, mu* of about 1e4.
+    fn one_trajectory() -> MorrisView {
+        let panels =
+            panels(|o, j| vec![10_000.0 * (1.0 + j as f64 + o as f64), f64::NAN, f64::NAN]);
+        MorrisView {
+            title: MorrisView::title_of("morris", &panels),
+            panels,
+            parameters: parameters(),
+        }
+    }
+
+    #[test]
+    fn morris_with_one_trajectory_draws_mu_star_only_in_engineering_ticks() {
+        let v = one_trajectory();
+        check_figure("morris, one trajectory", &v);
+        let boxes = texts(&v);
+        let ticks: Vec<&str> = boxes.iter().map(|b| b.text.as_str()).collect();
+        assert!(
+            ticks.iter().any(|t| t.contains("sigma undefined")),
+            "no note: {ticks:?}"
+        );
+        assert!(!v.title[0].contains("sigma against"), "{:?}", v.title);
+        assert!(!ticks.iter().any(|t| t.starts_with("0.000")), "{ticks:?}");
+        assert!(ticks.iter().any(|t| t.ends_with('k')), "{ticks:?}");
+        // Every parameter named once per panel, on its own row.
+        for p in PARAMETERS {
+            let n = ticks.iter().filter(|t| **t == label(p)).count();
+            assert_eq!(n, 3, "{p}: {ticks:?}");
+        }
+    }
+
+    #[test]
+    fn morris_point_labels_never_overlap() {
+        // Three parameters at nearly the same (mu*, sigma), as j_bx, c_tf and k_tf were.
+        let panels = panels(|o, j| {
+            let mu = if j < 3 {
+                200.0 + j as f64
+            } else {
+                60_000.0 + o as f64
+            };
+            vec![mu, 0.0, 0.5 * mu]
+        });
+        let v = MorrisView {
+            title: MorrisView::title_of("morris", &panels),
+            panels,
+            parameters: parameters(),
+        };
+        check_figure("morris, crowded points", &v);
+        let ticks: Vec<String> = texts(&v).into_iter().map(|b| b.text).collect();
+        assert!(ticks.iter().any(|t| t.ends_with('k')), "{ticks:?}");
+        assert!(!ticks.iter().any(|t| t.contains(".000")), "{ticks:?}");
+    }
+
+    #[test]
+    fn sobol_bars_name_every_parameter_with_the_legend_beside() {
+        let seven: Vec<String> = ["speed_kmh", "vehicle.m_b", "vehicle.k_tf", "vehicle.c_tf"]
+            .iter()
+            .chain(&["vehicle.k_lf", "road.amplitude_m", "vehicle.c_lf"])
+            .map(|p| (*p).to_owned())
+            .collect();
+        let panels = (0..8)
+            .map(|o| Panel {
+                output: format!("t_lc_{o}_s"),
+                values: (0..7)
+                    .map(|j| vec![0.1 * j as f64, 0.05, 0.12 * j as f64, 0.05])
+                    .collect(),
+            })
+            .collect();
+        let v = BarsView {
+            title: vec![
+                "sobol: Sobol' indices per output".into(),
+                "S1 and ST".into(),
+            ],
+            panels,
+            parameters: seven.clone(),
+            series: vec!["S1 (first order)", "ST (total order)"],
+            y_desc: "index",
+            undefined: "undefined (null in the table)",
+        };
+        check_figure("sobol indices, 7 parameters", &v);
+        let boxes = texts(&v);
+        for p in &seven {
+            let n = boxes.iter().filter(|b| b.text == label(p)).count();
+            assert_eq!(n, 8, "{p} not under every panel");
+        }
+        let band = (v.size().0 - v.legend_w()) as i32;
+        let s1 = boxes
+            .iter()
+            .find(|b| b.text.starts_with("S1 ("))
+            .expect("legend");
+        assert!(s1.x0 >= band, "{s1:?} inside the plots");
+    }
+
+    #[test]
+    fn label_places_avoid_each_other() {
+        let bounds = Rect {
+            x0: 0,
+            y0: 0,
+            x1: 400,
+            y1: 300,
+        };
+        let points = [(200, 150); 5];
+        let places = place_labels(&points, &[(40, 14); 5], bounds);
+        let rects: Vec<Rect> = places.iter().map(|p| Rect::at(p.0, (40, 14))).collect();
+        for (i, a) in rects.iter().enumerate() {
+            assert!(a.inside(&bounds));
+            assert!(rects[i + 1..].iter().all(|b| !a.hits(b)), "{rects:?}");
+        }
+    }
+
+    #[test]
+    fn an_undefined_elasticity_is_said_to_be_undefined() {
+        let v = BarsView {
+            title: vec![
+                "centered: local elasticities".into(),
+                "slope * center / y(center)".into(),
+            ],
+            panels: panels(|o, j| {
+                let e = if o == 0 {
+                    f64::NAN
+                } else {
+                    0.5 - 0.2 * j as f64
+                };
+                vec![e, 0.0]
+            }),
+            parameters: parameters(),
+            series: vec!["elasticity"],
+            y_desc: "elasticity",
+            undefined: CENTERED_UNDEFINED,
+        };
+        check_figure("centered, undefined", &v);
+        let ticks: Vec<String> = texts(&v).into_iter().map(|b| b.text).collect();
+        assert!(
+            ticks.iter().any(|t| t.contains("undefined")),
+            "no note: {ticks:?}"
+        );
+        // The empty panel has no y ticks at all; the others are in the usual notation.
+        assert!(!ticks.iter().any(|t| t == "0.0"), "{ticks:?}");
+        assert!(
+            !ticks.iter().any(|t| t == "-1"),
+            "ticks of an empty panel: {ticks:?}"
+        );
     }
 }

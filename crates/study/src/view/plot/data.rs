@@ -531,10 +531,15 @@ impl Summary {
         let Some(doc) = &self.document else {
             return String::new();
         };
+        // The table's own axes and whatever the design varied (a sensitivity table is keyed
+        // by parameter and output, yet its runs took many speeds): none is "at" one value.
+        let in_design = swept_paths(Some(doc));
         let swept: BTreeMap<String, String> = self
             .axes
             .iter()
-            .map(|a| (a.path.clone(), "swept".to_owned()))
+            .map(|a| a.path.clone())
+            .chain(in_design.iter().cloned())
+            .map(|p| (p, "swept".to_owned()))
             .collect();
         let road = road_description(doc, &swept);
         if let Source::Critical { range_kmh, .. } = &self.source {
@@ -548,9 +553,14 @@ impl Summary {
             .axes
             .iter()
             .any(|a| a.path == "speed_kmh" || a.path == "speed_m_s");
+        let speed_varies = in_design
+            .iter()
+            .any(|p| p == "speed_kmh" || p == "speed_m_s");
         let speed = if speed_swept {
             let (lo, hi) = self.axis_extent("speed_kmh", "speed_m_s");
             format!("speed swept {lo} to {hi}")
+        } else if speed_varies {
+            "speed varies over the design".to_owned()
         } else if let Some(k) = doc.get("speed_kmh").and_then(Value::as_f64) {
             format!("at {} km/h", short(k))
         } else if let Some(v) = doc.get("speed_m_s").and_then(Value::as_f64) {

@@ -99,6 +99,40 @@ pub fn dimensions(document: Option<&Value>, axes: &[SummaryAxis]) -> Vec<Dimensi
     dims
 }
 
+/// Every path the document's sweep blocks vary: the keys of `grid`, `zip`, `sample.ranges` and
+/// `centered.center`, and the paths they link. A table that is not keyed by the runs' axes (the
+/// sensitivity tables) still comes from runs in which these took many values.
+pub fn swept_paths(document: Option<&Value>) -> Vec<String> {
+    let blocks = document
+        .and_then(|d| d.get("sweep"))
+        .and_then(Value::as_array)
+        .map_or(&[][..], Vec::as_slice);
+    let mut out: Vec<String> = Vec::new();
+    for block in blocks {
+        let sections = [
+            block.get("grid"),
+            block.get("zip"),
+            block.get("sample").and_then(|s| s.get("ranges")),
+            block.get("centered").and_then(|c| c.get("center")),
+        ];
+        for (k, v) in sections
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_object)
+            .flatten()
+        {
+            let linked = v.get("link").and_then(Value::as_array);
+            let linked = linked.into_iter().flatten().filter_map(Value::as_str);
+            for p in std::iter::once(k.as_str()).chain(linked) {
+                if !out.iter().any(|q| q == p) {
+                    out.push(p.to_owned());
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,6 +168,11 @@ mod tests {
         let d = dimensions(Some(&doc), &axes(&["speed_kmh", "road.amplitude_m"]));
         assert!(d.iter().all(|d| d.role == Role::Sample) && d.len() == 2);
         assert_eq!(dimensions(None, &axes(&["x"]))[0].role, Role::Grid);
+        let mut paths = swept_paths(Some(&doc));
+        paths.sort();
+        assert_eq!(paths, ["road.amplitude_m", "speed_kmh"]);
+        let doc = json!({"sweep": [{"centered": {"center": {"speed_kmh": 50}, "steps": 2}}]});
+        assert_eq!(swept_paths(Some(&doc)), ["speed_kmh"]);
         // A linked path moves with its axis: one dimension, never a fake grid.
         let doc = json!({"sweep": [{"grid": {"road.class": ["C", "D"],
             "vehicle.k_lf": {"values": [6e5, 8e5], "link": ["vehicle.k_lr"]}}}]});

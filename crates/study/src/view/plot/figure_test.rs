@@ -543,3 +543,118 @@ fn audit_rows_are_points() {
         "{ticks:?}"
     );
 }
+
+/// The texts of the figure of `request` on `summary`, checked for overlaps first.
+fn texts_of(name: &str, summary: &Summary, request: &PlotRequest, want: Kind) -> Vec<String> {
+    check(name, summary, request, want);
+    let metric = resolve_metric(
+        summary,
+        request.metrics.first().map_or("t_lc", |m| m),
+        request.wheel,
+    )
+    .expect("metric");
+    let sel = Selection::new(summary, request, metric).expect("selection");
+    let boxes = match sel.kind {
+        Kind::Curves => render_rgb(&CurvesFigure { sel: &sel }),
+        Kind::Heat => render_rgb(&HeatFigure { sel: &sel }),
+        Kind::Scatter => render_rgb(&ScatterFigure { sel: &sel }),
+    };
+    boxes
+        .expect("drawn")
+        .1
+        .into_iter()
+        .map(|b| b.text)
+        .collect()
+}
+
+#[test]
+fn heat_map_cells_are_labelled_with_their_exact_values() {
+    const GRID: &str = r#"{"name": "grid1", "vehicle": {"preset": "gaz66"},
+      "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+      "speed_kmh": 60, "t_max_s": 3.0,
+      "sweep": [{"grid": {"road.amplitude_m": [0.04, 0.065], "speed_kmh": [45, 47.5, 50, 52.5, 55]}}]}"#;
+    let s = summary_of(GRID);
+    let t = texts_of("grid heat map", &s, &req(None, None, true), Kind::Heat);
+    for want in ["0.04", "0.065", "45", "47.5", "50", "52.5", "55"] {
+        assert!(t.iter().any(|x| x == want), "no label `{want}`: {t:?}");
+    }
+    for wrong in ["0.07", "48", "53"] {
+        assert!(!t.iter().any(|x| x == wrong), "label `{wrong}`: {t:?}");
+    }
+}
+
+/// [`sensitivity_of`] with `outputs` outputs and 7 parameters, every pair a row.
+fn sensitivity_wide(outputs: usize) -> Summary {
+    let mut s = sensitivity_of();
+    s.axes[0].categories = [
+        "speed_kmh",
+        "m_b",
+        "k_tf",
+        "c_tf",
+        "k_lf",
+        "road.amplitude_m",
+        "j_bx",
+    ]
+    .iter()
+    .map(|p| (*p).to_owned())
+    .collect();
+    s.axes[1].categories = (0..outputs)
+        .map(|o| match o % 3 {
+            0 => format!("t_lc_{}_s", o / 3 + 1),
+            1 => format!("r_max_{}_n", o / 3 + 1),
+            _ => format!("dyn_load_rms_{}_n", o / 3 + 1),
+        })
+        .collect();
+    let n = s.axes[0].categories.len();
+    s.rows = (0..n * outputs)
+        .map(|i| SummaryRow {
+            run_id: i as u64,
+            axes: vec![Some((i % n) as f64), Some((i / n) as f64)],
+            status: "ok".into(),
+            t_lc_s: [None; 4],
+            lift_offs: [None; 4],
+            longest_flight_s: [None; 4],
+            r_max_n: [None; 4],
+            values: vec![Some(0.05 + 0.9 * ((i * 7 % 16) as f64 / 16.0))],
+        })
+        .collect();
+    s
+}
+
+#[test]
+fn sensitivity_figures_label_every_category_and_draw_every_output() {
+    let s = sensitivity_wide(13);
+    let st = PlotRequest {
+        metrics: vec!["st".into()],
+        ..PlotRequest::default()
+    };
+    let heat = PlotRequest {
+        heatmap: true,
+        ..st.clone()
+    };
+    let t = texts_of("13 outputs heat map", &s, &heat, Kind::Heat);
+    for c in s.axes.iter().flat_map(|a| &a.categories) {
+        assert!(t.contains(c), "category `{c}` unlabelled: {t:?}");
+    }
+    let t = texts_of("13 outputs curves", &s, &st, Kind::Curves);
+    for c in &s.axes[0].categories {
+        assert!(t.contains(c), "parameter `{c}` unlabelled: {t:?}");
+    }
+    for c in &s.axes[1].categories {
+        let entry = format!("output = {c}");
+        assert!(t.contains(&entry), "no curve of `{c}`: {t:?}");
+    }
+    assert!(!t.iter().any(|x| x.contains("runs with output")), "{t:?}");
+}
+
+#[test]
+fn a_sensitivity_subtitle_states_no_value_for_a_swept_axis() {
+    // SINE sweeps speed and amplitude: no run of the analysis holds them at the base values.
+    let s = sensitivity_of();
+    let m = resolve_metric(&s, "st", None).unwrap();
+    let sel = Selection::new(&s, &PlotRequest::default(), m).unwrap();
+    let sub = sel.title[1..].join(" | ");
+    assert!(!sub.contains("at 60 km/h"), "{sub}");
+    assert!(!sub.contains("amplitude 0.065"), "{sub}");
+    assert!(sub.contains("speed varies"), "{sub}");
+}

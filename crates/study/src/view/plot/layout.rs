@@ -143,6 +143,10 @@ pub(crate) const FLIGHT: RGBColor = RGBColor(255, 205, 150);
 /// Colour of cells without loss of contact in heat maps.
 pub(crate) const NO_FLIGHT: RGBColor = RGBColor(225, 225, 225);
 
+/// How many colours [`colour`] cycles through.
+pub(crate) const COLOURS: usize = PALETTE.len();
+
+/// The colour of series `i`, cycling through the palette.
 pub(crate) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }

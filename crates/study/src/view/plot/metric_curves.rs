@@ -48,25 +48,12 @@ pub(crate) struct PanelAxes<'s> {
 }
 
 /// The tick labels of the categories `values` of `axis` drawn at 0, 1, ...: the text of a
-/// text axis, else the numbers in one format fitted to their step (`150k`, `0.065`).
+/// text axis, else each number exactly in one engineering format (`150k`, `0.065`, `47.5`).
 pub(crate) fn category_labels(values: &[f64], axis: &SummaryAxis) -> Vec<String> {
     if axis.is_text() {
         return values.iter().map(|v| axis.text(*v)).collect();
     }
-    let (lo, hi) = match values {
-        [] => return Vec::new(),
-        [a, .., b] => (*a, *b),
-        [a] => (*a, *a),
-    };
-    let step = values
-        .windows(2)
-        .map(|p| p[1] - p[0])
-        .fold(f64::INFINITY, f64::min);
-    let f = TickFormat::new(
-        lo.abs().max(hi.abs()),
-        if step.is_finite() { step } else { 1.0 },
-    );
-    values.iter().map(|v| f.label(*v)).collect()
+    exact_labels(values)
 }
 
 /// The positions of the values of a text axis: every category at its index, the range
@@ -89,7 +76,50 @@ fn first_fitting(candidates: &[String], size: u32, px: u32) -> String {
         .unwrap_or_default()
 }
 
-/// A chart on `area` with a caption, tick labels thinned to fit, and axis labels that fit.
+/// Outer margin of a panel [px].
+const MARGIN: u32 = 10;
+/// Height of the x label area below a plot [px].
+const X_AREA: u32 = 46;
+/// Font size of a panel caption [px].
+const CAPTION: u32 = 17;
+/// What a panel spends outside its plot besides the y label area: margins, the right
+/// margin's extra, and (vertically) the x label area and the caption [px].
+const FRAME_W: u32 = 2 * MARGIN + 14;
+const FRAME_H: u32 = 2 * MARGIN + X_AREA + CAPTION + 14;
+
+/// The widest of `cats` in the tick font, along x (`horizontal`) or its height along y [px].
+fn widest_category(cats: &[String], horizontal: bool) -> u32 {
+    cats.iter()
+        .map(|c| {
+            let (w, h) = text_size(c, TICK_FONT);
+            if horizontal { w } else { h }
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Width of the y label area: room for the widest y category label (e.g. an output's name)
+/// beside the axis label [px].
+fn y_area(y_cats: Option<&[String]>) -> u32 {
+    74u32.max(y_cats.map_or(0, |c| widest_category(c, true)) + 40)
+}
+
+/// The least panel size [px] at which every category label of `x_cats` and `y_cats` is drawn
+/// (no thinning), and never less than [`PANEL_W`] x [`PANEL_H`].
+pub(crate) fn panel_size(x_cats: Option<&[String]>, y_cats: Option<&[String]>) -> (u32, u32) {
+    // One slot per category: the widest label and the gap that category_stride asks for.
+    let need = |cats: Option<&[String]>, horizontal: bool| {
+        cats.map_or(0, |c| {
+            c.len() as u32 * (widest_category(c, horizontal) + TICK_GAP_PX) + 8
+        })
+    };
+    let w = need(x_cats, true) + FRAME_W + y_area(y_cats);
+    let h = need(y_cats, false) + FRAME_H;
+    (w.max(PANEL_W), h.max(PANEL_H))
+}
+
+/// A chart on `area` with a caption, tick labels thinned to fit (categories are thinned only
+/// when the panel is smaller than [`panel_size`]), and axis labels that fit.
 pub(crate) fn panel_chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     caption: &str,
@@ -99,17 +129,9 @@ where
     DB::ErrorType: 'static,
 {
     let (w, h) = area.dim_in_pixel();
-    // Room left of the plot for the widest category label (e.g. an output's name) beside
-    // the axis label.
-    let widest_y_cat = axes.y_cats.map_or(0, |c| {
-        c.iter()
-            .map(|l| text_size(l, TICK_FONT).0)
-            .max()
-            .unwrap_or(0)
-    });
-    let (margin, x_area, y_area, cap) = (10u32, 46u32, 74u32.max(widest_y_cat + 40), 17u32);
-    let plot_w = w.saturating_sub(2 * margin + y_area + 14);
-    let plot_h = h.saturating_sub(2 * margin + x_area + cap + 14);
+    let (margin, x_area, y_area, cap) = (MARGIN, X_AREA, y_area(axes.y_cats), CAPTION);
+    let plot_w = w.saturating_sub(FRAME_W + y_area);
+    let plot_h = h.saturating_sub(FRAME_H);
     let caption = first_fitting(&[caption.to_owned()], cap, w);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, text_font(cap))
@@ -134,15 +156,7 @@ where
         cats[i as usize].clone()
     };
     let stride_of = |cats: &[String], px: u32, horizontal: bool| {
-        let widest = cats
-            .iter()
-            .map(|c| {
-                let (w, h) = text_size(c, TICK_FONT);
-                if horizontal { w } else { h }
-            })
-            .max()
-            .unwrap_or(0);
-        category_stride(cats.len(), widest, px)
+        category_stride(cats.len(), widest_category(cats, horizontal), px)
     };
     let sx = axes.x_cats.map_or(1, |c| stride_of(c, plot_w, true));
     let sy = axes.y_cats.map_or(1, |c| stride_of(c, plot_h, false));
@@ -173,8 +187,83 @@ where
 pub(crate) struct LegendEntry {
     /// The swatch colour.
     pub colour: RGBColor,
+    /// The marker on the swatch.
+    pub shape: Shape,
     /// The text.
     pub text: String,
+}
+
+/// The point marker of a curve. Curve `g` has colour `g mod 10` and shape `g / 10 mod 3`, so
+/// that up to 30 curves differ in colour or shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Shape {
+    /// A filled disc.
+    Circle,
+    /// A filled triangle, point up.
+    Triangle,
+    /// A filled square.
+    Square,
+}
+
+impl Shape {
+    /// The shape of curve `g`.
+    pub(crate) fn of(g: usize) -> Self {
+        match (g / COLOURS) % 3 {
+            0 => Shape::Circle,
+            1 => Shape::Triangle,
+            _ => Shape::Square,
+        }
+    }
+}
+
+/// Draws a marker of `shape` and `radius` [px] at each of `pts` on `chart`.
+pub(crate) fn draw_markers<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    pts: &[(f64, f64)],
+    shape: Shape,
+    radius: i32,
+    c: RGBColor,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let pts = pts.iter().copied();
+    match shape {
+        Shape::Circle => {
+            chart.draw_series(pts.map(|q| Circle::new(q, radius, c.filled())))?;
+        }
+        Shape::Triangle => {
+            chart.draw_series(pts.map(|q| TriangleMarker::new(q, radius + 1, c.filled())))?;
+        }
+        Shape::Square => {
+            chart.draw_series(pts.map(|q| {
+                EmptyElement::at(q)
+                    + Rectangle::new([(-radius, -radius), (radius, radius)], c.filled())
+            }))?;
+        }
+    }
+    Ok(())
+}
+
+/// Draws a legend marker of `shape` centred at `at` (pixels of `band`).
+fn legend_marker<DB: DrawingBackend>(
+    band: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    shape: Shape,
+    c: RGBColor,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    match shape {
+        Shape::Circle => band.draw(&Circle::new(at, 4, c.filled()))?,
+        Shape::Triangle => band.draw(&TriangleMarker::new(at, 6, c.filled()))?,
+        Shape::Square => band.draw(&Rectangle::new(
+            [(at.0 - 4, at.1 - 4), (at.0 + 4, at.1 + 4)],
+            c.filled(),
+        ))?,
+    }
+    Ok(())
 }
 
 /// Width a legend of `entries` needs [px], at most [`LEGEND_MAX_W`].
@@ -209,7 +298,7 @@ where
             vec![(6, y + 8), (28, y + 8)],
             e.colour.stroke_width(3),
         ))?;
-        band.draw(&Circle::new((17, y + 8), 4, e.colour.filled()))?;
+        legend_marker(band, (17, y + 8), e.shape, e.colour)?;
         for line in wrap(&e.text, &text_font(LEGEND_FONT), w.saturating_sub(44)) {
             band.draw(&Text::new(line, (36, y), text_font(LEGEND_FONT)))?;
             y += 19;
@@ -245,6 +334,7 @@ impl CurvesFigure<'_> {
             .enumerate()
             .map(|(g, v)| LegendEntry {
                 colour: colour(g),
+                shape: Shape::of(g),
                 text: v.map_or_else(String::new, |v| self.sel.group_label(v)),
             })
             .collect()
@@ -252,10 +342,13 @@ impl CurvesFigure<'_> {
 }
 
 impl Figure for CurvesFigure<'_> {
+    /// Panels large enough to label every category of a text x axis ([`panel_size`]).
     fn size(&self) -> (u32, u32) {
         let (c, r) = grid_of(self.sel.metric.panels.len());
-        let w = c as u32 * PANEL_W + legend_width(&self.entries());
-        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+        let cats = text_positions(&self.sel.summary.axes[self.sel.x]).map(|(_, l)| l);
+        let (pw, ph) = panel_size(cats.as_deref(), None);
+        let w = c as u32 * pw + legend_width(&self.entries());
+        (w, title_height(&self.sel.title, w) + r as u32 * ph)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -319,11 +412,17 @@ impl Figure for CurvesFigure<'_> {
                     .filter_map(|r| Some((x_of(r)?, sel.value(p, r).unwrap_or(f64::NAN))))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let c = if sel.by.is_some() {
-                    colour(g)
+                let (c, shape) = if sel.by.is_some() {
+                    (colour(g), Shape::of(g))
                 } else {
-                    colour(p)
+                    (colour(p), Shape::Circle)
                 };
+                // Categories: the curves side by side within each category, so that equal
+                // values of two curves do not hide one another.
+                if text_x.is_some() {
+                    let dx = dodge(g, groups.len());
+                    pts.iter_mut().for_each(|q| q.0 += dx);
+                }
                 // Lines join neighbouring points where both have a value (a row without one,
                 // e.g. no critical speed in the range, leaves a gap); never across categories.
                 if text_x.is_none() {
@@ -332,11 +431,8 @@ impl Figure for CurvesFigure<'_> {
                     }
                 }
                 let radius = if text_x.is_some() { 5 } else { 3 };
-                chart.draw_series(
-                    pts.iter()
-                        .filter(|q| !q.1.is_nan())
-                        .map(|&q| Circle::new(q, radius, c.filled())),
-                )?;
+                let drawn: Vec<(f64, f64)> = pts.into_iter().filter(|q| !q.1.is_nan()).collect();
+                draw_markers(&mut chart, &drawn, shape, radius, c)?;
             }
         }
         if !entries.is_empty() {
@@ -354,6 +450,16 @@ impl Figure for CurvesFigure<'_> {
         }
         Ok(())
     }
+}
+
+/// The offset of curve `g` of `n` within a category (width 1) [category units]: the curves
+/// spread evenly over at most 0.6 of the category, centred on it.
+fn dodge(g: usize, n: usize) -> f64 {
+    if n < 2 {
+        return 0.0;
+    }
+    let step = (0.6 / (n - 1) as f64).min(0.12);
+    (g as f64 - 0.5 * (n - 1) as f64) * step
 }
 
 /// `(t_lc_1_s [s])` -> `(t_lc_1)`: the column name as a symbol after the words.

@@ -98,11 +98,34 @@ pub(crate) struct HeatFigure<'a> {
     pub sel: &'a Selection<'a>,
 }
 
+/// The cells of one axis of a heat map: the distinct values (ascending) and their labels.
+struct Cells {
+    values: Vec<f64>,
+    labels: Vec<String>,
+}
+
+impl HeatFigure<'_> {
+    /// The cells along x and along the second dimension's first axis.
+    fn cells(&self) -> (Cells, Cells) {
+        let sel = self.sel;
+        let by = sel.by.as_ref().expect("a heat map has a second dimension");
+        let of = |k: usize| {
+            let values = distinct(sel.rows.iter().filter_map(|r| r.axes[k]));
+            let labels = category_labels(&values, &sel.summary.axes[k]);
+            Cells { values, labels }
+        };
+        (of(sel.x), of(by.axes[0]))
+    }
+}
+
 impl Figure for HeatFigure<'_> {
+    /// Panels large enough to label every cell ([`panel_size`]).
     fn size(&self) -> (u32, u32) {
         let (c, r) = grid_of(self.sel.metric.panels.len());
-        let w = c as u32 * PANEL_W + BAR_W;
-        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+        let (x, y) = self.cells();
+        let (pw, ph) = panel_size(Some(&x.labels), Some(&y.labels));
+        let w = c as u32 * pw + BAR_W;
+        (w, title_height(&self.sel.title, w) + r as u32 * ph)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -117,9 +140,9 @@ impl Figure for HeatFigure<'_> {
         let (c, r) = grid_of(sel.metric.panels.len());
         let panels = plots.split_evenly((r, c));
         let (ax, ay) = (&sel.summary.axes[sel.x], &sel.summary.axes[by.axes[0]]);
-        let xs = distinct(sel.rows.iter().filter_map(|r| r.axes[sel.x]));
-        let ys = distinct(sel.rows.iter().filter_map(|r| r.axes[by.axes[0]]));
-        let (x_labels, y_labels) = (category_labels(&xs, ax), category_labels(&ys, ay));
+        let (cx, cy) = self.cells();
+        let (xs, ys) = (&cx.values, &cy.values);
+        let (x_labels, y_labels) = (cx.labels, cy.labels);
         let range = metric_range(sel);
         let zero_grey = (sel.metric.name.starts_with("t_lc")
             || sel.metric.name.starts_with("longest"))

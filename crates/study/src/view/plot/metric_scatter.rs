@@ -14,10 +14,15 @@ pub(crate) struct ScatterFigure<'a> {
 }
 
 impl Figure for ScatterFigure<'_> {
+    /// Panels large enough to label every category of a text axis ([`panel_size`]).
     fn size(&self) -> (u32, u32) {
-        let (c, r) = grid_of(self.sel.metric.panels.len());
-        let w = c as u32 * PANEL_W + BAR_W;
-        (w, title_height(&self.sel.title, w) + r as u32 * PANEL_H)
+        let sel = self.sel;
+        let (c, r) = grid_of(sel.metric.panels.len());
+        let cats = |k: usize| text_positions(&sel.summary.axes[k]).map(|(_, l)| l);
+        let y_cats = sel.by.as_ref().and_then(|d| cats(d.axes[0]));
+        let (pw, ph) = panel_size(cats(sel.x).as_deref(), y_cats.as_deref());
+        let w = c as u32 * pw + BAR_W;
+        (w, title_height(&sel.title, w) + r as u32 * ph)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult

@@ -329,6 +329,7 @@ impl Figure for ReactionView {
             .iter()
             .map(|&j| LegendEntry {
                 colour: colour(j),
+                shape: Shape::Circle,
                 text: format!(
                     "wheel {} ({}): road reaction R_D{}, static load {} kN{}",
                     j + 1,
@@ -345,10 +346,12 @@ impl Figure for ReactionView {
             .collect();
         entries.push(LegendEntry {
             colour: BLACK,
+            shape: Shape::Circle,
             text: "static load (dashed)".to_owned(),
         });
         entries.push(LegendEntry {
             colour: FLIGHT,
+            shape: Shape::Circle,
             text: "flight: lift-off to touch-down (located events), shaded".to_owned(),
         });
         let heading = match (win.scale_from_s > win.t0_s, win.spike_s > 0.0) {

@@ -321,7 +321,10 @@ impl<'a> Selection<'a> {
                     if sampled {
                         d.role == Role::Sample && n > 1
                     } else {
-                        d.role != Role::Sample && n > 1 && (request.heatmap || n <= MAX_CURVES)
+                        // A sensitivity table draws every output (README: one curve of
+                        // points per output), however many.
+                        let many_ok = request.heatmap || summary.source == Source::Sensitivity;
+                        d.role != Role::Sample && n > 1 && (many_ok || n <= MAX_CURVES)
                     }
                 })
                 .map(|(i, d)| (i, d.clone())),

@@ -9,7 +9,7 @@ use super::layout::text_font;
 /// Font size of tick labels [px].
 pub(crate) const TICK_FONT: u32 = 14;
 /// Least empty space between two tick labels [px].
-const TICK_GAP_PX: u32 = 18;
+pub(crate) const TICK_GAP_PX: u32 = 18;
 
 /// How to write the ticks of one axis: a power of 1000 with its suffix and the decimals.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,6 +73,45 @@ impl TickFormat {
         }
         format!("{s}{}", self.suffix)
     }
+
+    /// The number a label of this format stands for (`"60k"` -> 60000), `None` for text it
+    /// did not write.
+    fn value_of(&self, label: &str) -> Option<f64> {
+        let digits = label.strip_suffix(self.suffix).unwrap_or(label);
+        let scale = if digits.contains('e') {
+            1.0
+        } else {
+            self.scale
+        };
+        digits.parse::<f64>().ok().map(|m| m * scale)
+    }
+
+    /// Whether the label of `v` stands for `v` itself (to 1e-9 relative).
+    fn is_exact(&self, v: f64) -> bool {
+        self.value_of(&self.label(v))
+            .is_some_and(|w| (w - v).abs() <= 1e-9 * v.abs().max(1e-300))
+    }
+}
+
+/// Labels of the category values `values` (a heat map's cells): in the engineering format of
+/// their step (`150k`, `0.065`), with as many decimals as it takes for every label to stand for
+/// its value exactly (`0.04`, `0.065`; `47.5`, not `48`), at most 15; trailing zeros dropped,
+/// so each label is the shortest decimal of its value at the common scale.
+pub(crate) fn exact_labels(values: &[f64]) -> Vec<String> {
+    let finite = || values.iter().copied().filter(|v| v.is_finite());
+    let max_abs = finite().map(f64::abs).fold(0.0, f64::max);
+    let mut sorted: Vec<f64> = finite().collect();
+    sorted.sort_by(f64::total_cmp);
+    let step = sorted
+        .windows(2)
+        .map(|p| p[1] - p[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let mut f = TickFormat::new(max_abs, if step.is_finite() { step } else { 1.0 });
+    while f.decimals < 15 && !finite().all(|v| f.is_exact(v)) {
+        f.decimals += 1;
+    }
+    values.iter().map(|v| f.label(*v)).collect()
 }
 
 /// Width and height of `text` in the tick font [px].
@@ -183,5 +222,22 @@ mod tests {
         assert!(n < 10, "{n}");
         assert_eq!(category_stride(20, 40, 1200), 1);
         assert_eq!(category_stride(20, 40, 300), 4);
+    }
+
+    #[test]
+    fn category_labels_state_each_value_exactly() {
+        assert_eq!(exact_labels(&[0.04, 0.065]), ["0.04", "0.065"]);
+        assert_eq!(
+            exact_labels(&[45.0, 47.5, 50.0, 52.5, 55.0]),
+            ["45", "47.5", "50", "52.5", "55"]
+        );
+        assert_eq!(
+            exact_labels(&[150_000.0, 246_000.0, 300_000.0]),
+            ["150k", "246k", "300k"]
+        );
+        assert_eq!(exact_labels(&[233_700.0, 246_000.0]), ["233.7k", "246k"]);
+        assert_eq!(exact_labels(&[1.0, 2.0, 3.0]), ["1", "2", "3"]);
+        assert_eq!(exact_labels(&[2.5e-5, 3e-5]), ["2.5e-5", "3e-5"]);
+        assert_eq!(exact_labels(&[7.0]), ["7"]);
     }
 }

@@ -85,6 +85,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         Some("auto") => Shard::from_env()?,
         Some(s) => s.parse()?,
     };
+    let auto_shard = (args.shard.as_deref() == Some("auto")).then_some(shard);
     let faults = match args.inject_faults.as_deref() {
         None => Faults::default(),
         Some(s) => Faults::parse(s).ok_or_else(|| {
@@ -145,6 +146,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
                     format!(" of shard {}", r.shard)
                 },
             ),
+            auto_shard,
         ));
     }
     if !args.quiet {
@@ -211,6 +213,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
                 return Ok(stopped_by(
                     signal,
                     &format!("every run committed, the time series of {written} runs written"),
+                    auto_shard,
                 ));
             }
         },
@@ -245,15 +248,19 @@ fn time_series_outputs(study: &Study, option: Option<&str>) -> Result<Option<Tim
 }
 
 /// Prints what a SIGINT or SIGTERM (`signal`) left committed (`what`) and the command that
-/// continues; the exit code says which signal it was.
-fn stopped_by(signal: usize, what: &str) -> Exit {
+/// continues (and, for a shard read by `--shard auto`, the shard to name by hand outside the
+/// job); the exit code says which signal it was.
+fn stopped_by(signal: usize, what: &str, auto_shard: Option<Shard>) -> Exit {
     let name = if signal == SIGINT {
         "SIGINT"
     } else {
         "SIGTERM"
     };
+    let by_hand = auto_shard.map_or(String::new(), |s| {
+        format!("\n  (by hand, outside the job: --shard {s} in place of --shard auto)")
+    });
     eprintln!(
-        "ridesweep: stopped by {name}: {what}; continue with:\n  {}",
+        "ridesweep: stopped by {name}: {what}; continue with:\n  {}{by_hand}",
         resume_command(std::env::args().skip(1))
     );
     if signal == SIGINT {

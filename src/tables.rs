@@ -179,6 +179,26 @@ pub fn modes(study: Option<&Path>, set: &crate::overrides::SetArgs) -> Result<Ex
     print_lines(lines)
 }
 
+/// The shards of the directory's split that have no manifest (their tasks never started, or
+/// wrote nothing yet), when every manifest is of one split `K/N` with `N > 1`: `status` names
+/// them, since their runs are otherwise seen only as missing ids.
+fn shards_without_manifest(shares: &[ridesweep_study::manifest::ShareStatus]) -> Option<String> {
+    let count = shares.first()?.shard.count;
+    if count < 2 || shares.iter().any(|s| s.shard.count != count) {
+        return None;
+    }
+    let absent: Vec<String> = (0..count)
+        .filter(|k| !shares.iter().any(|s| s.shard.index == *k))
+        .map(|k| format!("{k}/{count}"))
+        .collect();
+    (!absent.is_empty()).then(|| {
+        format!(
+            "shards without a manifest (not started, or nothing written yet): {}; run each with `ridesweep run STUDY --out DIR --shard K/N --resume`",
+            absent.join(", ")
+        )
+    })
+}
+
 /// Refuses a result directory whose study is not the published sine study at some speeds
 /// (another road, vehicle, tyre, contact model or duration), naming what differs: the
 /// published table says nothing about it. Every run is checked, or 1000 spread over the
@@ -402,6 +422,9 @@ pub fn status(dir: &Path) -> Result<Exit> {
                 s.updated_utc
             ));
         }
+    }
+    if let Some(line) = shards_without_manifest(&st.shares).filter(|_| st.missing > 0) {
+        lines.push(line);
     }
     if st.temps > 0 {
         lines.push(format!(

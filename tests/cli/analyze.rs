@@ -63,6 +63,15 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
         "{}",
         stderr(&o)
     );
+    // `status` names the shard that has no manifest (it listed only the manifests present).
+    let o = run(&["status", half.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    assert!(
+        stdout(&o)
+            .contains("shards without a manifest (not started, or nothing written yet): 1/2;"),
+        "{}",
+        stdout(&o)
+    );
     // `export` writes the runs that are done, and says that the others are not (it said nothing).
     let o = run(&["export", half.to_str().unwrap(), "--long"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));

@@ -58,12 +58,10 @@ pub(crate) fn strings<T>(rows: &[T], f: impl Fn(&T) -> &str) -> ArrayRef {
 /// A number column; a value that is not finite (an undefined statistic, such as Morris's
 /// `sigma` of one trajectory) is written as null, never as NaN.
 pub(crate) fn numbers<T>(rows: &[T], f: impl Fn(&T) -> f64) -> ArrayRef {
-    Arc::new(Float64Array::from_iter(
-        rows.iter().map(|r| Some(f(r)).filter(|v| v.is_finite())),
-    ))
+    optional_numbers(rows, |r| Some(f(r)))
 }
 
-/// A number column with nulls where a value is undefined.
+/// A number column with nulls where a value is undefined (or not finite).
 fn optional_numbers<T>(rows: &[T], f: impl Fn(&T) -> Option<f64>) -> ArrayRef {
     Arc::new(Float64Array::from_iter(
         rows.iter().map(|r| f(r).filter(|v| v.is_finite())),

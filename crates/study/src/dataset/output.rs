@@ -884,27 +884,26 @@ pub struct SummaryListing {
 /// The study document stored in the first summary part of `out_dir` (the footer's
 /// `ridesweep.study`), `None` when there is no readable part or it holds none.
 pub fn stored_document(out_dir: &Path) -> Result<Option<serde_json::Value>, OutputError> {
+    Ok(first_part(out_dir)?.and_then(|p| p.study_document))
+}
+
+/// The first readable summary part of `out_dir` (its footer and metadata).
+fn first_part(out_dir: &Path) -> Result<Option<FoundPart>, OutputError> {
     let listing = list_summary(out_dir)?;
     Ok(listing
         .parts
         .first()
-        .and_then(|(_, first)| read_part(first).ok())
-        .and_then(|p| p.study_document))
+        .and_then(|(_, first)| read_part(first).ok()))
 }
 
 /// The study document stored in the first summary part of `out_dir`, as indented JSON text
 /// with its axis maps in file order: the document that ran, which parses to the same study
 /// (hash and run ids). `None` when there is no readable part or it holds no document.
 pub fn stored_study_text(out_dir: &Path) -> Result<Option<String>, OutputError> {
-    let listing = list_summary(out_dir)?;
-    Ok(listing
-        .parts
-        .first()
-        .and_then(|(_, first)| read_part(first).ok())
-        .and_then(|p| {
-            p.study_document
-                .map(|doc| crate::definition::order::ordered_json_pretty(&doc, &p.axis_order))
-        }))
+    Ok(first_part(out_dir)?.and_then(|p| {
+        p.study_document
+            .map(|doc| crate::definition::order::ordered_json_pretty(&doc, &p.axis_order))
+    }))
 }
 
 /// Whether `r` starts with Parquet's magic bytes `PAR1` (reads four bytes).

@@ -119,7 +119,7 @@ impl<'a> Executor<'a> {
     /// stop flag, and it calls [`Executor::execute_keeping_spec`]).
     pub(crate) fn simulate(&self, spec: &RunSpec) -> Outcome {
         self.outcome(spec)
-            .unwrap_or_else(|Stopped| Outcome::Failed("stopped before it was finished".into()))
+            .unwrap_or_else(|Stopped| stopped_outcome())
     }
 
     fn outcome(&self, spec: &RunSpec) -> Result<Outcome, Stopped> {
@@ -185,14 +185,19 @@ impl<'a> Executor<'a> {
     }
 }
 
-/// The row of a run that [`Executor::execute`] was stopped in (not reached: its executors have
-/// no stop flag).
+/// The outcome of a run that the stop flag abandoned, where a row is needed anyway (not reached:
+/// only the sweep's executor has a stop flag, and it keeps no row of such a run).
+fn stopped_outcome() -> Outcome {
+    Outcome::Failed("stopped before it was finished".into())
+}
+
+/// The row of a run that [`Executor::execute`] was stopped in.
 fn stopped_row(study: &Study, run_id: u64) -> Row {
     Row {
         run_id,
         axis_values: vec![None; study.axes().len()],
         axis_texts: Vec::new(),
-        outcome: Outcome::Failed("stopped before it was finished".into()),
+        outcome: stopped_outcome(),
     }
 }
 

@@ -562,9 +562,8 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     longest_section(&mut html, &summary);
     tables_section(&mut html, &summary)?;
 
-    let shown = study_text
-        .clone()
-        .unwrap_or_else(|| serde_json::to_string_pretty(&doc).expect("a JSON value serialises"));
+    // `study_text` is `None` only when no part records a document.
+    let shown = study_text.unwrap_or_else(|| "null".to_owned());
     let how = if in_file_order {
         "As recorded in the summary's metadata: the document that ran (axis maps in file order, the other keys sorted); saved as a file, it runs the same study, with the same hash and run ids."
     } else {

@@ -31,15 +31,41 @@ fn where_(summary: &Summary, row: &SummaryRow) -> String {
     }
 }
 
-/// The findings of `summary`, one sentence each.
-pub fn findings(summary: &Summary) -> Vec<String> {
+/// `1 run`, `2 runs`.
+fn runs(n: usize) -> String {
+    format!("{n} run{}", if n == 1 { "" } else { "s" })
+}
+
+/// The findings of `summary`, one sentence each. `study_runs` is the number of runs of the
+/// whole study (from the manifests), when known: with fewer rows, the findings say that they
+/// cover the finished runs only.
+pub fn findings(summary: &Summary, study_runs: Option<u64>) -> Vec<String> {
     let mut out = Vec::new();
     let rows = &summary.rows;
     let ok: Vec<&SummaryRow> = rows.iter().filter(|r| r.status == "ok").collect();
+    let total = study_runs.map_or(rows.len(), |n| (n as usize).max(rows.len()));
+    let partial = total > rows.len();
+    if rows.is_empty() && summary.critical.is_some() {
+        out.push(
+            "The study has no sweep runs, only critical-speed searches: the findings are their critical speeds."
+                .to_owned(),
+        );
+    } else if partial {
+        out.push(format!(
+            "{} of {total} runs finished ({} not yet computed); the findings below cover the finished runs only.",
+            rows.len(),
+            total - rows.len()
+        ));
+    }
     if !rows.is_empty() {
         let failed: Vec<&SummaryRow> = rows.iter().filter(|r| r.status != "ok").collect();
         if failed.is_empty() {
-            out.push(format!("All {} runs finished.", rows.len()));
+            if !partial {
+                out.push(match rows.len() {
+                    1 => "The study's 1 run finished.".to_owned(),
+                    n => format!("All {n} runs finished."),
+                });
+            }
         } else {
             let mut by_reason: BTreeMap<&str, Vec<u64>> = BTreeMap::new();
             for r in &failed {
@@ -58,10 +84,14 @@ pub fn findings(summary: &Summary) -> Vec<String> {
                     )
                 })
                 .collect();
+            let of = if partial {
+                format!("{} finished runs", rows.len())
+            } else {
+                runs(rows.len())
+            };
             out.push(format!(
-                "{} of {} runs failed: {}.",
+                "{} of {of} failed: {}.",
                 failed.len(),
-                rows.len(),
                 reasons.join("; ")
             ));
         }
@@ -100,9 +130,9 @@ pub fn findings(summary: &Summary) -> Vec<String> {
                         format!("at {} = {}", axis_words(&a.path), a.text_with_unit(first))
                     };
                     out.push(format!(
-                        "{name} first leaves the road {what} (in {} of {} runs).",
+                        "{name} first leaves the road {what} (in {} of {}).",
                         lifted.len(),
-                        ok.len()
+                        runs(ok.len())
                     ));
                 }
                 None => out.push(format!("{name} leaves the road.")),
@@ -122,9 +152,11 @@ pub fn findings(summary: &Summary) -> Vec<String> {
             }
             top
         };
+        // Over a partial dataset the extremes are those of the finished runs.
+        let among = if partial { " of the finished runs" } else { "" };
         if let Some((t, j, r)) = best(&|r, j| r.t_lc_s[j]).filter(|b| b.0 > 0.0) {
             out.push(format!(
-                "The largest total loss of contact is T_LC = {} s, wheel {} ({}), {}.",
+                "The largest total loss of contact{among} is T_LC = {} s, wheel {} ({}), {}.",
                 short(t),
                 j + 1,
                 WHEEL_NAMES[j],
@@ -133,7 +165,7 @@ pub fn findings(summary: &Summary) -> Vec<String> {
         }
         if let Some((t, j, r)) = best(&|r, j| r.longest_flight_s[j]).filter(|b| b.0 > 0.0) {
             out.push(format!(
-                "The longest single loss of contact is {} s, wheel {} ({}), {}.",
+                "The longest single loss of contact{among} is {} s, wheel {} ({}), {}.",
                 short(t),
                 j + 1,
                 WHEEL_NAMES[j],
@@ -142,7 +174,7 @@ pub fn findings(summary: &Summary) -> Vec<String> {
         }
         if let Some((v, j, r)) = best(&|r, j| r.r_max_n[j]) {
             out.push(format!(
-                "The highest road reaction is {} kN, wheel {} ({}), {}.",
+                "The highest road reaction{among} is {} kN, wheel {} ({}), {}.",
                 short((v / 10.0).round() / 100.0),
                 j + 1,
                 WHEEL_NAMES[j],
@@ -222,7 +254,7 @@ mod tests {
             columns: Vec::new(),
             source: crate::view::plot::Source::Summary,
         };
-        let f = findings(&summary);
+        let f = findings(&summary, Some(4));
         assert_eq!(
             f[0],
             "1 of 4 runs failed: injected failure in run 2 (run 2)."
@@ -239,5 +271,58 @@ mod tests {
         assert!(f.contains(&"The largest total loss of contact is T_LC = 2.05 s, wheel 1 (front-left), in run 3 (at 80 km/h).".to_owned()), "{f:?}");
         assert!(f.contains(&"The longest single loss of contact is 1.025 s, wheel 1 (front-left), in run 3 (at 80 km/h).".to_owned()), "{f:?}");
         assert!(f.contains(&"The highest road reaction is 61.23 kN, wheel 2 (front-right), in run 0 (at 30 km/h).".to_owned()), "{f:?}");
+    }
+
+    fn summary_of(rows: Vec<SummaryRow>) -> Summary {
+        Summary {
+            dir: PathBuf::from("x"),
+            axes: vec![SummaryAxis::numeric("speed_kmh", "km/h")],
+            rows,
+            document: None,
+            critical: None,
+            columns: Vec::new(),
+            source: crate::view::plot::Source::Summary,
+        }
+    }
+
+    #[test]
+    fn a_partial_dataset_is_called_partial() {
+        let summary = summary_of(vec![
+            row(0, 30.0, [0.0; 4], "ok"),
+            row(1, 40.0, [0.1, 0.0, 0.0, 0.0], "ok"),
+            row(2, 50.0, [0.3; 4], "failed: injected failure in run 2"),
+        ]);
+        let f = findings(&summary, Some(1_000_000));
+        assert_eq!(
+            f[0],
+            "3 of 1000000 runs finished (999997 not yet computed); the findings below cover the finished runs only."
+        );
+        assert_eq!(
+            f[1],
+            "1 of 3 finished runs failed: injected failure in run 2 (run 2)."
+        );
+        assert!(!f.iter().any(|l| l.starts_with("All ")), "{f:?}");
+        assert!(
+            f.contains(&"The largest total loss of contact of the finished runs is T_LC = 0.1 s, wheel 1 (front-left), in run 1 (at 40 km/h).".to_owned()),
+            "{f:?}"
+        );
+        let whole = findings(&summary_of(vec![row(0, 30.0, [0.2; 4], "ok")]), Some(1));
+        assert_eq!(whole[0], "The study's 1 run finished.");
+        assert_eq!(
+            whole[1],
+            "Wheel 1 (front-left) first leaves the road at 30 km/h (in 1 of 1 run)."
+        );
+    }
+
+    #[test]
+    fn a_study_without_sweep_runs_says_so() {
+        let mut summary = summary_of(Vec::new());
+        summary.critical = Some(crate::view::plot::Critical::default());
+        let f = findings(&summary, Some(0));
+        assert_eq!(
+            f[0],
+            "The study has no sweep runs, only critical-speed searches: the findings are their critical speeds."
+        );
+        assert!(!f.iter().any(|l| l.contains("never leaves")), "{f:?}");
     }
 }

@@ -43,6 +43,11 @@ pub struct ReportOutput {
     pub skipped: Vec<String>,
 }
 
+/// `1 run`, `2 runs`.
+fn runs(n: usize) -> String {
+    format!("{n} run{}", if n == 1 { "" } else { "s" })
+}
+
 /// `<`, `>`, `&` and quotes escaped for HTML text and attributes.
 pub fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
@@ -214,7 +219,12 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
     if missing > 0 {
         let _ = writeln!(
             html,
-            "<p class=\"warn\">{missing} runs are not computed yet: finish them with <code>ridesweep run STUDY --out DIR --resume</code>. The plots show the runs that are done.</p>"
+            "<p class=\"warn\">{} not computed yet: finish them with <code>ridesweep run STUDY --out DIR --resume</code>. The plots show the runs that are done.</p>",
+            if missing == 1 {
+                "1 run is".to_owned()
+            } else {
+                format!("{missing} runs are")
+            }
         );
     }
     audit_lines(html, &summary.dir)?;
@@ -308,15 +318,22 @@ fn longest_section(html: &mut String, summary: &Summary) {
     });
     rows.retain(|r| r.t_lc_max_s().unwrap_or(0.0) > 0.0);
     html.push_str("<section id=\"longest\"><h2>Runs with the longest loss of contact</h2>\n");
+    if summary.rows.is_empty() && summary.critical.is_some() {
+        html.push_str("<p>The study has no sweep runs, only critical-speed searches: where each wheel loses contact is in their table and figure above.</p></section>\n");
+        return;
+    }
     if rows.is_empty() {
         html.push_str("<p>No wheel of any run lost contact with the road.</p></section>\n");
         return;
     }
     let _ = writeln!(
         html,
-        "<p>The {} runs with the largest total time of loss of contact <code>T_LC</code> of any wheel, of {} runs in which a wheel left the road.</p>",
-        rows.len().min(LONGEST_ROWS),
-        rows.len()
+        "<p>{} with the largest total time of loss of contact <code>T_LC</code> of any wheel, of {} in which a wheel left the road.</p>",
+        match rows.len().min(LONGEST_ROWS) {
+            1 => "The run".to_owned(),
+            n => format!("The {n} runs"),
+        },
+        runs(rows.len())
     );
     html.push_str("<table class=\"longest\"><tr><th>run_id</th>");
     for a in &summary.axes {
@@ -440,7 +457,8 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
         }
     );
 
-    findings_section(&mut html, &summary);
+    let study_runs = dir_status_with(dir, false)?.map(|s| s.study_runs);
+    findings_section(&mut html, &summary, study_runs);
     runs_section(&mut html, &summary)?;
     modes_section(&mut html, &summary, study_text.as_deref());
 
@@ -515,8 +533,11 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     } else {
         let _ = writeln!(
             html,
-            "<p>{} runs have a time series in <code>timeseries/run_id=N/</code>{}. Flights are shaded from the located lift-off and touch-down times.</p>",
-            partitions.len(),
+            "<p>{} a time series in <code>timeseries/run_id=N/</code>{}. Flights are shaded from the located lift-off and touch-down times.</p>",
+            match partitions.len() {
+                1 => "1 run has".to_owned(),
+                n => format!("{n} runs have"),
+            },
             if partitions.len() > MAX_SERIES {
                 format!("; the first {MAX_SERIES} are drawn")
             } else {
@@ -587,9 +608,9 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     })
 }
 
-fn findings_section(html: &mut String, summary: &Summary) {
+fn findings_section(html: &mut String, summary: &Summary, study_runs: Option<u64>) {
     html.push_str("<section id=\"findings\"><h2>Findings</h2>\n<ul class=\"findings\">\n");
-    for f in crate::view::findings::findings(summary) {
+    for f in crate::view::findings::findings(summary, study_runs) {
         let _ = writeln!(html, "<li>{}</li>", escape(&f));
     }
     html.push_str("</ul>\n</section>\n");
@@ -719,8 +740,8 @@ fn audit_lines(html: &mut String, dir: &Path) -> Result<(), OutputError> {
         };
         let _ = writeln!(
             html,
-            "<p id=\"audit\">Solver audit{shard}: {} runs re-run at a tight setting (step min(0.5 ms, step/2), 8 nodes, 4x points per wavelength) in <code>audit/</code>: {worst}.</p>",
-            a.runs
+            "<p id=\"audit\">Solver audit{shard}: {} re-run at a tight setting (step min(0.5 ms, step/2), 8 nodes, 4x points per wavelength) in <code>audit/</code>: {worst}.</p>",
+            runs(a.runs as usize)
         );
     }
     Ok(())
@@ -740,5 +761,25 @@ mod tests {
             escape("<a href=\"x\">&'"),
             "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
         );
+    }
+
+    #[test]
+    fn a_study_without_sweep_runs_makes_no_lift_off_claim() {
+        let summary = Summary {
+            dir: PathBuf::from("x"),
+            axes: Vec::new(),
+            rows: Vec::new(),
+            document: None,
+            critical: Some(crate::view::plot::Critical::default()),
+            columns: Vec::new(),
+            source: crate::view::plot::Source::Summary,
+        };
+        let mut html = String::new();
+        longest_section(&mut html, &summary);
+        assert!(
+            html.contains("The study has no sweep runs, only critical-speed searches"),
+            "{html}"
+        );
+        assert!(!html.contains("No wheel of any run lost contact"), "{html}");
     }
 }

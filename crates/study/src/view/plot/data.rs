@@ -556,7 +556,15 @@ impl Summary {
         let speed_varies = in_design
             .iter()
             .any(|p| p == "speed_kmh" || p == "speed_m_s");
-        let speed = if speed_swept {
+        let searched = critical_speed_range(Some(doc));
+        let speed = if let (true, Some((lo, hi))) = (self.rows.is_empty(), searched) {
+            // No sweep runs: speed is what the searches look for, never a fixed value.
+            return format!(
+                "{road}; speed searched from {} to {} km/h (critical-speed searches only)",
+                short(lo),
+                short(hi)
+            );
+        } else if speed_swept {
             let (lo, hi) = self.axis_extent("speed_kmh", "speed_m_s");
             format!("speed swept {lo} to {hi}")
         } else if speed_varies {
@@ -568,7 +576,14 @@ impl Summary {
         } else {
             String::new()
         };
-        format!("{road}; {speed}")
+        match searched {
+            Some((lo, hi)) if !speed.is_empty() => format!(
+                "{road}; {speed}; critical-speed searches from {} to {} km/h",
+                short(lo),
+                short(hi)
+            ),
+            _ => format!("{road}; {speed}"),
+        }
     }
 
     fn axis_extent(&self, kmh: &str, m_s: &str) -> (String, String) {

@@ -133,6 +133,36 @@ pub fn swept_paths(document: Option<&Value>) -> Vec<String> {
     out
 }
 
+/// Whether the document's sweep has a `critical_speed` block.
+pub fn has_critical_search(document: Option<&Value>) -> bool {
+    document
+        .and_then(|d| d.get("sweep"))
+        .and_then(Value::as_array)
+        .is_some_and(|b| b.iter().any(|b| b.get("critical_speed").is_some()))
+}
+
+/// The speed range `[lo, hi]` [km/h] the document's critical-speed searches cover (the union
+/// over its blocks), when it has any.
+pub fn critical_speed_range(document: Option<&Value>) -> Option<(f64, f64)> {
+    let blocks = document
+        .and_then(|d| d.get("sweep"))
+        .and_then(Value::as_array)?;
+    let mut out: Option<(f64, f64)> = None;
+    for b in blocks {
+        let Some(r) = b
+            .get("critical_speed")
+            .and_then(|c| c.get("speed_kmh"))
+            .and_then(Value::as_array)
+        else {
+            continue;
+        };
+        if let [Some(lo), Some(hi)] = [r.first(), r.get(1)].map(|v| v.and_then(Value::as_f64)) {
+            out = Some(out.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -658,3 +658,241 @@ fn a_sensitivity_subtitle_states_no_value_for_a_swept_axis() {
     assert!(!sub.contains("amplitude 0.065"), "{sub}");
     assert!(sub.contains("speed varies"), "{sub}");
 }
+
+/// [`summary_of`] `LHS` with every run moved to one of two positions of the plotted plane.
+fn coincident_lhs() -> Summary {
+    let mut s = summary_of(LHS);
+    for (i, r) in s.rows.iter_mut().enumerate() {
+        r.axes[0] = Some(if i % 2 == 0 { 50.0 } else { 70.0 });
+        r.axes[1] = Some(if (i / 2) % 2 == 0 { 0.05 } else { 0.08 });
+        // Wheel 1: the largest value at each position is its first run, so that drawing in
+        // run order would cover it.
+        r.values[0] = Some(if i < 4 { 2.0 } else { 0.0 });
+    }
+    s
+}
+
+#[test]
+fn coincident_scatter_points_draw_the_largest_on_top_and_say_so() {
+    let s = coincident_lhs();
+    let m = resolve_metric(&s, "t_lc", None).unwrap();
+    let sel = Selection::new(&s, &PlotRequest::default(), m).unwrap();
+    assert_eq!(sel.kind, Kind::Scatter);
+    assert!(
+        sel.title.iter().any(|l| l
+            == "60 runs share 4 positions in this plane; the largest value at each is drawn on top"),
+        "{:?}",
+        sel.title
+    );
+    let fig = ScatterFigure { sel: &sel };
+    let pts = fig.points(0);
+    for (x, y) in [(50.0, 0.05), (70.0, 0.05), (50.0, 0.08), (70.0, 0.08)] {
+        let last = pts
+            .iter()
+            .rev()
+            .find(|p| p.0 == x && p.1 == y)
+            .expect("a point");
+        assert_eq!(
+            last.2, 2.0,
+            "the run with T_LC > 0 is drawn last at {x}, {y}"
+        );
+    }
+    check(
+        "coincident scatter",
+        &s,
+        &PlotRequest::default(),
+        Kind::Scatter,
+    );
+    // Apart, no note.
+    let lhs = summary_of(LHS);
+    let m = resolve_metric(&lhs, "t_lc", None).unwrap();
+    let sel = Selection::new(&lhs, &PlotRequest::default(), m).unwrap();
+    assert!(
+        !sel.title.iter().any(|l| l.contains("share")),
+        "{:?}",
+        sel.title
+    );
+    assert!(
+        sel.title
+            .iter()
+            .any(|l| l == "front suspension stiffness also varies across the runs"),
+        "{:?}",
+        sel.title
+    );
+}
+
+#[test]
+fn a_zip_axis_is_named_with_every_axis_in_titles_and_labels() {
+    let mut zip = summary_of(ZIP);
+    // Four entries, so that they are curves.
+    zip.rows
+        .retain(|r| r.axes[0].is_some_and(|k| k <= 300000.0));
+    let m = resolve_metric(&zip, "t_lc", None).unwrap();
+    let sel = Selection::new(&zip, &PlotRequest::default(), m.clone()).unwrap();
+    assert_eq!(
+        sel.title[0],
+        "vehicle-sweep: total time of loss of contact per wheel vs speed, one curve per front suspension stiffness with front suspension damping"
+    );
+    let t = texts_of("zip curves", &zip, &PlotRequest::default(), Kind::Curves).join(" ");
+    assert!(
+        t.contains("one curve per front suspension stiffness with front suspension damping"),
+        "{t}"
+    );
+    let heat = req(None, None, true);
+    let sel = Selection::new(&zip, &heat, m).unwrap();
+    assert!(
+        sel.title[0]
+            .ends_with("over speed and front suspension stiffness with front suspension damping"),
+        "{:?}",
+        sel.title
+    );
+    let t = texts_of("zip heat map", &zip, &heat, Kind::Heat);
+    for want in [
+        "front suspension stiffness [N/m] / front suspension damping [N s/m]",
+        "150k / 1000",
+        "300k / 2000",
+    ] {
+        assert!(t.iter().any(|x| x == want), "no `{want}`: {t:?}");
+    }
+}
+
+#[test]
+fn a_metric_null_in_every_run_is_refused_with_the_reason() {
+    let mut s = summary_of(SINE);
+    s.columns.push(Column {
+        name: "wk_rms_seat_m_per_s2".into(),
+        unit: "m/s^2".into(),
+        description: "ISO 2631-1 Wk-weighted RMS vertical acceleration at the seat point".into(),
+    });
+    for r in &mut s.rows {
+        r.values.push(None);
+    }
+    let request = PlotRequest {
+        metrics: vec!["wk_rms_seat_m_per_s2".into()],
+        ..PlotRequest::default()
+    };
+    let e = metric_plots(&s, &request).unwrap_err();
+    assert!(matches!(e, PlotError::Unknown { .. }), "{e:?}");
+    assert_eq!(
+        e.to_string(),
+        "figure-test: no value of the metric `wk_rms_seat_m_per_s2`; it is null in every run: the ride-comfort columns are computed only with a `ride` block in the study, and this study has none; metrics with values here: t_lc, r_max"
+    );
+    let e = resolve_metric(&s, "wk_rms", None).unwrap_err().to_string();
+    assert!(
+        e.ends_with("there are: t_lc, r_max; null in every run here: wk_rms_seat_m_per_s2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_study_of_critical_speed_searches_only_claims_no_fixed_speed() {
+    let mut s = critical_of();
+    s.source = Source::Summary;
+    s.rows.clear();
+    let road = s.road_and_speed();
+    assert_eq!(
+        road,
+        "sine road: amplitude swept, start 0.5 s, wavelength swept; speed searched from 20 to 100 km/h (critical-speed searches only)"
+    );
+}
+
+#[test]
+fn a_centered_design_draws_each_parameter_through_the_centre() {
+    const CENTERED: &str = r#"{"name": "centered", "vehicle": {"preset": "gaz66"},
+      "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+      "speed_kmh": 60, "t_max_s": 5.0,
+      "sweep": [{"centered": {"center": {"speed_kmh": 60, "vehicle.k_tf": 246000,
+                 "vehicle.c_tf": 1500, "vehicle.m_b": 2200}, "steps": 3, "step_fraction": 0.1}}]}"#;
+    let s = summary_of(CENTERED);
+    let view = centered_view(&s).expect("a centered design");
+    let m = resolve_metric(&view, "t_lc", None).unwrap();
+    let sel = Selection::new(&view, &PlotRequest::default(), m).unwrap();
+    assert_eq!(sel.kind, Kind::Curves);
+    assert_eq!(
+        sel.title[0],
+        "centered: total time of loss of contact per wheel vs change from the centre value, one curve per varied parameter"
+    );
+    assert!(
+        sel.title
+            .iter()
+            .any(|l| l.starts_with("centered design: one parameter at a time")),
+        "{:?}",
+        sel.title
+    );
+    // Four parameters, each with 7 points, the centre (0 %) among them.
+    for p in 0..4 {
+        let xs: Vec<f64> = sel
+            .rows
+            .iter()
+            .filter(|r| r.axes[1] == Some(p as f64))
+            .filter_map(|r| r.axes[0])
+            .collect();
+        assert_eq!(xs.len(), 7, "parameter {p}: {xs:?}");
+        assert!(xs.iter().any(|x| x.abs() < 1e-9), "{xs:?}");
+    }
+    let t = texts_of("centered", &view, &PlotRequest::default(), Kind::Curves).join(" ");
+    assert!(
+        t.contains("varied parameter = front suspension stiffness (centre 246000 N/m)"),
+        "{t}"
+    );
+}
+
+#[test]
+fn run_figures_use_engineering_ticks_and_legends_outside_the_plots() {
+    let study = Study::from_json_str(
+        r#"{"name": "paper-sine", "vehicle": {"preset": "gaz66"},
+            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+            "speed_kmh": 60, "t_max_s": 2.0}"#,
+        Path::new("sine.json"),
+    )
+    .expect("study");
+    let run = crate::timeseries::simulate(&study.run(0).expect("run"), 0.001).expect("simulated");
+    let window = RunWindow::whole(2.0, 0.0);
+    let title = vec!["paper-sine, run 0".to_owned()];
+    let body = BodyView {
+        title: title.clone(),
+        run: &run,
+        window,
+    };
+    let strokes = StrokeView {
+        title,
+        run: &run,
+        window,
+    };
+    let (_, b) = render_rgb(&body).expect("drawn");
+    let (_, s) = render_rgb(&strokes).expect("drawn");
+    for t in b.iter().chain(&s) {
+        assert!(
+            !(t.text.ends_with(".0") && t.text.parse::<f64>().is_ok()),
+            "tick `{}` in the old format",
+            t.text
+        );
+    }
+    let plots_w = strokes.size().0 as i32 - 250;
+    let entry = s
+        .iter()
+        .find(|t| t.text.starts_with("wheel 1 (front-left)"))
+        .expect("a legend entry");
+    assert!(entry.x0 >= plots_w, "legend inside the plot: {entry:?}");
+    assert!(
+        !b.iter().any(|t| t.text == "z_B"),
+        "no legend inside the body panels"
+    );
+}
+
+#[test]
+fn dimensionless_units_and_list_axes_read_as_words() {
+    assert_eq!(with_unit(1.0, "1"), "1");
+    assert_eq!(
+        axis_value_words(&SummaryAxis::numeric("road.seed", "1"), 1.0),
+        "road seed = 1"
+    );
+    assert_eq!(
+        axis_words_unit("road.band_cycles_per_m[1]", "cycles/m"),
+        "highest road wavenumber [cycles/m]"
+    );
+    assert_eq!(
+        axis_words_unit("tyre.length_m", "m"),
+        "tyre envelope length [m]"
+    );
+}

@@ -17,8 +17,17 @@ pub fn short(x: f64) -> String {
     format!("{r}")
 }
 
+/// The unit as printed: none for a dimensionless value (`1`, `-` in the column metadata).
+pub(crate) fn shown_unit(unit: &str) -> &str {
+    match unit.trim() {
+        "1" | "-" => "",
+        u => u,
+    }
+}
+
 /// `speed [km/h]`, `road.amplitude_m [m]`: an axis path with its unit.
 pub fn axis_label(path: &str, unit: &str) -> String {
+    let unit = shown_unit(unit);
     let name = if path == "speed_kmh" || path == "speed_m_s" {
         "speed"
     } else {
@@ -33,7 +42,8 @@ pub fn axis_label(path: &str, unit: &str) -> String {
 
 /// `amplitude_m` -> (`amplitude`, `m`): a study key split into name and unit.
 pub(crate) fn split_unit(key: &str) -> (String, &'static str) {
-    const UNITS: [(&str, &str); 6] = [
+    const UNITS: [(&str, &str); 7] = [
+        ("_cycles_per_m", "cycles/m"),
         ("_m_s", "m/s"),
         ("_kmh", "km/h"),
         ("_hz", "Hz"),
@@ -115,6 +125,13 @@ pub fn road_description(document: &Value, values: &BTreeMap<String, String>) -> 
             };
             if !present {
                 let (name, unit) = split_unit(key);
+                // An element of a list (`band_cycles_per_m[1]`) in words, not as its key.
+                let name = if key.contains('[') {
+                    let words = crate::view::plot::words::axis_words(path);
+                    words.strip_prefix("road ").unwrap_or(&words).to_owned()
+                } else {
+                    name.to_owned()
+                };
                 let unit = if text == "swept" || unit.is_empty() {
                     String::new()
                 } else {
@@ -160,6 +177,7 @@ pub(crate) fn with_headroom((lo, hi): (f64, f64)) -> (f64, f64) {
 }
 
 pub(crate) fn with_unit(v: f64, unit: &str) -> String {
+    let unit = shown_unit(unit);
     if unit.is_empty() {
         short(v)
     } else {

@@ -1,5 +1,5 @@
 //! The page of a figure: the [`Figure`] trait, writing SVG and PNG ([`save`]), the bundled
-//! fonts, the title band, the legend box and the colours.
+//! fonts, the title band and the colours.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -13,24 +13,6 @@ use super::text_boxes::{Recorder, TextBox};
 use crate::dataset::output::{OutputError, write_atomic};
 
 pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
-
-/// The legend of a panel: the series labels in a light box at `position`.
-pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    position: SeriesLabelPosition,
-) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font(text_font(13))
-        .draw()?;
-    Ok(())
-}
 
 /// A figure that can draw itself on any plotters backend.
 pub(crate) trait Figure {

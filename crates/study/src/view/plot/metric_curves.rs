@@ -87,6 +87,20 @@ const CAPTION: u32 = 17;
 const FRAME_W: u32 = 2 * MARGIN + 14;
 const FRAME_H: u32 = 2 * MARGIN + X_AREA + CAPTION + 14;
 
+/// The panel height [px] at which the y label `label` fits beside the plot (its preferred
+/// wording, not the column name), at least `h` and at most twice [`PANEL_H`].
+pub(crate) fn height_for_y_label(label: &str, h: u32) -> u32 {
+    let need = text_size(label, 15).0 + 10 + FRAME_H;
+    h.max(need.min(2 * PANEL_H))
+}
+
+/// The panel width [px] at which the x label `label` fits below the plot, at least `w` and
+/// at most twice [`PANEL_W`].
+pub(crate) fn width_for_x_label(label: &str, w: u32, y_cats: Option<&[String]>) -> u32 {
+    let need = text_size(label, 15).0 + 10 + FRAME_W + y_area(y_cats);
+    w.max(need.min(2 * PANEL_W))
+}
+
 /// The widest of `cats` in the tick font, along x (`horizontal`) or its height along y [px].
 fn widest_category(cats: &[String], horizontal: bool) -> u32 {
     cats.iter()
@@ -347,6 +361,8 @@ impl Figure for CurvesFigure<'_> {
         let (c, r) = grid_of(self.sel.metric.panels.len());
         let cats = text_positions(&self.sel.summary.axes[self.sel.x]).map(|(_, l)| l);
         let (pw, ph) = panel_size(cats.as_deref(), None);
+        let ph = height_for_y_label(&self.sel.metric_short_label(), ph);
+        let pw = width_for_x_label(&axes_label(self.sel.summary, &self.sel.x_axes), pw, None);
         let w = c as u32 * pw + legend_width(&self.entries());
         (w, title_height(&self.sel.title, w) + r as u32 * ph)
     }
@@ -379,6 +395,7 @@ impl Figure for CurvesFigure<'_> {
                 x,
                 y,
                 x_desc: vec![
+                    axes_label(sel.summary, &sel.x_axes),
                     axis_words_unit(&ax.path, &ax.unit),
                     axis_label(&ax.path, &ax.unit),
                 ],
@@ -439,12 +456,7 @@ impl Figure for CurvesFigure<'_> {
             let heading = sel
                 .by
                 .as_ref()
-                .map(|d| {
-                    format!(
-                        "one curve per {}",
-                        axis_words(&sel.summary.axes[d.axes[0]].path)
-                    )
-                })
+                .map(|d| format!("one curve per {}", axes_words(sel.summary, &d.axes)))
                 .unwrap_or_default();
             side_legend(&band, &heading, &entries)?;
         }

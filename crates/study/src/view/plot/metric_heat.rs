@@ -109,12 +109,31 @@ impl HeatFigure<'_> {
     fn cells(&self) -> (Cells, Cells) {
         let sel = self.sel;
         let by = sel.by.as_ref().expect("a heat map has a second dimension");
-        let of = |k: usize| {
+        // One cell per value of the first axis; the axes that move with it (a zip) are
+        // labelled beside it, `150k / 1000`.
+        let of = |axes: &[usize]| {
+            let k = axes[0];
             let values = distinct(sel.rows.iter().filter_map(|r| r.axes[k]));
-            let labels = category_labels(&values, &sel.summary.axes[k]);
+            let mut labels = category_labels(&values, &sel.summary.axes[k]);
+            for &a in &axes[1..] {
+                let theirs: Vec<f64> = values
+                    .iter()
+                    .map(|v| {
+                        sel.rows
+                            .iter()
+                            .find(|r| r.axes[k] == Some(*v))
+                            .and_then(|r| r.axes[a])
+                            .unwrap_or(f64::NAN)
+                    })
+                    .collect();
+                let more = category_labels(&theirs, &sel.summary.axes[a]);
+                for (l, m) in labels.iter_mut().zip(more) {
+                    *l = format!("{l} / {m}");
+                }
+            }
             Cells { values, labels }
         };
-        (of(sel.x), of(by.axes[0]))
+        (of(&sel.x_axes), of(&by.axes))
     }
 }
 
@@ -124,6 +143,17 @@ impl Figure for HeatFigure<'_> {
         let (c, r) = grid_of(self.sel.metric.panels.len());
         let (x, y) = self.cells();
         let (pw, ph) = panel_size(Some(&x.labels), Some(&y.labels));
+        let by = self
+            .sel
+            .by
+            .as_ref()
+            .expect("a heat map has a second dimension");
+        let ph = height_for_y_label(&axes_label(self.sel.summary, &by.axes), ph);
+        let pw = width_for_x_label(
+            &axes_label(self.sel.summary, &self.sel.x_axes),
+            pw,
+            Some(&y.labels),
+        );
         let w = c as u32 * pw + BAR_W;
         (w, title_height(&self.sel.title, w) + r as u32 * ph)
     }
@@ -152,10 +182,12 @@ impl Figure for HeatFigure<'_> {
                 x: (-0.5, xs.len() as f64 - 0.5),
                 y: (-0.5, ys.len() as f64 - 0.5),
                 x_desc: vec![
+                    axes_label(sel.summary, &sel.x_axes),
                     axis_words_unit(&ax.path, &ax.unit),
                     axis_label(&ax.path, &ax.unit),
                 ],
                 y_desc: vec![
+                    axes_label(sel.summary, &by.axes),
                     axis_words_unit(&ay.path, &ay.unit),
                     axis_label(&ay.path, &ay.unit),
                 ],

@@ -13,6 +13,30 @@ pub(crate) struct ScatterFigure<'a> {
     pub sel: &'a Selection<'a>,
 }
 
+impl ScatterFigure<'_> {
+    /// The points of panel `p` as `(x, y, value)` in drawing order: by increasing value, so
+    /// that of runs at one position (a Morris grid, a design coarser than its runs) the
+    /// largest is drawn last, on top; equal values in run order.
+    pub(crate) fn points(&self, p: usize) -> Vec<(f64, f64, f64)> {
+        let sel = self.sel;
+        let yk = sel.by.as_ref().map(|d| d.axes[0]);
+        let mut pts: Vec<(f64, f64, f64)> = sel
+            .rows
+            .iter()
+            .filter_map(|r| {
+                let v = sel.value(p, r)?;
+                let y = match yk {
+                    Some(k) => r.axes[k]?,
+                    None => v,
+                };
+                Some((r.axes[sel.x]?, y, v))
+            })
+            .collect();
+        pts.sort_by(|a, b| a.2.total_cmp(&b.2));
+        pts
+    }
+}
+
 impl Figure for ScatterFigure<'_> {
     /// Panels large enough to label every category of a text axis ([`panel_size`]).
     fn size(&self) -> (u32, u32) {
@@ -21,6 +45,10 @@ impl Figure for ScatterFigure<'_> {
         let cats = |k: usize| text_positions(&sel.summary.axes[k]).map(|(_, l)| l);
         let y_cats = sel.by.as_ref().and_then(|d| cats(d.axes[0]));
         let (pw, ph) = panel_size(cats(sel.x).as_deref(), y_cats.as_deref());
+        let ph = match &sel.by {
+            Some(d) => height_for_y_label(&axes_label(sel.summary, &d.axes), ph),
+            None => height_for_y_label(&sel.metric_short_label(), ph),
+        };
         let w = c as u32 * pw + BAR_W;
         (w, title_height(&sel.title, w) + r as u32 * ph)
     }
@@ -49,7 +77,7 @@ impl Figure for ScatterFigure<'_> {
         // Grey zeros mean "never left the road"; an audit's zero is no error, coloured.
         let zero_grey = sel.metric.name.starts_with("t_lc") && sel.summary.source != Source::Audit;
         for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
-            let (y, y_desc, yk) = match &sel.by {
+            let (y, y_desc) = match &sel.by {
                 Some(d) => {
                     let a = &sel.summary.axes[d.axes[0]];
                     (
@@ -64,13 +92,15 @@ impl Figure for ScatterFigure<'_> {
                             axis_words_unit(&a.path, &a.unit),
                             axis_label(&a.path, &a.unit),
                         ],
-                        Some(d.axes[0]),
                     )
                 }
                 None => (
                     padded_range(sel.rows.iter().filter_map(|r| sel.value(p, r)), true),
-                    vec![sel.metric_label(), sel.metric_symbol(p)],
-                    None,
+                    vec![
+                        sel.metric_label(),
+                        sel.metric_short_label(),
+                        sel.metric_symbol(p),
+                    ],
                 ),
             };
             let axes = PanelAxes {
@@ -85,17 +115,8 @@ impl Figure for ScatterFigure<'_> {
                 y_cats: text_y.as_ref().map(|(_, l)| l.as_slice()),
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
-            chart.draw_series(sel.rows.iter().filter_map(|r| {
-                let v = sel.value(p, r)?;
-                let yv = match yk {
-                    Some(k) => r.axes[k]?,
-                    None => v,
-                };
-                Some(Circle::new(
-                    (r.axes[sel.x]?, yv),
-                    3,
-                    value_colour(v, range, zero_grey).filled(),
-                ))
+            chart.draw_series(self.points(p).into_iter().map(|(x, y, v)| {
+                Circle::new((x, y), 3, value_colour(v, range, zero_grey).filled())
             }))?;
         }
         colour_bar(&band, &sel.metric_label(), range, zero_grey)?;

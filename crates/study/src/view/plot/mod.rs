@@ -11,6 +11,7 @@
 //! through plotters' `ab_glyph` feature), so PNGs look the same on a machine without fonts.
 //! Every file is written under a temporary name and renamed.
 
+mod centered_view;
 mod data;
 mod design;
 mod labels;
@@ -34,6 +35,7 @@ use thiserror::Error;
 use crate::dataset::output::OutputError;
 
 pub use crate::dataset::PLOTS_DIR;
+pub use centered_view::*;
 pub use data::*;
 pub use design::*;
 pub use labels::*;
@@ -69,7 +71,7 @@ pub enum PlotError {
         message: String,
     },
     /// A directory without summary (or critical-speed) parts.
-    #[error("{}: no summary parts; run `ridesweep run STUDY --out {}` first", .dir.display(), .dir.display())]
+    #[error("{}: no summary parts; run `ridesweep run STUDY --out {}` first (with `--resume` when a run there stopped before its first commit)", .dir.display(), .dir.display())]
     NoSummary {
         /// The output directory.
         dir: PathBuf,

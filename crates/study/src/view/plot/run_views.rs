@@ -376,9 +376,13 @@ pub(crate) struct BodyView<'a> {
 
 impl Figure for BodyView<'_> {
     fn size(&self) -> (u32, u32) {
-        (1100, 60 + 26 * self.title.len() as u32 + 3 * 240)
+        let w = 1100;
+        (w, title_height(&self.title, w) + 3 * 250)
     }
 
+    /// Three panels with the ticks and labels of the other figures (engineering notation,
+    /// as many ticks as fit); each panel's caption and y label name its one curve, so it
+    /// needs no legend.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static,
@@ -386,43 +390,47 @@ impl Figure for BodyView<'_> {
         let body = with_title(root, &self.title)?;
         let panels = body.split_evenly((3, 1));
         let ts = &self.run.series;
-        let specs: [(usize, &str, &str, f64); 3] = [
-            (0, "bounce z_B of the centre of mass", "z_B [mm]", 1000.0),
-            (1, "pitch φ_B (front up positive)", "φ_B [mrad]", 1000.0),
-            (2, "roll ψ_B (left up positive)", "ψ_B [mrad]", 1000.0),
+        let specs: [(usize, &str, [&str; 2], f64); 3] = [
+            (
+                0,
+                "bounce z_B of the centre of mass",
+                ["body bounce z_B [mm]", "z_B [mm]"],
+                1000.0,
+            ),
+            (
+                1,
+                "pitch φ_B (front up positive)",
+                ["body pitch φ_B [mrad]", "φ_B [mrad]"],
+                1000.0,
+            ),
+            (
+                2,
+                "roll ψ_B (left up positive)",
+                ["body roll ψ_B [mrad]", "ψ_B [mrad]"],
+                1000.0,
+            ),
         ];
         for (panel, (i, caption, y_desc, scale)) in panels.iter().zip(specs) {
             let y: Vec<f64> = ts.q.iter().map(|q| q[i] * scale).collect();
-            let (y0, y1) = with_headroom(padded_range(
+            let range = padded_range(
                 self.window
                     .scaled(&ts.t_s, &y)
                     .collect::<Vec<_>>()
                     .into_iter(),
                 false,
-            ));
-            let mut chart = ChartBuilder::on(panel)
-                .caption(caption, text_font(17))
-                .margin(8)
-                .margin_right(24)
-                .x_label_area_size(42)
-                .y_label_area_size(72)
-                .build_cartesian_2d(self.window.t0_s..self.window.t1_s, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("time t [s]")
-                .y_desc(y_desc)
-                .label_style(text_font(14))
-                .axis_desc_style(text_font(15))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()?;
+            );
+            let axes = PanelAxes {
+                x: (self.window.t0_s, self.window.t1_s),
+                y: range,
+                x_desc: vec!["time t [s]".to_owned()],
+                y_desc: y_desc.iter().map(|d| (*d).to_owned()).collect(),
+                x_cats: None,
+                y_cats: None,
+            };
+            let mut chart = panel_chart(panel, caption, &axes)?;
             let c = colour(i + 4);
-            let points = windowed(&ts.t_s, &y, &self.window, (y0, y1));
-            thick_line!(chart, points, c.stroke_width(2))
-                .label(y_desc.split(' ').next().unwrap_or(y_desc).to_owned())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
-            draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+            let points = windowed(&ts.t_s, &y, &self.window, range);
+            thick_line!(chart, points, c.stroke_width(2));
         }
         Ok(())
     }
@@ -435,16 +443,38 @@ pub(crate) struct StrokeView<'a> {
     pub(crate) window: RunWindow,
 }
 
+impl StrokeView<'_> {
+    /// The legend: one entry per wheel, right wheels dashed.
+    fn entries() -> Vec<LegendEntry> {
+        (0..4)
+            .map(|j| LegendEntry {
+                colour: colour(j),
+                shape: Shape::Circle,
+                text: format!(
+                    "wheel {} ({}){}",
+                    j + 1,
+                    WHEEL_NAMES[j],
+                    if j % 2 == 1 { ", dashed" } else { "" }
+                ),
+            })
+            .collect()
+    }
+}
+
 impl Figure for StrokeView<'_> {
     fn size(&self) -> (u32, u32) {
-        (1100, 60 + 26 * self.title.len() as u32 + 420)
+        let w = 1100 + RUN_LEGEND_W;
+        (w, title_height(&self.title, w) + 460)
     }
 
+    /// One panel with the ticks of the other figures and the legend in a band beside it.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
         let body = with_title(root, &self.title)?;
+        let (w, _) = body.dim_in_pixel();
+        let (plot, band) = body.split_horizontally(w - RUN_LEGEND_W);
         let ts = &self.run.series;
         let v = &self.run.spec.vehicle;
         let strokes: Vec<[f64; 4]> =
@@ -453,57 +483,39 @@ impl Figure for StrokeView<'_> {
                 .collect();
         let per_wheel: [Vec<f64>; 4] =
             std::array::from_fn(|j| strokes.iter().map(|s| s[j] * 1000.0).collect());
-        let (y0, y1) = with_headroom(padded_range(
+        let range = padded_range(
             per_wheel
                 .iter()
                 .flat_map(|y| self.window.scaled(&ts.t_s, y).collect::<Vec<_>>()),
             false,
-        ));
-        let mut chart = ChartBuilder::on(&body)
-            .caption(
-                "suspension strokes (axle relative to body, compression positive)",
-                text_font(17),
-            )
-            .margin(8)
-            .margin_right(24)
-            .x_label_area_size(42)
-            .y_label_area_size(72)
-            .build_cartesian_2d(self.window.t0_s..self.window.t1_s, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc("time t [s]")
-            .y_desc("stroke [mm]")
-            .label_style(text_font(14))
-            .axis_desc_style(text_font(15))
-            .light_line_style(RGBColor(238, 238, 238))
-            .draw()?;
+        );
+        let axes = PanelAxes {
+            x: (self.window.t0_s, self.window.t1_s),
+            y: range,
+            x_desc: vec!["time t [s]".to_owned()],
+            y_desc: vec![
+                "suspension stroke [mm]".to_owned(),
+                "stroke [mm]".to_owned(),
+            ],
+            x_cats: None,
+            y_cats: None,
+        };
+        let mut chart = panel_chart(
+            &plot,
+            "suspension strokes (axle relative to body, compression positive)",
+            &axes,
+        )?;
         // Right wheels dashed, so that both tracks show where a symmetric road makes them equal.
         for (j, y) in per_wheel.iter().enumerate() {
             let c = colour(j);
-            let points = windowed(&ts.t_s, y, &self.window, (y0, y1));
-            let label = format!(
-                "wheel {} ({}){}",
-                j + 1,
-                WHEEL_NAMES[j],
-                if j % 2 == 1 { ", dashed" } else { "" }
-            );
+            let points = windowed(&ts.t_s, y, &self.window, range);
             if j % 2 == 0 {
-                thick_line!(chart, points, c.stroke_width(2))
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                    });
+                thick_line!(chart, points, c.stroke_width(2));
             } else {
-                thick_dashed_line!(chart, points, c.stroke_width(2))
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        EmptyElement::at((x, y))
-                            + PathElement::new(vec![(0, 0), (8, 0)], c.stroke_width(2))
-                            + PathElement::new(vec![(12, 0), (20, 0)], c.stroke_width(2))
-                    });
+                thick_dashed_line!(chart, points, c.stroke_width(2));
             }
         }
-        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        side_legend(&band, "", &Self::entries())?;
         Ok(())
     }
 }

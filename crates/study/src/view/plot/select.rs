@@ -84,11 +84,20 @@ pub fn resolve_metric(
         }
     }
     if panels.is_empty() {
+        let empty = null_metrics(summary);
+        let (usable, null): (Vec<String>, Vec<String>) = metric_names(summary)
+            .into_iter()
+            .partition(|m| !empty.contains(m));
+        let null = if null.is_empty() {
+            String::new()
+        } else {
+            format!("; null in every run here: {}", null.join(", "))
+        };
         return Err(PlotError::Unknown {
             dir: summary.dir.clone(),
             what: "metric",
             name: name.to_owned(),
-            known: format!("there are: {}", metric_names(summary).join(", ")),
+            known: format!("there are: {}{null}", usable.join(", ")),
         });
     }
     if let Some(w) = wheel {
@@ -136,6 +145,105 @@ pub fn metric_names(summary: &Summary) -> Vec<String> {
     out
 }
 
+/// Whether column `c` has no finite value in any row of `summary`.
+fn column_is_null(summary: &Summary, c: usize) -> bool {
+    !summary.rows.iter().any(|r| {
+        r.values
+            .get(c)
+            .copied()
+            .flatten()
+            .is_some_and(f64::is_finite)
+    })
+}
+
+/// The metric names (as [`metric_names`] gives them) whose every column is null (or not
+/// finite) in every row; none for a summary without rows.
+pub fn null_metrics(summary: &Summary) -> Vec<String> {
+    if summary.rows.is_empty() {
+        return Vec::new();
+    }
+    metric_names(summary)
+        .into_iter()
+        .filter(|m| {
+            summary
+                .columns
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| {
+                    c.name == *m || wheel_split(&c.name).is_some_and(|(stem, _, _)| stem == m)
+                })
+                .all(|(i, _)| column_is_null(summary, i))
+        })
+        .collect()
+}
+
+/// Why the summary column `column` is null in every run, as far as the study says.
+pub fn null_reason(summary: &Summary, column: &str) -> String {
+    let doc = summary.document.as_ref();
+    let ride = doc.is_some_and(|d| d.get("ride").is_some());
+    let sine = doc
+        .and_then(|d| d.get("road"))
+        .and_then(|r| r.get("kind"))
+        .and_then(serde_json::Value::as_str)
+        .is_some_and(|k| k == "sine");
+    let ok = summary.rows.iter().any(|r| r.status == "ok");
+    let ride_metric = ["wk_rms_", "vdv_", "crest_factor_"]
+        .iter()
+        .any(|p| column.starts_with(p));
+    if !ok {
+        "no run of this directory finished with status ok".to_owned()
+    } else if column.starts_with("ss_") && !ride {
+        "the steady-state columns are computed only with a `ride` block in the study (and on a sine road), and this study has none".to_owned()
+    } else if column.starts_with("ss_") && !sine {
+        "the steady-state columns are computed only on sine roads (whole road cycles)".to_owned()
+    } else if column.starts_with("ss_") {
+        "no run had whole road cycles between `ride.settle_s` after the last wheel meets the road and `t_max_s`".to_owned()
+    } else if ride_metric && !ride {
+        "the ride-comfort columns are computed only with a `ride` block in the study, and this study has none".to_owned()
+    } else if column.starts_with("first_lift_off") {
+        "no wheel of any run left the road".to_owned()
+    } else {
+        let description = summary
+            .columns
+            .iter()
+            .find(|c| c.name == column)
+            .map_or("", |c| c.description.as_str());
+        match description.find("(null ") {
+            Some(i) => description[i + 1..].trim_end_matches(')').to_owned(),
+            None => "no run recorded a value".to_owned(),
+        }
+    }
+}
+
+/// Refuses `metric` when every column it draws is null (or not finite) in every row: its
+/// figure would be empty axes. The message names the metric and why it is null.
+pub fn refuse_all_null(summary: &Summary, metric: &Metric) -> Result<(), PlotError> {
+    if summary.rows.is_empty()
+        || !metric
+            .panels
+            .iter()
+            .all(|p| column_is_null(summary, p.column))
+    {
+        return Ok(());
+    }
+    let column = &summary.columns[metric.panels[0].column].name;
+    let empty = null_metrics(summary);
+    let usable: Vec<String> = metric_names(summary)
+        .into_iter()
+        .filter(|m| !empty.contains(m))
+        .collect();
+    Err(PlotError::Unknown {
+        dir: summary.dir.clone(),
+        what: "value of the metric",
+        name: metric.name.clone(),
+        known: format!(
+            "it is null in every run: {}; metrics with values here: {}",
+            null_reason(summary, column),
+            usable.join(", ")
+        ),
+    })
+}
+
 /// How the rows are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -158,6 +266,8 @@ pub struct Selection<'a> {
     pub kind: Kind,
     /// The x axis (index into the summary's axes).
     pub x: usize,
+    /// The x axis and the axes that move with it (a zip or linked axes), `x` first.
+    pub x_axes: Vec<usize>,
     /// The second dimension (curves per value, or the y axis): its axes, the first names it.
     pub by: Option<Dimension>,
     /// The rows drawn: status `ok`, filtered and held.
@@ -216,6 +326,54 @@ fn parse_filter(summary: &Summary, f: &str) -> Result<(usize, f64), PlotError> {
     Ok((k, v))
 }
 
+/// `a`, `a and b`, `a, b and c`.
+pub(crate) fn and_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [a] => a.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// The axes `axes` in words, the first naming the dimension: "front suspension stiffness
+/// with front suspension damping" for a zip, where every axis changes from row to row.
+pub fn axes_words(summary: &Summary, axes: &[usize]) -> String {
+    axes.iter()
+        .map(|&a| axis_words(&summary.axes[a].path))
+        .collect::<Vec<_>>()
+        .join(" with ")
+}
+
+/// The axis label of `axes` moving together, each with its unit:
+/// "front suspension stiffness [N/m] / front suspension damping [N s/m]".
+pub(crate) fn axes_label(summary: &Summary, axes: &[usize]) -> String {
+    axes.iter()
+        .map(|&a| {
+            let a = &summary.axes[a];
+            axis_words_unit(&a.path, &a.unit)
+        })
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// Runs of `rows` that share their position `(x, y)` in the plotted plane with another run,
+/// and how many positions they occupy.
+pub(crate) fn shared_positions(rows: &[&SummaryRow], x: usize, y: usize) -> (usize, usize) {
+    let mut at: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((r.axes[x]?, r.axes[y]?)))
+        .collect();
+    at.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let (mut runs, mut positions) = (0, 0);
+    for group in at.chunk_by(|a, b| same(a.0, b.0) && same(a.1, b.1)) {
+        if group.len() > 1 {
+            runs += group.len();
+            positions += 1;
+        }
+    }
+    (runs, positions)
+}
+
 fn same(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
 }
@@ -251,6 +409,8 @@ impl<'a> Selection<'a> {
         };
         let mut rows: Vec<&SummaryRow> = summary.rows.iter().filter(|r| r.status == "ok").collect();
         let mut notes: Vec<String> = Vec::new();
+        // Sampled dimensions that are neither drawn nor held: they vary across the points.
+        let mut varying: Vec<String> = Vec::new();
         let mut fixed: Vec<usize> = Vec::new();
         for f in &request.filters {
             let (k, v) = parse_filter(summary, f)?;
@@ -372,7 +532,7 @@ impl<'a> Selection<'a> {
                 continue;
             }
             if d.role == Role::Sample {
-                notes.push(format!("{} varies", axis_words(&summary.axes[k].path)));
+                varying.push(axis_words(&summary.axes[k].path));
                 continue;
             }
             if let Some(first) = rows.iter().find_map(|r| r.axes[k].map(|v| (v, *r))) {
@@ -397,33 +557,62 @@ impl<'a> Selection<'a> {
         } else {
             ""
         };
+        // The x axis and the axes that move with it (a zip, linked axes), x first.
+        let mut x_axes = vec![x];
+        x_axes.extend(dims[xd].axes.iter().copied().filter(|&a| a != x));
+        let x_words = axes_words(summary, &x_axes);
         let over = match (&kind, &by_dim) {
             (Kind::Curves, Some((_, d))) => format!(
-                " vs {}, one curve per {}",
-                axis_words(&ax.path),
-                axis_words(&summary.axes[d.axes[0]].path)
+                " vs {x_words}, one curve per {}",
+                axes_words(summary, &d.axes)
             ),
-            (Kind::Curves, None) => format!(" vs {}", axis_words(&ax.path)),
-            (_, Some((_, d))) => format!(
-                " over {} and {}",
-                axis_words(&ax.path),
-                axis_words(&summary.axes[d.axes[0]].path)
-            ),
-            (_, None) => format!(" vs {}", axis_words(&ax.path)),
+            (Kind::Curves, None) => format!(" vs {x_words}"),
+            (_, Some((_, d))) => format!(" over {x_words} and {}", axes_words(summary, &d.axes)),
+            (_, None) => format!(" vs {x_words}"),
         };
         let mut title = vec![format!("{name}: {}{per}{over}", metric.words)];
         let road = summary.road_and_speed();
         if !road.is_empty() {
             title.push(road);
         }
+        let mut held = Vec::new();
         if !notes.is_empty() {
-            title.push(format!("runs with {}", notes.join("; ")));
+            held.push(format!("runs with {}", notes.join("; ")));
+        }
+        if !varying.is_empty() {
+            let verb = if varying.len() == 1 { "varies" } else { "vary" };
+            held.push(format!(
+                "{} also {verb} across the runs",
+                and_list(&varying)
+            ));
+        }
+        if !held.is_empty() {
+            title.push(held.join("; "));
+        }
+        if centre_of(summary.document.as_ref()).is_some() {
+            title.push(if ax.path == CHANGE_AXIS {
+                "centered design: one parameter at a time varied around the centre run; every curve passes through it at 0 %".to_owned()
+            } else {
+                "centered design: one parameter at a time varied around the centre run, so the others are held at their centre values".to_owned()
+            });
+        }
+        if kind == Kind::Scatter
+            && let Some((_, d)) = &by_dim
+        {
+            let (runs, positions) = shared_positions(&rows, x, d.axes[0]);
+            if runs > 0 {
+                title.push(format!(
+                    "{runs} runs share {positions} position{} in this plane; the largest value at each is drawn on top",
+                    if positions == 1 { "" } else { "s" }
+                ));
+            }
         }
         Ok(Selection {
             summary,
             metric,
             kind,
             x,
+            x_axes,
             by: by_dim.map(|(_, d)| d),
             rows,
             title,
@@ -441,10 +630,9 @@ impl<'a> Selection<'a> {
 
     /// The label of the metric's axis or colour bar: words and unit.
     pub fn metric_label(&self) -> String {
-        if self.metric.unit.is_empty() {
-            self.metric.words.clone()
-        } else {
-            format!("{} [{}]", self.metric.words, self.metric.unit)
+        match shown_unit(&self.metric.unit) {
+            "" => self.metric.words.clone(),
+            u => format!("{} [{u}]", self.metric.words),
         }
     }
 
@@ -457,20 +645,18 @@ impl<'a> Selection<'a> {
             .find([',', ':'])
             .map_or(words.as_str(), |i| &words[..i])
             .trim();
-        if self.metric.unit.is_empty() {
-            short.to_owned()
-        } else {
-            format!("{short} [{}]", self.metric.unit)
+        match shown_unit(&self.metric.unit) {
+            "" => short.to_owned(),
+            u => format!("{short} [{u}]"),
         }
     }
 
     /// The short label of the metric: the column name (or stem) and unit.
     pub fn metric_symbol(&self, p: usize) -> String {
         let c = &self.summary.columns[self.metric.panels[p].column];
-        if c.unit.is_empty() {
-            c.name.clone()
-        } else {
-            format!("{} [{}]", c.name, c.unit)
+        match shown_unit(&c.unit) {
+            "" => c.name.clone(),
+            u => format!("{} [{u}]", c.name),
         }
     }
 

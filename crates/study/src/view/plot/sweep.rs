@@ -79,7 +79,15 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                 continue;
             }
         }
-        let sources = table_summaries(summary, table)?;
+        let mut sources = table_summaries(summary, table)?;
+        // A centered design with no choice of axes: each parameter a curve through the centre.
+        let chosen = request.x.is_some() || request.by.is_some() || !request.filters.is_empty();
+        if table == Table::Summary
+            && !chosen
+            && let Some(view) = centered_view(summary)
+        {
+            sources = vec![view];
+        }
         let first_block = sources.first().map(block_of);
         for source in &sources {
             let name = if name.is_empty() {
@@ -110,6 +118,9 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                     table.name()
                 ));
                 continue;
+            }
+            if matches!(source.source, Source::Summary | Source::Audit) {
+                refuse_all_null(source, &metric)?;
             }
             let sel = Selection::new(source, request, metric.clone())?;
             if sel.rows.is_empty() {
@@ -167,7 +178,9 @@ pub fn sweep_plots(summary: &Summary) -> Result<SweepPlots, PlotError> {
 /// (`critical_speed`, `critical_speed_block_N`).
 fn critical_plots(summary: &Summary, dir: &Path, out: &mut SweepPlots) -> Result<(), PlotError> {
     let sources = critical_summaries(summary);
-    if sources.is_empty() {
+    // Only a study with critical-speed searches misses their dataset; without any, there is
+    // nothing to say.
+    if sources.is_empty() && has_critical_search(summary.document.as_ref()) {
         out.skipped
             .push("critical-speed curves: no `critical/` dataset in this directory".into());
     }
@@ -193,4 +206,37 @@ fn critical_plots(summary: &Summary, dir: &Path, out: &mut SweepPlots) -> Result
         out.files.extend(save_selection(&sel, dir, &stem)?);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn summary(document: serde_json::Value) -> Summary {
+        Summary {
+            dir: PathBuf::from("sweep-test"),
+            axes: Vec::new(),
+            rows: Vec::new(),
+            document: Some(document),
+            critical: None,
+            columns: Vec::new(),
+            source: Source::Summary,
+        }
+    }
+
+    #[test]
+    fn missing_critical_speeds_are_named_only_when_the_study_searches_them() {
+        let dir = Path::new("sweep-test/plots");
+        let mut out = SweepPlots::default();
+        let plain = summary(json!({"sweep": [{"grid": {"speed_kmh": [40, 60]}}]}));
+        critical_plots(&plain, dir, &mut out).unwrap();
+        assert!(out.skipped.is_empty(), "{:?}", out.skipped);
+        let searched = summary(json!({"sweep": [{"critical_speed": {"speed_kmh": [20, 100]}}]}));
+        critical_plots(&searched, dir, &mut out).unwrap();
+        assert_eq!(
+            out.skipped,
+            ["critical-speed curves: no `critical/` dataset in this directory"]
+        );
+    }
 }

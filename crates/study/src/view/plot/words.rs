@@ -2,7 +2,7 @@
 //! [N/m]", `road.right.height_m` "right-track bump height [m]", a summary column is described
 //! by its Arrow field metadata ("total time of loss of contact, wheel 1 (front-left)").
 
-use super::labels::split_unit;
+use super::labels::{shown_unit, split_unit};
 
 /// Words for a vehicle parameter (the doc comments of `ridesweep_core::Vehicle`).
 fn vehicle_words(key: &str) -> Option<&'static str> {
@@ -34,6 +34,10 @@ fn vehicle_words(key: &str) -> Option<&'static str> {
 fn road_words(key: &str) -> String {
     let (name, _) = split_unit(key);
     match key {
+        "band_cycles_per_m[0]" => "lowest road wavenumber".to_owned(),
+        "band_cycles_per_m[1]" => "highest road wavenumber".to_owned(),
+        "exponent" => "road spectrum exponent".to_owned(),
+        "harmonics" => "road harmonics".to_owned(),
         "height_m" => "bump height".to_owned(),
         "depth_m" => "pothole depth".to_owned(),
         "amplitude_m" => "road amplitude".to_owned(),
@@ -43,7 +47,17 @@ fn road_words(key: &str) -> String {
         "start_m" => "road start position".to_owned(),
         "gd_n0_m3" => "road roughness Gd(n0)".to_owned(),
         "seed" => "road seed".to_owned(),
-        _ => format!("road {name}"),
+        _ => match key.split_once('[') {
+            // An entry of a list: `band_cycles_per_m[1]` -> "road band, entry 2".
+            Some((list, rest)) => {
+                let i = rest
+                    .trim_end_matches(']')
+                    .parse::<usize>()
+                    .map_or(0, |i| i + 1);
+                format!("road {}, entry {i}", split_unit(list).0)
+            }
+            None => format!("road {name}"),
+        },
     }
 }
 
@@ -55,6 +69,12 @@ pub fn axis_words(path: &str) -> String {
     }
     if path == "t_max_s" {
         return "simulated duration".to_owned();
+    }
+    if path == "tyre.length_m" {
+        return "tyre envelope length".to_owned();
+    }
+    if let Some(key) = path.strip_prefix("ride.") {
+        return format!("ride {}", split_unit(key).0);
     }
     if let Some(key) = path.strip_prefix("vehicle.") {
         return vehicle_words(key).map_or_else(|| path.to_owned(), str::to_owned);
@@ -85,6 +105,7 @@ pub fn axis_words(path: &str) -> String {
 
 /// `front suspension stiffness [N/m]`: an axis in words with its unit.
 pub fn axis_words_unit(path: &str, unit: &str) -> String {
+    let unit = shown_unit(unit);
     let words = axis_words(path);
     if unit.is_empty() {
         words

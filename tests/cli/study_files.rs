@@ -121,11 +121,7 @@ fn extreme_values_are_refused_quickly_and_a_day_long_run_is_estimated_from_a_sho
             "t_max_s",
             "at most 86400 s",
         ),
-        (
-            write("iso.json", iso.into()),
-            "speed_kmh",
-            "at most 500 km/h",
-        ),
+        (write("iso.json", iso.into()), "speed_kmh", "to 500 km/h"),
     ] {
         let p = path.to_str().unwrap();
         for args in [

@@ -469,23 +469,30 @@ impl Field {
     }
 }
 
-/// Edit distance (Levenshtein: insertions, deletions and substitutions, each counting 1)
-/// between `a` and `b`, by character.
+/// Edit distance between `a` and `b`, by character: insertions, deletions, substitutions and
+/// swaps of two neighbours (`k_ft` for `k_tf`), each counting 1 (the optimal string alignment
+/// distance: Levenshtein's with transpositions).
 pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diagonal = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let above = row[j + 1];
-            row[j + 1] = (above + 1)
-                .min(row[j] + 1)
-                .min(diagonal + usize::from(ca != *cb));
-            diagonal = above;
+    // Three rows of the table: two back (for swaps), one back, and this one.
+    let mut before: Vec<usize> = vec![0; b.len() + 1];
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut row: Vec<usize> = vec![0; b.len() + 1];
+    for i in 1..=a.len() {
+        row[0] = i;
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut d = (prev[j] + 1).min(row[j - 1] + 1).min(prev[j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d = d.min(before[j - 2] + 1);
+            }
+            row[j] = d;
         }
+        std::mem::swap(&mut before, &mut prev);
+        std::mem::swap(&mut prev, &mut row);
     }
-    row[b.len()]
+    prev[b.len()]
 }
 
 /// The candidate nearest to a misspelt `given`, when it is near enough to be meant: an edit
@@ -516,6 +523,12 @@ mod tests {
         assert_eq!(edit_distance("amplitud_m", "amplitude_m"), 1);
         assert_eq!(edit_distance("k_tx", "k_tf"), 1);
         assert_eq!(edit_distance("same", "same"), 0);
+        // A swap of two neighbours is one edit: `k_ft` was 2 from `k_tf`, beyond the limit
+        // of a four-letter name, and got no suggestion.
+        assert_eq!(edit_distance("k_ft", "k_tf"), 1);
+        assert_eq!(edit_distance("ab", "ba"), 1);
+        assert_eq!(edit_distance("abc", "ca"), 3);
+        assert_eq!(did_you_mean("k_ft", ["k_lf", "k_tf", "c_tf"]), Some("k_tf"));
         let keys = ["amplitude_m", "wavelength_m", "start_s", "start_m"];
         assert_eq!(did_you_mean("amplitud_m", keys), Some("amplitude_m"));
         assert_eq!(did_you_mean("start_x", keys), Some("start_s"));

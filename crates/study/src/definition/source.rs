@@ -412,6 +412,45 @@ impl Override {
     }
 }
 
+/// The largest study or vehicle file read [bytes]: far above any written by hand or generated
+/// (a million listed axis values take some 20 MB), and a bound on what a wrong path (a log file,
+/// an image) makes ridesweep allocate.
+pub const MAX_DOCUMENT_BYTES: u64 = 256 << 20;
+
+/// The bytes of the study or vehicle file at `path`. Only a regular file of at most
+/// [`MAX_DOCUMENT_BYTES`] is read: a FIFO would block the read forever and a device
+/// (`/dev/zero`) never end it, filling the memory.
+pub(crate) fn read_document(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let too_large = || {
+        Error::new(
+            ErrorKind::InvalidInput,
+            format!(
+                "larger than the {} MiB a study or vehicle file may have",
+                MAX_DOCUMENT_BYTES >> 20
+            ),
+        )
+    };
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "not a regular file (a directory, FIFO or device)",
+        ));
+    }
+    if meta.len() > MAX_DOCUMENT_BYTES {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    std::fs::File::open(path)?
+        .take(MAX_DOCUMENT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_DOCUMENT_BYTES {
+        return Err(too_large()); // it grew while being read
+    }
+    Ok(bytes)
+}
+
 /// The bytes of a study or vehicle file (`what`) as text: a file that is not UTF-8 is a bad
 /// study file (naming the line and byte), not an I/O error.
 pub(crate) fn utf8(bytes: Vec<u8>, path: &Path, what: &'static str) -> Result<String, StudyError> {

@@ -57,7 +57,7 @@ pub(crate) fn build(v: &VehicleFile, file: &Path, key: &str) -> Result<Vehicle, 
 /// Reads the vehicle file at `path` (what `vehicle.file` names, resolved) into a tree of its
 /// keys, checked against the shape of a `vehicle` object. `study` is the study file.
 fn read_tree(path: &Path, study: &Path) -> Result<Tree, StudyError> {
-    let bytes = std::fs::read(path).map_err(|source| StudyError::VehicleRead {
+    let bytes = source::read_document(path).map_err(|source| StudyError::VehicleRead {
         file: study.to_owned(),
         vehicle: path.to_owned(),
         source,

@@ -26,6 +26,10 @@ pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
 /// Highest speed [km/h].
 pub const MAX_SPEED_KMH: f64 = 500.0;
 
+/// Lowest speed [km/h]: a metre an hour. Below it nothing moves within a day's run, and a speed
+/// such as 5e-324 km/h, greater than zero, became 0 m/s in the core and failed every run.
+pub const MIN_SPEED_KMH: f64 = 1e-3;
+
 /// Longest simulated duration of one run [s]: a day.
 pub const MAX_T_MAX_S: f64 = 86_400.0;
 
@@ -101,16 +105,16 @@ impl Range {
 pub fn run_setting(name: &str) -> Option<Range> {
     Some(match name {
         "speed_kmh" => Range::new(
-            0.0,
-            true,
+            MIN_SPEED_KMH,
+            false,
             MAX_SPEED_KMH,
-            "a finite speed greater than zero and at most 500 km/h",
+            "a finite speed from 0.001 km/h (a metre an hour) to 500 km/h",
         ),
         "speed_m_s" => Range::new(
-            0.0,
-            true,
+            MIN_SPEED_KMH / 3.6,
+            false,
             MAX_SPEED_KMH / 3.6,
-            "a finite speed greater than zero and at most 138.9 m/s (500 km/h)",
+            "a finite speed from 2.8e-4 m/s (0.001 km/h) to 138.9 m/s (500 km/h)",
         ),
         "t_max_s" => Range::new(
             0.0,
@@ -299,6 +303,59 @@ pub(crate) fn check_road_setting(
         }),
         _ => Ok(value),
     }
+}
+
+/// Largest static deflection of a tyre under its share of the truck's weight [m]: a truck's
+/// tyre deflects a few centimetres; half a metre is no longer a tyre.
+pub const MAX_TYRE_DEFLECTION_M: f64 = 0.5;
+
+/// Largest static deflection of a suspension spring under the body's weight [m].
+pub const MAX_SUSPENSION_DEFLECTION_M: f64 = 1.0;
+
+/// The vehicle's stiffnesses checked against its weight: each holds its static load within
+/// [`MAX_TYRE_DEFLECTION_M`] or [`MAX_SUSPENSION_DEFLECTION_M`]. Each parameter alone may lie in
+/// its range and the truck still be none: `k_tf = 1` N/m gave 5680 m strokes, and
+/// `k_lf = 1e-300` a static load of 6.6e-286 N, all with status `ok`. The loads are the
+/// statically determinate split of the weight by the axle distances (the model is symmetric
+/// left to right), so the check needs no solve.
+pub(crate) fn check_static_deflections(v: &ridesweep_core::Vehicle) -> Result<(), ParamError> {
+    let g = ridesweep_core::model::G_M_PER_S2;
+    let body_front = v.m_b * g * v.a2 / (v.a1 + v.a2) / 2.0;
+    let body_rear = v.m_b * g * v.a1 / (v.a1 + v.a2) / 2.0;
+    let checks = [
+        ("k_tf", v.k_tf, body_front, MAX_SUSPENSION_DEFLECTION_M),
+        ("k_tr", v.k_tr, body_rear, MAX_SUSPENSION_DEFLECTION_M),
+        (
+            "k_lf",
+            v.k_lf,
+            body_front + v.m_c1 * g / 2.0,
+            MAX_TYRE_DEFLECTION_M,
+        ),
+        (
+            "k_lr",
+            v.k_lr,
+            body_rear + v.m_c2 * g / 2.0,
+            MAX_TYRE_DEFLECTION_M,
+        ),
+    ];
+    for (name, k, load_n, max_m) in checks {
+        // Written so that a NaN deflection (never from validated values) is refused too.
+        let within = (load_n / k).partial_cmp(&max_m).is_some_and(|o| o.is_le());
+        if !within {
+            let expected = if max_m == MAX_TYRE_DEFLECTION_M {
+                "a stiffness under which the static wheel load deflects the tyre by at most 0.5 m (raise it, or lower the masses)"
+            } else {
+                "a stiffness under which the body's static load deflects the suspension by at most 1 m (raise it, or lower the body mass)"
+            };
+            return Err(ParamError::OutOfRange {
+                name,
+                value: k,
+                unit: "N/m",
+                expected,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// `value` checked against the range of vehicle parameter `name`.

@@ -145,7 +145,7 @@ impl CriticalBlock {
         }
         let [lo, hi] = c.speed_kmh;
         // A tolerance below the spacing of floating-point speeds would bisect for ever.
-        if !(lo > 0.0
+        if !(lo >= limits::MIN_SPEED_KMH
             && hi > lo
             && hi <= limits::MAX_SPEED_KMH
             && c.tolerance_kmh >= MIN_TOLERANCE_KMH
@@ -336,7 +336,7 @@ impl Study {
 
     /// [`Study::load`] with `--set` overrides applied to the document, in order.
     pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
-        let bytes = std::fs::read(path).map_err(|source| StudyError::Read {
+        let bytes = source::read_document(path).map_err(|source| StudyError::Read {
             file: path.to_owned(),
             source,
         })?;

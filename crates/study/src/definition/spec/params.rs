@@ -385,6 +385,13 @@ impl Params {
             let value = self.vehicle.get(name).expect("a parameter name");
             limits::check_vehicle(name, value).map_err(|e| (Target::Vehicle(name), e))?;
         }
+        limits::check_static_deflections(&self.vehicle).map_err(|e| {
+            let name = match &e {
+                ParamError::OutOfRange { name, .. } => *name,
+                _ => "k_tf",
+            };
+            (Target::Vehicle(name), e)
+        })?;
         let tyre = match self.tyre_length_m {
             Some(length_m) if !self.point_contact => Tyre::MovingAverage { length_m },
             _ => Tyre::Point,

@@ -81,7 +81,7 @@ fn every_number_is_checked_against_its_range_in_every_run() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("run 1: speed_m_s") && e.contains("at most 138.9 m/s"),
+        e.contains("run 1: speed_m_s") && e.contains("to 138.9 m/s"),
         "{e}"
     );
     // The ends are legal.
@@ -364,14 +364,49 @@ fn setting_start_s_replaces_a_base_start_m() {
     assert!((z - 0.05).abs() < 1e-12);
 }
 
+/// Stiffnesses each in range but that cannot carry the truck: `k_tf = 1` N/m ran with 5680 m
+/// strokes and `k_lf = 1e-300` gave a static load of 6.6e-286 N, both `ok`. The static
+/// deflection is checked against the weight; the preset's 2.3 cm and 1.1 cm pass.
+#[test]
+fn stiffnesses_that_cannot_carry_the_weight_are_refused() {
+    let m = study(r#""sweep": [{"grid": {"vehicle.k_tf": [1]}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("vehicle.k_tf") && m.contains("deflects the suspension by at most 1 m"),
+        "{m}"
+    );
+    let m = study(r#""sweep": [{"grid": {"vehicle.k_lf": [8e5, 1e-300]}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("run 1: vehicle.k_lf") && m.contains("deflects the tyre by at most 0.5 m"),
+        "{m}"
+    );
+    // The front body share over two springs, 5680 N: 5681 N/m holds it within 1 m, 5679 not.
+    let g = ridesweep_core::model::G_M_PER_S2;
+    let v = Vehicle::gaz66();
+    let share = v.m_b * g * v.a2 / (v.a1 + v.a2) / 2.0;
+    assert!((share - 5680.0).abs() < 1.0, "{share}");
+    // A speed greater than zero that the core sees as 0 m/s failed every run at run time.
+    let m = study(r#""sweep": [{"grid": {"speed_kmh": [5e-324]}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("expected a finite speed from 0.001 km/h"), "{m}");
+    let k = |k: f64| format!(r#""sweep": [{{"grid": {{"vehicle.k_tf": [{k}]}}}}]"#);
+    assert!(study(&k(share * 1.001)).is_ok());
+    assert!(study(&k(share * 0.999)).is_err());
+}
+
 #[test]
 fn every_run_is_validated_before_the_study_loads() {
     let m = study(r#""sweep": [{"grid": {"speed_kmh": [40, 50]}}, {"grid": {"speed_kmh": {"linspace": [-10, 50, 7]}}}]"#).unwrap_err().to_string();
-    assert!(m.contains("studies/t.json: run 2: speed_kmh (from sweep[1].grid): `speed_kmh` = -10: expected a finite speed greater than zero"), "{m}");
-    let m =
-        study(r#""sweep": [{"zip": {"vehicle.c_tf": [10, 0, -1], "vehicle.k_tf": [1, 2, 3]}}]"#)
-            .unwrap_err()
-            .to_string();
+    assert!(m.contains("studies/t.json: run 2: speed_kmh (from sweep[1].grid): `speed_kmh` = -10: expected a finite speed from 0.001 km/h (a metre an hour) to 500 km/h"), "{m}");
+    let m = study(
+        r#""sweep": [{"zip": {"vehicle.c_tf": [10, 0, -1], "vehicle.k_tf": [1e5, 2e5, 3e5]}}]"#,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(m.contains("run 2: vehicle.c_tf (from sweep[0].zip): vehicle parameter `c_tf` = -1 N s/m: expected a finite value of zero or more"), "{m}");
     let m = study(r#""sweep": [{"grid": {"road.right.wavelength_m": [1, 0]}}]"#)
         .unwrap_err()
@@ -697,6 +732,42 @@ fn every_bad_study_is_refused_with_its_message() {
         .to_string();
     assert!(
         m.contains("no_such_file.json: cannot read the study file"),
+        "{m}"
+    );
+}
+
+/// A study or vehicle file that is a device or a FIFO was read forever (`/dev/zero` filled the
+/// memory at 350 MB/s, a FIFO blocked): only regular files are read.
+#[test]
+fn a_device_or_fifo_is_not_read_as_a_study_or_vehicle_file() {
+    let m = Study::load(Path::new("/dev/zero")).unwrap_err().to_string();
+    assert_eq!(
+        m,
+        "/dev/zero: cannot read the study file: not a regular file (a directory, FIFO or device)"
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let fifo = tmp.path().join("fifo.json");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let m = Study::load(&fifo).unwrap_err().to_string();
+    assert!(
+        m.ends_with("not a regular file (a directory, FIFO or device)"),
+        "{m}"
+    );
+    let study = tmp.path().join("s.json");
+    std::fs::write(
+        &study,
+        r#"{"name": "s", "vehicle": {"file": "/dev/zero"},
+            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+            "speed_kmh": 60, "t_max_s": 1}"#,
+    )
+    .unwrap();
+    let m = Study::load(&study).unwrap_err().to_string();
+    assert!(
+        m.contains("cannot read the vehicle file /dev/zero: not a regular file"),
         "{m}"
     );
 }

@@ -59,6 +59,7 @@ interop: $(VENV_STAMP)
 	$(CARGO) build --bin ridesweep
 	rm -rf target/interop
 	$(TEST_BIN) run studies/asymmetric.json --out target/interop/asymmetric --quiet --rows-per-part 5
+	$(TEST_BIN) export target/interop/asymmetric --long
 	$(PY) tests/interop.py target/interop/asymmetric
 
 # Runs the example Sobol' and Morris studies, analyses them, and checks the indices with SALib.

@@ -459,6 +459,12 @@ pub fn status(dir: &Path) -> Result<Exit> {
             shown.join(", ")
         ));
     }
+    if st.critical_failed > 0 {
+        lines.push(format!(
+            "critical speeds: {} searched combinations failed (the `status` of their rows in critical/ says why)",
+            st.critical_failed
+        ));
+    }
     for (file, runs) in &st.series_incomplete {
         lines.push(format!(
             "time series: the pass of {file} ({runs} runs selected) did not end; run again with --resume to write the rest"
@@ -469,7 +475,8 @@ pub fn status(dir: &Path) -> Result<Exit> {
         && st.damaged.is_empty()
         && st.foreign.is_empty()
         && st.runs_table.is_empty()
-        && st.critical_missing.is_empty();
+        && st.critical_missing.is_empty()
+        && st.critical_failed == 0;
     Ok(if st.missing == 0 && st.failed == 0 && intact {
         Exit::Ok
     } else {

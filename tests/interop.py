@@ -164,6 +164,24 @@ def main():
         assert (df["speed_m_s"] - df["speed_kmh"] / 3.6).abs().max() < 1e-12
         assert df["vehicle.m_b"].n_unique() >= 1 and df["road"].dtype in (pl.Utf8, pl.String)
 
+    long_path = os.path.join(result_dir, "summary_long.parquet")
+
+    @check("export --long: the long table says how it was made, as pyarrow shows it")
+    def _long():
+        import pyarrow.parquet as pq
+
+        if not os.path.exists(long_path):
+            raise AssertionError(f"{long_path}: run `ridesweep export {result_dir} --long` first")
+        table = pq.read_table(long_path)
+        md = table.schema.metadata or {}
+        assert md.get(b"ridesweep.study_hash", b"").decode() == study["hash"], md.keys()
+        assert json.loads(md[b"ridesweep.study"])["name"] == study["name"]
+        meta = pq.read_metadata(long_path)
+        assert meta.row_group(0).column(0).compression == "ZSTD"
+        assert table.num_rows % total == 0 and table.num_rows // total % 4 == 0, table.num_rows
+        assert sorted(set(table.column("run_id").to_pylist())) == list(range(total))
+        assert set(table.column("wheel").to_pylist()) == {1, 2, 3, 4}
+
     passed = failed = 0
     for name, fn in checks:
         try:

@@ -58,7 +58,12 @@ def check_sobol(result_dir):
         ab = base[:, 0, :].copy()
         ab[:, j] = base[:, per - 1, j]
         assert np.array_equal(base[:, 1 + j, :], ab), "AB rows are not A with column j from B"
-    ours = pq.read_table(result_dir / "sensitivity" / "sobol.parquet").to_pandas()
+    ours_table = pq.read_table(result_dir / "sensitivity" / "sobol.parquet")
+    # The analysis's settings as pyarrow shows them (the schema's metadata; it was None).
+    md = ours_table.schema.metadata or {}
+    assert md.get(b"ridesweep.design") == b"sobol", md.keys()
+    assert len(md.get(b"ridesweep.study_hash", b"")) == 64, md.keys()
+    ours = ours_table.to_pandas()
     s2 = None
     if second:
         s2 = pq.read_table(result_dir / "sensitivity" / "sobol_s2.parquet").to_pandas()

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use clap::Args;
 use ridesweep_study::manifest::dir_status_with;
-use ridesweep_study::plot::Summary;
 use ridesweep_study::view::export::{long_output_path, write_long};
 
 use crate::exit::Result;
@@ -34,8 +33,7 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
         .into());
     }
     let out = long_output_path(&args.dir, args.out.as_deref()).map_err(UsageError)?;
-    let summary = Summary::read(&args.dir)?;
-    let n = write_long(&summary, &out)?;
+    let n = write_long(&args.dir, &out)?;
     // A dataset still being computed (a shard not yet run, a sweep stopped) exports the runs
     // that are done; say so, as the report does, so that a partial table is not taken for the
     // study.
@@ -47,13 +45,14 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
             args.dir.display(),
             st.missing,
             st.study_runs,
-            summary.rows.len(),
+            n.runs,
             args.dir.display()
         );
     }
     tables::print_lines([format!(
-        "wrote {} ({n} rows: {} runs x per-wheel metrics x 4 wheels)",
+        "wrote {} ({} rows: {} runs x per-wheel metrics x 4 wheels)",
         out.display(),
-        summary.rows.len()
+        n.rows,
+        n.runs
     )])
 }

@@ -131,6 +131,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         faults,
         stop: Some(std::sync::Arc::clone(&stop)),
         audit: args.audit,
+        series: series.clone(),
     };
     let r = run_study(&study, &opts)?;
     if let Some(signal) = r.interrupted {

@@ -93,6 +93,26 @@ pub fn simulate(args: SimulateArgs) -> Result<Exit> {
         ))
         .into());
     }
+    // Into a sweep's own folders (`summary/`, `runs/`, ...) or beside its manifest, the time
+    // series and the figures would join that dataset's files (a glob of `summary/*.parquet`
+    // would read the time series as a part); the default, `DIR/simulate/run-N`, is outside them.
+    if let Some((dataset, folder)) = ridesweep_study::dataset::owning_dataset(&out) {
+        return Err(UsageError(format!(
+            "--out {}: lies in {}'s `{folder}`, which `ridesweep run` owns (the time series and figures would join that dataset's files); give a directory outside it, e.g. {}",
+            out.display(),
+            dataset.display(),
+            dataset.join("simulate").join(format!("run-{}", args.run)).display()
+        ))
+        .into());
+    }
+    if ridesweep_study::manifest::list_manifests(&out).is_ok_and(|(m, _)| !m.is_empty()) {
+        return Err(UsageError(format!(
+            "--out {}: is the result directory of a sweep (it holds its manifest); give a directory of its own, e.g. {}",
+            out.display(),
+            out.join("simulate").join(format!("run-{}", args.run)).display()
+        ))
+        .into());
+    }
     let run = timeseries::simulate(&spec, args.sample_dt)?;
     let series_path = out.join(TIMESERIES_FILE);
     timeseries::write_file(&series_path, &study, &run)?;

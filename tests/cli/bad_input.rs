@@ -136,6 +136,27 @@ fn export_never_overwrites_the_dataset_and_compare_names_another_study() {
         stderr(&o)
     );
     assert_eq!(read_table(&out), before);
+    // `simulate --out DIR/summary` wrote its time series and figures among the parts (a glob
+    // of `summary/*.parquet` then read 5007 rows of the time series); `--out DIR` beside the
+    // manifest likewise.
+    for into in [out.join("summary"), out.clone()] {
+        let o = run(&[
+            "simulate",
+            study.to_str().unwrap(),
+            "--out",
+            into.to_str().unwrap(),
+        ]);
+        assert_eq!(code(&o), 2, "{}", stderr(&o));
+        assert!(stderr(&o).contains("--out "), "{}", stderr(&o));
+    }
+    let mut names: Vec<String> = fs::read_dir(out.join("summary"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["part-00000.parquet"]);
+    assert!(!out.join("timeseries.parquet").exists());
+    assert_eq!(read_table(&out), before);
     let o = run(&["compare", out.to_str().unwrap()]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(

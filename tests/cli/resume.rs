@@ -663,14 +663,7 @@ fn force_removes_everything_the_program_wrote_and_nothing_else() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(
         names_in(&out),
-        [
-            ".lock-shard-0-of-1",
-            "manifest.json",
-            "mine",
-            "notes.txt",
-            "runs",
-            "summary"
-        ]
+        ["manifest.json", "mine", "notes.txt", "runs", "summary"]
     );
     assert_eq!(names_in(&out.join("summary")), ["part-00000.parquet"]);
     // The old study's runs table (three parts of two runs) is gone; the new one has one part.
@@ -717,12 +710,15 @@ fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read()
         .unwrap()
         .set_len(len / 2)
         .unwrap();
+    // And one cut to nothing, as a crash can leave it: it was "not a ridesweep part", which
+    // `--resume` refused, where a part cut to 4 bytes or more was damaged and recomputed.
+    fs::File::create(out.join("summary/part-00002.parquet")).unwrap();
     let o = run(&["status", d]);
     assert_eq!(code(&o), 1, "{}", stdout(&o));
     let s = stdout(&o);
     assert!(
-        s.contains("missing run ids: 2-3, 6-7")
-            && s.matches("damaged: ").count() == 2
+        s.contains("missing run ids: 2-7")
+            && s.matches("damaged: ").count() == 3
             && s.contains("--resume` moves it to"),
         "{s}"
     );
@@ -744,7 +740,11 @@ fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read()
     assert!(stderr(&o).contains("is damaged"), "{}", stderr(&o));
     assert_eq!(
         names_in(&out.join("damaged")),
-        ["part-00001.parquet", "part-00003.parquet"]
+        [
+            "part-00001.parquet",
+            "part-00002.parquet",
+            "part-00003.parquet"
+        ]
     );
     assert_eq!(read_table(&out), expected);
     assert_eq!(code(&run(&["status", d])), 0);
@@ -767,6 +767,23 @@ fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read()
         );
     }
     fs::remove_file(out.join("summary/part-00004.parquet")).unwrap();
+    // A copy under a name that is not a part's was ignored by ridesweep (status complete) and
+    // read by pyarrow's dataset and DuckDB's glob: every run of it twice.
+    let copy = out.join("summary/part-00000 (1).parquet");
+    fs::copy(out.join("summary/part-00000.parquet"), &copy).unwrap();
+    for cmd in [&["status", d][..], &["export", d, "--long"], &["report", d]] {
+        let o = run(cmd);
+        assert_ne!(code(&o), 0, "{cmd:?}");
+        let said = stderr(&o) + &stdout(&o);
+        assert!(
+            said.contains("part-00000 (1).parquet: not a ridesweep part (its name is not a part's"),
+            "{cmd:?}: {said}"
+        );
+    }
+    let o = run(&["run", study.to_str().unwrap(), "--out", d, "--resume"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    fs::remove_file(&copy).unwrap();
+    assert_eq!(code(&run(&["status", d])), 0);
     let other = grid_study(tmp.path(), "other", 2, 1, 0.3);
     let elsewhere = tmp.path().join("elsewhere");
     sweep_ok(&other, &elsewhere);

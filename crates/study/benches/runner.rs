@@ -58,6 +58,7 @@ fn main() {
         stop: None,
         commit_every: ridesweep_study::runner::DEFAULT_COMMIT_EVERY,
         audit: None,
+        series: None,
     };
     let start = Instant::now();
     let report = run_study(&study, &opts).expect("run succeeds");

@@ -9,7 +9,7 @@ use parquet::arrow::ArrowWriter;
 
 use crate::analyze::analysis::{Analysis, AnalyzeError, CenteredRow};
 use crate::dataset::output::write_atomic;
-use crate::dataset::props::{TABLE_ZSTD_LEVEL, writer_properties};
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 
 /// What every table of `DIR/sensitivity/` records in its footer: the study it was computed
 /// from and the settings of the analysis, so that a half-width read later says what it is.
@@ -31,7 +31,8 @@ pub(crate) fn write_table(
         .iter()
         .map(|(name, a)| Field::new(*name, a.data_type().clone(), a.null_count() > 0))
         .collect();
-    let schema = Arc::new(Schema::new(fields));
+    let pairs: Vec<(&str, &str)> = meta.pairs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let (schema, props) = stamped(Schema::new(fields), TABLE_ZSTD_LEVEL, &pairs);
     let batch = RecordBatch::try_new(
         schema.clone(),
         columns.into_iter().map(|(_, a)| a).collect(),
@@ -41,8 +42,6 @@ pub(crate) fn write_table(
         path: path.to_owned(),
         source,
     };
-    let pairs: Vec<(&str, &str)> = meta.pairs.iter().map(|(k, v)| (*k, v.as_str())).collect();
-    let props = writer_properties(TABLE_ZSTD_LEVEL, &pairs);
     let mut bytes = Vec::new();
     let mut writer = ArrowWriter::try_new(&mut bytes, schema, Some(props)).map_err(werr)?;
     writer.write(&batch).map_err(werr)?;

@@ -9,6 +9,33 @@ use crate::definition::search::CriticalSpeeds;
 /// Sub-directory of an output directory that holds the critical-speed table.
 pub const CRITICAL_DIR: &str = "critical";
 
+/// How many combinations of the `critical/` part at `path` failed their search (rows whose
+/// `status` is not `ok`, one per wheel: four to a combination).
+pub fn failed_searches(path: &std::path::Path) -> Result<u64, crate::dataset::output::OutputError> {
+    use crate::dataset::output::OutputError;
+    use arrow_array::cast::AsArray;
+    let file = std::fs::File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let damaged = |reason: String| OutputError::Damaged {
+        path: path.to_owned(),
+        reason,
+    };
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(|b| b.build())
+        .map_err(|e| damaged(e.to_string()))?;
+    let mut failed_rows = 0u64;
+    for batch in reader {
+        let batch = batch.map_err(|e| damaged(e.to_string()))?;
+        let Some(status) = batch.column_by_name("status") else {
+            return Err(damaged("no `status` column".to_owned()));
+        };
+        let Some(status) = status.as_string_opt::<i32>() else {
+            return Err(damaged("its `status` column is not text".to_owned()));
+        };
+        failed_rows += status.iter().filter(|s| *s != Some("ok")).count() as u64;
+    }
+    Ok(failed_rows.div_ceil(4))
+}
+
 /// One searched combination: its index, axis values and the speeds (or why it failed).
 pub type CriticalRow = (u64, Vec<Option<f64>>, Result<CriticalSpeeds, String>);
 
@@ -32,7 +59,6 @@ pub fn part_bytes(
             ("description".to_owned(), doc.to_owned()),
         ])
     };
-    let units = study.axis_units();
     let mut fields = vec![
         Field::new("block", DataType::UInt32, false)
             .with_metadata(meta("", "index of the critical_speed block in sweep")),
@@ -40,11 +66,8 @@ pub fn part_bytes(
             .with_metadata(meta("", "index of the combination of the block's axes")),
     ];
     for a in axes {
-        let unit = study
-            .axes()
-            .iter()
-            .position(|x| x == a)
-            .map_or("", |k| units[k]);
+        // The unit of the path itself: a block's axes need not be axes of the summary.
+        let unit = crate::definition::path::Target::parse(a).map_or("", |t| t.unit());
         fields.push(
             Field::new(a, DataType::Float64, true).with_metadata(meta(unit, "value of this axis")),
         );
@@ -69,7 +92,19 @@ pub fn part_bytes(
         Field::new("simulations", DataType::UInt32, false)
             .with_metadata(meta("", "simulations the search ran")),
     );
-    let schema = Arc::new(Schema::new(fields));
+    let document = study.document_json();
+    let (schema, props) = crate::dataset::props::stamped(
+        Schema::new(fields),
+        crate::dataset::props::TABLE_ZSTD_LEVEL,
+        &[
+            (crate::dataset::output::KEY_STUDY, &document),
+            (crate::dataset::output::KEY_STUDY_HASH, &study.hash),
+            (
+                crate::dataset::output::KEY_VERSION,
+                env!("CARGO_PKG_VERSION"),
+            ),
+        ],
+    );
     let n = rows.len() * 4;
     let mut b_block = UInt32Builder::with_capacity(n);
     let mut b_combo = UInt64Builder::with_capacity(n);
@@ -117,18 +152,6 @@ pub fn part_bytes(
     columns.push(Arc::new(b_status.finish()));
     columns.push(Arc::new(b_sims.finish()));
     let batch = RecordBatch::try_new(schema.clone(), columns)?;
-    let document = study.document_json();
-    let props = crate::dataset::props::writer_properties(
-        crate::dataset::props::TABLE_ZSTD_LEVEL,
-        &[
-            (crate::dataset::output::KEY_STUDY, &document),
-            (crate::dataset::output::KEY_STUDY_HASH, &study.hash),
-            (
-                crate::dataset::output::KEY_VERSION,
-                env!("CARGO_PKG_VERSION"),
-            ),
-        ],
-    );
     let mut buf = Vec::new();
     let mut w = ArrowWriter::try_new(&mut buf, schema, Some(props))?;
     w.write(&batch)?;

@@ -3,9 +3,11 @@
 //! The lock is an OS advisory lock (`flock`) on the file, held for the life of the process:
 //! the kernel releases it when the process ends in any way, so a killed run never blocks the
 //! next one. The file holds the holder's pid, host name and start time, for the message of a
-//! second process that finds it taken. The file itself stays, but for `--force`, which deletes
-//! the free lock files of other shards: it deletes them while holding their lock, and a process
-//! that locked a file no longer under its name takes the lock again, so this does not race.
+//! second process that finds it taken. The holder deletes the file when it lets the lock go
+//! (the process ends normally, whether it ran or was refused), and `--force` deletes the free
+//! lock files of other shards: each deletes a file while holding its lock, and a process that
+//! locked a file no longer under its name takes the lock again, so this does not race. Only a
+//! killed process leaves its file, which the next run of the shard takes over.
 
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, Write};
@@ -80,6 +82,16 @@ pub struct ShardLock {
     _file: File,
     /// The lock file.
     pub path: PathBuf,
+}
+
+impl Drop for ShardLock {
+    /// Deletes the lock file while the lock is still held (the file closes after this), when
+    /// the name still names it: refused runs once left a lock file of every shard they tried.
+    fn drop(&mut self) {
+        if same_file(&self._file, &self.path) {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
 }
 
 /// Name of the lock file of `shard`: `.lock-shard-K-of-N`.
@@ -294,7 +306,12 @@ mod tests {
         let again = ShardLock::acquire(dir.path(), s).unwrap();
         // A held lock is not removed; a free one is.
         assert!(!remove_if_free(&again.path).unwrap());
+        // The holder deletes its file when it lets the lock go (refused runs once left one of
+        // every shard they tried).
         drop(again);
+        assert!(!dir.path().join(".lock-shard-1-of-3").exists());
+        // A free file left by a killed process is removed.
+        std::fs::write(dir.path().join(".lock-shard-1-of-3"), "pid 1\n").unwrap();
         assert!(remove_if_free(&dir.path().join(".lock-shard-1-of-3")).unwrap());
         assert!(!dir.path().join(".lock-shard-1-of-3").exists());
         assert!(is_lock_name(".lock-shard-1-of-3") && !is_lock_name(".lock-shard-x-of-3"));

@@ -473,6 +473,9 @@ pub struct DirStatus {
     /// Part files of the critical-speed table (`critical/`) that the study writes and that are
     /// not there (a sweep stopped during its critical-speed pass), by index.
     pub critical_missing: Vec<u64>,
+    /// Searched combinations of the critical-speed table whose search failed (their rows'
+    /// `status` says why).
+    pub critical_failed: u64,
     /// Manifests of shares whose time-series pass began but did not end, with the runs it
     /// selected.
     pub series_incomplete: Vec<(String, u64)>,
@@ -556,6 +559,10 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             Some(ListedPart::NotOurs(e)) => st.foreign.push(e.to_string()),
         }
     }
+    for path in &listing.strays {
+        let e = crate::dataset::output::SummaryListing::stray_error(path);
+        st.foreign.push(e.to_string());
+    }
     // The study: the hash most manifests carry, or without manifests most parts.
     let mut votes: BTreeMap<&str, usize> = BTreeMap::new();
     let hashes: Vec<&str> = if manifests.is_empty() {
@@ -602,6 +609,12 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 .is_file()
         })
         .collect();
+    for i in 0..critical_parts {
+        let path = critical.join(crate::dataset::output::part_file_name(i));
+        if path.is_file() {
+            st.critical_failed += crate::dataset::critical::failed_searches(&path)?;
+        }
+    }
     let mut on_disk: BTreeMap<u64, PartFooter> = BTreeMap::new();
     for p in parts {
         if p.study_hash != hash {

@@ -93,7 +93,7 @@ pub enum OutputError {
         source: io::Error,
     },
     /// The Parquet writer or reader failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", parquet_message(path, source))]
     Parquet {
         /// The part file.
         path: PathBuf,
@@ -754,6 +754,16 @@ fn schema(
     (Schema::new(fields), units)
 }
 
+/// The message of [`OutputError::Parquet`]: the writer's own I/O failure (a full disk) in the
+/// words of the other writes, `could not write PATH: No space left on device`, instead of the
+/// parquet crate's `PATH: External: ...`.
+fn parquet_message(path: &Path, e: &ParquetError) -> String {
+    match e {
+        ParquetError::External(inner) => format!("could not write {}: {inner}", path.display()),
+        other => format!("{}: {other}", path.display()),
+    }
+}
+
 /// Syncs a directory so that a rename in it is durable.
 pub fn sync_dir(dir: &Path) -> Result<(), OutputError> {
     File::open(dir)
@@ -763,6 +773,19 @@ pub fn sync_dir(dir: &Path) -> Result<(), OutputError> {
 
 /// Writes `bytes` to `path` atomically: `.NAME.tmp` beside it, synced, renamed, directory synced.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomic_with(path, |f, tmp| {
+        f.write_all(bytes)
+            .map_err(OutputError::fs("write the temporary file", tmp))
+    })
+}
+
+/// Writes `path` atomically by `write`, which is given the open temporary file `.NAME.tmp`
+/// beside `path` (and its path, for messages): synced, renamed, directory synced. On an error
+/// the temporary file is deleted, so a full disk leaves the previous file or none.
+pub fn write_atomic_with<E: From<OutputError>>(
+    path: &Path,
+    write: impl FnOnce(&mut File, &Path) -> Result<(), E>,
+) -> Result<(), E> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -774,8 +797,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let tmp = dir.join(format!(".{name}.tmp"));
     let mut f = File::create(&tmp).map_err(OutputError::fs("create the temporary file", &tmp))?;
     let guard = TempFile(&tmp);
-    f.write_all(bytes)
-        .and_then(|()| f.sync_all())
+    write(&mut f, &tmp)?;
+    f.sync_all()
         .map_err(OutputError::fs("write the temporary file", &tmp))?;
     drop(f);
     fs::rename(&tmp, path).map_err(|source| OutputError::Rename {
@@ -784,7 +807,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         source,
     })?;
     guard.renamed();
-    sync_dir(dir)
+    Ok(sync_dir(dir)?)
 }
 
 /// A temporary file being written: deleted when dropped before [`TempFile::renamed`], so that
@@ -817,13 +840,22 @@ fn out_dir_of(path: &Path) -> &Path {
 pub const DAMAGED_DIR: &str = "damaged";
 
 /// Reads the self-description of a part file from its footer. A file with the Parquet magic
-/// whose footer cannot be read (a truncated part) is [`OutputError::Damaged`]; one without it
-/// is not a part ([`OutputError::NotAPart`]).
+/// whose footer cannot be read (a truncated part), or shorter than the magic (an empty file),
+/// is [`OutputError::Damaged`]; one that starts with other bytes is not a part
+/// ([`OutputError::NotAPart`]).
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
     let mut file = File::open(path).map_err(OutputError::fs("open the part", path))?;
-    let parquet_magic = starts_with_parquet_magic(&mut file);
+    // A part's file that starts with the magic, or is cut short before its end (an empty file
+    // is what a crash of some file systems leaves), is a damaged part; one that starts with
+    // other bytes is not a part.
+    use std::io::Read as _;
+    let mut head = Vec::with_capacity(4);
+    let cut_or_magic = (&mut file)
+        .take(4)
+        .read_to_end(&mut head)
+        .is_ok_and(|_| b"PAR1".starts_with(&head));
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|source| {
-        if parquet_magic {
+        if cut_or_magic {
             OutputError::Damaged {
                 path: path.to_owned(),
                 reason: source.to_string(),
@@ -879,6 +911,21 @@ pub struct SummaryListing {
     pub shadowed: Vec<(u64, PathBuf)>,
     /// `(block index, path)` of each temporary part file left by an interrupted writer.
     pub temps: Vec<(u64, PathBuf)>,
+    /// Other files and folders whose names do not start with `.` or `_` (a copy `part-00001
+    /// (1).parquet`, someone's `data.parquet`): not parts, but readers of the folder read them.
+    pub strays: Vec<PathBuf>,
+}
+
+impl SummaryListing {
+    /// The error that names stray `path` ([`SummaryListing::strays`]).
+    pub fn stray_error(path: &Path) -> OutputError {
+        OutputError::NotAPart {
+            path: path.to_owned(),
+            reason: "its name is not a part's, `part-NNNNN.parquet`, and readers of `summary/` \
+                     such as pyarrow's dataset or a glob `summary/*.parquet` would read it"
+                .to_owned(),
+        }
+    }
 }
 
 /// The study document stored in the first summary part of `out_dir` (the footer's
@@ -1019,8 +1066,13 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
             found.push((n, entry.path()));
         } else if let Some(i) = parse_temp_name(&name) {
             out.temps.push((i, entry.path()));
+        } else if !name.starts_with('.') && !name.starts_with('_') {
+            // Readers of the folder (pyarrow's dataset, a glob such as `summary/*.parquet`)
+            // would read it, where ridesweep reads only its parts; hidden names they skip.
+            out.strays.push(entry.path());
         }
     }
+    out.strays.sort();
     found.sort();
     let whole: std::collections::BTreeSet<u64> = found
         .iter()
@@ -1043,28 +1095,69 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
 pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
     let mut batches = Vec::new();
     for (_, path) in list_summary(out_dir)?.parts {
-        let file = File::open(&path).map_err(OutputError::fs("open the part", &path))?;
-        let perr = |source| OutputError::Parquet {
-            path: path.clone(),
-            source,
-        };
-        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-            .map_err(perr)?
-            .build()
-            .map_err(perr)?;
-        for batch in reader {
-            batches.push(batch.map_err(|e| OutputError::Damaged {
-                path: path.clone(),
-                reason: e.to_string(),
-            })?);
-        }
+        batches.extend(read_part_batches(&path)?);
     }
     Ok(batches)
+}
+
+/// The record batches of one summary part or piece.
+pub fn read_part_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
+    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let perr = |source| OutputError::Parquet {
+        path: path.to_owned(),
+        source,
+    };
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(perr)?
+        .build()
+        .map_err(perr)?;
+    reader
+        .map(|batch| {
+            batch.map_err(|e| OutputError::Damaged {
+                path: path.to_owned(),
+                reason: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+/// The entries of `keys` in the key-value metadata of the part at `path`, in the order of
+/// `keys` (a key the footer lacks is left out).
+pub fn footer_entries(path: &Path, keys: &[&str]) -> Result<Vec<(String, String)>, OutputError> {
+    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::Damaged {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+    let kv = builder.metadata().file_metadata().key_value_metadata();
+    Ok(keys
+        .iter()
+        .filter_map(|k| {
+            kv?.iter()
+                .find(|e| e.key == *k)
+                .and_then(|e| e.value.clone())
+                .map(|v| ((*k).to_owned(), v))
+        })
+        .collect())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A full disk during a part's write said `PATH: External: No space left on device`.
+    #[test]
+    fn a_writers_io_failure_names_the_write() {
+        let e = OutputError::Parquet {
+            path: PathBuf::from("d/summary/.part-00032.parquet.tmp"),
+            source: ParquetError::External(Box::new(io::Error::from_raw_os_error(28))),
+        };
+        assert_eq!(
+            e.to_string(),
+            "could not write d/summary/.part-00032.parquet.tmp: No space left on device (os error 28)"
+        );
+    }
 
     /// A write that fails (here the rename, onto a directory that is not empty; on a full
     /// disk, the write) once left its `.NAME.tmp` behind.

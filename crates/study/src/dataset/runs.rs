@@ -35,7 +35,7 @@ use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{Tyre, Vehicle};
 
 use crate::dataset::output::{KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, write_atomic};
-use crate::dataset::props::{TABLE_ZSTD_LEVEL, writer_properties};
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::{RunSpec, Study};
 
 /// Sub-directory of an output directory that holds the runs table.
@@ -206,9 +206,7 @@ pub fn write_part(path: &Path, study: &Study, runs: &[RunSpec]) -> Result<(), Ou
         (KEY_STUDY_HASH, study.hash.as_str()),
         (KEY_VERSION, env!("CARGO_PKG_VERSION")),
     ];
-    let schema = Arc::new(
-        schema().with_metadata(entries.iter().copied().collect::<arrow_schema::Metadata>()),
-    );
+    let (schema, props) = stamped(schema(), TABLE_ZSTD_LEVEL, &entries);
     let batch = batch(runs)
         .with_schema(schema.clone())
         .map_err(|source| OutputError::Arrow {
@@ -219,7 +217,6 @@ pub fn write_part(path: &Path, study: &Study, runs: &[RunSpec]) -> Result<(), Ou
         path: path.to_owned(),
         source,
     };
-    let props = writer_properties(TABLE_ZSTD_LEVEL, &entries);
     let mut bytes = Vec::new();
     let mut writer = ArrowWriter::try_new(&mut bytes, schema, Some(props)).map_err(parquet_err)?;
     writer.write(&batch).map_err(parquet_err)?;

@@ -40,7 +40,7 @@ use ridesweep_core::{ContactEvent, RunResult, TimeSeries};
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::output::{KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, write_atomic};
-use crate::dataset::props::{TABLE_ZSTD_LEVEL, writer_properties};
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::{RunSpec, Study};
 
 /// Sub-directory of a sweep's output directory that holds the time-series dataset.
@@ -301,17 +301,13 @@ pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), 
         (KEY_RUN, stamp.as_str()),
         (KEY_EVENTS, events.as_str()),
     ];
-    // The same entries as schema metadata, which is what pyarrow shows.
-    let schema = Arc::new(
-        schema().with_metadata(entries.iter().copied().collect::<arrow_schema::Metadata>()),
-    );
+    let (schema, props) = stamped(schema(), TABLE_ZSTD_LEVEL, &entries);
     let batch = batch(run)
         .with_schema(schema.clone())
         .map_err(|source| OutputError::Arrow {
             path: path.to_owned(),
             source,
         })?;
-    let props = writer_properties(TABLE_ZSTD_LEVEL, &entries);
     let parquet_err = |source| OutputError::Parquet {
         path: path.to_owned(),
         source,

@@ -205,6 +205,14 @@ mod tests {
             .unwrap();
         let batch = reader.map(|b| b.unwrap()).next().unwrap();
         assert_eq!(batch.num_rows(), 8);
+        // The block's axis has its unit (it had none: its unit was looked up among the
+        // summary's axes).
+        let amplitude = batch.schema();
+        let amplitude = amplitude.field_with_name("road.amplitude_m").unwrap();
+        assert_eq!(
+            amplitude.metadata().get("unit").map(String::as_str),
+            Some("m")
+        );
         let speed = batch
             .column_by_name("critical_speed_kmh")
             .unwrap()
@@ -232,6 +240,30 @@ mod tests {
         )
         .unwrap();
         assert_eq!((again.searched, again.skipped), (0, 2));
+        // `status` counts the failed searches (it said "0 failed ... complete" beside a
+        // critical/ table of failed rows).
+        let part = out.join("critical/part-00000.parquet");
+        assert_eq!(crate::dataset::critical::failed_searches(&part).unwrap(), 0);
+        let block = &study.critical_blocks()[0];
+        let rows: Vec<crate::dataset::critical::CriticalRow> = vec![
+            (
+                0,
+                vec![Some(0.065)],
+                Ok(crate::definition::search::CriticalSpeeds {
+                    speed_kmh: [Some(45.0), Some(45.0), None, None],
+                    simulations: 9,
+                }),
+            ),
+            (
+                1,
+                vec![Some(0.0)],
+                Err("the state became non-finite".to_owned()),
+            ),
+        ];
+        let bytes =
+            crate::dataset::critical::part_bytes(&study, block, block.axes(), &rows).unwrap();
+        std::fs::write(&part, bytes).unwrap();
+        assert_eq!(crate::dataset::critical::failed_searches(&part).unwrap(), 1);
     }
 
     #[test]

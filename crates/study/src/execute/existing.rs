@@ -120,6 +120,10 @@ impl Existing {
                 Some(ListedPart::NotOurs(e)) => bad_parts.push((index, path, e)),
             }
         }
+        for path in listing.strays {
+            let e = crate::dataset::output::SummaryListing::stray_error(&path);
+            bad_parts.push((u64::MAX, path, e));
+        }
         Ok(Self {
             dir: dir.to_owned(),
             manifests,
@@ -196,7 +200,14 @@ impl Existing {
                         .next();
                     return Err(err.expect("something is unreadable").into());
                 }
-                return Err(RunnerError::StudyChanged { dir, changes });
+                // Another name is another study, not an edit of this one: its results are not
+                // this study's to resume (or to delete with --force), so say so first.
+                let renamed = other_doc
+                    .as_ref()
+                    .is_some_and(|(name, _, _, _)| name != &study.name);
+                if !renamed {
+                    return Err(RunnerError::StudyChanged { dir, changes });
+                }
             }
             if !opts.force {
                 let other = match &other_doc {

@@ -177,6 +177,12 @@ pub struct RunOptions {
     /// After the share is complete, audit this many of its runs at a tight solver setting
     /// (see [`crate::audit`]); `None` keeps the audit parts on disk as they are.
     pub audit: Option<u64>,
+    /// The time-series pass that follows the sweep (`outputs.time_series` or `--time-series`),
+    /// recorded in the manifest as begun and not ended from the first manifest of the session,
+    /// so that a kill before the pass ends leaves `status` incomplete (a kill between the
+    /// summary and the pass once left it "complete" with no time series at all); `None`
+    /// keeps the manifest's record as it is.
+    pub series: Option<crate::definition::series_selection::TimeSeriesOutputs>,
 }
 
 /// Default of [`RunOptions::commit_every`]: 60 s.

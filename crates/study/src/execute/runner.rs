@@ -237,11 +237,22 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let entry = study_entry(study);
     let audit_on_disk = crate::execute::audit::entry_on_disk(dir, shard, &study.hash)?;
     let manifest_path = dir.join(shard.manifest_name());
-    // The time-series pass of an earlier session, kept until the pass runs again.
+    // The time-series pass of an earlier session, kept until the pass runs again; with a pass
+    // to follow this sweep, recorded as begun until it ends.
     let series_on_disk = Manifest::load(&manifest_path)
         .ok()
         .filter(|m| m.study.hash == study.hash)
         .and_then(|m| m.time_series);
+    let series_on_disk = match &opts.series {
+        Some(outputs) => Some(crate::execute::series::planned_entry(
+            study,
+            outputs,
+            shard,
+            rows_per_part,
+            series_on_disk,
+        )),
+        None => series_on_disk,
+    };
     let mut timings = plan.timings.unwrap_or_else(Timings::starting_now);
     let previous_wall_s = timings.wall_s;
     let store =
@@ -650,6 +661,7 @@ mod tests {
             stop: None,
             commit_every: DEFAULT_COMMIT_EVERY,
             audit: None,
+            series: None,
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(
@@ -678,15 +690,76 @@ mod tests {
         let held = crate::dataset::lock::ShardLock::acquire(&opts.out_dir, Shard::ALL).unwrap();
         for resume in [false, true] {
             opts.resume = resume;
+            // Another name is another study, with or without --resume: "the study changed
+            // ... pass --force" once sent a user to delete another study's results.
             let e = run_study(&other, &opts).unwrap_err();
-            assert!(
-                matches!(
-                    e,
-                    RunnerError::StudyChanged { .. } | RunnerError::OtherStudy { .. }
-                ),
-                "{e}"
-            );
+            assert!(matches!(e, RunnerError::OtherStudy { .. }), "{e}");
+            assert!(e.to_string().contains("another study, `unit`"), "{e}");
         }
         drop(held);
+    }
+
+    /// A sweep killed after its summary and before its time-series pass ended left a manifest
+    /// that `status` called complete, with no time series: the pass that follows is recorded as
+    /// begun from the sweep's manifest on, and marked ended by the pass.
+    #[test]
+    fn a_time_series_pass_to_follow_is_recorded_until_it_ends() {
+        use crate::definition::series_selection::{RunSelection, TimeSeriesOutputs};
+        let text = r#"{"name": "series", "vehicle": {"preset": "gaz66"},
+            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+            "speed_kmh": 60, "t_max_s": 0.3,
+            "sweep": [{"grid": {"speed_kmh": [40, 60, 80]}}]}"#;
+        let study = Study::from_json_str(text, Path::new("series.json")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let outputs = TimeSeriesOutputs {
+            runs: RunSelection::List(vec![0, 2]),
+            sample_dt_s: 0.01,
+        };
+        let opts = RunOptions {
+            out_dir: dir.path().join("out"),
+            threads: Some(2),
+            resume: false,
+            force: false,
+            shard: Shard::ALL,
+            rows_per_part: Some(2),
+            progress: ProgressMode::Quiet,
+            faults: Faults::default(),
+            stop: None,
+            commit_every: DEFAULT_COMMIT_EVERY,
+            audit: None,
+            series: Some(outputs.clone()),
+        };
+        let r = run_study(&study, &opts).unwrap();
+        let st = crate::dataset::manifest::dir_status(&opts.out_dir)
+            .unwrap()
+            .unwrap();
+        assert_eq!((st.missing, st.series_incomplete.len()), (0, 1));
+        assert_eq!(st.series_incomplete[0].1, 2);
+        let pool = thread_pool(Some(2)).unwrap();
+        let rows_per_part = Manifest::load(&r.manifest_path).unwrap().rows_per_part;
+        crate::execute::series::write_sweep_series(
+            &study,
+            &outputs,
+            &opts.out_dir,
+            Shard::ALL,
+            rows_per_part,
+            &pool,
+            None,
+        )
+        .unwrap();
+        let st = crate::dataset::manifest::dir_status(&opts.out_dir)
+            .unwrap()
+            .unwrap();
+        assert!(st.series_incomplete.is_empty());
+        // A resume that changes nothing keeps the ended pass.
+        let opts = RunOptions {
+            resume: true,
+            ..opts
+        };
+        run_study(&study, &opts).unwrap();
+        let st = crate::dataset::manifest::dir_status(&opts.out_dir)
+            .unwrap()
+            .unwrap();
+        assert!(st.series_incomplete.is_empty());
     }
 }

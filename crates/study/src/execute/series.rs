@@ -14,6 +14,7 @@ use ridesweep_core::road::Side;
 use ridesweep_core::{RunInput, Settings, SolveError, Solver, TimeSeries};
 use thiserror::Error;
 
+use crate::dataset::manifest::SeriesEntry;
 use crate::dataset::output::OutputError;
 use crate::dataset::timeseries::{
     SimulatedRun, TIMESERIES_DIR, list_partitions, partition_path, read_stamp, write_file,
@@ -208,6 +209,51 @@ fn is_current(path: &Path, study: &Study, run_id: u64, sample_dt_s: f64) -> bool
     })
 }
 
+/// The runs of `shard`'s share (run `N` belongs to it when its part `N / rows_per_part`
+/// does) whose time series `outputs` selects, ascending.
+fn selected_runs(
+    study: &Study,
+    outputs: &TimeSeriesOutputs,
+    shard: Shard,
+    rows_per_part: u64,
+) -> Vec<u64> {
+    let rows_per_part = rows_per_part.max(1);
+    outputs
+        .runs
+        .ids(study.run_count())
+        .into_iter()
+        .filter(|&id| shard.owns(id / rows_per_part))
+        .collect()
+}
+
+/// The manifest's record of the time-series pass of `outputs` for `shard`'s share as a sweep
+/// starts: `on_disk` when it is an ended pass of the same runs at the same step (its files are
+/// there), else a pass begun and not ended, which the pass marks ended when it ends.
+pub(crate) fn planned_entry(
+    study: &Study,
+    outputs: &TimeSeriesOutputs,
+    shard: Shard,
+    rows_per_part: u64,
+    on_disk: Option<SeriesEntry>,
+) -> SeriesEntry {
+    let planned = SeriesEntry {
+        runs: selected_runs(study, outputs, shard, rows_per_part).len() as u64,
+        sample_dt_s: outputs.sample_dt_s,
+        complete: false,
+    };
+    match on_disk {
+        Some(e)
+            if e == SeriesEntry {
+                complete: true,
+                ..planned
+            } =>
+        {
+            e
+        }
+        _ => planned,
+    }
+}
+
 /// Writes the time series of the selected runs of this shard's share into
 /// `out_dir/timeseries/run_id=N/part-00000.parquet`.
 ///
@@ -228,12 +274,7 @@ pub fn write_sweep_series(
     use crate::execute::options::stop_signal;
     let rows_per_part = rows_per_part.max(1);
     let mine = |id: u64| shard.owns(id / rows_per_part);
-    let selected: Vec<u64> = outputs
-        .runs
-        .ids(study.run_count())
-        .into_iter()
-        .filter(|&id| mine(id))
-        .collect();
+    let selected = selected_runs(study, outputs, shard, rows_per_part);
     let mut report = SweepSeriesReport {
         dir: out_dir.join(TIMESERIES_DIR),
         ..SweepSeriesReport::default()
@@ -255,7 +296,7 @@ pub fn write_sweep_series(
     let mark = |complete: bool| -> Result<(), OutputError> {
         let path = out_dir.join(shard.manifest_name());
         let mut m = crate::dataset::manifest::Manifest::load(&path)?;
-        let entry = crate::dataset::manifest::SeriesEntry {
+        let entry = SeriesEntry {
             runs: selected.len() as u64,
             sample_dt_s: outputs.sample_dt_s,
             complete,

@@ -8,10 +8,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt8Array, UInt64Array};
-use arrow_schema::{Field, Schema};
+use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 
-use crate::dataset::output::{OutputError, write_atomic};
+use crate::dataset::output::{
+    KEY_AXIS_ORDER, KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, footer_entries,
+    list_summary, read_part_batches, write_atomic_with,
+};
+use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::view::plot::{PlotError, Summary, wheel_split};
 
 pub use crate::dataset::LONG_FILE;
@@ -141,72 +145,140 @@ pub fn long_rows(summary: &Summary) -> Vec<LongRow> {
     out
 }
 
-/// Writes the long table of `summary` to `path` (Parquet, written atomically); returns the
-/// number of rows.
-pub fn write_long(summary: &Summary, path: &Path) -> Result<usize, PlotError> {
-    let rows = long_rows(summary);
-    let mut fields = vec![Field::new("run_id", arrow_schema::DataType::UInt64, false)];
-    let mut arrays: Vec<ArrayRef> = vec![Arc::new(UInt64Array::from_iter_values(
-        rows.iter().map(|l| summary.rows[l.row].run_id),
-    ))];
-    for (k, a) in summary.axes.iter().enumerate() {
-        let md: std::collections::HashMap<String, String> =
-            [("unit".to_owned(), a.unit.clone())].into_iter().collect();
-        if a.is_text() {
-            // A text axis stays text: its values, not their category indices.
-            fields.push(Field::new(&a.path, arrow_schema::DataType::Utf8, true).with_metadata(md));
-            arrays.push(Arc::new(StringArray::from_iter(
-                rows.iter()
-                    .map(|l| summary.rows[l.row].axes[k].map(|v| a.text(v))),
-            )));
-            continue;
-        }
-        fields.push(Field::new(&a.path, arrow_schema::DataType::Float64, true).with_metadata(md));
-        arrays.push(Arc::new(Float64Array::from_iter(
-            rows.iter().map(|l| summary.rows[l.row].axes[k]),
-        )));
-    }
-    fields.push(Field::new("status", arrow_schema::DataType::Utf8, false));
-    arrays.push(Arc::new(StringArray::from_iter_values(
-        rows.iter().map(|l| summary.rows[l.row].status.as_str()),
-    )));
-    fields.push(Field::new("wheel", arrow_schema::DataType::UInt8, false));
-    arrays.push(Arc::new(UInt8Array::from_iter_values(
-        rows.iter().map(|l| l.wheel),
-    )));
-    fields.push(Field::new("metric", arrow_schema::DataType::Utf8, false));
-    arrays.push(Arc::new(StringArray::from_iter_values(
-        rows.iter().map(|l| l.metric.as_str()),
-    )));
-    fields.push(Field::new("unit", arrow_schema::DataType::Utf8, false));
-    arrays.push(Arc::new(StringArray::from_iter_values(
-        rows.iter().map(|l| l.unit.as_str()),
-    )));
-    fields.push(Field::new("value", arrow_schema::DataType::Float64, true));
-    arrays.push(Arc::new(Float64Array::from_iter(
-        rows.iter().map(|l| l.value),
-    )));
-    let schema = Arc::new(Schema::new(fields));
-    let arrow_err = |source| OutputError::Arrow {
-        path: path.to_owned(),
-        source,
+/// What [`write_long`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LongCounts {
+    /// Rows of the long table.
+    pub rows: usize,
+    /// Runs they come from.
+    pub runs: usize,
+}
+
+/// Footer entries of the summary that the long table keeps: the study, its hash, the version
+/// and the axis order, so that the table says how it was made.
+const KEPT_KEYS: [&str; 4] = [KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, KEY_AXIS_ORDER];
+
+/// Writes the long table of the summary of `dir` to `path` (Parquet, zstd), part by part, so
+/// that memory stays that of one summary part whatever the study's size; the summary's study,
+/// hash, version and axis order are in its key-value metadata (and the schema's, for pyarrow).
+/// Written beside `path` and renamed into place: an error leaves the previous file or none.
+/// The dataset's checks of [`read_dataset`](crate::dataset::manifest::read_dataset) come first.
+pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
+    crate::dataset::manifest::check_dataset(dir)?;
+    let parts = list_summary(dir)?.parts;
+    let Some((_, first)) = parts.first() else {
+        return Err(PlotError::NoSummary {
+            dir: dir.to_owned(),
+        });
     };
-    let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(arrow_err)?;
-    let perr = |source| OutputError::Parquet {
-        path: path.to_owned(),
-        source,
-    };
-    let mut bytes = Vec::new();
-    {
-        let mut w = ArrowWriter::try_new(&mut bytes, schema, None).map_err(perr)?;
-        w.write(&batch).map_err(perr)?;
-        w.close().map_err(perr)?;
-    }
+    let entries = footer_entries(first, &KEPT_KEYS)?;
+    let pairs: Vec<(&str, &str)> = entries
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect();
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(OutputError::io(parent))?;
     }
-    write_atomic(path, &bytes)?;
-    Ok(rows.len())
+    let mut counts = LongCounts { rows: 0, runs: 0 };
+    write_atomic_with(path, |file, tmp| -> Result<(), PlotError> {
+        let perr = |source| OutputError::Parquet {
+            path: tmp.to_owned(),
+            source,
+        };
+        let mut writer: Option<(ArrowWriter<&mut std::fs::File>, arrow_schema::SchemaRef)> = None;
+        let mut file = Some(file);
+        for (_, part) in &parts {
+            let batches = read_part_batches(part)?;
+            let summary = Summary::of_batches(dir, None, None, &batches)?;
+            let rows = long_rows(&summary);
+            if writer.is_none() {
+                let schema = long_schema(&summary);
+                let (schema, props) = stamped(schema, TABLE_ZSTD_LEVEL, &pairs);
+                let file = file.take().expect("the file is taken once");
+                let w = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
+                writer = Some((w, schema));
+            }
+            let (w, schema) = writer.as_mut().expect("created above");
+            let batch = long_batch(&summary, &rows, schema.clone()).map_err(|source| {
+                OutputError::Arrow {
+                    path: part.clone(),
+                    source,
+                }
+            })?;
+            w.write(&batch).map_err(perr)?;
+            counts.rows += rows.len();
+            counts.runs += summary.rows.len();
+        }
+        writer.expect("a part was read").0.close().map_err(perr)?;
+        Ok(())
+    })?;
+    Ok(counts)
+}
+
+/// The columns of the long table of `summary`: `run_id`, its axes (text axes as text), then
+/// `status`, `wheel`, `metric`, `unit` and `value`.
+fn long_schema(summary: &Summary) -> Schema {
+    let mut fields = vec![Field::new("run_id", DataType::UInt64, false)];
+    for a in &summary.axes {
+        let ty = if a.is_text() {
+            DataType::Utf8
+        } else {
+            DataType::Float64
+        };
+        fields.push(
+            Field::new(&a.path, ty, true).with_metadata(
+                [("unit".to_owned(), a.unit.clone())]
+                    .into_iter()
+                    .collect::<arrow_schema::Metadata>(),
+            ),
+        );
+    }
+    fields.push(Field::new("status", DataType::Utf8, false));
+    fields.push(Field::new("wheel", DataType::UInt8, false));
+    fields.push(Field::new("metric", DataType::Utf8, false));
+    fields.push(Field::new("unit", DataType::Utf8, false));
+    fields.push(Field::new("value", DataType::Float64, true));
+    Schema::new(fields)
+}
+
+/// The long `rows` of `summary` as one batch of `schema` ([`long_schema`]'s columns).
+fn long_batch(
+    summary: &Summary,
+    rows: &[LongRow],
+    schema: arrow_schema::SchemaRef,
+) -> Result<RecordBatch, arrow_schema::ArrowError> {
+    let run = |l: &LongRow| &summary.rows[l.row];
+    let mut arrays: Vec<ArrayRef> = vec![Arc::new(UInt64Array::from_iter_values(
+        rows.iter().map(|l| run(l).run_id),
+    ))];
+    for (k, a) in summary.axes.iter().enumerate() {
+        if a.is_text() {
+            // A text axis stays text: its values, not their category indices.
+            arrays.push(Arc::new(StringArray::from_iter(
+                rows.iter().map(|l| run(l).axes[k].map(|v| a.text(v))),
+            )));
+        } else {
+            arrays.push(Arc::new(Float64Array::from_iter(
+                rows.iter().map(|l| run(l).axes[k]),
+            )));
+        }
+    }
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| run(l).status.as_str()),
+    )));
+    arrays.push(Arc::new(UInt8Array::from_iter_values(
+        rows.iter().map(|l| l.wheel),
+    )));
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| l.metric.as_str()),
+    )));
+    arrays.push(Arc::new(StringArray::from_iter_values(
+        rows.iter().map(|l| l.unit.as_str()),
+    )));
+    arrays.push(Arc::new(Float64Array::from_iter(
+        rows.iter().map(|l| l.value),
+    )));
+    RecordBatch::try_new(schema, arrays)
 }
 
 #[cfg(test)]
@@ -272,5 +344,78 @@ mod tests {
             assert_eq!(long_output_path(&dir, Some(&good)).unwrap(), good);
         }
         assert_eq!(long_output_path(&dir, None).unwrap(), dir.join(LONG_FILE));
+    }
+
+    /// The long table of a dataset of several parts, written part by part, holds the rows of
+    /// the whole summary's long view in run order, zstd-compressed, with the study's hash and
+    /// the document in its footer and schema (it once had no metadata and no compression, and
+    /// held the whole study in memory).
+    #[test]
+    fn the_long_table_is_written_part_by_part_and_says_how_it_was_made() {
+        use crate::Study;
+        use crate::definition::shard::Shard;
+        use crate::execute::progress::ProgressMode;
+        use crate::execute::runner::{DEFAULT_COMMIT_EVERY, Faults, RunOptions, run_study};
+        let text = r#"{"name": "long", "vehicle": {"preset": "gaz66"},
+            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+            "speed_kmh": 60, "t_max_s": 0.5,
+            "sweep": [{"grid": {"speed_kmh": [40, 50, 60, 70, 80]}}]}"#;
+        let study = Study::from_json_str(text, Path::new("long.json")).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("out");
+        let opts = RunOptions {
+            out_dir: dir.clone(),
+            threads: Some(2),
+            resume: false,
+            force: false,
+            shard: Shard::ALL,
+            rows_per_part: Some(2),
+            progress: ProgressMode::Quiet,
+            faults: Faults::default(),
+            stop: None,
+            commit_every: DEFAULT_COMMIT_EVERY,
+            audit: None,
+            series: None,
+        };
+        assert_eq!(run_study(&study, &opts).unwrap().parts_written, 3);
+        let path = tmp.path().join("long.parquet");
+        let counts = write_long(&dir, &path).unwrap();
+        let whole = Summary::read(&dir).unwrap();
+        let expected = long_rows(&whole);
+        assert_eq!(
+            counts,
+            LongCounts {
+                rows: expected.len(),
+                runs: 5
+            }
+        );
+        let file = std::fs::File::open(&path).unwrap();
+        let reader =
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+        let meta = reader.metadata().clone();
+        let kv = meta.file_metadata().key_value_metadata().unwrap();
+        let hash = kv.iter().find(|e| e.key == KEY_STUDY_HASH).unwrap();
+        assert_eq!(hash.value.as_deref(), Some(study.hash.as_str()));
+        assert!(kv.iter().any(|e| e.key == KEY_STUDY));
+        assert!(matches!(
+            meta.row_group(0).column(0).compression(),
+            parquet::basic::Compression::ZSTD(_)
+        ));
+        let reader = reader.build().unwrap();
+        let mut ids = Vec::new();
+        let mut values = Vec::new();
+        for b in reader {
+            let b = b.unwrap();
+            let id = b.column_by_name("run_id").unwrap();
+            let id = id.as_any().downcast_ref::<UInt64Array>().unwrap();
+            ids.extend(id.values().iter().copied());
+            let v = b.column_by_name("value").unwrap();
+            let v = v.as_any().downcast_ref::<Float64Array>().unwrap();
+            values.extend(v.iter());
+        }
+        let want_ids: Vec<u64> = expected.iter().map(|l| whole.rows[l.row].run_id).collect();
+        assert_eq!(ids, want_ids);
+        let want: Vec<Option<f64>> = expected.iter().map(|l| l.value).collect();
+        assert_eq!(values, want);
     }
 }

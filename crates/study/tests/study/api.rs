@@ -30,6 +30,7 @@ fn options(out: &Path) -> RunOptions {
         stop: None,
         commit_every: DEFAULT_COMMIT_EVERY,
         audit: None,
+        series: None,
     }
 }
 

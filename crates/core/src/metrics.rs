@@ -270,19 +270,19 @@ const TYRE_FIELDS: [TyreField; 7] = [
     (
         "ss_dyn_load_rms",
         "n",
-        "steady state: RMS dynamic tyre load over whole road cycles (null if not periodic)",
+        "steady state: RMS dynamic tyre load over whole road cycles (null without a `ride` block, off a periodic road, or with no whole road cycle after `settle_s`)",
         |t| t.ss_dyn_load_rms_n,
     ),
     (
         "ss_r_max",
         "n",
-        "steady state: peak road reaction force over whole road cycles (null if not periodic)",
+        "steady state: peak road reaction force over whole road cycles (null without a `ride` block, off a periodic road, or with no whole road cycle after `settle_s`)",
         |t| t.ss_r_max_n,
     ),
     (
         "ss_t_lc_per_cycle",
         "s",
-        "steady state: loss of contact per road cycle (null if not periodic)",
+        "steady state: loss of contact per road cycle (null without a `ride` block, off a periodic road, or with no whole road cycle after `settle_s`)",
         |t| t.ss_t_lc_per_cycle_s,
     ),
 ];

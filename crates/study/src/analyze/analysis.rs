@@ -80,7 +80,7 @@ pub enum AnalyzeError {
     },
     /// Some runs of the design are not in the summary yet.
     #[error(
-        "{dir}: {count} run(s) of the design are missing from summary/ (first run_id {first}): finish the study with `ridesweep run --resume`"
+        "{dir}: {count} run(s) of the design are missing from summary/ (first run_id {first}): finish the study with `ridesweep run STUDY --out {dir} --resume` (a sharded study: the missing shards, each with its `--shard K/N`; `ridesweep status {dir}` names them)"
     )]
     MissingRuns {
         /// The directory.

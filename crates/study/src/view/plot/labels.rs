@@ -5,6 +5,8 @@ use std::collections::BTreeMap;
 
 use serde_json::Value;
 
+pub(crate) use super::words::{shown_unit, split_unit};
+
 /// A number for a label: rounded to 6 decimals, shortest form (`0.065`, `7`, `60`).
 pub fn short(x: f64) -> String {
     if !x.is_finite() {
@@ -15,14 +17,6 @@ pub fn short(x: f64) -> String {
         return format!("{x:.3e}");
     }
     format!("{r}")
-}
-
-/// The unit as printed: none for a dimensionless value (`1`, `-` in the column metadata).
-pub(crate) fn shown_unit(unit: &str) -> &str {
-    match unit.trim() {
-        "1" | "-" => "",
-        u => u,
-    }
 }
 
 /// `speed [km/h]`, `road.amplitude_m [m]`: an axis path with its unit.
@@ -38,25 +32,6 @@ pub fn axis_label(path: &str, unit: &str) -> String {
     } else {
         format!("{name} [{unit}]")
     }
-}
-
-/// `amplitude_m` -> (`amplitude`, `m`): a study key split into name and unit.
-pub(crate) fn split_unit(key: &str) -> (String, &'static str) {
-    const UNITS: [(&str, &str); 7] = [
-        ("_cycles_per_m", "cycles/m"),
-        ("_m_s", "m/s"),
-        ("_kmh", "km/h"),
-        ("_hz", "Hz"),
-        ("_rad", "rad"),
-        ("_m", "m"),
-        ("_s", "s"),
-    ];
-    for (suffix, unit) in UNITS {
-        if let Some(name) = key.strip_suffix(suffix) {
-            return (name.replace('_', " "), unit);
-        }
-    }
-    (key.replace('_', " "), "")
 }
 
 fn describe_fields(
@@ -127,7 +102,7 @@ pub fn road_description(document: &Value, values: &BTreeMap<String, String>) -> 
                 let (name, unit) = split_unit(key);
                 // An element of a list (`band_cycles_per_m[1]`) in words, not as its key.
                 let name = if key.contains('[') {
-                    let words = crate::view::plot::words::axis_words(path);
+                    let words = super::words::axis_words(path);
                     words.strip_prefix("road ").unwrap_or(&words).to_owned()
                 } else {
                     name.to_owned()

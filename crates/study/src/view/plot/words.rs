@@ -2,8 +2,6 @@
 //! [N/m]", `road.right.height_m` "right-track bump height [m]", a summary column is described
 //! by its Arrow field metadata ("total time of loss of contact, wheel 1 (front-left)").
 
-use super::labels::{shown_unit, split_unit};
-
 /// Words for a vehicle parameter (the doc comments of `ridesweep_core::Vehicle`).
 fn vehicle_words(key: &str) -> Option<&'static str> {
     Some(match key {
@@ -129,6 +127,33 @@ pub fn metric_words(description: &str, name: &str) -> String {
     } else {
         d
     }
+}
+
+/// The unit as printed: none for a dimensionless value (`1`, `-` in the column metadata).
+pub(crate) fn shown_unit(unit: &str) -> &str {
+    match unit.trim() {
+        "1" | "-" => "",
+        u => u,
+    }
+}
+
+/// `amplitude_m` -> (`amplitude`, `m`): a study key split into name and unit.
+pub(crate) fn split_unit(key: &str) -> (String, &'static str) {
+    const UNITS: [(&str, &str); 7] = [
+        ("_cycles_per_m", "cycles/m"),
+        ("_m_s", "m/s"),
+        ("_kmh", "km/h"),
+        ("_hz", "Hz"),
+        ("_rad", "rad"),
+        ("_m", "m"),
+        ("_s", "s"),
+    ];
+    for (suffix, unit) in UNITS {
+        if let Some(name) = key.strip_suffix(suffix) {
+            return (name.replace('_', " "), unit);
+        }
+    }
+    (key.replace('_', " "), "")
 }
 
 #[cfg(test)]

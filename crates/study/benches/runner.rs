@@ -8,9 +8,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use ridesweep_study::Study;
 use ridesweep_study::output::Outcome;
-use ridesweep_study::progress::ProgressMode;
 use ridesweep_study::runner::{Executor, Faults, RunOptions, run_study, thread_pool};
-use ridesweep_study::shard::Shard;
 
 const STUDY: &str = r#"{
   "name": "bench-100k",
@@ -47,18 +45,8 @@ fn main() {
 
     let out = dir.path().join("out");
     let opts = RunOptions {
-        out_dir: out.clone(),
         threads: Some(threads),
-        resume: false,
-        force: false,
-        shard: Shard::ALL,
-        rows_per_part: None,
-        progress: ProgressMode::Quiet,
-        faults: Faults::default(),
-        stop: None,
-        commit_every: ridesweep_study::runner::DEFAULT_COMMIT_EVERY,
-        audit: None,
-        series: None,
+        ..RunOptions::new(out.clone())
     };
     let start = Instant::now();
     let report = run_study(&study, &opts).expect("run succeeds");

@@ -185,6 +185,28 @@ pub struct RunOptions {
     pub series: Option<crate::definition::series_selection::TimeSeriesOutputs>,
 }
 
+impl RunOptions {
+    /// A fresh sweep of the whole study into `out_dir`: all cores, no `--resume` or `--force`,
+    /// the default part size and commit interval, no progress shown, no stop flag, no audit and
+    /// no time-series pass. Set the other fields with struct update syntax.
+    pub fn new(out_dir: PathBuf) -> Self {
+        Self {
+            out_dir,
+            threads: None,
+            resume: false,
+            force: false,
+            shard: Shard::ALL,
+            rows_per_part: None,
+            progress: ProgressMode::Quiet,
+            faults: Faults::default(),
+            stop: None,
+            commit_every: DEFAULT_COMMIT_EVERY,
+            audit: None,
+            series: None,
+        }
+    }
+}
+
 /// Default of [`RunOptions::commit_every`]: 60 s.
 pub const DEFAULT_COMMIT_EVERY: Duration = Duration::from_secs(60);
 

@@ -616,7 +616,6 @@ pub(crate) fn stamp(study: &Study) -> StudyStamp {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::execute::progress::ProgressMode;
     use std::path::Path;
 
     #[test]
@@ -650,18 +649,9 @@ mod tests {
         let study = Study::from_json_str(text, Path::new("unit.json")).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let mut opts = RunOptions {
-            out_dir: dir.path().join("out"),
             threads: Some(2),
-            resume: false,
-            force: false,
-            shard: Shard::ALL,
             rows_per_part: Some(2),
-            progress: ProgressMode::Quiet,
-            faults: Faults::default(),
-            stop: None,
-            commit_every: DEFAULT_COMMIT_EVERY,
-            audit: None,
-            series: None,
+            ..RunOptions::new(dir.path().join("out"))
         };
         let r = run_study(&study, &opts).unwrap();
         assert_eq!(
@@ -716,18 +706,10 @@ mod tests {
             sample_dt_s: 0.01,
         };
         let opts = RunOptions {
-            out_dir: dir.path().join("out"),
             threads: Some(2),
-            resume: false,
-            force: false,
-            shard: Shard::ALL,
             rows_per_part: Some(2),
-            progress: ProgressMode::Quiet,
-            faults: Faults::default(),
-            stop: None,
-            commit_every: DEFAULT_COMMIT_EVERY,
-            audit: None,
             series: Some(outputs.clone()),
+            ..RunOptions::new(dir.path().join("out"))
         };
         let r = run_study(&study, &opts).unwrap();
         let st = crate::dataset::manifest::dir_status(&opts.out_dir)

@@ -179,37 +179,33 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(OutputError::io(parent))?;
     }
+    // The first part gives the schema (every part of one study has the same columns).
+    let part_summary =
+        |part: &Path| Summary::of_batches(dir, None, None, &read_part_batches(part)?);
+    let first_summary = part_summary(first)?;
+    let (schema, props) = stamped(long_schema(&first_summary), TABLE_ZSTD_LEVEL, &pairs);
     let mut counts = LongCounts { rows: 0, runs: 0 };
     write_atomic_with(path, |file, tmp| -> Result<(), PlotError> {
         let perr = |source| OutputError::Parquet {
             path: tmp.to_owned(),
             source,
         };
-        let mut writer: Option<(ArrowWriter<&mut std::fs::File>, arrow_schema::SchemaRef)> = None;
-        let mut file = Some(file);
-        for (_, part) in &parts {
-            let batches = read_part_batches(part)?;
-            let summary = Summary::of_batches(dir, None, None, &batches)?;
+        let mut writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
+        let rest = parts[1..].iter().map(|(_, part)| part_summary(part));
+        for (summary, (_, part)) in std::iter::once(Ok(first_summary)).chain(rest).zip(&parts) {
+            let summary = summary?;
             let rows = long_rows(&summary);
-            if writer.is_none() {
-                let schema = long_schema(&summary);
-                let (schema, props) = stamped(schema, TABLE_ZSTD_LEVEL, &pairs);
-                let file = file.take().expect("the file is taken once");
-                let w = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(perr)?;
-                writer = Some((w, schema));
-            }
-            let (w, schema) = writer.as_mut().expect("created above");
             let batch = long_batch(&summary, &rows, schema.clone()).map_err(|source| {
                 OutputError::Arrow {
                     path: part.clone(),
                     source,
                 }
             })?;
-            w.write(&batch).map_err(perr)?;
+            writer.write(&batch).map_err(perr)?;
             counts.rows += rows.len();
             counts.runs += summary.rows.len();
         }
-        writer.expect("a part was read").0.close().map_err(perr)?;
+        writer.close().map_err(perr)?;
         Ok(())
     })?;
     Ok(counts)
@@ -353,9 +349,7 @@ mod tests {
     #[test]
     fn the_long_table_is_written_part_by_part_and_says_how_it_was_made() {
         use crate::Study;
-        use crate::definition::shard::Shard;
-        use crate::execute::progress::ProgressMode;
-        use crate::execute::runner::{DEFAULT_COMMIT_EVERY, Faults, RunOptions, run_study};
+        use crate::execute::runner::{RunOptions, run_study};
         let text = r#"{"name": "long", "vehicle": {"preset": "gaz66"},
             "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
             "speed_kmh": 60, "t_max_s": 0.5,
@@ -364,18 +358,9 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("out");
         let opts = RunOptions {
-            out_dir: dir.clone(),
             threads: Some(2),
-            resume: false,
-            force: false,
-            shard: Shard::ALL,
             rows_per_part: Some(2),
-            progress: ProgressMode::Quiet,
-            faults: Faults::default(),
-            stop: None,
-            commit_every: DEFAULT_COMMIT_EVERY,
-            audit: None,
-            series: None,
+            ..RunOptions::new(dir.clone())
         };
         assert_eq!(run_study(&study, &opts).unwrap().parts_written, 3);
         let path = tmp.path().join("long.parquet");

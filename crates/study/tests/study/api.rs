@@ -7,9 +7,7 @@ use std::path::Path;
 
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
-use ridesweep_study::progress::ProgressMode;
-use ridesweep_study::runner::{DEFAULT_COMMIT_EVERY, Faults, RunOptions, run_study};
-use ridesweep_study::shard::Shard;
+use ridesweep_study::runner::{RunOptions, run_study};
 use ridesweep_study::{ExitClass, Study, output, timeseries};
 
 const STUDY: &str = r#"{"name": "api", "vehicle": {"preset": "gaz66"},
@@ -19,18 +17,9 @@ const STUDY: &str = r#"{"name": "api", "vehicle": {"preset": "gaz66"},
 
 fn options(out: &Path) -> RunOptions {
     RunOptions {
-        out_dir: out.to_path_buf(),
         threads: Some(2),
-        resume: false,
-        force: false,
-        shard: Shard::ALL,
         rows_per_part: Some(4),
-        progress: ProgressMode::Quiet,
-        faults: Faults::default(),
-        stop: None,
-        commit_every: DEFAULT_COMMIT_EVERY,
-        audit: None,
-        series: None,
+        ..RunOptions::new(out.to_path_buf())
     }
 }
 

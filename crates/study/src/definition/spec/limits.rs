@@ -322,31 +322,42 @@ pub(crate) fn check_static_deflections(v: &ridesweep_core::Vehicle) -> Result<()
     let g = ridesweep_core::model::G_M_PER_S2;
     let body_front = v.m_b * g * v.a2 / (v.a1 + v.a2) / 2.0;
     let body_rear = v.m_b * g * v.a1 / (v.a1 + v.a2) / 2.0;
+    const TYRE: &str = "a stiffness under which the static wheel load deflects the tyre by at most 0.5 m (raise it, or lower the masses)";
+    const SPRING: &str = "a stiffness under which the body's static load deflects the suspension by at most 1 m (raise it, or lower the body mass)";
     let checks = [
-        ("k_tf", v.k_tf, body_front, MAX_SUSPENSION_DEFLECTION_M),
-        ("k_tr", v.k_tr, body_rear, MAX_SUSPENSION_DEFLECTION_M),
+        (
+            "k_tf",
+            v.k_tf,
+            body_front,
+            MAX_SUSPENSION_DEFLECTION_M,
+            SPRING,
+        ),
+        (
+            "k_tr",
+            v.k_tr,
+            body_rear,
+            MAX_SUSPENSION_DEFLECTION_M,
+            SPRING,
+        ),
         (
             "k_lf",
             v.k_lf,
             body_front + v.m_c1 * g / 2.0,
             MAX_TYRE_DEFLECTION_M,
+            TYRE,
         ),
         (
             "k_lr",
             v.k_lr,
             body_rear + v.m_c2 * g / 2.0,
             MAX_TYRE_DEFLECTION_M,
+            TYRE,
         ),
     ];
-    for (name, k, load_n, max_m) in checks {
+    for (name, k, load_n, max_m, expected) in checks {
         // Written so that a NaN deflection (never from validated values) is refused too.
         let within = (load_n / k).partial_cmp(&max_m).is_some_and(|o| o.is_le());
         if !within {
-            let expected = if max_m == MAX_TYRE_DEFLECTION_M {
-                "a stiffness under which the static wheel load deflects the tyre by at most 0.5 m (raise it, or lower the masses)"
-            } else {
-                "a stiffness under which the body's static load deflects the suspension by at most 1 m (raise it, or lower the body mass)"
-            };
             return Err(ParamError::OutOfRange {
                 name,
                 value: k,

@@ -373,25 +373,17 @@ impl Params {
             Speed::MS(v) => (in_range(Target::SpeedMS, "speed_m_s", v)?, None),
         };
         let t_max_s = in_range(Target::TMax, "t_max_s", self.t_max_s)?;
-        self.vehicle.validate().map_err(|e| {
-            let name = match &e {
-                ParamError::OutOfRange { name, .. } => *name,
-                // `validate` only reports out-of-range values; name the body mass otherwise.
-                _ => "m_b",
-            };
-            (Target::Vehicle(name), e)
-        })?;
+        // Both report an out-of-range parameter by its name (else the body mass is named).
+        let on_vehicle = |e: ParamError| match e {
+            ParamError::OutOfRange { name, .. } => (Target::Vehicle(name), e),
+            _ => (Target::Vehicle("m_b"), e),
+        };
+        self.vehicle.validate().map_err(on_vehicle)?;
         for name in Vehicle::parameter_names() {
             let value = self.vehicle.get(name).expect("a parameter name");
             limits::check_vehicle(name, value).map_err(|e| (Target::Vehicle(name), e))?;
         }
-        limits::check_static_deflections(&self.vehicle).map_err(|e| {
-            let name = match &e {
-                ParamError::OutOfRange { name, .. } => *name,
-                _ => "k_tf",
-            };
-            (Target::Vehicle(name), e)
-        })?;
+        limits::check_static_deflections(&self.vehicle).map_err(on_vehicle)?;
         let tyre = match self.tyre_length_m {
             Some(length_m) if !self.point_contact => Tyre::MovingAverage { length_m },
             _ => Tyre::Point,

@@ -409,8 +409,8 @@ fn a_text_axis_is_drawn_as_categories() {
     assert!(e.contains("road.class=E") && e.contains("C, D"), "{e}");
 }
 
-#[test]
-fn run_figures_have_no_overlapping_text() {
+/// Run 0 of the published sine road at 60 km/h for 2 s, sampled every millisecond.
+fn sine_run_of_2_s() -> crate::timeseries::SimulatedRun {
     let study = Study::from_json_str(
         r#"{"name": "paper-sine", "vehicle": {"preset": "gaz66"},
             "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
@@ -418,7 +418,12 @@ fn run_figures_have_no_overlapping_text() {
         Path::new("sine.json"),
     )
     .expect("study");
-    let run = crate::timeseries::simulate(&study.run(0).expect("run"), 0.001).expect("simulated");
+    crate::timeseries::simulate(&study.run(0).expect("run"), 0.001).expect("simulated")
+}
+
+#[test]
+fn run_figures_have_no_overlapping_text() {
+    let run = sine_run_of_2_s();
     let title = vec![
         "paper-sine, run 0: road height and road reactions".to_owned(),
         "sine road, amplitude 0.065 m, wavelength 7 m, start 0.5 s; at 60 km/h".to_owned(),
@@ -839,14 +844,7 @@ fn a_centered_design_draws_each_parameter_through_the_centre() {
 
 #[test]
 fn run_figures_use_engineering_ticks_and_legends_outside_the_plots() {
-    let study = Study::from_json_str(
-        r#"{"name": "paper-sine", "vehicle": {"preset": "gaz66"},
-            "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
-            "speed_kmh": 60, "t_max_s": 2.0}"#,
-        Path::new("sine.json"),
-    )
-    .expect("study");
-    let run = crate::timeseries::simulate(&study.run(0).expect("run"), 0.001).expect("simulated");
+    let run = sine_run_of_2_s();
     let window = RunWindow::whole(2.0, 0.0);
     let title = vec!["paper-sine, run 0".to_owned()];
     let body = BodyView {

@@ -3,6 +3,15 @@
 //! A command returns its exit code or a [`exit::Failure`]; [`exit::Failure::exit`] maps failures
 //! to the documented exit codes in one place, from the exit class the study crate's error says.
 
+/// `eprintln!` that never panics: a line for the user on stderr, dropped when stderr cannot
+/// be written (a full disk, a closed pipe), so that the exit code stays the outcome's.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod commands;
 mod exit;
 mod overrides;
@@ -71,8 +80,8 @@ enum Command {
         /// Worker threads for the calibration (default: all cores)
         #[arg(long)]
         threads: Option<usize>,
-        /// Runs timed for the estimate
-        #[arg(long, default_value_t = 20)]
+        /// Runs timed for the estimate (at least 1)
+        #[arg(long, default_value_t = 20, value_parser = at_least_one::<usize>)]
         calibration_runs: usize,
         /// Also simulate N sampled runs at their setting and at a tight one (as `run --audit
         /// N` would) and print the worst T_LC difference; writes nothing
@@ -300,9 +309,7 @@ fn install_panic_hook() {
             let at = info
                 .location()
                 .map_or_else(String::new, |l| format!(" at {}:{}", l.file(), l.line()));
-            eprintln!(
-                "ridesweep: a run panicked{at}; it is recorded as failed and the sweep goes on"
-            );
+            say!("ridesweep: a run panicked{at}; it is recorded as failed and the sweep goes on");
         } else {
             default(info);
         }
@@ -318,7 +325,7 @@ fn main() -> ExitCode {
             if err.is_broken_pipe() {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("error: {}", err.message());
+            say!("error: {}", err.message());
             ExitCode::from(err.exit() as u8)
         }
     }
@@ -348,8 +355,8 @@ fn dispatch(command: Command) -> Result<Exit> {
             threads,
             calibration_runs,
             audit,
-        } => commands::check::check(set.load(&study)?, threads, calibration_runs, audit),
-        Command::List { study, set, limit } => tables::list(&set.load(&study)?, limit),
+        } => commands::check::check(set.load(&study, false)?, threads, calibration_runs, audit),
+        Command::List { study, set, limit } => tables::list(&set.load(&study, false)?, limit),
         Command::Schema => {
             let text = serde_json::to_string_pretty(&ridesweep_study::json_schema())
                 .map_err(std::io::Error::from)?;

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use clap::Args;
+use ridesweep_study::progress::{CheckLine, ProgressMode};
 use ridesweep_study::{Override, Study, StudyError};
 
 /// The `--set` options of a command that reads a study.
@@ -21,8 +22,11 @@ pub struct SetArgs {
 }
 
 impl SetArgs {
-    /// Loads the study at `path` with these overrides.
-    pub fn load(&self, path: &Path) -> Result<Study, StudyError> {
-        Study::load_with(path, &self.set)
+    /// Loads the study at `path` with these overrides, telling on stderr how the checking of
+    /// its runs goes when it takes long (`quiet`: never).
+    pub fn load(&self, path: &Path, quiet: bool) -> Result<Study, StudyError> {
+        let line = CheckLine::new(ProgressMode::detect(quiet));
+        let report = |done, total| line.report(done, total);
+        Study::load_reporting(path, &self.set, Some(&report))
     }
 }

@@ -108,7 +108,7 @@ pub fn modes(study: Option<&Path>, set: &crate::overrides::SetArgs) -> Result<Ex
         }
         None => (Vehicle::gaz66(), "GAZ-66 preset".to_owned()),
         Some(path) => {
-            let study = set.load(path)?;
+            let study = set.load(path, false)?;
             let vehicle = study.run(0)?.vehicle;
             let swept = study.axes().iter().any(|a| a.starts_with("vehicle."));
             let note = if swept {
@@ -428,7 +428,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
     }
     if st.temps > 0 {
         lines.push(format!(
-            "{} temporary files left by an interrupted writer (--resume removes them)",
+            "{} temporary files left by an interrupted writer (`run --resume` of the shard that wrote each, or of the whole study, removes them)",
             st.temps
         ));
     }

@@ -3,7 +3,7 @@
 use crate::exit::Result;
 use ridesweep_study::Study;
 use ridesweep_study::plot::short;
-use ridesweep_study::progress::human_duration;
+use ridesweep_study::progress::{CheckLine, ProgressMode, human_duration};
 use ridesweep_study::runner::{calibrate, thread_pool};
 
 use super::study_warnings;
@@ -16,7 +16,7 @@ pub fn check(
     audit: Option<usize>,
 ) -> Result<Exit> {
     for w in ridesweep_study::sensitivity::warnings(&study) {
-        eprintln!("{w}");
+        say!("{w}");
     }
     let pool = thread_pool(threads)?;
     let mut lines = vec![format!("study: {} ({})", study.name, study.path.display())];
@@ -25,7 +25,9 @@ pub fn check(
     }
     lines.push(format!("hash: {}", study.hash));
     lines.push(format!("runs: {}", study.run_count()));
-    let stats = ridesweep_study::runner::axis_stats(&study, &pool)?;
+    let line = CheckLine::new(ProgressMode::detect(false)).counting();
+    let report = |done, total| line.report(done, total);
+    let stats = ridesweep_study::runner::axis_stats(&study, &pool, Some(&report))?;
     if stats.is_empty() && study.run_count() == 1 {
         lines.push("axes: none (one run: the base)".to_owned());
     } else if stats.is_empty() {
@@ -53,10 +55,14 @@ pub fn check(
                 ));
                 continue;
             }
+            let distinct = if s.more_distinct {
+                format!("over {}", s.distinct)
+            } else {
+                s.distinct.to_string()
+            };
             lines.push(format!(
-                "  {:width$}  {} values from {} to {}{unit}{runs}",
+                "  {:width$}  {distinct} values from {} to {}{unit}{runs}",
                 s.path,
-                s.distinct,
                 tables::num(s.min),
                 tables::num(s.max)
             ));

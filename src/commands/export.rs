@@ -40,7 +40,7 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
     if let Some(st) = dir_status_with(&args.dir, false)?
         && st.missing > 0
     {
-        eprintln!(
+        say!(
             "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; the long table holds the {} that are done (finish them with `ridesweep run STUDY --out {} --resume`, and export again)",
             args.dir.display(),
             st.missing,

@@ -20,7 +20,7 @@ pub struct PlotArgs {
     /// (`t_lc`, `r_max`, `dlc`, `lift_offs`: one panel per wheel), or `critical_speed`;
     /// repeat for several figures (default: t_lc, the critical speeds and the sensitivity
     /// tables)
-    #[arg(long, value_name = "COL")]
+    #[arg(long, value_name = "COL", value_parser = non_empty)]
     pub metric: Vec<String>,
     /// The x axis (a swept axis path; default from the design)
     #[arg(long, value_name = "AXIS")]
@@ -101,4 +101,13 @@ pub fn report(dir: &std::path::Path) -> Result<Exit> {
         .collect();
     lines.push(format!("wrote {}", out.index.display()));
     tables::print_lines(lines)
+}
+
+/// A `--metric` that names something (`--metric ''` drew the default `t_lc` as if asked).
+fn non_empty(text: &str) -> std::result::Result<String, String> {
+    if text.trim().is_empty() {
+        Err("expected a metric name, e.g. `t_lc` or `r_max_1_n`, not an empty one".to_owned())
+    } else {
+        Ok(text.to_owned())
+    }
 }

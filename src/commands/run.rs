@@ -76,9 +76,9 @@ fn resume_command(args: impl Iterator<Item = String>) -> String {
 const MAX_COMMIT_EVERY_S: f64 = 31_536_000.0;
 
 pub fn run(args: RunArgs) -> Result<Exit> {
-    let study = args.set.load(&args.study)?;
+    let study = args.set.load(&args.study, args.quiet)?;
     for w in ridesweep_study::sensitivity::warnings(&study) {
-        eprintln!("{w}");
+        say!("{w}");
     }
     let shard = match args.shard.as_deref() {
         None => Shard::ALL,
@@ -99,7 +99,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         ridesweep_study::timeseries::check_outputs(&study, ts)?;
     }
     for w in study_warnings(&study, series.as_ref()) {
-        eprintln!("ridesweep: warning: {w}");
+        say!("ridesweep: warning: {w}");
     }
     // (beyond a year every sweep ends first; and a Duration holds it)
     if !(args.commit_every_s > 0.0 && args.commit_every_s <= MAX_COMMIT_EVERY_S) {
@@ -177,7 +177,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
             },
             None => String::new(),
         };
-        eprintln!(
+        say!(
             "ridesweep: {} runs{share}: {} ok, {} failed; computed {} in {}, {rate:.1} runs/s on {} {threads}{resumed}{audit}; results in {}",
             r.share_runs,
             r.ok,
@@ -189,14 +189,14 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         );
         if r.failed > 0 {
             let runs = if r.failed == 1 { "run" } else { "runs" };
-            eprintln!(
+            say!(
                 "ridesweep: {} {runs} failed; their `status` column says why",
                 r.failed
             );
         }
         let c = r.critical;
         if c.searched + c.skipped > 0 {
-            eprintln!(
+            say!(
                 "ridesweep: critical speeds: {} combinations searched, {} already committed, {} failed; results in {}",
                 c.searched,
                 c.skipped,
@@ -260,7 +260,7 @@ fn stopped_by(signal: usize, what: &str, auto_shard: Option<Shard>) -> Exit {
     let by_hand = auto_shard.map_or(String::new(), |s| {
         format!("\n  (by hand, outside the job: --shard {s} in place of --shard auto)")
     });
-    eprintln!(
+    say!(
         "ridesweep: stopped by {name}: {what}; continue with:\n  {}{by_hand}",
         resume_command(std::env::args().skip(1))
     );
@@ -297,7 +297,7 @@ fn sweep_series(
         return Ok(Err((signal, rep.written + rep.kept)));
     }
     for (id, why) in &rep.failed {
-        eprintln!("ridesweep: no time series for run {id}: {why}");
+        say!("ridesweep: no time series for run {id}: {why}");
     }
     if !quiet {
         let kept = if rep.kept > 0 {
@@ -305,7 +305,7 @@ fn sweep_series(
         } else {
             String::new()
         };
-        eprintln!(
+        say!(
             "ridesweep: time series of {} runs in {} ({} written{kept}, every {} s)",
             rep.written + rep.kept,
             rep.dir.display(),

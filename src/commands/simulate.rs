@@ -78,7 +78,7 @@ fn parse_window(
 pub fn simulate(args: SimulateArgs) -> Result<Exit> {
     use ridesweep_study::timeseries::{self, TIMESERIES_FILE};
     let wheels = parse_wheels(&args.wheels)?;
-    let study = args.set.load(&args.study)?;
+    let study = args.set.load(&args.study, false)?;
     let spec = study.run(args.run)?;
     let window = parse_window(args.window.as_deref(), args.scale_from, spec.t_max_s)?;
     let out = args.out.unwrap_or_else(|| {

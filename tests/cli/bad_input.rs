@@ -350,3 +350,96 @@ fn simulate_into_an_existing_file_says_a_directory_is_needed() {
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }
+
+/// A study whose path is not UTF-8 ran every run and then panicked writing its manifest
+/// (exit 101, results lost).
+#[test]
+fn a_study_path_that_is_not_utf8_runs() {
+    use std::os::unix::ffi::OsStrExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join(std::ffi::OsStr::from_bytes(b"dir\xff"));
+    fs::create_dir_all(&dir).unwrap();
+    let study = grid_study(&dir, "odd", 2, 1, 0.3);
+    let out = tmp.path().join("out");
+    let o = ridesweep()
+        .arg("run")
+        .arg(&study)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(read_table(&out).rows.len(), 2);
+}
+
+/// A FIFO in place of `manifest.json` or of a summary part blocked every reader for ever, and
+/// `manifest.json` linked to /dev/zero filled the memory.
+#[test]
+fn a_fifo_or_device_in_a_result_directory_is_not_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "fifo", 2, 1, 0.3);
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let mkfifo = |p: &std::path::Path| {
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(p)
+                .status()
+                .unwrap()
+                .success()
+        );
+    };
+    let part = out.join("summary/part-00000.parquet");
+    fs::rename(&part, tmp.path().join("kept.parquet")).unwrap();
+    mkfifo(&part);
+    let status = || {
+        ridesweep()
+            .args(["status", out.to_str().unwrap()])
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let o = status();
+    let said = format!("{}{}", stdout(&o), stderr(&o));
+    assert_ne!(code(&o), 0, "{said}");
+    assert!(said.contains("part-00000.parquet"), "{said}");
+    fs::remove_file(&part).unwrap();
+    fs::rename(tmp.path().join("kept.parquet"), &part).unwrap();
+    let manifest = out.join("manifest.json");
+    fs::remove_file(&manifest).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", &manifest).unwrap();
+    let o = status();
+    assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+    fs::remove_file(&manifest).unwrap();
+    mkfifo(&manifest);
+    let o = status();
+    assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+}
+
+/// `export --long --out` beside another study's manifest wrote a long table that passed for
+/// that study's; `check --calibration-runs 0` quietly timed one run.
+#[test]
+fn export_beside_another_study_and_zero_calibration_runs_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, two) = (tmp.path().join("one"), tmp.path().join("two"));
+    sweep_ok(&grid_study(tmp.path(), "one", 2, 1, 0.3), &one);
+    let study = grid_study(tmp.path(), "two", 1, 1, 0.3);
+    sweep_ok(&study, &two);
+    let into = two.join("summary_long.parquet");
+    let o = run(&[
+        "export",
+        one.to_str().unwrap(),
+        "--long",
+        "--out",
+        into.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("of another study"), "{}", stderr(&o));
+    assert!(!into.exists());
+    let o = run(&["check", study.to_str().unwrap(), "--calibration-runs", "0"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("at least 1"), "{}", stderr(&o));
+}

@@ -162,8 +162,17 @@ impl Vehicle {
 
     /// Value of a parameter by its symbol, `None` for an unknown name.
     pub fn get(&self, name: &str) -> Option<f64> {
-        let mut copy = *self;
-        copy.slot_mut(name).map(|v| *v)
+        let index = TABLE.iter().position(|(n, _, _)| *n == name)?;
+        Some(self.values()[index])
+    }
+
+    /// Every parameter's value, in the order of [`Vehicle::parameter_names`].
+    pub fn values(&self) -> [f64; 19] {
+        [
+            self.m_b, self.m_c1, self.m_c2, self.j_bx, self.j_by, self.j_c1, self.j_c2, self.k_tf,
+            self.k_tr, self.c_tf, self.c_tr, self.k_lf, self.k_lr, self.c_lf, self.c_lr, self.a1,
+            self.a2, self.b, self.c,
+        ]
     }
 
     /// Overrides a parameter by its symbol. Does not validate the value: call
@@ -183,8 +192,7 @@ impl Vehicle {
     /// Checks that every parameter is finite, masses, inertias, stiffnesses and lengths are
     /// positive and damping is non-negative.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (name, unit, kind) in TABLE {
-            let value = self.get(name).expect("table names are fields");
+        for ((name, unit, kind), value) in TABLE.into_iter().zip(self.values()) {
             let ok = value.is_finite()
                 && match kind {
                     Kind::Positive => value > 0.0,
@@ -223,6 +231,7 @@ mod tests {
             let value = 10.0 + i as f64;
             v.set(name, value).unwrap();
             assert_eq!(v.get(name), Some(value));
+            assert_eq!(v.values()[i], value, "{name} is at its place in values()");
         }
         assert!(v.set("k_tx", 1.0).is_err());
     }

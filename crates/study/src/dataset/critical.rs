@@ -1,6 +1,6 @@
 //! The `critical/` table of a sweep: one row per combination of a `critical_speed` block and
 //! wheel (`block`, `combination_id` uint64, the blocks' axes, `wheel`, `critical_speed_kmh`,
-//! null when no speed of the range lifts the wheel, `status`, `simulations`), units and
+//! null when no speed of the range lifts the wheel, `status`, `simulations`, `scan_windows`), units and
 //! descriptions in the field metadata, the study in the key-value metadata. The searches are
 //! `execute::critical`'s.
 
@@ -8,6 +8,22 @@ use crate::definition::search::CriticalSpeeds;
 
 /// Sub-directory of an output directory that holds the critical-speed table.
 pub const CRITICAL_DIR: &str = "critical";
+
+/// The column that counts the windows of lift-off along a search's scan
+/// ([`CriticalSpeeds::scan_windows`]).
+pub const SCAN_WINDOWS: &str = "scan_windows";
+
+/// Whether the `critical/` part at `path` has this version's columns: a part written before
+/// [`SCAN_WINDOWS`] existed is searched again on `--resume`, so that the folder stays one
+/// schema.
+pub fn is_current(path: &std::path::Path) -> bool {
+    std::fs::File::open(path)
+        .ok()
+        .and_then(|f| {
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()
+        })
+        .is_some_and(|b| b.schema().field_with_name(SCAN_WINDOWS).is_ok())
+}
 
 /// How many combinations of the `critical/` part at `path` failed their search (rows whose
 /// `status` is not `ok`, one per wheel: four to a combination).
@@ -92,6 +108,12 @@ pub fn part_bytes(
         Field::new("simulations", DataType::UInt32, false)
             .with_metadata(meta("", "simulations the search ran")),
     );
+    fields.push(
+        Field::new(SCAN_WINDOWS, DataType::UInt32, true).with_metadata(meta(
+            "",
+            "separate runs of scan points at which the wheel lifted: above 1, lift-off stops and starts again along the range, and a window narrower than the scan spacing below critical_speed_kmh may be missed (raise scan_points); null when the search failed",
+        )),
+    );
     let document = study.document_json();
     let (schema, props) = crate::dataset::props::stamped(
         Schema::new(fields),
@@ -116,6 +138,7 @@ pub fn part_bytes(
     let mut b_speed = Float64Builder::with_capacity(n);
     let mut b_status = StringBuilder::with_capacity(n, 4 * n);
     let mut b_sims = UInt32Builder::with_capacity(n);
+    let mut b_windows = UInt32Builder::with_capacity(n);
     for (i, values, result) in rows {
         for j in 0..4 {
             b_block.append_value(block.block_index as u32);
@@ -134,11 +157,13 @@ pub fn part_bytes(
                     b_speed.append_option(r.speed_kmh[j]);
                     b_status.append_value("ok");
                     b_sims.append_value(r.simulations);
+                    b_windows.append_value(r.scan_windows[j]);
                 }
                 Err(e) => {
                     b_speed.append_null();
                     b_status.append_value(format!("failed: {e}"));
                     b_sims.append_value(0);
+                    b_windows.append_null();
                 }
             }
         }
@@ -151,6 +176,7 @@ pub fn part_bytes(
     columns.push(Arc::new(b_speed.finish()));
     columns.push(Arc::new(b_status.finish()));
     columns.push(Arc::new(b_sims.finish()));
+    columns.push(Arc::new(b_windows.finish()));
     let batch = RecordBatch::try_new(schema.clone(), columns)?;
     let mut buf = Vec::new();
     let mut w = ArrowWriter::try_new(&mut buf, schema, Some(props))?;

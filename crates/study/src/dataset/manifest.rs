@@ -112,11 +112,18 @@ pub struct StudyEntry {
     pub study_dir: Option<PathBuf>,
 }
 
+/// `path` as text, U+FFFD where it is not UTF-8.
+fn lossy_path<S: serde::Serializer>(path: &Path, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&path.to_string_lossy())
+}
+
 /// A measured-road file of a study, as recorded.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataFile {
-    /// The file, as resolved against the study file's directory.
+    /// The file, as resolved against the study file's directory (stored as text, lossily
+    /// when the name is not UTF-8).
+    #[serde(serialize_with = "lossy_path")]
     pub path: PathBuf,
     /// Hex SHA-256 of its bytes.
     pub sha256: String,
@@ -138,7 +145,9 @@ impl Serialize for StudyEntry {
         use serde::ser::SerializeStruct;
         let mut st = s.serialize_struct("StudyEntry", 12)?;
         st.serialize_field("name", &self.name)?;
-        st.serialize_field("path", &self.path)?;
+        // Paths as text, a name that is not UTF-8 with U+FFFD in its place: serde refuses
+        // such a path, and a study in such a folder is run all the same.
+        st.serialize_field("path", &self.path.to_string_lossy())?;
         st.serialize_field("description", &self.description)?;
         st.serialize_field("hash", &self.hash)?;
         st.serialize_field("axes", &self.axes)?;
@@ -154,7 +163,10 @@ impl Serialize for StudyEntry {
         st.serialize_field("results_revision", &self.results_revision)?;
         st.serialize_field("data_files", &self.data_files)?;
         st.serialize_field("critical_parts", &self.critical_parts)?;
-        st.serialize_field("study_dir", &self.study_dir)?;
+        st.serialize_field(
+            "study_dir",
+            &self.study_dir.as_ref().map(|d| d.to_string_lossy()),
+        )?;
         st.end()
     }
 }
@@ -311,7 +323,14 @@ impl Manifest {
 
     /// Reads a manifest.
     pub fn load(path: &Path) -> Result<Manifest, OutputError> {
-        let text = fs::read_to_string(path).map_err(OutputError::fs("read the manifest", path))?;
+        // A regular file of sensible size: a FIFO blocked every reader, and `/dev/zero` filled
+        // the memory.
+        let bytes = crate::definition::source::read_document(path)
+            .map_err(OutputError::fs("read the manifest", path))?;
+        let text = String::from_utf8(bytes).map_err(|e| OutputError::NotAManifest {
+            path: path.to_owned(),
+            reason: format!("not UTF-8 text: {e}"),
+        })?;
         serde_json::from_str(&text).map_err(|e| OutputError::NotAManifest {
             path: path.to_owned(),
             reason: e.to_string(),

@@ -1062,7 +1062,10 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
     for entry in entries {
         let entry = entry.map_err(OutputError::fs("list the summary directory", &dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        if let Some(n) = parse_part_file_name(&name) {
+        // A FIFO or device under a part's name would block or never end the reading: it is
+        // not a part (a symbolic link to a part is).
+        let regular = || fs::metadata(entry.path()).is_ok_and(|m| m.is_file());
+        if let Some(n) = parse_part_file_name(&name).filter(|_| regular()) {
             found.push((n, entry.path()));
         } else if let Some(i) = parse_temp_name(&name) {
             out.temps.push((i, entry.path()));
@@ -1100,8 +1103,50 @@ pub fn read_summary(out_dir: &Path) -> Result<Vec<RecordBatch>, OutputError> {
     Ok(batches)
 }
 
-/// The record batches of one summary part or piece.
+/// The record batches of one summary part or piece. A piece that is gone since it was listed
+/// (a running sweep compacted it into its whole part in between) is read from that part: the
+/// rows of its runs, which the part holds unchanged.
 pub fn read_part_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
+    match read_file_batches(path) {
+        Err(e) if e.is_not_found() => {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            let Some(PartName {
+                index,
+                piece: Some((first, rows)),
+            }) = name.as_deref().and_then(parse_part_file_name)
+            else {
+                return Err(e);
+            };
+            let whole = path.with_file_name(part_file_name(index));
+            let batches =
+                read_file_batches(&whole).map_err(|w| if w.is_not_found() { e } else { w })?;
+            Ok(rows_of_runs(&batches, first..first + rows))
+        }
+        other => other,
+    }
+}
+
+/// The rows of `batches` (in run order) whose `run_id` is in `runs`, as slices.
+fn rows_of_runs(batches: &[RecordBatch], runs: std::ops::Range<u64>) -> Vec<RecordBatch> {
+    let mut out = Vec::new();
+    for batch in batches {
+        let Some(ids) = batch
+            .column_by_name("run_id")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::UInt64Array>())
+        else {
+            continue;
+        };
+        let inside: Vec<usize> = (0..ids.len())
+            .filter(|&i| runs.contains(&ids.value(i)))
+            .collect();
+        if let (Some(&a), Some(&b)) = (inside.first(), inside.last()) {
+            out.push(batch.slice(a, b + 1 - a));
+        }
+    }
+    out
+}
+
+fn read_file_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
     let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
     let perr = |source| OutputError::Parquet {
         path: path.to_owned(),
@@ -1258,6 +1303,23 @@ mod tests {
         let other = read_summary(pieced.path()).unwrap();
         assert_eq!((one.len(), one[0].num_rows()), (1, 10));
         assert_eq!(one, other);
+        // A reader that listed the pieces before the compaction reads their rows from the
+        // whole part (plot and export of a running sweep failed with "could not open").
+        let gone = read_part_batches(&b.0).unwrap();
+        let ids: Vec<u64> = gone
+            .iter()
+            .flat_map(|batch| {
+                let c = batch.column_by_name("run_id").unwrap();
+                let c = c
+                    .as_any()
+                    .downcast_ref::<arrow_array::UInt64Array>()
+                    .unwrap();
+                c.values().to_vec()
+            })
+            .collect();
+        assert_eq!(ids, (13..17).collect::<Vec<_>>());
+        let never = path.with_file_name(piece_file_name(7, 70, 3));
+        assert!(read_part_batches(&never).unwrap_err().is_not_found());
         // A piece left beside its whole part (a kill during compaction) is shadowed.
         p.write_piece(1, &rows(10..13)).unwrap();
         p.write_piece(2, &rows(20..22)).unwrap();

@@ -18,8 +18,9 @@ use rand_chacha::ChaCha8Rng;
 /// One trajectory: where it starts, which factor each step moves and in which direction.
 #[derive(Debug, Clone)]
 struct Trajectory {
-    /// Unit-cube start point, per factor.
-    start: Vec<f64>,
+    /// Start point, per factor, as a level index (`0 .. levels`): a value is `level /
+    /// (levels - 1)`, so each level is one number however the trajectory reached it.
+    start: Vec<u64>,
     /// Factor moved by step `s` (1-based) at `order[s - 1]`.
     order: Vec<u32>,
     /// Step at which each factor moves (1-based).
@@ -44,7 +45,7 @@ impl Morris {
     /// The design of `r >= 1` trajectories over `d >= 1` factors on `levels` (even, `>= 2`).
     pub fn new(r: u64, d: usize, levels: u64, seed: u64) -> Self {
         let base = ChaCha8Rng::seed_from_u64(seed);
-        let delta = Self::delta_of(levels);
+        let jump = levels / 2; // Δ in levels
         let trajectories = (0..r)
             .map(|t| {
                 let mut rng = base.clone();
@@ -54,8 +55,7 @@ impl Morris {
                 for _ in 0..d {
                     let l = below(rng.next_u64(), levels / 2);
                     let going_up = rng.next_u64() % 2 == 0;
-                    let x = l as f64 / (levels - 1) as f64;
-                    start.push(if going_up { x } else { x + delta });
+                    start.push(if going_up { l } else { l + jump });
                     up.push(going_up);
                 }
                 let mut order: Vec<u32> = (0..d as u32).collect();
@@ -123,16 +123,15 @@ impl Morris {
         let per = self.factors() as u64 + 1;
         let tr = &self.trajectories[(row / per) as usize];
         let s = (row % per) as u32;
-        let x = tr.start[k];
-        if tr.step_of[k] <= s {
-            if tr.up[k] {
-                x + self.delta()
-            } else {
-                x - self.delta()
-            }
+        let level = tr.start[k];
+        let level = if tr.step_of[k] > s {
+            level
+        } else if tr.up[k] {
+            level + self.levels / 2
         } else {
-            x
-        }
+            level - self.levels / 2
+        };
+        level as f64 / (self.levels - 1) as f64
     }
 }
 
@@ -171,5 +170,21 @@ mod tests {
         let ups = (0..r).filter(|&t| m.step(t, 1).1).count();
         assert!(ups > 5 && ups < 25, "{ups}");
         assert_eq!(Morris::new(r, d, p, 5).unit(2, 17), m.unit(2, 17));
+    }
+
+    /// A level reached from below and from above was two numbers (2/3 as 0 + Δ and as 1/3 + Δ
+    /// less rounding), so `check` counted 5 values of a 4-level axis.
+    #[test]
+    fn each_level_is_one_number() {
+        for p in [4, 6, 8] {
+            let m = Morris::new(40, 6, p, 11);
+            let mut values: Vec<u64> = (0..m.len())
+                .flat_map(|row| (0..6).map(move |k| (k, row)))
+                .map(|(k, row)| m.unit(k, row).to_bits())
+                .collect();
+            values.sort_unstable();
+            values.dedup();
+            assert_eq!(values.len(), p as usize, "levels {p}");
+        }
     }
 }

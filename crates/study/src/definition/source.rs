@@ -482,6 +482,30 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, before[start..].chars().count() + 1)
 }
 
+/// The key path (`sweep[0].grid.speed_kmh[1]`) and value of the first float of `table` that
+/// is not finite, in file order.
+fn first_non_finite(table: &toml::Table, prefix: &str) -> Option<(String, f64)> {
+    fn walk(v: &toml::Value, at: String) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(f) if !f.is_finite() => Some((at, *f)),
+            toml::Value::Table(t) => first_non_finite(t, &at),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| walk(v, format!("{at}[{i}]"))),
+            _ => None,
+        }
+    }
+    table.iter().find_map(|(k, v)| {
+        let at = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        walk(v, at)
+    })
+}
+
 /// Parses the text of a study file of `format` (BOM already removed) into a tree.
 pub fn parse(text: &str, format: Format, file: &Path) -> Result<Tree, StudyError> {
     let tree = match format {
@@ -497,6 +521,18 @@ pub fn parse(text: &str, format: Format, file: &Path) -> Result<Tree, StudyError
             })?
         }
         Format::Toml => toml::from_str::<Tree>(text).map_err(|e| {
+            // Valid TOML with a value JSON cannot hold (`nan`, `inf`): name its key, it is
+            // no syntax error.
+            if let Some((key, v)) = toml::from_str::<toml::Table>(text)
+                .ok()
+                .and_then(|t| first_non_finite(&t, ""))
+            {
+                return StudyError::Shape {
+                    file: file.to_owned(),
+                    key,
+                    message: format!("{v} is not a finite number: give a finite one"),
+                };
+            }
             let (line, column) = line_column(text, e.span().map_or(0, |s| s.start));
             StudyError::Syntax {
                 file: file.to_owned(),
@@ -626,10 +662,18 @@ mod tests {
             e.contains("road.when: invalid type: a TOML date-time"),
             "{e}"
         );
+        // `nan` and `inf` are TOML: the key is named, not "fix the TOML syntax".
         let e = toml("[road]\nheight_m = [0.1, nan]\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("not a finite number"), "{e}");
+        assert!(
+            e.contains("road.height_m[1]: NaN is not a finite number") && !e.contains("syntax"),
+            "{e}"
+        );
+        let e = toml("name = \"x\"\nt_max_s = -inf\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("t_max_s: -inf is not a finite number"), "{e}");
     }
 
     #[test]

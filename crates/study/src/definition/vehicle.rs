@@ -160,11 +160,8 @@ pub fn load(file_or_preset: &str) -> Result<Vehicle, StudyError> {
         };
         invalid(name, e)
     })?;
-    for name in Vehicle::parameter_names() {
-        let value = vehicle.get(name).expect("a parameter name");
-        crate::definition::spec::limits::check_vehicle(name, value)
-            .map_err(|e| invalid(name, e))?;
-    }
+    crate::definition::spec::limits::check_vehicle_all(&vehicle)
+        .map_err(|(name, e)| invalid(name, e))?;
     Ok(vehicle)
 }
 

@@ -142,8 +142,10 @@ pub struct AxisStats {
     pub min: f64,
     /// Largest value.
     pub max: f64,
-    /// Number of distinct values.
+    /// Number of distinct values, at most [`MAX_DISTINCT`].
     pub distinct: usize,
+    /// Whether the axis has more than [`MAX_DISTINCT`] distinct values.
+    pub more_distinct: bool,
     /// A text-valued axis: its distinct texts, sorted (empty for a numeric axis; `min` and
     /// `max` are then infinite).
     pub texts: Vec<&'static str>,
@@ -151,11 +153,22 @@ pub struct AxisStats {
     pub runs: u64,
 }
 
-/// Statistics of every axis over all runs of the study (in parallel on `pool`).
-pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisStats>, StudyError> {
+/// Most distinct values counted per axis ([`AxisStats::distinct`]): a sampled axis of 1e8 runs
+/// has 1e8 of them, and a set of them would take gigabytes.
+pub const MAX_DISTINCT: usize = 1_000_000;
+
+/// Statistics of every axis over all runs of the study (in parallel on `pool`); `progress`
+/// hears the runs done so far.
+pub fn axis_stats(
+    study: &Study,
+    pool: &rayon::ThreadPool,
+    progress: Option<&crate::spec::CheckProgress<'_>>,
+) -> Result<Vec<AxisStats>, StudyError> {
     use std::collections::{BTreeSet, HashSet};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    const BLOCK: u64 = 1 << 14;
     let axes = study.axes();
-    type Acc = Vec<(f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>)>;
+    type Acc = Vec<(f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>, bool)>;
     let empty = || -> Acc {
         vec![
             (
@@ -163,29 +176,47 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
                 f64::NEG_INFINITY,
                 HashSet::new(),
                 0,
-                BTreeSet::new()
+                BTreeSet::new(),
+                false,
             );
             axes.len()
         ]
     };
+    let insert = |a: &mut (f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>, bool), bits| {
+        if a.2.len() < MAX_DISTINCT {
+            a.2.insert(bits);
+        } else if !a.2.contains(&bits) {
+            a.5 = true;
+        }
+    };
+    let total = study.run_count();
+    let done = AtomicU64::new(0);
     let merged: Acc = pool.install(|| {
-        (0..study.run_count())
+        (0..total.div_ceil(BLOCK))
             .into_par_iter()
-            .try_fold(empty, |mut acc, id| {
-                let spec = study.run(id)?;
-                for (a, v) in acc.iter_mut().zip(&spec.axis_values) {
-                    if let Some(v) = *v {
-                        a.0 = a.0.min(v);
-                        a.1 = a.1.max(v);
-                        a.2.insert(v.to_bits());
-                        a.3 += 1;
+            .try_fold(empty, |mut acc, b| {
+                let ids = b * BLOCK..((b + 1) * BLOCK).min(total);
+                let len = ids.end - ids.start;
+                for id in ids {
+                    let spec = study.run(id)?;
+                    for (a, v) in acc.iter_mut().zip(&spec.axis_values) {
+                        if let Some(v) = *v {
+                            a.0 = a.0.min(v);
+                            a.1 = a.1.max(v);
+                            insert(a, v.to_bits());
+                            a.3 += 1;
+                        }
+                    }
+                    for (a, t) in acc.iter_mut().zip(&spec.axis_texts) {
+                        if let Some(t) = *t {
+                            a.4.insert(t);
+                            a.3 += 1;
+                        }
                     }
                 }
-                for (a, t) in acc.iter_mut().zip(&spec.axis_texts) {
-                    if let Some(t) = *t {
-                        a.4.insert(t);
-                        a.3 += 1;
-                    }
+                let now = done.fetch_add(len, Ordering::Relaxed) + len;
+                if let Some(progress) = progress {
+                    progress(now, total);
                 }
                 Ok::<_, StudyError>(acc)
             })
@@ -193,7 +224,10 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
                 for (x, y) in a.iter_mut().zip(b) {
                     x.0 = x.0.min(y.0);
                     x.1 = x.1.max(y.1);
-                    x.2.extend(y.2);
+                    x.5 |= y.5;
+                    for bits in y.2 {
+                        insert(x, bits);
+                    }
                     x.3 += y.3;
                     x.4.extend(y.4);
                 }
@@ -203,11 +237,12 @@ pub fn axis_stats(study: &Study, pool: &rayon::ThreadPool) -> Result<Vec<AxisSta
     Ok(axes
         .iter()
         .zip(merged)
-        .map(|(path, (min, max, set, runs, texts))| AxisStats {
+        .map(|(path, (min, max, set, runs, texts, capped))| AxisStats {
             path: path.clone(),
             min,
             max,
             distinct: set.len() + texts.len(),
+            more_distinct: capped,
             runs,
             texts: texts.into_iter().collect(),
         })

@@ -67,7 +67,7 @@ pub fn run_critical(
             }
             let last = (first + COMBINATIONS_PER_PART).min(n);
             let path = dir.join(crate::dataset::output::part_file_name(index));
-            if path.exists() {
+            if path.exists() && crate::dataset::critical::is_current(&path) {
                 report.skipped += last - first;
                 continue;
             }
@@ -230,6 +230,13 @@ mod tests {
         );
         // A flat road: no lift-off in the range, null.
         assert!((4..8).all(|k| speed.is_null(k)));
+        // Lift-off from the onset on (one window of the scan) on the sine road, none on the
+        // flat one.
+        let windows = batch
+            .column_by_name(crate::dataset::critical::SCAN_WINDOWS)
+            .unwrap()
+            .as_primitive::<arrow_array::types::UInt32Type>();
+        assert_eq!(windows.values().to_vec(), [1, 1, 1, 1, 0, 0, 0, 0]);
         // A second pass finds the part and searches nothing.
         let again = run_critical(
             &study,
@@ -252,6 +259,7 @@ mod tests {
                 Ok(crate::definition::search::CriticalSpeeds {
                     speed_kmh: [Some(45.0), Some(45.0), None, None],
                     simulations: 9,
+                    scan_windows: [1, 1, 0, 0],
                 }),
             ),
             (

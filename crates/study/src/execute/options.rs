@@ -95,11 +95,13 @@ pub enum RunnerError {
         /// The option.
         what: &'static str,
     },
-    /// `--threads` far above the machine's cores.
+    /// `--threads` (or a Slurm job's `SLURM_CPUS_PER_TASK`) far above the machine's cores.
     #[error(
-        "--threads {given}: at most {max} worker threads on this machine ({cores} cores; the default is one per core)"
+        "{source_of} {given}: at most {max} worker threads on this machine ({cores} cores; the default is one per core)"
     )]
     TooManyThreads {
+        /// Where the number came from: `--threads` or `SLURM_CPUS_PER_TASK=`.
+        source_of: &'static str,
         /// The threads asked for.
         given: usize,
         /// The most allowed: 4 per core, at least 64.

@@ -121,7 +121,7 @@ impl Progress {
                             .unwrap_or_else(|e| e.into_inner())
                             .0;
                         if !*stop && Instant::now() >= next {
-                            eprintln!("{}", c.line());
+                            say(&c.line());
                             next += every;
                         }
                     }
@@ -154,7 +154,7 @@ impl Progress {
     pub fn println(&self, line: &str) {
         match &self.bar {
             Some(bar) => bar.println(line),
-            None if self.ticker.is_some() => eprintln!("{line}"),
+            None if self.ticker.is_some() => say(line),
             None => {}
         }
     }
@@ -181,6 +181,102 @@ impl Drop for Progress {
     fn drop(&mut self) {
         self.stop();
     }
+}
+
+/// Progress of checking a study's runs before anything runs ([`crate::Study::load_reporting`]):
+/// silent for its first [`CheckLine::QUIET_FOR`] (most studies are checked sooner), then one
+/// line kept up to date on a terminal, or a plain line every 5 s in a log, and the time it
+/// took at the end. Nothing in [`ProgressMode::Quiet`].
+#[derive(Debug)]
+pub struct CheckLine {
+    mode: ProgressMode,
+    start: Instant,
+    /// When a line was last written and the most runs it reported, once one was.
+    shown: Mutex<Option<(Instant, u64)>>,
+    /// What is done to the runs, going on and at the end.
+    words: (&'static str, &'static str),
+}
+
+impl CheckLine {
+    /// How long a check goes unreported.
+    pub const QUIET_FOR: Duration = Duration::from_secs(2);
+
+    /// A line for a check that starts now.
+    pub fn new(mode: ProgressMode) -> Self {
+        Self {
+            mode,
+            start: Instant::now(),
+            shown: Mutex::new(None),
+            words: ("checking the study's runs", "checked all"),
+        }
+    }
+
+    /// This line for counting the values of every axis over the runs (`check`).
+    pub fn counting(self) -> Self {
+        Self {
+            words: (
+                "counting the axes' values",
+                "counted the axes' values of all",
+            ),
+            ..self
+        }
+    }
+
+    /// `done` of `total` runs checked (from any thread, in any order).
+    pub fn report(&self, done: u64, total: u64) {
+        let Some(line) = self.line(done, total, Instant::now()) else {
+            return;
+        };
+        match self.mode {
+            ProgressMode::Bar if done < total => say_over(&line),
+            ProgressMode::Bar => say(&format!("\r{line}\x1b[K")),
+            _ => say(&line),
+        }
+    }
+
+    /// The line to write at `now`, if one is due.
+    fn line(&self, done: u64, total: u64, now: Instant) -> Option<String> {
+        let every = match self.mode {
+            ProgressMode::Quiet => return None,
+            ProgressMode::Bar => Duration::from_millis(200),
+            ProgressMode::Plain { every } => every,
+        };
+        let elapsed = now.duration_since(self.start);
+        let mut shown = self.shown.lock().unwrap_or_else(|e| e.into_inner());
+        let last = *shown;
+        let finished = done >= total;
+        let due = match last {
+            None => elapsed >= Self::QUIET_FOR && !finished,
+            Some((_, most)) if finished => most < total,
+            Some((at, most)) => done > most && now.duration_since(at) >= every,
+        };
+        if !due {
+            return None;
+        }
+        *shown = Some((now, done));
+        let took = human_duration(elapsed.as_secs_f64());
+        let (doing, did) = self.words;
+        Some(if finished {
+            format!("ridesweep: {did} {total} runs of the study in {took}")
+        } else {
+            let pct = 100.0 * done as f64 / total.max(1) as f64;
+            format!("ridesweep: {doing}: {done}/{total} ({pct:.0}%), {took}")
+        })
+    }
+}
+
+/// A line on stderr, dropped when stderr cannot be written (a full disk, a closed pipe):
+/// progress never turns a run's outcome into a panic.
+fn say(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+/// `line` over the one before it on a terminal.
+fn say_over(line: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr();
+    let _ = write!(err, "\r{line}\x1b[K").and_then(|()| err.flush());
 }
 
 /// A duration for people: `850 ms`, `12.3 s`, `4 min 05 s`, `3 h 07 min`, `2 d 04 h`.
@@ -226,6 +322,31 @@ mod tests {
         assert_eq!(human_duration(3.0 * 3600.0 + 7.0 * 60.0), "3 h 07 min");
         assert_eq!(human_duration(2.0 * 86_400.0 + 4.0 * 3600.0), "2 d 04 h");
         assert_eq!(human_duration(f64::NAN), "unknown");
+    }
+
+    #[test]
+    fn a_check_is_reported_only_once_it_takes_long() {
+        let every = Duration::from_secs(5);
+        let line = CheckLine::new(ProgressMode::Plain { every });
+        let at = |s: f64| line.start + Duration::from_secs_f64(s);
+        assert_eq!(line.line(10, 100, at(1.0)), None, "quiet for 2 s");
+        let first = line.line(20, 100, at(2.5)).unwrap();
+        assert!(first.contains("20/100 (20%)"), "{first}");
+        assert_eq!(line.line(30, 100, at(4.0)), None, "one line per 5 s");
+        assert_eq!(line.line(15, 100, at(9.0)), None, "never backwards");
+        assert!(line.line(60, 100, at(8.0)).unwrap().contains("60/100"));
+        let last = line.line(100, 100, at(9.0)).unwrap();
+        assert!(last.contains("checked all 100 runs"), "{last}");
+        assert_eq!(line.line(100, 100, at(10.0)), None, "the end once");
+
+        let fast = CheckLine::new(ProgressMode::Plain { every });
+        let at = |s: f64| fast.start + Duration::from_secs_f64(s);
+        assert_eq!(fast.line(100, 100, at(3.0)), None, "never a lone end line");
+        let quiet = CheckLine::new(ProgressMode::Quiet);
+        assert_eq!(
+            quiet.line(5, 100, quiet.start + Duration::from_secs(9)),
+            None
+        );
     }
 
     #[test]

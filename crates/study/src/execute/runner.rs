@@ -101,11 +101,21 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerEr
     if threads == Some(0) {
         return Err(RunnerError::Zero { what: "--threads" });
     }
+    let source_of = if threads.is_some() {
+        "--threads"
+    } else {
+        "SLURM_CPUS_PER_TASK="
+    };
     let threads = threads.or_else(slurm_cpus_per_task);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let max = (4 * cores).max(64);
     if let Some(given) = threads.filter(|&n| n > max) {
-        return Err(RunnerError::TooManyThreads { given, max, cores });
+        return Err(RunnerError::TooManyThreads {
+            source_of,
+            given,
+            max,
+            cores,
+        });
     }
     let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("ridesweep-worker-{i}"));
     if let Some(n) = threads {
@@ -689,22 +699,30 @@ mod tests {
         drop(held);
     }
 
-    /// A sweep killed after its summary and before its time-series pass ended left a manifest
-    /// that `status` called complete, with no time series: the pass that follows is recorded as
-    /// begun from the sweep's manifest on, and marked ended by the pass.
-    #[test]
-    fn a_time_series_pass_to_follow_is_recorded_until_it_ends() {
+    /// Three runs of 0.3 s on the published sine road, with time series of runs 0 and 2.
+    fn series_study() -> (
+        Study,
+        crate::definition::series_selection::TimeSeriesOutputs,
+    ) {
         use crate::definition::series_selection::{RunSelection, TimeSeriesOutputs};
         let text = r#"{"name": "series", "vehicle": {"preset": "gaz66"},
             "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
             "speed_kmh": 60, "t_max_s": 0.3,
             "sweep": [{"grid": {"speed_kmh": [40, 60, 80]}}]}"#;
-        let study = Study::from_json_str(text, Path::new("series.json")).unwrap();
-        let dir = tempfile::tempdir().unwrap();
         let outputs = TimeSeriesOutputs {
             runs: RunSelection::List(vec![0, 2]),
             sample_dt_s: 0.01,
         };
+        (Study::from_json_str(text, Path::new("series.json")).unwrap(), outputs)
+    }
+
+    /// A sweep killed after its summary and before its time-series pass ended left a manifest
+    /// that `status` called complete, with no time series: the pass that follows is recorded as
+    /// begun from the sweep's manifest on, and marked ended by the pass.
+    #[test]
+    fn a_time_series_pass_to_follow_is_recorded_until_it_ends() {
+        let (study, outputs) = series_study();
+        let dir = tempfile::tempdir().unwrap();
         let opts = RunOptions {
             threads: Some(2),
             rows_per_part: Some(2),
@@ -743,5 +761,44 @@ mod tests {
             .unwrap()
             .unwrap();
         assert!(st.series_incomplete.is_empty());
+    }
+
+    /// A share that selects no time-series run (run 1 is shard 1/2's only run) ended its pass
+    /// with nothing to write; `status` said it never ended, and `--resume` did not change that.
+    #[test]
+    fn a_time_series_pass_with_no_run_in_the_share_ends() {
+        let (study, outputs) = series_study();
+        let dir = tempfile::tempdir().unwrap();
+        let pool = thread_pool(Some(2)).unwrap();
+        for shard in ["0/2", "1/2"] {
+            let shard: Shard = shard.parse().unwrap();
+            let opts = RunOptions {
+                threads: Some(2),
+                rows_per_part: Some(1),
+                series: Some(outputs.clone()),
+                shard,
+                ..RunOptions::new(dir.path().join("out"))
+            };
+            run_study(&study, &opts).unwrap();
+            crate::execute::series::write_sweep_series(
+                &study,
+                &outputs,
+                &opts.out_dir,
+                shard,
+                1,
+                &pool,
+                None,
+            )
+            .unwrap();
+        }
+        let st = crate::dataset::manifest::dir_status(&dir.path().join("out"))
+            .unwrap()
+            .unwrap();
+        assert_eq!(st.missing, 0);
+        assert!(
+            st.series_incomplete.is_empty(),
+            "{:?}",
+            st.series_incomplete
+        );
     }
 }

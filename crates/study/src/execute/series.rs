@@ -351,7 +351,9 @@ pub fn write_sweep_series(
             Err(e) => report.failed.push((id, e.to_string())),
         }
     }
-    if report.stopped.is_none() && !todo.is_empty() {
+    // A pass with nothing left to write (every selected run kept, or none selected in this
+    // share) has ended too; `mark` writes only when the manifest says otherwise.
+    if report.stopped.is_none() {
         mark(true)?;
     }
     Ok(report)

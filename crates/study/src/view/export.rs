@@ -66,6 +66,22 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
             other.display(),
         ));
     }
+    // Under the long table's own name beside another result directory's manifest it would
+    // pass for that study's long table (and its `run --force` would delete it); another
+    // name beside its folders is the user's file.
+    if let Some(parent) = out_real.parent()
+        && out_real.file_name() == Some(std::ffi::OsStr::new(LONG_FILE))
+        && parent != dir_real
+        && crate::dataset::manifest::list_manifests(parent).is_ok_and(|(m, _)| !m.is_empty())
+    {
+        return Err(format!(
+            "--out {}: is the long table's name in the result directory {} of another study, where it would pass for that study's long table; write it into {} (the default, {}), or under another name",
+            out.display(),
+            parent.display(),
+            dir.display(),
+            dir.join(LONG_FILE).display()
+        ));
+    }
     // An existing `--out` is replaced (written beside, then renamed over): only a regular
     // Parquet file may be, never a link (the link, not its target, would be replaced), a
     // device, or a file of another kind.

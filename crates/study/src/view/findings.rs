@@ -97,6 +97,7 @@ pub fn findings(summary: &Summary, study_runs: Option<u64>) -> Vec<String> {
         }
     }
     if !ok.is_empty() {
+        let scattered = scattered_design(summary.document.as_ref());
         // Along the speed when it is swept, else the first axis.
         let k = summary
             .axes
@@ -117,25 +118,35 @@ pub fn findings(summary: &Summary, study_runs: Option<u64>) -> Vec<String> {
                 out.push(format!("{name} never leaves the road."));
                 continue;
             }
-            match k {
-                Some(k) => {
-                    let a = &summary.axes[k];
-                    let first = lifted
-                        .iter()
-                        .filter_map(|r| r.axes[k])
-                        .fold(f64::INFINITY, f64::min);
+            let first = k.filter(|_| !scattered).and_then(|k| {
+                let a = &summary.axes[k];
+                let first = lifted
+                    .iter()
+                    .filter_map(|r| r.axes[k])
+                    .fold(f64::INFINITY, f64::min);
+                first.is_finite().then_some((a, first))
+            });
+            let share = format!("{} of {}", lifted.len(), runs(ok.len()));
+            match first {
+                // One axis: the value where the wheel first lifts along it.
+                Some((a, first)) if summary.axes.len() == 1 => {
                     let what = if a.path.starts_with("speed") {
                         format!("at {}", a.text_with_unit(first))
                     } else {
                         format!("at {} = {}", axis_words(&a.path), a.text_with_unit(first))
                     };
-                    out.push(format!(
-                        "{name} first leaves the road {what} (in {} of {}).",
-                        lifted.len(),
-                        runs(ok.len())
-                    ));
+                    out.push(format!("{name} first leaves the road {what} (in {share})."));
                 }
-                None => out.push(format!("{name} leaves the road.")),
+                // More axes: the lowest value over all of them, said as such (the onset at
+                // each value of the others is the critical-speed search's).
+                Some((a, first)) => out.push(format!(
+                    "{name} leaves the road in {share}; the lowest {} at which it does, at any value of the other axes, is {}.",
+                    axis_words(&a.path),
+                    a.text_with_unit(first)
+                )),
+                // A sampled or centred design has no onset along an axis: its smallest value
+                // among the runs that lifted is only the smallest value sampled.
+                None => out.push(format!("{name} leaves the road in {share}.")),
             }
         }
         // The largest value over runs and wheels, the first in run order on a tie.
@@ -214,6 +225,19 @@ pub fn findings(summary: &Summary, study_runs: Option<u64>) -> Vec<String> {
     out
 }
 
+/// Whether the study document has a `sample` or `centered` block: its runs are points, not
+/// a grid, so no axis has an onset to report.
+fn scattered_design(document: Option<&serde_json::Value>) -> bool {
+    document
+        .and_then(|d| d.get("sweep"))
+        .and_then(serde_json::Value::as_array)
+        .is_some_and(|blocks| {
+            blocks
+                .iter()
+                .any(|b| b.get("sample").is_some() || b.get("centered").is_some())
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -283,6 +307,45 @@ mod tests {
             columns: Vec::new(),
             source: crate::view::plot::Source::Summary,
         }
+    }
+
+    /// The report said "first leaves the road at body mass = 1801 kg" for a Sobol' design (the
+    /// smallest mass sampled) and "at 40 km/h" on a grid where that held at one amplitude only.
+    #[test]
+    fn no_onset_is_claimed_for_a_sampled_design_or_over_other_axes() {
+        let rows = vec![
+            row(0, 30.0, [0.2, 0.0, 0.0, 0.0], "ok"),
+            row(1, 40.0, [0.1, 0.0, 0.0, 0.0], "ok"),
+        ];
+        let mut sampled = summary_of(rows.clone());
+        sampled.document = Some(serde_json::json!({"sweep": [{"sample": {"n": 2}}]}));
+        let f = findings(&sampled, Some(2));
+        assert!(
+            f.contains(&"Wheel 1 (front-left) leaves the road in 2 of 2 runs.".to_owned()),
+            "{f:?}"
+        );
+        let mut centred = summary_of(rows.clone());
+        centred.document = Some(serde_json::json!({"sweep": [{"centered": {}}]}));
+        assert!(
+            !findings(&centred, Some(2))
+                .iter()
+                .any(|l| l.contains("first"))
+        );
+
+        let mut two = summary_of(
+            rows.into_iter()
+                .map(|mut r| {
+                    r.axes.push(Some(0.05));
+                    r
+                })
+                .collect(),
+        );
+        two.axes.push(SummaryAxis::numeric("road.amplitude_m", "m"));
+        let f = findings(&two, Some(2));
+        assert!(
+            f.contains(&"Wheel 1 (front-left) leaves the road in 2 of 2 runs; the lowest speed at which it does, at any value of the other axes, is 30 km/h.".to_owned()),
+            "{f:?}"
+        );
     }
 
     #[test]

@@ -347,7 +347,7 @@ fn longest_section(html: &mut String, summary: &Summary) {
     for (j, name) in WHEEL_NAMES.iter().enumerate() {
         let _ = write!(html, "<th>T_LC{} [s]<br><small>{name}</small></th>", j + 1);
     }
-    html.push_str("<th>longest flight [s]</th><th>lift-offs</th></tr>\n");
+    html.push_str("<th>longest flight, any wheel [s]</th><th>lift-offs, all wheels</th></tr>\n");
     for r in rows.iter().take(LONGEST_ROWS) {
         let _ = write!(html, "<tr><td class=\"num\">{}</td>", r.run_id);
         for (a, v) in summary.axes.iter().zip(&r.axes) {

@@ -25,8 +25,8 @@ use plotters::coord::types::RangedCoordf64;
 
 use crate::plot::{
     DrawResult, Figure, LegendEntry, PLOTS_DIR, PanelAxes, PlotError, Shape, SweepPlots, colour,
-    legend_width, panel_chart, panel_size, save, side_legend, text_font, text_size, with_title,
-    wrap,
+    legend_width, panel_chart, panel_size, save, short, side_legend, text_font, text_size,
+    with_title, wrap,
 };
 
 /// Most outputs drawn in one figure (one panel each); the others are named as skipped.
@@ -35,6 +35,9 @@ pub const MAX_PANELS: usize = 8;
 /// A table read whole (the sensitivity tables are small: outputs x parameters rows).
 struct Table {
     batches: Vec<RecordBatch>,
+    /// The confidence level of the half-widths (schema metadata `ridesweep.confidence`), when
+    /// recorded.
+    confidence: Option<f64>,
 }
 
 impl Table {
@@ -44,11 +47,18 @@ impl Table {
             path: path.to_owned(),
             message: format!("cannot read the table: {e}"),
         };
-        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-            .and_then(|b| b.build())
-            .map_err(|e| bad(&e))?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| bad(&e))?;
+        let confidence = builder
+            .schema()
+            .metadata()
+            .get("ridesweep.confidence")
+            .and_then(|c| c.parse::<f64>().ok());
+        let reader = builder.build().map_err(|e| bad(&e))?;
         let batches = reader.collect::<Result<Vec<_>, _>>().map_err(|e| bad(&e))?;
-        Ok(Self { batches })
+        Ok(Self {
+            batches,
+            confidence,
+        })
     }
 
     fn strings(&self, name: &str) -> Vec<String> {
@@ -803,7 +813,7 @@ pub fn sensitivity_plots(dir: &Path, name: &str) -> Result<SweepPlots, PlotError
     let mut note_rest = |what: &str, rest: &[String]| {
         if !rest.is_empty() {
             out.skipped.push(format!(
-                "{what} of {} more output(s) ({}): in {SENSITIVITY_DIR}/; analyze them with --outputs",
+                "{what}: the figure draws the first {MAX_PANELS} outputs; the {} more ({}) are in the tables of {SENSITIVITY_DIR}/ (`ridesweep analyze DIR --outputs COL,...` chooses the outputs analysed and drawn)",
                 rest.len(),
                 rest.join(", ")
             ));
@@ -819,8 +829,13 @@ pub fn sensitivity_plots(dir: &Path, name: &str) -> Result<SweepPlots, PlotError
             let view = BarsView {
                 title: vec![
                     format!("{name}: Sobol' indices per output"),
-                    "first order S1 and total order ST, bars: confidence half-widths (bootstrap)"
-                        .into(),
+                    match t.confidence {
+                        Some(c) => format!(
+                            "first order S1 and total order ST, bars: {} % confidence half-widths (bootstrap)",
+                            short(100.0 * c)
+                        ),
+                        None => "first order S1 and total order ST, bars: confidence half-widths (bootstrap)".into(),
+                    },
                 ],
                 panels,
                 parameters,

@@ -94,7 +94,7 @@ fn check(text: &str, path: &Path, pool: &rayon::ThreadPool) -> Outcome {
             return Outcome::Rejected;
         }
     };
-    if axis_stats(&study, pool).is_err() {
+    if axis_stats(&study, pool, None).is_err() {
         return Outcome::Rejected;
     }
     let series = match timeseries::study_outputs(&study) {

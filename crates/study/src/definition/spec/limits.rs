@@ -7,7 +7,9 @@
 //! instead of running for ever or tabulating more road than memory holds. The lower bound of
 //! each range is the core's, in the core's words, so a non-physical value reads as before.
 
-use ridesweep_core::ParamError;
+use std::sync::OnceLock;
+
+use ridesweep_core::{ParamError, Vehicle};
 
 use crate::definition::file::RoadKind;
 
@@ -369,16 +371,40 @@ pub(crate) fn check_static_deflections(v: &ridesweep_core::Vehicle) -> Result<()
     Ok(())
 }
 
-/// `value` checked against the range of vehicle parameter `name`.
-pub(crate) fn check_vehicle(name: &'static str, value: f64) -> Result<f64, ParamError> {
-    match vehicle_parameter(name) {
-        Some((r, unit)) if !r.contains(value) => Err(ParamError::OutOfRange {
+/// Every parameter of `vehicle` checked against its range, in the order of
+/// [`Vehicle::parameter_names`]: the first one out of range, with its name. Looks the ranges
+/// up once per process (a study checks it for every one of up to [`MAX_RUNS`] runs).
+pub(crate) fn check_vehicle_all(vehicle: &Vehicle) -> Result<(), (&'static str, ParamError)> {
+    static RANGES: OnceLock<Vec<(&'static str, Range, &'static str)>> = OnceLock::new();
+    let ranges = RANGES.get_or_init(|| {
+        Vehicle::parameter_names()
+            .map(|name| {
+                let (range, unit) = vehicle_parameter(name).expect("every parameter has a range");
+                (name, range, unit)
+            })
+            .collect()
+    });
+    for (&(name, range, unit), value) in ranges.iter().zip(vehicle.values()) {
+        check_vehicle_in(name, value, range, unit).map_err(|e| (name, e))?;
+    }
+    Ok(())
+}
+
+fn check_vehicle_in(
+    name: &'static str,
+    value: f64,
+    range: Range,
+    unit: &'static str,
+) -> Result<f64, ParamError> {
+    if range.contains(value) {
+        Ok(value)
+    } else {
+        Err(ParamError::OutOfRange {
             name,
             value,
             unit,
-            expected: r.expected,
-        }),
-        _ => Ok(value),
+            expected: range.expected,
+        })
     }
 }
 

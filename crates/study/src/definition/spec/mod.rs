@@ -326,6 +326,9 @@ fn canonical(value: Value) -> Value {
     }
 }
 
+/// What hears the checking of a study's runs: `(runs checked, run count)`, from any thread.
+pub type CheckProgress<'a> = dyn Fn(u64, u64) + Sync + 'a;
+
 impl Study {
     /// Reads, parses and validates a study file, including every one of its runs.
     ///
@@ -336,30 +339,51 @@ impl Study {
 
     /// [`Study::load`] with `--set` overrides applied to the document, in order.
     pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
+        Study::load_reporting(path, overrides, None)
+    }
+
+    /// [`Study::load_with`], calling `progress` while its runs are checked (a study of 1e8
+    /// runs takes a minute on 2 cores).
+    pub fn load_reporting(
+        path: &Path,
+        overrides: &[Override],
+        progress: Option<&CheckProgress<'_>>,
+    ) -> Result<Study, StudyError> {
         let bytes = source::read_document(path).map_err(|source| StudyError::Read {
             file: path.to_owned(),
             source,
         })?;
         let text = source::utf8(bytes, path, "study")?;
-        Study::from_text(&text, path, overrides)
+        Study::from_text_reporting(&text, path, overrides, progress)
     }
 
     /// Parses and validates a study from its text in the format of `path`'s extension, with
     /// `overrides` applied; `path` is used in messages and to find the data files of measured
     /// roads (relative to its directory).
     pub fn from_text(text: &str, path: &Path, overrides: &[Override]) -> Result<Study, StudyError> {
+        Study::from_text_reporting(text, path, overrides, None)
+    }
+
+    fn from_text_reporting(
+        text: &str,
+        path: &Path,
+        overrides: &[Override],
+        progress: Option<&CheckProgress<'_>>,
+    ) -> Result<Study, StudyError> {
         let text = source::without_bom(text);
         let format = source::Format::of(path);
         let mut tree = match source::parse(text, format, path) {
             Ok(tree) => tree,
             // JSON reports its syntax errors as it always did.
-            Err(_) if format == source::Format::Json => return Study::from_json_str(text, path),
+            Err(_) if format == source::Format::Json => {
+                return Study::from_json_reporting(text, path, progress);
+            }
             Err(e) => return Err(e),
         };
         let vehicle_file = tree.get("vehicle").and_then(|v| v.get("file")).is_some();
         if format == source::Format::Json && overrides.is_empty() && !vehicle_file {
             // A plain JSON study is read from its own text, exactly as before.
-            return Study::from_json_str(text, path);
+            return Study::from_json_reporting(text, path, progress);
         }
         for o in overrides {
             o.apply(&mut tree)
@@ -370,7 +394,8 @@ impl Study {
                 })?;
         }
         let vehicle_file = crate::definition::vehicle::resolve_file(&mut tree, path)?;
-        let mut study = Study::from_json_str(&tree.to_json(), path).map_err(|mut e| {
+        let json = tree.to_json();
+        let mut study = Study::from_json_reporting(&json, path, progress).map_err(|mut e| {
             // A vehicle value the study does not set is the vehicle file's: name that file.
             if let (StudyError::InvalidRun { key, origin, .. }, Some(v)) = (&mut e, &vehicle_file)
                 && origin == BASE_ORIGIN
@@ -414,6 +439,14 @@ impl Study {
     /// Parses and validates a study from its JSON text; `path` is used in messages and to find
     /// the data files of measured roads (relative to its directory).
     pub fn from_json_str(text: &str, path: &Path) -> Result<Study, StudyError> {
+        Study::from_json_reporting(text, path, None)
+    }
+
+    fn from_json_reporting(
+        text: &str,
+        path: &Path,
+        progress: Option<&CheckProgress<'_>>,
+    ) -> Result<Study, StudyError> {
         let text = source::without_bom(text);
         let file = path.to_owned();
         let document: Value = serde_json::from_str(text).map_err(|e| StudyError::Syntax {
@@ -496,7 +529,7 @@ impl Study {
             warnings: Vec::new(),
             max_t_max_s: 0.0,
         };
-        let costs = study.validate_runs()?;
+        let costs = study.validate_runs(progress)?;
         study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
         study.max_t_max_s = costs.max_t_max_s;
         // Repeated axis values, of the blocks run and of those searched, in block order.
@@ -515,16 +548,28 @@ impl Study {
     /// Builds every run once, so that a study that loads has no invalid run, and estimates
     /// what the runs will cost. Blocks of runs are built in parallel (rayon's global pool);
     /// the error is that of the first invalid run and the estimates are those of building
-    /// them in order, whatever the threads.
-    fn validate_runs(&self) -> Result<warnings::Costs, StudyError> {
+    /// them in order, whatever the threads. `progress` hears the runs checked so far after
+    /// each block.
+    fn validate_runs(
+        &self,
+        progress: Option<&CheckProgress<'_>>,
+    ) -> Result<warnings::Costs, StudyError> {
         use rayon::prelude::*;
+        use std::sync::atomic::{AtomicU64, Ordering};
         const BLOCK: u64 = 1 << 14;
+        let checked = AtomicU64::new(0);
         let blocks: Vec<Result<warnings::Costs, StudyError>> = (0..self.run_count.div_ceil(BLOCK))
             .into_par_iter()
             .map(|b| {
                 let mut costs = warnings::Costs::default();
-                for run_id in b * BLOCK..((b + 1) * BLOCK).min(self.run_count) {
+                let ids = b * BLOCK..((b + 1) * BLOCK).min(self.run_count);
+                let len = ids.end - ids.start;
+                for run_id in ids {
                     costs.add(&self.build(run_id, false)?);
+                }
+                let done = checked.fetch_add(len, Ordering::Relaxed) + len;
+                if let Some(progress) = progress {
+                    progress(done, self.run_count);
                 }
                 Ok(costs)
             })
@@ -644,7 +689,7 @@ impl Study {
         }
         study.text = study.document_json();
         study.hash = study_hash(&study.document, &study.axis_order, &study.data);
-        let costs = study.validate_runs()?;
+        let costs = study.validate_runs(None)?;
         study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
         study.max_t_max_s = costs.max_t_max_s;
         Ok(study)
@@ -751,6 +796,21 @@ fn study_hash(
     hasher.update([0u8]);
     hasher.update("results_revision");
     hasher.update(ridesweep_core::RESULTS_REVISION.to_le_bytes());
+    // A Morris design's levels are level indices since 2026-12-24 (a level reached from below
+    // and from above was two numbers, 1 ulp apart): the runs of a Morris study from before
+    // are those of another design, never resumed into one table.
+    let morris = document
+        .get("sweep")
+        .and_then(Value::as_array)
+        .is_some_and(|blocks| {
+            blocks.iter().any(|b| {
+                b.get("sample").and_then(|s| s.get("method")) == Some(&Value::from("morris"))
+            })
+        });
+    if morris {
+        hasher.update([0u8]);
+        hasher.update("morris_exact_levels");
+    }
     let mut hash = String::with_capacity(64);
     for byte in hasher.finalize() {
         write!(hash, "{byte:02x}").expect("writing to a string");

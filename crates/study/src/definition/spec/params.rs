@@ -379,10 +379,7 @@ impl Params {
             _ => (Target::Vehicle("m_b"), e),
         };
         self.vehicle.validate().map_err(on_vehicle)?;
-        for name in Vehicle::parameter_names() {
-            let value = self.vehicle.get(name).expect("a parameter name");
-            limits::check_vehicle(name, value).map_err(|e| (Target::Vehicle(name), e))?;
-        }
+        limits::check_vehicle_all(&self.vehicle).map_err(|(name, e)| (Target::Vehicle(name), e))?;
         limits::check_static_deflections(&self.vehicle).map_err(on_vehicle)?;
         let tyre = match self.tyre_length_m {
             Some(length_m) if !self.point_contact => Tyre::MovingAverage { length_m },

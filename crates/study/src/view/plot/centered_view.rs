@@ -26,6 +26,13 @@ pub fn centre_of(document: Option<&Value>) -> Option<Vec<(String, f64)>> {
     )
 }
 
+/// The change of `v` from `c` [%], to 1e-9 %: the steps `c (1 + k f)` of the design come back
+/// as one value per step for every parameter (`0.055` from `0.05` gave 10.000000000000009 %
+/// where other parameters gave 10 %, and the heat map two columns).
+fn percent_change(v: f64, c: f64) -> f64 {
+    (100.0 * (v - c) / c * 1e9).round() / 1e9
+}
+
 /// The rows of a centered `summary` over [`CHANGE_AXIS`] [%] and [`PARAMETER_AXIS`]: each run
 /// that moves one parameter away from the centre at its change, the centre run (every parameter
 /// at its centre) once per parameter at 0 %. `None` when the design is not centered, or its
@@ -56,7 +63,7 @@ pub fn centered_view(summary: &Summary) -> Option<Summary> {
             .collect();
         let mut push = |i: usize| {
             let (k, c) = at[i];
-            let change = r.axes[k].map(|v| 100.0 * (v - c) / c);
+            let change = r.axes[k].map(|v| percent_change(v, c));
             rows.push(SummaryRow {
                 axes: vec![change, Some(i as f64)],
                 ..r.clone()
@@ -84,4 +91,28 @@ pub fn centered_view(summary: &Summary) -> Option<Summary> {
         columns: summary.columns.clone(),
         source: summary.source.clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_step_is_one_change_for_every_parameter() {
+        let c = 0.05_f64;
+        let steps = [
+            c * (1.0 - 0.2),
+            c * (1.0 - 0.1),
+            c * (1.0 + 0.1),
+            c * (1.0 + 0.2),
+        ];
+        assert_ne!(
+            100.0 * (steps[2] - c) / c,
+            10.0,
+            "the raw change is not 10 %"
+        );
+        let changes: Vec<f64> = steps.iter().map(|&v| percent_change(v, c)).collect();
+        assert_eq!(changes, [-20.0, -10.0, 10.0, 20.0]);
+        assert_eq!(percent_change(246000.0 * 1.05, 246000.0), 5.0);
+    }
 }

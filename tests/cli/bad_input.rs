@@ -395,12 +395,24 @@ fn a_fifo_or_device_in_a_result_directory_is_not_read() {
     let part = out.join("summary/part-00000.parquet");
     fs::rename(&part, tmp.path().join("kept.parquet")).unwrap();
     mkfifo(&part);
+    // `status`, killed after 20 s: a reader that blocks on a FIFO fails the test, not CI.
     let status = || {
-        ridesweep()
+        let mut child = ridesweep()
             .args(["status", out.to_str().unwrap()])
             .stdin(std::process::Stdio::null())
-            .output()
-            .unwrap()
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if start.elapsed() > std::time::Duration::from_secs(20) {
+                child.kill().unwrap();
+                panic!("status blocked on a FIFO");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        child.wait_with_output().unwrap()
     };
     let o = status();
     let said = format!("{}{}", stdout(&o), stderr(&o));
@@ -417,6 +429,12 @@ fn a_fifo_or_device_in_a_result_directory_is_not_read() {
     mkfifo(&manifest);
     let o = status();
     assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+    // The runs table is read through the same check.
+    fs::remove_file(&manifest).unwrap();
+    let runs = out.join("runs/part-00000.parquet");
+    fs::remove_file(&runs).unwrap();
+    mkfifo(&runs);
+    status();
 }
 
 /// `export --long --out` beside another study's manifest wrote a long table that passed for

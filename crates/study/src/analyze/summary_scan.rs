@@ -1,7 +1,6 @@
 //! Reading a finished sweep for `ridesweep analyze`: its manifest, and its summary parts one at
 //! a time with only `run_id`, `status` and the analysed columns.
 
-use std::fs::File;
 use std::path::Path;
 
 use arrow_array::{Array, ArrayRef, Float64Array, StringArray, UInt32Array, UInt64Array};
@@ -41,10 +40,11 @@ pub(crate) fn scan(
             path: path.clone(),
             reason: e.to_string(),
         };
-        let file = File::open(&path).map_err(|source| AnalyzeError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let file =
+            crate::dataset::output::open_regular(&path).map_err(|source| AnalyzeError::Io {
+                path: path.clone(),
+                source,
+            })?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| read_err(&e))?;
         let schema = builder.schema().clone();
         let mut wanted = vec!["run_id", "status"];
@@ -137,10 +137,11 @@ pub(crate) fn numeric_columns(
 ) -> Result<Vec<(String, bool)>, AnalyzeError> {
     let mut out: Vec<(String, bool)> = Vec::new();
     for (_, path) in list_summary(dir)?.parts {
-        let file = File::open(&path).map_err(|source| AnalyzeError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let file =
+            crate::dataset::output::open_regular(&path).map_err(|source| AnalyzeError::Io {
+                path: path.clone(),
+                source,
+            })?;
         let builder =
             ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| AnalyzeError::Read {
                 path: path.clone(),

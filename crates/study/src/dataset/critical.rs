@@ -17,7 +17,7 @@ pub const SCAN_WINDOWS: &str = "scan_windows";
 /// [`SCAN_WINDOWS`] existed is searched again on `--resume`, so that the folder stays one
 /// schema.
 pub fn is_current(path: &std::path::Path) -> bool {
-    std::fs::File::open(path)
+    crate::dataset::output::open_regular(path)
         .ok()
         .and_then(|f| {
             parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()
@@ -30,7 +30,8 @@ pub fn is_current(path: &std::path::Path) -> bool {
 pub fn failed_searches(path: &std::path::Path) -> Result<u64, crate::dataset::output::OutputError> {
     use crate::dataset::output::OutputError;
     use arrow_array::cast::AsArray;
-    let file = std::fs::File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let file = crate::dataset::output::open_regular(path)
+        .map_err(OutputError::fs("open the part", path))?;
     let damaged = |reason: String| OutputError::Damaged {
         path: path.to_owned(),
         reason,

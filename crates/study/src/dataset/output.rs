@@ -503,7 +503,7 @@ impl SummaryWriter {
 
     /// The record batches of a committed piece, with this writer's schema.
     fn read_batches(&self, path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
-        let file = File::open(path).map_err(OutputError::fs("open the piece", path))?;
+        let file = open_regular(path).map_err(OutputError::fs("open the piece", path))?;
         let perr = |source| OutputError::Parquet {
             path: path.to_owned(),
             source,
@@ -844,7 +844,7 @@ pub const DAMAGED_DIR: &str = "damaged";
 /// is [`OutputError::Damaged`]; one that starts with other bytes is not a part
 /// ([`OutputError::NotAPart`]).
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
-    let mut file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let mut file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     // A part's file that starts with the magic, or is cut short before its end (an empty file
     // is what a crash of some file systems leaves), is a damaged part; one that starts with
     // other bytes is not a part.
@@ -919,11 +919,20 @@ pub struct SummaryListing {
 impl SummaryListing {
     /// The error that names stray `path` ([`SummaryListing::strays`]).
     pub fn stray_error(path: &Path) -> OutputError {
+        let named = path
+            .file_name()
+            .and_then(|n| parse_part_file_name(&n.to_string_lossy()))
+            .is_some();
+        let reason = if named {
+            "it has a part's name but is not a regular file (a FIFO, a device or a directory), \
+             which a reader would block on or never finish"
+        } else {
+            "its name is not a part's, `part-NNNNN.parquet`, and readers of `summary/` such as \
+             pyarrow's dataset or a glob `summary/*.parquet` would read it"
+        };
         OutputError::NotAPart {
             path: path.to_owned(),
-            reason: "its name is not a part's, `part-NNNNN.parquet`, and readers of `summary/` \
-                     such as pyarrow's dataset or a glob `summary/*.parquet` would read it"
-                .to_owned(),
+            reason: reason.to_owned(),
         }
     }
 }
@@ -1015,7 +1024,7 @@ pub fn check_part_data(p: &FoundPart) -> Result<(), OutputError> {
         path: p.path.clone(),
         reason,
     };
-    let file = File::open(&p.path).map_err(OutputError::fs("open the part", &p.path))?;
+    let file = open_regular(&p.path).map_err(OutputError::fs("open the part", &p.path))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .and_then(|b| b.build())
         .map_err(|e| damaged(e.to_string()))?;
@@ -1041,6 +1050,20 @@ pub fn check_part_data(p: &FoundPart) -> Result<(), OutputError> {
         )));
     }
     Ok(())
+}
+
+/// Opens `path` for reading when it is a regular file (or a link to one); a FIFO would block
+/// the reader for ever and a device such as `/dev/zero` never end, so they are refused
+/// ("not a regular file") before they are opened. Every reader of a result directory's
+/// files opens them through this.
+pub fn open_regular(path: &Path) -> io::Result<File> {
+    if !fs::metadata(path)?.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "not a regular file (a FIFO, a device or a directory)",
+        ));
+    }
+    File::open(path)
 }
 
 /// Lists `out_dir/summary/` (empty when it does not exist).
@@ -1147,7 +1170,7 @@ fn rows_of_runs(batches: &[RecordBatch], runs: std::ops::Range<u64>) -> Vec<Reco
 }
 
 fn read_file_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
-    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     let perr = |source| OutputError::Parquet {
         path: path.to_owned(),
         source,
@@ -1169,7 +1192,7 @@ fn read_file_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
 /// The entries of `keys` in the key-value metadata of the part at `path`, in the order of
 /// `keys` (a key the footer lacks is left out).
 pub fn footer_entries(path: &Path, keys: &[&str]) -> Result<Vec<(String, String)>, OutputError> {
-    let file = File::open(path).map_err(OutputError::fs("open the part", path))?;
+    let file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     let builder =
         ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::Damaged {
             path: path.to_owned(),

@@ -23,7 +23,6 @@
 //! Names are the axis paths of STUDY.md, so a column of `runs/` and the axis column of the same
 //! name in `summary/` hold the same values.
 
-use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -227,7 +226,7 @@ pub fn write_part(path: &Path, study: &Study, runs: &[RunSpec]) -> Result<(), Ou
 /// The study hash and row count of a runs part, from its footer (`None` when it is not a
 /// readable runs part).
 pub fn read_footer(path: &Path) -> Option<(String, u64)> {
-    let file = File::open(path).ok()?;
+    let file = crate::dataset::output::open_regular(path).ok()?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).ok()?;
     let meta = builder.metadata().file_metadata();
     let hash = meta

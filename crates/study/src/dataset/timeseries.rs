@@ -24,7 +24,7 @@
 //! (read it as uint64, the type of `run_id` in every other table: README "Output"). Each file
 //! is written under a temporary name and renamed.
 
-use std::fs::{self, File};
+use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -358,7 +358,7 @@ impl SeriesFile {
 
 /// Reads the metadata, times, road reactions and contact states of a time-series file.
 pub fn read_file(path: &Path) -> Result<SeriesFile, OutputError> {
-    let file = File::open(path).map_err(OutputError::io(path))?;
+    let file = crate::dataset::output::open_regular(path).map_err(OutputError::io(path))?;
     let perr = |source| OutputError::Parquet {
         path: path.to_owned(),
         source,
@@ -426,7 +426,7 @@ pub fn partition_path(out_dir: &Path, run_id: u64) -> PathBuf {
 /// The study hash and run of a time-series file, from its footer only (`None` when it is not
 /// a readable time-series file).
 pub fn read_stamp(path: &Path) -> Option<(String, RunStamp)> {
-    let file = File::open(path).ok()?;
+    let file = crate::dataset::output::open_regular(path).ok()?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).ok()?;
     let kv = builder.metadata().file_metadata().key_value_metadata()?;
     let get = |key: &str| kv.iter().find(|e| e.key == key)?.value.clone();

@@ -17,7 +17,6 @@
 //! ([`AuditEntry`]) combines the footers of the share's audit parts.
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, Float64Array, StringArray, UInt64Array};
@@ -226,7 +225,8 @@ fn read_share(
 
 /// Reads an audit part's study hash and footer (`None` when it is not an audit part).
 fn read_footer(path: &Path) -> Result<Option<(String, AuditFooter)>, OutputError> {
-    let file = File::open(path).map_err(OutputError::fs("open the audit part", path))?;
+    let file = crate::dataset::output::open_regular(path)
+        .map_err(OutputError::fs("open the audit part", path))?;
     let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(file) else {
         return Ok(None);
     };

@@ -97,10 +97,10 @@ pub enum RunnerError {
     },
     /// `--threads` (or a Slurm job's `SLURM_CPUS_PER_TASK`) far above the machine's cores.
     #[error(
-        "{source_of} {given}: at most {max} worker threads on this machine ({cores} cores; the default is one per core)"
+        "{source_of}{given}: at most {max} worker threads on this machine ({cores} cores; the default is one per core)"
     )]
     TooManyThreads {
-        /// Where the number came from: `--threads` or `SLURM_CPUS_PER_TASK=`.
+        /// Where the number came from, as it precedes it: `--threads ` or `SLURM_CPUS_PER_TASK=`.
         source_of: &'static str,
         /// The threads asked for.
         given: usize,

@@ -102,7 +102,7 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, RunnerEr
         return Err(RunnerError::Zero { what: "--threads" });
     }
     let source_of = if threads.is_some() {
-        "--threads"
+        "--threads "
     } else {
         "SLURM_CPUS_PER_TASK="
     };
@@ -713,7 +713,10 @@ mod tests {
             runs: RunSelection::List(vec![0, 2]),
             sample_dt_s: 0.01,
         };
-        (Study::from_json_str(text, Path::new("series.json")).unwrap(), outputs)
+        (
+            Study::from_json_str(text, Path::new("series.json")).unwrap(),
+            outputs,
+        )
     }
 
     /// A sweep killed after its summary and before its time-series pass ended left a manifest

@@ -639,7 +639,7 @@ fn parquet_columns(path: &Path) -> Option<Vec<(String, String, String, String)>>
     } else {
         path.to_owned()
     };
-    let f = std::fs::File::open(&file).ok()?;
+    let f = crate::dataset::output::open_regular(&file).ok()?;
     let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()?;
     Some(
         b.schema()

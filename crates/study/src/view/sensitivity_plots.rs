@@ -9,7 +9,6 @@
 //!   `mu*` half-width as a horizontal bar;
 //! - `centered`: per output, the elasticity `slope · center / y(center)` of each parameter.
 
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use arrow_array::cast::AsArray;
@@ -42,7 +41,7 @@ struct Table {
 
 impl Table {
     fn read(path: &Path) -> Result<Self, PlotError> {
-        let file = File::open(path).map_err(OutputError::io(path))?;
+        let file = crate::dataset::output::open_regular(path).map_err(OutputError::io(path))?;
         let bad = |e: &dyn std::fmt::Display| PlotError::Draw {
             path: path.to_owned(),
             message: format!("cannot read the table: {e}"),

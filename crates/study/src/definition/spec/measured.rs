@@ -12,7 +12,6 @@
 //! [`ridesweep_core::Measured`] rules; runs share them.
 
 use std::fmt;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -288,7 +287,7 @@ fn read_parquet(path: &Path) -> Result<([Vec<f64>; 3], Place), DataProblem> {
     let parquet = |e: &dyn fmt::Display| DataProblem::Parquet {
         message: e.to_string(),
     };
-    let file = File::open(path).map_err(DataProblem::Read)?;
+    let file = crate::dataset::output::open_regular(path).map_err(DataProblem::Read)?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| parquet(&e))?;
     let schema = builder.schema().clone();
     for name in COLUMNS {

@@ -245,7 +245,7 @@ impl Critical {
                 path: path.clone(),
                 source,
             };
-            let file = std::fs::File::open(path).map_err(OutputError::io(path))?;
+            let file = crate::dataset::output::open_regular(path).map_err(OutputError::io(path))?;
             let builder =
                 parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
                     .map_err(perr)?;
@@ -348,6 +348,11 @@ impl Summary {
         let document = match (listing.parts.is_empty(), &critical) {
             (false, _) => crate::dataset::output::stored_document(dir)?,
             (true, Some(c)) => c.document.clone(),
+            // A FIFO or device under a part's name is no part, and no reason to run again.
+            (true, None) if !listing.strays.is_empty() => {
+                let stray = &listing.strays[0];
+                return Err(crate::dataset::output::SummaryListing::stray_error(stray).into());
+            }
             (true, None) => {
                 return Err(PlotError::NoSummary {
                     dir: dir.to_owned(),

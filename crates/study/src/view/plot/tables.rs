@@ -196,7 +196,7 @@ fn batches_of(path: &Path) -> Result<Vec<RecordBatch>, PlotError> {
         path: path.to_owned(),
         source,
     };
-    let file = std::fs::File::open(path).map_err(OutputError::io(path))?;
+    let file = crate::dataset::output::open_regular(path).map_err(OutputError::io(path))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .map_err(perr)?
         .build()

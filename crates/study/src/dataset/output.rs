@@ -1159,10 +1159,12 @@ fn rows_of_runs(batches: &[RecordBatch], runs: std::ops::Range<u64>) -> Vec<Reco
         else {
             continue;
         };
-        let inside: Vec<usize> = (0..ids.len())
-            .filter(|&i| runs.contains(&ids.value(i)))
-            .collect();
-        if let (Some(&a), Some(&b)) = (inside.first(), inside.last()) {
+        let inside = |id: &u64| runs.contains(id);
+        let values = ids.values();
+        if let (Some(a), Some(b)) = (
+            values.iter().position(inside),
+            values.iter().rposition(inside),
+        ) {
             out.push(batch.slice(a, b + 1 - a));
         }
     }

@@ -168,7 +168,9 @@ pub fn axis_stats(
     use std::sync::atomic::{AtomicU64, Ordering};
     const BLOCK: u64 = 1 << 14;
     let axes = study.axes();
-    type Acc = Vec<(f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>, bool)>;
+    /// Per axis: min, max, distinct values, runs that set it, texts, more than MAX_DISTINCT.
+    type Stat = (f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>, bool);
+    type Acc = Vec<Stat>;
     let empty = || -> Acc {
         vec![
             (
@@ -182,7 +184,7 @@ pub fn axis_stats(
             axes.len()
         ]
     };
-    let insert = |a: &mut (f64, f64, HashSet<u64>, u64, BTreeSet<&'static str>, bool), bits| {
+    let insert = |a: &mut Stat, bits| {
         if a.2.len() < MAX_DISTINCT {
             a.2.insert(bits);
         } else if !a.2.contains(&bits) {

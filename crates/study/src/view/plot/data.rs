@@ -10,8 +10,8 @@ use arrow_array::{Array, RecordBatch};
 use serde_json::Value;
 
 use super::*;
-use crate::dataset::manifest::read_dataset;
-use crate::dataset::output::{OutputError, list_summary};
+use crate::dataset::manifest::check_dataset;
+use crate::dataset::output::{OutputError, list_summary, read_part_batches};
 
 /// Most distinct values of the second axis drawn as separate curves.
 pub(crate) const MAX_CURVES: usize = 12;
@@ -359,8 +359,15 @@ impl Summary {
                 });
             }
         };
-        let batches = read_dataset(dir)?;
-        Summary::of_batches(dir, document, critical, &batches)
+        // Part by part, so that only one part's Arrow batches are held beside the rows (all
+        // of them at once were a fifth of the memory of a million-run summary).
+        check_dataset(dir)?;
+        let mut out = Summary::empty(dir, document, critical);
+        for (_, path) in list_summary(dir)?.parts {
+            out.add_batches(&read_part_batches(&path)?)?;
+        }
+        out.finish();
+        Ok(out)
     }
 
     /// The summary of `batches` (tables with the summary's schema: `run_id`, the axes,
@@ -371,7 +378,15 @@ impl Summary {
         critical: Option<Critical>,
         batches: &[RecordBatch],
     ) -> Result<Summary, PlotError> {
-        let mut out = Summary {
+        let mut out = Summary::empty(dir, document, critical);
+        out.add_batches(batches)?;
+        out.finish();
+        Ok(out)
+    }
+
+    /// A summary without rows; its axes and columns come with the first batch.
+    fn empty(dir: &Path, document: Option<Value>, critical: Option<Critical>) -> Summary {
+        Summary {
             dir: dir.to_owned(),
             axes: Vec::new(),
             rows: Vec::new(),
@@ -379,8 +394,14 @@ impl Summary {
             critical,
             columns: Vec::new(),
             source: Source::Summary,
-        };
-        if let Some(b) = batches.first() {
+        }
+    }
+
+    /// Adds the rows of `batches`; the first batch added names the axes and columns.
+    fn add_batches(&mut self, batches: &[RecordBatch]) -> Result<(), PlotError> {
+        let (dir, out) = (self.dir.clone(), self);
+        // Every summary has metric columns: none yet means no batch was added.
+        if let Some(b) = batches.first().filter(|_| out.columns.is_empty()) {
             let schema = b.schema();
             let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
             let status_at = names.iter().position(|n| *n == "status").ok_or_else(|| {
@@ -411,9 +432,13 @@ impl Summary {
         for b in batches {
             out.read_batch(b)?;
         }
-        out.rows.sort_by_key(|r| r.run_id);
-        out.order_categories();
-        Ok(out)
+        Ok(())
+    }
+
+    /// Rows by run id, text categories in run order.
+    fn finish(&mut self) {
+        self.rows.sort_by_key(|r| r.run_id);
+        self.order_categories();
     }
 
     /// Renumbers the categories of every text axis in the order of first appearance along

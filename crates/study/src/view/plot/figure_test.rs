@@ -894,3 +894,64 @@ fn dimensionless_units_and_list_axes_read_as_words() {
         "tyre envelope length [m]"
     );
 }
+
+/// The SVG and PNG sizes [bytes] of the figure `kind` of `summary`'s `t_lc`, and its pixels.
+fn saved_sizes(summary: &Summary, request: &PlotRequest, want: Kind) -> (u64, u64, (u32, u32)) {
+    let metric = resolve_metric(summary, "t_lc", None).expect("metric");
+    let sel = Selection::new(summary, request, metric).expect("selection");
+    assert_eq!(sel.kind, want);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (files, size) = match sel.kind {
+        Kind::Curves => {
+            let f = CurvesFigure { sel: &sel };
+            (save(&f, dir.path(), "f"), f.size())
+        }
+        Kind::Heat => {
+            let f = HeatFigure { sel: &sel };
+            (save(&f, dir.path(), "f"), f.size())
+        }
+        Kind::Scatter => {
+            let f = ScatterFigure { sel: &sel };
+            (save(&f, dir.path(), "f"), f.size())
+        }
+    };
+    let files = files.expect("saved");
+    let len = |k: usize| std::fs::metadata(&files[k]).expect("written").len();
+    (len(0), len(1), size)
+}
+
+#[test]
+fn figures_of_a_few_hundred_thousand_runs_stay_small() {
+    // One curve of 200,000 speeds drew 200,000 markers (400 MB of SVG at a million).
+    let curve = summary_of(
+        r#"{"name": "long-curve", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"grid": {"speed_kmh": {"linspace": [40, 90, 200000]}}}]}"#,
+    );
+    let (svg, _, _) = saved_sizes(&curve, &PlotRequest::default(), Kind::Curves);
+    assert!(svg < 3_000_000, "curves: {svg} bytes of SVG");
+    // A heat map of 450 x 450 cells asked for a panel to label every cell (20,000 px wide;
+    // 31 GB of pixels at 1000 x 1000) and drew every cell.
+    let heat = summary_of(
+        r#"{"name": "wide-grid", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"grid": {"speed_kmh": {"linspace": [40, 90, 450]},
+                      "road.amplitude_m": {"linspace": [0.01, 0.1, 450]}}}]}"#,
+    );
+    let (svg, _, (w, h)) = saved_sizes(&heat, &req(None, None, true), Kind::Heat);
+    assert!(w <= 2 * MAX_PANEL_W + BAR_W, "{w} px wide");
+    assert!(h <= 2 * MAX_PANEL_H + 200, "{h} px high");
+    assert!(svg < 25_000_000, "heat map: {svg} bytes of SVG");
+    // A Latin hypercube of 100,000 runs drew every marker.
+    let scatter = summary_of(
+        r#"{"name": "big-lhs", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 5.0,
+  "sweep": [{"sample": {"n": 100000, "method": "lhs", "seed": 7,
+     "ranges": {"speed_kmh": [20, 100], "road.amplitude_m": [0.02, 0.1]}}}]}"#,
+    );
+    let (svg, _, _) = saved_sizes(&scatter, &PlotRequest::default(), Kind::Scatter);
+    assert!(svg < 12_000_000, "scatter: {svg} bytes of SVG");
+}

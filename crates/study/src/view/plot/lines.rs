@@ -10,8 +10,19 @@ pub(crate) const MAX_LINE_POINTS: usize = 4000;
 /// Reduces `(x, y)` to at most about `max` points, keeping each bucket's minimum and maximum.
 pub(crate) fn decimate(x: &[f64], y: &[f64], max: usize) -> Vec<(f64, f64)> {
     let n = x.len().min(y.len());
+    decimate_by(n, |k| (x[k], y[k]), max)
+}
+
+/// [`decimate`] of points given as pairs (ordered by x).
+pub(crate) fn decimate_points(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    decimate_by(points.len(), |k| points[k], max)
+}
+
+/// The points `at(0..n)` reduced to the first minimum and maximum of each of `max / 2`
+/// buckets of consecutive points, in their order; all of them when `n <= max`.
+fn decimate_by(n: usize, at: impl Fn(usize) -> (f64, f64), max: usize) -> Vec<(f64, f64)> {
     if n <= max {
-        return x.iter().copied().zip(y.iter().copied()).take(n).collect();
+        return (0..n).map(at).collect();
     }
     let buckets = (max / 2).max(1);
     let size = n.div_ceil(buckets);
@@ -20,17 +31,18 @@ pub(crate) fn decimate(x: &[f64], y: &[f64], max: usize) -> Vec<(f64, f64)> {
         let end = (start + size).min(n);
         let (mut lo, mut hi) = (start, start);
         for k in start..end {
-            if y[k] < y[lo] {
+            let y = at(k).1;
+            if y < at(lo).1 {
                 lo = k;
             }
-            if y[k] > y[hi] {
+            if y > at(hi).1 {
                 hi = k;
             }
         }
         let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        out.push((x[a], y[a]));
+        out.push(at(a));
         if b != a {
-            out.push((x[b], y[b]));
+            out.push(at(b));
         }
     }
     out
@@ -110,5 +122,21 @@ mod tests {
         let d = decimate(&x, &y, 100);
         assert!(d.len() <= 102);
         assert!(d.contains(&(4321.0, 5.0)));
+    }
+
+    #[test]
+    fn decimated_pairs_keep_both_extremes_in_order() {
+        let pts: Vec<(f64, f64)> = (0..1_000_000)
+            .map(|k| (f64::from(k), (f64::from(k) * 1e-3).sin()))
+            .collect();
+        let mut spiky = pts.clone();
+        spiky[777_777].1 = -9.0;
+        spiky[123_456].1 = 7.0;
+        let d = decimate_points(&spiky, 4000);
+        assert!(d.len() <= 4001, "{} points", d.len());
+        assert!(d.contains(&(777_777.0, -9.0)) && d.contains(&(123_456.0, 7.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "x stays ordered");
+        // Short curves are drawn as they are.
+        assert_eq!(decimate_points(&pts[..4000], 4000), pts[..4000].to_vec());
     }
 }

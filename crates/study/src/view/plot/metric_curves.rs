@@ -118,8 +118,15 @@ fn y_area(y_cats: Option<&[String]>) -> u32 {
     74u32.max(y_cats.map_or(0, |c| widest_category(c, true)) + 40)
 }
 
+/// Largest panel [px] that category labels may ask for; past it they are thinned (a heat map
+/// of 1000 x 1000 cells asked for a figure of 31 GB).
+pub(crate) const MAX_PANEL_W: u32 = 4 * PANEL_W;
+/// Largest panel height [px] that category labels may ask for.
+pub(crate) const MAX_PANEL_H: u32 = 4 * PANEL_H;
+
 /// The least panel size [px] at which every category label of `x_cats` and `y_cats` is drawn
-/// (no thinning), and never less than [`PANEL_W`] x [`PANEL_H`].
+/// (no thinning), never less than [`PANEL_W`] x [`PANEL_H`] and never more than
+/// [`MAX_PANEL_W`] x [`MAX_PANEL_H`] (labels are thinned past that).
 pub(crate) fn panel_size(x_cats: Option<&[String]>, y_cats: Option<&[String]>) -> (u32, u32) {
     // One slot per category: the widest label and the gap that category_stride asks for.
     let need = |cats: Option<&[String]>, horizontal: bool| {
@@ -129,7 +136,7 @@ pub(crate) fn panel_size(x_cats: Option<&[String]>, y_cats: Option<&[String]>) -
     };
     let w = need(x_cats, true) + FRAME_W + y_area(y_cats);
     let h = need(y_cats, false) + FRAME_H;
-    (w.max(PANEL_W), h.max(PANEL_H))
+    (w.clamp(PANEL_W, MAX_PANEL_W), h.clamp(PANEL_H, MAX_PANEL_H))
 }
 
 /// A chart on `area` with a caption, tick labels thinned to fit (categories are thinned only
@@ -442,13 +449,20 @@ impl Figure for CurvesFigure<'_> {
                 }
                 // Lines join neighbouring points where both have a value (a row without one,
                 // e.g. no critical speed in the range, leaves a gap); never across categories.
+                // A long curve is drawn from the minimum and maximum of each of some
+                // thousands of buckets: the same picture at a bounded size (a curve of a
+                // million speeds drew a million markers, 400 MB of SVG per figure).
                 if text_x.is_none() {
                     for run in pts.split(|q| q.1.is_nan()).filter(|r| r.len() > 1) {
-                        chart.draw_series(LineSeries::new(run.to_vec(), c.stroke_width(2)))?;
+                        chart.draw_series(LineSeries::new(
+                            decimate_points(run, MAX_LINE_POINTS),
+                            c.stroke_width(2),
+                        ))?;
                     }
                 }
                 let radius = if text_x.is_some() { 5 } else { 3 };
                 let drawn: Vec<(f64, f64)> = pts.into_iter().filter(|q| !q.1.is_nan()).collect();
+                let drawn = decimate_points(&drawn, MAX_LINE_POINTS);
                 draw_markers(&mut chart, &drawn, shape, radius, c)?;
             }
         }

@@ -174,6 +174,7 @@ impl Figure for HeatFigure<'_> {
         let (xs, ys) = (&cx.values, &cy.values);
         let (x_labels, y_labels) = (cx.labels, cy.labels);
         let range = metric_range(sel);
+        let (blocks_x, blocks_y) = (Blocks::of(xs.len()), Blocks::of(ys.len()));
         let zero_grey = (sel.metric.name.starts_with("t_lc")
             || sel.metric.name.starts_with("longest"))
             && sel.summary.source != Source::Audit;
@@ -195,17 +196,97 @@ impl Figure for HeatFigure<'_> {
                 y_cats: Some(&y_labels),
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
-            chart.draw_series(sel.rows.iter().filter_map(|r| {
+            let mut blocks = vec![None::<f64>; blocks_x.count * blocks_y.count];
+            let cells = sel.rows.iter().filter_map(|r| {
                 let (x, y, v) = (r.axes[sel.x]?, r.axes[by.axes[0]]?, sel.value(p, r)?);
-                let i = xs.binary_search_by(|q| q.total_cmp(&x)).ok()? as f64;
-                let k = ys.binary_search_by(|q| q.total_cmp(&y)).ok()? as f64;
+                let i = xs.binary_search_by(|q| q.total_cmp(&x)).ok()?;
+                let k = ys.binary_search_by(|q| q.total_cmp(&y)).ok()?;
+                Some((i, k, v))
+            });
+            for (i, k, v) in cells {
+                let b = &mut blocks[k / blocks_y.size * blocks_x.count + i / blocks_x.size];
+                *b = Some(b.map_or(v, |w| w.max(v)));
+            }
+            chart.draw_series(blocks.iter().enumerate().filter_map(|(b, v)| {
+                let (bi, bk) = (b % blocks_x.count, b / blocks_x.count);
+                let (x0, x1) = blocks_x.span(bi);
+                let (y0, y1) = blocks_y.span(bk);
                 Some(Rectangle::new(
-                    [(i - 0.5, k - 0.5), (i + 0.5, k + 0.5)],
-                    value_colour(v, range, zero_grey).filled(),
+                    [(x0, y0), (x1, y1)],
+                    value_colour((*v)?, range, zero_grey).filled(),
                 ))
             }))?;
         }
-        colour_bar(&band, &sel.metric_label(), range, zero_grey)?;
+        let mut label = sel.metric_label();
+        if blocks_x.size * blocks_y.size > 1 {
+            label = format!(
+                "{label} (each cell the largest of {} x {} runs)",
+                blocks_x.size, blocks_y.size
+            );
+        }
+        colour_bar(&band, &label, range, zero_grey)?;
         Ok(())
+    }
+}
+
+/// Most cells drawn along an axis of a heat map; past it, neighbouring cells are drawn as
+/// one block of their largest value (a lift-off anywhere in a block still shows), which
+/// keeps the figure small (a grid of 1000 x 1000 runs drew 375 MB of SVG).
+pub(crate) const MAX_HEAT_CELLS: usize = 200;
+
+/// How the `n` cells along one axis of a heat map are grouped into blocks of `size`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Blocks {
+    /// Cells per block (the last may hold fewer).
+    size: usize,
+    /// Number of blocks.
+    count: usize,
+    /// Number of cells.
+    n: usize,
+}
+
+impl Blocks {
+    /// At most [`MAX_HEAT_CELLS`] blocks of equal size over `n` cells.
+    fn of(n: usize) -> Self {
+        let size = n.div_ceil(MAX_HEAT_CELLS).max(1);
+        Self {
+            size,
+            count: n.div_ceil(size),
+            n,
+        }
+    }
+
+    /// The extent of block `b` in cell coordinates (cell `i` spans `i ± 0.5`).
+    fn span(&self, b: usize) -> (f64, f64) {
+        let first = b * self.size;
+        let last = (first + self.size).min(self.n) - 1;
+        (first as f64 - 0.5, last as f64 + 0.5)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heat_map_blocks_cover_every_cell_once() {
+        assert_eq!(
+            Blocks::of(7),
+            Blocks {
+                size: 1,
+                count: 7,
+                n: 7
+            }
+        );
+        assert_eq!(Blocks::of(200).size, 1);
+        let b = Blocks::of(1000);
+        assert_eq!((b.size, b.count), (5, 200));
+        let b = Blocks::of(1001);
+        assert_eq!((b.size, b.count), (6, 167));
+        assert_eq!(b.span(0), (-0.5, 5.5));
+        // The last block ends at the last cell.
+        assert_eq!(b.span(166), (995.5, 1000.5));
+        let covered: f64 = (0..b.count).map(|k| b.span(k).1 - b.span(k).0).sum();
+        assert_eq!(covered, 1001.0);
     }
 }

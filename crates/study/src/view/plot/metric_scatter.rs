@@ -76,6 +76,7 @@ impl Figure for ScatterFigure<'_> {
         let range = metric_range(sel);
         // Grey zeros mean "never left the road"; an audit's zero is no error, coloured.
         let zero_grey = sel.metric.name.starts_with("t_lc") && sel.summary.source != Source::Audit;
+        let mut coarsest = 1;
         for (p, panel) in panels.iter().enumerate().take(sel.metric.panels.len()) {
             let (y, y_desc) = match &sel.by {
                 Some(d) => {
@@ -115,11 +116,77 @@ impl Figure for ScatterFigure<'_> {
                 y_cats: text_y.as_ref().map(|(_, l)| l.as_slice()),
             };
             let mut chart = panel_chart(panel, &sel.metric.panels[p].caption, &axes)?;
-            chart.draw_series(self.points(p).into_iter().map(|(x, y, v)| {
+            let pts = self.points(p);
+            let pixels: Vec<(i32, i32)> = pts
+                .iter()
+                .map(|q| chart.backend_coord(&(q.0, q.1)))
+                .collect();
+            let (kept, bin) = visible(&pixels);
+            coarsest = coarsest.max(bin);
+            chart.draw_series(kept.into_iter().map(|i| {
+                let (x, y, v) = pts[i];
                 Circle::new((x, y), 3, value_colour(v, range, zero_grey).filled())
             }))?;
         }
-        colour_bar(&band, &sel.metric_label(), range, zero_grey)?;
+        let mut label = sel.metric_label();
+        if coarsest > 1 {
+            label = format!("{label} (where runs fall within {coarsest} px, the largest)");
+        }
+        colour_bar(&band, &label, range, zero_grey)?;
         Ok(())
+    }
+}
+
+/// Most markers drawn per panel; past it, markers closer than a few pixels are drawn once.
+pub(crate) const MAX_SCATTER_POINTS: usize = 20_000;
+
+/// The points to draw of markers at `pixels` (in drawing order) and the bin [px] that kept
+/// them (0: all are drawn, at most [`MAX_SCATTER_POINTS`]). Past that, of the markers in one
+/// square bin only the last (the largest value, drawn on top) is kept: bins of 1 px drop
+/// only markers hidden under a later one at the same centre (the picture changes only in the
+/// anti-aliased rims), and coarser bins of 2, 3, ... px are used until at most
+/// [`MAX_SCATTER_POINTS`] remain (a Latin hypercube of 300,000 runs drew 110 MB of SVG).
+fn visible(pixels: &[(i32, i32)]) -> (Vec<usize>, i32) {
+    if pixels.len() <= MAX_SCATTER_POINTS {
+        return ((0..pixels.len()).collect(), 0);
+    }
+    let mut bin = 1;
+    loop {
+        let mut last = std::collections::HashMap::with_capacity(pixels.len().min(1 << 20));
+        for (i, &(x, y)) in pixels.iter().enumerate() {
+            last.insert((x.div_euclid(bin), y.div_euclid(bin)), i);
+        }
+        if last.len() <= MAX_SCATTER_POINTS || bin >= 8 {
+            let mut kept: Vec<usize> = last.into_values().collect();
+            kept.sort_unstable();
+            return (kept, bin);
+        }
+        bin += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hidden_markers_are_dropped_and_the_top_one_kept() {
+        // Few markers: all drawn.
+        let (kept, bin) = visible(&[(1, 1), (5, 5), (1, 1), (2, 1)]);
+        assert_eq!((kept, bin), (vec![0, 1, 2, 3], 0));
+        // Many on few pixels: only those under a later one at the same centre go.
+        let pixels: Vec<(i32, i32)> = (0..30_000).map(|i| (i % 100, 7)).collect();
+        let (kept, bin) = visible(&pixels);
+        assert_eq!((kept.len(), bin), (100, 1));
+        assert_eq!(kept[0], 29_900, "the last marker at each pixel");
+        // Many markers on distinct pixels: binned until few enough, the last of each bin.
+        let pixels: Vec<(i32, i32)> = (0..300)
+            .flat_map(|x| (0..300).map(move |y| (x, y)))
+            .collect();
+        let (kept, bin) = visible(&pixels);
+        assert_eq!(bin, 3, "90,000 pixels in bins of 3 px are 10,000 markers");
+        assert_eq!(kept.len(), 10_000);
+        assert!(kept.contains(&(pixels.len() - 1)));
+        assert!(kept.windows(2).all(|w| w[0] < w[1]), "drawing order kept");
     }
 }

@@ -86,9 +86,9 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
             && !chosen
             && let Some(view) = centered_view(summary)
         {
-            sources = vec![view];
+            sources = vec![std::borrow::Cow::Owned(view)];
         }
-        let first_block = sources.first().map(block_of);
+        let first_block = sources.first().map(|s| block_of(s));
         for source in &sources {
             let name = if name.is_empty() {
                 // The sensitivity tables: the first of ST, mu*, elasticity there is.

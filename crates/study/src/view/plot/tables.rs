@@ -11,6 +11,7 @@
 //!   keyed by two text axes, `parameter` and `output`, with their numeric columns (`s1`, `st`,
 //!   `mu_star`, `sigma`, `elasticity`, ...).
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use arrow_array::cast::AsArray;
@@ -380,8 +381,12 @@ pub fn sensitivity_summary(summary: &Summary) -> Result<Option<Summary>, PlotErr
 }
 
 /// The summaries `table` of `summary` names (one per block for the critical table), or why
-/// there is none.
-pub fn table_summaries(summary: &Summary, table: Table) -> Result<Vec<Summary>, PlotError> {
+/// there is none. The summary table is `summary` itself, borrowed (a million runs are some
+/// gigabytes).
+pub fn table_summaries(
+    summary: &Summary,
+    table: Table,
+) -> Result<Vec<Cow<'_, Summary>>, PlotError> {
     let none = |what: &str| PlotError::Unknown {
         dir: summary.dir.clone(),
         what: "table",
@@ -389,7 +394,7 @@ pub fn table_summaries(summary: &Summary, table: Table) -> Result<Vec<Summary>, 
         known: format!("{what} (tables: summary, critical, audit, sensitivity)"),
     };
     match table {
-        Table::Summary => Ok(vec![summary.clone()]),
+        Table::Summary => Ok(vec![Cow::Borrowed(summary)]),
         Table::Critical => {
             let v = critical_summaries(summary);
             if v.is_empty() {
@@ -397,13 +402,13 @@ pub fn table_summaries(summary: &Summary, table: Table) -> Result<Vec<Summary>, 
                     "no critical/ here: the study has no critical_speed block",
                 ));
             }
-            Ok(v)
+            Ok(v.into_iter().map(Cow::Owned).collect())
         }
         Table::Audit => audit_summary(summary)?
-            .map(|a| vec![a])
+            .map(|a| vec![Cow::Owned(a)])
             .ok_or_else(|| none("no audit/ here: run the study with --audit N first")),
         Table::Sensitivity => sensitivity_summary(summary)?
-            .map(|a| vec![a])
+            .map(|a| vec![Cow::Owned(a)])
             .ok_or_else(|| none("no sensitivity/ here: run `ridesweep analyze DIR` first")),
     }
 }

@@ -1096,3 +1096,116 @@ fn sigterm_does_not_wait_for_a_long_run_and_keeps_the_finished_ones() {
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 1, "{}", stdout(&o));
 }
+
+#[test]
+fn two_writers_of_different_shards_started_together_never_mix_two_studies() {
+    // Two shards of one directory hold different shard locks; started at the same moment into
+    // a fresh directory, both found it empty, and in 4 of 6 trials a study and its twin with
+    // another `t_max_s` (or another `--rows-per-part`) both wrote there and exited 0.
+    let tmp = tempfile::tempdir().unwrap();
+    let one = grid_study(tmp.path(), "twin", 10, 4, 0.4);
+    let other = tmp.path().join("twin-other.json");
+    fs::write(
+        &other,
+        fs::read_to_string(&one)
+            .unwrap()
+            .replace("\"t_max_s\": 0.4", "\"t_max_s\": 0.5"),
+    )
+    .unwrap();
+    for trial in 0..8 {
+        let out = tmp.path().join(format!("out{trial}"));
+        let start = |study: &Path, shard: &str, rows: &str| {
+            ridesweep()
+                .args([
+                    "run",
+                    study.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                ])
+                .args(["--shard", shard, "--rows-per-part", rows, "--resume", "-q"])
+                .args(["--threads", "1"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        // Even trials: two studies; odd trials: one study with two part sizes.
+        let (a, b) = if trial % 2 == 0 {
+            (start(&one, "0/2", "5"), start(&other, "1/2", "5"))
+        } else {
+            (start(&one, "0/2", "5"), start(&one, "1/2", "10"))
+        };
+        let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+        let codes = (a.status.code(), b.status.code());
+        assert!(
+            codes == (Some(0), Some(3)) || codes == (Some(3), Some(0)),
+            "trial {trial}: exit codes {codes:?}: {} / {}",
+            stderr(&a),
+            stderr(&b)
+        );
+        let o = run(&["status", out.to_str().unwrap()]);
+        assert!(
+            !stdout(&o).contains("not part of this dataset"),
+            "trial {trial}: {}",
+            stdout(&o)
+        );
+    }
+}
+
+#[test]
+fn a_time_series_pass_left_by_another_split_is_superseded_by_one_that_covers_it() {
+    // Shard 1/2's time-series pass was stopped (its manifest says it did not end), then the
+    // sweep was finished unsharded: `status` said incomplete for good, and only `--shard 1/2
+    // --resume`, which its message did not name, cleared it.
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "split", 10, 4, 0.4);
+    let out = tmp.path().join("out");
+    // Run 7 is in part 1, shard 1/2's.
+    let series = r#"{"runs": [3, 7], "sample_dt_s": 0.01}"#;
+    let o = sweep(
+        &study,
+        &out,
+        &[
+            "--shard",
+            "1/2",
+            "--rows-per-part",
+            "5",
+            "--time-series",
+            series,
+        ],
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let manifest = out.join("manifest-shard-1-of-2.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
+    m["time_series"]["complete"] = serde_json::Value::Bool(false);
+    fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "a pass that did not end: {}", stdout(&o));
+    // Shard 0/2 at the same step does not cover it.
+    let o = sweep(
+        &study,
+        &out,
+        &[
+            "--shard",
+            "0/2",
+            "--rows-per-part",
+            "5",
+            "--time-series",
+            series,
+        ],
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("manifest-shard-1-of-2.json"),
+        "{}",
+        stdout(&o)
+    );
+    // The whole study at the same step writes every series the stopped pass selected.
+    let o = sweep(&study, &out, &["--resume", "--time-series", series]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stdout(&o));
+}

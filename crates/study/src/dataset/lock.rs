@@ -94,6 +94,60 @@ impl Drop for ShardLock {
     }
 }
 
+/// Name of the lock file a writer holds while it decides what the directory holds and claims
+/// it with its manifest ([`ClaimLock`]).
+pub const CLAIM_LOCK_NAME: &str = ".lock-claim";
+
+/// The directory's claim, held from a writer's scan of what the directory holds until its
+/// manifest is stored, by one writer at a time: two writers of different shards (which hold
+/// different shard locks) that start together into a fresh directory otherwise both find it
+/// empty, and the results of two studies, or of two `--rows-per-part`, were mixed (a Slurm
+/// review). Released (and its file deleted) when dropped.
+#[derive(Debug)]
+pub struct ClaimLock {
+    file: File,
+    path: PathBuf,
+}
+
+impl ClaimLock {
+    /// Waits for the claim of `dir` (created); `None` where the lock file cannot be created
+    /// (a read-only directory, which no writer can claim either).
+    pub fn acquire(dir: &Path) -> Result<Option<ClaimLock>, LockError> {
+        let path = dir.join(CLAIM_LOCK_NAME);
+        loop {
+            let file = match OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+            {
+                Ok(f) => f,
+                Err(_) => return Ok(None),
+            };
+            fs4::FileExt::lock(&file).map_err(|source| LockError::Io {
+                op: "take the lock on",
+                path: path.clone(),
+                source,
+            })?;
+            // A holder deletes the file before it lets go: the lock is then on a file nobody
+            // else finds; take the one under the name instead.
+            if same_file(&file, &path) {
+                return Ok(Some(ClaimLock { file, path }));
+            }
+        }
+    }
+}
+
+impl Drop for ClaimLock {
+    /// Deletes the lock file while the lock is still held (the file closes after this).
+    fn drop(&mut self) {
+        if same_file(&self.file, &self.path) {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
 /// Name of the lock file of `shard`: `.lock-shard-K-of-N`.
 pub fn lock_name(shard: Shard) -> String {
     format!(".lock-shard-{}-of-{}", shard.index, shard.count)
@@ -256,11 +310,13 @@ fn same_file(file: &File, path: &Path) -> bool {
     }
 }
 
-/// Whether `name` is the name of a shard lock file.
+/// Whether `name` is the name of a lock file: a shard's, or the claim's.
 pub fn is_lock_name(name: &str) -> bool {
-    name.strip_prefix(".lock-shard-")
-        .and_then(|n| n.split_once("-of-"))
-        .is_some_and(|(k, n)| k.parse::<u32>().is_ok() && n.parse::<u32>().is_ok())
+    name == CLAIM_LOCK_NAME
+        || name
+            .strip_prefix(".lock-shard-")
+            .and_then(|n| n.split_once("-of-"))
+            .is_some_and(|(k, n)| k.parse::<u32>().is_ok() && n.parse::<u32>().is_ok())
 }
 
 /// Deletes the lock file `path` unless a process holds it; returns whether it was deleted.

@@ -434,6 +434,30 @@ pub fn utc_now() -> String {
     utc_string(secs)
 }
 
+/// Whether a time-series pass that did not end, of `(shard, sampling step, last update)`,
+/// is superseded: every part of `shard` (of `runs` runs in parts of `rows_per_part`) belongs
+/// to a share of this study whose pass ended (`ended`) at the same step, or ended later (in a
+/// later second; passes of overlapping shares never run at once, so it rewrote every series
+/// it selected after the unfinished pass stopped). A series is one function of the study, the
+/// run and the step, written whole or not at all, so what the unfinished pass left at the
+/// same step is the same. A sweep finished with another split (an array of 4 after a
+/// cancelled array of 2, or one unsharded `--resume`) otherwise left `status` incomplete for
+/// good (a Slurm review).
+fn superseded(
+    (shard, dt_s, updated): (Shard, f64, &str),
+    ended: &[(Shard, f64, &str)],
+    runs: u64,
+    rows_per_part: u64,
+) -> bool {
+    (0..part_count(runs, rows_per_part))
+        .filter(|&p| shard.owns(p))
+        .all(|p| {
+            ended
+                .iter()
+                .any(|(s, dt, at)| s.owns(p) && (dt.to_bits() == dt_s.to_bits() || *at > updated))
+        })
+}
+
 /// Seconds since the Unix epoch as `YYYY-MM-DDThh:mm:ssZ` (proleptic Gregorian calendar).
 pub fn utc_string(unix_s: u64) -> String {
     let days = (unix_s / 86_400) as i64;
@@ -716,6 +740,15 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 }
             }
         }
+        // The shares whose time-series pass ended, with its sampling step and the time.
+        let ended: Vec<(Shard, f64, &str)> = manifests
+            .iter()
+            .filter(|(_, m)| m.study.hash == hash)
+            .filter_map(|(_, m)| {
+                let ts = m.time_series.as_ref().filter(|ts| ts.complete)?;
+                Some((m.shard(), ts.sample_dt_s, m.timings.updated_utc.as_str()))
+            })
+            .collect();
         for (path, m) in manifests.iter().filter(|(_, m)| m.study.hash == hash) {
             let shard = m.shard();
             let mine: BTreeMap<u64, PartFooter> = on_disk
@@ -737,7 +770,14 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if let Some(ts) = m.time_series.filter(|ts| !ts.complete) {
+            if let Some(ts) = m.time_series.filter(|ts| !ts.complete)
+                && !superseded(
+                    (shard, ts.sample_dt_s, &m.timings.updated_utc),
+                    &ended,
+                    st.study_runs,
+                    rpp,
+                )
+            {
                 st.series_incomplete.push((file.clone(), ts.runs));
             }
             st.shares.push(ShareStatus {

@@ -174,6 +174,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     }
     // Before anything is removed: a second writer of this shard stops here.
     let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
+    // One writer at a time decides what the directory holds and claims it with its manifest
+    // (below): a writer of another shard waits, then finds that manifest.
+    let claim = crate::dataset::lock::ClaimLock::acquire(dir)?;
     let existing = Existing::scan(dir, opts.resume)?;
     let plan = existing.decide(study, opts)?;
     if plan.deletes_others {
@@ -331,6 +334,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     if !unchanged {
         store(&committed, &mut timings)?;
     }
+    drop(claim);
 
     let skipped: u64 = committed.values().map(|p| p.rows).sum();
     let share = share_runs(runs, rows_per_part, shard);

@@ -96,7 +96,11 @@ pub fn run(args: RunArgs) -> Result<Exit> {
     };
     let series = time_series_outputs(&study, args.time_series.as_deref())?;
     if let Some(ts) = &series {
-        ridesweep_study::timeseries::check_outputs(&study, ts)?;
+        let at = match args.time_series {
+            Some(_) => "--time-series: time_series.sample_dt_s".to_owned(),
+            None => format!("{}: outputs.time_series.sample_dt_s", study.path.display()),
+        };
+        ridesweep_study::timeseries::check_outputs(&study, ts, &at)?;
     }
     for w in study_warnings(&study, series.as_ref()) {
         say!("ridesweep: warning: {w}");

@@ -50,6 +50,12 @@ fn bad_studies_are_refused_with_their_messages() {
             }
             other => panic!("{file}: expected a string or a list of strings, got {other}"),
         };
+        // A data file that cannot be read is an I/O error, as a vehicle file is (exit 4).
+        let exit = if file == "measured_missing_file.json" {
+            4
+        } else {
+            2
+        };
         let out = tmp.path().join(file);
         for args in [
             vec!["check", path.to_str().unwrap()],
@@ -63,7 +69,7 @@ fn bad_studies_are_refused_with_their_messages() {
         ] {
             let o = run(&args);
             let err = stderr(&o);
-            if code(&o) != 2
+            if code(&o) != exit
                 || err.contains("panicked")
                 || !want.iter().all(|w| err.contains(w.as_str()))
             {

@@ -201,3 +201,29 @@ fn a_sweep_writes_the_time_series_of_selected_runs_as_hive_partitions() {
         assert!(!tmp.path().join("bad").exists(), "refused before running");
     }
 }
+
+#[test]
+fn a_sampling_step_too_fine_for_a_run_names_where_it_was_given() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "fine", 2, 2, 1.5);
+    let s = study.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "run",
+        s,
+        "--out",
+        out.to_str().unwrap(),
+        "--time-series",
+        r#"{"runs": [0], "sample_dt_s": 1e-8}"#,
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    // It began "sampling step 0.00000001 s: run 0: ...", naming neither option nor key.
+    assert!(
+        stderr(&o).contains(
+            "--time-series: time_series.sample_dt_s: sampling step 0.00000001 s: run 0: gives"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists(), "nothing is written");
+}

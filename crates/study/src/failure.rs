@@ -9,7 +9,7 @@
 use crate::analyze::sensitivity::AnalyzeError;
 use crate::dataset::lock::LockError;
 use crate::dataset::output::OutputError;
-use crate::definition::error::StudyError;
+use crate::definition::error::{DataProblem, StudyError};
 use crate::definition::series_selection::SelectionError;
 use crate::definition::shard::ShardError;
 use crate::execute::runner::RunnerError;
@@ -97,10 +97,15 @@ impl Error {
     }
 }
 
-/// A study file that cannot be read is an I/O error; anything else wrong with it is usage.
+/// A file that cannot be read (the study, its vehicle file, a measured road's data file) is an
+/// I/O error; anything else wrong with them is usage.
 fn study_class(e: &StudyError) -> ExitClass {
     match e {
         StudyError::Read { .. } | StudyError::VehicleRead { .. } => ExitClass::Io,
+        StudyError::Data { problem, .. } if matches!(**problem, DataProblem::Read(_)) => {
+            ExitClass::Io
+        }
+        StudyError::FromOverride { source, .. } => study_class(source),
         _ => ExitClass::Usage,
     }
 }
@@ -133,6 +138,7 @@ fn time_series_class(e: &TimeSeriesError) -> ExitClass {
     match e {
         TimeSeriesError::Outputs(_)
         | TimeSeriesError::SampleStep { .. }
+        | TimeSeriesError::SelectionStep { .. }
         | TimeSeriesError::Study(_) => ExitClass::Usage,
         TimeSeriesError::Solve { .. } => ExitClass::Failed,
         TimeSeriesError::Output(o) => output_class(o),
@@ -226,6 +232,21 @@ mod tests {
         let shard = ShardError::NotInEnvironment;
         assert_eq!(Error::from(shard).exit_code(), 2);
         assert_eq!(Error::from(io()).exit_code(), 4);
+        // A measured road's file that cannot be read is I/O like a vehicle file (it was 2);
+        // one that reads but holds no profile is a bad study; either through --set too.
+        let data = |problem| StudyError::Data {
+            file: PathBuf::from("s.json"),
+            key: "road.file".to_owned(),
+            data_file: PathBuf::from("gone.csv"),
+            problem: Box::new(problem),
+        };
+        assert_eq!(Error::from(data(DataProblem::Read(io()))).exit_code(), 4);
+        assert_eq!(Error::from(data(DataProblem::NoHeader)).exit_code(), 2);
+        let set = StudyError::FromOverride {
+            option: "road.file=gone.csv".to_owned(),
+            source: Box::new(data(DataProblem::Read(io()))),
+        };
+        assert_eq!(Error::from(set).exit_code(), 4);
     }
 
     #[test]

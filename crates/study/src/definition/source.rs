@@ -343,14 +343,17 @@ impl Override {
         out
     }
 
-    /// Whether an error at `key` concerns the value this option set (the key is the path or
-    /// inside it).
+    /// Whether an error at `key` concerns the value this option set: the key is the path, a
+    /// key inside it, or the (named) object that holds it (`--set tyre.envelope=point` and
+    /// an error at `tyre`).
     pub fn covers(&self, key: &str) -> bool {
         let path = self.path();
-        key == path
-            || key
-                .strip_prefix(&path)
+        let inside = |outer: &str, inner: &str| {
+            inner
+                .strip_prefix(outer)
                 .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        };
+        key == path || inside(&path, key) || (!key.is_empty() && inside(key, &path))
     }
 
     /// Puts the value into `tree`.

@@ -42,6 +42,14 @@ pub enum TimeSeriesError {
         /// What was expected.
         expected: String,
     },
+    /// The sampling step of a selection does not fit one of its runs.
+    #[error("{at}: {source}")]
+    SelectionStep {
+        /// Where the step was given, e.g. `--time-series: time_series.sample_dt_s`.
+        at: String,
+        /// The [`TimeSeriesError::SampleStep`] of the run.
+        source: Box<TimeSeriesError>,
+    },
     /// The study cannot give the run.
     #[error(transparent)]
     Study(#[from] StudyError),
@@ -86,8 +94,13 @@ pub fn check_sample_dt(dt_s: f64, t_max_s: f64) -> Result<(), TimeSeriesError> {
 
 /// Checks before a sweep that the sampling step of `ts` suits its selected runs (every one,
 /// or 1000 spread over the selection when it holds more), so that a sweep does not end with
-/// every time series refused; the error names the first run that does not fit.
-pub fn check_outputs(study: &Study, ts: &TimeSeriesOutputs) -> Result<(), TimeSeriesError> {
+/// every time series refused; the error names where the step was given (`at`, e.g.
+/// `--time-series: time_series.sample_dt_s`) and the first run that does not fit.
+pub fn check_outputs(
+    study: &Study,
+    ts: &TimeSeriesOutputs,
+    at: &str,
+) -> Result<(), TimeSeriesError> {
     use crate::definition::series_selection::RunSelection;
     let n = study.run_count();
     // The selection as its count and its i-th run, without listing every k-th run.
@@ -106,9 +119,12 @@ pub fn check_outputs(study: &Study, ts: &TimeSeriesOutputs) -> Result<(), TimeSe
     for id in (0..count).step_by(stride as usize).map(id_of) {
         let spec = study.run(id)?;
         check_sample_dt(ts.sample_dt_s, spec.t_max_s).map_err(|e| match e {
-            TimeSeriesError::SampleStep { dt_s, expected } => TimeSeriesError::SampleStep {
-                dt_s,
-                expected: format!("run {id}: {expected}"),
+            TimeSeriesError::SampleStep { dt_s, expected } => TimeSeriesError::SelectionStep {
+                at: at.to_owned(),
+                source: Box::new(TimeSeriesError::SampleStep {
+                    dt_s,
+                    expected: format!("run {id}: {expected}"),
+                }),
             },
             other => other,
         })?;

@@ -460,7 +460,16 @@ impl Study {
         let mut de = serde_json::Deserializer::from_str(text);
         let study: StudyFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let key = e.path().to_string();
-            let message = misspelt::with_suggestion(&document, &key, &e.into_inner().to_string());
+            let mut message =
+                misspelt::with_suggestion(&document, &key, &e.into_inner().to_string());
+            // serde's words for a unit variant with more keys say nothing of the tyre.
+            if key == "tyre" && message.contains("there are no fields") {
+                message = format!(
+                    "{message}: a point tyre (\"envelope\": \"point\") takes no other key; \
+                     remove the key, or write \"envelope\": \"moving_average\" to use a contact \
+                     length"
+                );
+            }
             StudyError::Shape {
                 file: file.clone(),
                 key: if key == "." { String::new() } else { key },

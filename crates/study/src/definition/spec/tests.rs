@@ -1663,6 +1663,14 @@ fn a_bad_swept_value_blames_the_option_that_set_the_sweep() {
     // A bad base value still blames the option that set it.
     let m = set(&[r#"tyre={"envelope":"moving_average","length_m":0.0}"#]);
     assert!(m.ends_with(r#"(the value comes from the option --set tyre={"envelope":"moving_average","length_m":0.0})"#), "{m}");
+    // Back to a point tyre over a study with a contact length: the error is at `tyre`, the
+    // option set `tyre.envelope`; it said "unknown field `length_m`, there are no fields".
+    let m = set(&[tyre, "tyre.envelope=point"]);
+    assert!(
+        m.contains("a point tyre (\"envelope\": \"point\") takes no other key")
+            && m.ends_with("(the value comes from the option --set tyre.envelope=point)"),
+        "{m}"
+    );
 }
 
 #[test]

@@ -470,8 +470,16 @@ pub fn status(dir: &Path) -> Result<Exit> {
             "time series: the pass of {file} ({runs} runs selected) did not end; run again with --resume to write the rest"
         ));
     }
+    for path in &st.series_unreadable {
+        lines.push(format!(
+            "time series: {} is not a readable time series of this study; `ridesweep run STUDY --out {} --resume` with the same time-series selection writes it again",
+            path.display(),
+            dir.display()
+        ));
+    }
     print_lines(lines)?;
     let intact = st.series_incomplete.is_empty()
+        && st.series_unreadable.is_empty()
         && st.damaged.is_empty()
         && st.foreign.is_empty()
         && st.runs_table.is_empty()

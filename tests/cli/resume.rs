@@ -1209,3 +1209,52 @@ fn a_time_series_pass_left_by_another_split_is_superseded_by_one_that_covers_it(
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 0, "{}", stdout(&o));
 }
+
+#[test]
+fn status_reports_a_damaged_critical_part_or_time_series_and_resume_rewrites_it() {
+    // A truncated critical/ part stopped `status` with an I/O error (exit 4); a truncated
+    // time-series file passed for complete (exit 0), and a glob reader failed on it.
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("both.json");
+    fs::write(
+        &study,
+        r#"{"name": "both", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+  "speed_kmh": 60, "t_max_s": 1.0,
+  "outputs": {"time_series": {"runs": [1, 4], "sample_dt_s": 0.01}},
+  "sweep": [{"grid": {"speed_kmh": {"linspace": [40, 90, 6]}}},
+            {"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 0.5, "scan_points": 5},
+             "grid": {"road.amplitude_m": [0.05, 0.08]}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let reference = tmp.path().join("ref");
+    sweep_ok(&study, &reference);
+    for damaged in [
+        "critical/part-00000.parquet",
+        "timeseries/run_id=4/part-00000.parquet",
+    ] {
+        let _ = fs::remove_dir_all(&out);
+        sweep_ok(&study, &out);
+        let file = out.join(damaged);
+        let len = fs::metadata(&file).unwrap().len();
+        fs::OpenOptions::new()
+            .write(true)
+            .open(&file)
+            .unwrap()
+            .set_len(len / 2)
+            .unwrap();
+        let o = run(&["status", out.to_str().unwrap()]);
+        assert_eq!(code(&o), 1, "{damaged}: {}{}", stdout(&o), stderr(&o));
+        assert!(stdout(&o).contains(damaged), "{damaged}: {}", stdout(&o));
+        let o = sweep(&study, &out, &["--resume"]);
+        assert_eq!(code(&o), 0, "{damaged}: {}", stderr(&o));
+        let o = run(&["status", out.to_str().unwrap()]);
+        assert_eq!(code(&o), 0, "{damaged}: {}", stdout(&o));
+        assert_eq!(
+            fs::read(&file).unwrap(),
+            fs::read(reference.join(damaged)).unwrap(),
+            "{damaged} written again as it was"
+        );
+    }
+}

@@ -522,6 +522,9 @@ pub struct DirStatus {
     /// Manifests of shares whose time-series pass began but did not end, with the runs it
     /// selected.
     pub series_incomplete: Vec<(String, u64)>,
+    /// Time-series files (`timeseries/run_id=N/part-00000.parquet`) that are not readable
+    /// time series of this study (a truncated file passed for complete).
+    pub series_unreadable: Vec<PathBuf>,
     /// Temporary files left by interrupted writers.
     pub temps: u64,
 }
@@ -644,6 +647,11 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             ));
         }
     }
+    for (_, path) in crate::dataset::timeseries::list_partitions(dir)? {
+        if crate::dataset::timeseries::read_stamp(&path).is_none_or(|(h, _)| h != hash) {
+            st.series_unreadable.push(path);
+        }
+    }
     let critical = dir.join(crate::dataset::critical::CRITICAL_DIR);
     st.critical_missing = (0..critical_parts)
         .filter(|&i| {
@@ -655,7 +663,13 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
     for i in 0..critical_parts {
         let path = critical.join(crate::dataset::output::part_file_name(i));
         if path.is_file() {
-            st.critical_failed += crate::dataset::critical::failed_searches(&path)?;
+            // A damaged part is reported like a damaged summary part (it stopped `status`
+            // with an I/O error, exit 4).
+            match crate::dataset::critical::failed_searches(&path) {
+                Ok(n) => st.critical_failed += n,
+                Err(e @ OutputError::Damaged { .. }) => st.damaged.push(e.to_string()),
+                Err(e) => return Err(e),
+            }
         }
     }
     let mut on_disk: BTreeMap<u64, PartFooter> = BTreeMap::new();

@@ -60,7 +60,8 @@ fn road_words(key: &str) -> String {
 }
 
 /// An axis path in words, without its unit: `speed`, `front suspension stiffness`,
-/// `right-track bump height`, `road part 2 bump height`; the path itself when unknown.
+/// `right-track bump height`, `road part 1 bump height` (of `road.parts[1]`); the path itself
+/// when unknown.
 pub fn axis_words(path: &str) -> String {
     if path == "speed_kmh" || path == "speed_m_s" {
         return "speed".to_owned();
@@ -90,9 +91,10 @@ pub fn axis_words(path: &str) -> String {
             && let Some((i, key)) = rest.split_once("].")
             && let Ok(i) = i.parse::<usize>()
         {
+            // Numbered as in the path the study file writes (`road.parts[0]`) and the
+            // column: a part 1 in words beside `parts[0]` invited an off-by-one.
             return format!(
-                "road part {} {}",
-                i + 1,
+                "road part {i} {}",
                 road_words(key).trim_start_matches("road ")
             );
         }
@@ -173,7 +175,7 @@ mod tests {
         assert_eq!(axis_words_unit("speed_kmh", "km/h"), "speed [km/h]");
         assert_eq!(
             axis_words("road.parts[1].height_m"),
-            "road part 2 bump height"
+            "road part 1 bump height"
         );
         assert_eq!(axis_words("road.amplitude_m"), "road amplitude");
         assert_eq!(axis_words("whatever.x"), "whatever.x");

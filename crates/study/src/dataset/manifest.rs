@@ -682,8 +682,10 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             continue;
         }
         if st.study_name.is_empty() {
-            st.study_name = p
-                .study_document
+            // Listed parts carry no document: read this one's.
+            st.study_name = crate::dataset::output::read_part(&p.path)
+                .ok()
+                .and_then(|p| p.study_document)
                 .as_ref()
                 .and_then(|d| d.get("name"))
                 .and_then(|n| n.as_str())

@@ -307,7 +307,10 @@ pub struct FoundPart {
     pub footer: PartFooter,
     /// Study hash recorded in the part.
     pub study_hash: String,
-    /// Study document recorded in the part.
+    /// Study document recorded in the part; `None` also when the part was listed without it
+    /// ([`read_listed_part`]: a study of long explicit lists is megabytes in every part, and
+    /// a directory's parts held at once ran `plot` of a million-entry zip out of memory;
+    /// [`read_part`] reads it).
     pub study_document: Option<serde_json::Value>,
     /// The file order of its axis maps recorded in the part.
     pub axis_order: Vec<crate::definition::order::SectionOrder>,
@@ -844,6 +847,11 @@ pub const DAMAGED_DIR: &str = "damaged";
 /// is [`OutputError::Damaged`]; one that starts with other bytes is not a part
 /// ([`OutputError::NotAPart`]).
 pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
+    read_part_with(path, true)
+}
+
+/// [`read_part`], parsing the study document only when `document`.
+fn read_part_with(path: &Path, document: bool) -> Result<FoundPart, OutputError> {
     let mut file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     // A part's file that starts with the magic, or is cut short before its end (an empty file
     // is what a crash of some file systems leaves), is a damaged part; one that starts with
@@ -887,7 +895,11 @@ pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
             "its row count differs from its `ridesweep.part` metadata",
         ));
     }
-    let study_document = get(KEY_STUDY).and_then(|s| serde_json::from_str(&s).ok());
+    let study_document = if document {
+        get(KEY_STUDY).and_then(|s| serde_json::from_str(&s).ok())
+    } else {
+        None
+    };
     let axis_order = get(KEY_AXIS_ORDER)
         .and_then(|s| serde_json::from_str(&s).ok())
         .unwrap_or_default();
@@ -994,7 +1006,7 @@ pub fn read_listed_part(
         e @ OutputError::Damaged { .. } => Ok(Some(ListedPart::Damaged(e))),
         e => Ok(Some(ListedPart::NotOurs(e))),
     };
-    let p = match read_part(path) {
+    let p = match read_part_with(path, false) {
         Ok(p) => p,
         Err(e) => return classify(e),
     };

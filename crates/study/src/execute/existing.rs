@@ -159,9 +159,13 @@ impl Existing {
             })
             .or_else(|| {
                 self.parts.iter().find(|p| &p.study_hash != hash).map(|p| {
+                    // Listed parts carry no document: read this one's.
+                    let document = crate::dataset::output::read_part(&p.path)
+                        .ok()
+                        .and_then(|p| p.study_document);
                     (
-                        doc_name(p.study_document.as_ref()),
-                        p.study_document.clone(),
+                        doc_name(document.as_ref()),
+                        document,
                         p.axis_order.clone(),
                         None,
                     )

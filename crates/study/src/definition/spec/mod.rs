@@ -464,10 +464,13 @@ impl Study {
                 misspelt::with_suggestion(&document, &key, &e.into_inner().to_string());
             // serde's words for a unit variant with more keys say nothing of the tyre.
             if key == "tyre" && message.contains("there are no fields") {
+                // Before serde's position, which messages of --set drop as a whole.
+                let head = source::without_any_position(&message);
+                let position = &message[head.len()..];
                 message = format!(
-                    "{message}: a point tyre (\"envelope\": \"point\") takes no other key; \
+                    "{head}: a point tyre (\"envelope\": \"point\") takes no other key; \
                      remove the key, or write \"envelope\": \"moving_average\" to use a contact \
-                     length"
+                     length{position}"
                 );
             }
             StudyError::Shape {

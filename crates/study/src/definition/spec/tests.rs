@@ -1668,7 +1668,8 @@ fn a_bad_swept_value_blames_the_option_that_set_the_sweep() {
     let m = set(&[tyre, "tyre.envelope=point"]);
     assert!(
         m.contains("a point tyre (\"envelope\": \"point\") takes no other key")
-            && m.ends_with("(the value comes from the option --set tyre.envelope=point)"),
+            && m.ends_with("(the value comes from the option --set tyre.envelope=point)")
+            && !m.contains(" at line "),
         "{m}"
     );
 }

@@ -1258,3 +1258,41 @@ fn status_reports_a_damaged_critical_part_or_time_series_and_resume_rewrites_it(
         );
     }
 }
+
+#[test]
+fn a_finished_share_whose_pass_rewrites_series_supersedes_a_later_stopped_pass() {
+    // The whole study ended its pass at one step; shard 1/2 then began one at another step and
+    // was stopped; the whole study resumed at its step rewrote those series but left its
+    // manifest's time as it was, so the stopped pass stayed "did not end" for good.
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "later", 10, 4, 0.4);
+    let out = tmp.path().join("out");
+    let whole = r#"{"runs": [3, 7], "sample_dt_s": 0.02}"#;
+    let o = sweep(
+        &study,
+        &out,
+        &["--rows-per-part", "5", "--time-series", whole],
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    // Manifest times are in seconds.
+    std::thread::sleep(Duration::from_millis(1100));
+    let other = r#"{"runs": [3, 7], "sample_dt_s": 0.01}"#;
+    let o = sweep(
+        &study,
+        &out,
+        &["--shard", "1/2", "--resume", "--time-series", other],
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let manifest = out.join("manifest-shard-1-of-2.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
+    m["time_series"]["complete"] = serde_json::Value::Bool(false);
+    fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    std::thread::sleep(Duration::from_millis(1100));
+    let o = sweep(&study, &out, &["--resume", "--time-series", whole]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stdout(&o));
+}

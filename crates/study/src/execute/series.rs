@@ -319,6 +319,10 @@ pub fn write_sweep_series(
         };
         if m.time_series != Some(entry) {
             m.time_series = Some(entry);
+            // The time of the pass, by which `status` tells whether a later pass that ended
+            // supersedes one of another split that did not (a finished share's resumed pass
+            // rewrote its series and left the time of the sweep before).
+            m.timings.updated_utc = crate::dataset::manifest::utc_now();
             m.store(out_dir)?;
         }
         Ok(())

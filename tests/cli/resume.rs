@@ -1175,11 +1175,7 @@ fn a_time_series_pass_left_by_another_split_is_superseded_by_one_that_covers_it(
         ],
     );
     assert_eq!(code(&o), 0, "{}", stderr(&o));
-    let manifest = out.join("manifest-shard-1-of-2.json");
-    let mut m: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
-    m["time_series"]["complete"] = serde_json::Value::Bool(false);
-    fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    stop_series_pass(&out, "manifest-shard-1-of-2.json");
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 1, "a pass that did not end: {}", stdout(&o));
     // Shard 0/2 at the same step does not cover it.
@@ -1283,11 +1279,7 @@ fn a_finished_share_whose_pass_rewrites_series_supersedes_a_later_stopped_pass()
         &["--shard", "1/2", "--resume", "--time-series", other],
     );
     assert_eq!(code(&o), 0, "{}", stderr(&o));
-    let manifest = out.join("manifest-shard-1-of-2.json");
-    let mut m: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(&manifest).unwrap()).unwrap();
-    m["time_series"]["complete"] = serde_json::Value::Bool(false);
-    fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    stop_series_pass(&out, "manifest-shard-1-of-2.json");
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 1, "{}", stdout(&o));
     std::thread::sleep(Duration::from_millis(1100));
@@ -1295,4 +1287,12 @@ fn a_finished_share_whose_pass_rewrites_series_supersedes_a_later_stopped_pass()
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 0, "{}", stdout(&o));
+}
+
+/// Marks the time-series pass of the manifest `name` in `out` as begun and not ended, as a
+/// stop during the pass leaves it.
+fn stop_series_pass(out: &Path, name: &str) {
+    let mut m = manifest(out, name);
+    m["time_series"]["complete"] = serde_json::Value::Bool(false);
+    fs::write(out.join(name), serde_json::to_string_pretty(&m).unwrap()).unwrap();
 }

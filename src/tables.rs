@@ -477,6 +477,19 @@ pub fn status(dir: &Path) -> Result<Exit> {
             dir.display()
         ));
     }
+    // A long table beside the parts drawn from another count of runs than are done now (an
+    // `export --long` while another shard was still writing): stale, though results are not.
+    let long = dir.join(ridesweep_study::view::export::LONG_FILE);
+    if let Some((held, of)) = ridesweep_study::view::export::long_table_runs(&long)
+        && (held != st.done || of != st.study_runs)
+    {
+        lines.push(format!(
+            "long table: {} holds {held} of the study's {of} runs, {} are done now; export it again with `ridesweep export {} --long`",
+            long.display(),
+            st.done,
+            dir.display()
+        ));
+    }
     print_lines(lines)?;
     let intact = st.series_incomplete.is_empty()
         && st.series_unreadable.is_empty()

@@ -1289,6 +1289,48 @@ fn a_finished_share_whose_pass_rewrites_series_supersedes_a_later_stopped_pass()
     assert_eq!(code(&o), 0, "{}", stdout(&o));
 }
 
+/// A long table exported while the sweep was unfinished stayed beside the finished parts,
+/// unmarked, after the other shard ran (`status` said complete; the table held half the runs).
+/// It now says how many runs it holds of how many, the session that adds runs removes it, and
+/// `status` names a stale one (here a copy put back by hand) without failing the results.
+#[test]
+fn a_long_table_of_an_unfinished_sweep_is_marked_removed_by_the_next_session_and_named_stale() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "long", 4, 2, 0.05);
+    let out = tmp.path().join("out");
+    let d = out.to_str().unwrap();
+    let o = sweep(&study, &out, &["--rows-per-part", "2", "--shard", "0/2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["export", d, "--long"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let long = out.join("summary_long.parquet");
+    let kv = kv_metadata(&long);
+    assert_eq!(kv["ridesweep.long.runs"], "4");
+    assert_eq!(kv["ridesweep.long.study_runs"], "8");
+    let half = fs::read(&long).unwrap();
+    let o = sweep(&study, &out, &["--rows-per-part", "2", "--shard", "1/2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!long.exists(), "the stale long table is removed");
+    // A session with nothing to compute keeps a table of every run.
+    let o = run(&["export", d, "--long"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(kv_metadata(&long)["ridesweep.long.runs"], "8");
+    let o = sweep(&study, &out, &["--rows-per-part", "2", "--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(long.is_file());
+    let o = run(&["status", d]);
+    assert_eq!(code(&o), 0, "{}", stdout(&o));
+    assert!(!stdout(&o).contains("long table"), "{}", stdout(&o));
+    fs::write(&long, half).unwrap();
+    let o = run(&["status", d]);
+    assert_eq!(code(&o), 0, "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("summary_long.parquet holds 4 of the study's 8 runs, 8 are done now"),
+        "{}",
+        stdout(&o)
+    );
+}
+
 /// Marks the time-series pass of the manifest `name` in `out` as begun and not ended, as a
 /// stop during the pass leaves it.
 fn stop_series_pass(out: &Path, name: &str) {

@@ -269,8 +269,10 @@ fn main() {
             };
             let (res, dt) = run_all(&rs, s);
             let steps = res.iter().map(|r| r.stats.steps).sum::<u64>() / n;
+            let events = res.iter().map(|r| r.stats.events).sum::<u64>() / n;
+            let rhs = res.iter().map(|r| r.stats.rhs_evals).sum::<u64>() / n;
             println!(
-                "  ppw {ppw:>4} nodes {nodes}: solver {:.2} ms/run, {steps} steps, worst T_LC err {}",
+                "  ppw {ppw:>4} nodes {nodes}: solver {:.2} ms/run, {steps} steps, {events} events, {rhs} rhs, worst T_LC err {}",
                 dt * 1e3,
                 worst(&res, &reference)
             );

@@ -309,6 +309,17 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         rows_per_part,
         &pool,
     )?;
+    // The long table of `export --long` beside the parts was drawn from fewer runs than the
+    // sweep will hold once this session commits: removed, so that a table of part of the runs
+    // does not pass for the study's (it would stay unmarked; `export` again when it ends).
+    let long = dir.join(crate::dataset::LONG_FILE);
+    let stale_long = !todo.is_empty() && long.is_file();
+    if stale_long {
+        std::fs::remove_file(&long).map_err(OutputError::fs(
+            "delete the long table of an unfinished sweep",
+            &long,
+        ))?;
+    }
     if !todo.is_empty() && plan.resumed_manifest {
         timings.sessions += 1;
         timings.end_utc = None;
@@ -361,6 +372,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             "ridesweep: warning: {} is damaged (it cannot be decoded); moved it to {}, its runs are computed again",
             from.display(),
             to.display()
+        ));
+    }
+    if stale_long {
+        progress.println(&format!(
+            "ridesweep: note: removed {}, the long table of the runs done before this session; export it again when the sweep ends",
+            long.display()
         ));
     }
     if skipped > 0 || plan.temps_removed > 0 {

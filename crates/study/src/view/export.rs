@@ -13,7 +13,7 @@ use parquet::arrow::ArrowWriter;
 
 use crate::dataset::output::{
     KEY_AXIS_ORDER, KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, footer_entries,
-    list_summary, read_part_batches, write_atomic_with,
+    list_summary, read_part_batches, read_part_with, write_atomic_with,
 };
 use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::view::plot::{PlotError, Summary, wheel_split};
@@ -108,6 +108,14 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
     Ok(out.to_owned())
 }
 
+/// How many runs the long table at `path` holds, and of how many the study has, from its
+/// metadata; `None` when the file is none or was written before the table recorded them.
+pub fn long_table_runs(path: &Path) -> Option<(u64, u64)> {
+    let kv = footer_entries(path, &[KEY_LONG_RUNS, KEY_LONG_STUDY_RUNS]).ok()?;
+    let value = |k: &str| kv.iter().find(|(key, _)| key == k)?.1.parse().ok();
+    Some((value(KEY_LONG_RUNS)?, value(KEY_LONG_STUDY_RUNS)?))
+}
+
 /// One row of the long table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LongRow {
@@ -174,9 +182,17 @@ pub struct LongCounts {
 /// and the axis order, so that the table says how it was made.
 const KEPT_KEYS: [&str; 4] = [KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, KEY_AXIS_ORDER];
 
+/// Key-value metadata of the long table: how many runs it holds (decimal).
+pub const KEY_LONG_RUNS: &str = "ridesweep.long.runs";
+/// Key-value metadata of the long table: how many runs the study has (decimal); fewer in
+/// [`KEY_LONG_RUNS`] means the table was drawn from an unfinished sweep.
+pub const KEY_LONG_STUDY_RUNS: &str = "ridesweep.long.study_runs";
+
 /// Writes the long table of the summary of `dir` to `path` (Parquet, zstd), part by part, so
 /// that memory stays that of one summary part whatever the study's size; the summary's study,
-/// hash, version and axis order are in its key-value metadata (and the schema's, for pyarrow).
+/// hash, version and axis order are in its key-value metadata (and the schema's, for pyarrow),
+/// and the file's metadata says how many runs it holds of how many ([`KEY_LONG_RUNS`],
+/// [`KEY_LONG_STUDY_RUNS`]), so that a table drawn from an unfinished sweep says so.
 /// Written beside `path` and renamed into place: an error leaves the previous file or none.
 /// The dataset's checks of [`read_dataset`](crate::dataset::manifest::read_dataset) come first.
 pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
@@ -187,7 +203,16 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
             dir: dir.to_owned(),
         });
     };
-    let entries = footer_entries(first, &KEPT_KEYS)?;
+    let mut entries = footer_entries(first, &KEPT_KEYS)?;
+    // How many runs the table holds, of how many, from the parts' footers.
+    let (mut held, mut study_runs) = (0, 0);
+    for (_, part) in &parts {
+        let footer = read_part_with(part, false)?.footer;
+        held += footer.rows;
+        study_runs = footer.study_runs;
+    }
+    entries.push((KEY_LONG_RUNS.to_owned(), held.to_string()));
+    entries.push((KEY_LONG_STUDY_RUNS.to_owned(), study_runs.to_string()));
     let pairs: Vec<(&str, &str)> = entries
         .iter()
         .map(|(k, v)| (k.as_str(), v.as_str()))

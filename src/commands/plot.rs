@@ -83,6 +83,20 @@ pub fn plot(args: PlotArgs) -> Result<Exit> {
     } else {
         metric_plots(&summary, &request)?
     };
+    // Figures of a sweep still being computed show the runs that are done; say so, as
+    // `export` and the report do, so that a partial figure is not taken for the study's.
+    if let Some(st) = ridesweep_study::manifest::dir_status_with(dir, false)?
+        && st.missing > 0
+    {
+        say!(
+            "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; the figures show the {} that are done (finish them with `ridesweep run STUDY --out {} --resume`, and plot again)",
+            dir.display(),
+            st.missing,
+            st.study_runs,
+            st.done,
+            dir.display()
+        );
+    }
     let mut lines: Vec<String> = plots
         .files
         .drain(..)

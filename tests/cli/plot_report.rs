@@ -173,3 +173,95 @@ fn the_reports_study_file_runs_the_same_study() {
     assert_eq!(hash(&out), hash(&out2));
     assert_eq!(read_table(&out), read_table(&out2));
 }
+
+/// Sweep blocks that set different axes (speed in one, a tyre stiffness in another) drew no
+/// figure, saying "no row of the summary table with status ok", and blocks that overlap (speed
+/// alone, then speed with a stiffness) drew the second alone, dropping the first one's runs
+/// without a word (found by a review). Each set of axes now gets its figures; an axis the
+/// request names skips the sets without it; a plot of an unfinished sweep warns.
+#[test]
+fn blocks_that_set_different_axes_are_drawn_each_and_a_partial_plot_warns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = |name: &str, sweep: &str| {
+        let path = tmp.path().join(format!("{name}.json"));
+        fs::write(
+            &path,
+            format!(
+                r#"{{"name": "{name}", "vehicle": {{"preset": "gaz66"}},
+                "road": {{"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.1}},
+                "speed_kmh": 60, "t_max_s": 0.6, "sweep": {sweep}}}"#
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let apart = study(
+        "apart",
+        r#"[{"grid": {"speed_kmh": [40, 60, 80]}}, {"grid": {"vehicle.k_tf": [200000, 250000]}}]"#,
+    );
+    let out = tmp.path().join("apart");
+    let d = out.to_str().unwrap();
+    sweep_ok(&apart, &out);
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stdout(&o).contains("no row"), "{}", stdout(&o));
+    for f in ["t_lc_curves", "t_lc_curves_with_vehicle_k_tf"] {
+        assert!(
+            is_png(&out.join(format!("plots/{f}.png"))),
+            "{f}: {}",
+            stdout(&o)
+        );
+    }
+    let svg = fs::read_to_string(out.join("plots/t_lc_curves_with_vehicle_k_tf.svg")).unwrap();
+    assert!(
+        svg.contains("front suspension stiffness"),
+        "the second figure is over k_tf"
+    );
+    let o = run(&["plot", d, "--x", "vehicle.k_tf"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("sweep blocks that set speed_kmh: they do not set `vehicle.k_tf`"),
+        "{}",
+        stdout(&o)
+    );
+    let o = run(&["plot", d, "--x", "vehicle.c_tf"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("there are: speed_kmh, vehicle.k_tf"),
+        "{}",
+        stderr(&o)
+    );
+
+    let overlap = study(
+        "overlap",
+        r#"[{"grid": {"speed_kmh": [40, 50, 60, 70]}},
+            {"grid": {"speed_kmh": [75, 85], "vehicle.k_tf": [200000, 250000]}}]"#,
+    );
+    let out = tmp.path().join("overlap");
+    let d = out.to_str().unwrap();
+    let o = sweep(&overlap, &out, &["--rows-per-part", "4", "--shard", "0/2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("4 of the study's 8 runs are not computed yet; the figures show the 4"),
+        "{}",
+        stderr(&o)
+    );
+    let o = sweep(&overlap, &out, &["--rows-per-part", "4", "--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = run(&["plot", d]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let first = fs::read_to_string(out.join("plots/t_lc_curves.svg")).unwrap();
+    assert!(
+        first.contains("40 to 70 km/h"),
+        "the first block's runs are drawn"
+    );
+    let second =
+        fs::read_to_string(out.join("plots/t_lc_curves_with_speed_kmh_vehicle_k_tf.svg")).unwrap();
+    assert!(
+        second.contains("75 to 85 km/h"),
+        "the second block's runs are drawn"
+    );
+}

@@ -276,7 +276,7 @@ pub struct Selection<'a> {
     pub title: Vec<String>,
 }
 
-fn axis_index(summary: &Summary, path: &str) -> Result<usize, PlotError> {
+pub(crate) fn axis_index(summary: &Summary, path: &str) -> Result<usize, PlotError> {
     summary
         .axes
         .iter()

@@ -88,8 +88,26 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
         {
             sources = vec![std::borrow::Cow::Owned(view)];
         }
+        // Blocks that set different axes (one sweeps speed, another a stiffness, or speed and
+        // a stiffness): a figure per set of axes, since a row leaves the axes its block does not
+        // set null, and one figure of both would drop one block's runs or all of them.
+        let mut suffixes = vec![String::new(); sources.len()];
+        if table == Table::Summary
+            && sources.len() == 1
+            && let Some(groups) = by_axis_set(&sources[0])
+        {
+            // An axis the request names must be one of the study's (the error lists them all).
+            for a in request.x.iter().chain(&request.by) {
+                axis_index(summary, a)?;
+            }
+            suffixes = groups.iter().map(|(_, s)| s.clone()).collect();
+            sources = groups
+                .into_iter()
+                .map(|(g, _)| std::borrow::Cow::Owned(g))
+                .collect();
+        }
         let first_block = sources.first().map(|s| block_of(s));
-        for source in &sources {
+        for (source, suffix) in sources.iter().zip(&suffixes) {
             let name = if name.is_empty() {
                 // The sensitivity tables: the first of ST, mu*, elasticity there is.
                 ["st", "mu_star", "elasticity"]
@@ -109,8 +127,36 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                 if let Some(b) = block_of(source).filter(|b| Some(Some(*b)) != first_block) {
                     s.push_str(&format!("_block_{b}"));
                 }
+                s.push_str(suffix);
                 s
             };
+            // A set of blocks without an axis the request names (one the study sweeps
+            // elsewhere): its runs cannot be drawn so.
+            let named = request
+                .x
+                .iter()
+                .chain(&request.by)
+                .map(String::as_str)
+                .chain(
+                    request
+                        .filters
+                        .iter()
+                        .filter_map(|f| Some(f.split_once('=')?.0.trim())),
+                );
+            let lacking: Vec<&str> = named
+                .filter(|a| {
+                    summary.axes.iter().any(|x| x.path == *a)
+                        && !source.axes.iter().any(|x| x.path == *a)
+                })
+                .collect();
+            if let Some(a) = lacking.first() {
+                let set: Vec<&str> = source.axes.iter().map(|x| x.path.as_str()).collect();
+                out.skipped.push(format!(
+                    "{name} of the runs of the sweep blocks that set {}: they do not set `{a}`",
+                    set.join(", ")
+                ));
+                continue;
+            }
             let metric = resolve_metric(source, name, request.wheel)?;
             if source.axes.is_empty() {
                 out.skipped.push(format!(
@@ -156,6 +202,66 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
 }
 
 /// The block of a critical-speed summary.
+/// The rows of `summary` split by the set of axes they set (a row's null axes are those its
+/// sweep block does not set), in order of each set's first run, each with only its axes, and
+/// the suffix of its figures' names: none for the first set, `_with_AXIS_AXIS..` for the
+/// others. `None` when every row sets the same axes (the figure of the whole summary).
+fn by_axis_set(summary: &Summary) -> Option<Vec<(Summary, String)>> {
+    let mask = |r: &SummaryRow| -> Vec<bool> { r.axes.iter().map(Option::is_some).collect() };
+    let mut sets: Vec<Vec<bool>> = Vec::new();
+    for r in &summary.rows {
+        let m = mask(r);
+        if !sets.contains(&m) {
+            sets.push(m);
+        }
+    }
+    // A set of no axis (a block of one run at the base values) has nothing to be drawn
+    // against: it is left to the others.
+    sets.retain(|m| m.iter().any(|&b| b));
+    if sets.len() < 2 {
+        return None;
+    }
+    let clean = |p: &str| -> String {
+        p.chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect()
+    };
+    Some(
+        sets.iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let keep: Vec<usize> = (0..m.len()).filter(|&k| m[k]).collect();
+                let rows = summary
+                    .rows
+                    .iter()
+                    .filter(|r| mask(r) == *m)
+                    .map(|r| SummaryRow {
+                        axes: keep.iter().map(|&k| r.axes[k]).collect(),
+                        ..r.clone()
+                    })
+                    .collect();
+                let group = Summary {
+                    dir: summary.dir.clone(),
+                    axes: keep.iter().map(|&k| summary.axes[k].clone()).collect(),
+                    rows,
+                    document: summary.document.clone(),
+                    critical: summary.critical.clone(),
+                    columns: summary.columns.clone(),
+                    source: summary.source.clone(),
+                };
+                let suffix = if i == 0 {
+                    String::new()
+                } else {
+                    let names: Vec<String> =
+                        keep.iter().map(|&k| clean(&summary.axes[k].path)).collect();
+                    format!("_with_{}", names.join("_"))
+                };
+                (group, suffix)
+            })
+            .collect(),
+    )
+}
+
 fn block_of(s: &Summary) -> Option<u32> {
     match s.source {
         Source::Critical { block, .. } => Some(block),

@@ -139,17 +139,25 @@ pub fn run(args: RunArgs) -> Result<Exit> {
     };
     let r = run_study(&study, &opts)?;
     if let Some(signal) = r.interrupted {
+        let shard_words = if r.shard.is_all() {
+            String::new()
+        } else {
+            format!(" of shard {}", r.shard)
+        };
+        let critical = if study.critical_blocks().is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", {} critical-speed combinations committed (the searches under way are done again)",
+                r.critical.searched + r.critical.skipped
+            )
+        };
         return Ok(stopped_by(
             signal,
             &format!(
-                "{} of {} runs{} committed",
+                "{} of {} runs{shard_words} committed{critical}",
                 r.skipped + r.computed,
                 r.share_runs,
-                if r.shard.is_all() {
-                    String::new()
-                } else {
-                    format!(" of shard {}", r.shard)
-                },
             ),
             auto_shard,
         ));

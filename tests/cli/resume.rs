@@ -967,6 +967,14 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
             e.contains(&format!("stopped by SIG{signal}")) && e.contains("--resume"),
             "{pass}: {e}"
         );
+        if pass == "critical" {
+            assert!(
+                e.contains(
+                    "critical-speed combinations committed (the searches under way are done again)"
+                ),
+                "{e}"
+            );
+        }
         let before = tables_under(&out.join(pass)).len();
         let all = tables_under(&reference.join(pass)).len();
         assert!(
@@ -977,7 +985,8 @@ fn a_signal_during_the_critical_speed_or_time_series_pass_stops_it() {
         let st = run(&["status", out.to_str().unwrap()]);
         assert_eq!(code(&st), 1, "{}", stdout(&st));
         let says = if pass == "critical" {
-            "critical speeds: 1 parts of the critical/ table missing (part-00000.parquet)"
+            // 150 combinations in 50 parts of 3: the stop loses the part under way only.
+            "parts of the critical/ table missing (part-000"
         } else {
             "time series: the pass of manifest.json (60 runs selected) did not end"
         };

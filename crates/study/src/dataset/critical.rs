@@ -25,6 +25,48 @@ pub fn is_current(path: &std::path::Path) -> bool {
         .is_some_and(|b| b.schema().field_with_name(SCAN_WINDOWS).is_ok())
 }
 
+/// Whether the `critical/` part at `path` holds exactly the combinations `range` of the block
+/// `block` (its index in `sweep`), four rows each (one per wheel), in order.
+pub fn holds_combinations(path: &std::path::Path, block: u32, range: std::ops::Range<u64>) -> bool {
+    use arrow_array::Array;
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::UInt64Type;
+    let Some(reader) = crate::dataset::output::open_regular(path)
+        .ok()
+        .and_then(|f| {
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()
+        })
+        .and_then(|b| b.build().ok())
+    else {
+        return false;
+    };
+    let mut ids = Vec::new();
+    for batch in reader {
+        let Ok(batch) = batch else { return false };
+        let Some(col) = batch
+            .column_by_name("combination_id")
+            .and_then(|c| c.as_primitive_opt::<UInt64Type>())
+        else {
+            return false;
+        };
+        let Some(blocks) = batch
+            .column_by_name("block")
+            .and_then(|c| c.as_primitive_opt::<arrow_array::types::UInt32Type>())
+        else {
+            return false;
+        };
+        if col.null_count() > 0 || blocks.null_count() > 0 {
+            return false;
+        }
+        if blocks.values().iter().any(|&b| b != block) {
+            return false;
+        }
+        ids.extend(col.values().iter().copied());
+    }
+    let want: Vec<u64> = range.flat_map(|i| [i; 4]).collect();
+    ids == want
+}
+
 /// How many combinations of the `critical/` part at `path` failed their search (rows whose
 /// `status` is not `ok`, one per wheel: four to a combination).
 pub fn failed_searches(path: &std::path::Path) -> Result<u64, crate::dataset::output::OutputError> {

@@ -6,16 +6,32 @@ pub use crate::definition::search::{CriticalSpeedSearch, CriticalSpeeds};
 
 use crate::dataset::critical::{CRITICAL_DIR, CriticalRow, part_bytes};
 
-/// Combinations per part file of the `critical/` table.
+/// Most combinations in one part file of the `critical/` table.
 pub const COMBINATIONS_PER_PART: u64 = 1000;
 
-/// Part files of the critical-speed table that `study` writes across all shards: one per
-/// [`COMBINATIONS_PER_PART`] combinations of each block, numbered across blocks in order.
+/// Parts a block of the `critical/` table is cut into, at least (when it has as many
+/// combinations): enough for the shards of a cluster array to share a block, and for a stop to
+/// lose a part's searches only, not the block's.
+pub const MIN_PARTS_PER_BLOCK: u64 = 64;
+
+/// Combinations per part of a block of `n` combinations: `n / MIN_PARTS_PER_BLOCK` rounded up,
+/// from 1 to [`COMBINATIONS_PER_PART`]. A function of the study alone, so that every shard and
+/// session cuts a block alike.
+pub fn combinations_per_part(n: u64) -> u64 {
+    n.div_ceil(MIN_PARTS_PER_BLOCK)
+        .clamp(1, COMBINATIONS_PER_PART)
+}
+
+/// Part files of the critical-speed table that `study` writes across all shards: each block
+/// cut into parts of [`combinations_per_part`], numbered across blocks in order.
 pub fn part_count(study: &crate::Study) -> u64 {
     study
         .critical_blocks()
         .iter()
-        .map(|b| b.combination_count().div_ceil(COMBINATIONS_PER_PART))
+        .map(|b| {
+            let n = b.combination_count();
+            n.div_ceil(combinations_per_part(n))
+        })
         .sum()
 }
 
@@ -59,15 +75,25 @@ pub fn run_critical(
     let mut part_index = 0u64;
     for block in blocks {
         let n = block.combination_count();
-        for first in (0..n).step_by(COMBINATIONS_PER_PART as usize) {
+        let per_part = combinations_per_part(n);
+        for first in (0..n).step_by(per_part as usize) {
             let index = part_index;
             part_index += 1;
             if !shard.owns(index) {
                 continue;
             }
-            let last = (first + COMBINATIONS_PER_PART).min(n);
+            let last = (first + per_part).min(n);
             let path = dir.join(crate::dataset::output::part_file_name(index));
-            if path.exists() && crate::dataset::critical::is_current(&path) {
+            // A part of another cut (an earlier version cut blocks into parts of 1000) or of
+            // an older schema is searched again and replaced.
+            if path.exists()
+                && crate::dataset::critical::is_current(&path)
+                && crate::dataset::critical::holds_combinations(
+                    &path,
+                    block.block_index as u32,
+                    first..last,
+                )
+            {
                 report.skipped += last - first;
                 continue;
             }
@@ -197,46 +223,60 @@ mod tests {
             None,
         )
         .unwrap();
-        assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 1));
-        let file = std::fs::File::open(out.join("critical/part-00000.parquet")).unwrap();
-        let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-            .unwrap()
-            .build()
-            .unwrap();
-        let batch = reader.map(|b| b.unwrap()).next().unwrap();
-        assert_eq!(batch.num_rows(), 8);
+        // Two combinations, a part each (a block is cut into up to 64 parts).
+        assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 2));
+        let batches: Vec<arrow_array::RecordBatch> = (0..2)
+            .map(|k| {
+                let path = out.join(format!("critical/part-0000{k}.parquet"));
+                let file = std::fs::File::open(path).unwrap();
+                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+                    .unwrap()
+                    .build()
+                    .unwrap()
+                    .map(|b| b.unwrap())
+                    .next()
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(batches.iter().map(|b| b.num_rows()).sum::<usize>(), 8);
         // The block's axis has its unit (it had none: its unit was looked up among the
         // summary's axes).
-        let amplitude = batch.schema();
+        let amplitude = batches[0].schema();
         let amplitude = amplitude.field_with_name("road.amplitude_m").unwrap();
         assert_eq!(
             amplitude.metadata().get("unit").map(String::as_str),
             Some("m")
         );
-        let speed = batch
-            .column_by_name("critical_speed_kmh")
-            .unwrap()
-            .as_primitive::<Float64Type>();
+        let column = |name: &str| -> Vec<Option<f64>> {
+            batches
+                .iter()
+                .flat_map(|b| {
+                    let c = b.column_by_name(name).unwrap();
+                    let c = arrow_array::cast::AsArray::as_primitive::<Float64Type>(c);
+                    (0..c.len()).map(move |k| (!c.is_null(k)).then(|| c.value(k)))
+                })
+                .collect()
+        };
+        let speed = column("critical_speed_kmh");
         // The published road: front between 40 and 50 km/h, rear between 50 and 60.
-        assert!(
-            speed.value(0) > 40.0 && speed.value(0) < 50.0,
-            "{}",
-            speed.value(0)
-        );
-        assert!(
-            speed.value(2) > 50.0 && speed.value(2) < 60.0,
-            "{}",
-            speed.value(2)
-        );
+        let (front, rear) = (speed[0].unwrap(), speed[2].unwrap());
+        assert!(front > 40.0 && front < 50.0, "{front}");
+        assert!(rear > 50.0 && rear < 60.0, "{rear}");
         // A flat road: no lift-off in the range, null.
-        assert!((4..8).all(|k| speed.is_null(k)));
+        assert!(speed[4..8].iter().all(Option::is_none));
         // Lift-off from the onset on (one window of the scan) on the sine road, none on the
         // flat one.
-        let windows = batch
-            .column_by_name(crate::dataset::critical::SCAN_WINDOWS)
-            .unwrap()
-            .as_primitive::<arrow_array::types::UInt32Type>();
-        assert_eq!(windows.values().to_vec(), [1, 1, 1, 1, 0, 0, 0, 0]);
+        let windows: Vec<u32> = batches
+            .iter()
+            .flat_map(|b| {
+                b.column_by_name(crate::dataset::critical::SCAN_WINDOWS)
+                    .unwrap()
+                    .as_primitive::<arrow_array::types::UInt32Type>()
+                    .values()
+                    .to_vec()
+            })
+            .collect();
+        assert_eq!(windows, [1, 1, 1, 1, 0, 0, 0, 0]);
         // A second pass finds the part and searches nothing.
         let again = run_critical(
             &study,
@@ -272,6 +312,45 @@ mod tests {
             crate::dataset::critical::part_bytes(&study, block, block.axes(), &rows).unwrap();
         std::fs::write(&part, bytes).unwrap();
         assert_eq!(crate::dataset::critical::failed_searches(&part).unwrap(), 1);
+        // That part holds both combinations, as a part of the cut of an earlier version (1000
+        // to a part) did: it is not the part of combination 0 alone, so it is searched again.
+        let again = run_critical(
+            &study,
+            &out,
+            &pool,
+            crate::definition::shard::Shard::ALL,
+            None,
+        )
+        .unwrap();
+        assert_eq!((again.searched, again.skipped), (1, 1));
+        assert!(crate::dataset::critical::holds_combinations(&part, 0, 0..1));
+        assert!(!crate::dataset::critical::holds_combinations(
+            &part,
+            1,
+            0..1
+        ));
+        assert_eq!(crate::dataset::critical::failed_searches(&part).unwrap(), 0);
+    }
+
+    /// Blocks are cut into up to 64 parts, of 1 to 1000 combinations: the reviewer's 30
+    /// combinations were one part, lost whole at every stop and searched by one shard alone.
+    #[test]
+    fn blocks_are_cut_into_parts_that_shards_can_share() {
+        assert_eq!(combinations_per_part(1), 1);
+        assert_eq!(combinations_per_part(30), 1);
+        assert_eq!(combinations_per_part(64), 1);
+        assert_eq!(combinations_per_part(65), 2);
+        assert_eq!(combinations_per_part(10_000), 157);
+        assert_eq!(combinations_per_part(64_000), 1000);
+        assert_eq!(combinations_per_part(10_000_000), 1000);
+        for n in [1u64, 30, 65, 2500, 64_001] {
+            let parts = n.div_ceil(combinations_per_part(n));
+            assert!(
+                parts <= MIN_PARTS_PER_BLOCK.max(n / COMBINATIONS_PER_PART + 1),
+                "{n}"
+            );
+            assert!(parts >= n.min(MIN_PARTS_PER_BLOCK) / 2, "{n}: {parts}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@ use crate::exit::Result;
 use ridesweep_study::Study;
 use ridesweep_study::plot::short;
 use ridesweep_study::progress::{CheckLine, ProgressMode, human_duration};
-use ridesweep_study::runner::{calibrate, thread_pool};
+use ridesweep_study::runner::{CALIBRATION_BUDGET_S, calibrate, calibrate_passes, thread_pool};
 
 use super::study_warnings;
 use crate::{Exit, tables};
@@ -72,7 +72,7 @@ pub fn check(
     for w in study_warnings(&study, series.as_ref()) {
         lines.push(format!("warning: {w}"));
     }
-    if let Some(ts) = series {
+    if let Some(ts) = &series {
         lines.push(format!(
             "time series: {} runs, sampled every {} s, into DIR/timeseries/",
             ts.runs.ids(study.run_count()).len(),
@@ -92,7 +92,32 @@ pub fn check(
             s.scan_points
         ));
     }
+    // The passes after the runs: the critical-speed searches and the time series.
+    let passes = calibrate_passes(&study, &pool, series.as_ref(), CALIBRATION_BUDGET_S);
+    let threads_words = |n: usize| format!("{n} thread{}", if n == 1 { "" } else { "s" });
+    let mut pass_lines = Vec::new();
+    if passes.critical_searches > 0 {
+        pass_lines.push(format!(
+            "estimated critical-speed searches: {} on {} ({} searches of about {:.0} simulations each, one run per block timed at the middle of its speed range)",
+            human_duration(passes.critical_wall_s),
+            threads_words(pool.current_num_threads()),
+            passes.critical_searches,
+            passes.simulations_per_search
+        ));
+    }
+    if passes.series_runs > 0 {
+        pass_lines.push(format!(
+            "estimated time-series pass: {} on {} ({} runs simulated again with sampling on, their files encoded)",
+            human_duration(passes.series_wall_s),
+            threads_words(pool.current_num_threads()),
+            passes.series_runs
+        ));
+    }
+    if let Some(why) = &passes.failure {
+        pass_lines.push(format!("a timed search run or time series failed: {why}"));
+    }
     if study.run_count() == 0 {
+        lines.extend(pass_lines);
         return tables::print_lines(lines);
     }
     let cal = calibrate(&study, &pool, calibration_runs);
@@ -120,6 +145,13 @@ pub fn check(
     ));
     for (id, why) in &cal.failures {
         lines.push(format!("calibration run {id} failed: {why}"));
+    }
+    if !pass_lines.is_empty() {
+        lines.extend(pass_lines);
+        lines.push(format!(
+            "estimated wall time of the sweep with its passes: {}",
+            human_duration(cal.estimated_wall_s + passes.critical_wall_s + passes.series_wall_s)
+        ));
     }
     if let Some(n) = audit {
         lines.push(audit_line(&ridesweep_study::audit::check_audit(

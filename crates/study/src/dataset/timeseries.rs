@@ -280,6 +280,15 @@ fn run_stamp(study: &Study, run: &SimulatedRun) -> RunStamp {
 
 /// Writes the time series of `run` to `path` atomically (temporary file, sync, rename).
 pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), OutputError> {
+    let bytes = file_bytes(path, study, run)?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+    }
+    write_atomic(path, &bytes)
+}
+
+/// The bytes [`write_file`] writes for `run` (`path` names the file in errors).
+pub fn file_bytes(path: &Path, study: &Study, run: &SimulatedRun) -> Result<Vec<u8>, OutputError> {
     let stamp = serde_json::to_string(&run_stamp(study, run)).expect("plain struct serialises");
     let events: Vec<EventStamp> = run
         .result
@@ -316,10 +325,7 @@ pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), 
     let mut writer = ArrowWriter::try_new(&mut bytes, schema, Some(props)).map_err(parquet_err)?;
     writer.write(&batch).map_err(parquet_err)?;
     writer.close().map_err(parquet_err)?;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
-    }
-    write_atomic(path, &bytes)
+    Ok(bytes)
 }
 
 /// A time-series file read back: the columns needed to plot it and its metadata.

@@ -77,22 +77,10 @@ pub fn calibrate_within(
         ids.par_iter()
             .map(|&id| {
                 let spec = study.run(id).map_err(|e| e.to_string())?;
-                let mut t = first_pass_s(&spec);
-                let mut spent = 0.0;
-                loop {
-                    let start = Instant::now();
-                    if let Outcome::Failed(why) = exec.simulate(&spec.truncated(t)) {
-                        return Err(why);
-                    }
-                    let el = start.elapsed().as_secs_f64();
-                    spent += el;
-                    let remaining = per_run_s - spent;
-                    if t >= spec.t_max_s || remaining < 2.0 * el {
-                        return Ok((el * spec.t_max_s / t, t / spec.t_max_s));
-                    }
-                    // At least doubles, so a day of simulated time takes some 22 passes.
-                    t = spec.t_max_s.min(t * (remaining / el.max(1e-9)).min(8.0));
-                }
+                time_run(&spec, per_run_s, |s| match exec.simulate(s) {
+                    Outcome::Failed(why) => Err(why),
+                    _ => Ok(()),
+                })
             })
             .collect()
     });
@@ -123,6 +111,151 @@ pub fn calibrate_within(
         threads,
         estimated_wall_s: wall_estimate_s(total, threads, mean_run_s, longest_run_s),
     }
+}
+
+/// The estimated wall time [s] of `spec` on one thread, and the share of its `t_max_s` timed:
+/// `simulate` of the run truncated to `min(t_max_s, 0.02 s, 2000 steps)` (which also builds
+/// its solver), then again over a duration grown by up to 8 times per pass while `budget_s`
+/// allows; the last pass, scaled by `t_max_s` over its duration, is the estimate.
+fn time_run(
+    spec: &crate::RunSpec,
+    budget_s: f64,
+    simulate: impl Fn(&crate::RunSpec) -> Result<(), String>,
+) -> Result<(f64, f64), String> {
+    let mut t = first_pass_s(spec);
+    let mut spent = 0.0;
+    loop {
+        let start = Instant::now();
+        simulate(&spec.truncated(t))?;
+        let el = start.elapsed().as_secs_f64();
+        spent += el;
+        let remaining = budget_s - spent;
+        if t >= spec.t_max_s || remaining < 2.0 * el {
+            return Ok((el * spec.t_max_s / t, t / spec.t_max_s));
+        }
+        // At least doubles, so a day of simulated time takes some 22 passes.
+        t = spec.t_max_s.min(t * (remaining / el.max(1e-9)).min(8.0));
+    }
+}
+
+/// The cost of the passes of a sweep after its runs, estimated as [`calibrate`] estimates the
+/// runs: the critical-speed searches and the time series.
+#[derive(Debug, Clone, Default)]
+pub struct PassEstimates {
+    /// Searches of every `critical_speed` block.
+    pub critical_searches: u64,
+    /// Simulations one search takes, about: its scan points and the halvings of two brackets
+    /// (the front and the rear onset) to `tolerance_kmh`, over the blocks.
+    pub simulations_per_search: f64,
+    /// Estimated wall time of the searches [s].
+    pub critical_wall_s: f64,
+    /// Runs with a time series.
+    pub series_runs: u64,
+    /// Estimated wall time of the time-series pass [s]: each selected run simulated again with
+    /// sampling on and its file encoded.
+    pub series_wall_s: f64,
+    /// Why a timed search run or series failed, if one did.
+    pub failure: Option<String>,
+}
+
+/// Estimates the critical-speed searches of `study` and its time series `series` (from the
+/// study's `outputs.time_series` or `--time-series`) on the threads of `pool`, timing one run
+/// per block at the middle of its speed range and up to two selected series, within about
+/// `budget_s` of wall time.
+pub fn calibrate_passes(
+    study: &Study,
+    pool: &rayon::ThreadPool,
+    series: Option<&crate::timeseries::TimeSeriesOutputs>,
+    budget_s: f64,
+) -> PassEstimates {
+    let threads = pool.current_num_threads().max(1) as u64;
+    let blocks = study.critical_blocks();
+    let ids: Vec<u64> = series
+        .map(|ts| ts.runs.ids(study.run_count()))
+        .unwrap_or_default();
+    let timed_series: Vec<u64> = match ids.len() {
+        0 => Vec::new(),
+        1 => vec![ids[0]],
+        n => vec![ids[0], ids[n / 2]],
+    };
+    let jobs = blocks.len() + timed_series.len();
+    let mut out = PassEstimates {
+        series_runs: ids.len() as u64,
+        ..PassEstimates::default()
+    };
+    if jobs == 0 {
+        return out;
+    }
+    let each_s = budget_s / jobs as f64;
+    let mut weighted_sims = 0.0;
+    for block in blocks {
+        let search = &block.search;
+        let n = block.combination_count();
+        let points = search.scan_points.max(2) as f64;
+        let span = (search.hi_kmh - search.lo_kmh) / (points - 1.0);
+        let halvings = (span / search.tolerance_kmh).log2().ceil().max(0.0);
+        let sims = points + 2.0 * halvings;
+        let mid = 0.5 * (search.lo_kmh + search.hi_kmh);
+        // One solver for the passes, as a search keeps one for its combination.
+        let run_s = block
+            .combination_at(n / 2, mid)
+            .map_err(|e| e.to_string())
+            .and_then(|spec| {
+                let solver = ridesweep_core::Solver::new(&spec.vehicle, spec.settings())
+                    .map_err(|e| e.to_string())?;
+                let solver = std::cell::RefCell::new(solver);
+                time_run(&spec, each_s, |s| {
+                    let road = s.build_road();
+                    solver
+                        .borrow_mut()
+                        .simulate(&ridesweep_core::RunInput {
+                            road: &road,
+                            speed_m_s: s.speed_m_s,
+                            t_max_s: s.t_max_s,
+                        })
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })
+            });
+        match run_s {
+            Ok((run_s, _)) => {
+                out.critical_wall_s += n.div_ceil(threads) as f64 * sims * run_s;
+            }
+            Err(why) => out.failure = out.failure.or(Some(why)),
+        }
+        out.critical_searches += n;
+        weighted_sims += sims * n as f64;
+    }
+    if out.critical_searches > 0 {
+        out.simulations_per_search = weighted_sims / out.critical_searches as f64;
+    }
+    if let Some(ts) = series {
+        let mut total = 0.0;
+        let mut timed = 0usize;
+        for &id in &timed_series {
+            let timing = study.run(id).map_err(|e| e.to_string()).and_then(|spec| {
+                time_run(&spec, each_s, |s| {
+                    let run = crate::execute::series::simulate(s, ts.sample_dt_s)
+                        .map_err(|e| e.to_string())?;
+                    crate::dataset::timeseries::file_bytes(std::path::Path::new("-"), study, &run)
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                })
+            });
+            match timing {
+                Ok((s, _)) => {
+                    total += s;
+                    timed += 1;
+                }
+                Err(why) => out.failure = out.failure.or(Some(why)),
+            }
+        }
+        if timed > 0 {
+            let mean = total / timed as f64;
+            out.series_wall_s = out.series_runs.div_ceil(threads) as f64 * mean;
+        }
+    }
+    out
 }
 
 /// Wall time [s] of `total` runs of `mean_run_s` each on `threads` threads: `ceil(total /
@@ -279,5 +412,68 @@ mod tests {
         assert!((first_pass_s(&fine) - 2000.0 * 1e-6).abs() < 1e-15);
         let default = study("").run(0).unwrap();
         assert_eq!(first_pass_s(&default), CALIBRATION_FIRST_S);
+    }
+
+    /// `check` left the critical-speed searches and the time series out of its estimate
+    /// (0.60 ms for a sweep of 2 to 3 s, found by a review). The passes are estimated now; the
+    /// simulations per search (33 scan points, then two brackets of 2.5 km/h halved 8 times to
+    /// 0.01 km/h: 49) are about what the searches take.
+    #[test]
+    fn the_passes_after_the_runs_are_estimated() {
+        let text = r#"{ "name": "p", "vehicle": { "preset": "gaz66" }, "speed_kmh": 60, "t_max_s": 2.0,
+  "road": { "kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5 },
+  "outputs": { "time_series": { "runs": [0, 1], "sample_dt_s": 0.01 } },
+  "sweep": [ { "grid": { "speed_kmh": [50, 70] } },
+             { "critical_speed": { "speed_kmh": [20, 100], "tolerance_kmh": 0.01, "scan_points": 33 },
+               "grid": { "road.amplitude_m": [0.065, 0.08] } } ] }"#;
+        let study = Study::from_json_str(text, std::path::Path::new("p.json")).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let series = crate::timeseries::study_outputs(&study).unwrap();
+        let p = calibrate_passes(&study, &pool, series.as_ref(), 0.2);
+        assert_eq!(p.failure, None);
+        assert_eq!((p.critical_searches, p.series_runs), (2, 2));
+        assert_eq!(p.simulations_per_search, 49.0);
+        assert!(p.critical_wall_s > 0.0 && p.series_wall_s > 0.0, "{p:?}");
+        // One search per thread: the estimate is one search's 49 runs of a 2-s run, which
+        // take longer than one run (a run at 60 km/h is at least a millisecond).
+        assert!(p.critical_wall_s > 49.0 * 1e-4, "{p:?}");
+        let tmp = tempfile::tempdir().unwrap();
+        let shard = crate::definition::shard::Shard::ALL;
+        crate::execute::critical::run_critical(&study, tmp.path(), &pool, shard, None).unwrap();
+        for k in 0..2 {
+            let path = tmp.path().join(format!("critical/part-0000{k}.parquet"));
+            let file = std::fs::File::open(path).unwrap();
+            let batch =
+                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+                    .unwrap()
+                    .build()
+                    .unwrap()
+                    .next()
+                    .unwrap()
+                    .unwrap();
+            let sims = batch.column_by_name("simulations").unwrap();
+            let sims = arrow_array::cast::AsArray::as_primitive::<arrow_array::types::UInt32Type>(
+                sims.as_ref(),
+            );
+            let taken = f64::from(sims.value(0));
+            assert!(
+                (taken - 49.0).abs() <= 6.0,
+                "combination {k}: {taken} simulations"
+            );
+        }
+        // No pass: nothing estimated.
+        let plain = Study::from_json_str(
+            &text.replace(
+                r#""outputs": { "time_series": { "runs": [0, 1], "sample_dt_s": 0.01 } },"#,
+                "",
+            ),
+            std::path::Path::new("p.json"),
+        )
+        .unwrap();
+        let q = calibrate_passes(&plain, &pool, None, 0.2);
+        assert_eq!((q.series_runs, q.series_wall_s), (0, 0.0));
     }
 }

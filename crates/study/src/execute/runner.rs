@@ -49,7 +49,8 @@ use crate::execute::progress::Progress;
 use crate::{RunSpec, Study};
 
 pub use crate::execute::calibration::{
-    AxisStats, CALIBRATION_BUDGET_S, Calibration, axis_stats, calibrate, calibrate_within,
+    AxisStats, CALIBRATION_BUDGET_S, Calibration, PassEstimates, axis_stats, calibrate,
+    calibrate_passes, calibrate_within,
 };
 pub use crate::execute::executor::{Executor, Stopped};
 pub use crate::execute::existing::GENERATED_DIRS;

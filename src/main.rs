@@ -299,6 +299,32 @@ struct RunArgs {
 
 /// Panics inside runs are caught by the runner and recorded in the run's `status`: print one
 /// line for those instead of a backtrace, and keep the default hook for everything else.
+/// On SIGINT or SIGTERM: deletes the temporary files being written, says so, and ends the
+/// process with 130 or 143 (the files renamed into place before are whole). They were left
+/// behind as `.NAME.tmp` beside the user's files.
+fn end_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            let removed = ridesweep_study::output::remove_files_being_written();
+            let (name, code) = if signal == SIGINT {
+                ("SIGINT", 130)
+            } else {
+                ("SIGTERM", 143)
+            };
+            let what = match removed {
+                0 => String::new(),
+                n => format!("; deleted the {n} file(s) it was writing"),
+            };
+            say!("ridesweep: stopped by {name}{what}; the files written before are whole");
+            std::process::exit(code);
+        }
+    });
+}
+
 fn install_panic_hook() {
     let default = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
@@ -319,6 +345,18 @@ fn install_panic_hook() {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     install_panic_hook();
+    // `run` stops between runs on a signal; the other commands that write files end at once,
+    // deleting the file they are writing.
+    if matches!(
+        cli.command,
+        Command::Analyze { .. }
+            | Command::Simulate(_)
+            | Command::Plot(_)
+            | Command::Export(_)
+            | Command::Report { .. }
+    ) {
+        end_on_signals();
+    }
     match dispatch(cli.command) {
         Ok(code) => ExitCode::from(code as u8),
         Err(err) => {

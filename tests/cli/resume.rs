@@ -1347,3 +1347,50 @@ fn stop_series_pass(out: &Path, name: &str) {
     m["time_series"]["complete"] = serde_json::Value::Bool(false);
     fs::write(out.join(name), serde_json::to_string_pretty(&m).unwrap()).unwrap();
 }
+
+/// SIGINT or SIGTERM during `export --long` left `.NAME.tmp` beside the user's files (found by
+/// a review): the file being written is deleted, and the exit code says which signal it was.
+#[test]
+fn a_signal_during_export_deletes_the_file_it_was_writing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "big", 100, 60, 0.001);
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let mut stopped = 0;
+    for (signal, exit) in [("INT", 130), ("TERM", 143)] {
+        let long = tmp.path().join(format!("long-{signal}.parquet"));
+        let partial = tmp.path().join(format!(".long-{signal}.parquet.tmp"));
+        let child = ridesweep()
+            .args(["export", out.to_str().unwrap(), "--long", "--out"])
+            .arg(&long)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while !partial.exists() && start.elapsed() < Duration::from_secs(60) {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        assert!(partial.exists(), "the export wrote no temporary file");
+        let k = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        // The export may have finished between the look and the signal.
+        if o.status.code() == Some(0) {
+            assert!(long.is_file());
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(exit), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("stopped by SIG{signal}; deleted the 1 file(s)")),
+            "{}",
+            stderr(&o)
+        );
+        assert!(!partial.exists() && !long.exists());
+        stopped += 1;
+    }
+    assert!(stopped > 0, "every export finished before its signal");
+}

@@ -798,8 +798,11 @@ pub fn write_atomic_with<E: From<OutputError>>(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp"));
-    let mut f = File::create(&tmp).map_err(OutputError::fs("create the temporary file", &tmp))?;
+    // Known before it exists, so that a signal handler that removes what is being written
+    // ([`remove_files_being_written`]) never misses it.
+    being_written().push(tmp.clone());
     let guard = TempFile(&tmp);
+    let mut f = File::create(&tmp).map_err(OutputError::fs("create the temporary file", &tmp))?;
     write(&mut f, &tmp)?;
     f.sync_all()
         .map_err(OutputError::fs("write the temporary file", &tmp))?;
@@ -813,6 +816,23 @@ pub fn write_atomic_with<E: From<OutputError>>(
     Ok(sync_dir(dir)?)
 }
 
+/// The temporary files of [`write_atomic_with`] being written, by every thread.
+fn being_written() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    static FILES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    FILES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Deletes every temporary file [`write_atomic_with`] is writing, for a handler of SIGINT or
+/// SIGTERM that then ends the process: what was renamed into place is whole, and nothing
+/// half-written stays behind (`export`, `plot` and `report` left `.NAME.tmp` files). Returns
+/// how many it deleted.
+pub fn remove_files_being_written() -> usize {
+    let files = std::mem::take(&mut *being_written());
+    files.iter().filter(|f| fs::remove_file(f).is_ok()).count()
+}
+
 /// A temporary file being written: deleted when dropped before [`TempFile::renamed`], so that
 /// an error (a full disk, say) leaves nothing half-written behind. A kill leaves it, and the
 /// next `--resume` deletes it.
@@ -821,13 +841,23 @@ struct TempFile<'a>(&'a Path);
 impl TempFile<'_> {
     /// The file is renamed into place: nothing to delete.
     fn renamed(self) {
+        forget_written(self.0);
         std::mem::forget(self);
+    }
+}
+
+/// `path` is no longer being written.
+fn forget_written(path: &Path) {
+    let mut files = being_written();
+    if let Some(k) = files.iter().position(|f| f == path) {
+        files.swap_remove(k);
     }
 }
 
 impl Drop for TempFile<'_> {
     fn drop(&mut self) {
         let _ = fs::remove_file(self.0);
+        forget_written(self.0);
     }
 }
 

@@ -49,8 +49,23 @@ pub fn default_out_dir(name: &str) -> PathBuf {
     } else {
         safe
     };
+    // A file name has at most 255 bytes: a longer name keeps its first 180 characters and
+    // gets 16 hex digits of the digest of the whole name (a 300-character name stopped the
+    // run with an I/O error, "File name too long"; two long names that share the first 180
+    // characters stay apart).
+    let safe = if safe.len() > MAX_DIR_NAME {
+        use sha2::Digest;
+        let digest = sha2::Sha256::digest(name.as_bytes());
+        let hex: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+        format!("{}-{hex}", &safe[..180])
+    } else {
+        safe
+    };
     PathBuf::from("results").join(safe)
 }
+
+/// Longest study name kept whole as the name of its default output directory.
+const MAX_DIR_NAME: usize = 200;
 
 /// The command line that continues this one: its arguments as given (with every `--set`,
 /// `--shard`, `--out` and option that decides the results), without `--force` and with
@@ -331,6 +346,29 @@ fn sweep_series(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 300-character name stopped `run` with "File name too long" (exit 4): long names keep
+    /// 180 characters and a digest of the whole name, so two of them stay apart.
+    #[test]
+    fn a_long_name_gives_a_directory_name_a_file_system_takes() {
+        let a = "x".repeat(300);
+        let b = format!("{}y", "x".repeat(299));
+        let (da, db) = (default_out_dir(&a), default_out_dir(&b));
+        let name = |p: &PathBuf| p.file_name().unwrap().to_string_lossy().into_owned();
+        assert_eq!(name(&da).len(), 180 + 1 + 16);
+        assert!(name(&da).starts_with(&"x".repeat(180)));
+        assert_ne!(da, db);
+        assert_eq!(default_out_dir(&a), da, "deterministic");
+        // Names that fit are kept, sanitised.
+        assert_eq!(
+            default_out_dir("paper sine"),
+            PathBuf::from("results/paper_sine")
+        );
+        assert_eq!(
+            default_out_dir(&"z".repeat(200)),
+            PathBuf::from("results").join("z".repeat(200))
+        );
+    }
 
     /// The printed command once dropped `--set`, and running it was refused because the
     /// study had changed.

@@ -354,7 +354,7 @@ impl SummaryWriter {
         rows_per_part: u64,
     ) -> Result<Self, OutputError> {
         let dir = out_dir.join(sub_dir);
-        fs::create_dir_all(&dir).map_err(OutputError::io(&dir))?;
+        fs::create_dir_all(&dir).map_err(OutputError::fs("create the summary folder", &dir))?;
         let columns = RunResult::columns();
         let (schema, units) = schema(axes, axis_units, &stamp.text_axes, &columns);
         let units_json = serde_json::to_string(&units).expect("a map of strings serialises");

@@ -282,7 +282,7 @@ fn run_stamp(study: &Study, run: &SimulatedRun) -> RunStamp {
 pub fn write_file(path: &Path, study: &Study, run: &SimulatedRun) -> Result<(), OutputError> {
     let bytes = file_bytes(path, study, run)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+        fs::create_dir_all(dir).map_err(OutputError::fs("create the time-series folder", dir))?;
     }
     write_atomic(path, &bytes)
 }

@@ -60,12 +60,7 @@ pub struct Centered {
 /// Checks a `centered` block; the error names the key below `centered` (`.steps`, ...).
 pub(crate) fn check(c: &CenteredFile) -> Result<(), (String, Problem)> {
     if c.center.0.is_empty() {
-        return Err((
-            ".center".into(),
-            Problem::NoAxes {
-                section: "centered.center",
-            },
-        ));
+        return Err((".center".into(), Problem::NoCenter));
     }
     if !(1..=MAX_STEPS).contains(&c.steps) {
         return Err((

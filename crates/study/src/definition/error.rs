@@ -432,6 +432,11 @@ pub enum Problem {
         /// `grid`, `zip` or `sample.ranges`.
         section: &'static str,
     },
+    /// A `centered` block whose `center` names no parameter (it cannot be left out).
+    #[error(
+        "no parameters: give at least one parameter with its centre value, e.g. `\"center\": {{\"vehicle.k_tf\": 250000}}` (each is varied around it, the others held)"
+    )]
+    NoCenter,
     /// The same axis appears twice in one block.
     #[error("`{axis}` is swept twice in this block (also in `{other}`): sweep it once")]
     DuplicateAxis {

@@ -143,8 +143,9 @@ impl Block {
         }
         // A path names a parameter of this study when it parses and this study's road has
         // that setting.
-        let target_of = |key: &str, path: &str| {
-            Target::parse(path)
+        let target_of =
+            |key: &str, path: &str| {
+                Target::parse(path)
                 .filter(|t| valid.contains(t))
                 .ok_or_else(|| StudyError::UnknownAxis {
                     file: file.to_owned(),
@@ -156,11 +157,21 @@ impl Block {
                          study's tyre is a point contact: give it \
                          `\"tyre\": {\"envelope\": \"moving_average\", \"length_m\": 0.3}`"
                             .to_owned()
+                    } else if Target::parse(path)
+                        == Some(Target::Text(crate::definition::path::TextTarget::TyreEnvelope))
+                    {
+                        // The runs with a moving average need its length, which a study
+                        // without a tyre block lacks.
+                        "its moving-average runs take the study's contact length, and this study \
+                         has none (its tyre is a point contact): give it \
+                         `\"tyre\": {\"envelope\": \"moving_average\", \"length_m\": 0.3}` \
+                         (the runs with \"point\" ignore the length)"
+                            .to_owned()
                     } else {
                         Target::suggestions(path, valid)
                     },
                 })
-        };
+            };
 
         // Every swept (key path, target, section), in column order, to check for repeats.
         let mut swept: Vec<(String, Target, Section)> = Vec::new();

@@ -218,7 +218,10 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
         .map(|(k, v)| (k.as_str(), v.as_str()))
         .collect();
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(OutputError::io(parent))?;
+        std::fs::create_dir_all(parent).map_err(OutputError::fs(
+            "create the folder of the long table",
+            parent,
+        ))?;
     }
     // The first part gives the schema (every part of one study has the same columns).
     let part_summary =

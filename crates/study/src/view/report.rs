@@ -598,7 +598,8 @@ pub fn write_report(dir: &Path) -> Result<ReportOutput, PlotError> {
     html.push_str("</main>\n</body>\n</html>\n");
 
     let report_dir = dir.join(REPORT_DIR);
-    std::fs::create_dir_all(&report_dir).map_err(OutputError::io(&report_dir))?;
+    std::fs::create_dir_all(&report_dir)
+        .map_err(OutputError::fs("create the report folder", &report_dir))?;
     let index = report_dir.join("index.html");
     write_atomic(&index, html.as_bytes())?;
     Ok(ReportOutput {

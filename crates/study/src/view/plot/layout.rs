@@ -63,7 +63,8 @@ pub(crate) fn render_rgb(
 /// Writes `fig` as `dir/stem.svg` and `dir/stem.png`; returns both paths.
 pub(crate) fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, PlotError> {
     register_fonts();
-    std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
+    std::fs::create_dir_all(dir)
+        .map_err(OutputError::fs("create the folder of the figures", dir))?;
     let (w, h) = fig.size();
     let svg_path = dir.join(format!("{stem}.svg"));
     let png_path = dir.join(format!("{stem}.png"));

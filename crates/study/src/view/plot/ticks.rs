@@ -17,6 +17,8 @@ pub(crate) struct TickFormat {
     scale: f64,
     suffix: &'static str,
     decimals: usize,
+    /// Whether the axis stays below 0.001, where a fine step is written with exponents.
+    tiny: bool,
 }
 
 impl TickFormat {
@@ -41,13 +43,14 @@ impl TickFormat {
             scale,
             suffix,
             decimals,
+            tiny: max_abs < 1e-3,
         }
     }
 
-    /// The label of `v`: `600k`, `1.5M`, `0.065`, `40`, `-2.5e-7` (steps below 0.0001); `-0`
-    /// written `0`.
+    /// The label of `v`: `600k`, `1.5M`, `0.065`, `40`, `-2.5e-7` (steps below 0.0001 on
+    /// values below 0.001; `89.89983` stays decimal, it read `8.989983e1`); `-0` written `0`.
     pub(crate) fn label(&self, v: f64) -> String {
-        if self.decimals > 4 && self.scale == 1.0 {
+        if self.decimals > 4 && self.scale == 1.0 && self.tiny {
             if v.abs() < 1e-300 || (v.abs() < 1e-9 * 10f64.powi(-(self.decimals as i32))) {
                 return "0".to_owned();
             }
@@ -207,6 +210,19 @@ mod tests {
         assert_eq!(f.label(2.5e-5), "2.5e-5");
         assert_eq!(TickFormat::new(0.01, 0.0005).label(0.0015), "0.0015");
         assert_eq!(TickFormat::new(3e-4, 5e-5).label(2.5e-4), "2.5e-4");
+        // The cells of a heat map over 50 speeds from 40 to 90 km/h, six decimals to be
+        // exact: decimal, as the other labels (they read `8.989983e1`, found by a review).
+        let speeds: Vec<f64> = (0..50).map(|i| 40.0 + 50.0 * f64::from(i) / 49.0).collect();
+        let labels = exact_labels(&speeds);
+        assert!(labels.iter().all(|l| !l.contains('e')), "{labels:?}");
+        assert_eq!(labels[49], "90");
+        assert_eq!(labels[1], "41.02040816");
+        // An axis that reaches 0.002 with a step of 5e-5: one format, decimals.
+        let f = TickFormat::new(0.002, 5e-5);
+        assert_eq!(
+            (f.label(5e-4), f.label(1.05e-3)),
+            ("0.0005".into(), "0.00105".into())
+        );
     }
 
     #[test]

@@ -67,10 +67,20 @@ fn read_tree(path: &Path, study: &Path) -> Result<Tree, StudyError> {
     let checked: VehicleFile = {
         let json = tree.to_json();
         let mut de = serde_json::Deserializer::from_str(&json);
-        serde_path_to_error::deserialize(&mut de).map_err(|e| StudyError::Shape {
-            file: path.to_owned(),
-            key: e.path().to_string().trim_start_matches('.').to_owned(),
-            message: source::without_any_position(&e.into_inner().to_string()),
+        serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let key = e.path().to_string().trim_start_matches('.').to_owned();
+            // A misspelt parameter gets the nearest one, as in a study file.
+            let document = serde_json::from_str(&json).unwrap_or(serde_json::Value::Null);
+            let message = crate::definition::spec::misspelt::with_suggestion(
+                &document,
+                &key,
+                &e.into_inner().to_string(),
+            );
+            StudyError::Shape {
+                file: path.to_owned(),
+                key,
+                message: source::without_any_position(&message),
+            }
         })?
     };
     if checked.file.is_some() {
@@ -222,6 +232,13 @@ mod tests {
         std::fs::write(&path, "preset = \"gaz66\"\nk_tx = 2e5\n").unwrap();
         let e = load(path.to_str().unwrap()).unwrap_err().to_string();
         assert!(e.contains("v.toml: k_tx: unknown field `k_tx`"), "{e}");
+        // A misspelt parameter gets the nearest one, as in a study file (it had none).
+        std::fs::write(&path, "preset = \"gaz66\"\nk_ft = 2e5\n").unwrap();
+        let e = load(path.to_str().unwrap()).unwrap_err().to_string();
+        assert!(
+            e.contains("unknown field `k_ft` (did you mean `k_tf`?)"),
+            "{e}"
+        );
         std::fs::write(&path, "preset = \"gaz66\"\nm_b = -1.0\n").unwrap();
         // A file given directly: its key, no run and no study.
         let e = load(path.to_str().unwrap()).unwrap_err().to_string();

@@ -29,10 +29,17 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
         return Ok(dir.join(LONG_FILE));
     };
     if out.is_dir() {
+        // Suggest a file there only where it may go (not inside the dataset's folders).
+        let inside = out.join(LONG_FILE);
+        let example = if long_output_path(dir, Some(&inside)).is_ok() {
+            inside
+        } else {
+            dir.join(LONG_FILE)
+        };
         return Err(format!(
             "--out {}: is a directory; give the file to write, e.g. {}",
             out.display(),
-            out.join(LONG_FILE).display()
+            example.display()
         ));
     }
     // Compare real locations: the nearest existing ancestor of the file, resolved.
@@ -377,6 +384,11 @@ mod tests {
         }
         let e = long_output_path(&dir, Some(tmp.path())).unwrap_err();
         assert!(e.contains("is a directory"), "{e}");
+        // A folder of the dataset: the example is the default place, not a file in it, which
+        // would be refused (it suggested `res/summary/summary_long.parquet`).
+        let e = long_output_path(&dir, Some(&dir.join("summary"))).unwrap_err();
+        let default = dir.join(LONG_FILE);
+        assert!(e.ends_with(&format!("e.g. {}", default.display())), "{e}");
         for good in [
             dir.join("long.parquet"),
             tmp.path().join("elsewhere/long.parquet"),

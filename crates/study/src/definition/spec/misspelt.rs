@@ -9,7 +9,7 @@ use crate::definition::path::did_you_mean;
 
 /// `message`, serde's error at key path `key` of `document`, with a suggestion when it is an
 /// `unknown field` error; any other message unchanged.
-pub(super) fn with_suggestion(document: &Value, key: &str, message: &str) -> String {
+pub(crate) fn with_suggestion(document: &Value, key: &str, message: &str) -> String {
     let message = &in_words(document, key, message);
     let Some(rest) = message.strip_prefix("unknown field `") else {
         return message.to_owned();

@@ -49,7 +49,7 @@ use crate::definition::source::{self, Override};
 pub mod limits;
 mod loader;
 mod measured;
-mod misspelt;
+pub(crate) mod misspelt;
 mod params;
 mod road;
 mod run;

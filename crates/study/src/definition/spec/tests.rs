@@ -1772,3 +1772,29 @@ fn text_axes_set_what_the_document_would_say() {
     let s = study(r#"{"grid": {"vehicle.k_tf": [111111], "vehicle.preset": ["gaz66"]}}"#);
     assert_eq!(s.run(0).unwrap().vehicle.k_tf, 111111.0);
 }
+
+/// Two messages a review found wanting: sweeping `tyre.envelope` without a tyre block got the
+/// list of sweepable paths (which has no `tyre.*`), and an empty `centered.center` was told to
+/// leave the key out, which is refused as a missing field.
+#[test]
+fn an_envelope_axis_without_a_length_and_an_empty_centre_say_what_to_give() {
+    let m = err(&format!(
+        "{{{}, \"sweep\": [{{\"zip\": {{\"speed_kmh\": [40, 50], \"tyre.envelope\": [\"point\", \"moving_average\"]}}}}]}}",
+        BASE
+    ));
+    assert!(
+        m.contains("sweep[0].zip.tyre.envelope:")
+            && m.contains("its moving-average runs take the study's contact length")
+            && m.contains(r#""length_m": 0.3"#),
+        "{m}"
+    );
+    let m = err(&format!(
+        "{{{}, \"sweep\": [{{\"centered\": {{\"center\": {{}}, \"steps\": 1, \"step_fraction\": 0.1}}}}]}}",
+        BASE
+    ));
+    assert!(
+        m.contains("sweep[0].centered.center: no parameters: give at least one parameter")
+            && !m.contains("leave"),
+        "{m}"
+    );
+}

@@ -258,8 +258,9 @@ impl SobolEstimator {
 }
 
 /// Morris statistics of elementary effects `ee[t]` of one factor: `mu`, `mu_star`, `sigma`,
-/// `mu_star_conf`. `sigma` is NaN with one trajectory (no spread is defined); the tables
-/// write it as null.
+/// `mu_star_conf`. `sigma` and `mu_star_conf` are NaN with one trajectory (no spread is
+/// defined; the bootstrap of one effect gave a half-width of rounding, 1.4e-14); the tables
+/// write them as null.
 pub fn morris_statistics(ee: &[f64], resamples: u64, z: f64, rng: &mut ChaCha8Rng) -> [f64; 4] {
     let r = ee.len() as f64;
     let mu = ee.iter().sum::<f64>() / r;
@@ -274,7 +275,8 @@ pub fn morris_statistics(ee: &[f64], resamples: u64, z: f64, rng: &mut ChaCha8Rn
                 / r
         })
         .collect();
-    [mu, mu_star, sigma, z * sd(&boot)]
+    let conf = if n < 2 { f64::NAN } else { z * sd(&boot) };
+    [mu, mu_star, sigma, conf]
 }
 
 #[cfg(test)]
@@ -368,5 +370,9 @@ mod tests {
         assert!(conf > 0.2 && conf < 2.5, "{conf}");
         let [_, _, _, zero] = morris_statistics(&[2.0, -2.0, 2.0], 50, 1.96, &mut rng);
         assert_eq!(zero, 0.0);
+        // One trajectory: no spread, so neither sigma nor a half-width (it gave 1.4e-14).
+        let [mu, _, sigma, conf] = morris_statistics(&[0.3], 50, 1.96, &mut rng);
+        assert_eq!(mu, 0.3);
+        assert!(sigma.is_nan() && conf.is_nan());
     }
 }

@@ -90,7 +90,7 @@ pub fn warnings(study: &Study) -> Vec<String> {
                 }
             }
             Structured::Morris(m) if m.trajectories() < 2 => out.push(format!(
-                "warning: morris sample with {} trajectory: sigma (the spread of the elementary effects) needs at least 2 and will be NaN; use 10 or more",
+                "warning: morris sample with {} trajectory: sigma (the spread of the elementary effects) and the mu* half-width need at least 2 and will be NaN; use 10 or more",
                 m.trajectories()
             )),
             _ => {}

@@ -16,7 +16,8 @@ pub fn analyze(
 ) -> Result<Exit> {
     use ridesweep_study::sensitivity::Analysis;
     let analysis = ridesweep_study::sensitivity::analyze(dir, options)?;
-    let pct = (options.confidence * 100.0).round();
+    // The level as given, to the digits it has (0.999999999 read "100 %").
+    let pct = (options.confidence * 1e11).round() / 1e9;
     let mut lines = Vec::new();
     match &analysis {
         Analysis::Sobol {

@@ -459,6 +459,11 @@ pub fn status(dir: &Path) -> Result<Exit> {
             shown.join(", ")
         ));
     }
+    if st.critical_old_cut {
+        lines.push(
+            "critical speeds: the critical/ table is in the parts of an earlier version (1000 combinations to a part); run again with --resume to search it in the current cut".to_owned(),
+        );
+    }
     if st.critical_failed > 0 {
         lines.push(format!(
             "critical speeds: {} searched combinations failed (the `status` of their rows in critical/ says why)",
@@ -497,6 +502,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
         && st.foreign.is_empty()
         && st.runs_table.is_empty()
         && st.critical_missing.is_empty()
+        && !st.critical_old_cut
         && st.critical_failed == 0;
     Ok(if st.missing == 0 && st.failed == 0 && intact {
         Exit::Ok

@@ -83,20 +83,7 @@ pub fn plot(args: PlotArgs) -> Result<Exit> {
     } else {
         metric_plots(&summary, &request)?
     };
-    // Figures of a sweep still being computed show the runs that are done; say so, as
-    // `export` and the report do, so that a partial figure is not taken for the study's.
-    if let Some(st) = ridesweep_study::manifest::dir_status_with(dir, false)?
-        && st.missing > 0
-    {
-        say!(
-            "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; the figures show the {} that are done (finish them with `ridesweep run STUDY --out {} --resume`, and plot again)",
-            dir.display(),
-            st.missing,
-            st.study_runs,
-            st.done,
-            dir.display()
-        );
-    }
+    warn_if_unfinished(dir, "the figures show", "plot")?;
     let mut lines: Vec<String> = plots
         .files
         .drain(..)
@@ -106,8 +93,46 @@ pub fn plot(args: PlotArgs) -> Result<Exit> {
     tables::print_lines(lines)
 }
 
+/// Figures and reports of a sweep still being computed show the runs and searches that are
+/// done; says so on stderr, as `export` does, so that a partial figure is not taken for the
+/// study's (`shown`: "the figures show"; `again`: the command to run again).
+fn warn_if_unfinished(dir: &std::path::Path, shown: &str, again: &str) -> Result<()> {
+    let Some(st) = ridesweep_study::manifest::dir_status_with(dir, false)? else {
+        return Ok(());
+    };
+    let resume = format!(
+        "finish them with `ridesweep run STUDY --out {} --resume`, and {again} again",
+        dir.display()
+    );
+    if st.missing > 0 {
+        say!(
+            "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; {shown} the {} that are done ({resume})",
+            dir.display(),
+            st.missing,
+            st.study_runs,
+            st.done,
+        );
+    }
+    if st.critical_old_cut {
+        say!(
+            "ridesweep: warning: {}: the critical-speed table is in the parts of an earlier version; run `ridesweep run STUDY --out {} --resume` to search it in the current cut, and {again} again",
+            dir.display(),
+            dir.display()
+        );
+    }
+    if !st.critical_missing.is_empty() {
+        say!(
+            "ridesweep: warning: {}: {} parts of the critical-speed table are not computed yet; {shown} the searches that are done ({resume})",
+            dir.display(),
+            st.critical_missing.len(),
+        );
+    }
+    Ok(())
+}
+
 pub fn report(dir: &std::path::Path) -> Result<Exit> {
     let out = ridesweep_study::report::write_report(dir)?;
+    warn_if_unfinished(dir, "the report shows", "report")?;
     let mut lines: Vec<String> = out
         .plots
         .iter()

@@ -217,6 +217,11 @@ fn blocks_that_set_different_axes_are_drawn_each_and_a_partial_plot_warns() {
         svg.contains("front suspension stiffness"),
         "the second figure is over k_tf"
     );
+    // Its runs are at the base speed (it said "speed varies over the design").
+    assert!(
+        svg.contains("at 60 km/h") && !svg.contains("varies"),
+        "the base speed"
+    );
     let o = run(&["plot", d, "--x", "vehicle.k_tf"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(
@@ -263,5 +268,40 @@ fn blocks_that_set_different_axes_are_drawn_each_and_a_partial_plot_warns() {
     assert!(
         second.contains("75 to 85 km/h"),
         "the second block's runs are drawn"
+    );
+    // A filter value of one set's runs draws that set and names the other (it stopped the
+    // whole plot with exit 2, after writing the first figure); a value of none is refused.
+    let o = run(&["plot", d, "--filter", "speed_kmh=40", "--metric", "dlc"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("wrote") && stdout(&o).contains("dlc_curves"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stdout(&o).contains("sweep blocks that set speed_kmh, vehicle.k_tf:")
+            && stdout(&o).contains("no value of the filter `speed_kmh=40`"),
+        "{}",
+        stdout(&o)
+    );
+    let o = run(&["plot", d, "--filter", "speed_kmh=45"]);
+    assert_eq!(code(&o), 2, "{}", stdout(&o));
+
+    // A sampled block after a grid block that sweeps one of its axes: its points are a
+    // scatter, as when the sample comes first (it was drawn as joined curves).
+    let sampled = study(
+        "sampled",
+        r#"[{"grid": {"speed_kmh": [40, 60, 80]}},
+            {"sample": {"n": 6, "method": "lhs", "seed": 3,
+                        "ranges": {"speed_kmh": [40, 90], "road.amplitude_m": [0.03, 0.09]}}}]"#,
+    );
+    let out = tmp.path().join("sampled");
+    sweep_ok(&sampled, &out);
+    let o = run(&["plot", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        is_png(&out.join("plots/t_lc_scatter_with_speed_kmh_road_amplitude_m.png")),
+        "{}",
+        stdout(&o)
     );
 }

@@ -1394,3 +1394,45 @@ fn a_signal_during_export_deletes_the_file_it_was_writing() {
     }
     assert!(stopped > 0, "every export finished before its signal");
 }
+
+/// A directory whose manifest records the critical-speed table in the earlier cut (1000
+/// combinations to a part, no `critical_cut`) was reported complete by `status` while
+/// `--resume` searched it again (found by a review): `status` names it and exits 1, and the
+/// resume records the current cut.
+#[test]
+fn status_names_a_critical_table_of_the_earlier_cut_until_a_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("crit.json");
+    fs::write(
+        &study,
+        r#"{"name": "crit", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+  "speed_kmh": 60, "t_max_s": 1.0,
+  "sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 1.0, "scan_points": 5},
+             "grid": {"road.amplitude_m": [0.05, 0.08, 0.1]}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let mut m = manifest(&out, "manifest.json");
+    assert_eq!(m["study"]["critical_cut"], 2);
+    assert_eq!(m["study"]["critical_parts"], 3);
+    m["study"].as_object_mut().unwrap().remove("critical_cut");
+    fs::write(
+        out.join("manifest.json"),
+        serde_json::to_string_pretty(&m).unwrap(),
+    )
+    .unwrap();
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("critical/ table is in the parts of an earlier version"),
+        "{}",
+        stdout(&o)
+    );
+    let o = sweep(&study, &out, &["--resume"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(manifest(&out, "manifest.json")["study"]["critical_cut"], 2);
+    let o = run(&["status", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stdout(&o));
+}

@@ -9,6 +9,11 @@ use crate::definition::search::CriticalSpeeds;
 /// Sub-directory of an output directory that holds the critical-speed table.
 pub const CRITICAL_DIR: &str = "critical";
 
+/// The version of the cut of `critical_speed` blocks into parts, recorded in the manifest: 2
+/// is up to 64 parts per block (`execute::critical::combinations_per_part`); manifests that
+/// record none had 1000 combinations to a part, which `--resume` searches again.
+pub const CRITICAL_CUT: u32 = 2;
+
 /// The column that counts the windows of lift-off along a search's scan
 /// ([`CriticalSpeeds::scan_windows`]).
 pub const SCAN_WINDOWS: &str = "scan_windows";

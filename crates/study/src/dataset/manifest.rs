@@ -105,6 +105,11 @@ pub struct StudyEntry {
     /// recorded).
     #[serde(default)]
     pub critical_parts: u64,
+    /// The cut of the critical-speed table into parts
+    /// ([`crate::dataset::critical::CRITICAL_CUT`]; 0 without `critical_speed` blocks, and in
+    /// manifests of the earlier cut).
+    #[serde(default)]
+    pub critical_cut: u32,
     /// The absolute directory of the study file when it was run, so that readers of the stored
     /// study (`analyze`) find its measured-road files from any working directory (absent in
     /// manifests written before it was recorded).
@@ -143,7 +148,7 @@ impl StudyEntry {
 impl Serialize for StudyEntry {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut st = s.serialize_struct("StudyEntry", 12)?;
+        let mut st = s.serialize_struct("StudyEntry", 13)?;
         st.serialize_field("name", &self.name)?;
         // Paths as text, a name that is not UTF-8 with U+FFFD in its place: serde refuses
         // such a path, and a study in such a folder is run all the same.
@@ -163,6 +168,7 @@ impl Serialize for StudyEntry {
         st.serialize_field("results_revision", &self.results_revision)?;
         st.serialize_field("data_files", &self.data_files)?;
         st.serialize_field("critical_parts", &self.critical_parts)?;
+        st.serialize_field("critical_cut", &self.critical_cut)?;
         st.serialize_field(
             "study_dir",
             &self.study_dir.as_ref().map(|d| d.to_string_lossy()),
@@ -516,6 +522,9 @@ pub struct DirStatus {
     /// Part files of the critical-speed table (`critical/`) that the study writes and that are
     /// not there (a sweep stopped during its critical-speed pass), by index.
     pub critical_missing: Vec<u64>,
+    /// Whether a manifest of this study records the critical-speed table in the earlier cut
+    /// into parts (1000 combinations to a part): `--resume` searches it again.
+    pub critical_old_cut: bool,
     /// Searched combinations of the critical-speed table whose search failed (their rows'
     /// `status` says why).
     pub critical_failed: u64,
@@ -639,6 +648,8 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             st.study_runs = m.study.runs;
             st.rows_per_part = Some(m.rows_per_part);
             critical_parts = critical_parts.max(m.study.critical_parts);
+            st.critical_old_cut |= m.study.critical_parts > 0
+                && m.study.critical_cut != crate::dataset::critical::CRITICAL_CUT;
         } else {
             st.foreign.push(format!(
                 "{}: results of another study, `{}`",
@@ -975,6 +986,7 @@ mod tests {
                 sha256: "ab".repeat(32),
             }],
             critical_parts: 2,
+            critical_cut: crate::dataset::critical::CRITICAL_CUT,
             study_dir: Some("/data/studies".into()),
         };
         let mut parts = BTreeMap::new();

@@ -628,6 +628,11 @@ fn study_entry(study: &Study) -> StudyEntry {
             .map(|(path, sha256)| crate::dataset::manifest::DataFile { path, sha256 })
             .collect(),
         critical_parts: crate::execute::critical::part_count(study),
+        critical_cut: if study.critical_blocks().is_empty() {
+            0
+        } else {
+            crate::dataset::critical::CRITICAL_CUT
+        },
         study_dir: std::path::absolute(&study.path)
             .ok()
             .and_then(|p| p.parent().map(Path::to_owned)),

@@ -107,6 +107,8 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                 .collect();
         }
         let first_block = sources.first().map(|s| block_of(s));
+        let mut filter_miss: Option<PlotError> = None;
+        let mut drawn = false;
         for (source, suffix) in sources.iter().zip(&suffixes) {
             let name = if name.is_empty() {
                 // The sensitivity tables: the first of ST, mu*, elasticity there is.
@@ -168,7 +170,28 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
             if matches!(source.source, Source::Summary | Source::Audit) {
                 refuse_all_null(source, &metric)?;
             }
-            let sel = Selection::new(source, request, metric.clone())?;
+            let split = suffixes.len() > 1;
+            let set_words = if split {
+                let set: Vec<&str> = source.axes.iter().map(|x| x.path.as_str()).collect();
+                format!(
+                    " of the runs of the sweep blocks that set {}",
+                    set.join(", ")
+                )
+            } else {
+                String::new()
+            };
+            let sel = match Selection::new(source, request, metric.clone()) {
+                // A filter value the runs of other blocks have: these are skipped, and the
+                // error stands only when no set has it.
+                Err(e @ PlotError::Unknown { what, .. })
+                    if split && what == "value of the filter" =>
+                {
+                    out.skipped.push(format!("{name}{set_words}: {e}"));
+                    filter_miss.get_or_insert(e);
+                    continue;
+                }
+                sel => sel?,
+            };
             if sel.rows.is_empty() {
                 out.skipped.push(format!(
                     "{name}: no row of the {} table with status ok",
@@ -192,16 +215,19 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                             .extend(save_selection(&sel, &dir, &stem_of(sel.kind, request))?)
                     }
                     _ => out.skipped.push(format!(
-                        "{name} heat map: needs two swept dimensions, the table has one"
+                        "{name} heat map{set_words}: needs two swept dimensions, the table has one"
                     )),
                 }
             }
+            drawn = true;
+        }
+        if !drawn && let Some(e) = filter_miss {
+            return Err(e);
         }
     }
     Ok(out)
 }
 
-/// The block of a critical-speed summary.
 /// The rows of `summary` split by the set of axes they set (a row's null axes are those its
 /// sweep block does not set), in order of each set's first run, each with only its axes, and
 /// the suffix of its figures' names: none for the first set, `_with_AXIS_AXIS..` for the
@@ -240,11 +266,15 @@ fn by_axis_set(summary: &Summary) -> Option<Vec<(Summary, String)>> {
                         ..r.clone()
                     })
                     .collect();
+                let paths: Vec<&str> = keep
+                    .iter()
+                    .map(|&k| summary.axes[k].path.as_str())
+                    .collect();
                 let group = Summary {
                     dir: summary.dir.clone(),
                     axes: keep.iter().map(|&k| summary.axes[k].clone()).collect(),
                     rows,
-                    document: summary.document.clone(),
+                    document: summary.document.as_ref().map(|d| blocks_setting(d, &paths)),
                     critical: summary.critical.clone(),
                     columns: summary.columns.clone(),
                     source: summary.source.clone(),
@@ -262,6 +292,38 @@ fn by_axis_set(summary: &Summary) -> Option<Vec<(Summary, String)>> {
     )
 }
 
+/// `document` with only the sweep blocks that set exactly the axes `paths` (and the
+/// critical-speed blocks, whose table is apart), so that a figure of those blocks' runs
+/// describes their road and speed (at the base speed when they do not sweep it, not "speed
+/// varies over the design"); the whole document when no block sets exactly those axes.
+fn blocks_setting(document: &serde_json::Value, paths: &[&str]) -> serde_json::Value {
+    use serde_json::Value;
+    let Some(blocks) = document.get("sweep").and_then(Value::as_array) else {
+        return document.clone();
+    };
+    let sets = |b: &Value| {
+        let one = serde_json::json!({ "sweep": [b] });
+        let mut swept = swept_paths(Some(&one));
+        swept.sort();
+        let mut want: Vec<String> = paths.iter().map(|p| (*p).to_owned()).collect();
+        want.sort();
+        swept == want
+    };
+    let critical = |b: &Value| b.get("critical_speed").is_some();
+    if !blocks.iter().any(|b| !critical(b) && sets(b)) {
+        return document.clone();
+    }
+    let mine: Vec<Value> = blocks
+        .iter()
+        .filter(|b| critical(b) || sets(b))
+        .cloned()
+        .collect();
+    let mut d = document.clone();
+    d["sweep"] = Value::Array(mine);
+    d
+}
+
+/// The block of a critical-speed summary.
 fn block_of(s: &Summary) -> Option<u32> {
     match s.source {
         Source::Critical { block, .. } => Some(block),

@@ -20,11 +20,7 @@ fn stem(metric: &str, kind: Kind, request: &PlotRequest) -> String {
         Kind::Heat => "heatmap",
         Kind::Scatter => "scatter",
     };
-    let clean = |s: &str| -> String {
-        s.chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-            .collect()
-    };
+    let clean = file_word;
     let mut s = format!("{}_{kind}", clean(metric));
     if let Some(w) = request.wheel {
         s.push_str(&format!("_wheel{w}"));
@@ -36,6 +32,13 @@ fn stem(metric: &str, kind: Kind, request: &PlotRequest) -> String {
         s.push_str(&format!("_by_{}", clean(b)));
     }
     s
+}
+
+/// `s` for a file name: every character but ASCII letters and digits as `_`.
+fn file_word(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
 }
 
 /// Writes the figure of `sel` as `dir/stem.{svg,png}`.
@@ -151,12 +154,19 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
                         && !source.axes.iter().any(|x| x.path == *a)
                 })
                 .collect();
-            if let Some(a) = lacking.first() {
+            let split = suffixes.len() > 1;
+            let set_words = if split {
                 let set: Vec<&str> = source.axes.iter().map(|x| x.path.as_str()).collect();
-                out.skipped.push(format!(
-                    "{name} of the runs of the sweep blocks that set {}: they do not set `{a}`",
+                format!(
+                    " of the runs of the sweep blocks that set {}",
                     set.join(", ")
-                ));
+                )
+            } else {
+                String::new()
+            };
+            if let Some(a) = lacking.first() {
+                out.skipped
+                    .push(format!("{name}{set_words}: they do not set `{a}`"));
                 continue;
             }
             let metric = resolve_metric(source, name, request.wheel)?;
@@ -170,16 +180,6 @@ pub fn metric_plots(summary: &Summary, request: &PlotRequest) -> Result<SweepPlo
             if matches!(source.source, Source::Summary | Source::Audit) {
                 refuse_all_null(source, &metric)?;
             }
-            let split = suffixes.len() > 1;
-            let set_words = if split {
-                let set: Vec<&str> = source.axes.iter().map(|x| x.path.as_str()).collect();
-                format!(
-                    " of the runs of the sweep blocks that set {}",
-                    set.join(", ")
-                )
-            } else {
-                String::new()
-            };
             let sel = match Selection::new(source, request, metric.clone()) {
                 // A filter value the runs of other blocks have: these are skipped, and the
                 // error stands only when no set has it.
@@ -247,11 +247,6 @@ fn by_axis_set(summary: &Summary) -> Option<Vec<(Summary, String)>> {
     if sets.len() < 2 {
         return None;
     }
-    let clean = |p: &str| -> String {
-        p.chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-            .collect()
-    };
     Some(
         sets.iter()
             .enumerate()
@@ -282,8 +277,10 @@ fn by_axis_set(summary: &Summary) -> Option<Vec<(Summary, String)>> {
                 let suffix = if i == 0 {
                     String::new()
                 } else {
-                    let names: Vec<String> =
-                        keep.iter().map(|&k| clean(&summary.axes[k].path)).collect();
+                    let names: Vec<String> = keep
+                        .iter()
+                        .map(|&k| file_word(&summary.axes[k].path))
+                        .collect();
                     format!("_with_{}", names.join("_"))
                 };
                 (group, suffix)

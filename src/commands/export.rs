@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use ridesweep_study::manifest::dir_status_with;
 use ridesweep_study::view::export::{long_output_path, write_long};
 
 use crate::exit::Result;
@@ -37,14 +36,13 @@ pub fn export(args: ExportArgs) -> Result<Exit> {
     // A dataset still being computed (a shard not yet run, a sweep stopped) exports the runs
     // that are done; say so, as the report does, so that a partial table is not taken for the
     // study.
-    if let Some(st) = dir_status_with(&args.dir, false)?
-        && st.missing > 0
-    {
+    let missing = n.study_runs.saturating_sub(n.runs as u64);
+    if missing > 0 {
         say!(
             "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; the long table holds the {} that are done (finish them with `ridesweep run STUDY --out {} --resume`, and export again)",
             args.dir.display(),
-            st.missing,
-            st.study_runs,
+            missing,
+            n.study_runs,
             n.runs,
             args.dir.display()
         );

@@ -18,20 +18,11 @@ pub const CRITICAL_CUT: u32 = 2;
 /// ([`CriticalSpeeds::scan_windows`]).
 pub const SCAN_WINDOWS: &str = "scan_windows";
 
-/// Whether the `critical/` part at `path` has this version's columns: a part written before
+/// Whether the `critical/` part at `path` is the current one of the combinations `range` of the
+/// block `block` (its index in `sweep`): it has this version's columns (a part written before
 /// [`SCAN_WINDOWS`] existed is searched again on `--resume`, so that the folder stays one
-/// schema.
-pub fn is_current(path: &std::path::Path) -> bool {
-    crate::dataset::output::open_regular(path)
-        .ok()
-        .and_then(|f| {
-            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()
-        })
-        .is_some_and(|b| b.schema().field_with_name(SCAN_WINDOWS).is_ok())
-}
-
-/// Whether the `critical/` part at `path` holds exactly the combinations `range` of the block
-/// `block` (its index in `sweep`), four rows each (one per wheel), in order.
+/// schema) and holds exactly those combinations, four rows each (one per wheel), in order (a
+/// part of another cut is searched again).
 pub fn holds_combinations(path: &std::path::Path, block: u32, range: std::ops::Range<u64>) -> bool {
     use arrow_array::Array;
     use arrow_array::cast::AsArray;
@@ -41,6 +32,7 @@ pub fn holds_combinations(path: &std::path::Path, block: u32, range: std::ops::R
         .and_then(|f| {
             parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).ok()
         })
+        .filter(|b| b.schema().field_with_name(SCAN_WINDOWS).is_ok())
         .and_then(|b| b.build().ok())
     else {
         return false;

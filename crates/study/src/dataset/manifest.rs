@@ -571,7 +571,14 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<arrow_array::RecordBatch>, OutputE
 
 /// The checks of [`read_dataset`] alone, for readers that read the parts themselves.
 pub fn check_dataset(dir: &Path) -> Result<(), OutputError> {
-    if let Some(st) = dir_status_with(dir, false)? {
+    checked_status(dir).map(|_| ())
+}
+
+/// [`check_dataset`], returning the status it read (from the footers), `None` for a directory
+/// without results.
+pub fn checked_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
+    let st = dir_status_with(dir, false)?;
+    if let Some(st) = &st {
         let problems: Vec<&String> = st.foreign.iter().chain(&st.damaged).collect();
         if !problems.is_empty() {
             return Err(OutputError::NotOneDataset {
@@ -584,7 +591,7 @@ pub fn check_dataset(dir: &Path) -> Result<(), OutputError> {
             });
         }
     }
-    Ok(())
+    Ok(st)
 }
 
 /// [`dir_status`], decoding every part's rows when `decode` (else from their footers alone: a

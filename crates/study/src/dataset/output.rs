@@ -881,7 +881,7 @@ pub fn read_part(path: &Path) -> Result<FoundPart, OutputError> {
 }
 
 /// [`read_part`], parsing the study document only when `document`.
-pub(crate) fn read_part_with(path: &Path, document: bool) -> Result<FoundPart, OutputError> {
+fn read_part_with(path: &Path, document: bool) -> Result<FoundPart, OutputError> {
     let mut file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     // A part's file that starts with the magic, or is cut short before its end (an empty file
     // is what a crash of some file systems leaves), is a damaged part; one that starts with

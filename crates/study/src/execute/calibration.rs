@@ -77,10 +77,7 @@ pub fn calibrate_within(
         ids.par_iter()
             .map(|&id| {
                 let spec = study.run(id).map_err(|e| e.to_string())?;
-                time_run(&spec, per_run_s, |s| match exec.simulate(s) {
-                    Outcome::Failed(why) => Err(why),
-                    _ => Ok(()),
-                })
+                time_run(&spec, per_run_s, |s| simulated(&exec, s))
             })
             .collect()
     });
@@ -110,6 +107,14 @@ pub fn calibrate_within(
         simulated_fraction: mean(|r| r.1),
         threads,
         estimated_wall_s: wall_estimate_s(total, threads, mean_run_s, longest_run_s),
+    }
+}
+
+/// `spec` simulated by `exec`, or why it failed.
+fn simulated(exec: &Executor<'_>, spec: &crate::RunSpec) -> Result<(), String> {
+    match exec.simulate(spec) {
+        Outcome::Failed(why) => Err(why),
+        _ => Ok(()),
     }
 }
 
@@ -187,6 +192,8 @@ pub fn calibrate_passes(
         return out;
     }
     let each_s = budget_s / jobs as f64;
+    let faults = Faults::default();
+    let exec = Executor::new(study, threads as usize, &faults);
     let mut weighted_sims = 0.0;
     for block in blocks {
         let search = &block.search;
@@ -196,27 +203,12 @@ pub fn calibrate_passes(
         let halvings = (span / search.tolerance_kmh).log2().ceil().max(0.0);
         let sims = points + 2.0 * halvings;
         let mid = 0.5 * (search.lo_kmh + search.hi_kmh);
-        // One solver for the passes, as a search keeps one for its combination.
+        // On a thread of the pool, so that the executor keeps one solver for the passes, as a
+        // search keeps one for its combination.
         let run_s = block
             .combination_at(n / 2, mid)
             .map_err(|e| e.to_string())
-            .and_then(|spec| {
-                let solver = ridesweep_core::Solver::new(&spec.vehicle, spec.settings())
-                    .map_err(|e| e.to_string())?;
-                let solver = std::cell::RefCell::new(solver);
-                time_run(&spec, each_s, |s| {
-                    let road = s.build_road();
-                    solver
-                        .borrow_mut()
-                        .simulate(&ridesweep_core::RunInput {
-                            road: &road,
-                            speed_m_s: s.speed_m_s,
-                            t_max_s: s.t_max_s,
-                        })
-                        .map(|_| ())
-                        .map_err(|e| e.to_string())
-                })
-            });
+            .and_then(|spec| pool.install(|| time_run(&spec, each_s, |s| simulated(&exec, s))));
         match run_s {
             Ok((run_s, _)) => {
                 out.critical_wall_s += n.div_ceil(threads) as f64 * sims * run_s;

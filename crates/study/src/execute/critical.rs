@@ -87,7 +87,6 @@ pub fn run_critical(
             // A part of another cut (an earlier version cut blocks into parts of 1000) or of
             // an older schema is searched again and replaced.
             if path.exists()
-                && crate::dataset::critical::is_current(&path)
                 && crate::dataset::critical::holds_combinations(
                     &path,
                     block.block_index as u32,
@@ -215,14 +214,18 @@ mod tests {
             .build()
             .unwrap();
         let out = tmp.path().join("out");
-        let r = run_critical(
-            &study,
-            &out,
-            &pool,
-            crate::definition::shard::Shard::ALL,
-            None,
-        )
-        .unwrap();
+        // One pass of the whole study into `out`.
+        let pass = || {
+            run_critical(
+                &study,
+                &out,
+                &pool,
+                crate::definition::shard::Shard::ALL,
+                None,
+            )
+            .unwrap()
+        };
+        let r = pass();
         // Two combinations, a part each (a block is cut into up to 64 parts).
         assert_eq!((r.searched, r.failed, r.parts_written), (2, 0, 2));
         let batches: Vec<arrow_array::RecordBatch> = (0..2)
@@ -278,14 +281,7 @@ mod tests {
             .collect();
         assert_eq!(windows, [1, 1, 1, 1, 0, 0, 0, 0]);
         // A second pass finds the part and searches nothing.
-        let again = run_critical(
-            &study,
-            &out,
-            &pool,
-            crate::definition::shard::Shard::ALL,
-            None,
-        )
-        .unwrap();
+        let again = pass();
         assert_eq!((again.searched, again.skipped), (0, 2));
         // `status` counts the failed searches (it said "0 failed ... complete" beside a
         // critical/ table of failed rows).
@@ -314,14 +310,7 @@ mod tests {
         assert_eq!(crate::dataset::critical::failed_searches(&part).unwrap(), 1);
         // That part holds both combinations, as a part of the cut of an earlier version (1000
         // to a part) did: it is not the part of combination 0 alone, so it is searched again.
-        let again = run_critical(
-            &study,
-            &out,
-            &pool,
-            crate::definition::shard::Shard::ALL,
-            None,
-        )
-        .unwrap();
+        let again = pass();
         assert_eq!((again.searched, again.skipped), (1, 1));
         assert!(crate::dataset::critical::holds_combinations(&part, 0, 0..1));
         assert!(!crate::dataset::critical::holds_combinations(

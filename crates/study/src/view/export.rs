@@ -13,7 +13,7 @@ use parquet::arrow::ArrowWriter;
 
 use crate::dataset::output::{
     KEY_AXIS_ORDER, KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, footer_entries,
-    list_summary, read_part_batches, read_part_with, write_atomic_with,
+    list_summary, read_part_batches, write_atomic_with,
 };
 use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::view::plot::{PlotError, Summary, wheel_split};
@@ -183,6 +183,8 @@ pub struct LongCounts {
     pub rows: usize,
     /// Runs they come from.
     pub runs: usize,
+    /// Runs of the study (more than `runs` for an unfinished sweep).
+    pub study_runs: u64,
 }
 
 /// Footer entries of the summary that the long table keeps: the study, its hash, the version
@@ -203,7 +205,8 @@ pub const KEY_LONG_STUDY_RUNS: &str = "ridesweep.long.study_runs";
 /// Written beside `path` and renamed into place: an error leaves the previous file or none.
 /// The dataset's checks of [`read_dataset`](crate::dataset::manifest::read_dataset) come first.
 pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
-    crate::dataset::manifest::check_dataset(dir)?;
+    // The checks of every reader; the status they read says how many runs the table holds.
+    let st = crate::dataset::manifest::checked_status(dir)?.unwrap_or_default();
     let parts = list_summary(dir)?.parts;
     let Some((_, first)) = parts.first() else {
         return Err(PlotError::NoSummary {
@@ -211,15 +214,8 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
         });
     };
     let mut entries = footer_entries(first, &KEPT_KEYS)?;
-    // How many runs the table holds, of how many, from the parts' footers.
-    let (mut held, mut study_runs) = (0, 0);
-    for (_, part) in &parts {
-        let footer = read_part_with(part, false)?.footer;
-        held += footer.rows;
-        study_runs = footer.study_runs;
-    }
-    entries.push((KEY_LONG_RUNS.to_owned(), held.to_string()));
-    entries.push((KEY_LONG_STUDY_RUNS.to_owned(), study_runs.to_string()));
+    entries.push((KEY_LONG_RUNS.to_owned(), st.done.to_string()));
+    entries.push((KEY_LONG_STUDY_RUNS.to_owned(), st.study_runs.to_string()));
     let pairs: Vec<(&str, &str)> = entries
         .iter()
         .map(|(k, v)| (k.as_str(), v.as_str()))
@@ -235,7 +231,11 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
         |part: &Path| Summary::of_batches(dir, None, None, &read_part_batches(part)?);
     let first_summary = part_summary(first)?;
     let (schema, props) = stamped(long_schema(&first_summary), TABLE_ZSTD_LEVEL, &pairs);
-    let mut counts = LongCounts { rows: 0, runs: 0 };
+    let mut counts = LongCounts {
+        rows: 0,
+        runs: 0,
+        study_runs: st.study_runs,
+    };
     write_atomic_with(path, |file, tmp| -> Result<(), PlotError> {
         let perr = |source| OutputError::Parquet {
             path: tmp.to_owned(),
@@ -427,7 +427,8 @@ mod tests {
             counts,
             LongCounts {
                 rows: expected.len(),
-                runs: 5
+                runs: 5,
+                study_runs: 5,
             }
         );
         let file = std::fs::File::open(&path).unwrap();

@@ -298,13 +298,13 @@ fn blocks_setting(document: &serde_json::Value, paths: &[&str]) -> serde_json::V
     let Some(blocks) = document.get("sweep").and_then(Value::as_array) else {
         return document.clone();
     };
+    let mut want: Vec<&str> = paths.to_vec();
+    want.sort_unstable();
     let sets = |b: &Value| {
         let one = serde_json::json!({ "sweep": [b] });
         let mut swept = swept_paths(Some(&one));
-        swept.sort();
-        let mut want: Vec<String> = paths.iter().map(|p| (*p).to_owned()).collect();
-        want.sort();
-        swept == want
+        swept.sort_unstable();
+        swept.iter().map(String::as_str).eq(want.iter().copied())
     };
     let critical = |b: &Value| b.get("critical_speed").is_some();
     if !blocks.iter().any(|b| !critical(b) && sets(b)) {

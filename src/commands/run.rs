@@ -183,8 +183,10 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         } else {
             format!(" (shard {})", r.shard)
         };
-        let rate = if r.wall_s > 0.0 {
-            r.computed as f64 / r.wall_s
+        // The runs' own time: the critical-speed searches and the audit after them are not
+        // runs of the sweep.
+        let rate = if r.runs_wall_s > 0.0 {
+            r.computed as f64 / r.runs_wall_s
         } else {
             0.0
         };
@@ -210,7 +212,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
             r.ok,
             r.failed,
             r.computed,
-            human_duration(r.wall_s),
+            human_duration(r.runs_wall_s),
             r.threads,
             r.out_dir.display()
         );
@@ -224,8 +226,9 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         let c = r.critical;
         if c.searched + c.skipped > 0 {
             say!(
-                "ridesweep: critical speeds: {} combinations searched, {} already committed, {} failed; results in {}",
+                "ridesweep: critical speeds: {} combinations searched in {}, {} already committed, {} failed; results in {}",
                 c.searched,
+                human_duration(c.wall_s),
                 c.skipped,
                 c.failed,
                 r.out_dir.join("critical").display()

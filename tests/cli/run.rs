@@ -509,3 +509,54 @@ fn nothing_is_written_into_another_result_directorys_folders() {
     ]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
 }
+
+/// Seconds of a duration as `run` prints it such as `12 ms`, `1.5 s` or `0.02 ms`.
+fn seconds_of(text: &str) -> f64 {
+    let (value, unit) = text.trim().split_once(' ').expect("value and unit");
+    let v: f64 = value.parse().expect("a number");
+    match unit {
+        "ms" => v / 1000.0,
+        "s" => v,
+        other => panic!("unit {other} of {text}"),
+    }
+}
+
+#[test]
+fn the_closing_rate_counts_the_runs_alone_and_the_critical_searches_say_their_time() {
+    // "computed 2 in 2.0 s, 1.0 runs/s" counted the critical-speed searches after the runs as
+    // run time.
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("rate.json");
+    fs::write(
+        &study,
+        r#"{"name": "rate", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+  "speed_kmh": 60, "t_max_s": 3.0,
+  "sweep": [{"grid": {"speed_kmh": [40, 60]}},
+            {"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 0.01},
+             "grid": {"road.amplitude_m": {"linspace": [0.03, 0.08, 24]}}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "run",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let e = stderr(&o);
+    let after = |marker: &str| {
+        let rest = &e[e.find(marker).unwrap_or_else(|| panic!("{marker} in {e}")) + marker.len()..];
+        seconds_of(&rest[..rest.find(',').unwrap()])
+    };
+    let runs_s = after("computed 2 in ");
+    let searches_s = after("24 combinations searched in ");
+    // Two runs (and their part) take some 50 ms; 24 searches of some 49 runs each about 1 s.
+    assert!(
+        searches_s > 0.0 && runs_s < searches_s / 5.0,
+        "runs {runs_s} s, searches {searches_s} s: {e}"
+    );
+}

@@ -36,7 +36,7 @@ pub fn part_count(study: &crate::Study) -> u64 {
 }
 
 /// What a critical-speed pass did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CriticalReport {
     /// Combinations searched in this session.
     pub searched: u64,
@@ -46,6 +46,8 @@ pub struct CriticalReport {
     pub failed: u64,
     /// Part files written.
     pub parts_written: u64,
+    /// Wall time of the searches of this session [s].
+    pub wall_s: f64,
 }
 
 /// Runs the searches of every `critical_speed` block of `study` whose part belongs to `shard`
@@ -62,13 +64,28 @@ pub fn run_critical(
     shard: crate::definition::shard::Shard,
     stop: Option<&std::sync::atomic::AtomicUsize>,
 ) -> Result<CriticalReport, crate::dataset::output::OutputError> {
+    let started = std::time::Instant::now();
+    let mut report = CriticalReport::default();
+    if !study.critical_blocks().is_empty() {
+        search_parts(study, out_dir, pool, shard, stop, &mut report)?;
+        report.wall_s = started.elapsed().as_secs_f64();
+    }
+    Ok(report)
+}
+
+/// The loop of [`run_critical`] over the parts of this share, counting into `report`; returns
+/// early (with what it committed counted) when the stop flag is set.
+fn search_parts(
+    study: &crate::Study,
+    out_dir: &std::path::Path,
+    pool: &rayon::ThreadPool,
+    shard: crate::definition::shard::Shard,
+    stop: Option<&std::sync::atomic::AtomicUsize>,
+    report: &mut CriticalReport,
+) -> Result<(), crate::dataset::output::OutputError> {
     use crate::execute::options::stop_signal;
     use rayon::prelude::*;
     let blocks = study.critical_blocks();
-    let mut report = CriticalReport::default();
-    if blocks.is_empty() {
-        return Ok(report);
-    }
     let dir = out_dir.join(CRITICAL_DIR);
     std::fs::create_dir_all(&dir).map_err(crate::dataset::output::OutputError::io(&dir))?;
     let axes = union_axes(blocks);
@@ -97,7 +114,7 @@ pub fn run_critical(
                 continue;
             }
             if stop_signal(stop) != 0 {
-                return Ok(report);
+                return Ok(());
             }
             let rows: Option<Vec<CriticalRow>> = pool.install(|| {
                 (first..last)
@@ -111,7 +128,7 @@ pub fn run_critical(
                     .collect()
             });
             let Some(rows) = rows else {
-                return Ok(report);
+                return Ok(());
             };
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
             report.searched += rows.len() as u64;
@@ -125,7 +142,7 @@ pub fn run_critical(
             report.parts_written += 1;
         }
     }
-    Ok(report)
+    Ok(())
 }
 
 fn union_axes(blocks: &[crate::definition::spec::CriticalBlock]) -> Vec<String> {

@@ -81,8 +81,10 @@ pub struct RunReport {
     pub parts_written: u64,
     /// Pieces of parts committed in this session (by time or on a signal).
     pub pieces_written: u64,
-    /// Wall time of this session [s].
+    /// Wall time of this session [s]: the runs, the critical-speed searches and the audit.
     pub wall_s: f64,
+    /// Wall time of this session's runs alone [s] (what a rate of runs per second divides by).
+    pub runs_wall_s: f64,
     /// Worker threads used.
     pub threads: usize,
     /// Stray temporary files deleted.
@@ -568,6 +570,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         failed,
         parts_written,
         pieces_written,
+        runs_wall_s: wall.as_secs_f64(),
         wall_s: wall
             .as_secs_f64()
             .max(session_start.elapsed().as_secs_f64()),

@@ -173,7 +173,11 @@ impl ShardLock {
         let path = dir.join(lock_name(shard));
         let io = |op, path: &Path| {
             let path = path.to_owned();
-            move |source| LockError::Io { op, path, source }
+            move |source| LockError::Io {
+                op,
+                source: crate::dataset::output::name_the_file_in_the_way(&path, source),
+                path,
+            }
         };
         std::fs::create_dir_all(dir).map_err(io("create the output directory", dir))?;
         // A read-only directory holding a lock file from earlier still gets locked (a finished

@@ -150,10 +150,38 @@ pub enum OutputError {
     },
 }
 
+/// `source` with the file named when a folder was to be made where a file is, or inside one
+/// (the system's own words, "File exists" or "Not a directory", do not say which file).
+pub(crate) fn name_the_file_in_the_way(path: &Path, source: io::Error) -> io::Error {
+    if !matches!(
+        source.kind(),
+        io::ErrorKind::AlreadyExists | io::ErrorKind::NotADirectory
+    ) {
+        return source;
+    }
+    let in_the_way = path
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .find(|a| a.exists() && !a.is_dir());
+    match in_the_way {
+        Some(file) => io::Error::new(
+            source.kind(),
+            format!(
+                "`{}` is a file, not a folder; choose a path that does not go through it ({source})",
+                file.display()
+            ),
+        ),
+        None => source,
+    }
+}
+
 impl OutputError {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(io::Error) -> OutputError {
         let path = path.into();
-        move |source| OutputError::Io { path, source }
+        move |source| OutputError::Io {
+            source: name_the_file_in_the_way(&path, source),
+            path,
+        }
     }
 
     /// An [`OutputError::Fs`] maker for `map_err`: `op` on `path` failed.
@@ -162,7 +190,11 @@ impl OutputError {
         path: impl Into<PathBuf>,
     ) -> impl FnOnce(io::Error) -> OutputError {
         let path = path.into();
-        move |source| OutputError::Fs { op, path, source }
+        move |source| OutputError::Fs {
+            op,
+            source: name_the_file_in_the_way(&path, source),
+            path,
+        }
     }
 
     /// Whether this is a failure of the file system (not of the contents of a file).
@@ -1257,6 +1289,36 @@ pub fn footer_entries(path: &Path, keys: &[&str]) -> Result<Vec<(String, String)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `export --out somefile/x.parquet` said "could not create the folder of the long table
+    /// somefile: File exists", which names no file in the way.
+    #[test]
+    fn a_folder_to_make_where_a_file_is_names_the_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let file = tmp.path().join("somefile");
+        fs::write(&file, b"x").unwrap();
+        for target in [file.clone(), file.join("x"), file.join("x/y")] {
+            let e = fs::create_dir_all(&target).unwrap_err();
+            let text = OutputError::fs("create the folder", &target)(e).to_string();
+            assert!(
+                text.contains(&format!("`{}` is a file, not a folder", file.display())),
+                "{text}"
+            );
+        }
+        let e = fs::create_dir_all(file.join("x")).unwrap_err();
+        assert!(
+            OutputError::io(file.join("x"))(e)
+                .to_string()
+                .contains("is a file")
+        );
+        // Other failures keep the system's words.
+        let e = io::Error::from_raw_os_error(28);
+        assert!(
+            !OutputError::fs("create", &file)(e)
+                .to_string()
+                .contains("is a file")
+        );
+    }
 
     /// A full disk during a part's write said `PATH: External: No space left on device`.
     #[test]

@@ -32,7 +32,7 @@ PY
 }
 read -r m10k t10k < <(peak "$tmp/m10k.json" "$tmp/o10k")
 read -r m1m t1m < <(peak "$tmp/m1m.json" "$tmp/o1m")
-echo "peak memory of ridesweep run (default 2,000 rows per part):"
+echo "peak memory of ridesweep run (default part size: 79 runs at 10,000, 2,000 at 1,000,000):"
 printf "  %9s runs: %7.1f MB  (%s s)\n" 10000 "$(echo "$m10k/1024" | bc -l)" "$t10k"
 printf "  %9s runs: %7.1f MB  (%s s)\n" 1000000 "$(echo "$m1m/1024" | bc -l)" "$t1m"
 python3 -c "a,b=$m10k,$m1m; print(f'  ratio 1M / 10k: {b/a:.2f} (target: within 1.2)')"

@@ -273,7 +273,8 @@ struct RunArgs {
     /// No progress and no final line
     #[arg(long, short)]
     quiet: bool,
-    /// Runs per Parquet part (default 2000; a resumed sweep keeps its part size)
+    /// Runs per Parquet part (default ceil(runs / 128) within 20 to 2000; a resumed sweep keeps
+    /// its part size)
     #[arg(long, value_name = "N")]
     rows_per_part: Option<u64>,
     /// Also commit the finished runs of the part under way as a piece when this many seconds

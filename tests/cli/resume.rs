@@ -104,8 +104,8 @@ fn pieces(out: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
-/// Starts a slow run of `study` into `out` at the default part size (one part of all runs):
-/// 50 ms a run on one thread.
+/// Starts a slow run of `study` into `out` (unless `extra` says otherwise, in parts of 2,000
+/// runs: one part of all runs of these studies): 50 ms a run on one thread.
 fn slow_default_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
     ridesweep()
         .args([
@@ -115,6 +115,11 @@ fn slow_default_run(study: &Path, out: &Path, extra: &[&str]) -> std::process::C
             out.to_str().unwrap(),
         ])
         .args(["--threads", "1", "-q", "--inject-faults", "delay_ms:50"])
+        .args(if extra.contains(&"--rows-per-part") {
+            &[][..]
+        } else {
+            &["--rows-per-part", "2000"][..]
+        })
         .args(extra)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

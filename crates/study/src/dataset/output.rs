@@ -44,8 +44,24 @@ use crate::dataset::props::{SUMMARY_ZSTD_LEVEL, writer_properties};
 /// Sub-directory of the output directory that holds the parts.
 pub const SUMMARY_DIR: &str = "summary";
 
-/// Default number of runs per part.
+/// Largest default number of runs per part (studies of more than
+/// [`DEFAULT_PARTS`] x 2,000 runs).
 pub const DEFAULT_ROWS_PER_PART: u64 = 2_000;
+/// Fewest runs per part by default: smaller studies get fewer parts, not smaller ones.
+pub const MIN_DEFAULT_ROWS_PER_PART: u64 = 20;
+/// Parts a study is cut into by default, between the two bounds above: shards own whole
+/// parts, so a split of up to this many shards keeps every shard busy.
+pub const DEFAULT_PARTS: u64 = 128;
+
+/// The part size of a sweep of `runs` runs when `--rows-per-part` is not given:
+/// `ceil(runs / 128)` within 20 to 2,000 runs. A function of the study alone, so that every
+/// shard of a fresh directory, started at the same moment, cuts the runs the same way
+/// (10,000 runs: 79 to a part, 127 parts; 1,000,000 runs: 2,000, 500 parts; 1,000 runs: 20,
+/// 50 parts; 20 runs or fewer: one part).
+pub fn default_rows_per_part(runs: u64) -> u64 {
+    runs.div_ceil(DEFAULT_PARTS)
+        .clamp(MIN_DEFAULT_ROWS_PER_PART, DEFAULT_ROWS_PER_PART)
+}
 
 /// Key-value metadata key of the study document (JSON).
 pub const KEY_STUDY: &str = "ridesweep.study";
@@ -1289,6 +1305,34 @@ pub fn footer_entries(path: &Path, keys: &[&str]) -> Result<Vec<(String, String)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The default part size cut every study of up to 2,000 runs into one part, so a 10,000-run
+    /// study on 32 array tasks kept 27 of them idle.
+    #[test]
+    fn the_default_part_size_gives_shards_work_and_keeps_big_parts_big() {
+        let parts = |runs: u64| runs.div_ceil(default_rows_per_part(runs));
+        assert_eq!(default_rows_per_part(1), 20);
+        assert_eq!(parts(20), 1);
+        assert_eq!(parts(21), 2);
+        assert_eq!((default_rows_per_part(1_000), parts(1_000)), (20, 50));
+        assert_eq!((default_rows_per_part(10_000), parts(10_000)), (79, 127));
+        assert_eq!(
+            (default_rows_per_part(256_000), parts(256_000)),
+            (2_000, 128)
+        );
+        assert_eq!(
+            (default_rows_per_part(1_000_000), parts(1_000_000)),
+            (2_000, 500)
+        );
+        // From 2,560 runs on, 122 to 128 parts (the rounding up of the part size loses a few).
+        for runs in (2_560..256_000).step_by(997) {
+            assert!(
+                (122..=128).contains(&parts(runs)),
+                "{runs}: {}",
+                parts(runs)
+            );
+        }
+    }
 
     /// `export --out somefile/x.parquet` said "could not create the folder of the long table
     /// somefile: File exists", which names no file in the way.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use crate::Study;
 use crate::dataset::manifest::{Manifest, Timings, document_changes, list_manifests, part_range};
 use crate::dataset::output::{
-    DAMAGED_DIR, DEFAULT_ROWS_PER_PART, FoundPart, ListedPart, OutputError, list_summary,
+    DAMAGED_DIR, FoundPart, ListedPart, OutputError, default_rows_per_part, list_summary,
     read_listed_part,
 };
 
@@ -319,7 +319,7 @@ impl Existing {
                 });
             }
             (Some(e), _) => e,
-            (None, r) => r.unwrap_or(DEFAULT_ROWS_PER_PART),
+            (None, r) => r.unwrap_or_else(|| default_rows_per_part(study.run_count())),
         };
 
         // Temporary files of this share were left by an interrupted writer: delete them.

@@ -160,7 +160,8 @@ pub struct RunOptions {
     pub force: bool,
     /// Which share of the parts to run.
     pub shard: Shard,
-    /// Runs per part; `None` for the existing part size, else [`DEFAULT_ROWS_PER_PART`].
+    /// Runs per part; `None` for the existing part size, else
+    /// [`default_rows_per_part`](crate::dataset::output::default_rows_per_part) of the study.
     pub rows_per_part: Option<u64>,
     /// How to show progress.
     pub progress: ProgressMode,

@@ -365,9 +365,19 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     if share == 0 && runs > 0 {
         // Shards own whole parts: a study of fewer parts than shards leaves some with nothing.
         let parts = part_count(runs, rows_per_part);
+        let advice = if runs >= u64::from(shard.count) {
+            format!(
+                "give every shard work with --rows-per-part {} or less",
+                runs / u64::from(shard.count)
+            )
+        } else {
+            format!(
+                "the study has fewer runs than the {} shards, so some always have none",
+                shard.count
+            )
+        };
         progress.println(&format!(
-            "ridesweep: warning: shard {shard} owns no part of this study ({runs} runs in {parts} part(s) of --rows-per-part {rows_per_part}; shards own whole parts): give every shard work with --rows-per-part {} or less",
-            runs.div_ceil(u64::from(shard.count)).max(1)
+            "ridesweep: warning: shard {shard} owns no part of this study ({runs} runs in {parts} part(s) of --rows-per-part {rows_per_part}; shards own whole parts): {advice}"
         ));
     }
     for (from, to) in &plan.move_aside {

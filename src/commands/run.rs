@@ -310,7 +310,7 @@ fn sweep_series(
     r: &ridesweep_study::runner::RunReport,
     threads: Option<usize>,
     quiet: bool,
-    stop: &std::sync::atomic::AtomicUsize,
+    stop: &std::sync::Arc<std::sync::atomic::AtomicUsize>,
 ) -> Result<std::result::Result<usize, (usize, u64)>> {
     let rows_per_part = Manifest::load(&r.manifest_path)?.rows_per_part;
     let pool = thread_pool(threads)?;

@@ -903,6 +903,99 @@ fn tables_under(dir: &Path) -> Vec<(PathBuf, Vec<arrow_array::RecordBatch>)> {
         .collect()
 }
 
+/// A signal during the critical-speed, audit or time-series pass waited for the simulations under
+/// way: a critical-speed search of 2000-s runs held SIGTERM for 14 s and then wrote its part
+/// (the stop message said its searches would be done again), an audit run likewise, and a
+/// series under way ran to its end and exited 0. Now the simulations under way stop between two
+/// solver steps, nothing of them is written, and the exit code is the signal's.
+#[test]
+fn a_signal_stops_the_simulations_under_way_in_every_pass_after_the_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("long.json");
+    fs::write(
+        &study,
+        r#"{"name": "long", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.5},
+  "speed_kmh": 60, "t_max_s": 2000.0,
+  "sweep": [{"grid": {"speed_kmh": [60]}},
+            {"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 0.01},
+             "grid": {"road.amplitude_m": [0.05]}}]}"#,
+    )
+    .unwrap();
+    // Each pass's folder, and what shows that the pass is under way.
+    let series_begun = |out: &Path| {
+        fs::read_to_string(out.join("manifest.json"))
+            .is_ok_and(|m| m.contains("\"time_series\"") && m.contains("\"complete\": false"))
+    };
+    let cases: [(&str, &[&str], &dyn Fn(&Path) -> bool); 3] = [
+        ("critical", &[], &|out: &Path| out.join("critical").is_dir()),
+        (
+            "audit",
+            &[
+                "--audit",
+                "1",
+                "--set",
+                "sweep=[{\"grid\": {\"speed_kmh\": [60]}}]",
+            ],
+            &|out: &Path| out.join("audit").is_dir(),
+        ),
+        (
+            "timeseries",
+            &[
+                "--set",
+                "sweep=[{\"grid\": {\"speed_kmh\": [60]}}]",
+                "--time-series",
+                r#"{"runs": [0], "sample_dt_s": 0.05}"#,
+            ],
+            &series_begun,
+        ),
+    ];
+    for (pass, extra, begun) in cases {
+        let out = tmp.path().join(pass);
+        let child = ridesweep()
+            .args([
+                "run",
+                study.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--threads", "1", "-q"])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while !begun(&out) {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "{pass} never began"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // Into the simulations of the pass (a search takes some 20 s, the audit's tight run and
+        // the series some 5 s).
+        std::thread::sleep(Duration::from_millis(300));
+        let sent = Instant::now();
+        let k = Command::new("kill")
+            .args(["-TERM".to_owned(), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let waited = sent.elapsed();
+        assert_eq!(o.status.code(), Some(143), "{pass}: {}", stderr(&o));
+        assert!(
+            waited < Duration::from_secs(2),
+            "{pass}: took {waited:?} to stop"
+        );
+        assert!(
+            !out.join(pass).exists() || tables_under(&out.join(pass)).is_empty(),
+            "{pass}: a file of the simulations under way was written after the signal"
+        );
+    }
+}
+
 /// The first SIGTERM or SIGINT during the critical-speed or the time-series pass was ignored
 /// (a reported defect: the process ran on and exited 0, and a second SIGINT ended it without
 /// the command that continues). Now either pass stops at once with the signal's exit code and

@@ -314,9 +314,10 @@ pub fn run_audit(
     rows_per_part: u64,
     n: u64,
     pool: &rayon::ThreadPool,
-    stop: Option<&std::sync::atomic::AtomicUsize>,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> Result<Option<AuditEntry>, RunnerError> {
     use crate::execute::options::stop_signal;
+    let stop_flag = stop.map(|s| &**s);
     let share = read_share(dir, shard, rows_per_part)?;
     let candidates: Vec<(u64, u64)> = share.iter().map(|(&id, r)| (id, r.events)).collect();
     let chosen = choose(&candidates, n as usize, seed(study));
@@ -350,15 +351,19 @@ pub fn run_audit(
         rows_per_part,
     )?;
     let faults = Faults::default();
-    let exec = Executor::new(study, pool.current_num_threads(), &faults);
+    // The runs under way are abandoned between two solver steps once the flag is raised.
+    let exec = Executor::new(study, pool.current_num_threads(), &faults).with_stop(stop.cloned());
     for (index, ids) in blocks {
         let rows: Option<Vec<Row>> = pool.install(|| {
             ids.par_iter()
                 .map(|&id| {
-                    (stop_signal(stop) == 0).then(|| match study.run(id) {
+                    if stop_signal(stop_flag) != 0 {
+                        return None;
+                    }
+                    Some(match study.run(id) {
                         Ok(spec) => Row {
                             run_id: id,
-                            outcome: exec.simulate(&tight(&spec)),
+                            outcome: exec.outcome(&tight(&spec)).ok()?,
                             axis_values: spec.axis_values,
                             axis_texts: spec.axis_texts,
                         },
@@ -372,7 +377,8 @@ pub fn run_audit(
                 })
                 .collect()
         });
-        let Some(rows) = rows else {
+        // A signal during the part: its runs are audited again by `--resume`.
+        let Some(rows) = rows.filter(|_| stop_signal(stop_flag) == 0) else {
             return Ok(None);
         };
         let w = worst(rows.iter().filter_map(|r| match &r.outcome {

@@ -62,7 +62,7 @@ pub fn run_critical(
     out_dir: &std::path::Path,
     pool: &rayon::ThreadPool,
     shard: crate::definition::shard::Shard,
-    stop: Option<&std::sync::atomic::AtomicUsize>,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> Result<CriticalReport, crate::dataset::output::OutputError> {
     let started = std::time::Instant::now();
     let mut report = CriticalReport::default();
@@ -80,11 +80,12 @@ fn search_parts(
     out_dir: &std::path::Path,
     pool: &rayon::ThreadPool,
     shard: crate::definition::shard::Shard,
-    stop: Option<&std::sync::atomic::AtomicUsize>,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
     report: &mut CriticalReport,
 ) -> Result<(), crate::dataset::output::OutputError> {
     use crate::execute::options::stop_signal;
     use rayon::prelude::*;
+    let stop_flag = stop.map(|s| &**s);
     let blocks = study.critical_blocks();
     let dir = out_dir.join(CRITICAL_DIR);
     std::fs::create_dir_all(&dir).map_err(crate::dataset::output::OutputError::io(&dir))?;
@@ -113,21 +114,23 @@ fn search_parts(
                 report.skipped += last - first;
                 continue;
             }
-            if stop_signal(stop) != 0 {
+            if stop_signal(stop_flag) != 0 {
                 return Ok(());
             }
             let rows: Option<Vec<CriticalRow>> = pool.install(|| {
                 (first..last)
                     .into_par_iter()
                     .map(|i| {
-                        (stop_signal(stop) == 0).then(|| {
-                            let (values, result) = search_one(block, i);
+                        (stop_signal(stop_flag) == 0).then(|| {
+                            let (values, result) = search_one(block, i, stop);
                             (i, values, result)
                         })
                     })
                     .collect()
             });
-            let Some(rows) = rows else {
+            // A signal during the part abandons its searches under way (their simulations stop
+            // between two solver steps): the part is not written, `--resume` searches again.
+            let Some(rows) = rows.filter(|_| stop_signal(stop_flag) == 0) else {
                 return Ok(());
             };
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;
@@ -161,6 +164,7 @@ fn union_axes(blocks: &[crate::definition::spec::CriticalBlock]) -> Vec<String> 
 fn search_one(
     block: &crate::definition::spec::CriticalBlock,
     i: u64,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> (Vec<Option<f64>>, Result<CriticalSpeeds, String>) {
     use ridesweep_core::{RunInput, Solver};
     let values = match block.combination(i) {
@@ -172,8 +176,10 @@ fn search_one(
         block.search.run(|kmh| -> Result<[bool; 4], String> {
             let spec = block.combination_at(i, kmh).map_err(|e| e.to_string())?;
             if solver.is_none() {
-                solver =
-                    Some(Solver::new(&spec.vehicle, spec.settings()).map_err(|e| e.to_string())?);
+                let mut s =
+                    Solver::new(&spec.vehicle, spec.settings()).map_err(|e| e.to_string())?;
+                s.set_stop(stop.cloned());
+                solver = Some(s);
             }
             let s = solver.as_mut().expect("built above");
             let road = spec.build_road();

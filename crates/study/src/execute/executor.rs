@@ -122,7 +122,8 @@ impl<'a> Executor<'a> {
             .unwrap_or_else(|Stopped| stopped_outcome())
     }
 
-    fn outcome(&self, spec: &RunSpec) -> Result<Outcome, Stopped> {
+    /// The outcome of `spec`, or `Err(Stopped)` when the stop flag abandoned it.
+    pub(crate) fn outcome(&self, spec: &RunSpec) -> Result<Outcome, Stopped> {
         let slot = rayon::current_thread_index().and_then(|i| self.slots.get(i));
         let mut local = SolverCache::default();
         let mut guard = slot.map(|m| m.lock().unwrap_or_else(|e| e.into_inner()));

@@ -547,7 +547,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let critical = if interrupted.is_some() {
         crate::execute::critical::CriticalReport::default()
     } else {
-        crate::execute::critical::run_critical(study, dir, &pool, shard, opts.stop.as_deref())?
+        crate::execute::critical::run_critical(study, dir, &pool, shard, opts.stop.as_ref())?
     };
     // A signal during the critical-speed or audit pass stops it as it stops the sweep.
     interrupted = interrupted.or_else(signalled);
@@ -560,7 +560,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             rows_per_part,
             n,
             &pool,
-            opts.stop.as_deref(),
+            opts.stop.as_ref(),
         )?
         .or(audit_on_disk),
         _ => audit_on_disk,

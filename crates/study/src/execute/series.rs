@@ -136,6 +136,16 @@ pub fn check_outputs(
 /// contact model, ride metrics), sampled every `sample_dt_s`, with the road height under each
 /// wheel and the seat acceleration at the samples.
 pub fn simulate(spec: &RunSpec, sample_dt_s: f64) -> Result<SimulatedRun, TimeSeriesError> {
+    simulate_until_stopped(spec, sample_dt_s, None)
+}
+
+/// [`simulate`] with a stop flag: once it is nonzero the run is abandoned between two solver
+/// steps with [`SolveError::Stopped`].
+fn simulate_until_stopped(
+    spec: &RunSpec,
+    sample_dt_s: f64,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
+) -> Result<SimulatedRun, TimeSeriesError> {
     check_sample_dt(sample_dt_s, spec.t_max_s)?;
     let solve = |source| TimeSeriesError::Solve {
         run_id: spec.run_id,
@@ -146,6 +156,7 @@ pub fn simulate(spec: &RunSpec, sample_dt_s: f64) -> Result<SimulatedRun, TimeSe
         ..spec.settings()
     };
     let mut solver = Solver::new(&spec.vehicle, settings).map_err(solve)?;
+    solver.set_stop(stop.cloned());
     let road = spec.build_road();
     let input = RunInput {
         road: &road,
@@ -285,9 +296,10 @@ pub fn write_sweep_series(
     shard: Shard,
     rows_per_part: u64,
     pool: &rayon::ThreadPool,
-    stop: Option<&std::sync::atomic::AtomicUsize>,
+    stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> Result<SweepSeriesReport, TimeSeriesError> {
     use crate::execute::options::stop_signal;
+    let stop_flag = stop.map(|s| &**s);
     let rows_per_part = rows_per_part.max(1);
     let mine = |id: u64| shard.owns(id / rows_per_part);
     let selected = selected_runs(study, outputs, shard, rows_per_part);
@@ -347,22 +359,31 @@ pub fn write_sweep_series(
     let outcomes: Vec<(u64, Option<Result<(), TimeSeriesError>>)> = pool.install(|| {
         todo.par_iter()
             .map(|&id| {
-                if stop_signal(stop) != 0 {
+                if stop_signal(stop_flag) != 0 {
                     return (id, None);
                 }
                 let path = partition_path(out_dir, id);
                 let r = study
                     .run(id)
                     .map_err(TimeSeriesError::from)
-                    .and_then(|spec| simulate(&spec, outputs.sample_dt_s))
-                    .and_then(|run| Ok(write_file(&path, study, &run)?));
+                    .and_then(|spec| simulate_until_stopped(&spec, outputs.sample_dt_s, stop));
+                // A run under way when the flag rose is abandoned, not written: `--resume`
+                // writes it.
+                if let Err(TimeSeriesError::Solve {
+                    source: SolveError::Stopped { .. },
+                    ..
+                }) = r
+                {
+                    return (id, None);
+                }
+                let r = r.and_then(|run| Ok(write_file(&path, study, &run)?));
                 (id, Some(r))
             })
             .collect()
     });
     for (id, r) in outcomes {
         let Some(r) = r else {
-            report.stopped = Some(stop_signal(stop));
+            report.stopped = Some(stop_signal(stop_flag));
             continue;
         };
         match r {

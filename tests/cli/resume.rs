@@ -927,7 +927,8 @@ fn a_signal_stops_the_simulations_under_way_in_every_pass_after_the_runs() {
         fs::read_to_string(out.join("manifest.json"))
             .is_ok_and(|m| m.contains("\"time_series\"") && m.contains("\"complete\": false"))
     };
-    let cases: [(&str, &[&str], &dyn Fn(&Path) -> bool); 3] = [
+    type Begun<'a> = &'a dyn Fn(&Path) -> bool;
+    let cases: [(&str, &[&str], Begun); 3] = [
         ("critical", &[], &|out: &Path| out.join("critical").is_dir()),
         (
             "audit",

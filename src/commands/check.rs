@@ -121,33 +121,59 @@ pub fn check(
         return tables::print_lines(lines);
     }
     let cal = calibrate(&study, &pool, calibration_runs);
+    let pass_lines_empty = pass_lines.is_empty();
     let failed = if cal.failed > 0 {
         format!(", {} of them failed", cal.failed)
     } else {
         String::new()
     };
+    // The share of t_max_s the runs were timed over, from the least to the mean: a run that
+    // fails after it is not seen by `check` (its time budget decides how far a run goes).
     let scaled = if cal.simulated_fraction < 1.0 {
+        let least = 100.0 * cal.least_simulated_fraction;
+        let mean = 100.0 * cal.simulated_fraction;
+        let over = if format!("{least:.2}") == format!("{mean:.2}") {
+            format!("{mean:.2} %")
+        } else {
+            format!("{least:.2} % (mean {mean:.2} %)")
+        };
         format!(
-            ", timed over {:.2} % of t_max_s and scaled",
-            100.0 * cal.simulated_fraction
+            ", timed over {over} of t_max_s and scaled; a run that fails after that is not seen here"
         )
     } else {
         String::new()
     };
-    lines.push(format!(
-        "estimated wall time: {} on {} thread{} ({} calibration run{}, {} per run{scaled}{failed})",
-        human_duration(cal.estimated_wall_s),
+    let threads = format!(
+        "{} thread{}",
         cal.threads,
-        if cal.threads == 1 { "" } else { "s" },
+        if cal.threads == 1 { "" } else { "s" }
+    );
+    let runs = format!(
+        "{} calibration run{}",
         cal.runs,
-        if cal.runs == 1 { "" } else { "s" },
-        human_duration(cal.mean_run_s)
-    ));
+        if cal.runs == 1 { "" } else { "s" }
+    );
+    if cal.failed == cal.runs {
+        let all = if cal.runs == 1 {
+            "the calibration run failed".to_owned()
+        } else {
+            format!("all {runs} failed")
+        };
+        lines.push(format!("estimated wall time: unknown on {threads} ({all})"));
+    } else {
+        lines.push(format!(
+            "estimated wall time: {} on {threads} ({runs}, {} per run{scaled}{failed})",
+            human_duration(cal.estimated_wall_s),
+            human_duration(cal.mean_run_s)
+        ));
+    }
     for (id, why) in &cal.failures {
         lines.push(format!("calibration run {id} failed: {why}"));
     }
     if !pass_lines.is_empty() {
         lines.extend(pass_lines);
+    }
+    if !pass_lines_empty && cal.failed < cal.runs {
         lines.push(format!(
             "estimated wall time of the sweep with its passes: {}",
             human_duration(cal.estimated_wall_s + passes.critical_wall_s + passes.series_wall_s)

@@ -42,6 +42,9 @@ pub struct Calibration {
     pub mean_run_s: f64,
     /// Mean share of `t_max_s` the timed runs simulated (1 when they ran whole).
     pub simulated_fraction: f64,
+    /// Least share of `t_max_s` a timed run that succeeded simulated (1 when all ran whole, 0
+    /// when none succeeded): a run that fails later than that is not seen.
+    pub least_simulated_fraction: f64,
     /// Threads the estimate assumes.
     pub threads: usize,
     /// Estimated wall time of the whole study [s].
@@ -105,6 +108,7 @@ pub fn calibrate_within(
         failures: failures.into_iter().take(5).collect(),
         mean_run_s,
         simulated_fraction: mean(|r| r.1),
+        least_simulated_fraction: ok.iter().map(|r| r.1).reduce(f64::min).unwrap_or(0.0),
         threads,
         estimated_wall_s: wall_estimate_s(total, threads, mean_run_s, longest_run_s),
     }

@@ -366,13 +366,15 @@ pub enum Problem {
     },
     /// A `logspace` with a non-positive end.
     #[error(
-        "logspace [{start}, {stop}, n] needs start and stop greater than zero (they are values, not exponents)"
+        "logspace [{start}, {stop}, {count}] needs start and stop greater than zero (they are values, not exponents)"
     )]
     BadLogspace {
         /// Start value.
         start: f64,
         /// Stop value.
         stop: f64,
+        /// Number of values.
+        count: u64,
     },
     /// An axis or a sample would have more values than the study layer accepts.
     #[error(

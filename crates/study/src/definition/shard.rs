@@ -37,6 +37,12 @@ pub enum ShardError {
         /// What was given.
         given: String,
     },
+    /// The variables of `--shard auto` give no shard of their split.
+    #[error("--shard auto: {detail}")]
+    Environment {
+        /// Which variables, their values and what they should be.
+        detail: String,
+    },
     /// `--shard auto` found no usable environment variables.
     #[error(
         "--shard auto found no shard in the environment: set RIDESWEEP_SHARD=K/N, run as a Slurm array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or as a Kubernetes Indexed Job (JOB_COMPLETION_INDEX with RIDESWEEP_SHARD_COUNT)"
@@ -157,6 +163,18 @@ impl Shard {
                     },
                 });
             }
+            if count == 0 || index >= count {
+                let min_words = match get("SLURM_ARRAY_TASK_MIN") {
+                    Some(_) => format!("SLURM_ARRAY_TASK_MIN={min}"),
+                    None => "SLURM_ARRAY_TASK_MIN unset, so 0".to_owned(),
+                };
+                return Err(ShardError::Environment {
+                    detail: format!(
+                        "SLURM_ARRAY_TASK_ID={id} ({min_words}) is task {index} of an array of SLURM_ARRAY_TASK_COUNT={count}, which has tasks 0 to {}: the Slurm variables are not those of one array (set RIDESWEEP_SHARD=K/N instead)",
+                        count.saturating_sub(1)
+                    ),
+                });
+            }
             return Self::checked(index, count, format!("{index}/{count}"));
         }
         if let Some(idx) = get("JOB_COMPLETION_INDEX") {
@@ -164,13 +182,20 @@ impl Shard {
             let count = match get("RIDESWEEP_SHARD_COUNT") {
                 Some(c) => num("RIDESWEEP_SHARD_COUNT", c)?,
                 None => {
-                    return Err(ShardError::BadVariable {
-                        name: "RIDESWEEP_SHARD_COUNT",
-                        value: String::new(),
-                        expected: "the number of completions of the Indexed Job",
+                    return Err(ShardError::Environment {
+                        detail: format!(
+                            "JOB_COMPLETION_INDEX={index} is set but RIDESWEEP_SHARD_COUNT is not: set it to the number of completions of the Indexed Job (see the README's Kubernetes example)"
+                        ),
                     });
                 }
             };
+            if count == 0 || index >= count {
+                return Err(ShardError::Environment {
+                    detail: format!(
+                        "JOB_COMPLETION_INDEX={index} is not below RIDESWEEP_SHARD_COUNT={count}: set RIDESWEEP_SHARD_COUNT to the number of completions of the Indexed Job"
+                    ),
+                });
+            }
             return Self::checked(index, count, format!("{index}/{count}"));
         }
         Err(ShardError::NotInEnvironment)
@@ -284,7 +309,44 @@ mod tests {
             Shard::from_lookup(env(&[])),
             Err(ShardError::NotInEnvironment)
         );
-        assert!(Shard::from_lookup(env(&[("JOB_COMPLETION_INDEX", "0")])).is_err());
+        // Variables that give no shard name themselves (they said "invalid shard `5/3`", or
+        // "RIDESWEEP_SHARD_COUNT=: the number of completions").
+        let e = Shard::from_lookup(env(&[("JOB_COMPLETION_INDEX", "0")])).unwrap_err();
+        assert!(
+            e.to_string().contains("RIDESWEEP_SHARD_COUNT is not"),
+            "{e}"
+        );
+        let e = Shard::from_lookup(env(&[
+            ("JOB_COMPLETION_INDEX", "2"),
+            ("RIDESWEEP_SHARD_COUNT", "2"),
+        ]))
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("JOB_COMPLETION_INDEX=2 is not below RIDESWEEP_SHARD_COUNT=2"),
+            "{e}"
+        );
+        let e = Shard::from_lookup(env(&[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ]))
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("SLURM_ARRAY_TASK_ID=5 (SLURM_ARRAY_TASK_MIN unset, so 0) is task 5 of an array of SLURM_ARRAY_TASK_COUNT=3"),
+            "{e}"
+        );
+        let e = Shard::from_lookup(env(&[
+            ("SLURM_ARRAY_TASK_ID", "4"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "2"),
+        ]))
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("SLURM_ARRAY_TASK_ID=4 (SLURM_ARRAY_TASK_MIN=0)"),
+            "{e}"
+        );
         let o = Shard::from_lookup(env(&[
             ("RIDESWEEP_SHARD", "1/2"),
             ("JOB_COMPLETION_INDEX", "0"),

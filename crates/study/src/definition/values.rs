@@ -95,7 +95,11 @@ impl Values {
             Values::Linspace(a, b, _) => spaced(n, |t| a + (b - a) * t, a, b),
             Values::Logspace(a, b, _) => {
                 if !(a > 0.0 && b > 0.0) {
-                    return Err(Problem::BadLogspace { start: a, stop: b });
+                    return Err(Problem::BadLogspace {
+                        start: a,
+                        stop: b,
+                        count: n as u64,
+                    });
                 }
                 let (la, lb) = (a.ln(), b.ln());
                 spaced(n, |t| (la + (lb - la) * t).exp(), a, b)
@@ -562,6 +566,11 @@ mod tests {
         }
         let err = parse(r#"{"logspace": [0, 10, 3]}"#).expand().unwrap_err();
         assert!(matches!(err, Problem::BadLogspace { .. }));
+        // It printed a literal `n` for the count.
+        assert!(
+            err.to_string().starts_with("logspace [0, 10, 3] needs"),
+            "{err}"
+        );
     }
 
     #[test]

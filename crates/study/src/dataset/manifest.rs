@@ -876,6 +876,15 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
                 a.len(),
                 b.len()
             )),
+            // The same number written another way (`7` and `7.0`, `60` and `6e1`): the study's
+            // identity is its text as written, so say how to match it.
+            (serde_json::Value::Number(x), serde_json::Value::Number(y))
+                if x.as_f64().is_some() && x.as_f64() == y.as_f64() =>
+            {
+                out.push(format!(
+                    "wrote `{prefix}` as {y} where the results have {x} (the same number spelt otherwise: a study is known by its text)"
+                ))
+            }
             (a, b) => out.push(format!(
                 "changed `{prefix}` from {} to {}",
                 shown(a),
@@ -966,6 +975,16 @@ mod tests {
         let mut described = old.clone();
         described["description"] = serde_json::json!("another");
         assert!(document_changes(&old, &described).is_empty());
+        // The same number written another way is still a change (the hash is of the text),
+        // named as such with the spelling that goes on.
+        let mut spelt = old.clone();
+        spelt["t_max_s"] = serde_json::json!(5.0);
+        assert_eq!(
+            document_changes(&old, &spelt),
+            [
+                "wrote `t_max_s` as 5.0 where the results have 5 (the same number spelt otherwise: a study is known by its text)"
+            ]
+        );
     }
 
     #[test]

@@ -181,6 +181,8 @@ def main():
         assert table.num_rows % total == 0 and table.num_rows // total % 4 == 0, table.num_rows
         assert sorted(set(table.column("run_id").to_pylist())) == list(range(total))
         assert set(table.column("wheel").to_pylist()) == {1, 2, 3, 4}
+        # The type of `critical/`'s wheel, so that Polars joins the two tables.
+        assert str(table.schema.field("wheel").type) == "uint32", table.schema.field("wheel")
 
     passed = failed = 0
     for name, fn in checks:

@@ -522,7 +522,8 @@ fn seconds_of(text: &str) -> f64 {
 }
 
 #[test]
-fn the_closing_rate_counts_the_runs_alone_and_the_critical_searches_say_their_time() {
+fn the_closing_rate_counts_the_runs_alone_and_the_critical_searches_say_their_time_and_wheels_join()
+{
     // "computed 2 in 2.0 s, 1.0 runs/s" counted the critical-speed searches after the runs as
     // run time.
     let tmp = tempfile::tempdir().unwrap();
@@ -558,5 +559,21 @@ fn the_closing_rate_counts_the_runs_alone_and_the_critical_searches_say_their_ti
     assert!(
         searches_s > 0.0 && runs_s < searches_s / 5.0,
         "runs {runs_s} s, searches {searches_s} s: {e}"
+    );
+    // The long table's `wheel` was uint8 where `critical/` has uint32: Polars refuses to join
+    // keys of two types.
+    let o = run(&["export", out.to_str().unwrap(), "--long"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let wheel_type = |path: &Path| {
+        read_batches(path)[0]
+            .schema()
+            .field_with_name("wheel")
+            .unwrap()
+            .data_type()
+            .clone()
+    };
+    assert_eq!(
+        wheel_type(&out.join("summary_long.parquet")),
+        wheel_type(&out.join("critical/part-00000.parquet"))
     );
 }

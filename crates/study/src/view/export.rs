@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt8Array, UInt64Array};
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
 
@@ -281,7 +281,9 @@ fn long_schema(summary: &Summary) -> Schema {
         );
     }
     fields.push(Field::new("status", DataType::Utf8, false));
-    fields.push(Field::new("wheel", DataType::UInt8, false));
+    // uint32 as in `critical/`, so that the two tables join on it in any reader (Polars refuses
+    // keys of two integer types).
+    fields.push(Field::new("wheel", DataType::UInt32, false));
     fields.push(Field::new("metric", DataType::Utf8, false));
     fields.push(Field::new("unit", DataType::Utf8, false));
     fields.push(Field::new("value", DataType::Float64, true));
@@ -313,8 +315,8 @@ fn long_batch(
     arrays.push(Arc::new(StringArray::from_iter_values(
         rows.iter().map(|l| run(l).status.as_str()),
     )));
-    arrays.push(Arc::new(UInt8Array::from_iter_values(
-        rows.iter().map(|l| l.wheel),
+    arrays.push(Arc::new(UInt32Array::from_iter_values(
+        rows.iter().map(|l| u32::from(l.wheel)),
     )));
     arrays.push(Arc::new(StringArray::from_iter_values(
         rows.iter().map(|l| l.metric.as_str()),

@@ -869,20 +869,24 @@ pub fn document_changes(old: &serde_json::Value, new: &serde_json::Value) -> Vec
                     walk(&format!("{prefix}[{i}]"), va, vb, out);
                 }
             }
-            (a, b) if a == b => {}
+            // Numbers as written: `0.0` and `-0.0` are equal numbers but hash differently.
+            (serde_json::Value::Number(x), serde_json::Value::Number(y))
+                if x.to_string() == y.to_string() => {}
+            (a, b) if a == b && !a.is_number() => {}
             _ if prefix.is_empty() => out.push("changed the whole document".to_owned()),
             (Array(a), Array(b)) => out.push(format!(
                 "changed `{prefix}` from {} to {} values",
                 a.len(),
                 b.len()
             )),
-            // The same number written another way (`7` and `7.0`, `60` and `6e1`): the study's
-            // identity is its text as written, so say how to match it.
+            // The same number written another way (`7` and `7.0`, `0.0` and `-0.0`): the hash is
+            // of the document's numbers as read (an integer, a decimal, a sign), so say how to
+            // match it.
             (serde_json::Value::Number(x), serde_json::Value::Number(y))
                 if x.as_f64().is_some() && x.as_f64() == y.as_f64() =>
             {
                 out.push(format!(
-                    "wrote `{prefix}` as {y} where the results have {x} (the same number spelt otherwise: a study is known by its text)"
+                    "wrote `{prefix}` as {y} where the results have {x} (an equal number, but a study is known by its numbers as read: an integer, a decimal and a sign differ; write {x})"
                 ))
             }
             (a, b) => out.push(format!(
@@ -982,9 +986,15 @@ mod tests {
         assert_eq!(
             document_changes(&old, &spelt),
             [
-                "wrote `t_max_s` as 5.0 where the results have 5 (the same number spelt otherwise: a study is known by its text)"
+                "wrote `t_max_s` as 5.0 where the results have 5 (an equal number, but a study is known by its numbers as read: an integer, a decimal and a sign differ; write 5)"
             ]
         );
+        // `-0.0` for `0.0` was no change here while the hashes differed: the resume was then
+        // blamed on another revision of the solver.
+        let zero = serde_json::json!({"road": {"amplitude_m": 0.0}});
+        let negative = serde_json::json!({"road": {"amplitude_m": -0.0}});
+        assert_eq!(document_changes(&zero, &negative).len(), 1);
+        assert!(document_changes(&zero, &zero).is_empty());
     }
 
     #[test]

@@ -131,13 +131,24 @@ impl Shard {
                 Some(c) => num("SLURM_ARRAY_TASK_COUNT", c)?,
                 None => match get("RIDESWEEP_SHARD_COUNT") {
                     Some(c) => num("RIDESWEEP_SHARD_COUNT", c)?,
-                    None => return Err(ShardError::NotInEnvironment),
+                    None => {
+                        return Err(ShardError::Environment {
+                            detail: format!(
+                                "SLURM_ARRAY_TASK_ID={id} is set but SLURM_ARRAY_TASK_COUNT is not (Slurm sets both in a task of an array job): run as an array (`sbatch --array=0-N`), or set RIDESWEEP_SHARD=K/N"
+                            ),
+                        });
+                    }
                 },
             };
-            let index = id.checked_sub(min).ok_or(ShardError::BadVariable {
-                name: "SLURM_ARRAY_TASK_ID",
-                value: id.to_string(),
-                expected: "at least SLURM_ARRAY_TASK_MIN",
+            if count == 0 {
+                return Err(ShardError::Environment {
+                    detail: "SLURM_ARRAY_TASK_COUNT=0: an array has at least one task".to_owned(),
+                });
+            }
+            let index = id.checked_sub(min).ok_or_else(|| ShardError::Environment {
+                detail: format!(
+                    "SLURM_ARRAY_TASK_ID={id} is below SLURM_ARRAY_TASK_MIN={min}: the Slurm variables are not those of one array (set RIDESWEEP_SHARD=K/N instead)"
+                ),
             })?;
             // Task `MIN + K` is shard `K/COUNT` only when the ids are `MIN..=MAX` with step 1.
             let max = match get("SLURM_ARRAY_TASK_MAX") {
@@ -163,15 +174,19 @@ impl Shard {
                     },
                 });
             }
-            if count == 0 || index >= count {
+            if index >= count {
                 let min_words = match get("SLURM_ARRAY_TASK_MIN") {
                     Some(_) => format!("SLURM_ARRAY_TASK_MIN={min}"),
                     None => "SLURM_ARRAY_TASK_MIN unset, so 0".to_owned(),
                 };
+                let min_words = match max {
+                    Some(max) => format!("{min_words}, SLURM_ARRAY_TASK_MAX={max}"),
+                    None => min_words,
+                };
                 return Err(ShardError::Environment {
                     detail: format!(
                         "SLURM_ARRAY_TASK_ID={id} ({min_words}) is task {index} of an array of SLURM_ARRAY_TASK_COUNT={count}, which has tasks 0 to {}: the Slurm variables are not those of one array (set RIDESWEEP_SHARD=K/N instead)",
-                        count.saturating_sub(1)
+                        count - 1
                     ),
                 });
             }
@@ -344,9 +359,33 @@ mod tests {
         .unwrap_err();
         assert!(
             e.to_string()
-                .contains("SLURM_ARRAY_TASK_ID=4 (SLURM_ARRAY_TASK_MIN=0)"),
+                .contains("SLURM_ARRAY_TASK_ID=4 (SLURM_ARRAY_TASK_MIN=0, SLURM_ARRAY_TASK_MAX=2)"),
             "{e}"
         );
+        for (vars, says) in [
+            (
+                &[("SLURM_ARRAY_TASK_ID", "1")][..],
+                "SLURM_ARRAY_TASK_ID=1 is set but SLURM_ARRAY_TASK_COUNT is not",
+            ),
+            (
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "1"),
+                    ("SLURM_ARRAY_TASK_COUNT", "0"),
+                ][..],
+                "SLURM_ARRAY_TASK_COUNT=0: an array has at least one task",
+            ),
+            (
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "1"),
+                    ("SLURM_ARRAY_TASK_COUNT", "3"),
+                    ("SLURM_ARRAY_TASK_MIN", "2"),
+                ][..],
+                "SLURM_ARRAY_TASK_ID=1 is below SLURM_ARRAY_TASK_MIN=2",
+            ),
+        ] {
+            let e = Shard::from_lookup(env(vars)).unwrap_err();
+            assert!(e.to_string().contains(says), "{e}");
+        }
         let o = Shard::from_lookup(env(&[
             ("RIDESWEEP_SHARD", "1/2"),
             ("JOB_COMPLETION_INDEX", "0"),

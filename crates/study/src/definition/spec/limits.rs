@@ -116,7 +116,7 @@ pub fn run_setting(name: &str) -> Option<Range> {
             MIN_SPEED_KMH / 3.6,
             false,
             MAX_SPEED_KMH / 3.6,
-            "a finite speed from 2.778e-4 m/s (0.001 km/h) to 138.8889 m/s (500 km/h; 500 / 3.6 exactly)",
+            "a finite speed from 2.7778e-4 m/s (0.001 km/h, 0.001 / 3.6) to 138.88888 m/s (500 km/h, 500 / 3.6)",
         ),
         "t_max_s" => Range::new(
             0.0,

@@ -81,7 +81,7 @@ fn every_number_is_checked_against_its_range_in_every_run() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("run 1: speed_m_s") && e.contains("to 138.8889 m/s"),
+        e.contains("run 1: speed_m_s") && e.contains("to 138.88888 m/s"),
         "{e}"
     );
     // The ends are legal.

@@ -200,7 +200,7 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
     let out_dir = dir.join(SENSITIVITY_DIR);
     std::fs::create_dir_all(&out_dir).map_err(|source| AnalyzeError::Io {
         path: out_dir.clone(),
-        source,
+        source: crate::dataset::output::name_the_file_in_the_way(&out_dir, source),
     })?;
     let analysis = match &design.kind {
         Structured::Sobol(s) => sobol(dir, &design, s, &outputs, options, z)?,

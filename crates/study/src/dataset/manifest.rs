@@ -400,7 +400,7 @@ pub fn list_manifests(out_dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>), Ou
             return Err(OutputError::Fs {
                 op: "list the output directory",
                 path: out_dir.to_owned(),
-                source: e,
+                source: crate::dataset::output::name_the_file_in_the_way(out_dir, e),
             });
         }
     };

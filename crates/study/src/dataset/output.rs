@@ -1166,8 +1166,8 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
         Err(e) => {
             return Err(OutputError::Fs {
                 op: "list the summary directory",
+                source: name_the_file_in_the_way(&dir, e),
                 path: dir,
-                source: e,
             });
         }
     };

@@ -446,7 +446,12 @@ pub fn list_partitions(out_dir: &Path) -> Result<Vec<(u64, PathBuf)>, OutputErro
     let entries = match fs::read_dir(&dir) {
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(source) => return Err(OutputError::Io { path: dir, source }),
+        Err(source) => {
+            return Err(OutputError::Io {
+                source: crate::dataset::output::name_the_file_in_the_way(&dir, source),
+                path: dir,
+            });
+        }
     };
     let mut out = Vec::new();
     for entry in entries {

@@ -248,8 +248,8 @@ fn list_parts(dir: &Path, shard: Shard) -> Result<Vec<(u64, PathBuf)>, OutputErr
         Err(source) => {
             return Err(OutputError::Fs {
                 op: "list the audit directory",
+                source: crate::dataset::output::name_the_file_in_the_way(&audit, source),
                 path: audit,
-                source,
             });
         }
     };

@@ -424,7 +424,7 @@ fn list_names(dir: &Path) -> Result<Vec<String>, OutputError> {
         Err(source) => Err(OutputError::Fs {
             op: "list the directory",
             path: dir.to_owned(),
-            source,
+            source: crate::dataset::output::name_the_file_in_the_way(dir, source),
         }),
     }
 }

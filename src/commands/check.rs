@@ -96,10 +96,18 @@ pub fn check(
     let passes = calibrate_passes(&study, &pool, series.as_ref(), CALIBRATION_BUDGET_S);
     let threads_words = |n: usize| format!("{n} thread{}", if n == 1 { "" } else { "s" });
     let mut pass_lines = Vec::new();
+    // A timed run that failed leaves its pass without an estimate (not 0.00 ms).
+    let estimate = |wall_s: f64| {
+        if wall_s == 0.0 && passes.failure.is_some() {
+            "unknown".to_owned()
+        } else {
+            human_duration(wall_s)
+        }
+    };
     if passes.critical_searches > 0 {
         pass_lines.push(format!(
             "estimated critical-speed searches: {} on {} ({} searches of about {:.0} simulations each, one run per block timed at the middle of its speed range)",
-            human_duration(passes.critical_wall_s),
+            estimate(passes.critical_wall_s),
             threads_words(pool.current_num_threads()),
             passes.critical_searches,
             passes.simulations_per_search
@@ -108,7 +116,7 @@ pub fn check(
     if passes.series_runs > 0 {
         pass_lines.push(format!(
             "estimated time-series pass: {} on {} ({} runs simulated again with sampling on, their files encoded)",
-            human_duration(passes.series_wall_s),
+            estimate(passes.series_wall_s),
             threads_words(pool.current_num_threads()),
             passes.series_runs
         ));
@@ -162,7 +170,7 @@ pub fn check(
         lines.push(format!("estimated wall time: unknown on {threads} ({all})"));
     } else {
         lines.push(format!(
-            "estimated wall time: {} on {threads} ({runs}, {} per run{scaled}{failed})",
+            "estimated wall time: {} on {threads} ({runs}{failed}, {} per run{scaled})",
             human_duration(cal.estimated_wall_s),
             human_duration(cal.mean_run_s)
         ));

@@ -167,10 +167,17 @@ pub fn run(args: RunArgs) -> Result<Exit> {
                 r.critical.searched + r.critical.skipped
             )
         };
+        let audit = match args.audit {
+            Some(n) if r.audit_stopped => {
+                let runs = if n == 1 { "run" } else { "runs" };
+                format!("; the audit of {n} {runs} was under way and is done again")
+            }
+            _ => String::new(),
+        };
         return Ok(stopped_by(
             signal,
             &format!(
-                "{} of {} runs{shard_words} committed{critical}",
+                "{} of {} runs{shard_words} committed{critical}{audit}",
                 r.skipped + r.computed,
                 r.share_runs,
             ),

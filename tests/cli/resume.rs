@@ -994,6 +994,13 @@ fn a_signal_stops_the_simulations_under_way_in_every_pass_after_the_runs() {
             !out.join(pass).exists() || tables_under(&out.join(pass)).is_empty(),
             "{pass}: a file of the simulations under way was written after the signal"
         );
+        // The stop message named the critical-speed combinations, not the audit under way.
+        assert_eq!(
+            stderr(&o).contains("the audit of 1 run was under way and is done again"),
+            pass == "audit",
+            "{pass}: {}",
+            stderr(&o)
+        );
     }
 }
 

@@ -93,6 +93,8 @@ pub struct RunReport {
     pub critical: crate::execute::critical::CriticalReport,
     /// The signal number that stopped the session, if one did (the share is then incomplete).
     pub interrupted: Option<usize>,
+    /// Whether the signal came during this session's audit (after every run and search).
+    pub audit_stopped: bool,
     /// The share's solver audit: done in this session, or found on disk.
     pub audit: Option<crate::execute::audit::AuditEntry>,
 }
@@ -552,8 +554,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     // A signal during the critical-speed or audit pass stops it as it stops the sweep.
     interrupted = interrupted.or_else(signalled);
     let done: u64 = committed.values().map(|p| p.rows).sum();
+    let audit_runs = opts.audit.is_some() && interrupted.is_none() && done == share;
     let audit = match opts.audit {
-        Some(n) if interrupted.is_none() && done == share => crate::execute::audit::run_audit(
+        Some(n) if audit_runs => crate::execute::audit::run_audit(
             study,
             dir,
             shard,
@@ -567,6 +570,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     };
     interrupted = interrupted.or_else(signalled);
     Ok(RunReport {
+        audit_stopped: audit_runs && interrupted.is_some(),
         audit,
         critical,
         out_dir: dir.clone(),

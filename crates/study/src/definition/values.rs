@@ -98,7 +98,7 @@ impl Values {
                     return Err(Problem::BadLogspace {
                         start: a,
                         stop: b,
-                        count: n as u64,
+                        count: n,
                     });
                 }
                 let (la, lb) = (a.ln(), b.ln());

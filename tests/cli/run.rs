@@ -577,3 +577,28 @@ fn the_closing_rate_counts_the_runs_alone_and_the_critical_searches_say_their_ti
         wheel_type(&out.join("critical/part-00000.parquet"))
     );
 }
+
+/// `export --long` of a study of critical-speed searches alone said "no summary parts; run
+/// ... first" of a finished study.
+#[test]
+fn exporting_a_study_of_no_runs_points_at_its_critical_speed_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("crit.json");
+    fs::write(
+        &study,
+        r#"{"name": "crit", "vehicle": {"preset": "gaz66"},
+  "road": {"kind": "sine", "amplitude_m": 0.065, "wavelength_m": 7.0, "start_s": 0.2},
+  "speed_kmh": 60, "t_max_s": 2.0,
+  "sweep": [{"critical_speed": {"speed_kmh": [20, 100], "tolerance_kmh": 1.0, "scan_points": 5}}]}"#,
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    sweep_ok(&study, &out);
+    let o = run(&["export", out.to_str().unwrap(), "--long"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the study has no runs") && stderr(&o).contains("critical"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -147,7 +147,9 @@ fn time_series_class(e: &TimeSeriesError) -> ExitClass {
 
 fn plot_class(e: &PlotError) -> ExitClass {
     match e {
-        PlotError::NoSummary { .. } | PlotError::Unknown { .. } => ExitClass::Usage,
+        PlotError::NoSummary { .. } | PlotError::NoRuns { .. } | PlotError::Unknown { .. } => {
+            ExitClass::Usage
+        }
         PlotError::MissingColumn { .. } => ExitClass::Conflict,
         PlotError::Draw { .. } | PlotError::Png { .. } => ExitClass::Io,
         PlotError::Output(o) => output_class(o),

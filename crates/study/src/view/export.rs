@@ -208,6 +208,11 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
     // The checks of every reader; the status they read says how many runs the table holds.
     let st = crate::dataset::manifest::checked_status(dir)?.unwrap_or_default();
     let parts = list_summary(dir)?.parts;
+    if parts.is_empty() && st.study_runs == 0 && !st.study_hash.is_empty() {
+        return Err(PlotError::NoRuns {
+            dir: dir.to_owned(),
+        });
+    }
     let Some((_, first)) = parts.first() else {
         return Err(PlotError::NoSummary {
             dir: dir.to_owned(),

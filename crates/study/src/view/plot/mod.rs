@@ -76,6 +76,12 @@ pub enum PlotError {
         /// The output directory.
         dir: PathBuf,
     },
+    /// A study of no runs (only critical-speed blocks): no summary to read.
+    #[error("{}: the study has no runs (its sweep holds only critical_speed blocks), so there is no summary to export; its results are the critical-speed table, {}", .dir.display(), .dir.join("critical").display())]
+    NoRuns {
+        /// The output directory.
+        dir: PathBuf,
+    },
     /// The summary lacks a column this needs.
     #[error("{}: the summary has no column `{column}`; is it a ridesweep result?", .dir.display())]
     MissingColumn {

@@ -475,6 +475,11 @@ pub fn status(dir: &Path) -> Result<Exit> {
             "time series: the pass of {file} ({runs} runs selected) did not end; run again with --resume to write the rest"
         ));
     }
+    for (file, n) in &st.audit_incomplete {
+        lines.push(format!(
+            "audit: the audit of {file} ({n} runs) did not end; run again with --resume --audit {n} to finish it"
+        ));
+    }
     for path in &st.series_unreadable {
         lines.push(format!(
             "time series: {} is not a readable time series of this study; `ridesweep run STUDY --out {} --resume` with the same time-series selection writes it again",
@@ -497,6 +502,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
     }
     print_lines(lines)?;
     let intact = st.series_incomplete.is_empty()
+        && st.audit_incomplete.is_empty()
         && st.series_unreadable.is_empty()
         && st.damaged.is_empty()
         && st.foreign.is_empty()

@@ -1001,6 +1001,24 @@ fn a_signal_stops_the_simulations_under_way_in_every_pass_after_the_runs() {
             "{pass}: {}",
             stderr(&o)
         );
+        // `status` said complete (exit 0) after the stopped audit; it names it until an audit
+        // ends.
+        if pass == "audit" {
+            let st = run(&["status", out.to_str().unwrap()]);
+            assert_eq!(code(&st), 1, "{}", stdout(&st));
+            assert!(
+                stdout(&st).contains("audit: the audit of manifest.json (1 runs) did not end"),
+                "{}",
+                stdout(&st)
+            );
+            let mut resume: Vec<&str> = vec!["run", study.to_str().unwrap(), "--out"];
+            resume.extend([out.to_str().unwrap(), "-q", "--resume", "--threads", "1"]);
+            resume.extend_from_slice(extra);
+            let r = run(&resume);
+            assert_eq!(code(&r), 0, "{}", stderr(&r));
+            let st = run(&["status", out.to_str().unwrap()]);
+            assert_eq!(code(&st), 0, "{}", stdout(&st));
+        }
     }
 }
 

@@ -44,6 +44,10 @@ pub struct Manifest {
     /// The share's solver audit (`run --audit N`), when one was made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub audit: Option<AuditEntry>,
+    /// The `N` of an audit (`run --audit N`) that began writing and has not ended (a signal
+    /// stopped it): `status` reports it until a `--resume --audit N` ends it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub audit_begun: Option<u64>,
     /// The share's time-series pass, once it began (`outputs.time_series` or `--time-series`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_series: Option<SeriesEntry>,
@@ -315,6 +319,7 @@ impl Manifest {
             timings,
             complete,
             audit: None,
+            audit_begun: None,
             time_series: None,
         }
     }
@@ -531,6 +536,8 @@ pub struct DirStatus {
     /// Manifests of shares whose time-series pass began but did not end, with the runs it
     /// selected.
     pub series_incomplete: Vec<(String, u64)>,
+    /// Manifests of shares whose audit began but did not end, with its `N`.
+    pub audit_incomplete: Vec<(String, u64)>,
     /// Time-series files (`timeseries/run_id=N/part-00000.parquet`) that are not readable
     /// time series of this study (a truncated file passed for complete).
     pub series_unreadable: Vec<PathBuf>,
@@ -813,6 +820,9 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
                 )
             {
                 st.series_incomplete.push((file.clone(), ts.runs));
+            }
+            if let Some(n) = m.audit_begun {
+                st.audit_incomplete.push((file.clone(), n));
             }
             st.shares.push(ShareStatus {
                 file,

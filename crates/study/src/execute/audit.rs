@@ -350,6 +350,16 @@ pub fn run_audit(
         crate::runner::stamp(study),
         rows_per_part,
     )?;
+    // The manifest says the audit began, and below that it ended: a stop in between leaves
+    // `audit_begun` for `status` to report (an audit that writes nothing rewrites nothing).
+    let manifest_path = dir.join(shard.manifest_name());
+    if !blocks.is_empty() {
+        let mut m = Manifest::load(&manifest_path)?;
+        if m.audit_begun != Some(n) {
+            m.audit_begun = Some(n);
+            m.store(dir)?;
+        }
+    }
     let faults = Faults::default();
     // The runs under way are abandoned between two solver steps once the flag is raised.
     let exec = Executor::new(study, pool.current_num_threads(), &faults).with_stop(stop.cloned());
@@ -407,10 +417,10 @@ pub fn run_audit(
         worst_t_lc_error_s: None,
         worst_run_id: None,
     });
-    let manifest_path = dir.join(shard.manifest_name());
     let mut m = Manifest::load(&manifest_path)?;
-    if m.audit.as_ref() != Some(&entry) {
+    if m.audit.as_ref() != Some(&entry) || m.audit_begun.is_some() {
         m.audit = Some(entry.clone());
+        m.audit_begun = None;
         m.store(dir)?;
     }
     Ok(Some(entry))

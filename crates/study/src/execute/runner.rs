@@ -257,10 +257,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     let manifest_path = dir.join(shard.manifest_name());
     // The time-series pass of an earlier session, kept until the pass runs again; with a pass
     // to follow this sweep, recorded as begun until it ends.
-    let series_on_disk = Manifest::load(&manifest_path)
+    let on_disk = Manifest::load(&manifest_path)
         .ok()
-        .filter(|m| m.study.hash == study.hash)
-        .and_then(|m| m.time_series);
+        .filter(|m| m.study.hash == study.hash);
+    // An audit stopped in an earlier session stays reported until an audit ends.
+    let audit_begun_on_disk = on_disk.as_ref().and_then(|m| m.audit_begun);
+    let series_on_disk = on_disk.and_then(|m| m.time_series);
     let series_on_disk = match &opts.series {
         Some(outputs) => Some(crate::execute::series::planned_entry(
             study,
@@ -285,6 +287,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             );
             let m = Manifest {
                 audit: audit_on_disk.clone(),
+                audit_begun: audit_begun_on_disk,
                 time_series: series_on_disk,
                 ..m
             };
@@ -343,6 +346,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             Manifest {
                 timings: old.timings.clone(),
                 audit: audit_on_disk.clone(),
+                audit_begun: audit_begun_on_disk,
                 time_series: series_on_disk,
                 ..new
             } == old

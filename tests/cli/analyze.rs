@@ -299,4 +299,18 @@ fn undefined_sensitivity_statistics_are_null_and_the_tables_say_what_they_are() 
             .all(|&(n, s1, st)| n != 16 || (s1.is_some() && st.is_some())),
         "the whole design has indices: {rows:?}"
     );
+    // An output constant over the whole design (the rear wheels never lift below 43 km/h)
+    // exited 0 and replaced the tables above with empty ones.
+    let before = fs::read(out.join("sensitivity/sobol.parquet")).unwrap();
+    let o = run(&["analyze", out.to_str().unwrap(), "--outputs", "t_lc_3_s"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("every output analysed is constant over the design (t_lc_3_s)"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        fs::read(out.join("sensitivity/sobol.parquet")).unwrap(),
+        before
+    );
 }

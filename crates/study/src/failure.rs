@@ -172,6 +172,7 @@ fn analyze_class(e: &AnalyzeError) -> ExitClass {
         | AnalyzeError::UnknownOutput { .. }
         | AnalyzeError::NullOutput { .. }
         | AnalyzeError::NoOutputs
+        | AnalyzeError::AllConstant { .. }
         | AnalyzeError::BadOption { .. } => ExitClass::Usage,
     }
 }

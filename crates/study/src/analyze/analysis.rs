@@ -109,6 +109,12 @@ pub enum AnalyzeError {
     /// No output to analyse.
     #[error("no output to analyse: name columns with --outputs")]
     NoOutputs,
+    /// Every output asked for is constant over the design: no Sobol' index is defined.
+    #[error("every output analysed is constant over the design ({}): their Sobol' indices are undefined; name outputs that vary with --outputs (the tables in DIR/sensitivity/ are left as they were)", .outputs.join(", "))]
+    AllConstant {
+        /// The outputs.
+        outputs: Vec<String>,
+    },
     /// Bad options.
     #[error("{option} must be {expected}, got {got}")]
     BadOption {

@@ -296,6 +296,12 @@ fn sobol(
         }
     })?;
     let kept: Vec<usize> = (0..outputs.len()).filter(|&k| !constant[k]).collect();
+    // Nothing to write: an earlier analysis's tables are not replaced by empty ones.
+    if kept.is_empty() {
+        return Err(AnalyzeError::AllConstant {
+            outputs: outputs.to_vec(),
+        });
+    }
     let mut estimators: Vec<SobolEstimator> = kept
         .iter()
         .map(|&k| {

@@ -91,11 +91,13 @@ pub enum AnalyzeError {
         first: u64,
     },
     /// An output asked for is not a numeric column of the summary.
-    #[error("--outputs: `{name}` is not a numeric column of the summary: use one of {available}")]
+    #[error(
+        "--outputs: `{name}` is not a numeric column of the summary: use one of {available} (the columns that hold a value in every run)"
+    )]
     UnknownOutput {
         /// The name asked for.
         name: String,
-        /// The numeric columns.
+        /// The numeric columns without a null.
         available: String,
     },
     /// An output asked for is null in some run.

@@ -171,7 +171,12 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
         Some(list) => {
             for name in list {
                 if !columns.iter().any(|(c, _)| c == name) {
-                    let names: Vec<&str> = columns.iter().map(|(c, _)| c.as_str()).collect();
+                    // The columns that can be analysed: those null in some run are not offered.
+                    let names: Vec<&str> = columns
+                        .iter()
+                        .filter(|(_, nulls)| !nulls)
+                        .map(|(c, _)| c.as_str())
+                        .collect();
                     return Err(AnalyzeError::UnknownOutput {
                         name: name.clone(),
                         available: names.join(", "),

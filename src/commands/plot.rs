@@ -100,10 +100,20 @@ fn warn_if_unfinished(dir: &std::path::Path, shown: &str, again: &str) -> Result
     let Some(st) = ridesweep_study::manifest::dir_status_with(dir, false)? else {
         return Ok(());
     };
-    let resume = format!(
-        "finish them with `ridesweep run STUDY --out {} --resume`, and {again} again",
-        dir.display()
-    );
+    // A sharded sweep is finished shard by shard (`status` names the shards not done).
+    let sharded = st.shares.iter().any(|s| !s.shard.is_all());
+    let resume = if sharded {
+        format!(
+            "finish them with `ridesweep run STUDY --out {} --shard K/N --resume` for each shard that is not done (`ridesweep status {}` lists them), and {again} again",
+            dir.display(),
+            dir.display()
+        )
+    } else {
+        format!(
+            "finish them with `ridesweep run STUDY --out {} --resume`, and {again} again",
+            dir.display()
+        )
+    };
     if st.missing > 0 {
         say!(
             "ridesweep: warning: {}: {} of the study's {} runs are not computed yet; {shown} the {} that are done ({resume})",

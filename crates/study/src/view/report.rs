@@ -201,6 +201,9 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
     let ok = rows.iter().filter(|r| r.status == "ok").count() as u64;
     let failed = rows.len() as u64 - ok;
     let st = dir_status_with(&summary.dir, false)?;
+    let sharded = st
+        .as_ref()
+        .is_some_and(|s| s.shares.iter().any(|share| !share.shard.is_all()));
     let (total, missing, shares) = match &st {
         Some(s) => (s.study_runs, s.missing, s.shares.len()),
         None => (rows.len() as u64, 0, 0),
@@ -219,11 +222,17 @@ fn runs_section(html: &mut String, summary: &Summary) -> Result<(), OutputError>
     if missing > 0 {
         let _ = writeln!(
             html,
-            "<p class=\"warn\">{} not computed yet: finish them with <code>ridesweep run STUDY --out DIR --resume</code>. The plots show the runs that are done.</p>",
+            "<p class=\"warn\">{} not computed yet: finish them with <code>ridesweep run STUDY --out DIR {}--resume</code>{}. The plots show the runs that are done.</p>",
             if missing == 1 {
                 "1 run is".to_owned()
             } else {
                 format!("{missing} runs are")
+            },
+            if sharded { "--shard K/N " } else { "" },
+            if sharded {
+                " for each shard that is not done (<code>ridesweep status DIR</code> lists them)"
+            } else {
+                ""
             }
         );
     }

@@ -598,7 +598,7 @@ impl MorrisView {
         if panels.iter().all(sigma_undefined) {
             vec![
                 format!("{name}: Morris screening, mu* per parameter"),
-                "sigma is undefined with one trajectory (one elementary effect per parameter): mu* only; far right: influential; bars: mu* half-widths".into(),
+                "sigma and the half-widths of mu* are undefined with one trajectory (one elementary effect per parameter): mu* only; far right: influential".into(),
             ]
         } else {
             vec![

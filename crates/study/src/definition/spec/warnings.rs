@@ -253,7 +253,7 @@ impl Costs {
             out.push(Warning {
                 key: "road.wavelength_m".into(),
                 message: format!(
-                    "{}: up to {:.1e} contact events per {EVENT_WINDOW_S} s of simulated time (8 per road cycle), more than the solver's limit of {}: a run that lifts off every cycle stops with contact chattering; lower the speed or lengthen the wavelength",
+                    "{}: up to {:.1e} contact events per {EVENT_WINDOW_S} s of simulated time (8 per road cycle), more than the solver's limit of {}: a run that lifts off every cycle stops with contact chattering. This is an upper bound: runs whose wheels lift off less often pass (a run of `check` or of the sweep tells); where runs fail so, lower the speed or lengthen the wavelength",
                     runs(&self.events),
                     self.events.value,
                     Settings::default().max_events

@@ -129,7 +129,6 @@ pub fn check(
         return tables::print_lines(lines);
     }
     let cal = calibrate(&study, &pool, calibration_runs);
-    let pass_lines_empty = pass_lines.is_empty();
     let failed = if cal.failed > 0 {
         format!(", {} of them failed", cal.failed)
     } else {
@@ -151,11 +150,7 @@ pub fn check(
     } else {
         String::new()
     };
-    let threads = format!(
-        "{} thread{}",
-        cal.threads,
-        if cal.threads == 1 { "" } else { "s" }
-    );
+    let threads = threads_words(cal.threads);
     let runs = format!(
         "{} calibration run{}",
         cal.runs,
@@ -178,10 +173,10 @@ pub fn check(
     for (id, why) in &cal.failures {
         lines.push(format!("calibration run {id} failed: {why}"));
     }
-    if !pass_lines.is_empty() {
-        lines.extend(pass_lines);
-    }
-    if !pass_lines_empty && cal.failed < cal.runs {
+    // The total only where every part of it is known.
+    let has_passes = !pass_lines.is_empty();
+    lines.extend(pass_lines);
+    if has_passes && cal.failed < cal.runs && passes.failure.is_none() {
         lines.push(format!(
             "estimated wall time of the sweep with its passes: {}",
             human_duration(cal.estimated_wall_s + passes.critical_wall_s + passes.series_wall_s)

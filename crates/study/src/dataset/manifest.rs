@@ -402,11 +402,7 @@ pub fn list_manifests(out_dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>), Ou
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok((found, temps)),
         Err(e) => {
-            return Err(OutputError::Fs {
-                op: "list the output directory",
-                path: out_dir.to_owned(),
-                source: crate::dataset::output::name_the_file_in_the_way(out_dir, e),
-            });
+            return Err(OutputError::fs("list the output directory", out_dir)(e));
         }
     };
     for entry in entries {

@@ -1164,11 +1164,7 @@ pub fn list_summary(out_dir: &Path) -> Result<SummaryListing, OutputError> {
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(out),
         Err(e) => {
-            return Err(OutputError::Fs {
-                op: "list the summary directory",
-                source: name_the_file_in_the_way(&dir, e),
-                path: dir,
-            });
+            return Err(OutputError::fs("list the summary directory", dir)(e));
         }
     };
     let mut found: Vec<(PartName, PathBuf)> = Vec::new();

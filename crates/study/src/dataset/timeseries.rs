@@ -446,12 +446,7 @@ pub fn list_partitions(out_dir: &Path) -> Result<Vec<(u64, PathBuf)>, OutputErro
     let entries = match fs::read_dir(&dir) {
         Ok(e) => e,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(source) => {
-            return Err(OutputError::Io {
-                source: crate::dataset::output::name_the_file_in_the_way(&dir, source),
-                path: dir,
-            });
-        }
+        Err(source) => return Err(OutputError::io(dir)(source)),
     };
     let mut out = Vec::new();
     for entry in entries {

@@ -246,11 +246,7 @@ fn list_parts(dir: &Path, shard: Shard) -> Result<Vec<(u64, PathBuf)>, OutputErr
         Ok(e) => e,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(source) => {
-            return Err(OutputError::Fs {
-                op: "list the audit directory",
-                source: crate::dataset::output::name_the_file_in_the_way(&audit, source),
-                path: audit,
-            });
+            return Err(OutputError::fs("list the audit directory", audit)(source));
         }
     };
     let mut out = Vec::new();
@@ -317,7 +313,6 @@ pub fn run_audit(
     stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> Result<Option<AuditEntry>, RunnerError> {
     use crate::execute::options::stop_signal;
-    let stop_flag = stop.map(|s| &**s);
     let share = read_share(dir, shard, rows_per_part)?;
     let candidates: Vec<(u64, u64)> = share.iter().map(|(&id, r)| (id, r.events)).collect();
     let chosen = choose(&candidates, n as usize, seed(study));
@@ -367,7 +362,7 @@ pub fn run_audit(
         let rows: Option<Vec<Row>> = pool.install(|| {
             ids.par_iter()
                 .map(|&id| {
-                    if stop_signal(stop_flag) != 0 {
+                    if stop_signal(stop) != 0 {
                         return None;
                     }
                     Some(match study.run(id) {
@@ -388,7 +383,7 @@ pub fn run_audit(
                 .collect()
         });
         // A signal during the part: its runs are audited again by `--resume`.
-        let Some(rows) = rows.filter(|_| stop_signal(stop_flag) == 0) else {
+        let Some(rows) = rows.filter(|_| stop_signal(stop) == 0) else {
             return Ok(None);
         };
         let w = worst(rows.iter().filter_map(|r| match &r.outcome {

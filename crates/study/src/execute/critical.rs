@@ -85,7 +85,6 @@ fn search_parts(
 ) -> Result<(), crate::dataset::output::OutputError> {
     use crate::execute::options::stop_signal;
     use rayon::prelude::*;
-    let stop_flag = stop.map(|s| &**s);
     let blocks = study.critical_blocks();
     let dir = out_dir.join(CRITICAL_DIR);
     std::fs::create_dir_all(&dir).map_err(crate::dataset::output::OutputError::io(&dir))?;
@@ -114,14 +113,14 @@ fn search_parts(
                 report.skipped += last - first;
                 continue;
             }
-            if stop_signal(stop_flag) != 0 {
+            if stop_signal(stop) != 0 {
                 return Ok(());
             }
             let rows: Option<Vec<CriticalRow>> = pool.install(|| {
                 (first..last)
                     .into_par_iter()
                     .map(|i| {
-                        (stop_signal(stop_flag) == 0).then(|| {
+                        (stop_signal(stop) == 0).then(|| {
                             let (values, result) = search_one(block, i, stop);
                             (i, values, result)
                         })
@@ -130,7 +129,7 @@ fn search_parts(
             });
             // A signal during the part abandons its searches under way (their simulations stop
             // between two solver steps): the part is not written, `--resume` searches again.
-            let Some(rows) = rows.filter(|_| stop_signal(stop_flag) == 0) else {
+            let Some(rows) = rows.filter(|_| stop_signal(stop) == 0) else {
                 return Ok(());
             };
             report.failed += rows.iter().filter(|r| r.2.is_err()).count() as u64;

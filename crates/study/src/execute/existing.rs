@@ -421,11 +421,7 @@ fn list_names(dir: &Path) -> Result<Vec<String>, OutputError> {
             })
             .collect(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(source) => Err(OutputError::Fs {
-            op: "list the directory",
-            path: dir.to_owned(),
-            source: crate::dataset::output::name_the_file_in_the_way(dir, source),
-        }),
+        Err(source) => Err(OutputError::fs("list the directory", dir)(source)),
     }
 }
 

@@ -214,6 +214,6 @@ impl RunOptions {
 pub const DEFAULT_COMMIT_EVERY: Duration = Duration::from_secs(60);
 
 /// The signal number in the stop flag `stop`, 0 while none arrived (or without a flag).
-pub fn stop_signal(stop: Option<&AtomicUsize>) -> usize {
+pub fn stop_signal(stop: Option<&Arc<AtomicUsize>>) -> usize {
     stop.map_or(0, |s| s.load(std::sync::atomic::Ordering::Relaxed))
 }

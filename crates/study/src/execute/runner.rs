@@ -409,7 +409,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         ));
     }
 
-    let stopped = || crate::execute::options::stop_signal(opts.stop.as_deref());
+    let stopped = || crate::execute::options::stop_signal(opts.stop.as_ref());
     // Runs are handed to the pool in batches: at least a few per thread, so that a stop is seen
     // within about the time of a few runs, and as many as take about `BATCH_S` when runs are
     // fast (see `next_batch`).

@@ -299,7 +299,6 @@ pub fn write_sweep_series(
     stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 ) -> Result<SweepSeriesReport, TimeSeriesError> {
     use crate::execute::options::stop_signal;
-    let stop_flag = stop.map(|s| &**s);
     let rows_per_part = rows_per_part.max(1);
     let mine = |id: u64| shard.owns(id / rows_per_part);
     let selected = selected_runs(study, outputs, shard, rows_per_part);
@@ -359,7 +358,7 @@ pub fn write_sweep_series(
     let outcomes: Vec<(u64, Option<Result<(), TimeSeriesError>>)> = pool.install(|| {
         todo.par_iter()
             .map(|&id| {
-                if stop_signal(stop_flag) != 0 {
+                if stop_signal(stop) != 0 {
                     return (id, None);
                 }
                 let path = partition_path(out_dir, id);
@@ -383,7 +382,7 @@ pub fn write_sweep_series(
     });
     for (id, r) in outcomes {
         let Some(r) = r else {
-            report.stopped = Some(stop_signal(stop_flag));
+            report.stopped = Some(stop_signal(stop));
             continue;
         };
         match r {

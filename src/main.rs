@@ -62,7 +62,7 @@ enum Command {
         #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(2..=100_000))]
         resamples: u64,
         /// Confidence level of the half-widths
-        #[arg(long, default_value_t = 0.95)]
+        #[arg(long, default_value_t = 0.95, allow_negative_numbers = true)]
         confidence: f64,
         /// Seed of the bootstrap
         #[arg(long, default_value_t = 0)]
@@ -195,19 +195,19 @@ struct SimulateArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Sampling step of the time series [s]
-    #[arg(long, value_name = "S", default_value_t = ridesweep_study::timeseries::DEFAULT_SAMPLE_DT_S)]
+    #[arg(long, value_name = "S", default_value_t = ridesweep_study::timeseries::DEFAULT_SAMPLE_DT_S, allow_negative_numbers = true)]
     sample_dt: f64,
     /// Wheels whose road reactions to plot: 1 front-left, 2 front-right, 3 rear-left,
     /// 4 rear-right
     #[arg(long, value_name = "LIST", default_value = "1,2,3,4")]
     wheels: String,
     /// Show only T0 <= t <= T1 [s] in the plots (the time series keeps the whole run)
-    #[arg(long, value_name = "T0,T1")]
+    #[arg(long, value_name = "T0,T1", allow_hyphen_values = true)]
     window: Option<String>,
     /// Fit the plots' y-scales to every sample from S seconds on (what lies outside is cut at
     /// the frame); 0 fits them to every sample. Default: the levels held for at least 10 ms,
     /// so that the spike when an axle reaches the road start does not set them
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     scale_from: Option<f64>,
 }
 
@@ -280,7 +280,12 @@ struct RunArgs {
     /// Also commit the finished runs of the part under way as a piece when this many seconds
     /// have passed since the last commit, so that a kill loses at most about this much
     /// computing
-    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 60.0,
+        allow_negative_numbers = true
+    )]
     commit_every_s: f64,
     /// Inject failures into runs, e.g. `fail:3,panic:5` (for testing)
     #[arg(long, hide = true)]

@@ -274,7 +274,7 @@ fn options_that_cannot_mean_anything_are_refused() {
     let out = tmp.path().join("out");
     sweep_ok(&study, &out);
     let o = out.to_str().unwrap();
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 11] = [
         (
             &["run", s, "--out", o, "--resume", "--force"],
             "cannot be used with",
@@ -293,6 +293,25 @@ fn options_that_cannot_mean_anything_are_refused() {
             "below 0.5 (the run's t_max_s)",
         ),
         (&["analyze", o, "--resamples", "100000000"], "2..=100000"),
+        // A negative number is the option's value, refused by its own range check (clap read
+        // `-0.1` as an unknown flag and suggested `-- -0.1`).
+        (
+            &["analyze", o, "--confidence", "-0.1"],
+            "--confidence must be between 0 and 1",
+        ),
+        (
+            &["simulate", s, "--window", "-1,0.2"],
+            "invalid --window `-1,0.2`",
+        ),
+        (&["simulate", s, "--sample-dt", "-1"], "sampling step -1 s"),
+        (
+            &["simulate", s, "--scale-from", "-1"],
+            "invalid --scale-from `-1`",
+        ),
+        (
+            &["run", s, "--out", o, "--resume", "--commit-every-s", "-5"],
+            "invalid --commit-every-s -5",
+        ),
     ];
     for (args, want) in cases {
         refused(args, want);

@@ -204,13 +204,21 @@ pub fn run(args: RunArgs) -> Result<Exit> {
             String::new()
         };
         let audit = match &r.audit {
-            Some(a) => match (a.worst_t_lc_error_s, a.worst_run_id) {
-                (Some(e), Some(id)) => format!(
-                    "; audit: {} runs, worst T_LC error {e:.3e} s (run {id})",
-                    a.runs
-                ),
-                _ => format!("; audit: {} runs, none succeeded", a.runs),
-            },
+            Some(a) => {
+                // The pass's time where it ran in this session (its runs found on disk are
+                // not run again, so a finished resume's pass is short).
+                let took = r
+                    .audit_wall_s
+                    .map(|s| format!(" in {}", human_duration(s)))
+                    .unwrap_or_default();
+                match (a.worst_t_lc_error_s, a.worst_run_id) {
+                    (Some(e), Some(id)) => format!(
+                        "; audit: {} runs{took}, worst T_LC error {e:.3e} s (run {id})",
+                        a.runs
+                    ),
+                    _ => format!("; audit: {} runs{took}, none succeeded", a.runs),
+                }
+            }
             None => String::new(),
         };
         say!(

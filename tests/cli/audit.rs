@@ -93,7 +93,7 @@ fn run_audit_reruns_chosen_runs_tightly_and_records_the_worst_error() {
     assert_eq!(m["audit"]["worst_run_id"].as_u64(), Some(worst_id));
     assert!(worst < 1e-6, "worst {worst}");
     assert!(
-        stderr(&r).contains("audit: 5 runs, worst T_LC error"),
+        stderr(&r).contains("audit: 5 runs in ") && stderr(&r).contains(", worst T_LC error"),
         "{}",
         stderr(&r)
     );

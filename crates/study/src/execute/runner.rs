@@ -97,6 +97,9 @@ pub struct RunReport {
     pub audit_stopped: bool,
     /// The share's solver audit: done in this session, or found on disk.
     pub audit: Option<crate::execute::audit::AuditEntry>,
+    /// Wall time of this session's audit pass [s] (`None` when no audit ran in it; a pass that
+    /// found its parts on disk is short).
+    pub audit_wall_s: Option<f64>,
 }
 
 /// Builds the worker pool: `threads` threads (at most 4 per core, at least 64 allowed), or
@@ -559,6 +562,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     interrupted = interrupted.or_else(signalled);
     let done: u64 = committed.values().map(|p| p.rows).sum();
     let audit_runs = opts.audit.is_some() && interrupted.is_none() && done == share;
+    let audit_start = std::time::Instant::now();
     let audit = match opts.audit {
         Some(n) if audit_runs => crate::execute::audit::run_audit(
             study,
@@ -572,10 +576,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         .or(audit_on_disk),
         _ => audit_on_disk,
     };
+    let audit_wall_s = audit_runs.then(|| audit_start.elapsed().as_secs_f64());
     interrupted = interrupted.or_else(signalled);
     Ok(RunReport {
         audit_stopped: audit_runs && interrupted.is_some(),
         audit,
+        audit_wall_s,
         critical,
         out_dir: dir.clone(),
         manifest_path,

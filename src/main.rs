@@ -31,9 +31,12 @@ Exit codes:
      tolerance (compare), or results incomplete (status)
   2  bad study file or bad usage
   3  the output directory holds conflicting results (another study, or this one without
-     --resume or --force), --resume was refused because the study changed, or another
-     process is writing the same shard (its lock file .lock-shard-K-of-N names it)
-  4  I/O error (cannot read or write files)
+     --resume or --force), --resume was refused because the study changed or with another
+     --rows-per-part than the results were written with, another process is writing the
+     same shard (its lock file .lock-shard-K-of-N names it) or an overlapping shard of
+     another split, or --force would delete what another live process writes
+  4  I/O error (cannot read or write files; also a damaged part file, which the message
+     says how `run --resume` moves aside)
   130  run: stopped by SIGINT (Ctrl-C) after committing the finished parts; --resume goes on
   143  run: stopped by SIGTERM (e.g. Slurm's time limit or preemption), likewise";
 
@@ -49,8 +52,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Sobol' indices or Morris statistics of a finished sobol/morris design, written to
-    /// DIR/sensitivity/ and printed
+    /// Sobol' indices, Morris statistics or centered slopes and elasticities of a finished
+    /// sobol, morris or centered design, written to DIR/sensitivity/ and printed
     Analyze {
         /// The result directory
         dir: PathBuf,

@@ -153,6 +153,14 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         series: series.clone(),
     };
     let r = run_study(&study, &opts)?;
+    // Warnings are printed under --quiet too.
+    for (from, to) in &r.critical.moved_aside {
+        say!(
+            "ridesweep: warning: {} is damaged (it cannot be decoded); moved it to {}, its combinations are searched again",
+            from.display(),
+            to.display()
+        );
+    }
     if let Some(signal) = r.interrupted {
         let shard_words = if r.shard.is_all() {
             String::new()
@@ -238,7 +246,7 @@ pub fn run(args: RunArgs) -> Result<Exit> {
                 r.failed
             );
         }
-        let c = r.critical;
+        let c = &r.critical;
         if c.searched + c.skipped > 0 {
             say!(
                 "ridesweep: critical speeds: {} combinations searched in {}, {} already committed, {} failed; results in {}",

@@ -1373,11 +1373,30 @@ fn status_reports_a_damaged_critical_part_or_time_series_and_resume_rewrites_it(
             .unwrap()
             .set_len(len / 2)
             .unwrap();
+        let cut = fs::read(&file).unwrap();
+        let critical = damaged.starts_with("critical/");
         let o = run(&["status", out.to_str().unwrap()]);
         assert_eq!(code(&o), 1, "{damaged}: {}{}", stdout(&o), stderr(&o));
         assert!(stdout(&o).contains(damaged), "{damaged}: {}", stdout(&o));
+        if critical {
+            // `status` promised the move to damaged/ that `--resume` did not make (it
+            // overwrote the part); `plot` printed Parquet's bare error.
+            assert!(
+                stdout(&o).contains("and searches its combinations again"),
+                "{}",
+                stdout(&o)
+            );
+            let o = run(&["plot", out.to_str().unwrap()]);
+            assert_eq!(code(&o), 4, "{}", stderr(&o));
+            assert!(stderr(&o).contains("damaged part"), "{}", stderr(&o));
+        }
         let o = sweep(&study, &out, &["--resume"]);
         assert_eq!(code(&o), 0, "{damaged}: {}", stderr(&o));
+        if critical {
+            let kept = out.join("damaged/critical-part-00000.parquet");
+            assert!(stderr(&o).contains("is damaged"), "{}", stderr(&o));
+            assert_eq!(fs::read(&kept).unwrap(), cut, "the damaged part is kept");
+        }
         let o = run(&["status", out.to_str().unwrap()]);
         assert_eq!(code(&o), 0, "{damaged}: {}", stdout(&o));
         assert_eq!(

@@ -135,7 +135,7 @@ pub enum OutputError {
     /// A part whose bytes cannot be decoded (truncated, or a page damaged on disk): its runs
     /// count as missing, and `--resume` moves it aside and computes them again.
     #[error(
-        "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {}/ and computes its runs again",
+        "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {}/ and computes its rows again",
         path.display(), out_dir_of(path).display(), out_dir_of(path).join(DAMAGED_DIR).display()
     )]
     Damaged {
@@ -919,6 +919,30 @@ fn out_dir_of(path: &Path) -> &Path {
 
 /// Folder of the output directory where `--resume` moves damaged parts.
 pub const DAMAGED_DIR: &str = "damaged";
+
+/// Where `--resume` keeps the damaged file named `name` of the output directory `dir`:
+/// `dir/damaged/NAME`, or `NAME.1`, `NAME.2`, .. when an earlier one holds that name.
+pub(crate) fn damaged_destination(dir: &Path, name: &str) -> PathBuf {
+    let mut to = dir.join(DAMAGED_DIR).join(name);
+    let mut k = 1;
+    while to.exists() {
+        to = dir.join(DAMAGED_DIR).join(format!("{name}.{k}"));
+        k += 1;
+    }
+    to
+}
+
+/// Moves the damaged file `from` to `to` (from [`damaged_destination`]), creating the folder.
+pub(crate) fn move_damaged(from: &Path, to: &Path) -> Result<(), OutputError> {
+    let aside = to.parent().expect("DIR/damaged/NAME");
+    fs::create_dir_all(aside)
+        .map_err(OutputError::fs("create the folder of damaged parts", aside))?;
+    fs::rename(from, to).map_err(|source| OutputError::Rename {
+        from: from.to_owned(),
+        to: to.to_owned(),
+        source,
+    })
+}
 
 /// Reads the self-description of a part file from its footer. A file with the Parquet magic
 /// whose footer cannot be read (a truncated part), or shorter than the magic (an empty file),

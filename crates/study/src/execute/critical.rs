@@ -36,7 +36,7 @@ pub fn part_count(study: &crate::Study) -> u64 {
 }
 
 /// What a critical-speed pass did.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct CriticalReport {
     /// Combinations searched in this session.
     pub searched: u64,
@@ -48,6 +48,9 @@ pub struct CriticalReport {
     pub parts_written: u64,
     /// Wall time of the searches of this session [s].
     pub wall_s: f64,
+    /// Damaged parts moved into `DIR/damaged/` (from, to); their combinations were searched
+    /// again.
+    pub moved_aside: Vec<(std::path::PathBuf, std::path::PathBuf)>,
 }
 
 /// Runs the searches of every `critical_speed` block of `study` whose part belongs to `shard`
@@ -115,6 +118,22 @@ fn search_parts(
             }
             if stop_signal(stop) != 0 {
                 return Ok(());
+            }
+            // A damaged part is kept for a look, as a damaged summary part is (a part of an
+            // older cut or schema is simply replaced).
+            if path.exists()
+                && matches!(
+                    crate::dataset::critical::failed_searches(&path),
+                    Err(crate::dataset::output::OutputError::Damaged { .. })
+                )
+            {
+                let name = format!(
+                    "{CRITICAL_DIR}-{}",
+                    crate::dataset::output::part_file_name(index)
+                );
+                let to = crate::dataset::output::damaged_destination(out_dir, &name);
+                crate::dataset::output::move_damaged(&path, &to)?;
+                report.moved_aside.push((path.clone(), to));
             }
             let rows: Option<Vec<CriticalRow>> = pool.install(|| {
                 (first..last)

@@ -7,8 +7,7 @@ use std::path::{Path, PathBuf};
 use crate::Study;
 use crate::dataset::manifest::{Manifest, Timings, document_changes, list_manifests, part_range};
 use crate::dataset::output::{
-    DAMAGED_DIR, FoundPart, ListedPart, OutputError, default_rows_per_part, list_summary,
-    read_listed_part,
+    FoundPart, ListedPart, OutputError, default_rows_per_part, list_summary, read_listed_part,
 };
 
 use crate::execute::options::{RunOptions, RunnerError};
@@ -239,15 +238,8 @@ impl Existing {
             } else if !opts.resume {
                 return Err(e.into());
             } else if mine(index) {
-                let name = path.file_name().map(|n| n.to_owned()).unwrap_or_default();
-                let mut to = dir.join(DAMAGED_DIR).join(&name);
-                let mut k = 1;
-                while to.exists() {
-                    to = dir
-                        .join(DAMAGED_DIR)
-                        .join(format!("{}.{k}", name.to_string_lossy()));
-                    k += 1;
-                }
+                let name = path.file_name().unwrap_or_default().to_string_lossy();
+                let to = crate::dataset::output::damaged_destination(&dir, &name);
                 move_aside.push((path, to));
             }
         }

@@ -150,6 +150,15 @@ impl Progress {
         }
     }
 
+    /// Prints a warning without disturbing the bar, also under `--quiet` (which drops the
+    /// progress and the notes, not what went wrong).
+    pub fn warn(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => say(line),
+        }
+    }
+
     /// Prints a line without disturbing the bar.
     pub fn println(&self, line: &str) {
         match &self.bar {

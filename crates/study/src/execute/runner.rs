@@ -213,14 +213,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         }
     }
     for (from, to) in &plan.move_aside {
-        let aside = to.parent().expect("DIR/damaged/NAME");
-        std::fs::create_dir_all(aside)
-            .map_err(OutputError::fs("create the folder of damaged parts", aside))?;
-        std::fs::rename(from, to).map_err(|source| OutputError::Rename {
-            from: from.clone(),
-            to: to.clone(),
-            source,
-        })?;
+        crate::dataset::output::move_damaged(from, to)?;
     }
     for tmp in &plan.remove {
         match std::fs::remove_file(tmp) {
@@ -385,12 +378,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
                 shard.count
             )
         };
-        progress.println(&format!(
+        progress.warn(&format!(
             "ridesweep: warning: shard {shard} owns no part of this study ({runs} runs in {parts} part(s) of --rows-per-part {rows_per_part}; shards own whole parts): {advice}"
         ));
     }
     for (from, to) in &plan.move_aside {
-        progress.println(&format!(
+        progress.warn(&format!(
             "ridesweep: warning: {} is damaged (it cannot be decoded); moved it to {}, its runs are computed again",
             from.display(),
             to.display()

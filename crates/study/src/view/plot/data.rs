@@ -241,9 +241,11 @@ impl Critical {
             column: column.to_owned(),
         };
         for (_, path) in &parts {
-            let perr = |source| OutputError::Parquet {
+            // Bytes that cannot be decoded are a damaged part: the message says how
+            // `--resume` moves it aside and searches its combinations again.
+            let perr = |source: parquet::errors::ParquetError| OutputError::Damaged {
                 path: path.clone(),
-                source,
+                reason: source.to_string(),
             };
             let file = crate::dataset::output::open_regular(path).map_err(OutputError::io(path))?;
             let builder =
@@ -262,9 +264,9 @@ impl Critical {
                     .and_then(|v| serde_json::from_str(v).ok());
             }
             for batch in builder.build().map_err(perr)? {
-                let b = batch.map_err(|source| OutputError::Arrow {
+                let b = batch.map_err(|source| OutputError::Damaged {
                     path: path.clone(),
-                    source,
+                    reason: source.to_string(),
                 })?;
                 let schema = b.schema();
                 let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();

@@ -432,6 +432,22 @@ pub fn status(dir: &Path) -> Result<Exit> {
             st.temps
         ));
     }
+    // Lock files: a live one says which shard is being written and by whom; one that nobody
+    // holds was left by a killed writer (it blocks nothing).
+    for l in ridesweep_study::lock::shard_locks(dir) {
+        lines.push(match &l.live_holder {
+            Some(holder) => format!(
+                "being written: shard {} ({holder}; {})",
+                l.shard,
+                l.path.display()
+            ),
+            None => format!(
+                "stale lock file: {} (no process holds it: a writer of shard {} was killed); it blocks nothing, and the next `run` of that shard or a `run --force` removes it",
+                l.path.display(),
+                l.shard
+            ),
+        });
+    }
     for f in &st.foreign {
         lines.push(format!("not part of this dataset: {f}"));
     }

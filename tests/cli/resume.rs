@@ -376,6 +376,53 @@ fn sigint_and_sigterm_commit_finished_parts_and_print_the_resume_command() {
 }
 
 #[test]
+fn status_names_the_live_writer_of_a_shard_and_the_lock_file_a_killed_one_left() {
+    // `status` said neither; a lock file left by a SIGKILL stayed unexplained.
+    let tmp = tempfile::tempdir().unwrap();
+    let study = grid_study(tmp.path(), "held", 8, 1, 0.3);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let mut writer = ridesweep()
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            o,
+            "-q",
+            "--threads",
+            "1",
+        ])
+        .args(["--shard", "1/2", "--rows-per-part", "1"])
+        .args(["--inject-faults", "delay_ms:500"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".lock-shard-1-of-2");
+    let start = Instant::now();
+    while !(lock.is_file() && fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid "))) {
+        assert!(start.elapsed() < Duration::from_secs(60), "no lock file");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let st = stdout(&run(&["status", o]));
+    assert!(
+        st.contains(&format!("being written: shard 1/2 (pid {}", writer.id())),
+        "{st}"
+    );
+    writer.kill().unwrap(); // SIGKILL: the kernel releases the lock, the file stays
+    writer.wait().unwrap();
+    let st = stdout(&run(&["status", o]));
+    assert!(
+        st.contains("stale lock file: ")
+            && st.contains(
+                ".lock-shard-1-of-2 (no process holds it: a writer of shard 1/2 was killed)"
+            )
+            && !st.contains("being written"),
+        "{st}"
+    );
+}
+
+#[test]
 fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_blocks_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let study = grid_study(tmp.path(), "lock", 8, 5, 0.3);
@@ -412,6 +459,7 @@ fn a_second_writer_of_a_shard_is_refused_naming_the_holder_and_a_killed_one_bloc
     assert_eq!(code(&other), 0, "{}", stderr(&other));
     first.kill().unwrap(); // SIGKILL: the kernel releases the lock
     first.wait().unwrap();
+
     let again = run(&[
         "run",
         study.to_str().unwrap(),

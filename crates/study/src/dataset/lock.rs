@@ -250,6 +250,48 @@ fn live_holder(dir: &Path, wanted: impl Fn(Shard) -> bool) -> Option<(PathBuf, S
     })
 }
 
+/// A shard's lock file found in a result directory, for `status`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoundLock {
+    /// The file.
+    pub path: PathBuf,
+    /// Its shard.
+    pub shard: Shard,
+    /// What it says about its holder when a live process holds it; `None` when nobody does
+    /// (left by a writer that was killed: harmless, the next run of that shard or `--force`
+    /// removes it).
+    pub live_holder: Option<String>,
+}
+
+/// The shards' lock files in `dir`, in name order, each with whether a live process holds it.
+/// A writer that ends deletes its lock file, so a file nobody holds was left by a kill.
+pub fn shard_locks(dir: &Path) -> Vec<FoundLock> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .filter_map(|name| {
+            let shard = parse_lock_name(&name)?;
+            let path = dir.join(&name);
+            let mut file = File::open(&path).ok()?;
+            let live_holder = match fs4::FileExt::try_lock_shared(&file) {
+                Err(fs4::TryLockError::WouldBlock) => Some(holder_of(&mut file)),
+                _ => None,
+            };
+            Some(FoundLock {
+                path,
+                shard,
+                live_holder,
+            })
+        })
+        .collect()
+}
+
 /// The first lock file in `dir` of a shard of another split that overlaps `shard` and that a
 /// live process holds, as the error to report.
 fn overlapping_holder(dir: &Path, shard: Shard) -> Option<LockError> {

@@ -338,6 +338,17 @@ pub fn compare(dir: &Path) -> Result<Exit> {
 /// `ridesweep status`: done, failed and missing runs across all shards.
 pub fn status(dir: &Path) -> Result<Exit> {
     let Some(st) = dir_status(dir)? else {
+        // A writer that has not committed anything yet (its lock is there, its manifest not).
+        let live: Vec<String> = ridesweep_study::lock::shard_locks(dir)
+            .into_iter()
+            .filter_map(|l| Some(being_written(l.shard, &l.live_holder?, &l.path)))
+            .collect();
+        if !live.is_empty() {
+            let mut lines = vec![format!("{}: no results committed yet", dir.display())];
+            lines.extend(live);
+            print_lines(lines)?;
+            return Ok(Exit::Failed);
+        }
         return Err(UsageError(format!("{}: no ridesweep results here", dir.display())).into());
     };
     // Only unreadable files or temporaries: no study to report on.
@@ -436,11 +447,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
     // holds was left by a killed writer (it blocks nothing).
     for l in ridesweep_study::lock::shard_locks(dir) {
         lines.push(match &l.live_holder {
-            Some(holder) => format!(
-                "being written: shard {} ({holder}; {})",
-                l.shard,
-                l.path.display()
-            ),
+            Some(holder) => being_written(l.shard, holder, &l.path),
             None => format!(
                 "stale lock file: {} (no process holds it: a writer of shard {} was killed); it blocks nothing, and the next `run` of that shard or a `run --force` removes it",
                 l.path.display(),
@@ -491,6 +498,16 @@ pub fn status(dir: &Path) -> Result<Exit> {
             "time series: the pass of {file} ({runs} runs selected) did not end; run again with --resume to write the rest"
         ));
     }
+    // An audit part that cannot be decoded (a glob reader of audit/ fails on it): status
+    // said complete.
+    let audit_damaged = ridesweep_study::audit::undecodable_parts(dir)?;
+    for path in &audit_damaged {
+        lines.push(format!(
+            "damaged: {}: an audit part that cannot be decoded; `ridesweep run STUDY --out {} --resume --audit N` (the N of its audit) writes it again",
+            path.display(),
+            dir.display()
+        ));
+    }
     for (file, n) in &st.audit_incomplete {
         lines.push(format!(
             "audit: the audit of {file} ({n} runs) did not end; run again with --resume --audit {n} to finish it"
@@ -519,6 +536,7 @@ pub fn status(dir: &Path) -> Result<Exit> {
     print_lines(lines)?;
     let intact = st.series_incomplete.is_empty()
         && st.audit_incomplete.is_empty()
+        && audit_damaged.is_empty()
         && st.series_unreadable.is_empty()
         && st.damaged.is_empty()
         && st.foreign.is_empty()
@@ -531,6 +549,14 @@ pub fn status(dir: &Path) -> Result<Exit> {
     } else {
         Exit::Failed
     })
+}
+
+/// `status`'s line for a shard that a live process writes.
+fn being_written(shard: ridesweep_study::shard::Shard, holder: &str, lock: &Path) -> String {
+    format!(
+        "being written: shard {shard} ({holder}; {})",
+        lock.display()
+    )
 }
 
 /// A range of run ids as people count them, both ends included: `10-14`, or `7` alone.

@@ -122,6 +122,22 @@ fn run_audit_reruns_chosen_runs_tightly_and_records_the_worst_error() {
         }
         assert_eq!(manifest()["audit"], m["audit"]);
     }
+    // An emptied audit part: `status` said complete (exit 0) while a glob reader of audit/
+    // failed on it; it now names it, and `--resume --audit 5` writes it again as it was.
+    let (damaged, bytes) = &before[0];
+    fs::write(damaged, b"").unwrap();
+    let d = out.to_str().unwrap();
+    let st = run(&["status", d]);
+    assert_eq!(code(&st), 1, "{}", stdout(&st));
+    assert!(
+        stdout(&st).contains("an audit part that cannot be decoded; `ridesweep run STUDY --out"),
+        "{}",
+        stdout(&st)
+    );
+    let r = run(&[&args[..], &["--resume", "--audit", "5"][..]].concat());
+    assert_eq!(code(&r), 0, "{}", stderr(&r));
+    assert_eq!(&fs::read(damaged).unwrap(), bytes);
+    assert_eq!(code(&run(&["status", d])), 0);
 }
 
 #[test]

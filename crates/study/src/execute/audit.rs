@@ -239,6 +239,20 @@ fn read_footer(path: &Path) -> Result<Option<(String, AuditFooter)>, OutputError
     Ok(get(KEY_STUDY_HASH).zip(footer))
 }
 
+/// The audit parts of every share in `dir` whose footer cannot be decoded (a truncated or
+/// emptied file), for `status`: `--resume --audit N` of their share writes them again.
+pub fn undecodable_parts(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
+    let mut out = Vec::new();
+    for (_, path) in list_parts(dir, Shard::ALL)? {
+        let file = crate::dataset::output::open_regular(&path)
+            .map_err(OutputError::fs("open the audit part", &path))?;
+        if ParquetRecordBatchReaderBuilder::try_new(file).is_err() {
+            out.push(path);
+        }
+    }
+    Ok(out)
+}
+
 /// The audit parts of `shard`'s share in `dir` (block index, path), whatever their study.
 fn list_parts(dir: &Path, shard: Shard) -> Result<Vec<(u64, PathBuf)>, OutputError> {
     let audit = dir.join(AUDIT_DIR);

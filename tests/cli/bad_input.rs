@@ -318,6 +318,29 @@ fn options_that_cannot_mean_anything_are_refused() {
     }
 }
 
+/// A study of 10,000 blocks that each repeated a value printed 1,040 warnings before its run
+/// (11,040 for 100,000 blocks): the first 20 are printed, then their count.
+#[test]
+fn a_flood_of_warnings_is_cut_to_twenty_and_a_count() {
+    let tmp = tempfile::tempdir().unwrap();
+    let blocks: Vec<String> = (0..30)
+        .map(|i| format!(r#"{{"grid": {{"speed_kmh": [{v}, {v}]}}}}"#, v = 30 + i))
+        .collect();
+    let study = study_with(
+        tmp.path(),
+        "flood",
+        &format!(r#"{SINE_1S}, "sweep": [{}]"#, blocks.join(", ")),
+    );
+    let o = run(&["check", study.to_str().unwrap(), "--threads", "1"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = format!("{}{}", stdout(&o), stderr(&o));
+    assert_eq!(text.matches("is given 2 times").count(), 20, "{text}");
+    assert!(
+        text.contains("flood.json: 10 more warnings not shown; mend the ones above"),
+        "{text}"
+    );
+}
+
 /// A Sobol' design of one base row gave S1 1.33 and ST 2.0, a Morris design of one trajectory
 /// sigma NaN, without a word: `check` now warns about both.
 #[test]

@@ -53,14 +53,37 @@ pub const MIN_DEFAULT_ROWS_PER_PART: u64 = 20;
 /// parts, so a split of up to this many shards keeps every shard busy.
 pub const DEFAULT_PARTS: u64 = 128;
 
-/// The part size of a sweep of `runs` runs when `--rows-per-part` is not given:
-/// `ceil(runs / 128)` within 20 to 2,000 runs. A function of the study alone, so that every
-/// shard of a fresh directory, started at the same moment, cuts the runs the same way
-/// (10,000 runs: 79 to a part, 127 parts; 1,000,000 runs: 2,000, 500 parts; 1,000 runs: 20,
-/// 50 parts; 20 runs or fewer: one part).
-pub fn default_rows_per_part(runs: u64) -> u64 {
-    runs.div_ceil(DEFAULT_PARTS)
-        .clamp(MIN_DEFAULT_ROWS_PER_PART, DEFAULT_ROWS_PER_PART)
+/// Bytes that the copies of the study document in a sweep's parts may take by default: each
+/// part carries the study (in `summary/` and in `runs/`), so a study of long explicit lists
+/// (a 1.9 MB list of 100,000 speeds) made 1.1 GB of parts for 20 MB of rows.
+pub const STUDY_COPIES_BUDGET_BYTES: u64 = 256 << 20;
+/// The bytes of study metadata one part carries with its runs part, from the sizes of the
+/// study document and of its axis order (JSON): the summary part holds both, the runs part the
+/// document, each as a key-value entry and again in the schema stored in `ARROW:schema`
+/// (base64, 4/3 of their size). Measured on a study of 10,000 blocks: 3.18 MB and 1.48 MB
+/// for a document of 630 kB and an axis order of 719 kB.
+pub fn study_bytes_per_part(document_bytes: u64, axis_order_bytes: u64) -> u64 {
+    (2 * document_bytes + axis_order_bytes) * 7 / 3
+}
+/// The largest part size the study document's size may ask for by default (a part is held
+/// in memory while it is under way).
+pub const MAX_DEFAULT_ROWS_PER_PART: u64 = 100_000;
+
+/// The part size of a sweep of `runs` runs whose parts carry `study_bytes` bytes of study
+/// metadata each ([`study_bytes_per_part`]), when `--rows-per-part` is not given:
+/// `ceil(runs / 128)` within 20 to 2,000 runs, or more when the parts' copies of the study
+/// would exceed [`STUDY_COPIES_BUDGET_BYTES`] (up to [`MAX_DEFAULT_ROWS_PER_PART`]). A function
+/// of the study alone, so that every shard of a fresh directory, started at the same moment,
+/// cuts the runs the same way (10,000 runs: 79 to a part, 127 parts; 1,000,000 runs: 2,000,
+/// 500 parts; 1,000 runs: 20, 50 parts; 20 runs or fewer: one part; a 100,000-entry explicit
+/// list of 1.9 MB: 30 parts instead of 128).
+pub fn default_rows_per_part(runs: u64, study_bytes: u64) -> u64 {
+    let by_runs = runs
+        .div_ceil(DEFAULT_PARTS)
+        .clamp(MIN_DEFAULT_ROWS_PER_PART, DEFAULT_ROWS_PER_PART);
+    let most_parts = (STUDY_COPIES_BUDGET_BYTES / study_bytes.max(1)).max(1);
+    let by_document = runs.div_ceil(most_parts).min(MAX_DEFAULT_ROWS_PER_PART);
+    by_runs.max(by_document)
 }
 
 /// Key-value metadata key of the study document (JSON).
@@ -1330,6 +1353,8 @@ mod tests {
     /// study on 32 array tasks kept 27 of them idle.
     #[test]
     fn the_default_part_size_gives_shards_work_and_keeps_big_parts_big() {
+        // A study document of 2 kB, as most are.
+        let default_rows_per_part = |runs: u64| super::default_rows_per_part(runs, 2_000);
         let parts = |runs: u64| runs.div_ceil(default_rows_per_part(runs));
         assert_eq!(default_rows_per_part(1), 20);
         assert_eq!(parts(20), 1);
@@ -1352,6 +1377,35 @@ mod tests {
                 parts(runs)
             );
         }
+    }
+
+    /// A study of long explicit lists carried its document in each of 128 parts (a 1.9 MB
+    /// list of 100,000 speeds: 1.1 GB of parts, 55 s of `run` against 12 s for a linspace of
+    /// as many runs): its parts' copies now stay within the budget.
+    #[test]
+    fn a_large_study_document_gets_fewer_parts_by_default() {
+        let cut = |runs: u64, doc: u64, axis_order: u64| {
+            let per_part = study_bytes_per_part(doc, axis_order);
+            let rows = default_rows_per_part(runs, per_part);
+            (rows, runs.div_ceil(rows), runs.div_ceil(rows) * per_part)
+        };
+        // 100,000 runs of a 1.9 MB list: 29 parts of 3,449, not 128 of 782, within budget.
+        let (rows, parts, bytes) = cut(100_000, 1_923_489, 60);
+        assert_eq!((rows, parts), (3_449, 29));
+        assert!(bytes <= STUDY_COPIES_BUDGET_BYTES);
+        // 20,000 runs of 10,000 blocks (document 630 kB, axis order 719 kB, as measured): 58
+        // parts of 345 instead of 128 of 157.
+        let (rows, parts, bytes) = cut(20_000, 630_164, 718_891);
+        assert_eq!((rows, parts), (345, 58));
+        assert!(bytes <= STUDY_COPIES_BUDGET_BYTES);
+        // A 19 MB list of a million values: parts of at most 100,000 (10 parts, 0.89 GB of
+        // copies instead of 44 GB); a document beyond the budget: one part when small.
+        assert_eq!(cut(1_000_000, 19_000_000, 60).0, 100_000);
+        assert_eq!(cut(50, 400 << 20, 60).1, 1);
+        // Ordinary studies are cut by their runs alone, up to where their copies pass the
+        // budget (10^8 runs of a 2 kB study: 28,329 parts of 3,530).
+        assert_eq!(cut(1_000_000, 50_000, 60).0, 2_000);
+        assert_eq!(cut(100_000_000, 2_000, 60).0, 3_530);
     }
 
     /// `export --out somefile/x.parquet` said "could not create the folder of the long table

@@ -311,7 +311,14 @@ impl Existing {
                 });
             }
             (Some(e), _) => e,
-            (None, r) => r.unwrap_or_else(|| default_rows_per_part(study.run_count())),
+            (None, r) => r.unwrap_or_else(|| {
+                let stamp = crate::runner::stamp(study);
+                let per_part = crate::dataset::output::study_bytes_per_part(
+                    stamp.document_json.len() as u64,
+                    stamp.axis_order_json.len() as u64,
+                );
+                default_rows_per_part(study.run_count(), per_part)
+            }),
         };
 
         // Temporary files of this share were left by an interrupted writer: delete them.

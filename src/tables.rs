@@ -337,22 +337,35 @@ pub fn compare(dir: &Path) -> Result<Exit> {
 
 /// `ridesweep status`: done, failed and missing runs across all shards.
 pub fn status(dir: &Path) -> Result<Exit> {
-    let Some(st) = dir_status(dir)? else {
-        // A writer that has not committed anything yet (its lock is there, its manifest not).
+    // A writer that has not committed anything yet: its lock is there, and at most its
+    // manifest's temporary file (which is no sign of an interrupted writer).
+    let nothing_yet = |dir: &Path| -> Result<Option<Exit>> {
         let live: Vec<String> = ridesweep_study::lock::shard_locks(dir)
             .into_iter()
             .filter_map(|l| Some(being_written(l.shard, &l.live_holder?, &l.path)))
             .collect();
-        if !live.is_empty() {
-            let mut lines = vec![format!("{}: no results committed yet", dir.display())];
-            lines.extend(live);
-            print_lines(lines)?;
-            return Ok(Exit::Failed);
+        if live.is_empty() {
+            return Ok(None);
+        }
+        let mut lines = vec![format!("{}: no results committed yet", dir.display())];
+        lines.extend(live);
+        print_lines(lines)?;
+        Ok(Some(Exit::Failed))
+    };
+    let Some(st) = dir_status(dir)? else {
+        if let Some(exit) = nothing_yet(dir)? {
+            return Ok(exit);
         }
         return Err(UsageError(format!("{}: no ridesweep results here", dir.display())).into());
     };
     // Only unreadable files or temporaries: no study to report on.
     if st.study_hash.is_empty() {
+        if st.foreign.is_empty()
+            && st.damaged.is_empty()
+            && let Some(exit) = nothing_yet(dir)?
+        {
+            return Ok(exit);
+        }
         let mut why: Vec<String> = st.foreign.iter().chain(&st.damaged).cloned().collect();
         if st.temps > 0 {
             why.push(format!(

@@ -400,14 +400,22 @@ fn status_names_the_live_writer_of_a_shard_and_the_lock_file_a_killed_one_left()
         .unwrap();
     let lock = out.join(".lock-shard-1-of-2");
     let start = Instant::now();
-    while !(lock.is_file() && fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid "))) {
+    // The lock names its holder, and the manifest is there (a kill before it leaves no
+    // results to report on).
+    let manifest = out.join("manifest-shard-1-of-2.json");
+    while !(lock.is_file()
+        && fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid "))
+        && manifest.is_file())
+    {
         assert!(start.elapsed() < Duration::from_secs(60), "no lock file");
         std::thread::sleep(Duration::from_millis(10));
     }
-    let st = stdout(&run(&["status", o]));
+    let o_status = run(&["status", o]);
+    let st = stdout(&o_status);
     assert!(
         st.contains(&format!("being written: shard 1/2 (pid {}", writer.id())),
-        "{st}"
+        "{st}{}",
+        stderr(&o_status)
     );
     writer.kill().unwrap(); // SIGKILL: the kernel releases the lock, the file stays
     writer.wait().unwrap();

@@ -62,13 +62,13 @@ enum Command {
         #[arg(long, value_delimiter = ',', value_name = "COL,...")]
         outputs: Option<Vec<String>>,
         /// Bootstrap resamples of the confidence half-widths (2 to 100000)
-        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(2..=100_000))]
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(2..=100_000), allow_negative_numbers = true)]
         resamples: u64,
         /// Confidence level of the half-widths
         #[arg(long, default_value_t = 0.95, allow_negative_numbers = true)]
         confidence: f64,
         /// Seed of the bootstrap
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
     },
     /// Runs a study and writes its summary table to Parquet parts
@@ -81,14 +81,14 @@ enum Command {
         #[command(flatten)]
         set: overrides::SetArgs,
         /// Worker threads for the calibration (default: all cores)
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         threads: Option<usize>,
         /// Runs timed for the estimate (at least 1)
-        #[arg(long, default_value_t = 20, value_parser = at_least_one::<usize>)]
+        #[arg(long, default_value_t = 20, value_parser = at_least_one::<usize>, allow_negative_numbers = true)]
         calibration_runs: usize,
         /// Also simulate N sampled runs at their setting and at a tight one (as `run --audit
         /// N` would) and print the worst T_LC difference; writes nothing
-        #[arg(long, value_name = "N", value_parser = at_least_one::<usize>)]
+        #[arg(long, value_name = "N", value_parser = at_least_one::<usize>, allow_negative_numbers = true)]
         audit: Option<usize>,
     },
     /// Prints the expanded runs as a table: run_id and axis values
@@ -98,7 +98,7 @@ enum Command {
         #[command(flatten)]
         set: overrides::SetArgs,
         /// Print at most N runs (0: all)
-        #[arg(long, default_value_t = 100)]
+        #[arg(long, default_value_t = 100, allow_negative_numbers = true)]
         limit: u64,
     },
     /// Prints the JSON Schema of study files
@@ -192,7 +192,7 @@ struct SimulateArgs {
     set: overrides::SetArgs,
     /// The run to simulate (see `ridesweep list`); 0 is the first run, the base when the
     /// study sweeps nothing
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     run: u64,
     /// Output directory (default: results/<name>/simulate/run-N/)
     #[arg(long)]
@@ -262,7 +262,7 @@ struct RunArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Worker threads (default: all cores)
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     threads: Option<usize>,
     /// Finish the results already in the output directory
     #[arg(long, conflicts_with = "force")]
@@ -278,7 +278,7 @@ struct RunArgs {
     quiet: bool,
     /// Runs per Parquet part (default ceil(runs / 128) within 20 to 2000; a resumed sweep keeps
     /// its part size)
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     rows_per_part: Option<u64>,
     /// Also commit the finished runs of the part under way as a piece when this many seconds
     /// have passed since the last commit, so that a kill loses at most about this much
@@ -302,7 +302,7 @@ struct RunArgs {
     /// the most contact events) at a tight solver setting (step min(0.5 ms, step/2), 8 nodes,
     /// 4x points per wavelength) into DIR/audit/, and record the worst T_LC difference in the
     /// manifest
-    #[arg(long, value_name = "N", value_parser = at_least_one::<u64>)]
+    #[arg(long, value_name = "N", value_parser = at_least_one::<u64>, allow_negative_numbers = true)]
     audit: Option<u64>,
 }
 

@@ -356,7 +356,24 @@ pub fn status(dir: &Path) -> Result<Exit> {
         if let Some(exit) = nothing_yet(dir)? {
             return Ok(exit);
         }
-        return Err(UsageError(format!("{}: no ridesweep results here", dir.display())).into());
+        // A writer killed before it committed anything leaves only its lock.
+        let stale: Vec<String> = ridesweep_study::lock::shard_locks(dir)
+            .into_iter()
+            .map(|l| format!("{} of shard {}", l.path.display(), l.shard))
+            .collect();
+        let left = if stale.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " (only the stale lock file {}: a writer was killed before it committed anything; run the study again)",
+                stale.join(", ")
+            )
+        };
+        return Err(UsageError(format!(
+            "{}: no ridesweep results here{left}",
+            dir.display()
+        ))
+        .into());
     };
     // Only unreadable files or temporaries: no study to report on.
     if st.study_hash.is_empty() {

@@ -219,12 +219,13 @@ pub fn run(args: RunArgs) -> Result<Exit> {
                     .audit_wall_s
                     .map(|s| format!(" in {}", human_duration(s)))
                     .unwrap_or_default();
+                let runs = if a.runs == 1 { "run" } else { "runs" };
                 match (a.worst_t_lc_error_s, a.worst_run_id) {
                     (Some(e), Some(id)) => format!(
-                        "; audit: {} runs{took}, worst T_LC error {e:.3e} s (run {id})",
+                        "; audit: {} {runs}{took}, worst T_LC error {e:.3e} s (run {id})",
                         a.runs
                     ),
-                    _ => format!("; audit: {} runs{took}, none succeeded", a.runs),
+                    _ => format!("; audit: {} {runs}{took}, none succeeded", a.runs),
                 }
             }
             None => String::new(),

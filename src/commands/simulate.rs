@@ -113,7 +113,13 @@ pub fn simulate(args: SimulateArgs) -> Result<Exit> {
         ))
         .into());
     }
-    let run = timeseries::simulate(&spec, args.sample_dt)?;
+    // A step that does not fit the run is the option's fault: name it.
+    let run = timeseries::simulate(&spec, args.sample_dt).map_err(|e| match e {
+        timeseries::TimeSeriesError::SampleStep { .. } => {
+            crate::exit::Failure::from(UsageError(format!("invalid --sample-dt: {e}")))
+        }
+        e => e.into(),
+    })?;
     let series_path = out.join(TIMESERIES_FILE);
     timeseries::write_file(&series_path, &study, &run)?;
     let values: std::collections::BTreeMap<String, String> = study

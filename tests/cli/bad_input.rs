@@ -303,7 +303,10 @@ fn options_that_cannot_mean_anything_are_refused() {
             &["simulate", s, "--window", "-1,0.2"],
             "invalid --window `-1,0.2`",
         ),
-        (&["simulate", s, "--sample-dt", "-1"], "sampling step -1 s"),
+        (
+            &["simulate", s, "--sample-dt", "-1"],
+            "invalid --sample-dt: sampling step -1 s",
+        ),
         (
             &["simulate", s, "--scale-from", "-1"],
             "invalid --scale-from `-1`",
@@ -354,6 +357,12 @@ fn designs_too_small_to_mean_anything_are_warned_about() {
         (
             r#"{ "method": "morris", "trajectories": 1, "levels": 4, "seed": 1, "ranges": { "speed_kmh": [20, 100] } }"#,
             "morris sample with 1 trajectory",
+        ),
+        // It ran the extra runs and wrote no S2 table without a word (a refusal would have
+        // locked `analyze` and `--resume` out of results written before).
+        (
+            r#"{ "method": "sobol", "n": 64, "seed": 1, "second_order": true, "ranges": { "speed_kmh": [20, 100] } }"#,
+            "sobol sample with second_order and one range: there is no pair",
         ),
     ] {
         let path = study_with(

@@ -88,6 +88,12 @@ pub fn warnings(study: &Study) -> Vec<String> {
                         "warning: sobol sample n = {n}: so few base rows give indices whose confidence intervals are wider than the indices (S1 can exceed 1); use n = {MIN_SOBOL_BASE_ROWS} or more"
                     ));
                 }
+                // It ran n extra runs and wrote no S2 table without a word.
+                if s.second_order() && s.parameters() < 2 {
+                    out.push(format!(
+                        "warning: sobol sample with second_order and one range: there is no pair of parameters, so `analyze` writes no S2 table and the {n} runs it adds buy nothing; drop `second_order`, or add a range"
+                    ));
+                }
             }
             Structured::Morris(m) if m.trajectories() < 2 => out.push(format!(
                 "warning: morris sample with {} trajectory: sigma (the spread of the elementary effects) and the mu* half-width need at least 2 and will be NaN; use 10 or more",

@@ -688,12 +688,7 @@ pub fn dir_status_with(dir: &Path, decode: bool) -> Result<Option<DirStatus>, Ou
             // with an I/O error, exit 4).
             match crate::dataset::critical::failed_searches(&path) {
                 Ok(n) => st.critical_failed += n,
-                Err(OutputError::Damaged { path, reason }) => st.damaged.push(format!(
-                    "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {} and searches its combinations again",
-                    path.display(),
-                    dir.display(),
-                    dir.join(crate::dataset::output::DAMAGED_DIR).display()
-                )),
+                Err(e @ OutputError::Damaged { .. }) => st.damaged.push(e.to_string()),
                 Err(e) => return Err(e),
             }
         }

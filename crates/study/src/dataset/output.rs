@@ -158,8 +158,9 @@ pub enum OutputError {
     /// A part whose bytes cannot be decoded (truncated, or a page damaged on disk): its runs
     /// count as missing, and `--resume` moves it aside and computes them again.
     #[error(
-        "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {}/ and computes its rows again",
-        path.display(), out_dir_of(path).display(), out_dir_of(path).join(DAMAGED_DIR).display()
+        "{}: damaged part ({reason}); `ridesweep run STUDY --out {} --resume` moves it to {}/ and {} again",
+        path.display(), out_dir_of(path).display(), out_dir_of(path).join(DAMAGED_DIR).display(),
+        redone_as(path)
     )]
     Damaged {
         /// The file.
@@ -938,6 +939,17 @@ fn out_dir_of(path: &Path) -> &Path {
         .and_then(Path::parent)
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."))
+}
+
+/// What `--resume` does again for the damaged part `path`: a `critical/` part's searches, or
+/// another part's runs.
+fn redone_as(path: &Path) -> &'static str {
+    let folder = path.parent().and_then(Path::file_name);
+    if folder.is_some_and(|f| f == crate::dataset::critical::CRITICAL_DIR) {
+        "searches its combinations"
+    } else {
+        "computes its runs"
+    }
 }
 
 /// Folder of the output directory where `--resume` moves damaged parts.

@@ -571,12 +571,6 @@ pub enum Problem {
         /// The limit.
         max: usize,
     },
-    /// `second_order: true` on a Sobol' design of one range: there is no pair, so the extra
-    /// runs would buy nothing.
-    #[error(
-        "second_order asks for the indices of pairs of parameters, and this sobol sample has one range: drop `second_order` (it would add n runs and no index), or add a range"
-    )]
-    SecondOrderOfOne,
     /// A vehicle parameter the model cannot use (a vehicle file given directly: no run).
     #[error("{0}")]
     Parameter(ParamError),

@@ -158,9 +158,6 @@ pub(crate) fn check(s: &SampleFile, with_axes: bool) -> Result<(), (String, Prob
                 };
                 return Err((".ranges".into(), problem));
             }
-            if s.second_order == Some(true) && d == 1 {
-                return Err((".second_order".into(), Problem::SecondOrderOfOne));
-            }
             (".n", n, n.saturating_mul(per))
         }
         SampleMethod::Morris => {
@@ -456,25 +453,6 @@ mod tests {
         assert!(
             m.unwrap_err()
                 .contains("`second_order` is not a setting of a `lhs` sample")
-        );
-        // Second order of one parameter has no pair: refused (it wrote no S2 table, silently).
-        let one = r#""ranges": {"speed_kmh": [20, 100]}"#;
-        let m = msg(
-            &format!(r#"{{"method": "sobol", "n": 8, "second_order": true, "seed": 1, {one}}}"#),
-            false,
-        );
-        assert!(
-            m.unwrap_err()
-                .starts_with(".second_order: second_order asks for the indices of pairs")
-        );
-        assert!(
-            msg(
-                &format!(
-                    r#"{{"method": "sobol", "n": 8, "second_order": false, "seed": 1, {one}}}"#
-                ),
-                false
-            )
-            .is_ok()
         );
         // Run counts: n (2D + 2) and r (D + 1).
         let s: SampleFile = serde_json::from_str(&format!(

@@ -195,7 +195,7 @@ impl ShardLock {
                 Err(_) => return Err(io("create the lock file", &path)(e)),
             },
         };
-        match fs4::FileExt::try_lock(&file) {
+        match try_lock_past_probes(&file) {
             // The file may have been removed (by a --force that found it free) between the
             // open and the lock: then the lock is on a file nobody else can find; take the
             // one under the name instead.
@@ -227,6 +227,23 @@ impl ShardLock {
                 .map_err(io("write the holder into the lock file", &path))?;
         }
         Ok(ShardLock { _file: file, path })
+    }
+}
+
+/// Tries, for up to [`PROBE_WAIT`], for the exclusive lock of `file`: a probe (`status`, or
+/// another split's writer checking for overlap) holds a shared lock for an instant, and a writer
+/// that met one refused as if the shard were being written.
+const PROBE_WAIT: std::time::Duration = std::time::Duration::from_millis(200);
+
+fn try_lock_past_probes(file: &File) -> Result<(), fs4::TryLockError> {
+    let start = std::time::Instant::now();
+    loop {
+        match fs4::FileExt::try_lock(file) {
+            Err(fs4::TryLockError::WouldBlock) if start.elapsed() < PROBE_WAIT => {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            other => return other,
+        }
     }
 }
 
@@ -390,6 +407,29 @@ pub fn remove_if_free(path: &Path) -> Result<bool, LockError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A writer that met the instant shared lock of a probe (`status`, or another split's
+    /// overlap check) refused as if another process wrote the shard.
+    #[test]
+    fn a_probe_of_the_lock_does_not_refuse_a_writer() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = Shard { index: 0, count: 2 };
+        let path = dir.path().join(lock_name(s));
+        std::fs::write(&path, "pid 1\n").unwrap();
+        let probe = File::open(&path).unwrap();
+        fs4::FileExt::try_lock_shared(&probe).unwrap();
+        let release = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(40));
+            drop(probe);
+        });
+        let held = ShardLock::acquire(dir.path(), s);
+        release.join().unwrap();
+        assert!(held.is_ok(), "{:?}", held.err().map(|e| e.to_string()));
+        // A holder that stays is still refused, after the wait.
+        let start = std::time::Instant::now();
+        assert!(ShardLock::acquire(dir.path(), s).is_err());
+        assert!(start.elapsed() >= PROBE_WAIT);
+    }
 
     #[test]
     fn a_second_lock_of_one_shard_is_refused_naming_the_holder_and_freed_on_drop() {

@@ -65,6 +65,7 @@ pub const STUDY_COPIES_BUDGET_BYTES: u64 = 256 << 20;
 pub fn study_bytes_per_part(document_bytes: u64, axis_order_bytes: u64) -> u64 {
     (2 * document_bytes + axis_order_bytes) * 7 / 3
 }
+
 /// The largest part size the study document's size may ask for by default (a part is held
 /// in memory while it is under way).
 pub const MAX_DEFAULT_ROWS_PER_PART: u64 = 100_000;
@@ -76,7 +77,7 @@ pub const MAX_DEFAULT_ROWS_PER_PART: u64 = 100_000;
 /// of the study alone, so that every shard of a fresh directory, started at the same moment,
 /// cuts the runs the same way (10,000 runs: 79 to a part, 127 parts; 1,000,000 runs: 2,000,
 /// 500 parts; 1,000 runs: 20, 50 parts; 20 runs or fewer: one part; a 100,000-entry explicit
-/// list of 1.9 MB: 30 parts instead of 128).
+/// list of 1.9 MB: 29 parts of 3,449 instead of 128 of 782).
 pub fn default_rows_per_part(runs: u64, study_bytes: u64) -> u64 {
     let by_runs = runs
         .div_ceil(DEFAULT_PARTS)

@@ -6,8 +6,7 @@
 
 use crate::definition::search::CriticalSpeeds;
 
-/// Sub-directory of an output directory that holds the critical-speed table.
-pub const CRITICAL_DIR: &str = "critical";
+pub use crate::dataset::output::CRITICAL_DIR;
 
 /// The version of the cut of `critical_speed` blocks into parts, recorded in the manifest: 2
 /// is up to 64 parts per block (`execute::critical::combinations_per_part`); manifests that

@@ -44,6 +44,10 @@ use crate::dataset::props::{SUMMARY_ZSTD_LEVEL, writer_properties};
 /// Sub-directory of the output directory that holds the parts.
 pub const SUMMARY_DIR: &str = "summary";
 
+/// Sub-directory of an output directory that holds the critical-speed table (its parts are
+/// written by `execute::critical`, read by [`crate::dataset::critical`]).
+pub const CRITICAL_DIR: &str = "critical";
+
 /// Largest default number of runs per part (studies of more than
 /// [`DEFAULT_PARTS`] x 2,000 runs).
 pub const DEFAULT_ROWS_PER_PART: u64 = 2_000;
@@ -946,7 +950,7 @@ fn out_dir_of(path: &Path) -> &Path {
 /// another part's runs.
 fn redone_as(path: &Path) -> &'static str {
     let folder = path.parent().and_then(Path::file_name);
-    if folder.is_some_and(|f| f == crate::dataset::critical::CRITICAL_DIR) {
+    if folder.is_some_and(|f| f == CRITICAL_DIR) {
         "searches its combinations"
     } else {
         "computes its runs"

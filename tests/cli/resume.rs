@@ -716,6 +716,10 @@ fn force_removes_everything_the_program_wrote_and_nothing_else() {
         fs::write(out.join(sub).join("part-00000.parquet"), "old").unwrap();
     }
     fs::write(out.join(".lock-shard-1-of-2"), "pid 1\n").unwrap();
+    // A folder inside the summary: --force stopped at it ("Is a directory", exit 4) after
+    // deleting the summary's parts, leaving the old study's manifest over nothing.
+    fs::create_dir_all(out.join("summary/sub")).unwrap();
+    fs::write(out.join("summary/sub/x.txt"), "x").unwrap();
     fs::write(out.join("notes.txt"), "my notes").unwrap();
     fs::create_dir_all(out.join("mine")).unwrap();
     fs::write(out.join("mine/keep.csv"), "1,2").unwrap();

@@ -216,7 +216,14 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         crate::dataset::output::move_damaged(from, to)?;
     }
     for tmp in &plan.remove {
-        match std::fs::remove_file(tmp) {
+        // A stray folder where a file of the program belongs (`summary/sub/`) goes with its
+        // contents: `--force` deletes what is in the way, and stopping half-way through would
+        // leave the old study's manifest over a summary already deleted.
+        let removed = match std::fs::symlink_metadata(tmp) {
+            Ok(m) if m.is_dir() => std::fs::remove_dir_all(tmp),
+            _ => std::fs::remove_file(tmp),
+        };
+        match removed {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(source) => {

@@ -639,8 +639,8 @@ impl Params {
 }
 
 /// The steady-state window of a periodic road: whole cycles from `settle_s` after the last
-/// wheel meets a sine road (both tracks the same wavelength) up to `t_max_s`; `None` for other
-/// roads or when not one cycle fits.
+/// wheel meets a sine road (both tracks the same wavelength; at `t = 0` when the road begins
+/// before the run) up to `t_max_s`; `None` for other roads or when not one cycle fits.
 pub(super) fn steady_window(
     road: &RoadSpec,
     speed_m_s: f64,
@@ -660,7 +660,11 @@ pub(super) fn steady_window(
         return None;
     }
     let period = l.wavelength_m / speed_m_s;
-    let t0 = (l.start_m.max(r.start_m) + wheelbase_m) / speed_m_s + settle_s;
+    // A road that begins before the run (a negative start) meets the wheels at `t = 0`, with
+    // the jolt of a truck set down on it there: the settling time counts from then, and the
+    // window never reaches back before the run.
+    let meets_s = ((l.start_m.max(r.start_m) + wheelbase_m) / speed_m_s).max(0.0);
+    let t0 = meets_s + settle_s;
     let cycles = ((t_max_s - t0) / period).floor();
     (cycles >= 1.0).then_some((t0, t0 + cycles * period, cycles as u32))
 }

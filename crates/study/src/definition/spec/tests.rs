@@ -1213,6 +1213,25 @@ fn ride_block_sets_seat_and_a_window_of_whole_sine_cycles() {
     assert_eq!(plain.run(0).unwrap().settings().ride, None);
 }
 
+/// Reported defect: with a road begun before the run (`start_s` -3), the window began at
+/// -0.802 s, so the ride metrics counted unsimulated time as zero (7.6 % low) and the jolt at
+/// `t = 0` (the truck set down mid-sine) fell inside it; at -1 it had 1.2 s to settle, not 2.
+#[test]
+fn a_road_begun_before_the_run_settles_from_the_start_of_the_run() {
+    let v: f64 = 60.0 / 3.6;
+    let period = 7.0 / v;
+    for (start, t0_expected) in [(-3.0, 2.0), (-1.0, 2.0), (-0.1, (-0.1 * v + 3.3) / v + 2.0)] {
+        let s = study(&format!(
+            r#""ride": {{"settle_s": 2}}, "sweep": [{{"grid": {{"road.start_s": [{start}]}}}}]"#
+        ))
+        .unwrap();
+        let (t0, t1, cycles) = s.run(0).unwrap().settings().ride.unwrap().window.unwrap();
+        assert!((t0 - t0_expected).abs() < 1e-12, "start {start}: window from {t0}");
+        assert!(t1 <= 5.0 && 5.0 - t1 < period, "start {start}: to {t1}");
+        assert!(((t1 - t0) / period - f64::from(cycles)).abs() < 1e-9);
+    }
+}
+
 #[test]
 fn the_tyre_envelope_is_read_checked_hashed_and_sweepable() {
     let point = study("").unwrap();

@@ -95,6 +95,55 @@ fn frequency_response(v: &Vehicle, w: f64, q: [f64; 4], t_j: [f64; 4]) -> ([f64;
     )
 }
 
+/// Reported defect: on a road begun before the run, the first sample (`t = 0`) held the state
+/// before the switches made there at once: `R_D3` -14,924 N with `s_3 = 1`, while the events
+/// record a lift-off at `t = 0`.
+#[test]
+fn the_first_sample_holds_the_state_after_the_switches_at_the_start() {
+    let speed = 60.0 / 3.6;
+    let road = Road::both(Sine::new(0.02, 7.0, -3.0 * speed).unwrap());
+    let settings = Settings {
+        series_dt_s: Some(0.01),
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&Vehicle::gaz66(), settings).unwrap();
+    let (result, series) = solver
+        .simulate_with_series(&RunInput {
+            road: &road,
+            speed_m_s: speed,
+            t_max_s: 1.0,
+        })
+        .unwrap();
+    let series = series.unwrap();
+    let at_start: Vec<usize> = result
+        .events
+        .iter()
+        .filter(|e| e.t_s == 0.0 && e.lift_off)
+        .map(|e| e.wheel)
+        .collect();
+    assert!(
+        !at_start.is_empty(),
+        "no lift-off at t = 0: {:?}",
+        result.events
+    );
+    assert_eq!(series.t_s[0], 0.0);
+    assert_eq!(series.t_s[1], 0.01);
+    for k in 0..series.len() {
+        for j in 0..4 {
+            let (r_d, rbar, s) = (series.r_d_n[k][j], series.rbar_n[k][j], series.s[k][j]);
+            assert!(r_d >= 0.0, "sample {k}, wheel {j}: R_D {r_d} N");
+            assert_eq!(
+                s == 1,
+                rbar >= 0.0,
+                "sample {k}, wheel {j}: s {s}, Rbar {rbar} N"
+            );
+        }
+    }
+    for j in at_start {
+        assert_eq!(series.s[0][j], 0, "wheel {j} lifted off at t = 0");
+    }
+}
+
 #[test]
 fn always_in_contact_mode_reproduces_the_linear_frequency_response() {
     let v = Vehicle::gaz66();

@@ -488,6 +488,9 @@ impl<'a> Run<'a> {
         };
         self.pt = plant.point(self.s, &x, &self.v_start, &[0.0; 4]);
         self.rec.point(t, &self.pt, self.s, &plant.vehicle);
+        if let Some(ts) = self.series.as_mut() {
+            ts.restate(t, &self.pt, self.s, &plant.vehicle);
+        }
         self.fresh = st.mask | 0b1111;
     }
 
@@ -829,6 +832,9 @@ impl<'a> Run<'a> {
         self.v_start = v_e;
         self.pt = plant.point(self.s, &self.x, &self.v_start, &vdot_e);
         self.rec.point(self.t, &self.pt, self.s, &plant.vehicle);
+        if let Some(ts) = self.series.as_mut() {
+            ts.restate(self.t, &self.pt, self.s, &plant.vehicle);
+        }
         self.just_switched = mask;
         self.fresh = 0;
         Ok(())

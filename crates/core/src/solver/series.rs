@@ -87,6 +87,26 @@ impl TimeSeries {
         self.record(t, &p.x, &p.dx, p.rbar, s, v);
     }
 
+    /// Records the point `p` at `t` again when the last sample is at `t`: the run's first
+    /// sample is taken before the switches that a road begun before the run makes at once
+    /// (`R_Dj` negative with `s_j = 1`); like the samples of [`TimeSeries::fill`] at a switch,
+    /// it then holds the state after them.
+    pub(crate) fn restate(&mut self, t: f64, p: &Point, s: ContactState, v: &Vehicle) {
+        if self.t_s.last() != Some(&t) {
+            return;
+        }
+        self.t_s.pop();
+        self.q.pop();
+        self.qd.pop();
+        self.qdd.pop();
+        self.rbar_n.pop();
+        self.r_d_n.pop();
+        self.f_t_n.pop();
+        self.s.pop();
+        self.next_k -= 1;
+        self.record(t, &p.x, &p.dx, p.rbar, s, v);
+    }
+
     /// Samples due in `(t0, t1)` from the dense output of a step that starts at `t0` and has
     /// length `tau`, and at `t1` itself when the run ends there. A sample at a step's end is
     /// left to the next step, which starts there: at a kink of the road or a contact switch the

@@ -1226,7 +1226,10 @@ fn a_road_begun_before_the_run_settles_from_the_start_of_the_run() {
         ))
         .unwrap();
         let (t0, t1, cycles) = s.run(0).unwrap().settings().ride.unwrap().window.unwrap();
-        assert!((t0 - t0_expected).abs() < 1e-12, "start {start}: window from {t0}");
+        assert!(
+            (t0 - t0_expected).abs() < 1e-12,
+            "start {start}: window from {t0}"
+        );
         assert!(t1 <= 5.0 && 5.0 - t1 < period, "start {start}: to {t1}");
         assert!(((t1 - t0) / period - f64::from(cycles)).abs() < 1e-9);
     }

@@ -3,7 +3,22 @@
 use std::path::PathBuf;
 
 use ridesweep_core::ParamError;
+use ridesweep_core::error::Shown;
 use thiserror::Error;
+
+/// A count as a message shows it: `u64::MAX` stands for a count that did not fit (a range of
+/// 1e20 values, 2^64 - 1 Morris trajectories) and reads "2^64 or more".
+struct Count(u64);
+
+impl std::fmt::Display for Count {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0 == u64::MAX {
+            f.write_str("2^64 or more")
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
 
 /// Why a study file cannot be used.
 ///
@@ -354,7 +369,8 @@ pub enum Problem {
     },
     /// A `range` whose step is zero or points away from its stop.
     #[error(
-        "range [{start}, {stop}, {step}] is empty or endless: give a non-zero step that goes from start towards stop"
+        "range [{}, {}, {}] is empty or endless: give a non-zero step that goes from start towards stop",
+        Shown(*start), Shown(*stop), Shown(*step)
     )]
     BadRange {
         /// Start value.
@@ -378,7 +394,8 @@ pub enum Problem {
     },
     /// An axis or a sample would have more values than the study layer accepts.
     #[error(
-        "{count} values is more than the limit of {max}: use a coarser step or split the study"
+        "{} values is more than the limit of {max}: use a coarser step or split the study",
+        Count(*count)
     )]
     TooManyValues {
         /// How many values were asked for.

@@ -137,6 +137,15 @@ pub(crate) fn check(s: &SampleFile, with_axes: bool) -> Result<(), (String, Prob
             return Err((String::new(), Problem::MissingSampleKey { method, key }));
         }
     }
+    // The limit of every seed of a study (`road.seed`): a seed stays the same integer in
+    // every reader of the stored study document, JSON parsers that read numbers as doubles too.
+    if s.seed > crate::definition::spec::MAX_SEED as u64 {
+        let problem = Problem::WholeOutOfRange {
+            value: s.seed,
+            expected: "a whole number from 0 to 2^53 (9007199254740992)",
+        };
+        return Err((".seed".into(), problem));
+    }
     let structured = matches!(s.method, SampleMethod::Sobol | SampleMethod::Morris);
     if structured && with_axes {
         return Err((String::new(), Problem::DesignNotAlone { method }));
@@ -321,6 +330,23 @@ mod tests {
             check_of(r#"{"method": "lhs", "n": 0, "seed": 1, "ranges": {"speed_kmh": [20, 80]}}"#),
             ".n: a sample needs n >= 1 points, got 0: give at least 1"
         );
+        // Reported: seeds past 2^53 were taken here (the README's limit, refused for
+        // `road.seed`); 2^53 itself is the largest.
+        for seed in ["9007199254740993", "18446744073709551615"] {
+            assert_eq!(
+                check_of(&format!(
+                    r#"{{"method": "lhs", "n": 4, "seed": {seed}, "ranges": {{"speed_kmh": [20, 80]}}}}"#
+                )),
+                format!(
+                    ".seed: {seed} is out of range: expected a whole number from 0 to 2^53 (9007199254740992)"
+                )
+            );
+        }
+        let s: SampleFile = serde_json::from_str(
+            r#"{"method": "sobol", "n": 4, "seed": 9007199254740992, "ranges": {"speed_kmh": [20, 80]}}"#,
+        )
+        .unwrap();
+        assert!(check(&s, false).is_ok());
     }
 
     #[test]

@@ -106,8 +106,11 @@ impl Values {
             }
             Values::Range(a, b, s) => {
                 let mut v: Vec<f64> = (0..n).map(|i| a + i as f64 * s).collect();
+                // The count took a last value within the tolerance of `b`: it is `b`, never a
+                // value past it (0.9999999999 with a step of 0.1 once ended at 1.0).
                 let last = v.last_mut().expect("n >= 1");
-                if (*last - b).abs() <= RANGE_TOLERANCE * s.abs() {
+                if (*last - b).abs() <= RANGE_TOLERANCE * s.abs() || (*last - b) * s.signum() > 0.0
+                {
                     *last = b;
                 }
                 v
@@ -139,13 +142,19 @@ fn range_count(start: f64, stop: f64, step: f64) -> Result<u64, Problem> {
         return Err(bad);
     }
     let q = (stop - start) / step;
-    if !q.is_finite() || q < -RANGE_TOLERANCE {
+    if q.is_nan() || q < -RANGE_TOLERANCE {
         return Err(bad);
     }
+    // A finite step too small for the span (`[0, 1e300, 1e-300]`) is too many values, not an
+    // endless range; counts past u64 show as such.
     let n = (q + RANGE_TOLERANCE).floor() + 1.0;
     if n > MAX_AXIS_VALUES as f64 {
         return Err(Problem::TooManyValues {
-            count: n as u64,
+            count: if n < u64::MAX as f64 {
+                n as u64
+            } else {
+                u64::MAX
+            },
             max: MAX_AXIS_VALUES,
         });
     }
@@ -521,6 +530,52 @@ mod tests {
         }
         let err = parse(r#"{"range": [0, 1, 1e-12]}"#).expand().unwrap_err();
         assert!(matches!(err, Problem::TooManyValues { .. }), "{err}");
+        // Reported: a valid step too small for the span was called endless, in a message of
+        // 744 characters of decimals; a count past u64 read 18446744073709551615.
+        let err = parse(r#"{"range": [0, 1e300, 1e-300]}"#)
+            .expand()
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "2^64 or more values is more than the limit of 10000000: use a coarser step or split the study"
+        );
+        let err = parse(r#"{"range": [0, 1e20, 1]}"#).expand().unwrap_err();
+        assert!(err.to_string().starts_with("2^64 or more values"), "{err}");
+        let err = parse(r#"{"range": [1e300, 0, 1e-300]}"#)
+            .expand()
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "range [1e300, 0, 1e-300] is empty or endless: give a non-zero step that goes from start towards stop"
+        );
+    }
+
+    /// Reported defect: `[0, 0.9999999999, 0.1]` counted a last value within the tolerance of
+    /// its stop but left it at 1.0, past the stop.
+    #[test]
+    fn no_range_value_passes_its_stop() {
+        for (a, b, s) in [
+            (0.0, 0.9999999999, 0.1),
+            (0.0, 1.0 - 5e-11, 0.1),
+            (1.0, 0.0000000001, -0.1),
+            (-0.3, 0.3, 0.1),
+            (0.0, 0.7, 0.1),
+        ] {
+            let v = Values::Range(a, b, s).expand().unwrap();
+            let last = *v.last().unwrap();
+            assert!(
+                (last - b) * s.signum() <= 0.0,
+                "[{a}, {b}, {s}]: last {last}"
+            );
+            assert!(
+                v.iter().all(|x| (x - b) * s.signum() <= 0.0),
+                "[{a}, {b}, {s}]: {v:?}"
+            );
+        }
+        assert_eq!(
+            Values::Range(0.0, 0.9999999999, 0.1).expand().unwrap()[10],
+            0.9999999999
+        );
     }
 
     #[test]

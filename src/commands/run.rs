@@ -32,12 +32,13 @@ fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
     Ok(stop)
 }
 
-/// `results/<name>` with anything but `[A-Za-z0-9._-]` in the name replaced by `_`.
+/// `results/<name>` with anything but letters and digits (of any script: `Fahrt-ü`, `速度`)
+/// and `._-` in the name replaced by `_`.
 pub fn default_out_dir(name: &str) -> PathBuf {
     let safe: String = name
         .chars()
         .map(|c| {
-            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+            if c.is_alphanumeric() || "._-".contains(c) {
                 c
             } else {
                 '_'
@@ -57,7 +58,11 @@ pub fn default_out_dir(name: &str) -> PathBuf {
         use sha2::Digest;
         let digest = sha2::Sha256::digest(name.as_bytes());
         let hex: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
-        format!("{}-{hex}", &safe[..180])
+        let mut end = 180;
+        while !safe.is_char_boundary(end) {
+            end -= 1;
+        }
+        format!("{}-{hex}", &safe[..end])
     } else {
         safe
     };
@@ -394,6 +399,21 @@ mod tests {
         assert_eq!(
             default_out_dir(&"z".repeat(200)),
             PathBuf::from("results").join("z".repeat(200))
+        );
+        // Reported: letters beyond ASCII became `_`, so `Fahrt-ü` and `Fahrt-ö` shared
+        // `results/Fahrt-_` (the second was refused as another study's directory).
+        assert_eq!(default_out_dir("Fahrt-ü"), PathBuf::from("results/Fahrt-ü"));
+        assert_ne!(default_out_dir("Fahrt-ü"), default_out_dir("Fahrt-ö"));
+        assert_eq!(
+            default_out_dir("grid-ü-速度 v2"),
+            PathBuf::from("results/grid-ü-速度_v2")
+        );
+        // A long name of two-byte letters is cut at a character, within 255 bytes.
+        let long = default_out_dir(&"ü".repeat(150));
+        let name = long.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            name.len() <= 255 && name.starts_with(&"ü".repeat(90)),
+            "{name}"
         );
     }
 

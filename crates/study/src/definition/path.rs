@@ -264,6 +264,8 @@ pub(crate) enum Target {
     TyreLength,
     /// A solver setting (`solver.step_s`, ...).
     Solver(SolverKey),
+    /// A key of the study's `ride` block (`ride.seat_x_m`, ...).
+    Ride(RideKey),
     /// A text-valued setting (`road.class`, `contact`, ...).
     Text(TextTarget),
 }
@@ -292,6 +294,26 @@ impl SolverKey {
     }
 }
 
+/// A key of the study's `ride` object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum RideKey {
+    SeatX,
+    SeatY,
+    Settle,
+}
+
+impl RideKey {
+    pub(crate) const ALL: [RideKey; 3] = [RideKey::SeatX, RideKey::SeatY, RideKey::Settle];
+
+    pub(crate) fn key(self) -> &'static str {
+        match self {
+            RideKey::SeatX => "seat_x_m",
+            RideKey::SeatY => "seat_y_m",
+            RideKey::Settle => "settle_s",
+        }
+    }
+}
+
 impl Target {
     /// The target of an axis path, `None` for a path that is not a numeric parameter of any
     /// study (whether it is one of a given study is [`Block::build`]'s check).
@@ -316,6 +338,12 @@ impl Target {
                 .into_iter()
                 .find(|k| k.key() == name)
                 .map(Target::Solver);
+        }
+        if let Some(name) = path.strip_prefix("ride.") {
+            return RideKey::ALL
+                .into_iter()
+                .find(|k| k.key() == name)
+                .map(Target::Ride);
         }
         let mut rest = path.strip_prefix("road.")?;
         let mut chain = Vec::new();
@@ -362,6 +390,7 @@ impl Target {
         all.push(Target::Text(TextTarget::TyreEnvelope));
         all.push(Target::Text(TextTarget::Contact));
         all.extend(SolverKey::ALL.map(Target::Solver));
+        all.extend(RideKey::ALL.map(Target::Ride));
         all
     }
 
@@ -410,6 +439,7 @@ impl Target {
             Target::Vehicle(name) => format!("vehicle.{name}"),
             Target::TyreLength => "tyre.length_m".into(),
             Target::Solver(key) => format!("solver.{}", key.key()),
+            Target::Ride(key) => format!("ride.{}", key.key()),
             Target::Text(TextTarget::Contact) => "contact".into(),
             Target::Text(TextTarget::TyreEnvelope) => "tyre.envelope".into(),
             Target::Text(TextTarget::VehiclePreset) => "vehicle.preset".into(),
@@ -429,6 +459,8 @@ impl Target {
             Target::Vehicle(name) => Vehicle::unit_of(name).unwrap_or(""),
             Target::TyreLength => "m",
             Target::Solver(SolverKey::StepS) => "s",
+            Target::Ride(RideKey::Settle) => "s",
+            Target::Ride(_) => "m",
             Target::Solver(_) | Target::Text(_) => "",
         }
     }
@@ -568,7 +600,15 @@ mod tests {
         for t in Target::all() {
             assert_eq!(Target::parse(&t.path()), Some(t), "{}", t.path());
         }
-        assert_eq!(Target::all().len(), 3 + 14 + 2 * 7 + 5 + 19 + 1 + 1 + 2 + 3);
+        assert_eq!(
+            Target::all().len(),
+            3 + 14 + 2 * 7 + 5 + 19 + 1 + 1 + 2 + 3 + 3
+        );
+        assert_eq!(
+            Target::parse("ride.settle_s"),
+            Some(Target::Ride(RideKey::Settle))
+        );
+        assert_eq!(Target::parse("ride.seat_z_m"), None);
         for bad in [
             "vehicle.k_tx",
             "road.kind",

@@ -569,6 +569,7 @@ fn expected_at(key: &str) -> String {
         Some(Target::TMax) => limits::run_setting("t_max_s"),
         Some(Target::Road(at)) => limits::road_setting(at.field.name()),
         Some(Target::Vehicle(name)) => limits::vehicle_parameter(name).map(|(r, _)| r),
+        Some(Target::Ride(key)) => limits::ride_setting(key.key()),
         Some(Target::Text(_)) => return "a text in quotes, e.g. \"...\"".to_owned(),
         Some(Target::TyreLength | Target::Solver(_)) => return "a number".to_owned(),
         None => return "a number, a string, a list or a table".to_owned(),

@@ -225,6 +225,16 @@ pub fn tyre_length() -> Range {
     )
 }
 
+/// The range of a key of the `ride` block (`seat_x_m`, `seat_y_m`, `settle_s`).
+pub fn ride_setting(key: &str) -> Option<Range> {
+    const SEAT: &str = "a finite distance from -50 to 50 m";
+    Some(match key {
+        "seat_x_m" | "seat_y_m" => Range::new(-50.0, false, 50.0, SEAT),
+        "settle_s" => Range::new(0.0, false, MAX_T_MAX_S, "a finite time from 0 to 86400 s"),
+        _ => return None,
+    })
+}
+
 /// `length_m` of a moving-average tyre checked against [`tyre_length`].
 pub(crate) fn check_tyre_length(length_m: f64) -> Result<f64, ParamError> {
     let r = tyre_length();

@@ -66,19 +66,18 @@ pub(super) fn base_params(
         ContactFile::Always => ContactModel::Always,
     };
     if let Some(r) = &study.ride {
-        let seat = "a finite distance from -50 to 50 m";
-        for (key, value, ok, expected) in [
-            ("ride.seat_x_m", r.seat_x_m, r.seat_x_m.abs() <= 50.0, seat),
-            ("ride.seat_y_m", r.seat_y_m, r.seat_y_m.abs() <= 50.0, seat),
-            (
-                "ride.settle_s",
-                r.settle_s,
-                (0.0..=limits::MAX_T_MAX_S).contains(&r.settle_s),
-                "a finite time from 0 to 86400 s",
-            ),
+        for (key, value) in [
+            ("seat_x_m", r.seat_x_m),
+            ("seat_y_m", r.seat_y_m),
+            ("settle_s", r.settle_s),
         ] {
-            if !ok {
-                return Err(invalid(key, Problem::OutOfRange { value, expected }));
+            let range = limits::ride_setting(key).expect("a ride key");
+            if !range.contains(value) {
+                let problem = Problem::OutOfRange {
+                    value,
+                    expected: range.expected,
+                };
+                return Err(invalid(&format!("ride.{key}"), problem));
             }
         }
     }

@@ -485,7 +485,11 @@ impl Study {
         let axis_order = crate::definition::order::axis_order(&study.sweep);
         let hash = study_hash(&document, &axis_order, &data);
 
-        let valid = valid_targets(&base.road, base.tyre_length_m.is_some());
+        let valid = valid_targets(
+            &base.road,
+            base.tyre_length_m.is_some(),
+            base.ride.is_some(),
+        );
         let mut columns = Columns::default();
         let mut blocks = Vec::with_capacity(study.sweep.len());
         let mut starts = Vec::with_capacity(study.sweep.len());
@@ -542,7 +546,7 @@ impl Study {
             max_t_max_s: 0.0,
         };
         let costs = study.validate_runs(progress)?;
-        study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
+        study.warnings = costs.warnings();
         study.max_t_max_s = costs.max_t_max_s;
         // Repeated axis values, of the blocks run and of those searched, in block order.
         let mut repeats: Vec<(usize, Warning)> = Vec::new();
@@ -702,7 +706,7 @@ impl Study {
         study.text = study.document_json();
         study.hash = study_hash(&study.document, &study.axis_order, &study.data);
         let costs = study.validate_runs(None)?;
-        study.warnings = costs.warnings(study.base.ride.map(|r| r.settle_s));
+        study.warnings = costs.warnings();
         study.max_t_max_s = costs.max_t_max_s;
         Ok(study)
     }
@@ -854,6 +858,7 @@ fn check_sample_ranges(
             }
             Some(Target::Vehicle(name)) => (name, limits::vehicle_parameter(name).map(|(r, _)| r)),
             Some(Target::TyreLength) => ("length_m", Some(limits::tyre_length())),
+            Some(Target::Ride(key)) => (key.key(), limits::ride_setting(key.key())),
             // The solver settings' ranges are checked in every run (the solver keys' checks).
             Some(Target::Solver(_) | Target::Text(_)) | None => continue,
         };

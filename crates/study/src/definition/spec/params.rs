@@ -14,7 +14,9 @@ use ridesweep_core::{
 use sha2::{Digest, Sha256};
 
 use crate::definition::file::{CoherenceFile, RoadKind, TracksFile};
-use crate::definition::path::{Field, Level, RoadAt, SolverKey, Target, TextField, TextTarget};
+use crate::definition::path::{
+    Field, Level, RideKey, RoadAt, SolverKey, Target, TextField, TextTarget,
+};
 use crate::definition::spec::limits;
 use crate::definition::spec::limits::MAX_SEED;
 use crate::definition::spec::measured::MeasuredData;
@@ -153,8 +155,9 @@ pub(super) fn node_at(road: &[Node], chain: &[u8]) -> Option<usize> {
     Some(i)
 }
 
-/// Every axis path of a study whose road is `road` (and `tyre.length_m` when `tyre_envelope`).
-pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
+/// Every axis path of a study whose road is `road` (and `tyre.length_m` when `tyre_envelope`,
+/// the keys of `ride` when `ride`).
+pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool, ride: bool) -> Vec<Target> {
     let mut out = vec![Target::SpeedKmh, Target::SpeedMS, Target::TMax];
     let mut stack = vec![(0usize, RoadAt::top(Level::Both, Field::Amplitude))];
     let mut roads = Vec::new();
@@ -202,6 +205,9 @@ pub(super) fn valid_targets(road: &[Node], tyre_envelope: bool) -> Vec<Target> {
     }
     out.push(Target::Text(TextTarget::Contact));
     out.extend(SolverKey::ALL.map(Target::Solver));
+    if ride {
+        out.extend(RideKey::ALL.map(Target::Ride));
+    }
     out
 }
 
@@ -274,6 +280,17 @@ impl Params {
                     .position(|k| *k == key)
                     .expect("a solver key");
                 self.solver[i] = Some(value);
+            }
+            Target::Ride(key) => {
+                let ride = self
+                    .ride
+                    .as_mut()
+                    .expect("ride axes are valid with a ride block only");
+                match key {
+                    RideKey::SeatX => ride.seat_x_m = value,
+                    RideKey::SeatY => ride.seat_y_m = value,
+                    RideKey::Settle => ride.settle_s = value,
+                }
             }
             Target::Text(_) => unreachable!("text-valued axes are set by apply_text"),
         }
@@ -398,6 +415,22 @@ impl Params {
         };
         let road = self.road_spec(0, RoadAt::top(Level::Both, Field::Amplitude), &run)?;
         let (step_s, nodes, points_per_wavelength) = solver_settings(&self.solver)?;
+        if let Some(r) = &self.ride {
+            for (key, value) in RideKey::ALL
+                .into_iter()
+                .zip([r.seat_x_m, r.seat_y_m, r.settle_s])
+            {
+                let range = limits::ride_setting(key.key()).expect("a ride key");
+                if !range.contains(value) {
+                    let e = ParamError::Setting {
+                        name: key.key(),
+                        value,
+                        expected: range.expected,
+                    };
+                    return Err((Target::Ride(key), e));
+                }
+            }
+        }
         let ride = self.ride.map(|r| RideSettings {
             seat_x_m: r.seat_x_m,
             seat_y_m: r.seat_y_m,
@@ -424,6 +457,7 @@ impl Params {
             nodes,
             points_per_wavelength,
             given_kmh,
+            settle_s: self.ride.map(|r| r.settle_s),
         })
     }
 

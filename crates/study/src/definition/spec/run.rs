@@ -40,6 +40,8 @@ pub struct RunSpec {
     pub points_per_wavelength: f64,
     /// The speed in km/h when the study gave it so, to report it without rounding.
     pub(super) given_kmh: Option<f64>,
+    /// The `ride.settle_s` of this run (a sweepable key), `None` without a `ride` block.
+    pub(super) settle_s: Option<f64>,
 }
 
 impl RunSpec {

@@ -171,7 +171,7 @@ fn a_settle_time_past_a_run_warns_that_the_steady_state_is_nan() {
     assert_eq!(
         w,
         [
-            "ride.settle_s: 5 s is not below the shortest t_max_s, 1 s (run 1): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s"
+            "ride.settle_s: 5 s is not below t_max_s, 1 s (run 1, the run with the least time after settle_s): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s"
         ]
     );
     // Settling shorter than every run, or no ride metrics: no warning.
@@ -1211,6 +1211,53 @@ fn ride_block_sets_seat_and_a_window_of_whole_sine_cycles() {
     // No ride block: no ride metrics.
     let plain = Study::load(&dir.join("paper-sine.json")).unwrap();
     assert_eq!(plain.run(0).unwrap().settings().ride, None);
+}
+
+/// Reported by two reviews: the keys of `ride` are numeric fields, which the README calls
+/// sweepable, but an axis over one was refused as "not a parameter that can be swept".
+#[test]
+fn the_ride_keys_are_sweepable_and_checked_per_run() {
+    let s = study(
+        r#""ride": {"seat_x_m": 1.1}, "sweep": [{"grid": {"ride.seat_x_m": [0, 2.5], "ride.settle_s": [1, 6]}}]"#,
+    )
+    .unwrap();
+    assert_eq!(s.run_count(), 4);
+    let v: f64 = 60.0 / 3.6;
+    let rides: Vec<_> = (0..4)
+        .map(|i| s.run(i).unwrap().settings().ride.unwrap())
+        .collect();
+    assert_eq!(
+        rides.iter().map(|r| r.seat_x_m).collect::<Vec<_>>(),
+        [0.0, 0.0, 2.5, 2.5]
+    );
+    assert!(rides.iter().all(|r| r.seat_y_m == 0.0));
+    // settle_s 1: the window starts 1 s after the rear axle meets the road; 6 s leaves none.
+    let (t0, _, _) = rides[0].window.unwrap();
+    assert!((t0 - (0.5 + 3.3 / v + 1.0)).abs() < 1e-12, "{t0}");
+    assert_eq!(rides[1].window, None);
+    // The warning names the run that settles past its end (it read the study's settle_s).
+    let w: Vec<String> = s.warnings.iter().map(|w| w.to_string()).collect();
+    assert!(
+        w.iter()
+            .any(|w| w.starts_with("ride.settle_s: 6 s is not below t_max_s, 5 s (run 1")),
+        "{w:?}"
+    );
+    // A swept value out of range is refused naming the axis.
+    let e = study(r#""ride": {}, "sweep": [{"grid": {"ride.seat_y_m": [0, 60]}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("run 1: ride.seat_y_m (from sweep[0].grid)") && e.contains("from -50 to 50 m"),
+        "{e}"
+    );
+    // Without a ride block there is nothing to sweep.
+    let e = study(r#""sweep": [{"grid": {"ride.settle_s": [1, 2]}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`ride.settle_s` is not a parameter that can be swept"),
+        "{e}"
+    );
 }
 
 /// Reported defect: with a road begun before the run (`start_s` -3), the window began at

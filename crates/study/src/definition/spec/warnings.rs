@@ -90,9 +90,9 @@ pub(crate) struct Costs {
     unreached: Worst,
     /// Runs with an analytic road object steeper than [`limits::MAX_SLOPE`], by peak slope.
     steep: Worst,
-    /// The run with the shortest `t_max_s` among runs with ride metrics (the first of equal
-    /// ones): its id and `t_max_s` [s].
-    shortest_ride: Option<(u64, f64)>,
+    /// The run with the least time after its `ride.settle_s` among runs with ride metrics
+    /// (the first of equal ones): its id, `t_max_s` and `settle_s` [s].
+    shortest_ride: Option<(u64, f64, f64)>,
     /// Longest `t_max_s` of any run [s].
     pub(crate) max_t_max_s: f64,
 }
@@ -166,10 +166,12 @@ impl Costs {
         self.table.merge(later.table);
         self.unreached.merge(later.unreached);
         self.steep.merge(later.steep);
-        if let Some((id, t)) = later.shortest_ride
-            && self.shortest_ride.is_none_or(|(_, s)| t < s)
+        if let Some(later) = later.shortest_ride
+            && self
+                .shortest_ride
+                .is_none_or(|r| later.2 - later.1 > r.2 - r.1)
         {
-            self.shortest_ride = Some((id, t));
+            self.shortest_ride = Some(later);
         }
         self.max_t_max_s = self.max_t_max_s.max(later.max_t_max_s);
     }
@@ -179,8 +181,12 @@ impl Costs {
         let v = run.speed_m_s;
         let travel_m = v * run.t_max_s;
         self.max_t_max_s = self.max_t_max_s.max(run.t_max_s);
-        if run.ride.is_some() && self.shortest_ride.is_none_or(|(_, s)| run.t_max_s < s) {
-            self.shortest_ride = Some((run.run_id, run.t_max_s));
+        if let Some(settle_s) = run.settle_s
+            && self
+                .shortest_ride
+                .is_none_or(|(_, t, s)| settle_s - run.t_max_s > s - t)
+        {
+            self.shortest_ride = Some((run.run_id, run.t_max_s, settle_s));
         }
         let steps = run.t_max_s / step_estimate_s(run);
         if steps > LONG_RUN_STEPS {
@@ -228,9 +234,8 @@ impl Costs {
         }
     }
 
-    /// The warnings, one per kind, each with its worst run; `settle_s` is the study's
-    /// `ride.settle_s` when it asks for ride metrics.
-    pub(crate) fn warnings(&self, settle_s: Option<f64>) -> Vec<Warning> {
+    /// The warnings, one per kind, each with its worst run.
+    pub(crate) fn warnings(&self) -> Vec<Warning> {
         let runs = |w: &Worst| {
             if w.runs == 1 {
                 format!("run {}", w.run_id)
@@ -291,13 +296,13 @@ impl Costs {
                 ),
             });
         }
-        if let (Some(settle_s), Some((run_id, t_max_s))) = (settle_s, self.shortest_ride)
+        if let Some((run_id, t_max_s, settle_s)) = self.shortest_ride
             && settle_s >= t_max_s
         {
             out.push(Warning {
                 key: "ride.settle_s".into(),
                 message: format!(
-                    "{} s is not below the shortest t_max_s, {} s (run {run_id}): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s",
+                    "{} s is not below t_max_s, {} s (run {run_id}, the run with the least time after settle_s): the steady-state ride metrics (ss_wk_*) of such runs will be NaN; give a smaller settle_s or a longer t_max_s",
                     Shown(settle_s),
                     Shown(t_max_s)
                 ),

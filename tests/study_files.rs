@@ -229,7 +229,7 @@ fn set_changes_the_hash_and_the_rows_and_names_itself_in_errors() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        text(&o.stderr).contains("vehicle.c_tf: invalid type: string \"soft\", expected f64 (the value comes from the option --set vehicle.c_tf=soft)"),
+        text(&o.stderr).contains("vehicle.c_tf: invalid type: string \"soft\", expected a number (the value comes from the option --set vehicle.c_tf=soft)"),
         "{}",
         text(&o.stderr)
     );

@@ -111,6 +111,16 @@ fn analyze_refuses_a_design_with_failed_runs_and_reads_a_morris_design() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let t = read_batches(&good.join("sensitivity/morris.parquet"));
     assert_eq!(t.iter().map(|b| b.num_rows()).sum::<usize>(), 8);
+    // An input of the design named as an output: it was "not a numeric column" of a float64.
+    let o = run(&["analyze", good.to_str().unwrap(), "--outputs", "speed_kmh"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "--outputs: `speed_kmh` is an input of the design (an axis it varies), not an output"
+        ),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -54,20 +54,37 @@ pub enum ParamError {
     },
 }
 
+/// The limit of [`SolveError::TooManyEvents`] split into the setting and the kinks' share
+/// (empty without kinks): " (100000 of the setting and 8 for the road's 1 kink, ...)".
+fn kink_share(limit: usize, kinks: usize) -> String {
+    if kinks == 0 {
+        return String::new();
+    }
+    let plural = if kinks == 1 { "" } else { "s" };
+    format!(
+        " ({} of the setting max_events and {} for the road's {kinks} kink{plural}, two switches per wheel at each)",
+        limit.saturating_sub(8 * kinks),
+        8 * kinks
+    )
+}
+
 /// Why a simulation could not be completed.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolveError {
     /// Contact switched so often that the solver would not advance (chattering).
     #[error(
-        "contact chattering at t = {t_s} s: more than {max_events} contact events within {window_s} s of simulated time; the contact model has no unique solution here"
+        "contact chattering at t = {t_s} s: more than {max_events} contact events within {window_s} s of simulated time{}; the contact model has no unique solution here",
+        kink_share(*max_events, *kinks)
     )]
     TooManyEvents {
         /// Time of the last event [s].
         t_s: f64,
-        /// The event limit that was hit, per window.
+        /// The event limit that was hit, per window: the setting `max_events` plus 8 per kink.
         max_events: usize,
         /// The window of simulated time the limit applies to [s].
         window_s: f64,
+        /// The road's kinks, each of which may switch every wheel twice on top of the setting.
+        kinks: usize,
     },
     /// The state became NaN or infinite.
     #[error(

@@ -677,13 +677,19 @@ fn the_chattering_guard_limits_events_per_second_not_per_run() {
         })
         .unwrap_err();
     match err {
-        SolveError::TooManyEvents {
+        e @ SolveError::TooManyEvents {
             t_s,
             max_events,
             window_s,
+            kinks,
         } => {
-            assert_eq!((max_events, window_s), (4 + 8 * 2, 1.0));
+            assert_eq!((max_events, window_s, kinks), (4 + 8 * 2, 1.0, 2));
             assert!(t_s < 1.6, "stopped at {t_s} s");
+            // The limit the message names is explained (it read 100008 for a limit of 100000).
+            assert!(
+                e.to_string().contains("more than 20 contact events within 1 s of simulated time (4 of the setting max_events and 16 for the road's 2 kinks, two switches per wheel at each)"),
+                "{e}"
+            );
         }
         e => panic!("{e}"),
     }

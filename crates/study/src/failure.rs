@@ -170,6 +170,7 @@ fn analyze_class(e: &AnalyzeError) -> ExitClass {
         | AnalyzeError::NoDesign { .. }
         | AnalyzeError::SeveralDesigns { .. }
         | AnalyzeError::UnknownOutput { .. }
+        | AnalyzeError::InputNotOutput { .. }
         | AnalyzeError::NullOutput { .. }
         | AnalyzeError::NoOutputs
         | AnalyzeError::AllConstant { .. }

@@ -22,7 +22,7 @@ pub(crate) fn run(
     dt: f64,
 ) -> Result<RunResult, SolveError> {
     let mut stats = SolverStats::default();
-    let mut chatter = ChatterGuard::new(max_events);
+    let mut chatter = ChatterGuard::new(max_events, 0);
     let ev = Evaluator::new(plant, run);
     let vehicle = plant.vehicle;
     let wp = plant.wp;

@@ -18,15 +18,18 @@ pub const EVENT_WINDOW_S: f64 = 1.0;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ChatterGuard {
     limit: usize,
+    kinks: usize,
     window_start_s: f64,
     in_window: usize,
 }
 
 impl ChatterGuard {
-    /// A guard that allows `limit` events in any window.
-    pub(crate) fn new(limit: usize) -> Self {
+    /// A guard that allows `max_events` events in any window, and two switches per wheel at
+    /// each of a road's `kinks` on top.
+    pub(crate) fn new(max_events: usize, kinks: usize) -> Self {
         Self {
-            limit,
+            limit: max_events + 8 * kinks,
+            kinks,
             window_start_s: f64::NEG_INFINITY,
             in_window: 0,
         }
@@ -48,6 +51,7 @@ impl ChatterGuard {
                 t_s,
                 max_events: self.limit,
                 window_s: EVENT_WINDOW_S,
+                kinks: self.kinks,
             });
         }
         Ok(())
@@ -60,7 +64,7 @@ mod tests {
 
     #[test]
     fn events_spread_over_time_pass_and_a_pile_up_is_stopped() {
-        let mut g = ChatterGuard::new(10);
+        let mut g = ChatterGuard::new(10, 0);
         // 8 events per second for 100 s: 800 in all, never more than 10 in a window.
         for k in 0..800 {
             assert!(g.record(k as f64 / 8.0, 1).is_ok(), "event {k}");
@@ -80,7 +84,8 @@ mod tests {
             Err(SolveError::TooManyEvents {
                 t_s: t0 + 10.0 * 1e-4,
                 max_events: 10,
-                window_s: 1.0
+                window_s: 1.0,
+                kinks: 0
             })
         );
     }

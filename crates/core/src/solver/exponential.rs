@@ -352,7 +352,7 @@ impl<'a> Run<'a> {
             }
         }
         // Every kink may legitimately switch every wheel twice.
-        let chatter = ChatterGuard::new(settings.max_events + 8 * stops.len());
+        let chatter = ChatterGuard::new(settings.max_events, stops.len());
         Self {
             plant,
             theta: props.theta,

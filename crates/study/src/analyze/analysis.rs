@@ -100,6 +100,14 @@ pub enum AnalyzeError {
         /// The numeric columns without a null.
         available: String,
     },
+    /// An output asked for is an axis of the design, one of its inputs.
+    #[error(
+        "--outputs: `{name}` is an input of the design (an axis it varies), not an output: name the outputs whose sensitivity to the inputs to compute, such as t_lc_1_s"
+    )]
+    InputNotOutput {
+        /// The name asked for.
+        name: String,
+    },
     /// An output asked for is null in some run.
     #[error("--outputs: `{name}` is null at run_id {run_id}: analyze another output")]
     NullOutput {

@@ -176,6 +176,11 @@ pub fn analyze(dir: &Path, options: &Options) -> Result<Analysis, AnalyzeError> 
     let outputs: Vec<String> = match &options.outputs {
         Some(list) => {
             for name in list {
+                // An axis of the design is an input: say so (it read "not a numeric column"
+                // of a float64 column).
+                if study.axes().iter().any(|a| a == name) {
+                    return Err(AnalyzeError::InputNotOutput { name: name.clone() });
+                }
                 if !columns.iter().any(|(c, _)| c == name) {
                     // The columns that can be analysed: those null in some run are not offered.
                     let names: Vec<&str> = columns

@@ -415,19 +415,16 @@ pub enum Problem {
         /// The speed axis found.
         axis: String,
     },
-    /// A `critical_speed` block with an unusable range, tolerance or scan.
+    /// A `critical_speed` block with an unusable range of speeds.
     #[error(
-        "critical_speed needs 0 < speed_kmh[0] < speed_kmh[1] <= 500, tolerance_kmh >= 1e-6 and scan_points from 2 to 10000, got speed_kmh [{lo}, {hi}], tolerance_kmh {tolerance}, scan_points {scan}"
+        "[{}, {}] is not a range of speeds to search: expected 0.001 <= speed_kmh[0] < speed_kmh[1] <= 500 km/h",
+        Shown(*lo), Shown(*hi)
     )]
     CriticalSpeedRange {
         /// Lower end [km/h].
         lo: f64,
         /// Upper end [km/h].
         hi: f64,
-        /// Tolerance [km/h].
-        tolerance: f64,
-        /// Scan points.
-        scan: usize,
     },
     /// A `critical_speed` tolerance not below the width of the searched interval.
     #[error(

@@ -144,24 +144,29 @@ impl CriticalBlock {
             });
         }
         let [lo, hi] = c.speed_kmh;
+        // Each key named on its own (the three were once one message at the block's key).
+        let invalid = |sub: &str, problem: Problem| StudyError::Invalid {
+            file: file.to_owned(),
+            key: format!("{key}.{sub}"),
+            problem,
+        };
+        if !(lo >= limits::MIN_SPEED_KMH && hi > lo && hi <= limits::MAX_SPEED_KMH) {
+            return Err(invalid("speed_kmh", Problem::CriticalSpeedRange { lo, hi }));
+        }
         // A tolerance below the spacing of floating-point speeds would bisect for ever.
-        if !(lo >= limits::MIN_SPEED_KMH
-            && hi > lo
-            && hi <= limits::MAX_SPEED_KMH
-            && c.tolerance_kmh >= MIN_TOLERANCE_KMH
-            && c.tolerance_kmh.is_finite()
-            && (2..=MAX_SCAN_POINTS).contains(&c.scan_points))
-        {
-            return Err(StudyError::Invalid {
-                file: file.to_owned(),
-                key,
-                problem: Problem::CriticalSpeedRange {
-                    lo,
-                    hi,
-                    tolerance: c.tolerance_kmh,
-                    scan: c.scan_points,
-                },
-            });
+        if !(c.tolerance_kmh >= MIN_TOLERANCE_KMH && c.tolerance_kmh.is_finite()) {
+            let problem = Problem::OutOfRange {
+                value: c.tolerance_kmh,
+                expected: "a finite speed tolerance of at least 1e-6 km/h",
+            };
+            return Err(invalid("tolerance_kmh", problem));
+        }
+        if !(2..=MAX_SCAN_POINTS).contains(&c.scan_points) {
+            let problem = Problem::WholeOutOfRange {
+                value: c.scan_points as u64,
+                expected: "a whole number of scanned speeds from 2 to 10000",
+            };
+            return Err(invalid("scan_points", problem));
         }
         // A bracket no wider than the tolerance is never bisected: the search would report a
         // scanned speed, up to the whole interval above the onset.
@@ -459,11 +464,21 @@ impl Study {
         check_objects(&document, &file)?;
         let mut de = serde_json::Deserializer::from_str(text);
         let study: StudyFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            let key = e.path().to_string();
-            let mut message =
-                misspelt::with_suggestion(&document, &key, &e.into_inner().to_string());
+            let mut key = e.path().to_string();
+            let mut message = plain_words(&misspelt::with_suggestion(
+                &document,
+                &key,
+                &e.into_inner().to_string(),
+            ));
             // serde's words for a unit variant with more keys say nothing of the tyre.
             if key == "tyre" && message.contains("there are no fields") {
+                if let Some(field) = message
+                    .strip_prefix("unknown field `")
+                    .and_then(|m| m.split_once('`'))
+                    .map(|(f, _)| f.to_owned())
+                {
+                    key = format!("tyre.{field}");
+                }
                 // Before serde's position, which messages of --set drop as a whole.
                 let head = source::without_any_position(&message);
                 let position = &message[head.len()..];
@@ -941,3 +956,22 @@ mod tests;
 
 #[cfg(test)]
 mod review_tests;
+
+/// serde's words in a study file's terms: Rust's type names (`f64`, `u64`, the enum of the
+/// tyre block) say nothing to the author of the file.
+fn plain_words(message: &str) -> String {
+    message
+        .replace("expected f64", "expected a number")
+        .replace(
+            "expected u64",
+            "expected a whole number (0, 1, 2, ...) written without a decimal point",
+        )
+        .replace(
+            "expected u32",
+            "expected a whole number (0, 1, 2, ...) written without a decimal point",
+        )
+        .replace(
+            "expected internally tagged enum TyreFile",
+            "expected a tyre: {\"envelope\": \"point\"} or {\"envelope\": \"moving_average\", \"length_m\": 0.3}",
+        )
+}

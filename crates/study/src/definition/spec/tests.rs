@@ -435,11 +435,46 @@ fn every_run_is_validated_before_the_study_loads() {
     assert_eq!(s.unwrap().run(0).unwrap().speed_m_s, 3.0);
 }
 
+/// Reported: serde's words leaked Rust's types ("expected f64", "expected u64", "expected
+/// internally tagged enum TyreFile"), and a point tyre's extra key was named as `tyre`.
+#[test]
+fn shape_errors_say_what_the_file_should_hold_in_its_own_words() {
+    let m = err(&format!("{{{}, \"tyre\": \"point\"}}", BASE));
+    assert!(
+        m.starts_with(r#"studies/x.json: tyre: invalid type: string "point", expected a tyre: {"envelope": "point"} or {"envelope": "moving_average", "length_m": 0.3}"#),
+        "{m}"
+    );
+    let m = err(&format!(
+        "{{{}, \"tyre\": {{\"envelope\": \"point\", \"length_m\": 0.3}}}}",
+        BASE
+    ));
+    assert!(
+        m.starts_with("studies/x.json: tyre.length_m: unknown field `length_m`"),
+        "{m}"
+    );
+    let m = err(&format!(
+        "{{{}, \"sweep\": [{{\"grid\": {{\"speed_kmh\": {{\"linspace\": [40, 50, 1.5]}}}}}}]}}",
+        BASE
+    ));
+    assert!(
+        m.contains("sweep[0].grid.speed_kmh.linspace[2]: invalid type: floating point `1.5`, expected a whole number (0, 1, 2, ...) written without a decimal point"),
+        "{m}"
+    );
+    let m = err(&format!("{{{}}}", BASE.replace("5.0", "\"5\"")));
+    assert!(
+        m.contains("t_max_s: invalid type: string \"5\", expected a number"),
+        "{m}"
+    );
+    assert!(!m.contains("f64"), "{m}");
+}
+
 #[test]
 fn shape_errors_name_the_key_path() {
     let m = err(&format!("{{{}}}", BASE.replace("0.065", "\"a\"")));
     assert!(
-        m.starts_with("studies/x.json: road.amplitude_m: invalid type: string \"a\", expected f64"),
+        m.starts_with(
+            "studies/x.json: road.amplitude_m: invalid type: string \"a\", expected a number"
+        ),
         "{m}"
     );
     let m = err(&format!("{{{}, \"colour\": 1}}", BASE));
@@ -468,7 +503,7 @@ fn shape_errors_name_the_key_path() {
         BASE
     ));
     assert!(
-        m.contains("sweep[0].grid.speed_kmh[1]: invalid type: string \"x\", expected f64"),
+        m.contains("sweep[0].grid.speed_kmh[1]: invalid type: string \"x\", expected a number"),
         "{m}"
     );
     let m = err(&format!("{{{}}}", BASE.replace(", \"t_max_s\": 5.0", "")));
@@ -1702,7 +1737,7 @@ fn toml_errors_name_the_line_column_and_key_path() {
         .unwrap_err()
         .to_string();
     assert!(
-        m.starts_with("s.toml: vehicle.c_tf: invalid type: string \"soft\", expected f64"),
+        m.starts_with("s.toml: vehicle.c_tf: invalid type: string \"soft\", expected a number"),
         "{m}"
     );
     let bad = TWIN_TOML.replace("amplitude_m = 0.065", "amplitude_m = 5.0");
@@ -1766,7 +1801,7 @@ fn overrides_are_typed_checked_and_hashed_like_the_file() {
     let m = set(&["vehicle.c_tf=soft"]).unwrap_err().to_string();
     assert_eq!(
         m,
-        "studies/twin.json: vehicle.c_tf: invalid type: string \"soft\", expected f64 (the value comes from the option --set vehicle.c_tf=soft)"
+        "studies/twin.json: vehicle.c_tf: invalid type: string \"soft\", expected a number (the value comes from the option --set vehicle.c_tf=soft)"
     );
     let m = set(&["vehicle.c_tf=-1"]).unwrap_err().to_string();
     assert!(m.contains("--set vehicle.c_tf=-1"), "{m}");

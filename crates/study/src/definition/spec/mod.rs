@@ -310,6 +310,24 @@ fn document_key(e: &StudyError) -> Option<String> {
     e.key().map(str::to_owned)
 }
 
+/// What the message of a point tyre's block with another key says of it.
+const POINT_TYRE_EXTRA_KEY: &str = "a point tyre (\"envelope\": \"point\") takes no other key";
+
+/// The key paths in the study document whose values an error is about, for naming the `--set`
+/// option that set them: [`document_key`], and for a point tyre's block with another key
+/// (`tyre.length_m` under `"envelope": "point"`) also `tyre.envelope`, since the envelope
+/// decides which keys the block may hold.
+fn blamed_keys(e: &StudyError) -> Vec<String> {
+    let mut keys: Vec<String> = document_key(e).into_iter().collect();
+    if let StudyError::Shape { key, message, .. } = e
+        && key.starts_with("tyre.")
+        && message.contains(POINT_TYRE_EXTRA_KEY)
+    {
+        keys.push("tyre.envelope".to_owned());
+    }
+    keys
+}
+
 /// Where a run's value came from when no sweep block sets it.
 const BASE_ORIGIN: &str = "from the base study";
 
@@ -414,8 +432,11 @@ impl Study {
             if let StudyError::Shape { message, .. } = &mut e {
                 *message = source::without_any_position(message);
             }
-            let by =
-                document_key(&e).and_then(|key| overrides.iter().rev().find(|o| o.covers(&key)));
+            let keys = blamed_keys(&e);
+            let by = overrides
+                .iter()
+                .rev()
+                .find(|o| keys.iter().any(|key| o.covers(key)));
             match by {
                 Some(o) => StudyError::FromOverride {
                     option: o.given.clone(),
@@ -483,9 +504,8 @@ impl Study {
                 let head = source::without_any_position(&message);
                 let position = &message[head.len()..];
                 message = format!(
-                    "{head}: a point tyre (\"envelope\": \"point\") takes no other key; \
-                     remove the key, or write \"envelope\": \"moving_average\" to use a contact \
-                     length{position}"
+                    "{head}: {POINT_TYRE_EXTRA_KEY}; remove the key, or write \"envelope\": \
+                     \"moving_average\" to use a contact length{position}"
                 );
             }
             StudyError::Shape {

@@ -52,6 +52,53 @@ fn a_kink_on_the_step_grid_is_stepped_onto_exactly() {
     assert!(err < 1e-6, "worst T_LC error {err:e} s");
 }
 
+/// Reported defect: a kerb that a wheel reaches exactly at `t_max` (40 default steps at 49.5
+/// km/h) bent the last step's road input to the height past the kerb, so the rear wheel got a
+/// peak load of 15.4 kN instead of 10.65 kN and a lift-off at `t_max`. A kink at `t_max` (or
+/// within rounding of it, on or off the step grid) is after the run: the run must equal the
+/// one that ends 1e-9 of its length earlier, before the kink, to 1e-6 (its last step is a
+/// Taylor step instead of the propagator's).
+#[test]
+fn a_kink_at_the_end_of_the_run_is_after_it() {
+    use ridesweep_core::metrics::Value;
+    let da = Vehicle::gaz66().wheelbase_m();
+    // (speed km/h, kink position m, the axle that meets it at t_max: 0 front, 1 rear, height)
+    let cases = [
+        (49.5, 1.1, 1, -0.05),
+        (49.5, 1.1, 1, 0.08),
+        (49.5, 3.3, 0, 0.08),
+        (47.3, 1.234, 1, -0.05),
+        (61.7, 2.71, 0, 0.06),
+        (36.1, 0.0, 1, 0.1),
+    ];
+    for (kmh, x0, axle, q) in cases {
+        let v = kmh / 3.6;
+        let t_max = (x0 + if axle == 1 { da } else { 0.0 }) / v;
+        let road = Road::new(
+            Box::new(Step::new(q, x0).unwrap()),
+            Box::new(Step::new(0.0, x0).unwrap()),
+        );
+        let at_kink = simulate(Settings::default(), &road, v, t_max);
+        let before = simulate(Settings::default(), &road, v, t_max * (1.0 - 1e-9));
+        let names = RunResult::columns();
+        for ((a, b), c) in at_kink.values().iter().zip(before.values()).zip(&names) {
+            let same = match (a, &b) {
+                (Value::F64(Some(a)), Value::F64(Some(b))) => {
+                    (a - b).abs() <= 1e-6 * b.abs().max(1.0)
+                }
+                (Value::U64(_), Value::U64(_)) => true,
+                (a, b) => a == b,
+            };
+            assert!(
+                same,
+                "{kmh} km/h, kink at {x0} m reached at t_max {t_max} s: {} = {a:?} to the \
+                 kink, {b:?} to just before it",
+                c.name
+            );
+        }
+    }
+}
+
 /// One generated case: a road, a speed and what it exercises.
 struct Case {
     road: Road,

@@ -406,7 +406,10 @@ impl<'a> Run<'a> {
         };
         // Only the last stretch, which ends the run: the trajectory after a jump is never
         // used, so `T_LC` and the events are those of stepping through, bit for bit.
-        if let Some(st) = self.stops.get(self.next_stop) {
+        // (A kink at `t_max` is after the run: the stretch up to it is the last one.)
+        if let Some(st) = self.stops.get(self.next_stop)
+            && st.t_s < self.t_max
+        {
             self.free_check_at = st.t_s;
             return false;
         }
@@ -950,8 +953,14 @@ impl<'a> Run<'a> {
         let plant = self.plant;
         let mut result = self.rec.finish(self.t_max, &plant.r_static);
         if let Some(e) = result.energy.as_mut() {
+            // The road at the end, before a kink there (at its exact distance).
+            let exact = self
+                .stops
+                .last()
+                .filter(|st| st.t_s == self.t_max)
+                .map(|st| (st.mask, st.x_m));
             let z_road: [f64; 4] =
-                std::array::from_fn(|j| self.ev.road_at(self.t_max, j, None, Side::Before).0);
+                std::array::from_fn(|j| self.ev.road_at(self.t_max, j, exact, Side::Before).0);
             let (ke, pe) = mechanical_energy(&plant.vehicle, &self.x, self.s, &z_road, &plant.wp);
             e.kinetic_change_j += ke;
             e.potential_change_j += pe;

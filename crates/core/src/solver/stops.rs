@@ -29,7 +29,9 @@ pub(crate) struct Stop {
     pub x_m: [f64; 4],
 }
 
-/// Kink stops of the road in `(0, t_max)`, grouped by exact time.
+/// Kink stops of the road in `(0, t_max]`, grouped by exact time. A kink within rounding of
+/// `t_max` (or exactly at it) is a stop at `t_max`, so that the last step lands on it and
+/// reads the road before it: the road past the run's end never enters the run.
 pub(crate) fn stops(
     vehicle: &Vehicle,
     ride: Option<RideSettings>,
@@ -38,17 +40,19 @@ pub(crate) fn stops(
     let v = run.speed_m_s;
     let da = vehicle.wheelbase_m();
     let off = [0.0, 0.0, da, da];
+    let t_max = run.t_max_s;
+    let end = t_max + coincide_s(t_max);
     let mut raw: Vec<(f64, usize, f64)> = Vec::new();
     let mut buf = Vec::new();
     for j in 0..4 {
         buf.clear();
         run.road
             .track(j)
-            .kinks(f64::NEG_INFINITY, v * run.t_max_s - off[j], &mut buf);
+            .kinks(f64::NEG_INFINITY, v * end - off[j], &mut buf);
         for &x in &buf {
             let t = (x + off[j]) / v;
-            if t > 0.0 && t < run.t_max_s {
-                raw.push((t, j, x));
+            if t > 0.0 && t <= end {
+                raw.push((t.min(t_max), j, x));
             }
         }
     }
@@ -57,7 +61,7 @@ pub(crate) fn stops(
     // interval straddles them.
     if let Some((w0, w1, _)) = ride.and_then(|r| r.window) {
         for t in [w0, w1] {
-            if t > 0.0 && t < run.t_max_s {
+            if t > 0.0 && t < t_max {
                 raw.push((t, 4, 0.0));
             }
         }
@@ -83,7 +87,12 @@ pub(crate) fn stops(
                     xs[j] = x;
                 }
                 stops.push(Stop {
-                    t_s: t,
+                    // Within rounding of the end: at it, where the last step lands.
+                    t_s: if t_max - t <= coincide_s(t_max) {
+                        t_max
+                    } else {
+                        t
+                    },
                     mask: bit,
                     x_m: xs,
                 });

@@ -7,7 +7,7 @@ use ridesweep_study::Study;
 use ridesweep_study::manifest::Manifest;
 use ridesweep_study::plot::short;
 use ridesweep_study::progress::{ProgressMode, human_duration};
-use ridesweep_study::runner::{Faults, RunOptions, run_study, thread_pool};
+use ridesweep_study::runner::{Faults, RunOptions, run_study_holding, thread_pool};
 use ridesweep_study::shard::Shard;
 use ridesweep_study::timeseries::TimeSeriesOutputs;
 
@@ -157,7 +157,8 @@ pub fn run(args: RunArgs) -> Result<Exit> {
         audit: args.audit,
         series: series.clone(),
     };
-    let r = run_study(&study, &opts)?;
+    // The share's lock stays held through the time-series pass below.
+    let (r, shard_lock) = run_study_holding(&study, &opts)?;
     // Warnings are printed under --quiet too.
     for (from, to) in &r.critical.moved_aside {
         say!(
@@ -267,16 +268,18 @@ pub fn run(args: RunArgs) -> Result<Exit> {
     // After the summary is complete: runs are deterministic, so the selected ones are simply
     // simulated again with sampling on.
     let series_failed = match &series {
-        Some(ts) => match sweep_series(&study, ts, &r, args.threads, args.quiet, &stop)? {
-            Ok(failed) => failed,
-            Err((signal, written)) => {
-                return Ok(stopped_by(
-                    signal,
-                    &format!("every run committed, the time series of {written} runs written"),
-                    auto_shard,
-                ));
+        Some(ts) => {
+            match sweep_series(&study, ts, &r, args.threads, args.quiet, &stop, &shard_lock)? {
+                Ok(failed) => failed,
+                Err((signal, written)) => {
+                    return Ok(stopped_by(
+                        signal,
+                        &format!("every run committed, the time series of {written} runs written"),
+                        auto_shard,
+                    ));
+                }
             }
-        },
+        }
         None => 0,
     };
     Ok(
@@ -340,6 +343,7 @@ fn sweep_series(
     threads: Option<usize>,
     quiet: bool,
     stop: &std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    held: &ridesweep_study::lock::ShardLock,
 ) -> Result<std::result::Result<usize, (usize, u64)>> {
     let rows_per_part = Manifest::load(&r.manifest_path)?.rows_per_part;
     let pool = thread_pool(threads)?;
@@ -351,6 +355,7 @@ fn sweep_series(
         rows_per_part,
         &pool,
         Some(stop),
+        held,
     )?;
     if let Some(signal) = rep.stopped {
         return Ok(Err((signal, rep.written + rep.kept)));

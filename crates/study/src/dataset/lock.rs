@@ -82,6 +82,8 @@ pub struct ShardLock {
     _file: File,
     /// The lock file.
     pub path: PathBuf,
+    /// The shard it locks.
+    shard: Shard,
 }
 
 impl Drop for ShardLock {
@@ -226,7 +228,16 @@ impl ShardLock {
                 .and_then(|()| file.flush())
                 .map_err(io("write the holder into the lock file", &path))?;
         }
-        Ok(ShardLock { _file: file, path })
+        Ok(ShardLock {
+            _file: file,
+            path,
+            shard,
+        })
+    }
+
+    /// The shard this lock holds.
+    pub fn shard(&self) -> Shard {
+        self.shard
     }
 }
 

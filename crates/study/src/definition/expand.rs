@@ -167,6 +167,11 @@ impl Block {
                          `\"tyre\": {\"envelope\": \"moving_average\", \"length_m\": 0.3}` \
                          (the runs with \"point\" ignore the length)"
                             .to_owned()
+                    } else if matches!(Target::parse(path), Some(Target::Ride(_))) {
+                        // A setting of the ride metrics, which a study without them lacks.
+                        "it is a setting of the ride metrics, and this study has none: give it \
+                         `\"ride\": {\"seat_x_m\": 1.1, \"seat_y_m\": 0.45, \"settle_s\": 2.0}`"
+                            .to_owned()
                     } else {
                         Target::suggestions(path, valid)
                     },

@@ -156,6 +156,17 @@ fn slurm_cpus_per_task() -> Option<usize> {
 
 /// Runs the study's share into `opts.out_dir` (see the module documentation).
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerError> {
+    run_study_holding(study, opts).map(|(report, _lock)| report)
+}
+
+/// [`run_study`], returning the share's lock still held: what follows the runs in the same
+/// session (the time-series pass, [`write_sweep_series`](crate::execute::series::write_sweep_series))
+/// writes under it, so that no second writer of the share, and no `--force`, starts in
+/// between or alongside (the lock was released before the pass, reported by a Slurm review).
+pub fn run_study_holding(
+    study: &Study,
+    opts: &RunOptions,
+) -> Result<(RunReport, crate::dataset::lock::ShardLock), RunnerError> {
     let session_start = Instant::now();
     if opts.rows_per_part == Some(0) {
         return Err(RunnerError::Zero {
@@ -181,7 +192,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
         return Err(e);
     }
     // Before anything is removed: a second writer of this shard stops here.
-    let _lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
+    let lock = crate::dataset::lock::ShardLock::acquire(dir, shard)?;
     // One writer at a time decides what the directory holds and claims it with its manifest
     // (below): a writer of another shard waits, then finds that manifest.
     let claim = crate::dataset::lock::ClaimLock::acquire(dir)?;
@@ -578,7 +589,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
     };
     let audit_wall_s = audit_runs.then(|| audit_start.elapsed().as_secs_f64());
     interrupted = interrupted.or_else(signalled);
-    Ok(RunReport {
+    let report = RunReport {
         audit_stopped: audit_runs && interrupted.is_some(),
         audit,
         audit_wall_s,
@@ -600,7 +611,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunnerEr
             .max(session_start.elapsed().as_secs_f64()),
         threads: pool.current_num_threads(),
         temps_removed: plan.temps_removed,
-    })
+    };
+    Ok((report, lock))
 }
 
 /// What the computing thread hands to the writer.
@@ -786,12 +798,23 @@ mod tests {
             series: Some(outputs.clone()),
             ..RunOptions::new(dir.path().join("out"))
         };
-        let r = run_study(&study, &opts).unwrap();
+        let (r, held) = run_study_holding(&study, &opts).unwrap();
         let st = crate::dataset::manifest::dir_status(&opts.out_dir)
             .unwrap()
             .unwrap();
         assert_eq!((st.missing, st.series_incomplete.len()), (0, 1));
         assert_eq!(st.series_incomplete[0].1, 2);
+        // Until the pass has ended the share stays locked: a second writer of it, or a
+        // `--force`, is refused (the lock was released before the pass).
+        for force in [false, true] {
+            let again = RunOptions {
+                resume: !force,
+                force,
+                ..opts.clone()
+            };
+            let e = run_study(&study, &again).unwrap_err().to_string();
+            assert!(e.contains("is being written by another process"), "{e}");
+        }
         let pool = thread_pool(Some(2)).unwrap();
         let rows_per_part = Manifest::load(&r.manifest_path).unwrap().rows_per_part;
         crate::execute::series::write_sweep_series(
@@ -802,8 +825,10 @@ mod tests {
             rows_per_part,
             &pool,
             None,
+            &held,
         )
         .unwrap();
+        drop(held);
         let st = crate::dataset::manifest::dir_status(&opts.out_dir)
             .unwrap()
             .unwrap();
@@ -836,7 +861,7 @@ mod tests {
                 shard,
                 ..RunOptions::new(dir.path().join("out"))
             };
-            run_study(&study, &opts).unwrap();
+            let (_, held) = run_study_holding(&study, &opts).unwrap();
             crate::execute::series::write_sweep_series(
                 &study,
                 &outputs,
@@ -845,6 +870,7 @@ mod tests {
                 1,
                 &pool,
                 None,
+                &held,
             )
             .unwrap();
         }

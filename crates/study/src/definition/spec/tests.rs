@@ -1290,7 +1290,8 @@ fn the_ride_keys_are_sweepable_and_checked_per_run() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("`ride.settle_s` is not a parameter that can be swept"),
+        e.contains("`ride.settle_s` is not a parameter that can be swept")
+            && e.contains("this study has none: give it `\"ride\": {"),
         "{e}"
     );
 }

@@ -95,7 +95,12 @@ pub use vehicle::Vehicle;
 ///   `peak_load_ratio`, `dyn_load_*`, `dlc`, `ss_*`), `body_accel_peak`/`_rms` and the ride
 ///   metrics on roads with touch-downs or kinks, the crest factors on every road;
 ///   `T_LC`, the events and the steps stay the same bits.
-pub const RESULTS_REVISION: u32 = 6;
+/// - 7: a road kink at `t_max`, or within rounding of it, is after the run (the last step
+///   lands on it and reads the road before it); a kink reached exactly at the end used to
+///   bend the last step's road input to the height past it (a kerb at `t_max` gave a peak
+///   load 45 % high and a lift-off at `t_max`). Only runs with such a kink change; the sine
+///   sweep keeps its bits.
+pub const RESULTS_REVISION: u32 = 7;
 
 #[cfg(test)]
 use rand as _;

@@ -491,6 +491,16 @@ impl Study {
                 &key,
                 &e.into_inner().to_string(),
             ));
+            // A tyre block without its envelope (`--set tyre.length_m=0.3` on a study with
+            // none): say what the block holds.
+            if key == "tyre" && message.starts_with("missing field `envelope`") {
+                let head = source::without_any_position(&message);
+                let position = &message[head.len()..];
+                message = format!(
+                    "{head}: a tyre block names its envelope, {{\"envelope\": \"point\"}} or \
+                     {{\"envelope\": \"moving_average\", \"length_m\": 0.3}}{position}"
+                );
+            }
             // serde's words for a unit variant with more keys say nothing of the tyre.
             if key == "tyre" && message.contains("there are no fields") {
                 if let Some(field) = message

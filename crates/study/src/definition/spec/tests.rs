@@ -1770,6 +1770,13 @@ fn a_bad_swept_value_blames_the_option_that_set_the_sweep() {
     assert!(m.ends_with(r#"(the value comes from the option --set tyre={"envelope":"moving_average","length_m":0.0})"#), "{m}");
     // Back to a point tyre over a study with a contact length: the error is at `tyre`, the
     // option set `tyre.envelope`; it said "unknown field `length_m`, there are no fields".
+    // A contact length alone, in a study with no tyre block, names what the block needs.
+    let m = set(&["tyre.length_m=0.3"]);
+    assert!(
+        m.contains("tyre: missing field `envelope`: a tyre block names its envelope")
+            && m.ends_with("(the value comes from the option --set tyre.length_m=0.3)"),
+        "{m}"
+    );
     let m = set(&[tyre, "tyre.envelope=point"]);
     assert!(
         m.contains("a point tyre (\"envelope\": \"point\") takes no other key")

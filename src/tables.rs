@@ -436,10 +436,13 @@ pub fn status(dir: &Path) -> Result<Exit> {
         lines.push("shares:".to_owned());
         let width = st.shares.iter().map(|s| s.file.len()).max().unwrap_or(0);
         for s in &st.shares {
-            let state = if s.runs.missing == 0 {
-                "complete"
-            } else {
-                "incomplete"
+            // A share whose runs are done but whose time-series pass did not end is not
+            // complete (the line said so beside the line of the unfinished pass).
+            let series_open = st.series_incomplete.iter().any(|(f, _)| *f == s.file);
+            let state = match (s.runs.missing, series_open) {
+                (0, false) => "complete",
+                (0, true) => "runs complete, its time-series pass did not end",
+                _ => "incomplete",
             };
             let lag = if s.listed_parts == s.parts_on_disk {
                 String::new()

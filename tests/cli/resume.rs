@@ -1371,6 +1371,18 @@ fn a_time_series_pass_left_by_another_split_is_superseded_by_one_that_covers_it(
     stop_series_pass(&out, "manifest-shard-1-of-2.json");
     let o = run(&["status", out.to_str().unwrap()]);
     assert_eq!(code(&o), 1, "a pass that did not end: {}", stdout(&o));
+    // The share's own line says so too (it said "complete").
+    let share = stdout(&o)
+        .lines()
+        .find(|l| l.trim_start().starts_with("manifest-shard-1-of-2.json"))
+        .map(str::to_owned)
+        .unwrap_or_default();
+    assert!(
+        share
+            .contains("20/20 runs done, 0 failed, runs complete, its time-series pass did not end"),
+        "{}",
+        stdout(&o)
+    );
     // Shard 0/2 at the same step does not cover it.
     let o = sweep(
         &study,

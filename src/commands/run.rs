@@ -351,11 +351,10 @@ fn sweep_series(
         study,
         ts,
         &r.out_dir,
-        r.shard,
+        held,
         rows_per_part,
         &pool,
         Some(stop),
-        held,
     )?;
     if let Some(signal) = rep.stopped {
         return Ok(Err((signal, rep.written + rep.kept)));

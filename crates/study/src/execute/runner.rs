@@ -821,11 +821,10 @@ mod tests {
             &study,
             &outputs,
             &opts.out_dir,
-            Shard::ALL,
+            &held,
             rows_per_part,
             &pool,
             None,
-            &held,
         )
         .unwrap();
         drop(held);
@@ -866,11 +865,10 @@ mod tests {
                 &study,
                 &outputs,
                 &opts.out_dir,
-                shard,
+                &held,
                 1,
                 &pool,
                 None,
-                &held,
             )
             .unwrap();
         }

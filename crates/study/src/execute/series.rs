@@ -290,26 +290,20 @@ pub(crate) fn planned_entry(
 /// `stop` is set (SIGINT/SIGTERM), the runs not yet started are left out and
 /// [`SweepSeriesReport::stopped`] says so: `--resume` writes them.
 ///
-/// `held` is the shard's lock, which the caller holds for the whole pass (the one
-/// [`run_study_holding`](crate::execute::runner::run_study_holding) returns): a second writer
-/// of the share is refused while the series are written.
-#[allow(clippy::too_many_arguments)]
+/// `held` is the lock of the shard whose series are written, which the caller holds for the
+/// whole pass (the one [`run_study_holding`](crate::execute::runner::run_study_holding)
+/// returns): a second writer of the share is refused while the series are written.
 pub fn write_sweep_series(
     study: &Study,
     outputs: &TimeSeriesOutputs,
     out_dir: &Path,
-    shard: Shard,
+    held: &crate::dataset::lock::ShardLock,
     rows_per_part: u64,
     pool: &rayon::ThreadPool,
     stop: Option<&std::sync::Arc<std::sync::atomic::AtomicUsize>>,
-    held: &crate::dataset::lock::ShardLock,
 ) -> Result<SweepSeriesReport, TimeSeriesError> {
     use crate::execute::options::stop_signal;
-    assert_eq!(
-        held.shard(),
-        shard,
-        "the time-series pass of a shard runs under that shard's lock"
-    );
+    let shard = held.shard();
     let rows_per_part = rows_per_part.max(1);
     let mine = |id: u64| shard.owns(id / rows_per_part);
     let selected = selected_runs(study, outputs, shard, rows_per_part);

@@ -328,6 +328,13 @@ fn blamed_keys(e: &StudyError) -> Vec<String> {
     keys
 }
 
+/// serde's `message` with `advice` after its text and before its position (` at line L column
+/// C`), which the messages of `--set` drop as a whole.
+fn with_advice(message: &str, advice: &str) -> String {
+    let head = source::without_any_position(message);
+    format!("{head}: {advice}{}", &message[head.len()..])
+}
+
 /// Where a run's value came from when no sweep block sets it.
 const BASE_ORIGIN: &str = "from the base study";
 
@@ -494,11 +501,10 @@ impl Study {
             // A tyre block without its envelope (`--set tyre.length_m=0.3` on a study with
             // none): say what the block holds.
             if key == "tyre" && message.starts_with("missing field `envelope`") {
-                let head = source::without_any_position(&message);
-                let position = &message[head.len()..];
-                message = format!(
-                    "{head}: a tyre block names its envelope, {{\"envelope\": \"point\"}} or \
-                     {{\"envelope\": \"moving_average\", \"length_m\": 0.3}}{position}"
+                message = with_advice(
+                    &message,
+                    "a tyre block names its envelope, {\"envelope\": \"point\"} or \
+                     {\"envelope\": \"moving_average\", \"length_m\": 0.3}",
                 );
             }
             // serde's words for a unit variant with more keys say nothing of the tyre.
@@ -510,12 +516,12 @@ impl Study {
                 {
                     key = format!("tyre.{field}");
                 }
-                // Before serde's position, which messages of --set drop as a whole.
-                let head = source::without_any_position(&message);
-                let position = &message[head.len()..];
-                message = format!(
-                    "{head}: {POINT_TYRE_EXTRA_KEY}; remove the key, or write \"envelope\": \
-                     \"moving_average\" to use a contact length{position}"
+                message = with_advice(
+                    &message,
+                    &format!(
+                        "{POINT_TYRE_EXTRA_KEY}; remove the key, or write \"envelope\": \
+                         \"moving_average\" to use a contact length"
+                    ),
                 );
             }
             StudyError::Shape {

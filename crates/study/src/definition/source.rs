@@ -64,7 +64,45 @@ pub enum Tree {
     Object(Vec<(String, Tree)>),
 }
 
+/// The deepest nesting of objects and lists a study document may have: far beyond any key of
+/// the schema, and below the recursion limit (128) of the JSON reader the tree is handed to.
+pub const MAX_DEPTH: usize = 120;
+
 impl Tree {
+    /// The key path of the first value nested deeper than [`MAX_DEPTH`] objects and lists
+    /// (`road.a.a...`), `None` when the whole tree is within it.
+    pub fn too_deep(&self) -> Option<String> {
+        fn walk(node: &Tree, depth: usize, at: &mut String) -> bool {
+            let nested = matches!(node, Tree::Object(_) | Tree::Array(_));
+            if nested && depth >= MAX_DEPTH {
+                return true;
+            }
+            match node {
+                Tree::Object(entries) => entries.iter().any(|(k, v)| {
+                    let len = at.len();
+                    *at = join(at, k);
+                    let deep = walk(v, depth + 1, at);
+                    if !deep {
+                        at.truncate(len);
+                    }
+                    deep
+                }),
+                Tree::Array(items) => items.iter().enumerate().any(|(i, v)| {
+                    let len = at.len();
+                    at.push_str(&format!("[{i}]"));
+                    let deep = walk(v, depth + 1, at);
+                    if !deep {
+                        at.truncate(len);
+                    }
+                    deep
+                }),
+                _ => false,
+            }
+        }
+        let mut at = String::new();
+        walk(self, 0, &mut at).then_some(at)
+    }
+
     /// The entry at `key` of an object.
     pub fn get(&self, key: &str) -> Option<&Tree> {
         match self {

@@ -415,6 +415,17 @@ impl Study {
             // A plain JSON study is read from its own text, exactly as before.
             return Study::from_json_reporting(text, path, progress);
         }
+        if let Some(key) = tree.too_deep() {
+            return Err(StudyError::Shape {
+                file: path.to_owned(),
+                key,
+                message: format!(
+                    "the document nests objects and lists more than {} levels deep here; no \
+                     key of a study lies that deep: check the file's structure",
+                    source::MAX_DEPTH
+                ),
+            });
+        }
         for o in overrides {
             o.apply(&mut tree)
                 .map_err(|message| StudyError::BadOverride {
@@ -422,6 +433,18 @@ impl Study {
                     option: o.given.clone(),
                     message,
                 })?;
+            if tree.too_deep().is_some() {
+                return Err(StudyError::BadOverride {
+                    file: path.to_owned(),
+                    option: o.given.clone(),
+                    message: format!(
+                        "its key path nests the document more than {} levels deep; no key of \
+                         a study lies that deep: check the path (`ridesweep schema` lists the \
+                         keys)",
+                        source::MAX_DEPTH
+                    ),
+                });
+            }
         }
         let vehicle_file = crate::definition::vehicle::resolve_file(&mut tree, path)?;
         let json = tree.to_json();

@@ -1787,6 +1787,47 @@ fn a_bad_swept_value_blames_the_option_that_set_the_sweep() {
 }
 
 #[test]
+fn a_document_nested_too_deep_names_the_option_or_the_key_that_made_it() {
+    // A `--set` key path of 131 keys made a document that the JSON reader refused as
+    // "invalid JSON at line 1 column 821: recursion limit exceeded" of the study file, which
+    // is fine: the option is at fault.
+    let path = Path::new("studies/twin.json");
+    let deep = format!("road.{}a=1", "a.".repeat(129));
+    let o = [Override::parse(&deep).unwrap()];
+    let m = Study::from_text(TWIN_JSON, path, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.starts_with(&format!(
+            "studies/twin.json: --set {deep}: its key path nests"
+        )) && m.contains("more than 120 levels deep")
+            && !m.contains("JSON"),
+        "{m}"
+    );
+    // A path just within the limit reaches the usual unknown-key message.
+    let shallow = format!("road.{}a=1", "a.".repeat(110));
+    let o = [Override::parse(&shallow).unwrap()];
+    let m = Study::from_text(TWIN_JSON, path, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(!m.contains("levels deep") && m.contains("road"), "{m}");
+    // A file nested as deep, read with an option, names the key, not a position in the
+    // JSON made from the file and the options.
+    let nested = format!(
+        "{{\"extra\": {}1{}, {}",
+        "{\"a\": ".repeat(125),
+        "}".repeat(125),
+        &TWIN_JSON.trim_start()[1..]
+    );
+    let o = [Override::parse("vehicle.c_tf=2000").unwrap()];
+    let m = Study::from_text(&nested, path, &o).unwrap_err().to_string();
+    assert!(
+        m.starts_with("studies/twin.json: extra.a.a.") && m.contains("more than 120 levels deep"),
+        "{m}"
+    );
+}
+
+#[test]
 fn overrides_are_typed_checked_and_hashed_like_the_file() {
     let path = Path::new("studies/twin.json");
     let plain = Study::from_text(TWIN_JSON, path, &[]).unwrap();

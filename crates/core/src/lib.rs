@@ -100,7 +100,12 @@ pub use vehicle::Vehicle;
 ///   bend the last step's road input to the height past it (a kerb at `t_max` gave a peak
 ///   load 45 % high and a lift-off at `t_max`). Only runs with such a kink change; the sine
 ///   sweep keeps its bits.
-pub const RESULTS_REVISION: u32 = 7;
+/// - 8: a road begun before the run (not at zero height under a wheel just before `t = 0`)
+///   is under the wheels already: the vehicle starts at rest in equilibrium on it, not in
+///   the equilibrium of level road with each wheel meeting the road's height at `t = 0` as a
+///   vertical step (a kerb begun behind the truck gave `r_max` 88,917 N instead of the
+///   static 8,917 N). Only runs whose road begins before them change.
+pub const RESULTS_REVISION: u32 = 8;
 
 #[cfg(test)]
 use rand as _;

@@ -15,6 +15,24 @@ pub fn equilibrium(v: &Vehicle) -> [f64; NQ] {
     std::array::from_fn(|i| q[i])
 }
 
+/// The change of the static equilibrium per metre of road height under each wheel: column
+/// `j` is `K^-1 (F(e_j) - F(0))`, the positions' shift [m or rad per m] when wheel `j`'s road
+/// stands 1 m higher, all wheels in contact. The equilibrium on road heights `z` is
+/// `q0 + Σ_j z_j shift[j]` (the model is linear).
+pub fn road_shift(v: &Vehicle) -> [[f64; NQ]; 4] {
+    let mf = MatrixForm::new(v, ContactState::ALL);
+    let k = Mat::from_fn(NQ, NQ, |i, j| mf.k[i][j]);
+    let f0 = MatrixForm::excitation(v, ContactState::ALL, &[0.0; 4], &[0.0; 4]);
+    std::array::from_fn(|j| {
+        let mut z = [0.0; 4];
+        z[j] = 1.0;
+        let f = MatrixForm::excitation(v, ContactState::ALL, &z, &[0.0; 4]);
+        let df: Vec<f64> = f.iter().zip(&f0).map(|(a, b)| a - b).collect();
+        let q = linalg::solve(&k, &df);
+        std::array::from_fn(|i| q[i])
+    })
+}
+
 /// The initial state `x0 = [q0, 0]`.
 pub fn initial_state(v: &Vehicle) -> [f64; NX] {
     let mut x = [0.0; NX];

@@ -8,7 +8,8 @@ use ridesweep_core::model::{ContactState, MatrixForm, NQ};
 use ridesweep_core::published::{self, SINE_ROAD, SINE_SPEEDS_KMH};
 use ridesweep_core::solver::ContactModel;
 use ridesweep_core::{
-    ParabolicPulse, Profile, Road, RunInput, RunResult, Settings, Side, Sine, Solver, Vehicle,
+    Bump, ParabolicPulse, Profile, Road, RunInput, RunResult, Settings, Side, Sine, Solver, Step,
+    Sum, Vehicle,
 };
 
 fn sine_road(speed_m_s: f64) -> Road {
@@ -725,4 +726,74 @@ fn a_stop_flag_abandons_the_run_and_changes_nothing_until_raised() {
         matches!(e, ridesweep_core::SolveError::Stopped { .. }),
         "{e}"
     );
+}
+
+/// Reported defect: a road begun before the run stood under the wheels at `t = 0` while the
+/// vehicle started in equilibrium on level road, so each wheel met the road's height there as
+/// a vertical step: on a kerb 0.1 m high begun 10 m behind the front axle (the truck rolling
+/// on level road 0.1 m up for the whole run) `r_max_1` was 88,917 N (static + 0.1 m of tyre
+/// spring) and every wheel lifted off. The vehicle now starts at rest in equilibrium on the
+/// road under it (MODEL.md 5): a constant height under all four wheels shifts every position
+/// and changes no force, so the run on the kerb plus a bump ahead equals the run on the bump
+/// alone.
+#[test]
+fn a_road_begun_before_the_run_is_under_the_wheels_already() {
+    let v = Vehicle::gaz66();
+    let speed = 30.0 / 3.6;
+    let bump = || Bump::new(0.05, 0.6, 8.0).unwrap();
+    let kerb_and_bump = || -> Box<dyn Profile> {
+        Box::new(Sum(vec![
+            Box::new(Step::new(0.1, -10.0).unwrap()),
+            Box::new(bump()),
+        ]))
+    };
+    let on_kerb = Road::new(kerb_and_bump(), kerb_and_bump());
+    let level = Road::both(bump());
+    let run = |road: &Road| {
+        let mut solver = Solver::new(&v, Settings::default()).unwrap();
+        solver
+            .simulate(&RunInput {
+                road,
+                speed_m_s: speed,
+                t_max_s: 3.0,
+            })
+            .unwrap()
+    };
+    let (a, b) = (run(&on_kerb), run(&level));
+    for j in 0..4 {
+        let (wa, wb) = (&a.wheels[j], &b.wheels[j]);
+        let scale = wb.static_load_n;
+        for (x, y, what) in [
+            (wa.r_max_n, wb.r_max_n, "r_max"),
+            (
+                a.tyre[j].dyn_load_min_n,
+                b.tyre[j].dyn_load_min_n,
+                "dyn_load_min",
+            ),
+            (
+                a.tyre[j].dyn_load_rms_n,
+                b.tyre[j].dyn_load_rms_n,
+                "dyn_load_rms",
+            ),
+        ] {
+            assert!(
+                (x - y).abs() <= 1e-6 * scale,
+                "wheel {j}: {what} {x} on the kerb against {y}"
+            );
+        }
+        assert_eq!(wa.lift_offs, wb.lift_offs, "wheel {j}");
+        assert!(
+            (wa.t_lc_s - wb.t_lc_s).abs() <= 1e-9,
+            "wheel {j}: T_LC {} against {}",
+            wa.t_lc_s,
+            wb.t_lc_s
+        );
+        assert!(
+            (wa.stroke_max_m - wb.stroke_max_m).abs() <= 1e-9,
+            "wheel {j}: stroke"
+        );
+    }
+    // A road met at `t = 0` exactly (a kerb at the front axle's start) is still met there.
+    let met = run(&Road::both(Step::new(0.1, 0.0).unwrap()));
+    assert!(met.wheels[0].r_max_n > 2.0 * met.wheels[0].static_load_n);
 }

@@ -30,7 +30,9 @@ pub(crate) fn run(
     let bounce_row = plant.system(ContactState(0)).a[NQ];
     let mut rec = Recorder::new(false, plant.r_static, None, None, false, bounce_row);
     let mut s = ContactState::ALL;
-    let mut x = plant.x0;
+    let mut x = plant.start_state(&std::array::from_fn(|j| {
+        ev.road_at(0.0, j, None, Side::Before).0
+    }));
     let mut t = 0.0;
     let mut v0 = ev.wheel_inputs(0.0, None, Side::After, &mut stats);
     let mut pt = plant.point(s, &x, &v0, &[0.0; 4]);

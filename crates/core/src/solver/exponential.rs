@@ -309,7 +309,11 @@ impl<'a> Run<'a> {
         let ev = Evaluator::new(plant, run);
         let t_max = run.t_max_s;
         let mut t = 0.0;
-        let x = plant.x0;
+        // On the road as it is just before `t = 0` (a road begun before the run is under the
+        // wheels already; a kink at 0 is met at 0).
+        let x = plant.start_state(&std::array::from_fn(|j| {
+            ev.road_at(0.0, j, None, Side::Before).0
+        }));
         let s = ContactState::ALL;
         let ride_rows: [[f64; NX]; 3] =
             std::array::from_fn(|k| plant.system(ContactState(0)).a[NQ + k]);

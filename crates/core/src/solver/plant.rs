@@ -30,6 +30,9 @@ pub(crate) struct Plant {
     pub x0: [f64; NX],
     /// Static reactions `R_Dj,static` [N].
     pub r_static: [f64; 4],
+    /// The equilibrium's shift per metre of road height under each wheel
+    /// ([`statics::road_shift`]).
+    road_shift: [[f64; NQ]; 4],
     /// `A(s)`, `B(s)`, `g` of all 16 contact states.
     systems: Box<[LinearSystem; 16]>,
     /// The shape outputs as weights on the positions, `Σ_i w_ki q_i`, their nonzero weights:
@@ -46,11 +49,28 @@ impl Plant {
             wp: WheelParams::of(vehicle),
             x0: statics::initial_state(vehicle),
             r_static: statics::static_wheel_loads(vehicle),
+            road_shift: statics::road_shift(vehicle),
             systems: Box::new(std::array::from_fn(|bits| {
                 LinearSystem::new(vehicle, ContactState(bits as u8))
             })),
             shape_weights: shape_weights(vehicle),
         }
+    }
+
+    /// The state at `t = 0` on road heights `z0` [m] under the wheels (MODEL.md 5): the
+    /// static equilibrium on them, at rest. `x0` where the road is still level at zero under
+    /// every wheel, as it is unless the road begins before the run: the vehicle is then on
+    /// the road already, not dropped onto it at `t = 0`.
+    pub fn start_state(&self, z0: &[f64; 4]) -> [f64; NX] {
+        let mut x = self.x0;
+        for (j, shift) in self.road_shift.iter().enumerate() {
+            if z0[j] != 0.0 {
+                for (xi, d) in x[..NQ].iter_mut().zip(shift) {
+                    *xi += z0[j] * d;
+                }
+            }
+        }
+        x
     }
 
     /// The linear system of contact state `s`.

@@ -694,9 +694,9 @@ pub(super) fn steady_window(
         return None;
     }
     let period = l.wavelength_m / speed_m_s;
-    // A road that begins before the run (a negative start) meets the wheels at `t = 0`, with
-    // the jolt of a truck set down on it there: the settling time counts from then, and the
-    // window never reaches back before the run.
+    // A road that begins before the run (a negative start) is under the wheels at `t = 0`,
+    // the vehicle at rest in equilibrium on it, not in the steady state of the road: the
+    // settling time counts from then, and the window never reaches back before the run.
     let meets_s = ((l.start_m.max(r.start_m) + wheelbase_m) / speed_m_s).max(0.0);
     let t0 = meets_s + settle_s;
     let cycles = ((t_max_s - t0) / period).floor();

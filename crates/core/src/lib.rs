@@ -104,7 +104,9 @@ pub use vehicle::Vehicle;
 ///   is under the wheels already: the vehicle starts at rest in equilibrium on it, not in
 ///   the equilibrium of level road with each wheel meeting the road's height at `t = 0` as a
 ///   vertical step (a kerb begun behind the truck gave `r_max` 88,917 N instead of the
-///   static 8,917 N). Only runs whose road begins before them change.
+///   static 8,917 N). Only runs whose road begins before them change; and a switch at a
+///   road kink at `t = 0` records no time uncertainty (it recorded the violated start's
+///   residual, up to 5e-3 s).
 pub const RESULTS_REVISION: u32 = 8;
 
 #[cfg(test)]

@@ -797,3 +797,19 @@ fn a_road_begun_before_the_run_is_under_the_wheels_already() {
     let met = run(&Road::both(Step::new(0.1, 0.0).unwrap()));
     assert!(met.wheels[0].r_max_n > 2.0 * met.wheels[0].static_load_n);
 }
+
+/// Reported defect: a lift-off at a road kink at `t = 0` (a sine going down from the start)
+/// recorded a time uncertainty of 4.93e-3 s, the residual of the violated start read as a
+/// root; a switch at a kink is at that instant (the same lift-off at a later kink recorded 0).
+#[test]
+fn a_switch_at_a_kink_at_the_start_has_no_time_uncertainty() {
+    let speed = 60.0 / 3.6;
+    let road = Road::both(Sine::new(-0.05, 5.0, 0.0).unwrap());
+    let mut solver = Solver::new(&Vehicle::gaz66(), Settings::default()).unwrap();
+    let r = run(&mut solver, &road, speed, 1.0);
+    let at_start: Vec<_> = r.events.iter().filter(|e| e.t_s == 0.0).collect();
+    assert!(!at_start.is_empty(), "{:?}", r.events);
+    for e in at_start {
+        assert_eq!(e.uncertainty_s, 0.0, "{e:?}");
+    }
+}

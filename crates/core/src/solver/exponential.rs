@@ -699,9 +699,11 @@ impl<'a> Run<'a> {
             if let Some(r) = root {
                 roots[j] = r;
                 first = first.min(r);
-                // Time uncertainty of the located root: |Rbar| / |dRbar/dt| there.
+                // Time uncertainty of the located root: |Rbar| / |dRbar/dt| there; none for a
+                // violation at the step's start (a kink at `t = 0` that no stop marks): the
+                // switch is at that instant.
                 let (val, der) = p.eval2(r);
-                residual[j] = if der != 0.0 {
+                residual[j] = if der != 0.0 && !start_bad {
                     (val / der).abs() * tau
                 } else {
                     0.0

@@ -155,6 +155,23 @@ fn an_analytic_road_steeper_than_the_measured_cap_warns() {
                 && w.contains("10 m/m")),
         "{w:?}"
     );
+    // A kerb under a short envelope is a ramp over the contact length (a 1 mm envelope on a
+    // 0.1 m kerb: 100 m/m, `r_max` 1.7e7 N); it passed without a word, as the step's slope
+    // was 0 whatever the tyre. The point contact's edge still does not warn.
+    let kerb = r#"{"kind": "step", "height_m": 0.1, "start_m": 5}"#;
+    let s = with_road(
+        kerb,
+        r#", "tyre": {"envelope": "moving_average", "length_m": 0.3}, "sweep": [{"grid": {"tyre.length_m": [0.3, 0.001, 0.02]}}]"#,
+    )
+    .unwrap();
+    let w: Vec<String> = s.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(
+        w.iter().any(|w| w.starts_with("road: run 1: ")
+            && w.contains("slope of 100 m/m")
+            && w.contains("contact length")),
+        "{w:?}"
+    );
+    assert!(with_road(kerb, "").unwrap().warnings().is_empty());
     // The published roads are far below it.
     assert!(study("").unwrap().warnings().is_empty());
 }

@@ -25,10 +25,10 @@
 
 use std::fmt;
 
-use ridesweep_core::Settings;
 use ridesweep_core::error::Shown;
 use ridesweep_core::road::iso8608::{MAX_TABLE_NODES, NODES_PER_WAVELENGTH};
 use ridesweep_core::solver::EVENT_WINDOW_S;
+use ridesweep_core::{Settings, Tyre};
 
 use super::{RoadSpec, RunSpec, TrackSpec, limits};
 
@@ -116,10 +116,18 @@ fn min_wavelength_m(road: &RoadSpec) -> f64 {
     }
 }
 
-/// Peak slope [m/m] of one track of an analytic road object; 0 for a step and a rectangular
-/// pothole, whose vertical edges are what they are.
-fn peak_slope(t: &TrackSpec) -> f64 {
+/// Peak slope [m/m] of one track of an analytic road object under `tyre`; with a point
+/// contact 0 for a step and a rectangular pothole, whose vertical edges are what they are
+/// (their height on the tyre spring at once, no damper impulse). Under a moving-average
+/// envelope of length `L` an edge of height `h` is a ramp of slope `|h| / L` (a 1 mm envelope
+/// on a 0.1 m kerb: 100 m/m, and the tyre damper's force `c_L V |h| / L`); the smooth objects'
+/// slopes are bounded by their point-contact ones.
+fn peak_slope(t: &TrackSpec, tyre: Tyre) -> f64 {
     use std::f64::consts::{PI, TAU};
+    let edge = |h: f64| match tyre {
+        Tyre::Point => 0.0,
+        Tyre::MovingAverage { length_m } => h.abs() / length_m,
+    };
     match t {
         TrackSpec::Sine(s) => TAU * s.amplitude_m.abs() / s.wavelength_m,
         TrackSpec::ParabolicPulse(p) => 4.0 * p.height_m.abs() / p.length_m,
@@ -127,9 +135,9 @@ fn peak_slope(t: &TrackSpec) -> f64 {
         TrackSpec::Ramp(r) => r.height_m.abs() / r.length_m,
         TrackSpec::Pothole(p) => match p.shape {
             ridesweep_core::PotholeShape::Cosine => PI * p.depth_m / p.length_m,
-            ridesweep_core::PotholeShape::Rectangular => 0.0,
+            ridesweep_core::PotholeShape::Rectangular => edge(p.depth_m),
         },
-        TrackSpec::Step(_) => 0.0,
+        TrackSpec::Step(st) => edge(st.height_m),
     }
 }
 
@@ -200,7 +208,7 @@ impl Costs {
         each_object(&run.road, &mut |o| match o {
             RoadSpec::Tracks { left, right, .. } => {
                 for t in [left, right] {
-                    slope = slope.max(peak_slope(t));
+                    slope = slope.max(peak_slope(t, run.tyre));
                     if t.start_m() > travel_m {
                         unreached = true;
                     }
@@ -269,7 +277,7 @@ impl Costs {
             out.push(Warning {
                 key: "road".into(),
                 message: format!(
-                    "{}: the random road needs {:.1e} table nodes per track, more than {}: past them it is summed harmonic by harmonic, hundreds of times slower; shorten t_max_s or lower the speed",
+                    "{}: the random road needs {:.1e} table nodes per track, more than {}: past them it is summed harmonic by harmonic, hundreds of times slower (the wall-time estimate of `check`, timed over the start of the runs, does not see it); shorten t_max_s or lower the speed",
                     runs(&self.table),
                     self.table.value,
                     MAX_TABLE_NODES
@@ -289,7 +297,7 @@ impl Costs {
             out.push(Warning {
                 key: "road".into(),
                 message: format!(
-                    "{}: a road object rises at a peak slope of {} m/m, steeper than the {} m/m a measured profile may have between samples: the tyre climbs it at that slope, so strokes and loads are not physical; lower the height or amplitude, lengthen the wavelength or obstacle, or give an edge as the `step` kind",
+                    "{}: a road object rises at a peak slope of {} m/m, steeper than the {} m/m a measured profile may have between samples: the tyre climbs it at that slope, so strokes and loads are not physical; lower the height or amplitude, lengthen the wavelength, the obstacle or the tyre's contact length, or give an edge as the `step` kind with a point contact (its height on the tyre spring at once, without the damper impulse that ever steeper ramps tend to)",
                     runs(&self.steep),
                     Shown((self.steep.value * 10.0).round() / 10.0),
                     Shown(limits::MAX_SLOPE)

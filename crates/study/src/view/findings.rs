@@ -115,7 +115,16 @@ pub fn findings(summary: &Summary, study_runs: Option<u64>) -> Vec<String> {
                 .collect();
             let name = format!("Wheel {} ({})", j + 1, wheel_name);
             if lifted.is_empty() {
-                out.push(format!("{name} never leaves the road."));
+                // Of the finished runs only: a failed run says nothing of its wheels (a run
+                // stopped for contact chattering left the road thousands of times).
+                out.push(if ok.len() == rows.len() {
+                    format!("{name} never leaves the road.")
+                } else {
+                    format!(
+                        "{name} never leaves the road in the {} that finished without failing.",
+                        runs(ok.len())
+                    )
+                });
                 continue;
             }
             let first = k.filter(|_| !scattered).and_then(|k| {
@@ -291,7 +300,12 @@ mod tests {
             f[2],
             "Wheel 2 (front-right) first leaves the road at 80 km/h (in 1 of 3 runs)."
         );
-        assert_eq!(f[3], "Wheel 3 (rear-left) never leaves the road.");
+        // Of the 3 runs that finished: the failed one says nothing of its wheels (the report
+        // said "never leaves the road" of wheels whose runs failed for contact chattering).
+        assert_eq!(
+            f[3],
+            "Wheel 3 (rear-left) never leaves the road in the 3 runs that finished without failing."
+        );
         assert!(f.contains(&"The largest total loss of contact is T_LC = 2.05 s, wheel 1 (front-left), in run 3 (at 80 km/h).".to_owned()), "{f:?}");
         assert!(f.contains(&"The longest single loss of contact is 1.025 s, wheel 1 (front-left), in run 3 (at 80 km/h).".to_owned()), "{f:?}");
         assert!(f.contains(&"The highest road reaction is 61.23 kN, wheel 2 (front-right), in run 0 (at 30 km/h).".to_owned()), "{f:?}");

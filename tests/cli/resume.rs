@@ -787,10 +787,15 @@ fn damaged_parts_are_moved_aside_and_recomputed_and_stray_parts_are_never_read()
             && s.contains("--resume` moves it to"),
         "{s}"
     );
-    for cmd in ["report", "plot"] {
-        let o = run(&[cmd, d]);
-        assert_ne!(code(&o), 0, "{cmd}");
-        assert!(stderr(&o).contains("damaged part"), "{cmd}: {}", stderr(&o));
+    // Exit 4 as `run`'s, the README's code of a damaged part (these said 3, a conflict).
+    for cmd in [&["report", d][..], &["plot", d], &["export", d, "--long"]] {
+        let o = run(cmd);
+        assert_eq!(code(&o), 4, "{cmd:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("damaged part"),
+            "{cmd:?}: {}",
+            stderr(&o)
+        );
     }
     // A plain run says what to do; --resume moves both aside and computes their runs again.
     let o = sweep(&study, &out, &[]);

@@ -187,7 +187,9 @@ fn output_class(e: &OutputError) -> ExitClass {
         | OutputError::Parquet { .. }
         | OutputError::Arrow { .. }
         | OutputError::Damaged { .. } => ExitClass::Io,
-        OutputError::NotOneDataset { .. } => ExitClass::Conflict,
+        OutputError::NotOneDataset { foreign: true, .. } => ExitClass::Conflict,
+        // Damaged parts only: exit 4 as a damaged part read alone (`run` says the same).
+        OutputError::NotOneDataset { foreign: false, .. } => ExitClass::Io,
     }
 }
 

@@ -591,6 +591,7 @@ pub fn checked_status(dir: &Path) -> Result<Option<DirStatus>, OutputError> {
                     .map(|p| p.as_str())
                     .collect::<Vec<_>>()
                     .join("; "),
+                foreign: !st.foreign.is_empty(),
             });
         }
     }

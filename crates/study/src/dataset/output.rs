@@ -184,6 +184,9 @@ pub enum OutputError {
         dir: PathBuf,
         /// What was found, file by file.
         problems: String,
+        /// Whether a file of another dataset is among them (a conflict); else every problem
+        /// is a damaged part (an I/O error, as [`OutputError::Damaged`]).
+        foreign: bool,
     },
     /// A manifest file that cannot be read as one.
     #[error("{}: not a ridesweep manifest ({reason}); delete it and run with --resume to rebuild it from the parts", path.display())]
@@ -1339,6 +1342,17 @@ fn read_file_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
             })
         })
         .collect()
+}
+
+/// The number of rows of the part at `path`, from its footer.
+pub fn footer_rows(path: &Path) -> Result<u64, OutputError> {
+    let file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::Damaged {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+    Ok(builder.metadata().file_metadata().num_rows().max(0) as u64)
 }
 
 /// The entries of `keys` in the key-value metadata of the part at `path`, in the order of

@@ -13,7 +13,7 @@ use parquet::arrow::ArrowWriter;
 
 use crate::dataset::output::{
     KEY_AXIS_ORDER, KEY_STUDY, KEY_STUDY_HASH, KEY_VERSION, OutputError, footer_entries,
-    list_summary, read_part_batches, write_atomic_with,
+    footer_rows, list_summary, read_part_batches, write_atomic_with,
 };
 use crate::dataset::props::{TABLE_ZSTD_LEVEL, stamped};
 use crate::view::plot::{PlotError, Summary, wheel_split};
@@ -82,7 +82,7 @@ pub fn long_output_path(dir: &Path, out: Option<&Path>) -> Result<std::path::Pat
         && crate::dataset::manifest::list_manifests(parent).is_ok_and(|(m, _)| !m.is_empty())
     {
         return Err(format!(
-            "--out {}: is the long table's name in the result directory {} of another study, where it would pass for that study's long table; write it into {} (the default, {}), or under another name",
+            "--out {}: is the long table's name in another result directory, {}, where it would pass for the long table of the results there; write it into {} (the default, {}), or under another name",
             out.display(),
             parent.display(),
             dir.display(),
@@ -219,7 +219,13 @@ pub fn write_long(dir: &Path, path: &Path) -> Result<LongCounts, PlotError> {
         });
     };
     let mut entries = footer_entries(first, &KEPT_KEYS)?;
-    entries.push((KEY_LONG_RUNS.to_owned(), st.done.to_string()));
+    // The runs of the parts read below (one row each), not of the status read before them:
+    // a sweep still running commits parts in between.
+    let held = parts
+        .iter()
+        .map(|(_, part)| footer_rows(part))
+        .sum::<Result<u64, _>>()?;
+    entries.push((KEY_LONG_RUNS.to_owned(), held.to_string()));
     entries.push((KEY_LONG_STUDY_RUNS.to_owned(), st.study_runs.to_string()));
     let pairs: Vec<(&str, &str)> = entries
         .iter()

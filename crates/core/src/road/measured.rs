@@ -43,7 +43,7 @@ use super::{Profile, Side};
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum MeasuredError {
     /// Fewer than two samples.
-    #[error("{count} samples: give at least two")]
+    #[error("{count} sample{}: give at least two", if *.count == 1 { "" } else { "s" })]
     TooFew {
         /// Number of samples given.
         count: usize,

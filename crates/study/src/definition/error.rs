@@ -694,7 +694,7 @@ pub enum DataProblem {
         column: &'static str,
     },
     /// Fewer than two samples.
-    #[error("{count} samples: give at least two")]
+    #[error("{count} sample{}: give at least two", if *.count == 1 { "" } else { "s" })]
     TooFew {
         /// Samples found.
         count: usize,

@@ -274,6 +274,20 @@ impl Block {
             }
             Ok(out)
         };
+        // A grid past the run limit is refused from its axes' lengths, before their values
+        // are built (16 axes of 1e7 values took 1.3 GB and 2 s to be refused).
+        if let Some(g) = &block.grid {
+            let product = g.0.iter().try_fold(1u64, |acc, (_, axis)| {
+                let n = axis.values.len().unwrap_or(1);
+                acc.checked_mul(n).filter(|&c| c <= MAX_RUNS)
+            });
+            if product.is_none() {
+                return Err(invalid(
+                    here.clone(),
+                    Problem::TooManyRuns { max: MAX_RUNS },
+                ));
+            }
+        }
         let zip = match &block.zip {
             Some(z) => expand_axes(Section::Zip, &z.0, &mut swept)?,
             None => Vec::new(),

@@ -28,6 +28,16 @@ pub(crate) fn with_suggestion(document: &Value, key: &str, message: &str) -> Str
         .map(|p| p.strip_suffix('.').unwrap_or(p));
     let parent = holder.unwrap_or("");
     if let Some((kind, keys)) = road_keys(document, parent) {
+        // The tracks of a random, measured or summed road have no keys of their own (serde
+        // refuses the unknown key before the road's check says so): "takes " and nothing.
+        if keys.is_empty()
+            && let Some((_, side)) = parent.rsplit_once('.')
+        {
+            return format!(
+                "a `{kind}` road has no per-track settings: `{side}` is not a setting of a \
+                 `{kind}` road; remove it{position}"
+            );
+        }
         let near = did_you_mean(field, keys.iter().copied())
             .map(|k| format!(" (did you mean `{k}`?)"))
             .unwrap_or_default();

@@ -1166,6 +1166,20 @@ fn road_objects_refuse_keys_of_other_kinds() {
         e.contains("road.left: `left` is not a setting of a `iso8608` road"),
         "{e}"
     );
+    // A key the track cannot hold at all named no key: "the track of a `measured` road
+    // takes  at line 1 column 108".
+    for road in [
+        r#"{"kind": "measured", "file": "p.csv", "left": {"interpolation": "cubic"}}"#,
+        r#"{"kind": "iso8608", "class": "A", "right": {"seed": 3}}"#,
+    ] {
+        let e = m(road);
+        assert!(
+            e.contains("road has no per-track settings: `")
+                && e.contains("` is not a setting of a `")
+                && !e.contains("takes  "),
+            "{e}"
+        );
+    }
     let e = m(r#"{"kind": "step", "height_m": 0.1, "left": {"length_m": 1}}"#);
     assert!(
             e.contains("road.left.length_m: `length_m` is not a setting of a `step` road: use height_m, start_s, start_m"),
@@ -1568,7 +1582,7 @@ fn measured_roads_read_csv_and_parquet_beside_the_study() {
     for (body, want) in [
         (
             "x_m,z_left_m,z_right_m\n0,0,0\n",
-            "1 samples: give at least two",
+            "1 sample: give at least two",
         ),
         (
             "x_m,z_left_m,z_right_m\n0,0,0\n1,0\n",

@@ -506,7 +506,13 @@ fn export_beside_another_study_and_zero_calibration_runs_are_refused() {
         into.to_str().unwrap(),
     ]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
-    assert!(stderr(&o).contains("of another study"), "{}", stderr(&o));
+    // Another result directory, whatever study it holds (the same study's was called
+    // "another study").
+    assert!(
+        stderr(&o).contains("in another result directory"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!into.exists());
     let o = run(&["check", study.to_str().unwrap(), "--calibration-runs", "0"]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));

@@ -31,6 +31,7 @@ use arrow_schema::{ArrowError, DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::errors::ParquetError;
+use parquet::file::metadata::ParquetMetaData;
 use ridesweep_core::{Column, ColumnKind, RunResult, Value};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -1344,27 +1345,27 @@ fn read_file_batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
         .collect()
 }
 
-/// The number of rows of the part at `path`, from its footer.
-pub fn footer_rows(path: &Path) -> Result<u64, OutputError> {
+/// The footer of the part at `path`: a damaged one is [`OutputError::Damaged`].
+fn part_footer(path: &Path) -> Result<Arc<ParquetMetaData>, OutputError> {
     let file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
     let builder =
         ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::Damaged {
             path: path.to_owned(),
             reason: e.to_string(),
         })?;
-    Ok(builder.metadata().file_metadata().num_rows().max(0) as u64)
+    Ok(builder.metadata().clone())
+}
+
+/// The number of rows of the part at `path`, from its footer.
+pub fn footer_rows(path: &Path) -> Result<u64, OutputError> {
+    Ok(part_footer(path)?.file_metadata().num_rows().max(0) as u64)
 }
 
 /// The entries of `keys` in the key-value metadata of the part at `path`, in the order of
 /// `keys` (a key the footer lacks is left out).
 pub fn footer_entries(path: &Path, keys: &[&str]) -> Result<Vec<(String, String)>, OutputError> {
-    let file = open_regular(path).map_err(OutputError::fs("open the part", path))?;
-    let builder =
-        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::Damaged {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })?;
-    let kv = builder.metadata().file_metadata().key_value_metadata();
+    let footer = part_footer(path)?;
+    let kv = footer.file_metadata().key_value_metadata();
     Ok(keys
         .iter()
         .filter_map(|k| {
